@@ -1,0 +1,191 @@
+"""Fossen's robot-like model of one module, ``M nu_dot + C(nu) nu + D(nu) nu + g(eta) = tau`` (spec 01).
+
+State of one module: ``x = [p_nb_n (3), q_nb (4), v_nb_b (3), omega_nb_b (3)]`` (13 entries; position in {n}, m;
+unit quaternion body->NED, scalar first; linear and angular velocity in {b}, m/s and rad/s).
+
+All functions take the backend ``ops`` first (:mod:`murkit.backend`); coefficient arrays may be NumPy constants or
+CasADi symbols (for identification and MPC over parameters). Nothing here integrates, clamps or keeps state.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from murkit.backend import NUMPY, Array, Ops
+from murkit.kinematics.rotations import R_from_quat, quat_rate, skew
+from murkit.params.vehicle import Environment, ModuleParams
+
+STATE_SIZE = 13
+"""Entries of one module's state ``[p (3), q (4), v (3), omega (3)]``."""
+
+
+class HydroTerms(NamedTuple):
+    """The coefficients the kinetics need, as arrays of one backend.
+
+    Attributes
+    ----------
+    M : (6, 6) total mass matrix ``M_RB + M_A``
+    M_inv : (6, 6) its inverse
+    D_L : (6,) linear damping magnitudes
+    D_Q : (6,) quadratic damping magnitudes
+    r_b : (3,) centre of buoyancy in {b}, m
+    W : scalar weight, N
+    B : scalar buoyancy, N
+    v_c_n : (3,) constant current in {n}, m/s
+    """
+
+    M: Array
+    M_inv: Array
+    D_L: Array
+    D_Q: Array
+    r_b: Array
+    W: Array
+    B: Array
+    v_c_n: Array
+
+
+def terms_from_params(params: ModuleParams, env: Environment) -> HydroTerms:
+    """NumPy :class:`HydroTerms` of a parameter set in an environment."""
+    M = params.M
+    return HydroTerms(
+        M=M,
+        M_inv=np.linalg.inv(M),
+        D_L=np.asarray(params.linear_damping),
+        D_Q=np.asarray(params.quadratic_damping),
+        r_b=np.asarray(params.r_b),
+        W=params.weight(env),
+        B=params.buoyancy(env),
+        v_c_n=np.asarray(env.current_n),
+    )
+
+
+def coriolis_matrix(ops: Ops, M: Array, nu: Array) -> Array:
+    """Coriolis-centripetal matrix from the blocks of M (rigid body and added mass together, spec 01).
+
+    ``C(nu) = [[0, -S(M11 v + M12 w)], [-S(M11 v + M12 w), -S(M21 v + M22 w)]]``; skew-symmetric, so
+    ``nu^T C(nu) nu = 0``.
+
+    Parameters
+    ----------
+    ops : backend
+    M : (6, 6) mass matrix (only its blocks are used; need not be symmetric for the formula, but is)
+    nu : (6,) body velocity ``[v, omega]``
+
+    Returns
+    -------
+    (6, 6) matrix
+    """
+    v = nu[0:3]
+    w = nu[3:6]
+    a1 = M[0:3, 0:3] @ v + M[0:3, 3:6] @ w
+    a2 = M[3:6, 0:3] @ v + M[3:6, 3:6] @ w
+    S1 = skew(ops, a1)
+    return ops.blocks([[ops.zeros(3, 3), -S1], [-S1, -skew(ops, a2)]])
+
+
+def damping_force(ops: Ops, D_L: Array, D_Q: Array, nu_r: Array) -> Array:
+    """Diagonal linear plus quadratic damping ``D(nu_r) nu_r = D_L nu_r + D_Q |nu_r| o nu_r`` (spec 01).
+
+    Parameters
+    ----------
+    D_L, D_Q : (6,) positive magnitudes (kg/s ..., kg/m ...)
+    nu_r : (6,) velocity relative to the water, in {b}
+
+    Returns
+    -------
+    (6,) generalised force opposing the motion is ``-damping_force``.
+    """
+    return D_L * nu_r + D_Q * ops.fabs(nu_r) * nu_r
+
+
+def restoring_force(ops: Ops, R_nb: Array, W: Array, B: Array, r_b: Array) -> Array:
+    """Restoring vector ``g(eta) = -[R^T (f_g + f_b); r_b x (R^T f_b)]`` with ``r_g = 0`` (spec 01).
+
+    Parameters
+    ----------
+    R_nb : (3, 3) rotation body -> NED
+    W, B : weight and buoyancy, N
+    r_b : (3,) centre of buoyancy in {b}, m
+
+    Returns
+    -------
+    (6,) vector entering the left-hand side of the equation of motion.
+    """
+    f_g_n = ops.vec([0.0, 0.0, W])
+    f_b_n = ops.vec([0.0, 0.0, -B])
+    R_bn = ops.transpose(R_nb)
+    f_b_b = R_bn @ f_b_n
+    return -ops.vec([R_bn @ (f_g_n + f_b_n), ops.cross(r_b, f_b_b)])
+
+
+def current_in_body(ops: Ops, R_nb: Array, v_c_n: Array) -> Array:
+    """Current velocity expressed in {b} (``R^T v_c``)."""
+    return ops.transpose(R_nb) @ v_c_n
+
+
+def nu_dot_unconstrained(ops: Ops, q: Array, nu: Array, tau: Array, terms: HydroTerms) -> Array:
+    """Unconstrained body acceleration of one module.
+
+    Solves ``M nu_r_dot = tau - C(nu_r) nu_r - D(nu_r) nu_r - g(eta)`` with ``nu_r = nu - [R^T v_c; 0]`` the
+    velocity relative to a constant, irrotational current (Fossen 2011, property 8.1; with no current
+    ``nu_r = nu``), then ``nu_dot = nu_r_dot + [-omega x R^T v_c; 0]``.
+
+    Parameters
+    ----------
+    q : (4,) attitude quaternion
+    nu : (6,) body velocity
+    tau : (6,) applied body wrench (thrusters, external), N and N m
+    terms : HydroTerms
+
+    Returns
+    -------
+    (6,) ``nu_dot``
+    """
+    R = R_from_quat(ops, q)
+    v_c_b = current_in_body(ops, R, terms.v_c_n)
+    nu_r = nu - ops.vec([v_c_b, ops.zeros(3)])
+    rhs = (
+        tau
+        - coriolis_matrix(ops, terms.M, nu_r) @ nu_r
+        - damping_force(ops, terms.D_L, terms.D_Q, nu_r)
+        - restoring_force(ops, R, terms.W, terms.B, terms.r_b)
+    )
+    nu_r_dot = terms.M_inv @ rhs
+    w = nu[3:6]
+    return nu_r_dot + ops.vec([-ops.cross(w, v_c_b), ops.zeros(3)])
+
+
+def pose_rate(ops: Ops, q: Array, nu: Array, gamma: float = 0.0) -> Array:
+    """``eta_dot = J_q(eta) nu`` (7,), with the optional unit-norm correction gain ``gamma`` (spec 01)."""
+    R = R_from_quat(ops, q)
+    return ops.vec([R @ nu[0:3], quat_rate(ops, q, nu[3:6], gamma)])
+
+
+def module_rhs(ops: Ops, x: Array, tau: Array, terms: HydroTerms, gamma: float = 0.0) -> Array:
+    """Full state derivative ``x_dot = [J_q nu; nu_dot]`` (13,) of one free module.
+
+    Parameters
+    ----------
+    ops : backend
+    x : (13,) state ``[p, q, v, omega]``
+    tau : (6,) applied body wrench
+    terms : HydroTerms
+    gamma : quaternion unit-norm correction gain, 1/s
+    """
+    q = x[3:7]
+    nu = x[7:13]
+    return ops.vec([pose_rate(ops, q, nu, gamma), nu_dot_unconstrained(ops, q, nu, tau, terms)])
+
+
+def kinetic_energy(M: np.ndarray, nu: np.ndarray) -> float:
+    """Kinetic energy including added mass, ``1/2 nu^T M nu`` (J)."""
+    return 0.5 * float(nu @ M @ nu)
+
+
+def restoring_energy(q: np.ndarray, p_n: np.ndarray, terms: HydroTerms) -> float:
+    """Potential of gravity and buoyancy (J): ``-W z_CoM + B z_CoB`` with z down (NumPy)."""
+    R = R_from_quat(NUMPY, q)
+    z_cob = p_n[2] + (R @ terms.r_b)[2]
+    return float(-terms.W * p_n[2] + terms.B * z_cob)

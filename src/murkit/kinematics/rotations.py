@@ -1,0 +1,148 @@
+"""Rotation matrices, unit quaternions (scalar first, body to NED) and Euler angles (zyx).
+
+Every function takes the backend ``ops`` (:mod:`murkit.backend`) first, so the same code evaluates in NumPy and
+builds CasADi graphs. Equations: spec 01, section "Kinematics".
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from murkit.backend import NUMPY, Array, Ops
+
+
+def skew(ops: Ops, a: Array) -> Array:
+    """Skew-symmetric matrix ``S(a)`` with ``S(a) b = a x b`` (spec 01).
+
+    Parameters
+    ----------
+    ops : backend
+    a : (3,) vector
+
+    Returns
+    -------
+    (3, 3) matrix
+    """
+    return ops.mat([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def R_from_quat(ops: Ops, q: Array) -> Array:
+    """Rotation ``R_nb`` (body {b} to NED {n}) from a unit quaternion, ``R = I + 2 eta S(eps) + 2 S(eps)^2``.
+
+    Parameters
+    ----------
+    ops : backend
+    q : (4,) unit quaternion ``[eta, eps1, eps2, eps3]``, scalar first
+
+    Returns
+    -------
+    (3, 3) rotation matrix
+    """
+    eps = ops.vec([q[1], q[2], q[3]])
+    S = skew(ops, eps)
+    return ops.eye(3) + 2.0 * q[0] * S + 2.0 * (S @ S)
+
+
+def R_from_euler(ops: Ops, phi: Array, theta: Array, psi: Array) -> Array:
+    """Rotation ``R_nb = Rz(psi) Ry(theta) Rx(phi)`` from roll, pitch, yaw in rad (spec 01)."""
+    cphi, sphi = ops.cos(phi), ops.sin(phi)
+    cth, sth = ops.cos(theta), ops.sin(theta)
+    cpsi, spsi = ops.cos(psi), ops.sin(psi)
+    return ops.mat(
+        [
+            [cpsi * cth, -spsi * cphi + cpsi * sth * sphi, spsi * sphi + cpsi * cphi * sth],
+            [spsi * cth, cpsi * cphi + sphi * sth * spsi, -cpsi * sphi + sth * spsi * cphi],
+            [-sth, cth * sphi, cth * cphi],
+        ]
+    )
+
+
+def T_euler(ops: Ops, phi: Array, theta: Array) -> Array:
+    """Euler-rate transform ``T_Theta`` with ``Theta_dot = T_Theta omega`` (singular at pitch +-90 deg)."""
+    cphi, sphi = ops.cos(phi), ops.sin(phi)
+    cth, tth = ops.cos(theta), ops.tan(theta)
+    return ops.mat([[1.0, sphi * tth, cphi * tth], [0.0, cphi, -sphi], [0.0, sphi / cth, cphi / cth]])
+
+
+def T_q(ops: Ops, q: Array) -> Array:
+    """Quaternion-rate transform ``T_q = 1/2 [[-eps^T], [eta I3 + S(eps)]]`` (4 x 3), ``q_dot = T_q omega``."""
+    eta, e1, e2, e3 = q[0], q[1], q[2], q[3]
+    return 0.5 * ops.mat([[-e1, -e2, -e3], [eta, -e3, e2], [e3, eta, -e1], [-e2, e1, eta]])
+
+
+def quat_rate(ops: Ops, q: Array, omega_b: Array, gamma: float = 0.0) -> Array:
+    """Quaternion derivative with the continuous unit-norm correction (spec 01).
+
+    ``q_dot = T_q(q) omega + (gamma / 2)(1 - q^T q) q``; ``gamma = 0`` gives the plain kinematics.
+
+    Parameters
+    ----------
+    ops : backend
+    q : (4,) quaternion, scalar first
+    omega_b : (3,) angular velocity of {b} relative to {n}, in {b}, rad/s
+    gamma : float
+        Correction gain, 1/s, >= 0.
+    """
+    out = T_q(ops, q) @ omega_b
+    if gamma != 0.0:
+        out = out + 0.5 * gamma * (1.0 - ops.dot(q, q)) * q
+    return out
+
+
+def J_q(ops: Ops, q: Array) -> Array:
+    """Pose-rate Jacobian ``J_q = blockdiag(R(q), T_q(q))`` (7 x 6), ``eta_dot = J_q nu``."""
+    return ops.blocks([[R_from_quat(ops, q), ops.zeros(3, 3)], [ops.zeros(4, 3), T_q(ops, q)]])
+
+
+def quat_mult(ops: Ops, a: Array, b: Array) -> Array:
+    """Hamilton product ``a (x) b`` of two scalar-first quaternions."""
+    a0, a1, a2, a3 = a[0], a[1], a[2], a[3]
+    b0, b1, b2, b3 = b[0], b[1], b[2], b[3]
+    return ops.vec(
+        [
+            a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
+            a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
+            a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
+            a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0,
+        ]
+    )
+
+
+def quat_conj(ops: Ops, q: Array) -> Array:
+    """Conjugate ``q* = [eta, -eps]``."""
+    return ops.vec([q[0], -q[1], -q[2], -q[3]])
+
+
+def quat_normalize(q: Array) -> Array:
+    """Project a NumPy quaternion back onto the unit sphere (post-step renormalisation)."""
+    q = np.asarray(q, dtype=float)
+    return q / np.linalg.norm(q)
+
+
+def quat_from_euler(phi: float, theta: float, psi: float) -> np.ndarray:
+    """Unit quaternion (scalar first) of ``Rz(psi) Ry(theta) Rx(phi)``; angles in rad (NumPy only)."""
+    cr, sr = np.cos(phi / 2), np.sin(phi / 2)
+    cp, sp = np.cos(theta / 2), np.sin(theta / 2)
+    cy, sy = np.cos(psi / 2), np.sin(psi / 2)
+    return np.array(
+        [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ]
+    )
+
+
+def euler_from_quat(ops: Ops, q: Array) -> Array:
+    """Roll, pitch, yaw (rad) of a unit quaternion (zyx convention; pitch clipped at +-90 deg)."""
+    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
+    phi = ops.arctan2(2.0 * (q0 * q1 + q2 * q3), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
+    theta = ops.arcsin(ops.clip(2.0 * (q0 * q2 - q3 * q1), -1.0, 1.0))
+    psi = ops.arctan2(2.0 * (q0 * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3))
+    return ops.vec([phi, theta, psi])
+
+
+def euler_from_quat_np(q: Array) -> np.ndarray:
+    """NumPy shortcut of :func:`euler_from_quat`."""
+    return np.asarray(euler_from_quat(NUMPY, np.asarray(q, dtype=float)))
