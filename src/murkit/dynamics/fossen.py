@@ -12,6 +12,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from murkit.backend import NUMPY, Array, Ops
 from murkit.kinematics.rotations import R_from_quat, quat_rate, skew
@@ -189,3 +190,13 @@ def restoring_energy(q: np.ndarray, p_n: np.ndarray, terms: HydroTerms) -> float
     R = R_from_quat(NUMPY, q)
     z_cob = p_n[2] + (R @ terms.r_b)[2]
     return float(-terms.W * p_n[2] + terms.B * z_cob)
+
+
+def state_vector(
+    position: ArrayLike = (0.0, 0.0, 0.0),
+    quaternion: ArrayLike = (1.0, 0.0, 0.0, 0.0),
+    velocity: ArrayLike = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+) -> np.ndarray:
+    """One module's state ``[p_nb_n, q_nb, v_nb_b, w_nb_b]`` (13,) from its parts (quaternion normalised)."""
+    q = np.asarray(quaternion, dtype=float)
+    return np.concatenate([np.asarray(position, dtype=float), q / np.linalg.norm(q), np.asarray(velocity, dtype=float)])
