@@ -19,11 +19,13 @@ from murkit.backend import NUMPY
 from murkit.multibody.morphology import Connection, Morphology, connection_from_poses
 from murkit.params.vehicle import Environment
 from murkit.sim.inputs import ModuleInput
+from murkit.sim.compiled import CompiledStepper, build_stepper, pack_commands
 from murkit.sim.integrators import INTEGRATORS, integrate_adaptive, rk4_step
 from murkit.sim.system import ConstraintOptions, MorphologySystem, applied_wrenches
 from murkit.sim.trajectory import Trajectory
 
 DRIFT_CONTROLS = ("projection", "baumgarte", "none")
+BACKENDS = ("compiled", "numpy")
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -45,6 +47,11 @@ class SimOptions:
     constraints : ConstraintOptions
     output_every : int
         Record every k-th step.
+    backend : ``"compiled"`` (default: one CasADi function per RK4 step, body-form welds) or ``"numpy"``
+        (the straightforward reference). The compiled path is used only where it applies (fixed-step RK4,
+        body form, no Baumgarte); otherwise the NumPy path runs.
+    project_every : int
+        Apply the post-step projection every k-th step (drift ``"projection"``).
     """
 
     dt: float = 0.005
@@ -56,6 +63,8 @@ class SimOptions:
     renormalise: bool = True
     constraints: ConstraintOptions = field(default_factory=ConstraintOptions)
     output_every: int = 1
+    backend: str = "compiled"
+    project_every: int = 1
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.dt) and self.dt > 0.0):
@@ -66,6 +75,10 @@ class SimOptions:
             raise ScenarioError(f"'drift' must be one of {DRIFT_CONTROLS}", key="simulation.drift")
         if self.output_every < 1:
             raise ScenarioError("'output_every' must be >= 1", key="simulation.output_every")
+        if self.project_every < 1:
+            raise ScenarioError("'project_every' must be >= 1", key="simulation.project_every")
+        if self.backend not in BACKENDS:
+            raise ScenarioError(f"'backend' must be one of {BACKENDS}", key="simulation.backend")
 
 
 Controller = Callable[[float, "Simulation"], None]
@@ -157,7 +170,23 @@ class Simulation:
         self._last_fc = np.zeros(6 * self.system.n)
         self.max_residuals = np.zeros(4)
         self._wall = 0.0
+        self._stepper: CompiledStepper | None = None
+        self._refresh_stepper()
+        # velocities inconsistent with the initial connections are projected (momentum-conserving, spec 02)
+        self.X = self.system.project_velocities(self.X)
         self._record()
+
+    def _use_compiled(self) -> bool:
+        o = self.options
+        return (
+            o.backend == "compiled"
+            and o.integrator == "rk4"
+            and self.system.options.form == "body"
+            and self.system.options.baumgarte is None
+        )
+
+    def _refresh_stepper(self) -> None:
+        self._stepper = build_stepper(self.system, self.options.dt) if self._use_compiled() else None
 
     # --- driving -------------------------------------------------------------------------------------------
     @property
@@ -213,6 +242,7 @@ class Simulation:
         conn = connection_from_poses(a, b, self.X[ia, 0:3], self.X[ia, 3:7], self.X[ib, 0:3], self.X[ib, 3:7], point_n)
         self.system = self.system.with_connections((*self.connections, conn))
         self.X = self.system.project_velocities(self.X)
+        self._refresh_stepper()
         self.event_log.append({"t": self.t, "type": "connect", "between": [a, b], "point_n": np.asarray(point_n)})
         return conn
 
@@ -223,6 +253,7 @@ class Simulation:
         if len(kept) == len(self.connections):
             raise ScenarioError(f"no connection between '{a}' and '{b}' to break", key="events")
         self.system = self.system.with_connections(kept)
+        self._refresh_stepper()
         self.event_log.append({"t": self.t, "type": "disconnect", "between": [a, b]})
 
     # --- stepping -------------------------------------------------------------------------------------------
@@ -266,7 +297,10 @@ class Simulation:
             cmds = self._commands(self.t)
             rhs = self._rhs_flat(cmds)
             x = self.X.reshape(-1)
-            if self.options.integrator == "rk4":
+            if self._stepper is not None:
+                w, u = pack_commands(self._stepper, self._wrench, cmds)
+                x_next = np.asarray(self._stepper.step(x, w, u)).reshape(-1)
+            elif self.options.integrator == "rk4":
                 x_next = rk4_step(rhs, self.t, x, dt)
             else:
                 xs, _ = integrate_adaptive(
@@ -279,16 +313,36 @@ class Simulation:
                 raise SolverError(f"state of module '{bad}' became non-finite at t = {self.t + dt:.6g} s")
             if self.options.renormalise:
                 X[:, 3:7] /= np.linalg.norm(X[:, 3:7], axis=1, keepdims=True)
-            if self.options.drift == "projection" and self.connections:
+            self.steps += 1
+            if (
+                self.options.drift == "projection"
+                and self.connections
+                and self.steps % self.options.project_every == 0
+            ):
                 X = self.system.project_positions(X)
             self.X = X
-            self.steps += 1
             self.t = self.steps * dt
             # evaluate outputs (thrusts, constraint forces) at the new state for the record
             if self.steps % self.options.output_every == 0:
-                rhs(self.t, self.X.reshape(-1))
+                self._evaluate_outputs(rhs)
                 self._record()
         self._wall += time.perf_counter() - start
+
+    def _evaluate_outputs(self, rhs: Callable[[float, np.ndarray], np.ndarray]) -> None:
+        if self._stepper is None:
+            rhs(self.t, self.X.reshape(-1))
+            return
+        cmds = self._commands(self.t)
+        w, u = pack_commands(self._stepper, self._wrench, cmds)
+        thrusts, f_c = self._stepper.outputs(self.X.reshape(-1), w, u)
+        thrusts = np.asarray(thrusts).reshape(-1)
+        self._last_fc = np.asarray(f_c).reshape(-1)
+        self._last_thrusts = {}
+        j0 = 0
+        for i, k in enumerate(self._stepper.n_thrusters):
+            if k:
+                self._last_thrusts[i] = thrusts[j0 : j0 + k]
+                j0 += k
 
     def run_until(self, t_end: float, progress: Any = None) -> None:
         """Step until ``t_end`` (s); ``progress`` is an optional tqdm-like bar updated in simulated seconds."""

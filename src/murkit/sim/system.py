@@ -284,13 +284,13 @@ def applied_wrenches(
     thrusts: dict[int, np.ndarray] = {}
     if not pwm:
         return tau, thrusts
-    from murkit.propulsion.geometry import thruster_wrench  # noqa: PLC0415 - keeps import order acyclic
+    from murkit.propulsion.geometry import thruster_thrusts, wrench_from_thrusts  # noqa: PLC0415
 
     for i, cmd in pwm.items():
         mod = system.morphology.modules[i]
         R = R_from_quat(NUMPY, X[i, 3:7])
         v_c_b = R.T @ system.env.current_n
-        w, th = thruster_wrench(NUMPY, cmd, X[i, 7:13], v_c_b, mod.thrusters, system.env.rho)
-        tau[i] += np.asarray(w).reshape(6)
-        thrusts[i] = np.asarray(th).reshape(-1)
+        th = np.asarray(thruster_thrusts(NUMPY, cmd, X[i, 7:13], v_c_b, mod.thrusters, system.env.rho)).reshape(-1)
+        tau[i] += np.asarray(wrench_from_thrusts(NUMPY, th, mod.thrusters)).reshape(6)
+        thrusts[i] = th
     return tau, thrusts
