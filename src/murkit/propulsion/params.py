@@ -123,7 +123,9 @@ class ThrusterParams:
         pos = np.array(self.position, dtype=float).reshape(-1)
         d = np.array(self.direction, dtype=float).reshape(-1)
         if pos.shape != (3,) or not np.all(np.isfinite(pos)):
-            raise ParameterError(f"thruster '{self.name}': 'position' must be 3 finite numbers", key="position")
+            raise ParameterError(
+                f"thruster '{self.name}': 'position' must be 3 finite numbers", key="position"
+            )
         if d.shape != (3,) or not np.all(np.isfinite(d)) or np.linalg.norm(d) < 1e-9:
             raise ParameterError(
                 f"thruster '{self.name}': 'direction' must be 3 finite numbers, not all zero", key="direction"
@@ -138,7 +140,7 @@ class ThrusterParams:
 
     @staticmethod
     def direction_from_angles(elevation: float, azimuth: float) -> np.ndarray:
-        """Unit axis ``t = [cos a cos b, -cos a sin b, sin a]`` from elevation a and azimuth b in rad (spec 03)."""
+        """Compute ``t = [cos a cos b, -cos a sin b, sin a]`` from elevation, azimuth in rad (spec 03)."""
         return np.array(
             [np.cos(elevation) * np.cos(azimuth), -np.cos(elevation) * np.sin(azimuth), np.sin(elevation)]
         )
