@@ -20,20 +20,13 @@ import numpy as np
 from murkit.backend import NUMPY
 from murkit.errors import ScenarioError
 from murkit.kinematics.rotations import R_from_quat, quat_conj, quat_mult
+from murkit.params.preset import Port
 from murkit.params.vehicle import ModuleParams
 from murkit.propulsion.params import ThrusterParams
 
 #: Largest pose mismatch accepted between initial poses and a connection (spec 00): metres and radians.
 POSE_TOLERANCE_M = 1e-6
 POSE_TOLERANCE_RAD = 1e-6
-
-
-@dataclass(frozen=True, kw_only=True, slots=True)
-class Port:
-    """A named docking port: a point in the body frame (m) and its outward unit normal."""
-
-    position: np.ndarray
-    normal: np.ndarray = field(default_factory=lambda: np.array([0.0, 1.0, 0.0]))
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
