@@ -51,7 +51,9 @@ class SimOptions:
         (the straightforward reference). The compiled path is used only where it applies (fixed-step RK4,
         body form, no Baumgarte); otherwise the NumPy path runs.
     project_every : int
-        Apply the post-step projection every k-th step (drift ``"projection"``).
+        Check the residuals every k-th step (drift ``"projection"``).
+    projection_tolerance : float
+        Project when the position residual (m) or attitude residual (rad) exceeds this; 0 = every check.
     """
 
     dt: float = 0.005
@@ -65,6 +67,7 @@ class SimOptions:
     output_every: int = 1
     backend: str = "compiled"
     project_every: int = 1
+    projection_tolerance: float = 1e-12
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.dt) and self.dt > 0.0):
@@ -318,6 +321,7 @@ class Simulation:
                 self.options.drift == "projection"
                 and self.connections
                 and self.steps % self.options.project_every == 0
+                and max(self.system.quick_residual(X)) > self.options.projection_tolerance
             ):
                 X = self.system.project_positions(X)
             self.X = X

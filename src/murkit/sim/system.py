@@ -213,6 +213,22 @@ class MorphologySystem:
             ang_rate = max(ang_rate, float(np.linalg.norm(rate[3:])))
         return pos, ang, pos_rate, ang_rate
 
+    def quick_residual(self, X: np.ndarray) -> tuple[float, float]:
+        """Worst position (m) and attitude (Frobenius of ``R_A C - R_B``, ~rad) residual, vectorised (cheap)."""
+        conns = self.morphology.connections
+        if not conns:
+            return 0.0, 0.0
+        ia = np.array([self.morphology.index(c.a) for c in conns])
+        ib = np.array([self.morphology.index(c.b) for c in conns])
+        Ra = _rotations(X[ia, 3:7])
+        Rb = _rotations(X[ib, 3:7])
+        r_a = np.array([c.r_a for c in conns])
+        r_b = np.array([c.r_b for c in conns])
+        c1 = X[ia, 0:3] + np.einsum("kij,kj->ki", Ra, r_a) - X[ib, 0:3] - np.einsum("kij,kj->ki", Rb, r_b)
+        C = np.array([c.C_ab for c in conns])
+        dR = np.einsum("kij,kjl->kil", Ra, C) - Rb
+        return float(np.abs(c1).max()), float(np.abs(dR).max())
+
     def project_positions(self, X: np.ndarray, iterations: int = 3) -> np.ndarray:
         """Post-step projection of poses onto the connections (mass-weighted minimal correction).
 
@@ -248,6 +264,19 @@ class MorphologySystem:
                 out[i, 0:3] += R @ d[:3]
                 out[i, 3:7] = _rotate_body(out[i, 3:7], d[3:])
         return self.project_velocities(out)
+
+
+def _rotations(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (k, 3, 3) of k quaternions (k, 4), vectorised form of ``R_from_quat``."""
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
+        ],
+        axis=1,
+    )
 
 
 def _rotate_body(q: np.ndarray, dtheta: np.ndarray) -> np.ndarray:
