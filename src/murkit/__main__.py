@@ -1,0 +1,7 @@
+"""``python -m murkit``: the same as the ``murkit`` console script."""
+
+import sys
+
+from murkit.cli import main
+
+sys.exit(main())
