@@ -277,12 +277,6 @@ def test_no_correction_means_norm_is_kept_only_by_the_integrator() -> None:
     np.testing.assert_allclose(qn * np.linalg.norm(q), q, atol=ROUNDING_TOL)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="euler_from_quat (rotations.py, roll/yaw atan2 lines) divides noise by noise at pitch exactly "
-    "+-90 deg: both atan2 arguments are rounding residue, so the returned roll/yaw do not reproduce R(q) "
-    "(R error 0.04 at +90 deg, 0.13 at -90 deg). Needs a gimbal-lock branch (e.g. roll = 0, yaw from q).",
-)
 @pytest.mark.parametrize("theta", [np.pi / 2, -np.pi / 2])
 def test_euler_at_gimbal_lock_still_represents_the_rotation(theta: float) -> None:
     """At pitch exactly +-90 deg the Euler triple is not unique (spec 01: singular), but any triple returned

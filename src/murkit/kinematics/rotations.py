@@ -10,6 +10,10 @@ import numpy as np
 
 from murkit.backend import NUMPY, Array, Ops
 
+#: |sin(pitch)| above 1 - this counts as gimbal lock in :func:`euler_from_quat` (pitch within ~1.4e-6 rad of
+#: +-90 deg, where the roll/yaw split is pure rounding noise).
+GIMBAL_LOCK_TOLERANCE = 1e-12
+
 
 def skew(ops: Ops, a: Array) -> Array:
     """Skew-symmetric matrix ``S(a)`` with ``S(a) b = a x b`` (spec 01).
@@ -137,9 +141,14 @@ def quat_from_euler(phi: float, theta: float, psi: float) -> np.ndarray:
 def euler_from_quat(ops: Ops, q: Array) -> Array:
     """Roll, pitch, yaw (rad) of a unit quaternion (zyx convention; pitch clipped at +-90 deg)."""
     q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
-    phi = ops.arctan2(2.0 * (q0 * q1 + q2 * q3), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
-    theta = ops.arcsin(ops.clip(2.0 * (q0 * q2 - q3 * q1), -1.0, 1.0))
-    psi = ops.arctan2(2.0 * (q0 * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3))
+    s_theta = ops.clip(2.0 * (q0 * q2 - q3 * q1), -1.0, 1.0)
+    theta = ops.arcsin(s_theta)
+    # At pitch +-90 deg (gimbal lock) only psi -+ phi is defined: report phi = 0, psi = 2 atan2(q3, q0).
+    locked = ops.fabs(s_theta) > 1.0 - GIMBAL_LOCK_TOLERANCE
+    phi = ops.where(locked, 0.0, ops.arctan2(2.0 * (q0 * q1 + q2 * q3), 1.0 - 2.0 * (q1 * q1 + q2 * q2)))
+    psi_locked = 2.0 * ops.arctan2(q3, q0)
+    psi_locked = ops.arctan2(ops.sin(psi_locked), ops.cos(psi_locked))
+    psi = ops.where(locked, psi_locked, ops.arctan2(2.0 * (q0 * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3)))
     return ops.vec([phi, theta, psi])
 
 
