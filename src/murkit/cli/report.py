@@ -1,4 +1,4 @@
-"""``murkit report``: not built yet (see the open issues); exits with status 2 and says so."""
+"""``murkit report DIR``: HTML report (plots, 3-D replay), PNG figures and optional MCAP of a result."""
 
 from __future__ import annotations
 
@@ -9,11 +9,31 @@ from typing import Any
 
 def register(sub: Any) -> None:
     """Add the ``report`` subcommand."""
-    parser = sub.add_parser("report", help="(not built yet)")
+    parser = sub.add_parser(
+        "report",
+        help="self-contained report.html (plots, 3-D replay) and PNG figures from a result folder",
+        description="Write DIR/report.html (one self-contained file, works offline) and DIR/figures/*.png "
+        "from a murkit result folder (simulate, dock, demo or sweep).",
+    )
+    parser.add_argument("dir", metavar="DIR", help="result folder (trajectory.csv, summary.json, ...)")
+    parser.add_argument(
+        "--mcap", action="store_true", help="also write DIR/run.mcap (Foxglove / ROS 2 tools)"
+    )
+    parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Report that the command is not built yet."""
-    sys.stderr.write("murkit report: this command is not built yet in this version of murkit\n")
-    return 2
+    """Write the report files and print where they are."""
+    from murkit.report import export_mcap, write_figures, write_report
+
+    html_path = write_report(args.dir)
+    size_mb = html_path.stat().st_size / 1e6
+    print(f"report:  {html_path} ({size_mb:.1f} MB, self-contained)")
+    if not args.no_figures:
+        figures = write_figures(args.dir)
+        print(f"figures: {len(figures)} PNG files in {figures[0].parent}" if figures else "figures: none")
+    if args.mcap:
+        print(f"mcap:    {export_mcap(args.dir)}")
+    sys.stdout.flush()
+    return 0

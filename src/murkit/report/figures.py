@@ -1,0 +1,252 @@
+"""PNG figures of a result folder for papers (matplotlib, no pyplot state).
+
+:func:`write_figures` writes into ``DIR/figures/``: ``positions.png`` (N, E, D per module), ``attitude.png``
+(roll, pitch, yaw in deg), ``velocities.png`` (u, v, w in m/s; p, q, r in deg/s), ``north_east.png`` (the
+trajectories as a map, East right and North up, with camera cones when the summary lists cameras), and when
+the data exist ``bearings.png`` (camera bearings with their limits), ``thrusters.png`` (PWM and thrust),
+``bands.png`` (sweep percentile bands) and ``metrics.png`` (sweep metric histograms). Angles are converted to
+degrees here, at the edge (style: SI inside). Figures are built on ``matplotlib.figure.Figure`` directly, so
+neither pyplot's global state nor the user's backend setting is touched.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Callable, Collection
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from murkit.errors import MurkitInputError
+from murkit.report.geometry import CONE_SNAPSHOTS, camera_cone_ne, cone_length, snapshot_indices
+from murkit.report.result_data import ResultData, load_result, percentile_groups
+from murkit.results import atomic_write_bytes
+
+FIGURE_DPI: int = 150
+"""Resolution of the PNG files."""
+
+EVENT_COLOURS: dict[str, str] = {"connect": "tab:green", "disconnect": "tab:red", "docked": "tab:blue"}
+"""Colour of the vertical event lines by event type (others grey)."""
+
+_DEG = 180.0 / np.pi  # rad -> deg, for the axes only
+
+_STATE_FIGURES: dict[str, tuple[str, list[tuple[str, str, int, float]]]] = {
+    "positions": ("Position (NED)", [("N", "m", 0, 1.0), ("E", "m", 1, 1.0), ("D", "m", 2, 1.0)]),
+    "attitude": ("Attitude", [("roll", "deg", 3, _DEG), ("pitch", "deg", 4, _DEG), ("yaw", "deg", 5, _DEG)]),
+    "velocities": (
+        "Body velocity",
+        [("u", "m/s", 6, 1.0), ("v", "m/s", 7, 1.0), ("w", "m/s", 8, 1.0),
+         ("p", "deg/s", 9, _DEG), ("q", "deg/s", 10, _DEG), ("r", "deg/s", 11, _DEG)],
+    ),
+}  # fmt: skip
+"""Time series of the stacked ``[p_nb_n, euler, nu]`` block: title, rows of (label, unit, column, scale)."""
+
+_TRAJECTORY_FIGURES = frozenset({"positions", "attitude", "velocities", "north_east"})
+
+MAX_BAND_PANELS: int = 12
+"""Sweep band signals drawn in ``bands.png`` (the first ones in file order)."""
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=FIGURE_DPI)
+    atomic_write_bytes(path, buffer.getvalue())
+    return path
+
+
+def _mark_events(ax: Axes, data: ResultData) -> None:
+    for event in data.events:
+        ax.axvline(event.t, color=EVENT_COLOURS.get(event.type, "0.5"), linestyle="--", linewidth=0.8)
+
+
+def _time_grid(data: ResultData, path: Path, *, rows: list[tuple[str, str, int, float]], title: str) -> Path:
+    """Rows of (column label, unit, index into the block, scale) for each module's stacked state."""
+    fig = Figure(figsize=(7.0, 1.9 * len(rows) + 0.6), layout="constrained")
+    axes = fig.subplots(len(rows), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, (label, unit, index, scale) in zip(axes, rows, strict=True):
+        for track in data.modules:
+            block = np.hstack([track.p_nb_n, track.euler, track.nu])
+            ax.plot(data.t, block[:, index] * scale, label=track.name, linewidth=1.0)
+        _mark_events(ax, data)
+        ax.set_ylabel(f"{label} [{unit}]")
+        ax.grid(True, linewidth=0.3)
+    axes[0].legend(loc="best", fontsize="small")
+    axes[0].set_title(title)
+    axes[-1].set_xlabel("t [s]")
+    return _save(fig, path)
+
+
+def _north_east(data: ResultData, path: Path) -> Path:
+    fig = Figure(figsize=(6.5, 6.0), layout="constrained")
+    ax = fig.subplots()
+    for track in data.modules:
+        (line,) = ax.plot(track.p_nb_n[:, 1], track.p_nb_n[:, 0], label=track.name, linewidth=1.2)
+        ax.plot(track.p_nb_n[0, 1], track.p_nb_n[0, 0], "o", color=line.get_color(), markersize=5)
+        ax.plot(track.p_nb_n[-1, 1], track.p_nb_n[-1, 0], "s", color=line.get_color(), markersize=5)
+    for cam in data.cameras:
+        vehicle = data.module(cam.vehicle)
+        for k in snapshot_indices(data.t.size, CONE_SNAPSHOTS):
+            cone = camera_cone_ne(
+                vehicle.p_nb_n[k, :2],
+                float(vehicle.euler[k, 2]),
+                cam.mounting_angle,
+                cam.half_angle,
+                cone_length(data, cam, int(k)),
+            )
+            ax.fill(
+                cone[:, 1], cone[:, 0], color="gold", alpha=0.25, linewidth=0.6, edgecolor="darkgoldenrod"
+            )
+    for name, (n, e) in data.objects.items():
+        ax.plot(e, n, "kD", markersize=5)
+        ax.annotate(name, (e, n), textcoords="offset points", xytext=(4, 4), fontsize="small")
+    ax.set_xlabel("East [m]")
+    ax.set_ylabel("North [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, linewidth=0.3)
+    ax.legend(loc="best", fontsize="small")
+    title = "North–East (o start, □ end)"
+    if data.cameras:
+        title += f"; camera cones at {CONE_SNAPSHOTS} instants"
+    ax.set_title(title)
+    return _save(fig, path)
+
+
+def _bearings(data: ResultData, path: Path) -> Path | None:
+    table = data.bearings
+    if table is None:
+        return None
+    cams = sorted({c[: -len(".bearing")] for c in table if c.endswith(".bearing")})
+    if not cams:
+        return None
+    fig = Figure(figsize=(7.0, 1.9 * len(cams) + 0.6), layout="constrained")
+    axes = fig.subplots(len(cams), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, cam in zip(axes, cams, strict=True):
+        t = table["t"]
+        ax.plot(t, np.degrees(table[f"{cam}.bearing"]), label="bearing", linewidth=1.0)
+        lo, hi = table.get(f"{cam}.limit_lo"), table.get(f"{cam}.limit_hi")
+        if lo is not None and hi is not None:
+            ax.fill_between(
+                t, np.degrees(lo), np.degrees(hi), color="tab:green", alpha=0.15, label="field of view"
+            )
+        _mark_events(ax, data)
+        ax.set_ylabel(f"{cam} [deg]")
+        ax.grid(True, linewidth=0.3)
+    axes[0].legend(loc="best", fontsize="small")
+    axes[0].set_title("Target bearing relative to the camera axis")
+    axes[-1].set_xlabel("t [s]")
+    return _save(fig, path)
+
+
+def _thrusters(data: ResultData, path: Path) -> Path | None:
+    tracks = [m for m in data.modules if m.pwm.shape[1] or m.thrust.shape[1]]
+    if not tracks:
+        return None
+    fig = Figure(figsize=(7.0, 2.2 * len(tracks) + 0.6), layout="constrained")
+    axes = fig.subplots(len(tracks), 2, sharex=True, squeeze=False)
+    for row, track in zip(axes, tracks, strict=True):
+        for k in range(track.pwm.shape[1]):
+            row[0].plot(data.t, track.pwm[:, k], linewidth=0.8, label=f"pwm{k}")
+        for k in range(track.thrust.shape[1]):
+            row[1].plot(data.t, track.thrust[:, k], linewidth=0.8, label=f"thrust{k}")
+        row[0].set_ylabel(f"{track.name} PWM [µs]")
+        row[1].set_ylabel(f"{track.name} thrust [N]")
+        for ax in row:
+            _mark_events(ax, data)
+            ax.grid(True, linewidth=0.3)
+    axes[-1, 0].set_xlabel("t [s]")
+    axes[-1, 1].set_xlabel("t [s]")
+    return _save(fig, path)
+
+
+def _bands(data: ResultData, path: Path) -> Path | None:
+    if data.bands is None:
+        return None
+    groups = list(percentile_groups(data.bands).items())[:MAX_BAND_PANELS]
+    if not groups:
+        return None
+    t = data.bands["t"]
+    fig = Figure(figsize=(7.0, 1.7 * len(groups) + 0.6), layout="constrained")
+    axes = fig.subplots(len(groups), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, (signal, pct) in zip(axes, groups, strict=True):
+        keys = sorted(pct)
+        if len(keys) >= 2:
+            ax.fill_between(t, pct[keys[0]], pct[keys[-1]], alpha=0.25, label=f"p{keys[0]:g}–p{keys[-1]:g}")
+        mid = min(keys, key=lambda p: abs(p - 50.0))
+        ax.plot(t, pct[mid], linewidth=1.0, label=f"p{mid:g}")
+        ax.set_ylabel(signal)
+        ax.grid(True, linewidth=0.3)
+    axes[0].legend(loc="best", fontsize="small")
+    axes[0].set_title("Sweep percentile bands")
+    axes[-1].set_xlabel("t [s]")
+    return _save(fig, path)
+
+
+def _metrics(data: ResultData, path: Path) -> Path | None:
+    if data.metrics is None:
+        return None
+    cols = [(k, v[np.isfinite(v)]) for k, v in data.metrics.items() if k != "sample"]
+    cols = [(k, v) for k, v in cols if v.size][:MAX_BAND_PANELS]
+    if not cols:
+        return None
+    ncol = min(3, len(cols))
+    nrow = -(-len(cols) // ncol)
+    fig = Figure(figsize=(3.0 * ncol, 2.4 * nrow), layout="constrained")
+    axes = fig.subplots(nrow, ncol, squeeze=False).ravel()
+    for ax, (name, values) in zip(axes, cols, strict=False):
+        ax.hist(values, bins=min(30, max(5, values.size // 3)))
+        ax.set_title(name, fontsize="small")
+    for ax in axes[len(cols) :]:
+        ax.set_visible(False)
+    return _save(fig, path)
+
+
+FIGURE_NAMES: tuple[str, ...] = (
+    "positions", "attitude", "velocities", "north_east", "bearings", "thrusters", "bands", "metrics",
+)  # fmt: skip
+"""Every figure :func:`write_figures` can write, in order (each only when its data exist)."""
+
+
+def write_figures(result_dir: str | Path, only: Collection[str] | None = None) -> list[Path]:
+    """Write the PNG figures of a result folder into ``result_dir/figures/``.
+
+    Parameters
+    ----------
+    result_dir : str or Path
+        A murkit result folder (see :func:`murkit.report.result_data.load_result`).
+    only : collection of str, optional
+        Names from :data:`FIGURE_NAMES` to write (default: all whose data exist).
+
+    Returns
+    -------
+    list of Path
+        The files written, in the order listed in the module docstring.
+
+    Raises
+    ------
+    MurkitInputError
+        If the folder is not a readable result folder.
+    """
+    wanted = set(FIGURE_NAMES if only is None else only)
+    unknown = wanted - set(FIGURE_NAMES)
+    if unknown:
+        raise MurkitInputError(f"unknown figure(s) {sorted(unknown)}; choose from {', '.join(FIGURE_NAMES)}")
+    data = load_result(result_dir)
+    out = data.folder / "figures"
+    out.mkdir(exist_ok=True)
+    makers: dict[str, Callable[[ResultData, Path], Path | None]] = {
+        name: partial(_time_grid, rows=rows, title=title) for name, (title, rows) in _STATE_FIGURES.items()
+    }
+    makers.update(
+        north_east=_north_east, bearings=_bearings, thrusters=_thrusters, bands=_bands, metrics=_metrics
+    )
+    written: list[Path] = []
+    for name in FIGURE_NAMES:
+        if name not in wanted or (name in _TRAJECTORY_FIGURES and not data.modules):
+            continue
+        path = makers[name](data, out / f"{name}.png")
+        if path is not None:
+            written.append(path)
+    return written

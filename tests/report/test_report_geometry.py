@@ -1,0 +1,84 @@
+"""Drawing geometry: camera cones, module boxes and sample thinning against hand computations."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from report_fixtures import GAP
+from scipy.spatial.transform import Rotation
+
+from murkit.kinematics.rotations import quat_from_euler
+from murkit.report import load_result
+from murkit.report.geometry import (
+    CONE_ARC_POINTS,
+    CONE_TARGET_MARGIN,
+    box_corners_b,
+    box_corners_n,
+    camera_cone_ne,
+    cone_length,
+    downsample_indices,
+)
+
+EXACT = 1e-12  # pure trigonometry on O(1) numbers
+
+
+def test_camera_cone_hand_case() -> None:
+    """Heading East (psi = 90 deg), camera 45 deg to port, half angle 30 deg, length 2 from (N, E) = (1, 2).
+
+    Axis at 45 deg (North-East): edges at 15 and 75 deg from North, e.g. the first far corner is
+    (1 + 2 cos 15°, 2 + 2 sin 15°).
+    """
+    cone = camera_cone_ne(np.array([1.0, 2.0]), math.pi / 2, -math.pi / 4, math.pi / 6, 2.0)
+    assert cone.shape == (CONE_ARC_POINTS + 2, 2)
+    np.testing.assert_allclose(cone[0], [1.0, 2.0], atol=EXACT)
+    np.testing.assert_allclose(cone[-1], [1.0, 2.0], atol=EXACT)
+    a, b = math.radians(15), math.radians(75)
+    np.testing.assert_allclose(cone[1], [1 + 2 * math.cos(a), 2 + 2 * math.sin(a)], atol=EXACT)
+    np.testing.assert_allclose(cone[-2], [1 + 2 * math.cos(b), 2 + 2 * math.sin(b)], atol=EXACT)
+    np.testing.assert_allclose(np.linalg.norm(cone[1:-1] - [1.0, 2.0], axis=1), 2.0, atol=EXACT)
+
+
+def test_box_corner_yawed_90_degrees_by_hand() -> None:
+    """Yaw +90 deg maps body x to East and body y to South: (+l/2, +w/2, +h/2) -> (-w/2, +l/2, +h/2)."""
+    size = (0.6, 0.4, 0.2)
+    q = quat_from_euler(0.0, 0.0, math.pi / 2)
+    corners = box_corners_n(np.array([1.0, 2.0, 3.0]), q, size)
+    np.testing.assert_allclose(corners[7], [1.0 - 0.2, 2.0 + 0.3, 3.0 + 0.1], atol=EXACT)
+    np.testing.assert_allclose(corners[0], [1.0 + 0.2, 2.0 - 0.3, 3.0 - 0.1], atol=EXACT)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(lambda v: np.linalg.norm(v) > 0.1),
+    st.lists(st.floats(-5.0, 5.0), min_size=3, max_size=3),
+)
+def test_box_corners_match_scipy_rotation(q: list[float], p: list[float]) -> None:
+    """Corners equal p + R c_b with R from SciPy's Rotation (an independent quaternion implementation)."""
+    q_nb = np.asarray(q) / np.linalg.norm(q)
+    size = (0.5, 0.3, 0.2)
+    R = Rotation.from_quat([q_nb[1], q_nb[2], q_nb[3], q_nb[0]]).as_matrix()
+    expected = np.asarray(p) + box_corners_b(size) @ R.T
+    np.testing.assert_allclose(box_corners_n(np.asarray(p), q_nb, size), expected, atol=1e-12)
+
+
+def test_cone_reaches_past_the_target(circle_result: Path) -> None:
+    """B stays GAP from A, so A's cone (target B) is CONE_TARGET_MARGIN * GAP long at every sample."""
+    data = load_result(circle_result)
+    cam = data.cameras[0]
+    for k in (0, data.t.size // 2, data.t.size - 1):
+        assert math.isclose(cone_length(data, cam, k), CONE_TARGET_MARGIN * GAP, rel_tol=1e-9)
+
+
+@given(st.integers(1, 20000), st.integers(2, 3000))
+def test_downsample_keeps_ends_and_spreads_evenly(n: int, cap: int) -> None:
+    """Exactly min(n, cap) indices, increasing, first and last kept, gaps at most ceil((n-1)/(cap-1))."""
+    idx = downsample_indices(n, cap)
+    assert idx.size == min(n, cap)
+    assert idx[0] == 0 and idx[-1] == n - 1
+    assert np.all(np.diff(idx) > 0)
+    if n > cap:
+        assert np.max(np.diff(idx)) <= math.ceil((n - 1) / (cap - 1))
