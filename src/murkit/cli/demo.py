@@ -1,19 +1,70 @@
-"""``murkit demo``: not built yet (see the open issues); exits with status 2 and says so."""
+"""``murkit demo [--out DIR]``: rendezvous, docking, and the docked pair flown as one morphology (spec 00)."""
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import Any
+
+from murkit.cli.common import add_out_arguments
+from murkit.results import prepare_out_dir
 
 
 def register(sub: Any) -> None:
     """Add the ``demo`` subcommand."""
-    parser = sub.add_parser("demo", help="(not built yet)")
+    parser = sub.add_parser("demo", help="the embedded demo: dock two BlueROVs, fly the pair, undock",
+                            description=__doc__)  # fmt: skip
+    add_out_arguments(parser, default=None)
+    parser.add_argument("--mcap", action="store_true", help="also write run.mcap")
     parser.set_defaults(func=run)
 
 
+def _default_out() -> Path:
+    base = Path("murkit-demo")
+    if not base.exists():
+        return base
+    k = 2
+    while Path(f"murkit-demo-{k}").exists():
+        k += 1
+    return Path(f"murkit-demo-{k}")
+
+
 def run(args: argparse.Namespace) -> int:
-    """Report that the command is not built yet."""
-    sys.stderr.write("murkit demo: this command is not built yet in this version of murkit\n")
-    return 2
+    """Run the demo and write the result folder (a new ``murkit-demo[-k]`` folder unless ``--out`` is given)."""
+    from tqdm import tqdm  # noqa: PLC0415
+
+    from murkit.demo import run_demo  # noqa: PLC0415 - heavy imports only for this command
+    from murkit.report.figures import write_figures  # noqa: PLC0415
+    from murkit.report.html import write_report  # noqa: PLC0415
+
+    out = prepare_out_dir(args.out or _default_out(), force=args.force)
+    bar = tqdm(total=100, desc="murkit demo", unit="%", disable=not sys.stderr.isatty(), leave=False)
+    state = {"last": 0}
+
+    def progress(phase: str, fraction: float) -> None:
+        base = 0 if phase == "docking" else 50
+        value = int(base + 50 * min(1.0, fraction))
+        if value > state["last"]:
+            bar.update(value - state["last"])
+            state["last"] = value
+        bar.set_postfix_str(phase)
+
+    def log(msg: str) -> None:
+        bar.write(msg) if not bar.disable else print(msg, flush=True)
+
+    log("murkit demo: two BlueROVs rendezvous and dock, fly as one morphology, and undock")
+    try:
+        result = run_demo(out, progress=progress, log=log)
+    finally:
+        bar.close()
+    figures = write_figures(out)
+    report = write_report(out)
+    if args.mcap:
+        from murkit.report.mcap_export import export_mcap  # noqa: PLC0415
+
+        export_mcap(out, out / "run.mcap")
+    print(f"murkit demo: done in {result.wall_time:.0f} s wall; docking {'at t = %.2f s' % result.t_capture if result.captured else 'not captured'}")
+    print(f"  results:  {out}/ (trajectory.csv, summary.json, bearings.csv, docking/, {len(figures)} figures)")
+    print(f"  report:   {report}")
+    return 0
