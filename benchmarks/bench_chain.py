@@ -50,7 +50,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--steps", type=int, default=400)
     ap.add_argument("--sizes", type=int, nargs="+", default=[2, 4, 8, 16, 32, 64])
-    ap.add_argument("--numpy-up-to", type=int, default=8, help="largest n also timed with the NumPy reference")
+    ap.add_argument(
+        "--numpy-up-to", type=int, default=8, help="largest n also timed with the NumPy reference"
+    )
     args = ap.parse_args()
     print(f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}")
     print("| n | connections | compiled steps/s | compiled RTF | NumPy steps/s | speed-up |")

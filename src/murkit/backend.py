@@ -116,7 +116,8 @@ class CasadiOps:
     @staticmethod
     def vec(entries: Sequence[Any]) -> Array:
         """Stack scalars or column vectors into one column vector."""
-        return ca.vertcat(*[ca.vec(e) if isinstance(e, (ca.SX, ca.MX, ca.DM)) else e for e in entries])
+        parts: list[Any] = [ca.vec(e) if isinstance(e, (ca.SX, ca.MX, ca.DM)) else e for e in entries]
+        return ca.vertcat(*parts)
 
     @staticmethod
     def mat(rows: Sequence[Sequence[Any]]) -> Array:

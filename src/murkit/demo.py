@@ -153,14 +153,14 @@ def _hold_controller(preset: Preset, surge: dict[str, float]) -> Any:
             wrench = np.array(
                 [surge[v] + f_b[0], f_b[1], f_b[2], -ka * roll - da * x[10], -ka * pitch - da * x[11], 0.0]
             )
-            sim.set_pwm(v, allocate(wrench, preset.thrusters, rho=sim.system.env.rho).pwm_us)
+            sim.set_pwm(v, np.asarray(allocate(wrench, preset.thrusters, rho=sim.system.env.rho).pwm_us))
 
     return control
 
 
-def _combined_rows(docking: DockingResult, offsets: dict[str, np.ndarray], traj: Trajectory, t0: float) -> tuple[
-    list[str], np.ndarray
-]:
+def _combined_rows(
+    docking: DockingResult, offsets: dict[str, np.ndarray], traj: Trajectory, t0: float
+) -> tuple[list[str], np.ndarray]:
     names = ("v1", "v2")
     cols = traj.columns()
     n_dock = docking.t.size
@@ -210,7 +210,10 @@ def run_demo(out_dir: Path, *, progress: Any = None, log: Any = print) -> DemoRe
     )  # fmt: skip
     X0 = _initial_6dof(docking, offsets)
     sim = Simulation(Morphology(modules=modules), X0, options=SimOptions(dt=DT, output_every=4))
-    ports_n = [X0[i, 0:3] + np.asarray(R_from_quat(NUMPY, X0[i, 3:7])) @ offsets[v] for i, v in enumerate(("v1", "v2"))]
+    ports_n = [
+        X0[i, 0:3] + np.asarray(R_from_quat(NUMPY, X0[i, 3:7])) @ offsets[v]
+        for i, v in enumerate(("v1", "v2"))
+    ]
     sim.connect("v1", "v2", point_n=0.5 * (ports_n[0] + ports_n[1]))
     log("phase 2/4: docked pair as one 6-DOF morphology (bluerov-tank x 2), welded at the ports")
     total = sum(d for _, d, _ in PHASES)
@@ -223,7 +226,7 @@ def run_demo(out_dir: Path, *, progress: Any = None, log: Any = print) -> DemoRe
         elif i == 1:
             log("phase 3/4: turn with v1's thrusters only")
         sim.set_controller(_hold_controller(preset, surge), CONTROL_PERIOD)
-        steps = int(round(duration / DT))
+        steps = round(duration / DT)
         done = 0
         while done < steps:
             k = min(100, steps - done)
@@ -232,7 +235,12 @@ def run_demo(out_dir: Path, *, progress: Any = None, log: Any = print) -> DemoRe
             if progress is not None:
                 progress(name, (t_phase + done * DT) / total)
         phase_log.append(
-            {"name": name, "t0": t_capture + t_phase, "t1": t_capture + t_phase + duration, "plant": "6-DOF morphology"}
+            {
+                "name": name,
+                "t0": t_capture + t_phase,
+                "t1": t_capture + t_phase + duration,
+                "plant": "6-DOF morphology",
+            }
         )
         t_phase += duration
     traj = sim.trajectory("demo")
@@ -242,7 +250,9 @@ def run_demo(out_dir: Path, *, progress: Any = None, log: Any = print) -> DemoRe
     wall = time.perf_counter() - start
     dock_summary = _load_json(out_dir / "docking" / "summary.json")
     events = [{"t": t_capture, "type": "docked", "between": ["v1", "v2"]}] if captured else []
-    events += [{"t": e["t"] + t_capture, "type": e["type"], "between": list(e["between"])} for e in traj.events]
+    events += [
+        {"t": e["t"] + t_capture, "type": e["type"], "between": list(e["between"])} for e in traj.events
+    ]
     summary: dict[str, Any] = {
         "kind": "demo",
         "name": "demo",
@@ -278,7 +288,7 @@ def _subdir(out: Path, name: str) -> Path:
 
 
 def _load_json(path: Path) -> dict[str, Any]:
-    import json  # noqa: PLC0415
+    import json
 
     data: dict[str, Any] = json.loads(path.read_text(encoding="utf-8"))
     return data

@@ -1,4 +1,3 @@
-import numpy as np
 import pytest
 
 from murkit.params import ModuleParams
@@ -14,4 +13,3 @@ def p1() -> ModuleParams:
         linear_damping=[5, 5, 5, 0.001, 0.001, 0.001],
         r_b=[0, 0, -0.1],
     )
-

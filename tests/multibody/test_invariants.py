@@ -8,7 +8,7 @@ from murkit.dynamics.fossen import state_vector
 from murkit.kinematics.rotations import R_from_quat, quat_from_euler
 from murkit.multibody import Module, Morphology, connection_from_poses
 from murkit.params import ModuleParams
-from murkit.sim import Event, SimOptions, Simulation, simulate
+from murkit.sim import Event, SimOptions, Simulation
 from murkit.sim.system import ConstraintOptions
 
 #: Relative tolerance of conserved quantities over a short RK4 run at dt = 5 ms (RK4 truncation ~ dt^4).
@@ -82,7 +82,9 @@ def test_momentum_and_energy_conserved_without_external_forces(form):
     assert abs(fc @ sim.X[:, 7:13].reshape(-1)) < 1e-9 * (1 + np.abs(fc).max())
 
 
-def merged_body(p_a: ModuleParams, p_b: ModuleParams, r_ab_a: np.ndarray, C_ab: np.ndarray) -> tuple[ModuleParams, np.ndarray]:
+def merged_body(
+    p_a: ModuleParams, p_b: ModuleParams, r_ab_a: np.ndarray, C_ab: np.ndarray
+) -> tuple[ModuleParams, np.ndarray]:
     """One rigid body with the combined mass properties of A and B (B's CoM at r_ab_a in A's frame, B's axes
     C_ab relative to A's), by the parallel-axis theorem; CoB from the buoyancy-weighted centres. Returns the
     merged parameters and the combined CoM in A's frame. No added mass or damping (they do not merge this way)."""

@@ -5,11 +5,10 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.signal import find_peaks
 
+from murkit.dynamics.fossen import state_vector as free_state
 from murkit.multibody import Module, Morphology, connection_from_poses
 from murkit.params import ModuleParams
 from murkit.sim import SimOptions, simulate
-from murkit.sim.system import ConstraintOptions
-from murkit.dynamics.fossen import state_vector as free_state
 
 Q_ROLL90 = np.array([np.sqrt(0.5), np.sqrt(0.5), 0.0, 0.0])
 
@@ -78,7 +77,10 @@ def test_case_a_first_peak_matches_1dof_pendulum(p1, l):
 
 def test_case_a_period_grows_with_length(p1):
     """Case A: the oscillation period grows with the rod length l (spec 02)."""
-    times = [_first_peak_time(*(lambda tr: (tr.t, tr.column("A.roll")))(case_a(p1, l, 25.0, dt=0.02))) for l in (0.5, 1.5, 2.5)]
+    times = [
+        _first_peak_time(*(lambda tr: (tr.t, tr.column("A.roll")))(case_a(p1, l, 25.0, dt=0.02)))
+        for l in (0.5, 1.5, 2.5)
+    ]
     assert times[0] < times[1] < times[2]
 
 

@@ -48,21 +48,67 @@ REFUSALS = [
     ("unknown top-level key", BASE + "colour: red\n", "colour"),
     ("missing version", BASE.replace("murkit: 1\n", ""), "murkit"),
     ("wrong version", BASE.replace("murkit: 1", "murkit: 2"), "murkit"),
-    ("unknown module key", BASE.replace("position: [0, 0, 0]}", "position: [0, 0, 0], mass: 3}"), "modules.A.mass"),
+    (
+        "unknown module key",
+        BASE.replace("position: [0, 0, 0]}", "position: [0, 0, 0], mass: 3}"),
+        "modules.A.mass",
+    ),
     ("string number", BASE.replace("dt: 0.01", "dt: '0.01'"), "simulation.dt"),
     ("negative dt", BASE.replace("dt: 0.01", "dt: -0.01"), "simulation.dt"),
     ("nan duration", BASE.replace("duration: 0.1", "duration: .nan"), "simulation.duration"),
-    ("unknown preset", BASE.replace("preset: test-module, position: [0, 0, 0]", "preset: nope, position: [0, 0, 0]"), "modules.A"),
-    ("non-positive mass", BASE.replace("{preset: test-module, position: [0, 0, 0]}", "{preset: test-module, overrides: {mass: -1}, position: [0, 0, 0]}"), "modules.A"),
+    (
+        "unknown preset",
+        BASE.replace("preset: test-module, position: [0, 0, 0]", "preset: nope, position: [0, 0, 0]"),
+        "modules.A",
+    ),
+    (
+        "non-positive mass",
+        BASE.replace(
+            "{preset: test-module, position: [0, 0, 0]}",
+            "{preset: test-module, overrides: {mass: -1}, position: [0, 0, 0]}",
+        ),
+        "modules.A",
+    ),
     ("inconsistent poses", BASE.replace("point_B: [0, 0, 0.5]", "point_B: [0, 0, 0.4]"), "connections[0]"),
-    ("unknown module in connection", BASE.replace("between: [A, B]", "between: [A, C]"), "connections[0].between"),
-    ("self connection", BASE.replace("between: [A, B], point_A: [0, 0.5, 0], point_B: [0, 0, 0.5]", "between: [A, A], point_A: [0, 0.5, 0]"), "connections[0].between"),
-    ("duplicate connection", BASE + "  - {between: [B, A], point_A: [0, 0.5, 0], point_B: [0, 0, 0.5]}\n", "connections[1]"),
-    ("unknown connection key", BASE.replace("point_B: [0, 0, 0.5]}", "point_B: [0, 0, 0.5], stiffness: 3}"), "connections[0].stiffness"),
-    ("both quaternion and euler", BASE.replace("euler_deg: [90, 0, 0]", "euler_deg: [90, 0, 0], quaternion: [1, 0, 0, 0]"), "modules.B"),
-    ("non-unit quaternion", BASE.replace("euler_deg: [90, 0, 0]", "quaternion: [2, 0, 0, 0]"), "modules.B.quaternion"),
+    (
+        "unknown module in connection",
+        BASE.replace("between: [A, B]", "between: [A, C]"),
+        "connections[0].between",
+    ),
+    (
+        "self connection",
+        BASE.replace(
+            "between: [A, B], point_A: [0, 0.5, 0], point_B: [0, 0, 0.5]",
+            "between: [A, A], point_A: [0, 0.5, 0]",
+        ),
+        "connections[0].between",
+    ),
+    (
+        "duplicate connection",
+        BASE + "  - {between: [B, A], point_A: [0, 0.5, 0], point_B: [0, 0, 0.5]}\n",
+        "connections[1]",
+    ),
+    (
+        "unknown connection key",
+        BASE.replace("point_B: [0, 0, 0.5]}", "point_B: [0, 0, 0.5], stiffness: 3}"),
+        "connections[0].stiffness",
+    ),
+    (
+        "both quaternion and euler",
+        BASE.replace("euler_deg: [90, 0, 0]", "euler_deg: [90, 0, 0], quaternion: [1, 0, 0, 0]"),
+        "modules.B",
+    ),
+    (
+        "non-unit quaternion",
+        BASE.replace("euler_deg: [90, 0, 0]", "quaternion: [2, 0, 0, 0]"),
+        "modules.B.quaternion",
+    ),
     ("event after the end", BASE + "events:\n  - {at: 5.0, disconnect: [A, B]}\n", "events[0].at"),
-    ("disconnect a free pair", BASE + "events:\n  - {at: 0.05, disconnect: [A, B]}\n  - {at: 0.06, disconnect: [A, B]}\n", "events[1]"),
+    (
+        "disconnect a free pair",
+        BASE + "events:\n  - {at: 0.05, disconnect: [A, B]}\n  - {at: 0.06, disconnect: [A, B]}\n",
+        "events[1]",
+    ),
     ("pwm on a passive module", BASE + "inputs:\n  A: {pwm: [1500]}\n", "inputs.A.pwm"),
     ("inputs for unknown module", BASE + "inputs:\n  Z: {wrench: [0, 0, 0, 0, 0, 0]}\n", "inputs.Z"),
     ("short wrench", BASE + "inputs:\n  A: {wrench: [0, 0, 0]}\n", "inputs.A.wrench"),
@@ -81,7 +127,12 @@ def test_refusals_name_file_and_key(tmp_path, label, text, key):
 
 @pytest.mark.parametrize(
     "text,needle",
-    [("", "empty"), ("a: [1, 2\n", "invalid YAML"), ("- 1\n- 2\n", "mapping"), ("a: &x [1]\nb: *x\n", "aliases")],
+    [
+        ("", "empty"),
+        ("a: [1, 2\n", "invalid YAML"),
+        ("- 1\n- 2\n", "mapping"),
+        ("a: &x [1]\nb: *x\n", "aliases"),
+    ],
 )
 def test_unparseable_files(tmp_path, text, needle):
     """Empty files, syntax errors, non-mapping documents and YAML aliases (billion laughs) are refused."""
@@ -98,7 +149,9 @@ def test_binary_garbage(tmp_path):
 
 
 def murkit(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "murkit.cli", *args], capture_output=True, text=True, cwd=cwd, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "murkit.cli", *args], capture_output=True, text=True, cwd=cwd, timeout=300
+    )
 
 
 def test_cli_simulate_writes_the_result_folder(tmp_path):

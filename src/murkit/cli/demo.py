@@ -32,11 +32,11 @@ def _default_out() -> Path:
 
 def run(args: argparse.Namespace) -> int:
     """Run the demo and write the result folder (a new ``murkit-demo[-k]`` folder unless ``--out`` is given)."""
-    from tqdm import tqdm  # noqa: PLC0415
+    from tqdm import tqdm
 
-    from murkit.demo import run_demo  # noqa: PLC0415 - heavy imports only for this command
-    from murkit.report.figures import write_figures  # noqa: PLC0415
-    from murkit.report.html import write_report  # noqa: PLC0415
+    from murkit.demo import run_demo
+    from murkit.report.figures import write_figures
+    from murkit.report.html import write_report
 
     out = prepare_out_dir(args.out or _default_out(), force=args.force)
     bar = tqdm(total=100, desc="murkit demo", unit="%", disable=not sys.stderr.isatty(), leave=False)
@@ -61,10 +61,14 @@ def run(args: argparse.Namespace) -> int:
     figures = write_figures(out)
     report = write_report(out)
     if args.mcap:
-        from murkit.report.mcap_export import export_mcap  # noqa: PLC0415
+        from murkit.report.mcap_export import export_mcap
 
         export_mcap(out, out / "run.mcap")
-    print(f"murkit demo: done in {result.wall_time:.0f} s wall; docking {'at t = %.2f s' % result.t_capture if result.captured else 'not captured'}")
-    print(f"  results:  {out}/ (trajectory.csv, summary.json, bearings.csv, docking/, {len(figures)} figures)")
+    print(
+        f"murkit demo: done in {result.wall_time:.0f} s wall; docking {f'at t = {result.t_capture:.2f} s' if result.captured else 'not captured'}"
+    )
+    print(
+        f"  results:  {out}/ (trajectory.csv, summary.json, bearings.csv, docking/, {len(figures)} figures)"
+    )
     print(f"  report:   {report}")
     return 0

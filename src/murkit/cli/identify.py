@@ -1,19 +1,448 @@
-"""``murkit identify``: not built yet (see the open issues); exits with status 2 and says so."""
+"""``murkit identify drag|thruster|free-decay DATA... --out DIR``: tank-test identification (spec 03).
+
+Writes into ``DIR`` (refused if it exists and is not empty, unless ``--force``): the parameters with their
+intervals as JSON (``drag_fit.json`` / ``thruster_fit.json``), a preset file the simulator loads
+(``preset.yaml``), PNG figures with confidence bands and excluded points marked, and ``summary.json``.
+Everything is computed and rendered before the folder is touched, so nothing is written on failure.
+
+``DATA`` items are CSV files (columns documented in :mod:`murkit.sysid.data`), written ``KEY=PATH`` or plain
+``PATH``: for ``drag`` the key is the axis (``surge=tow_surge.csv``; a plain path takes ``--axis``), for
+``thruster`` it is ``bollard`` or ``tow`` (a plain path is ``bollard``).
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
+from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
+
+import numpy as np
+
+from murkit.cli.common import add_out_arguments
+from murkit.errors import DataError, MurkitInputError
+from murkit.results import atomic_write_bytes, atomic_write_text, prepare_out_dir, write_json
+from murkit.sysid import plots, serialize
+from murkit.sysid.bookkeeping import BracketDrag
+from murkit.sysid.data import read_bollard_runs, read_decay_runs, read_tow_runs
+from murkit.sysid.extrapolate import extrapolate_unmeasured
+from murkit.sysid.lsq import DEFAULT_OUTLIER_ALPHA
+from murkit.sysid.pipeline import (
+    ROTATIONAL_AXES,
+    TRANSLATIONAL_AXES,
+    DragAxisResult,
+    HullDrag,
+    SteadyOptions,
+    default_bracket,
+    identify_drag,
+    identify_thruster,
+)
+from murkit.sysid.preset_writer import drag_preset, load_base, preset_text, thruster_preset
+
+AXES = TRANSLATIONAL_AXES + ROTATIONAL_AXES
+DEFAULT_DRAG_BASE = "bluerov-tank"
+DEFAULT_THRUSTER_BASE_TOW = "bluerov-tank"
+DEFAULT_THRUSTER_BASE_BOLLARD = "sphere-thruster"
+FREE_DECAY_UNAVAILABLE = (
+    "needs the morphology simulator: the free-decay fit simulates the gravity-actuated pendulum of two "
+    "connected modules with murkit's multibody simulator, which this version does not connect to "
+    "'murkit identify' yet (the fitting machinery is murkit.sysid.free_decay; call identify_free_decay with "
+    "your own simulate_roll from Python)"
+)
 
 
 def register(sub: Any) -> None:
-    """Add the ``identify`` subcommand."""
-    parser = sub.add_parser("identify", help="(not built yet)")
-    parser.set_defaults(func=run)
+    """Add the ``identify`` subcommand and its ``drag``, ``thruster`` and ``free-decay`` kinds."""
+    parser = sub.add_parser(
+        "identify",
+        help="identify drag, thruster maps or free-decay parameters from tank data",
+        description=__doc__.split("\n\n")[0],
+    )
+    kinds = parser.add_subparsers(dest="kind", metavar="KIND")
+
+    drag = kinds.add_parser("drag", help="drag law c1|u|u + c2 u per axis from towing-tank runs")
+    drag.add_argument("data", nargs="+", metavar="DATA", help="AXIS=FILE.csv or FILE.csv (with --axis)")
+    drag.add_argument("--axis", choices=AXES, help="axis of DATA items given without AXIS=")
+    drag.add_argument(
+        "--exclude-speed",
+        action="append",
+        default=[],
+        metavar="[AXIS=]U",
+        help="exclude the fused point at speed U (m/s or rad/s) from the fit; repeatable",
+    )
+    drag.add_argument(
+        "--base-preset",
+        default=DEFAULT_DRAG_BASE,
+        help=f"preset (name or .yaml) the identified coefficients go into (default {DEFAULT_DRAG_BASE})",
+    )
+    _common_arguments(drag)
+    drag.set_defaults(func=run)
+
+    thr = kinds.add_parser("thruster", help="PWM->RPM map, static maps, K_T(J) and thrust loss")
+    thr.add_argument("data", nargs="+", metavar="DATA", help="bollard=FILE.csv and/or tow=FILE.csv")
+    thr.add_argument(
+        "--hull-drag",
+        metavar="DRAG_FIT.json",
+        help="drag_fit.json of 'murkit identify drag' giving the hull drag along the tow axis",
+    )
+    thr.add_argument(
+        "--hull-axis", default="surge", choices=AXES, help="axis of --hull-drag to use (default surge)"
+    )
+    thr.add_argument(
+        "--hull-coefficients",
+        nargs=2,
+        type=float,
+        metavar=("C1", "C2"),
+        help="hull drag c1 |u| u + c2 u along the tow axis, instead of --hull-drag",
+    )
+    thr.add_argument("--thrusters", type=int, default=1, help="thrusters engaged in the tows (default 1)")
+    thr.add_argument(
+        "--thruster-angle-deg",
+        type=float,
+        default=0.0,
+        help="angle between each thruster's axis and the tow axis, degrees (default 0)",
+    )
+    thr.add_argument("--rho", type=float, default=1000.0, help="water density, kg/m^3 (default 1000)")
+    thr.add_argument("--diameter", type=float, default=0.076, help="propeller diameter, m (default 0.076)")
+    thr.add_argument(
+        "--base-preset",
+        default=None,
+        help=f"preset the identified model goes into (default {DEFAULT_THRUSTER_BASE_TOW} with tows, "
+        f"{DEFAULT_THRUSTER_BASE_BOLLARD} with bollard pull only)",
+    )
+    _common_arguments(thr)
+    thr.set_defaults(func=run)
+
+    fd = kinds.add_parser("free-decay", help="CoB offset and damping from free-decay roll records")
+    fd.add_argument("data", nargs="+", metavar="DATA", help="free-decay CSV files (t, roll or roll_deg)")
+    add_out_arguments(fd)
+    fd.set_defaults(func=run)
+    parser.set_defaults(func=_no_kind)
+
+
+def _common_arguments(p: argparse.ArgumentParser) -> None:
+    add_out_arguments(p)
+    p.add_argument("--name", help="name of the written preset (default: '<base>-identified')")
+    p.add_argument("--no-outlier-rule", action="store_true", help="keep every point (no outlier rule)")
+    p.add_argument(
+        "--outlier-alpha",
+        type=float,
+        default=DEFAULT_OUTLIER_ALPHA,
+        help=f"family-wise level of the outlier rule (default {DEFAULT_OUTLIER_ALPHA})",
+    )
+    p.add_argument(
+        "--bracket",
+        nargs=2,
+        type=float,
+        metavar=("QUAD", "LIN"),
+        help="bracket drag QUAD |u| u + LIN u, N (default 25.06 4 on translational axes, none on rotational)",
+    )
+    p.add_argument("--no-bracket", action="store_true", help="subtract no bracket drag")
+    p.add_argument("--cutoff-hz", type=float, default=SteadyOptions().cutoff_hz, help="low-pass cut-off, Hz")
+    p.add_argument(
+        "--mean-window-s", type=float, default=SteadyOptions().mean_window_s, help="moving mean, s"
+    )
+    p.add_argument(
+        "--min-duration-s", type=float, default=SteadyOptions().min_duration_s, help="shortest plateau, s"
+    )
+    p.add_argument(
+        "--settle-s",
+        type=float,
+        default=SteadyOptions().settle_s,
+        help="time dropped after the carriage reaches its speed, s",
+    )
+
+
+def _no_kind(args: argparse.Namespace) -> int:
+    sys.stderr.write("murkit identify: give a kind: drag, thruster or free-decay (see murkit identify -h)\n")
+    return 2
+
+
+def _split_items(
+    items: Sequence[str], keys: Sequence[str], default: str | None, what: str
+) -> dict[str, list[str]]:
+    out: dict[str, list[str]] = {}
+    for item in items:
+        key, sep, path = item.partition("=")
+        if sep and key in keys:
+            out.setdefault(key, []).append(path)
+        elif sep and not Path(item).exists():
+            raise MurkitInputError(
+                f"unknown {what} '{key}' in '{item}' (allowed: {', '.join(keys)})", key="DATA"
+            )
+        elif default is None:
+            raise MurkitInputError(
+                f"'{item}': write {what}=FILE (allowed: {', '.join(keys)}) or give --axis", key="DATA"
+            )
+        else:
+            out.setdefault(default, []).append(item)
+    return out
+
+
+def _positive(name: str, value: float) -> None:
+    if not (math.isfinite(value) and value > 0.0):
+        raise MurkitInputError(f"{name} must be a positive number, got {value}", key=name)
+
+
+def _steady(args: argparse.Namespace) -> SteadyOptions:
+    for name in ("cutoff_hz", "mean_window_s", "min_duration_s"):
+        _positive("--" + name.replace("_", "-"), getattr(args, name))
+    if args.settle_s < 0.0:
+        raise MurkitInputError("--settle-s must be >= 0", key="--settle-s")
+    return SteadyOptions(
+        cutoff_hz=args.cutoff_hz,
+        mean_window_s=args.mean_window_s,
+        min_duration_s=args.min_duration_s,
+        settle_s=args.settle_s,
+    )
+
+
+def _bracket(args: argparse.Namespace, axis: str) -> BracketDrag:
+    if args.no_bracket:
+        return BracketDrag(quadratic=0.0, linear=0.0)
+    if args.bracket is not None:
+        return BracketDrag(quadratic=args.bracket[0], linear=args.bracket[1])
+    return default_bracket(axis)
+
+
+def _outlier_alpha(args: argparse.Namespace) -> float | None:
+    if args.no_outlier_rule:
+        return None
+    if not 0.0 < args.outlier_alpha < 1.0:
+        raise MurkitInputError("--outlier-alpha must be in (0, 1)", key="--outlier-alpha")
+    return float(args.outlier_alpha)
+
+
+def _fail(err: ValueError, files: Sequence[str]) -> MurkitInputError:
+    return DataError(f"{err} (data: {', '.join(files)})")
+
+
+def _write(
+    out_dir: str, force: bool, texts: dict[str, str], blobs: dict[str, bytes], docs: dict[str, Any]
+) -> Path:
+    out = prepare_out_dir(out_dir, force=force)
+    for name, text in texts.items():
+        atomic_write_text(out / name, text)
+    for name, blob in blobs.items():
+        atomic_write_bytes(out / name, blob)
+    for name, doc in docs.items():
+        write_json(out / name, doc)
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
-    """Report that the command is not built yet."""
-    sys.stderr.write("murkit identify: this command is not built yet in this version of murkit\n")
-    return 2
+    """Run ``murkit identify <kind>``; returns the exit status."""
+    if args.out is None:
+        raise MurkitInputError("give the result folder with --out DIR", key="--out")
+    if args.kind == "drag":
+        return _run_drag(args)
+    if args.kind == "thruster":
+        return _run_thruster(args)
+    return _run_free_decay(args)
+
+
+def _run_drag(args: argparse.Namespace) -> int:
+    groups = _split_items(args.data, AXES, args.axis, "axis")
+    steady = _steady(args)
+    alpha = _outlier_alpha(args)
+    excludes: dict[str, list[float]] = {}
+    for item in args.exclude_speed:
+        key, sep, value = item.rpartition("=")
+        axis = key if sep else (args.axis or (next(iter(groups)) if len(groups) == 1 else ""))
+        if axis not in groups:
+            raise MurkitInputError(
+                f"--exclude-speed '{item}': write AXIS=U with one of {', '.join(groups)}",
+                key="--exclude-speed",
+            )
+        try:
+            excludes.setdefault(axis, []).append(float(value))
+        except ValueError:
+            raise MurkitInputError(
+                f"--exclude-speed '{item}': '{value}' is not a number", key="--exclude-speed"
+            ) from None
+    results: list[DragAxisResult] = []
+    for axis in AXES:
+        if axis not in groups:
+            continue
+        runs = [run for path in groups[axis] for run in read_tow_runs(path)]
+        try:
+            res = identify_drag(
+                runs,
+                axis=axis,
+                bracket=_bracket(args, axis),
+                steady=steady,
+                exclude_speeds=excludes.get(axis, ()),
+                outlier_alpha=alpha,
+            )
+        except ValueError as err:
+            raise _fail(err, groups[axis]) from None
+        results.append(res)
+
+    base, _ = load_base(args.base_preset)
+    measured = serialize.measured_coefficients(results, groups)
+    derived, skipped = extrapolate_unmeasured(measured, base.params.added_mass)
+    all_files = [p for paths in groups.values() for p in paths]
+    name = args.name or f"{base.name}-identified"
+    preset = drag_preset(
+        args.base_preset,
+        {**measured, **derived},
+        name=name,
+        description=f"{base.description} Damping re-identified by murkit identify drag ({', '.join(groups)})",
+        source_line=f"murkit identify drag on {', '.join(all_files)}",
+    )
+    doc = serialize.drag_json(results, derived, skipped, groups)
+    doc["preset"] = "preset.yaml"
+    blobs = {f"drag_{r.axis}.png": plots.drag_figure(r) for r in results}
+    summary = {
+        "kind": "identify",
+        "command": "drag",
+        "files": all_files,
+        "axes": [r.axis for r in results],
+        "outputs": ["drag_fit.json", "preset.yaml", *blobs],
+        "base_preset": base.name,
+        "preset_name": name,
+    }
+    header = [f"murkit preset written by 'murkit identify drag' (base preset: {base.name})"]
+    out = _write(
+        args.out,
+        args.force,
+        {"preset.yaml": preset_text(preset, header)},
+        blobs,
+        {"drag_fit.json": doc, "summary.json": summary},
+    )
+    for res in results:
+        fit = res.fit.fit
+        q, lin = serialize.axis_coefficient_names(res.axis)
+        sys.stdout.write(
+            f"{res.axis}: {q} = {fit.params[0]:.5g} [{fit.ci_low[0]:.5g}, {fit.ci_high[0]:.5g}], "
+            f"{lin} = {fit.params[1]:.5g} [{fit.ci_low[1]:.5g}, {fit.ci_high[1]:.5g}] "
+            f"({int(fit.included.sum())} points, {len(fit.exclusions)} excluded)\n"
+        )
+    sys.stdout.write(f"results in {out}\n")
+    return 0
+
+
+def _hull(args: argparse.Namespace) -> HullDrag | tuple[float, float] | None:
+    if args.hull_coefficients is not None:
+        c1, c2 = args.hull_coefficients
+        if not (math.isfinite(c1) and math.isfinite(c2) and c1 >= 0.0 and c2 >= 0.0):
+            raise MurkitInputError("--hull-coefficients must be two numbers >= 0", key="--hull-coefficients")
+        return (c1, c2)
+    if args.hull_drag is None:
+        return None
+    import json
+
+    path = args.hull_drag
+    try:
+        doc = json.loads(Path(path).read_text(encoding="utf-8"))
+        block = doc["axes"][args.hull_axis]
+        params = block["parameters"]
+        coefficients = np.array([float(params["quadratic"]["value"]), float(params["linear"]["value"])])
+        cov = np.array(block["covariance"], dtype=float).reshape(2, 2)
+        if not (np.all(np.isfinite(coefficients)) and np.all(np.isfinite(cov))):
+            raise ValueError("non-finite values")
+        return HullDrag(coefficients=coefficients, cov=cov)
+    except FileNotFoundError:
+        raise DataError("file not found", file=path) from None
+    except (ValueError, KeyError, TypeError):
+        raise DataError(
+            f"not a drag_fit.json with axis '{args.hull_axis}' (expected axes.{args.hull_axis}.parameters)",
+            file=path,
+            key=f"axes.{args.hull_axis}",
+        ) from None
+
+
+def _run_thruster(args: argparse.Namespace) -> int:
+    groups = _split_items(args.data, ("bollard", "tow"), "bollard", "kind")
+    steady = _steady(args)
+    alpha = _outlier_alpha(args)
+    _positive("--rho", args.rho)
+    _positive("--diameter", args.diameter)
+    if args.thrusters < 1:
+        raise MurkitInputError("--thrusters must be >= 1", key="--thrusters")
+    if not 0.0 <= args.thruster_angle_deg < 90.0:
+        raise MurkitInputError("--thruster-angle-deg must be in [0, 90)", key="--thruster-angle-deg")
+    bollard = [r for p in groups.get("bollard", []) for r in read_bollard_runs(p)]
+    tows = [r for p in groups.get("tow", []) for r in read_tow_runs(p, require_pwm=True)]
+    hull = _hull(args)
+    all_files = [p for paths in groups.values() for p in paths]
+    if tows and hull is None:
+        raise MurkitInputError(
+            "tow data need the hull drag: give --hull-drag DRAG_FIT.json or --hull-coefficients C1 C2"
+        )
+    try:
+        result = identify_thruster(
+            bollard,
+            tows,
+            hull=hull,
+            bracket=_bracket(args, "surge"),
+            rho=args.rho,
+            diameter=args.diameter,
+            thruster_count=args.thrusters,
+            axis_cos=math.cos(math.radians(args.thruster_angle_deg)),
+            steady=steady,
+            outlier_alpha=alpha,
+        )
+        base_name = args.base_preset or (DEFAULT_THRUSTER_BASE_TOW if tows else DEFAULT_THRUSTER_BASE_BOLLARD)
+        base, _ = load_base(base_name)
+        reverse = base.thrusters[0].model.reverse_ratio if base.thrusters else 1.0
+        model = serialize.thruster_model_entry(result, all_files, reverse)
+    except ValueError as err:
+        raise _fail(err, all_files) from None
+    name = args.name or f"{base.name}-identified"
+    preset = thruster_preset(
+        base_name,
+        model,
+        name=name,
+        description=f"{base.description} Thruster model identified by murkit identify thruster.",
+        source_line=f"murkit identify thruster on {', '.join(all_files)}",
+    )
+    doc = serialize.thruster_json(result)
+    doc["preset"] = "preset.yaml"
+    doc["preset_model"] = model
+    blobs: dict[str, bytes] = {}
+    if result.rpm_fit is not None:
+        blobs["rpm_map.png"] = plots.rpm_figure(result)
+    if result.static_maps is not None:
+        blobs["static_maps.png"] = plots.static_maps_figure(result)
+    if result.kt_fit is not None:
+        blobs["kt_fit.png"] = plots.kt_figure(result)
+    if result.loss_map is not None:
+        blobs["thrust_loss.png"] = plots.thrust_loss_figure(result)
+    summary = {
+        "kind": "identify",
+        "command": "thruster",
+        "files": all_files,
+        "outputs": ["thruster_fit.json", "preset.yaml", *blobs],
+        "base_preset": base.name,
+        "preset_name": name,
+    }
+    header = [f"murkit preset written by 'murkit identify thruster' (base preset: {base.name})"]
+    out = _write(
+        args.out,
+        args.force,
+        {"preset.yaml": preset_text(preset, header)},
+        blobs,
+        {"thruster_fit.json": doc, "summary.json": summary},
+    )
+    if result.static_maps is not None:
+        sm = result.static_maps
+        sys.stdout.write(
+            f"static maps: R^2 pwm = {sm.r2_pwm:.4f}, quadratic-rpm = {sm.r2_quadratic_rpm:.4f}\n"
+        )
+    if result.kt_fit is not None:
+        k = result.kt_fit.fit
+        sys.stdout.write(
+            f"K_T = {k.params[0]:.5g} [{k.ci_low[0]:.5g}, {k.ci_high[0]:.5g}] + "
+            f"({k.params[1]:.5g} [{k.ci_low[1]:.5g}, {k.ci_high[1]:.5g}]) J\n"
+        )
+    sys.stdout.write(f"results in {out}\n")
+    return 0
+
+
+def _run_free_decay(args: argparse.Namespace) -> int:
+    for path in args.data:
+        read_decay_runs(path)  # the data are checked (DataError) even though the fit cannot run yet
+    raise MurkitInputError(FREE_DECAY_UNAVAILABLE)

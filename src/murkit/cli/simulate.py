@@ -29,7 +29,9 @@ def run(args: argparse.Namespace) -> int:
     """Run the command; returns the exit status (0 ok, 1 numerical failure, 2 bad input, 130 interrupted)."""
     scenario = load_scenario(args.scenario)
     out = prepare_out_dir(args.out or Path("results") / scenario.name, force=args.force)
-    sim = Simulation(scenario.morphology, scenario.X0, env=scenario.env, inputs=scenario.inputs, options=scenario.options)
+    sim = Simulation(
+        scenario.morphology, scenario.X0, env=scenario.env, inputs=scenario.inputs, options=scenario.options
+    )
     for ev in scenario.events:
         sim.schedule(ev)
     status, message, code = "completed", None, 0
@@ -43,17 +45,21 @@ def run(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     extra = {"scenario_file": str(Path(args.scenario).resolve())}
-    write_run(out, sim.trajectory(scenario.name), scenario.morphology, status=status, message=message, extra=extra)
+    write_run(
+        out, sim.trajectory(scenario.name), scenario.morphology, status=status, message=message, extra=extra
+    )
     if not args.no_figures:
-        from murkit.report.figures import write_figures  # noqa: PLC0415 - matplotlib only when needed
+        from murkit.report.figures import write_figures
 
         write_figures(out)
     if args.mcap:
-        from murkit.report.mcap_export import export_mcap  # noqa: PLC0415
+        from murkit.report.mcap_export import export_mcap
 
         export_mcap(out, out / "run.mcap")
     t = sim.trajectory(scenario.name)
-    print(f"murkit simulate: {scenario.name}: {status}; {t.steps} steps of {t.dt:g} s in {t.wall_time:.2f} s wall")
+    print(
+        f"murkit simulate: {scenario.name}: {status}; {t.steps} steps of {t.dt:g} s in {t.wall_time:.2f} s wall"
+    )
     print(f"  max constraint residuals: {t.max_residuals[0]:.2e} m, {t.max_residuals[1]:.2e} rad")
     print(f"  results in {out}/")
     if message:

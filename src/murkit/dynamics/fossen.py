@@ -199,4 +199,6 @@ def state_vector(
 ) -> np.ndarray:
     """One module's state ``[p_nb_n, q_nb, v_nb_b, w_nb_b]`` (13,) from its parts (quaternion normalised)."""
     q = np.asarray(quaternion, dtype=float)
-    return np.concatenate([np.asarray(position, dtype=float), q / np.linalg.norm(q), np.asarray(velocity, dtype=float)])
+    return np.concatenate(
+        [np.asarray(position, dtype=float), q / np.linalg.norm(q), np.asarray(velocity, dtype=float)]
+    )

@@ -148,7 +148,9 @@ def euler_from_quat(ops: Ops, q: Array) -> Array:
     phi = ops.where(locked, 0.0, ops.arctan2(2.0 * (q0 * q1 + q2 * q3), 1.0 - 2.0 * (q1 * q1 + q2 * q2)))
     psi_locked = 2.0 * ops.arctan2(q3, q0)
     psi_locked = ops.arctan2(ops.sin(psi_locked), ops.cos(psi_locked))
-    psi = ops.where(locked, psi_locked, ops.arctan2(2.0 * (q0 * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3)))
+    psi = ops.where(
+        locked, psi_locked, ops.arctan2(2.0 * (q0 * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3))
+    )
     return ops.vec([phi, theta, psi])
 
 

@@ -109,9 +109,7 @@ def orientation_residual(conn: Connection, x_a: np.ndarray, x_b: np.ndarray) -> 
     It is the rotation vector of ``R_A C_AB R_B^T`` (identity when the weld holds); to first order a pose
     perturbation ``R_i <- R_i (I + S(d_i))`` changes it by ``R_A d_A - R_B d_B``, the minimal orientation rows.
     """
-    q_err = np.asarray(
-        quat_mult(NUMPY, quat_mult(NUMPY, x_a[3:7], conn.q_rel), quat_conj(NUMPY, x_b[3:7]))
-    )
+    q_err = np.asarray(quat_mult(NUMPY, quat_mult(NUMPY, x_a[3:7], conn.q_rel), quat_conj(NUMPY, x_b[3:7])))
     if q_err[0] < 0.0:
         q_err = -q_err
     n = np.linalg.norm(q_err[1:])
@@ -123,4 +121,4 @@ def orientation_residual(conn: Connection, x_a: np.ndarray, x_b: np.ndarray) -> 
 
 def quaternion_residual(conn: Connection, x_a: np.ndarray, x_b: np.ndarray) -> np.ndarray:
     """Residual of the 4-row quaternion form, ``c2 = q_A* (x) q_B - q_rel`` (4,)."""
-    return np.asarray(quat_mult(NUMPY, quat_conj(NUMPY, x_a[3:7]), x_b[3:7])) - conn.q_rel
+    return np.asarray(np.asarray(quat_mult(NUMPY, quat_conj(NUMPY, x_a[3:7]), x_b[3:7])) - conn.q_rel)

@@ -99,9 +99,9 @@ def connection_from_poses(
     )
 
 
-def pose_mismatch(conn: Connection, p_a: np.ndarray, q_a: np.ndarray, p_b: np.ndarray, q_b: np.ndarray) -> tuple[
-    float, float
-]:
+def pose_mismatch(
+    conn: Connection, p_a: np.ndarray, q_a: np.ndarray, p_b: np.ndarray, q_b: np.ndarray
+) -> tuple[float, float]:
     """Position (m) and angle (rad) by which two poses violate a connection."""
     R_a = np.asarray(R_from_quat(NUMPY, q_a))
     R_b = np.asarray(R_from_quat(NUMPY, q_b))
@@ -143,7 +143,9 @@ class Morphology:
                         key=f"connections[{i}].between",
                     )
             if c.a == c.b:
-                raise ScenarioError(f"connection {i} connects module '{c.a}' to itself", key=f"connections[{i}]")
+                raise ScenarioError(
+                    f"connection {i} connects module '{c.a}' to itself", key=f"connections[{i}]"
+                )
             pair = frozenset((c.a, c.b))
             if pair in seen:
                 raise ScenarioError(

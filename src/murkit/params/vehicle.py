@@ -115,7 +115,9 @@ class ModuleParams:
         if inertia.shape == (3,):
             inertia = np.diag(inertia)
         if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
-            raise ParameterError("'inertia' must be 3 finite numbers (diagonal) or a 3x3 matrix", key="inertia")
+            raise ParameterError(
+                "'inertia' must be 3 finite numbers (diagonal) or a 3x3 matrix", key="inertia"
+            )
         _check_spd("inertia", inertia)
         inertia.setflags(write=False)
         object.__setattr__(self, "inertia", inertia)
@@ -151,7 +153,7 @@ class ModuleParams:
     @property
     def M(self) -> np.ndarray:
         """Total mass matrix ``M_RB + M_A`` (6 x 6)."""
-        return self.M_RB + self.M_A
+        return np.asarray(self.M_RB + self.M_A)
 
     def weight(self, env: Environment) -> float:
         """Weight ``W = m g``, N."""
@@ -171,7 +173,7 @@ class ModuleParams:
 
     def to_vector(self) -> np.ndarray:
         """Flatten added mass, damping and CoB into one vector (order of :meth:`names`)."""
-        return np.concatenate([getattr(self, key) for key, _ in self.VECTOR_FIELDS])
+        return np.asarray(np.concatenate([getattr(self, key) for key, _ in self.VECTOR_FIELDS]))
 
     def from_vector(self, param_vec: np.ndarray) -> ModuleParams:
         """Return a copy with the flattened parameters replaced (inverse of :meth:`to_vector`)."""

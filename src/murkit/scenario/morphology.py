@@ -101,7 +101,9 @@ class SimulationSpec(_Strict):
     rtol: Annotated[float, Field(gt=0)] = 1e-9
     atol: Annotated[float, Field(gt=0)] = 1e-11
     drift: Literal["projection", "baumgarte", "none"] = "projection"
-    baumgarte: Annotated[list[float], Field(min_length=2, max_length=2)] = Field(default_factory=lambda: [5.0, 5.0])
+    baumgarte: Annotated[list[float], Field(min_length=2, max_length=2)] = Field(
+        default_factory=lambda: [5.0, 5.0]
+    )
     constraint_form: Literal["body", "ned"] = "body"
     orientation: Literal["minimal", "quaternion"] = "minimal"
     uk_method: Literal["auto", "cholesky", "pinv"] = "auto"
@@ -168,7 +170,9 @@ def _module(name: str, spec: ModuleSpec, file: str | None) -> tuple[Module, Pres
         if spec.preset is not None:
             preset = load_preset(spec.preset, overrides=spec.overrides, overrides_file=file)
         else:
-            preset = preset_from_dict(spec.params, source_file=file, overrides=spec.overrides, overrides_file=file)
+            preset = preset_from_dict(
+                spec.params, source_file=file, overrides=spec.overrides, overrides_file=file
+            )
     except MurkitInputError as err:
         inner = err.key or ""
         raise ScenarioError(
@@ -179,7 +183,9 @@ def _module(name: str, spec: ModuleSpec, file: str | None) -> tuple[Module, Pres
         ) from None
     size = np.asarray(preset.size if preset.size is not None else DEFAULT_SIZE, dtype=float)
     return (
-        Module(name=name, params=preset.params, thrusters=preset.thrusters, ports=dict(preset.ports), size=size),
+        Module(
+            name=name, params=preset.params, thrusters=preset.thrusters, ports=dict(preset.ports), size=size
+        ),
         preset,
     )
 
@@ -210,11 +216,7 @@ def _connection(
 ) -> Connection:
     key = f"connections[{i}]"
     between = raw.get("between")
-    if (
-        not isinstance(between, list)
-        or len(between) != 2
-        or not all(isinstance(b, str) for b in between)
-    ):
+    if not isinstance(between, list) or len(between) != 2 or not all(isinstance(b, str) for b in between):
         raise ScenarioError("'between' must be a list of two module names", file=file, key=f"{key}.between")
     a, b = between
     for m in (a, b):
@@ -228,21 +230,27 @@ def _connection(
     for k in raw:
         if k not in allowed:
             raise ScenarioError(
-                f"unknown key '{k}' (allowed: between, ports, point_{a}, point_{b})", file=file, key=f"{key}.{k}"
+                f"unknown key '{k}' (allowed: between, ports, point_{a}, point_{b})",
+                file=file,
+                key=f"{key}.{k}",
             )
     if "ports" in raw:
         if f"point_{a}" in raw or f"point_{b}" in raw:
             raise ScenarioError("give either 'ports' or the two points, not both", file=file, key=key)
         ports = raw["ports"]
         if not isinstance(ports, list) or len(ports) != 2 or not all(isinstance(p, str) for p in ports):
-            raise ScenarioError("'ports' must be two port names [port of A, port of B]", file=file, key=f"{key}.ports")
+            raise ScenarioError(
+                "'ports' must be two port names [port of A, port of B]", file=file, key=f"{key}.ports"
+            )
         points = []
         for mod_name, port in zip((a, b), ports, strict=True):
             mod = modules[mod_name]
             if port not in mod.ports:
                 known = ", ".join(mod.ports) or "none"
                 raise ScenarioError(
-                    f"module '{mod_name}' has no port '{port}' (its ports: {known})", file=file, key=f"{key}.ports"
+                    f"module '{mod_name}' has no port '{port}' (its ports: {known})",
+                    file=file,
+                    key=f"{key}.ports",
                 )
             points.append(np.asarray(mod.ports[port].position, dtype=float))
         r_a, r_b = points
@@ -251,7 +259,9 @@ def _connection(
         for m in (a, b):
             v = raw.get(f"point_{m}")
             arr = np.asarray(v, dtype=float) if isinstance(v, list) and len(v) == 3 else None
-            if arr is None or not all(isinstance(e, (int, float)) and not isinstance(e, bool) for e in v or []):
+            if arr is None or not all(
+                isinstance(e, (int, float)) and not isinstance(e, bool) for e in v or []
+            ):
                 raise ScenarioError(
                     f"'point_{m}' must be 3 numbers (the common point in {m}'s body frame, m)",
                     file=file,
@@ -261,7 +271,7 @@ def _connection(
                 raise ScenarioError(f"'point_{m}' contains NaN or Inf", file=file, key=f"{key}.point_{m}")
             pts.append(arr)
         r_a, r_b = pts
-    from murkit.kinematics.rotations import quat_conj, quat_mult  # noqa: PLC0415
+    from murkit.kinematics.rotations import quat_conj, quat_mult
 
     xa, xb = X[a], X[b]
     conn = Connection(
@@ -287,13 +297,17 @@ def _inputs(spec: ScenarioSpec, modules: Mapping[str, Module], file: str | None)
     for name, inp in spec.inputs.items():
         key = f"inputs.{name}"
         if name not in modules:
-            raise ScenarioError(f"inputs for unknown module '{name}' (modules: {', '.join(modules)})", file=file, key=key)
+            raise ScenarioError(
+                f"inputs for unknown module '{name}' (modules: {', '.join(modules)})", file=file, key=key
+            )
         n_thr = len(modules[name].thrusters)
         times = values = None
         interp = "hold"
         if inp.pwm is not None:
             if n_thr == 0:
-                raise ScenarioError(f"module '{name}' has no thrusters; use 'wrench'", file=file, key=f"{key}.pwm")
+                raise ScenarioError(
+                    f"module '{name}' has no thrusters; use 'wrench'", file=file, key=f"{key}.pwm"
+                )
             if isinstance(inp.pwm, PwmTableSpec):
                 rows = inp.pwm.table
                 if not rows or any(len(r) != n_thr + 1 for r in rows):
@@ -336,19 +350,31 @@ def _events(spec: ScenarioSpec, modules: Mapping[str, Module], file: str | None)
         assert pair is not None
         for m in pair:
             if m not in modules:
-                raise ScenarioError(f"unknown module '{m}'", file=file, key=f"{key}.{'connect' if ev.connect else 'disconnect'}")
+                raise ScenarioError(
+                    f"unknown module '{m}'",
+                    file=file,
+                    key=f"{key}.{'connect' if ev.connect else 'disconnect'}",
+                )
         if pair[0] == pair[1]:
             raise ScenarioError("an event needs two different modules", file=file, key=key)
         if ev.at > spec.simulation.duration:
             raise ScenarioError(
-                f"event at {ev.at} s is after the end of the run ({spec.simulation.duration} s)", file=file, key=f"{key}.at"
+                f"event at {ev.at} s is after the end of the run ({spec.simulation.duration} s)",
+                file=file,
+                key=f"{key}.at",
             )
         point = None if ev.point is None else np.asarray(ev.point)
         if ev.ports is not None:
             raise ScenarioError(
-                "'ports' on a connect event is not supported yet; give 'point' in NED", file=file, key=f"{key}.ports"
+                "'ports' on a connect event is not supported yet; give 'point' in NED",
+                file=file,
+                key=f"{key}.ports",
             )
-        events.append(Event(t=ev.at, kind="connect" if ev.connect else "disconnect", a=pair[0], b=pair[1], point_n=point))
+        events.append(
+            Event(
+                t=ev.at, kind="connect" if ev.connect else "disconnect", a=pair[0], b=pair[1], point_n=point
+            )
+        )
     _check_event_sequence(events, spec, file)
     return tuple(events)
 
@@ -360,18 +386,24 @@ def _check_event_sequence(events: list[Event], spec: ScenarioSpec, file: str | N
         pair = frozenset((ev.a, ev.b))
         if ev.kind == "connect":
             if pair in active:
-                raise ScenarioError(f"'{ev.a}' and '{ev.b}' are already connected at {ev.t} s", file=file, key=f"events[{i}]")
+                raise ScenarioError(
+                    f"'{ev.a}' and '{ev.b}' are already connected at {ev.t} s", file=file, key=f"events[{i}]"
+                )
             active.add(pair)
         else:
             if pair not in active:
-                raise ScenarioError(f"'{ev.a}' and '{ev.b}' are not connected at {ev.t} s", file=file, key=f"events[{i}]")
+                raise ScenarioError(
+                    f"'{ev.a}' and '{ev.b}' are not connected at {ev.t} s", file=file, key=f"events[{i}]"
+                )
             active.discard(pair)
 
 
 def scenario_from_dict(data: Any, *, file: str | None = None) -> MorphologyScenario:
     """Validate a parsed scenario document and build everything needed to simulate it."""
     if not isinstance(data, dict):
-        raise ScenarioError("a scenario file must be a mapping of keys (murkit, name, modules, ...)", file=file)
+        raise ScenarioError(
+            "a scenario file must be a mapping of keys (murkit, name, modules, ...)", file=file
+        )
     if "murkit" not in data:
         raise ScenarioError("missing format version: add 'murkit: 1' at the top", file=file, key="murkit")
     try:
@@ -403,8 +435,12 @@ def scenario_from_dict(data: Any, *, file: str | None = None) -> MorphologyScena
         backend=s.backend,
     )
     if s.dt > s.duration:
-        raise ScenarioError(f"dt ({s.dt} s) is longer than the run ({s.duration} s)", file=file, key="simulation.dt")
-    env = Environment(g=spec.environment.g, rho=spec.environment.rho, current_n=np.asarray(spec.environment.current))
+        raise ScenarioError(
+            f"dt ({s.dt} s) is longer than the run ({s.duration} s)", file=file, key="simulation.dt"
+        )
+    env = Environment(
+        g=spec.environment.g, rho=spec.environment.rho, current_n=np.asarray(spec.environment.current)
+    )
     return MorphologyScenario(
         name=spec.name,
         file=file,

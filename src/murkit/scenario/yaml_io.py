@@ -23,10 +23,14 @@ def _reject_aliases(node: Any, file: str) -> None:
     while stack:
         n = stack.pop()
         if id(n) in seen:
-            raise ScenarioError("YAML anchors and aliases (&, *) are not allowed in scenario files", file=file)
+            raise ScenarioError(
+                "YAML anchors and aliases (&, *) are not allowed in scenario files", file=file
+            )
         seen.add(id(n))
         if getattr(n, "anchor", None):
-            raise ScenarioError("YAML anchors and aliases (&, *) are not allowed in scenario files", file=file)
+            raise ScenarioError(
+                "YAML anchors and aliases (&, *) are not allowed in scenario files", file=file
+            )
         value = getattr(n, "value", None)
         if isinstance(value, list):
             for item in value:
@@ -91,7 +95,9 @@ def scenario_error_from_validation(err: ValidationError, *, file: str | None) ->
     """The first schema error as a :class:`ScenarioError` naming the dotted key (and how many more there are)."""
     errors = err.errors(include_url=False)
     first = errors[0]
-    loc = tuple(p for p in first["loc"] if not (isinstance(p, str) and p.startswith(("function-", "list[", "union["))))
+    loc = tuple(
+        p for p in first["loc"] if not (isinstance(p, str) and p.startswith(("function-", "list[", "union[")))
+    )
     kind = first["type"]
     if kind == "extra_forbidden":
         msg = "unknown key (not part of the scenario format)"

@@ -89,14 +89,16 @@ def build_stepper(system: MorphologySystem, dt: float) -> CompiledStepper:
             if n_thr[i]:
                 R = R_from_quat(CASADI, q)
                 v_c_b = R.T @ v_c_n
-                th = thruster_thrusts(CASADI, pwm[j0 : j0 + n_thr[i]], nu, v_c_b, mod.thrusters, system.env.rho)
+                th = thruster_thrusts(
+                    CASADI, pwm[j0 : j0 + n_thr[i]], nu, v_c_b, mod.thrusters, system.env.rho
+                )
                 tau = tau + wrench_from_thrusts(CASADI, th, mod.thrusters)
                 thrusts.append(th)
                 j0 += n_thr[i]
             nu_dot_u.append(nu_dot_unconstrained(CASADI, q, nu, tau, terms[i]))
             pose_dots.append(pose_rate(CASADI, q, nu, system.gamma))
-        a_u = ca.vertcat(*nu_dot_u)
-        a_c = P @ a_u if system.morphology.connections else a_u
+        a_u: Any = ca.vertcat(*nu_dot_u)
+        a_c: Any = P @ a_u if system.morphology.connections else a_u
         xdot = ca.vertcat(*[ca.vertcat(pose_dots[i], a_c[6 * i : 6 * i + 6]) for i in range(n)])
         f_c = M @ (a_c - a_u)
         return xdot, (ca.vertcat(*thrusts) if thrusts else ca.SX(0, 1)), f_c

@@ -53,7 +53,9 @@ class ModuleInput:
                 if ts.shape[0] != vals.shape[0]:
                     raise ScenarioError("PWM table: as many times as rows are needed", key="pwm.table")
                 if np.any(np.diff(ts) <= 0.0) or not np.all(np.isfinite(ts)):
-                    raise ScenarioError("PWM table times must be finite and strictly increasing", key="pwm.table")
+                    raise ScenarioError(
+                        "PWM table times must be finite and strictly increasing", key="pwm.table"
+                    )
                 object.__setattr__(self, "pwm_times", ts)
 
     @property
@@ -69,7 +71,9 @@ class ModuleInput:
             return np.asarray(self.pwm_values[0])
         ts = self.pwm_times
         if self.interpolation == "linear":
-            return np.array([np.interp(t, ts, self.pwm_values[:, j]) for j in range(self.pwm_values.shape[1])])
+            return np.array(
+                [np.interp(t, ts, self.pwm_values[:, j]) for j in range(self.pwm_values.shape[1])]
+            )
         i = int(np.searchsorted(ts, t, side="right")) - 1
         if i < 0:
             return np.full(self.pwm_values.shape[1], 1500.0)

@@ -53,5 +53,7 @@ def integrate_adaptive(
         rhs, (t0, float(t_out[-1])), x0, method=method, t_eval=t_out, rtol=rtol, atol=atol, max_step=max_step
     )
     if not sol.success:
-        raise SolverError(f"adaptive integrator failed at t = {sol.t[-1] if sol.t.size else t0:.6g} s: {sol.message}")
+        raise SolverError(
+            f"adaptive integrator failed at t = {sol.t[-1] if sol.t.size else t0:.6g} s: {sol.message}"
+        )
     return np.asarray(sol.y.T), int(sol.nfev)

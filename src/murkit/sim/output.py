@@ -16,12 +16,20 @@ RUN_STATUSES = ("completed", "interrupted", "failed")
 def morphology_summary(morphology: Morphology) -> dict[str, Any]:
     """The report keys of ``summary.json`` that describe the bodies and their connections at t = 0."""
     return {
-        "modules": {m.name: {"size": [float(v) for v in m.size], "thrusters": len(m.thrusters)} for m in morphology.modules},
+        "modules": {
+            m.name: {"size": [float(v) for v in m.size], "thrusters": len(m.thrusters)}
+            for m in morphology.modules
+        },
         "connections": [
-            {"between": [c.a, c.b], f"point_{c.a}": c.r_a.tolist(), f"point_{c.b}": c.r_b.tolist(),
-             "point_A": c.r_a.tolist(), "point_B": c.r_b.tolist()}
+            {
+                "between": [c.a, c.b],
+                f"point_{c.a}": c.r_a.tolist(),
+                f"point_{c.b}": c.r_b.tolist(),
+                "point_A": c.r_a.tolist(),
+                "point_B": c.r_b.tolist(),
+            }
             for c in morphology.connections
-        ],  # fmt: skip
+        ],
     }
 
 

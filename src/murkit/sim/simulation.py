@@ -13,13 +13,13 @@ from typing import Any
 
 import numpy as np
 
+from murkit.backend import NUMPY
 from murkit.errors import ScenarioError, SolverError
 from murkit.kinematics.rotations import R_from_quat, euler_from_quat
-from murkit.backend import NUMPY
 from murkit.multibody.morphology import Connection, Morphology, connection_from_poses
 from murkit.params.vehicle import Environment
-from murkit.sim.inputs import ModuleInput
 from murkit.sim.compiled import CompiledStepper, build_stepper, pack_commands
+from murkit.sim.inputs import ModuleInput
 from murkit.sim.integrators import INTEGRATORS, integrate_adaptive, rk4_step
 from murkit.sim.system import ConstraintOptions, MorphologySystem, applied_wrenches
 from murkit.sim.trajectory import Trajectory
@@ -134,10 +134,14 @@ class Simulation:
                 method=constraint_opts.method,
                 baumgarte=self.options.baumgarte,
             )
-        self.system = MorphologySystem(morphology=morphology, env=env or Environment(), options=constraint_opts)
+        self.system = MorphologySystem(
+            morphology=morphology, env=env or Environment(), options=constraint_opts
+        )
         X0 = np.array(X0, dtype=float)
         if X0.shape != (self.system.n, 13) or not np.all(np.isfinite(X0)):
-            raise ScenarioError(f"initial state must be {self.system.n} finite rows of 13 entries", key="modules")
+            raise ScenarioError(
+                f"initial state must be {self.system.n} finite rows of 13 entries", key="modules"
+            )
         for i in range(X0.shape[0]):
             X0[i, 3:7] /= np.linalg.norm(X0[i, 3:7])
         self.X = X0
@@ -210,19 +214,21 @@ class Simulation:
         """Hold an external body wrench (6,) on a module from now on."""
         self._wrench[self.system.morphology.index(name)] = np.asarray(wrench, dtype=float)
 
-    def set_pwm(self, name: str, pwm_us: Sequence[float]) -> None:
+    def set_pwm(self, name: str, pwm_us: Sequence[float] | np.ndarray) -> None:
         """Hold PWM commands (us, one per thruster) on a module from now on (replaces any table)."""
         i = self.system.morphology.index(name)
         cmd = np.asarray(pwm_us, dtype=float).reshape(-1)
         if cmd.shape[0] != len(self.system.morphology.modules[i].thrusters) or not np.all(np.isfinite(cmd)):
-            raise ScenarioError(f"module '{name}' needs {len(self.system.morphology.modules[i].thrusters)} PWM values")
+            raise ScenarioError(
+                f"module '{name}' needs {len(self.system.morphology.modules[i].thrusters)} PWM values"
+            )
         self._tables.pop(i, None)
         self._pwm[i] = cmd
 
     def set_controller(self, controller: Controller, period: float) -> None:
         """Call ``controller(t, sim)`` every ``period`` s (rounded to whole steps); commands are held between."""
         self._controller = controller
-        self._controller_period = max(1, int(round(period / self.options.dt)))
+        self._controller_period = max(1, round(period / self.options.dt))
 
     def schedule(self, event: Event) -> None:
         """Schedule a connect/disconnect event."""
@@ -242,11 +248,15 @@ class Simulation:
         ia, ib = self.system.morphology.index(a), self.system.morphology.index(b)
         if point_n is None:
             point_n = 0.5 * (self.X[ia, 0:3] + self.X[ib, 0:3])
-        conn = connection_from_poses(a, b, self.X[ia, 0:3], self.X[ia, 3:7], self.X[ib, 0:3], self.X[ib, 3:7], point_n)
+        conn = connection_from_poses(
+            a, b, self.X[ia, 0:3], self.X[ia, 3:7], self.X[ib, 0:3], self.X[ib, 3:7], point_n
+        )
         self.system = self.system.with_connections((*self.connections, conn))
         self.X = self.system.project_velocities(self.X)
         self._refresh_stepper()
-        self.event_log.append({"t": self.t, "type": "connect", "between": [a, b], "point_n": np.asarray(point_n)})
+        self.event_log.append(
+            {"t": self.t, "type": "connect", "between": [a, b], "point_n": np.asarray(point_n)}
+        )
         return conn
 
     def disconnect(self, a: str, b: str) -> None:
@@ -350,8 +360,8 @@ class Simulation:
 
     def run_until(self, t_end: float, progress: Any = None) -> None:
         """Step until ``t_end`` (s); ``progress`` is an optional tqdm-like bar updated in simulated seconds."""
-        n_total = int(round(t_end / self.options.dt)) - self.steps
-        chunk = max(1, int(round(0.5 / self.options.dt)))
+        n_total = round(t_end / self.options.dt) - self.steps
+        chunk = max(1, round(0.5 / self.options.dt))
         done = 0
         while done < n_total:
             k = min(chunk, n_total - done)
@@ -397,7 +407,12 @@ class Simulation:
             residuals=np.vstack(self._residual_rows),
             constraint_forces=np.vstack(self._fc_rows),
             events=tuple(self.event_log),
-            max_residuals=tuple(float(v) for v in self.max_residuals),
+            max_residuals=(
+                float(self.max_residuals[0]),
+                float(self.max_residuals[1]),
+                float(self.max_residuals[2]),
+                float(self.max_residuals[3]),
+            ),
             wall_time=self._wall,
             steps=self.steps,
             dt=self.options.dt,

@@ -95,7 +95,9 @@ class MorphologySystem:
         object.__setattr__(self, "terms", terms)
         object.__setattr__(self, "M", scipy.linalg.block_diag(*[t.M for t in terms]))
         object.__setattr__(self, "M_inv", scipy.linalg.block_diag(*[t.M_inv for t in terms]))
-        object.__setattr__(self, "M_inv_sqrt", scipy.linalg.block_diag(*[inverse_sqrt_spd(t.M) for t in terms]))
+        object.__setattr__(
+            self, "M_inv_sqrt", scipy.linalg.block_diag(*[inverse_sqrt_spd(t.M) for t in terms])
+        )
         Phi = self._stack_body_rows()
         object.__setattr__(self, "Phi_body", Phi)
         object.__setattr__(self, "full_rank", is_full_row_rank(Phi))
@@ -147,8 +149,10 @@ class MorphologySystem:
             if self.options.baumgarte is not None:
                 alpha, beta = self.options.baumgarte
                 c_pos = position_residual(c, X[ia], X[ib])
-                c_ang = orientation_residual(c, X[ia], X[ib]) if form == "minimal" else quaternion_residual(
-                    c, X[ia], X[ib]
+                c_ang = (
+                    orientation_residual(c, X[ia], X[ib])
+                    if form == "minimal"
+                    else quaternion_residual(c, X[ia], X[ib])
                 )
                 c_dot = Phi[sl] @ nu
                 b[sl] -= 2.0 * alpha * c_dot + beta**2 * np.concatenate([c_pos, c_ang])
@@ -250,7 +254,9 @@ class MorphologySystem:
                 full[:, 6 * ib : 6 * ib + 6] = r[:, 6:]
                 rows.append(full)
                 res.append(
-                    np.concatenate([position_residual(c, out[ia], out[ib]), orientation_residual(c, out[ia], out[ib])])
+                    np.concatenate(
+                        [position_residual(c, out[ia], out[ib]), orientation_residual(c, out[ia], out[ib])]
+                    )
                 )
             Phi = np.vstack(rows)
             cvec = np.concatenate(res)
@@ -296,7 +302,7 @@ def _rotate_body(q: np.ndarray, dtheta: np.ndarray) -> np.ndarray:
             w0 * z1 + x0 * y1 - y0 * x1 + z0 * w1,
         ]
     )
-    return out / np.linalg.norm(out)
+    return np.asarray(out / np.linalg.norm(out))
 
 
 def applied_wrenches(
@@ -313,13 +319,15 @@ def applied_wrenches(
     thrusts: dict[int, np.ndarray] = {}
     if not pwm:
         return tau, thrusts
-    from murkit.propulsion.geometry import thruster_thrusts, wrench_from_thrusts  # noqa: PLC0415
+    from murkit.propulsion.geometry import thruster_thrusts, wrench_from_thrusts
 
     for i, cmd in pwm.items():
         mod = system.morphology.modules[i]
         R = R_from_quat(NUMPY, X[i, 3:7])
         v_c_b = R.T @ system.env.current_n
-        th = np.asarray(thruster_thrusts(NUMPY, cmd, X[i, 7:13], v_c_b, mod.thrusters, system.env.rho)).reshape(-1)
+        th = np.asarray(
+            thruster_thrusts(NUMPY, cmd, X[i, 7:13], v_c_b, mod.thrusters, system.env.rho)
+        ).reshape(-1)
         tau[i] += np.asarray(wrench_from_thrusts(NUMPY, th, mod.thrusters)).reshape(6)
         thrusts[i] = th
     return tau, thrusts
