@@ -175,7 +175,9 @@ def _combined_rows(
     return cols, np.vstack([dock_block[:-1], morph])
 
 
-def run_demo(out_dir: Path, *, progress: Any = None, log: Any = print) -> DemoResult:
+def run_demo(
+    out_dir: Path, *, progress: Any = None, log: Any = print, docking_samples: int | None = None
+) -> DemoResult:
     """Run the whole demo into an existing, empty result folder and write every file (see module docstring).
 
     Parameters
@@ -183,9 +185,13 @@ def run_demo(out_dir: Path, *, progress: Any = None, log: Any = print) -> DemoRe
     out_dir : folder prepared with :func:`murkit.results.prepare_out_dir`
     progress : optional callable ``progress(phase, fraction)`` for a progress bar
     log : where phase messages go (``print`` by default)
+    docking_samples : cap on the docking phase's samples (default: the scenario's 800, stopping at capture)
     """
     start = time.perf_counter()
-    scenario = docking_scenario_from_dict(DEMO_DOCKING, file="<murkit demo>")
+    spec = {**DEMO_DOCKING, "simulation": dict(DEMO_DOCKING["simulation"])}
+    if docking_samples is not None:
+        spec["simulation"]["samples"] = int(docking_samples)
+    scenario = docking_scenario_from_dict(spec, file="<murkit demo>")
     run = DockingRun(scenario)
     log("phase 1/4: rendezvous and docking (distributed MPC, planar plant, L = 5 rounds)")
     while not run.done:

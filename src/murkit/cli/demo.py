@@ -17,6 +17,9 @@ def register(sub: Any) -> None:
                             description=__doc__)  # fmt: skip
     add_out_arguments(parser, default=None)
     parser.add_argument("--mcap", action="store_true", help="also write run.mcap")
+    parser.add_argument(
+        "--docking-samples", type=int, default=None, help="cap the docking phase at N samples (quick looks)"
+    )
     parser.set_defaults(func=run)
 
 
@@ -55,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
 
     log("murkit demo: two BlueROVs rendezvous and dock, fly as one morphology, and undock")
     try:
-        result = run_demo(out, progress=progress, log=log)
+        result = run_demo(out, progress=progress, log=log, docking_samples=args.docking_samples)
     finally:
         bar.close()
     figures = write_figures(out)
