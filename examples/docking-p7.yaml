@@ -1,0 +1,49 @@
+# Rendezvous and docking of two planar vehicles under the distributed MPC (spec 05; Table P7 of spec 06).
+# v1 inspects the fixed object O_A (keeps it in its front camera and stays within 3 m of it) while it
+# rendezvous with v2; v1's port camera watches v2 and v2's starboard camera watches v1.
+# Run:  murkit dock examples/docking-p7.yaml --out results/p7
+murkit: 1
+name: docking-p7
+description: Table P7 of spec 06, the source's docking scenario.
+
+vehicles:
+  v1:
+    model: {M_diag: [10, 10, 1], D_diag: [30, 30, 1], u_max: [5, 5, 1.5]}   # kg, kg/s, N (N m for yaw)
+    initial: {position: [4, 3], yaw: -0.2, velocity: [0, 0, 0]}           # N, E (m); rad; u, v (m/s), r (rad/s)
+    cameras:
+      front: {mounting_angle_deg: 0, half_angle_deg: 25, target: O_A}      # purely local cone
+      port: {mounting_angle_deg: -90, half_angle_deg: 25, target: v2}      # negotiated cone
+    distance_limits:
+      - {object: O_A, d_max: 3.0}                                          # m
+    size: [0.46, 0.34, 0.25]                                               # m, for reports (BlueROV-like)
+  v2:
+    model: {M_diag: [10, 10, 1], D_diag: [30, 30, 1], u_max: [5, 5, 1.5]}
+    initial: {position: [1, -2], yaw: -0.58, velocity: [0, 0, 0]}
+    cameras:
+      starboard: {mounting_angle_deg: 90, half_angle_deg: 25, target: v1}
+    size: [0.46, 0.34, 0.25]
+
+objects:
+  O_A: [6.1, 3.0]                                                          # N, E (m)
+
+links:
+  - [v1, v2]
+
+controller:
+  dt: 0.05            # s
+  horizon: 30         # N
+  rounds: 15          # L negotiation rounds per sample
+  kappa: 30           # LOS multiplier step
+  gamma: 2            # consensus multiplier step
+  weights: {P: [15, 15, 15], W: [10, 10, 10], R: [10, 10, 10]}
+  discretisation: rk4
+  cone_margin_deg: 0  # safety margin inside the field of view (the source used none)
+  solver: {name: ipopt, expand: true, warm_start: true, max_iter: 200}
+
+capture:
+  - {between: [v1, v2], position_tol: 0.05, heading_tol_deg: 5, speed_tol: 0.05}
+
+simulation:
+  samples: 800        # 40 s
+  plant_substeps: 1
+  stop_at_capture: false

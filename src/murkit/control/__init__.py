@@ -1,0 +1,27 @@
+"""Control: discretisation, MPC, graphs, dual decomposition and the distributed docking controller (spec 05).
+
+Modules
+-------
+discretisation
+    Explicit Euler and Butcher-tableau Runge–Kutta steps (both backends).
+mpc
+    Stage-wise optimal control problems on CasADi and a receding-horizon controller with warm starts.
+graph
+    Communication graphs: neighbour sets, oriented edges, incidence matrix, Laplacian.
+dual_decomposition
+    Consensus by dual decomposition with sub-gradient multiplier updates.
+cones
+    Camera line-of-sight cones (half-plane normals, bearings).
+docking_dmpc
+    The per-vehicle docking agent: local problem and multiplier state.
+transport
+    Message exchange between agents and the in-process coordinator of the negotiation rounds.
+centralised
+    The centralised docking MPC baseline (Laplacian cost, hard cones).
+capture
+    Docking detection.
+plant
+    Plants the docking run drives (planar by default).
+docking_run
+    Stepping a docking scenario sample by sample, and its results.
+"""

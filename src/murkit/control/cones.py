@@ -1,0 +1,81 @@
+"""Camera line-of-sight cones (spec 05, "Line-of-sight cones").
+
+Camera k of vehicle i points along ``ξ = ψ_i + φ_k`` (φ_k its mounting angle) with half-angle α. A target at
+relative position ``e = p_target - p_i`` (North, East; m) is in view, i.e. its bearing from the camera axis
+lies in ``[-α, α]``, exactly when both half-plane conditions hold:
+
+``n⁺ᵀ e ≤ 0`` with ``n⁺ = [-sin(ξ+α), cos(ξ+α)]`` and ``n⁻ᵀ e ≤ 0`` with ``n⁻ = [sin(ξ-α), -cos(ξ-α)]``
+
+(``n⁺ᵀ e = |e| sin(β - α)``, ``n⁻ᵀ e = -|e| sin(β + α)`` for a target at bearing β; valid for α < 90°).
+Stacking the normals as rows gives ``A(ψ) e ≤ 0``, linear in the positions once the heading is fixed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from murkit.backend import Array, Ops
+
+
+def cone_matrix(ops: Ops, xi: Array, alpha: float) -> Array:
+    """Rows ``n⁺ᵀ`` and ``n⁻ᵀ`` of the cone about axis ``xi`` (spec 05, "Line-of-sight cones").
+
+    Parameters
+    ----------
+    ops : backend
+    xi : scalar
+        Camera axis angle in the NED horizontal plane (from North towards East), rad.
+    alpha : float
+        Half-angle used for the constraint, rad, in (0, π/2).
+
+    Returns
+    -------
+    (2, 2) matrix ``A`` with the target in view where ``A e ≤ 0``, ``e = [ΔN, ΔE]``.
+    """
+    return ops.mat(
+        [
+            [-ops.sin(xi + alpha), ops.cos(xi + alpha)],
+            [ops.sin(xi - alpha), -ops.cos(xi - alpha)],
+        ]
+    )
+
+
+def cone_matrices(xi: np.ndarray, alpha: float) -> np.ndarray:
+    """Cone matrices of a sequence of axis angles (NumPy), ``(n, 2, 2)``; see :func:`cone_matrix`.
+
+    Parameters
+    ----------
+    xi : (n,) camera axis angles, rad.
+    alpha : float
+        Half-angle, rad.
+    """
+    xi = np.asarray(xi, dtype=float)
+    out = np.empty((xi.size, 2, 2))
+    out[:, 0, 0] = -np.sin(xi + alpha)
+    out[:, 0, 1] = np.cos(xi + alpha)
+    out[:, 1, 0] = np.sin(xi - alpha)
+    out[:, 1, 1] = -np.cos(xi - alpha)
+    return out
+
+
+def wrap_angle(a: np.ndarray | float) -> np.ndarray:
+    """Wrap angles to ``[-π, π)``, rad."""
+    return np.asarray((np.asarray(a, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi)
+
+
+def bearing(e: np.ndarray, xi: np.ndarray | float) -> np.ndarray:
+    """Bearing of a target relative to the camera axis, rad, wrapped to ``[-π, π)``.
+
+    Parameters
+    ----------
+    e : (..., 2) relative position ``p_target - p_camera`` (North, East), m.
+    xi : (...) camera axis angle, rad.
+
+    Returns
+    -------
+    (...) bearing; positive towards the camera's starboard (clockwise seen from above, NED). NaN where
+    ``|e| = 0`` (no direction).
+    """
+    e = np.asarray(e, dtype=float)
+    b = wrap_angle(np.arctan2(e[..., 1], e[..., 0]) - np.asarray(xi, dtype=float))
+    return np.where(np.hypot(e[..., 0], e[..., 1]) > 0.0, b, np.nan)

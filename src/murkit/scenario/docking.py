@@ -1,0 +1,435 @@
+"""Docking scenario files: schema, validation and loading (spec 00, "Scenario files"; spec 05; Table P7).
+
+A docking scenario names its vehicles (planar models, initial states, cameras with their targets, distance
+limits), fixed objects, the communication links, the controller tuning, the capture tolerances and the run
+length. Every key is validated strictly (unknown keys and wrong types are errors, nothing is coerced), and
+every problem becomes a :class:`murkit.errors.ScenarioError` naming the file and the dotted key. Angles in the
+file are in degrees where the key says ``_deg``; the loaded
+:class:`~murkit.control.docking_setup.DockingScenario` is SI (rad) throughout. Example:
+``examples/docking-p7.yaml``.
+"""
+
+from __future__ import annotations
+
+import copy
+import io
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from ruamel.yaml import YAML
+from ruamel.yaml.error import YAMLError
+
+from murkit.control.discretisation import TABLEAUX
+from murkit.control.docking_setup import (
+    CameraSpec,
+    CaptureSpec,
+    DistanceLimit,
+    DmpcSettings,
+    DockingScenario,
+    VehicleSpec,
+)
+from murkit.errors import ScenarioError
+from murkit.scenario.yaml_io import load_yaml, scenario_error_from_validation
+
+FORMAT_VERSION = 1
+"""The scenario format version this loader reads (the ``murkit:`` key)."""
+
+Vec2 = Annotated[list[float], Field(min_length=2, max_length=2)]
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+Name = Annotated[str, Field(pattern=r"^[A-Za-z][A-Za-z0-9_]*$", max_length=64)]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+def _positive(values: Sequence[float], what: str, *, allow_zero: bool = False) -> None:
+    for v in values:
+        if not math.isfinite(v) or (v < 0.0 if allow_zero else v <= 0.0):
+            raise ValueError(f"{what} must be {'non-negative' if allow_zero else 'positive'} finite numbers")
+
+
+class PlanarModelFile(_Strict):
+    """``vehicles.<name>.model``: the planar model of spec 05 (diagonal M and D)."""
+
+    M_diag: Vec3
+    D_diag: Vec3
+    u_max: Vec3
+
+    @model_validator(mode="after")
+    def _check(self) -> PlanarModelFile:
+        _positive(self.M_diag, "M_diag")
+        _positive(self.D_diag, "D_diag", allow_zero=True)
+        _positive(self.u_max, "u_max")
+        return self
+
+
+class InitialFile(_Strict):
+    """``vehicles.<name>.initial``: position (N, E; m), heading (``yaw`` rad or ``yaw_deg``), velocity."""
+
+    position: Vec2
+    yaw: float | None = None
+    yaw_deg: float | None = None
+    velocity: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+    @model_validator(mode="after")
+    def _check(self) -> InitialFile:
+        if (self.yaw is None) == (self.yaw_deg is None):
+            raise ValueError("give exactly one of 'yaw' (rad) or 'yaw_deg'")
+        return self
+
+    @property
+    def yaw_rad(self) -> float:
+        """Initial heading, rad."""
+        return self.yaw if self.yaw is not None else math.radians(self.yaw_deg or 0.0)
+
+
+class WeightsFile(_Strict):
+    """Diagonals of the stage-cost weights P (pose error), W (velocity), R (input)."""
+
+    P: Vec3
+    W: Vec3
+    R: Vec3
+
+    @model_validator(mode="after")
+    def _check(self) -> WeightsFile:
+        _positive(self.P, "P", allow_zero=True)
+        _positive(self.W, "W", allow_zero=True)
+        _positive(self.R, "R")
+        return self
+
+
+class CameraFile(_Strict):
+    """``vehicles.<name>.cameras.<camera>``."""
+
+    mounting_angle_deg: float
+    half_angle_deg: Annotated[float, Field(gt=0.0, lt=90.0)]
+    target: str
+
+
+class DistanceLimitFile(_Strict):
+    """``vehicles.<name>.distance_limits[i]``: stay within ``d_max`` (m) of an object."""
+
+    object: str
+    d_max: Annotated[float, Field(gt=0.0)]
+
+
+class VehicleFile(_Strict):
+    """``vehicles.<name>``."""
+
+    model: PlanarModelFile
+    initial: InitialFile
+    weights: WeightsFile | None = None
+    cameras: dict[Name, CameraFile] = Field(default_factory=dict)
+    distance_limits: list[DistanceLimitFile] = Field(default_factory=list)
+    dock_point: Vec2 = Field(default_factory=lambda: [0.0, 0.0])
+    size: Vec3 = Field(default_factory=lambda: [0.46, 0.34, 0.25])
+
+    @model_validator(mode="after")
+    def _check(self) -> VehicleFile:
+        _positive(self.size, "size")
+        return self
+
+
+class SolverFile(_Strict):
+    """``controller.solver``: the NLP solver (IPOPT through CasADi) and its options."""
+
+    name: Literal["ipopt"] = "ipopt"
+    expand: bool = True
+    warm_start: bool = True
+    max_iter: Annotated[int, Field(ge=1)] = 200
+    options: dict[str, int | float | str] = Field(default_factory=dict)
+
+
+class ControllerFile(_Strict):
+    """``controller``: tuning of the docking MPC (Table P7)."""
+
+    dt: Annotated[float, Field(gt=0.0)]
+    horizon: Annotated[int, Field(ge=1)]
+    rounds: Annotated[int, Field(ge=1)]
+    kappa: Annotated[float, Field(gt=0.0)]
+    gamma: Annotated[float, Field(gt=0.0)]
+    weights: WeightsFile
+    discretisation: Literal["euler", "midpoint", "heun3", "rk4"] = "rk4"
+    cone_margin_deg: Annotated[float, Field(ge=0.0)] = 0.0
+    shift_multipliers: bool = True
+    solver: SolverFile = Field(default_factory=SolverFile)
+
+
+class CaptureFile(_Strict):
+    """``capture[i]``: docking detection tolerances of one pair."""
+
+    between: Annotated[list[str], Field(min_length=2, max_length=2)]
+    position_tol: Annotated[float, Field(gt=0.0)] = 0.05
+    heading_tol_deg: Annotated[float, Field(gt=0.0)] = 5.0
+    speed_tol: Annotated[float, Field(gt=0.0)] = 0.05
+
+
+class SimulationFile(_Strict):
+    """``simulation``: run length and plant integration."""
+
+    samples: Annotated[int, Field(ge=1)]
+    plant_substeps: Annotated[int, Field(ge=1)] = 1
+    stop_at_capture: bool = False
+
+
+class DockingScenarioFile(_Strict):
+    """The whole docking scenario file."""
+
+    murkit: Literal[1]
+    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$", max_length=100)]
+    description: str | None = None
+    vehicles: Annotated[dict[Name, VehicleFile], Field(min_length=1)]
+    objects: dict[Name, Vec2] = Field(default_factory=dict)
+    links: list[Annotated[list[str], Field(min_length=2, max_length=2)]] = Field(default_factory=list)
+    controller: ControllerFile
+    capture: list[CaptureFile] = Field(default_factory=list)
+    simulation: SimulationFile
+
+
+def _cross_check(doc: DockingScenarioFile, file: str | None) -> None:
+    """Check across keys, each error naming the offending key."""
+    vehicles = set(doc.vehicles)
+    for name in doc.objects:
+        if name in vehicles:
+            raise ScenarioError(
+                f"'{name}' names both a vehicle and an object", file=file, key=f"objects.{name}"
+            )
+    linked: set[frozenset[str]] = set()
+    for i, (a, b) in enumerate(doc.links):
+        for j, end in enumerate((a, b)):
+            if end not in vehicles:
+                raise ScenarioError(f"unknown vehicle {end!r}", file=file, key=f"links[{i}][{j}]")
+        if a == b:
+            raise ScenarioError("a link must join two different vehicles", file=file, key=f"links[{i}]")
+        if frozenset((a, b)) in linked:
+            raise ScenarioError(f"link {a}-{b} is given twice", file=file, key=f"links[{i}]")
+        linked.add(frozenset((a, b)))
+    for vname, veh in doc.vehicles.items():
+        for cname, cam in veh.cameras.items():
+            key = f"vehicles.{vname}.cameras.{cname}.target"
+            if cam.target == vname:
+                raise ScenarioError("a camera cannot target its own vehicle", file=file, key=key)
+            if cam.target in vehicles:
+                if frozenset((vname, cam.target)) not in linked:
+                    raise ScenarioError(
+                        f"target vehicle {cam.target!r} must be linked to {vname!r} (add it to 'links'): the "
+                        "cone is negotiated over that link",
+                        file=file,
+                        key=key,
+                    )
+            elif cam.target not in doc.objects:
+                raise ScenarioError(
+                    f"unknown target {cam.target!r} (not a vehicle or object)", file=file, key=key
+                )
+        for i, lim in enumerate(veh.distance_limits):
+            if lim.object not in doc.objects:
+                raise ScenarioError(
+                    f"unknown object {lim.object!r}",
+                    file=file,
+                    key=f"vehicles.{vname}.distance_limits[{i}].object",
+                )
+    for i, cap in enumerate(doc.capture):
+        for j, end in enumerate(cap.between):
+            if end not in vehicles:
+                raise ScenarioError(f"unknown vehicle {end!r}", file=file, key=f"capture[{i}].between[{j}]")
+        if cap.between[0] == cap.between[1]:
+            raise ScenarioError(
+                "capture must name two different vehicles", file=file, key=f"capture[{i}].between"
+            )
+    margin = doc.controller.cone_margin_deg
+    for vname, veh in doc.vehicles.items():
+        for cname, cam in veh.cameras.items():
+            if margin >= cam.half_angle_deg:
+                raise ScenarioError(
+                    f"cone margin {margin} deg leaves nothing of the {cam.half_angle_deg} deg half-angle of "
+                    f"{vname}.{cname}",
+                    file=file,
+                    key="controller.cone_margin_deg",
+                )
+
+
+def _to_domain(doc: DockingScenarioFile, file: str | None) -> DockingScenario:
+    c = doc.controller
+    solver_options: dict[str, Any] = {"max_iter": c.solver.max_iter, **c.solver.options}
+    settings = DmpcSettings(
+        dt=c.dt,
+        horizon=c.horizon,
+        rounds=c.rounds,
+        kappa=c.kappa,
+        gamma=c.gamma,
+        tableau=TABLEAUX[c.discretisation],
+        cone_margin=math.radians(c.cone_margin_deg),
+        shift_multipliers=c.shift_multipliers,
+        solver=c.solver.name,
+        expand=c.solver.expand,
+        warm_start=c.solver.warm_start,
+        solver_options=solver_options,
+    )
+    vehicles = []
+    for name, v in doc.vehicles.items():
+        w = v.weights or c.weights
+        vehicles.append(
+            VehicleSpec(
+                name=name,
+                M_diag=np.array(v.model.M_diag),
+                D_diag=np.array(v.model.D_diag),
+                u_max=np.array(v.model.u_max),
+                x0=np.array([*v.initial.position, v.initial.yaw_rad, *v.initial.velocity]),
+                P=np.array(w.P),
+                W=np.array(w.W),
+                R=np.array(w.R),
+                cameras=tuple(
+                    CameraSpec(
+                        name=cn,
+                        mounting_angle=math.radians(cam.mounting_angle_deg),
+                        half_angle=math.radians(cam.half_angle_deg),
+                        target=cam.target,
+                    )
+                    for cn, cam in v.cameras.items()
+                ),
+                distance_limits=tuple(
+                    DistanceLimit(target=d.object, d_max=d.d_max) for d in v.distance_limits
+                ),
+                dock_point=np.array(v.dock_point),
+                size=np.array(v.size),
+            )
+        )
+    return DockingScenario(
+        name=doc.name,
+        vehicles=tuple(vehicles),
+        objects={k: np.array(p) for k, p in doc.objects.items()},
+        links=tuple((a, b) for a, b in doc.links),
+        controller=settings,
+        capture=tuple(
+            CaptureSpec(
+                between=(cap.between[0], cap.between[1]),
+                position_tol=cap.position_tol,
+                heading_tol=math.radians(cap.heading_tol_deg),
+                speed_tol=cap.speed_tol,
+            )
+            for cap in doc.capture
+        ),
+        samples=doc.simulation.samples,
+        plant_substeps=doc.simulation.plant_substeps,
+        stop_at_capture=doc.simulation.stop_at_capture,
+        source=file,
+    )
+
+
+def _parse_value(raw: str, key: str) -> Any:
+    """Parse a ``--set`` value as YAML 1.2 (so ``1e3`` is a number and ``[1, 2]`` a list)."""
+    y = YAML(typ="safe", pure=True)
+    y.version = (1, 2)
+    if "&" in raw or "*" in raw:
+        raise ScenarioError("YAML anchors and aliases are not allowed in overrides", key=key)
+    try:
+        return y.load(io.StringIO(raw))
+    except YAMLError as err:
+        raise ScenarioError(f"the value {raw!r} is not valid YAML: {err}", key=key) from None
+
+
+def apply_overrides(
+    data: dict[str, Any], overrides: Sequence[str], *, file: str | None = None
+) -> dict[str, Any]:
+    """Apply ``KEY=VALUE`` overrides (dotted keys, YAML 1.2 values) to a parsed scenario (a new mapping).
+
+    Parameters
+    ----------
+    data : dict
+        Parsed scenario (not modified).
+    overrides : sequence of str
+        e.g. ``["simulation.samples=20", "controller.rounds=3"]``. Missing mappings on the path are created
+        (the schema then refuses keys that are not part of the format).
+    file : str, optional
+        Scenario file name for error messages.
+
+    Raises
+    ------
+    ScenarioError
+        A malformed override, or a path through a value that is not a mapping.
+    """
+    out = copy.deepcopy(data)
+    for item in overrides:
+        key, sep, raw = item.partition("=")
+        parts = [p for p in key.strip().split(".") if p]
+        if not sep or not parts:
+            raise ScenarioError(f"override {item!r} must look like KEY=VALUE", file=file, key=key or None)
+        value = _parse_value(raw, key)
+        node: Any = out
+        for depth, part in enumerate(parts[:-1]):
+            nxt = node.setdefault(part, {}) if isinstance(node, dict) else None
+            if not isinstance(nxt, dict):
+                raise ScenarioError(
+                    "the override goes through a value that is not a mapping",
+                    file=file,
+                    key=".".join(parts[: depth + 1]),
+                )
+            node = nxt
+        node[parts[-1]] = value
+    return out
+
+
+def docking_scenario_from_dict(data: Any, *, file: str | None = None) -> DockingScenario:
+    """Validate a parsed docking scenario and build the :class:`DockingScenario`.
+
+    Parameters
+    ----------
+    data : mapping
+        The parsed file.
+    file : str, optional
+        File name for error messages.
+
+    Raises
+    ------
+    ScenarioError
+        Any problem, naming the file and the dotted key.
+    """
+    if not isinstance(data, dict):
+        raise ScenarioError("the top level must be a mapping", file=file)
+    if "murkit" not in data:
+        raise ScenarioError(
+            f"the format version is missing: a scenario file must start with 'murkit: {FORMAT_VERSION}'",
+            file=file,
+            key="murkit",
+        )
+    if data["murkit"] != FORMAT_VERSION or isinstance(data["murkit"], bool):
+        raise ScenarioError(
+            f"unsupported format version {data['murkit']!r}; this murkit reads 'murkit: {FORMAT_VERSION}'",
+            file=file,
+            key="murkit",
+        )
+    try:
+        doc = DockingScenarioFile.model_validate(data)
+    except ValidationError as err:
+        raise scenario_error_from_validation(err, file=file) from None
+    _cross_check(doc, file)
+    try:
+        return _to_domain(doc, file)
+    except ValueError as err:  # remaining physical checks of the domain objects
+        raise ScenarioError(str(err), file=file) from None
+
+
+def load_docking_scenario(path: str | os.PathLike[str], overrides: Sequence[str] = ()) -> DockingScenario:
+    """Read and validate a docking scenario file.
+
+    Parameters
+    ----------
+    path : YAML file
+    overrides : sequence of str
+        ``KEY=VALUE`` overrides applied before validation (e.g. ``simulation.samples=20``).
+
+    Returns
+    -------
+    DockingScenario
+    """
+    name = str(path)
+    data = load_yaml(Path(path))
+    if overrides:
+        data = apply_overrides(data, overrides, file=name)
+    return docking_scenario_from_dict(data, file=name)
