@@ -19,27 +19,20 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from murkit.cli.common import add_out_arguments
 from murkit.errors import DataError, MurkitInputError
-from murkit.results import atomic_write_bytes, atomic_write_text, prepare_out_dir, write_json
-from murkit.sysid import plots, serialize
-from murkit.sysid.bookkeeping import BracketDrag
-from murkit.sysid.data import read_bollard_runs, read_decay_runs, read_tow_runs
-from murkit.sysid.extrapolate import extrapolate_unmeasured
-from murkit.sysid.lsq import DEFAULT_OUTLIER_ALPHA
-from murkit.sysid.pipeline import (
+from murkit.sysid.defaults import (
+    DEFAULT_CUTOFF_HZ,
+    DEFAULT_MEAN_WINDOW_S,
+    DEFAULT_MIN_DURATION_S,
+    DEFAULT_OUTLIER_ALPHA,
+    DEFAULT_SETTLE_S,
     ROTATIONAL_AXES,
     TRANSLATIONAL_AXES,
-    DragAxisResult,
-    HullDrag,
-    SteadyOptions,
-    default_bracket,
-    identify_drag,
-    identify_thruster,
 )
-from murkit.sysid.preset_writer import drag_preset, load_base, preset_text, thruster_preset
+
+# The numerical modules (scipy, matplotlib) are imported inside the commands: building the parser happens
+# for every murkit command and must stay light.
 
 AXES = TRANSLATIONAL_AXES + ROTATIONAL_AXES
 DEFAULT_DRAG_BASE = "bluerov-tank"
@@ -140,17 +133,13 @@ def _common_arguments(p: argparse.ArgumentParser) -> None:
         help="bracket drag QUAD |u| u + LIN u, N (default 25.06 4 on translational axes, none on rotational)",
     )
     p.add_argument("--no-bracket", action="store_true", help="subtract no bracket drag")
-    p.add_argument("--cutoff-hz", type=float, default=SteadyOptions().cutoff_hz, help="low-pass cut-off, Hz")
-    p.add_argument(
-        "--mean-window-s", type=float, default=SteadyOptions().mean_window_s, help="moving mean, s"
-    )
-    p.add_argument(
-        "--min-duration-s", type=float, default=SteadyOptions().min_duration_s, help="shortest plateau, s"
-    )
+    p.add_argument("--cutoff-hz", type=float, default=DEFAULT_CUTOFF_HZ, help="low-pass cut-off, Hz")
+    p.add_argument("--mean-window-s", type=float, default=DEFAULT_MEAN_WINDOW_S, help="moving mean, s")
+    p.add_argument("--min-duration-s", type=float, default=DEFAULT_MIN_DURATION_S, help="shortest plateau, s")
     p.add_argument(
         "--settle-s",
         type=float,
-        default=SteadyOptions().settle_s,
+        default=DEFAULT_SETTLE_S,
         help="time dropped after the carriage reaches its speed, s",
     )
 
@@ -186,7 +175,9 @@ def _positive(name: str, value: float) -> None:
         raise MurkitInputError(f"{name} must be a positive number, got {value}", key=name)
 
 
-def _steady(args: argparse.Namespace) -> SteadyOptions:
+def _steady(args: argparse.Namespace) -> Any:
+    from murkit.sysid.pipeline import SteadyOptions
+
     for name in ("cutoff_hz", "mean_window_s", "min_duration_s"):
         _positive("--" + name.replace("_", "-"), getattr(args, name))
     if args.settle_s < 0.0:
@@ -199,7 +190,10 @@ def _steady(args: argparse.Namespace) -> SteadyOptions:
     )
 
 
-def _bracket(args: argparse.Namespace, axis: str) -> BracketDrag:
+def _bracket(args: argparse.Namespace, axis: str) -> Any:
+    from murkit.sysid.bookkeeping import BracketDrag
+    from murkit.sysid.pipeline import default_bracket
+
     if args.no_bracket:
         return BracketDrag(quadratic=0.0, linear=0.0)
     if args.bracket is not None:
@@ -222,6 +216,8 @@ def _fail(err: ValueError, files: Sequence[str]) -> MurkitInputError:
 def _write(
     out_dir: str, force: bool, texts: dict[str, str], blobs: dict[str, bytes], docs: dict[str, Any]
 ) -> Path:
+    from murkit.results import atomic_write_bytes, atomic_write_text, prepare_out_dir, write_json
+
     out = prepare_out_dir(out_dir, force=force)
     for name, text in texts.items():
         atomic_write_text(out / name, text)
@@ -236,6 +232,13 @@ def run(args: argparse.Namespace) -> int:
     """Run ``murkit identify <kind>``; returns the exit status."""
     if args.out is None:
         raise MurkitInputError("give the result folder with --out DIR", key="--out")
+    out = Path(args.out)
+    if not args.force and out.is_dir() and any(out.iterdir()):
+        # refuse before the computation (prepare_out_dir checks again when writing)
+        raise MurkitInputError(
+            f"output folder '{out}' already exists and is not empty; choose another --out or pass --force "
+            "to replace its results"
+        )
     if args.kind == "drag":
         return _run_drag(args)
     if args.kind == "thruster":
@@ -244,6 +247,12 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run_drag(args: argparse.Namespace) -> int:
+    from murkit.sysid import plots, serialize
+    from murkit.sysid.data import read_tow_runs
+    from murkit.sysid.extrapolate import extrapolate_unmeasured
+    from murkit.sysid.pipeline import DragAxisResult, identify_drag
+    from murkit.sysid.preset_writer import drag_preset, load_base, preset_text
+
     groups = _split_items(args.data, AXES, args.axis, "axis")
     steady = _steady(args)
     alpha = _outlier_alpha(args)
@@ -324,7 +333,13 @@ def _run_drag(args: argparse.Namespace) -> int:
     return 0
 
 
-def _hull(args: argparse.Namespace) -> HullDrag | tuple[float, float] | None:
+def _hull(args: argparse.Namespace) -> Any:
+    import json
+
+    import numpy as np
+
+    from murkit.sysid.pipeline import HullDrag
+
     if args.hull_coefficients is not None:
         c1, c2 = args.hull_coefficients
         if not (math.isfinite(c1) and math.isfinite(c2) and c1 >= 0.0 and c2 >= 0.0):
@@ -332,8 +347,6 @@ def _hull(args: argparse.Namespace) -> HullDrag | tuple[float, float] | None:
         return (c1, c2)
     if args.hull_drag is None:
         return None
-    import json
-
     path = args.hull_drag
     try:
         doc = json.loads(Path(path).read_text(encoding="utf-8"))
@@ -355,6 +368,11 @@ def _hull(args: argparse.Namespace) -> HullDrag | tuple[float, float] | None:
 
 
 def _run_thruster(args: argparse.Namespace) -> int:
+    from murkit.sysid import plots, serialize
+    from murkit.sysid.data import read_bollard_runs, read_tow_runs
+    from murkit.sysid.pipeline import identify_thruster
+    from murkit.sysid.preset_writer import load_base, preset_text, thruster_preset
+
     groups = _split_items(args.data, ("bollard", "tow"), "bollard", "kind")
     steady = _steady(args)
     alpha = _outlier_alpha(args)
@@ -443,6 +461,8 @@ def _run_thruster(args: argparse.Namespace) -> int:
 
 
 def _run_free_decay(args: argparse.Namespace) -> int:
+    from murkit.sysid.data import read_decay_runs
+
     for path in args.data:
         read_decay_runs(path)  # the data are checked (DataError) even though the fit cannot run yet
     raise MurkitInputError(FREE_DECAY_UNAVAILABLE)

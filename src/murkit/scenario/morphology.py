@@ -123,6 +123,10 @@ class ScenarioSpec(_Strict):
     events: list[EventSpec] = Field(default_factory=list)
     inputs: dict[str, InputSpec] = Field(default_factory=dict)
     simulation: SimulationSpec
+    # Sections validated by the feature that owns them (strictly, with file and key in every error):
+    uncertainties: dict[str, Any] | list[Any] | None = None  # Monte-Carlo sweeps (murkit.sweep)
+    controller: dict[str, Any] | None = None  # closed-loop control of the morphology (murkit.assembly)
+    faults: list[Any] | None = None  # thruster fault events (murkit.assembly)
 
     @field_validator("name")
     @classmethod
@@ -148,6 +152,8 @@ class MorphologyScenario:
     options : SimOptions
     duration : float, s
     presets : mapping of module name to the Preset it was built from
+    extras : the raw ``uncertainties``, ``controller`` and ``faults`` sections (None when absent), validated by
+        the feature that uses them
     """
 
     name: str
@@ -160,6 +166,7 @@ class MorphologyScenario:
     options: SimOptions
     duration: float
     presets: Mapping[str, Preset]
+    extras: Mapping[str, Any]
 
 
 def _module(name: str, spec: ModuleSpec, file: str | None) -> tuple[Module, Preset]:
@@ -452,6 +459,7 @@ def scenario_from_dict(data: Any, *, file: str | None = None) -> MorphologyScena
         options=options,
         duration=s.duration,
         presets=presets,
+        extras={"uncertainties": spec.uncertainties, "controller": spec.controller, "faults": spec.faults},
     )
 
 

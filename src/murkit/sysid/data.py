@@ -1,0 +1,368 @@
+"""CSV readers of tank-experiment data (spec 03, "the same code must accept a user's CSV files").
+
+Every file is comma separated with one header row of column names; lines starting with ``#`` are comments;
+columns not listed here are ignored. SI units, except where a name carries a unit suffix (``_deg`` degrees,
+``_us`` microseconds). An optional integer column ``run`` splits one file into several runs (each run's rows
+contiguous or not; each run sorted by time as given). Errors are :class:`murkit.errors.DataError` naming the
+file and the column (missing column, empty or non-numeric cell, NaN, time not strictly increasing, non-uniform
+sampling, too few samples).
+
+Towing-tank run (:func:`read_tow_runs`)
+    ``t`` time, s; ``speed`` measured carriage speed, m/s (rad/s on a rotating rig, e.g. pitch); the force as
+    either ``f_m1``, ``f_m2`` (load cells, N), ``f_m3`` (strain gauge on the wire, N) and ``phi_deg`` (wire
+    angle, degrees) -- combined as ``f_D = f_m1 + f_m2 - f_m3 cos(phi)`` -- or ``f_total`` (already combined,
+    N or N m), drag counted positive. Runs with thrusters engaged add ``pwm_us`` (command of every engaged
+    thruster, us) and optionally ``rpm`` (measured shaft speed, rev/min).
+Bollard pull (:func:`read_bollard_runs`)
+    ``t`` s; ``pwm_us`` us; ``thrust`` N (signed, negative in reverse); optional ``rpm`` rev/min.
+Free decay (:func:`read_decay_runs`)
+    ``t`` s; ``roll`` rad or ``roll_deg`` degrees.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from murkit.errors import DataError
+from murkit.sysid.bookkeeping import total_force
+
+MIN_SAMPLES = 20
+"""Fewest samples a run may have (a plateau, a filter and a variance need some)."""
+SAMPLING_JITTER = 0.5
+"""Largest allowed ``|dt - median(dt)| / median(dt)``: the filters assume uniform sampling."""
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class Table:
+    """Numeric columns of one CSV file.
+
+    Attributes
+    ----------
+    file : str
+        Path as given.
+    columns : dict of str to (n,) array
+        Values by column name.
+    lines : (n,) int array
+        File line number (1-based) of each row, for messages.
+    """
+
+    file: str
+    columns: dict[str, np.ndarray]
+    lines: np.ndarray
+
+
+def read_table(path: str | os.PathLike[str], required: Sequence[str], optional: Sequence[str] = ()) -> Table:
+    """Read the named columns of a CSV file and check every cell is a finite number.
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    required : sequence of str
+        Columns that must be present.
+    optional : sequence of str
+        Columns read when present.
+
+    Returns
+    -------
+    Table
+
+    Raises
+    ------
+    DataError
+        Missing file or column, duplicated column, empty or non-numeric cell, NaN or infinity.
+    """
+    file = str(path)
+    p = Path(path)
+    if not p.is_file():
+        raise DataError("file not found", file=file)
+    with open(p, encoding="utf-8", newline="") as fh:
+        rows = [
+            (i + 1, row)
+            for i, row in enumerate(csv.reader(fh))
+            if row and not row[0].lstrip().startswith("#")
+        ]
+    if not rows:
+        raise DataError("file is empty (no header row)", file=file)
+    header = [h.strip() for h in rows[0][1]]
+    for name in header:
+        if header.count(name) > 1:
+            raise DataError(f"column '{name}' appears more than once in the header", file=file, key=name)
+    for name in required:
+        if name not in header:
+            raise DataError(f"missing column '{name}' (header has: {', '.join(header)})", file=file, key=name)
+    wanted = [c for c in (*required, *optional) if c in header]
+    index = {c: header.index(c) for c in wanted}
+    body = rows[1:]
+    values = {c: np.empty(len(body)) for c in wanted}
+    lines = np.array([line for line, _ in body], dtype=int)
+    for k, (line, row) in enumerate(body):
+        for c in wanted:
+            j = index[c]
+            cell = row[j].strip() if j < len(row) else ""
+            if cell == "":
+                raise DataError(f"empty cell at line {line}", file=file, key=c)
+            try:
+                v = float(cell)
+            except ValueError:
+                raise DataError(f"'{cell}' at line {line} is not a number", file=file, key=c) from None
+            if not math.isfinite(v):
+                raise DataError(
+                    f"{cell} at line {line}: NaN or infinite values are not allowed", file=file, key=c
+                )
+            values[c][k] = v
+    return Table(file=file, columns=values, lines=lines)
+
+
+def _split_runs(table: Table) -> list[tuple[str, np.ndarray]]:
+    """Row indices of each run (``run`` column, or the whole file), labels ``file#run``."""
+    n = table.lines.size
+    if "run" not in table.columns:
+        return [(table.file, np.arange(n))]
+    run = table.columns["run"]
+    if np.any(run != np.round(run)):
+        bad = int(np.flatnonzero(run != np.round(run))[0])
+        raise DataError(f"run labels must be integers (line {table.lines[bad]})", file=table.file, key="run")
+    out = []
+    _, first = np.unique(run, return_index=True)
+    for value in run[np.sort(first)]:
+        out.append((f"{table.file}#{int(value)}", np.flatnonzero(run == value)))
+    return out
+
+
+def _check_time(table: Table, rows: np.ndarray, label: str) -> np.ndarray:
+    t = table.columns["t"][rows]
+    if rows.size < MIN_SAMPLES:
+        raise DataError(
+            f"run '{label}' has {rows.size} samples; at least {MIN_SAMPLES} are needed",
+            file=table.file,
+            key="t",
+        )
+    dt = np.diff(t)
+    if np.any(dt <= 0.0):
+        bad = int(np.flatnonzero(dt <= 0.0)[0]) + 1
+        raise DataError(
+            f"time is not strictly increasing at line {table.lines[rows[bad]]} (run '{label}')",
+            file=table.file,
+            key="t",
+        )
+    med = float(np.median(dt))
+    if np.max(np.abs(dt - med)) > SAMPLING_JITTER * med:
+        bad = int(np.argmax(np.abs(dt - med))) + 1
+        raise DataError(
+            f"sampling is not uniform at line {table.lines[rows[bad]]} (step {dt[bad - 1]:.4g} s, median "
+            f"{med:.4g} s; run '{label}'): resample the data first",
+            file=table.file,
+            key="t",
+        )
+    return np.asarray(t)
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class TowRun:
+    """One towing-tank run.
+
+    Attributes
+    ----------
+    label : str
+        ``file`` or ``file#run``.
+    file : str
+        Source file.
+    t : (n,) array
+        Time, s.
+    speed : (n,) array
+        Carriage speed, m/s (rad/s on a rotating rig).
+    force : (n,) array
+        Total measured force ``f_D`` (drag positive), N (N m on a rotating rig).
+    pwm_us : (n,) array or None
+        Thruster command, us.
+    rpm : (n,) array or None
+        Shaft speed, rev/min.
+    """
+
+    label: str
+    file: str
+    t: np.ndarray
+    speed: np.ndarray
+    force: np.ndarray
+    pwm_us: np.ndarray | None = None
+    rpm: np.ndarray | None = None
+
+
+def read_tow_runs(path: str | os.PathLike[str], *, require_pwm: bool = False) -> list[TowRun]:
+    """Read a towing-tank CSV file (module docstring) into runs.
+
+    Parameters
+    ----------
+    path : path-like
+    require_pwm : bool
+        Thruster runs: the ``pwm_us`` column is required.
+
+    Returns
+    -------
+    list of TowRun
+
+    Raises
+    ------
+    DataError
+    """
+    file = str(path)
+    header = _header(path)
+    combined = "f_total" in header
+    force_cols = ["f_total"] if combined else ["f_m1", "f_m2", "f_m3", "phi_deg"]
+    required = ["t", "speed", *force_cols] + (["pwm_us"] if require_pwm else [])
+    optional = ["run", "rpm"] + ([] if require_pwm else ["pwm_us"])
+    table = read_table(path, required, optional)
+    c = table.columns
+    if combined:
+        force = c["f_total"]
+    else:
+        if np.any(np.abs(c["phi_deg"]) >= 90.0):
+            bad = int(np.flatnonzero(np.abs(c["phi_deg"]) >= 90.0)[0])
+            raise DataError(
+                f"wire angle must be below 90 degrees in magnitude (line {table.lines[bad]})",
+                file=file,
+                key="phi_deg",
+            )
+        force = total_force(c["f_m1"], c["f_m2"], c["f_m3"], np.deg2rad(c["phi_deg"]))
+    runs = []
+    for label, rows in _split_runs(table):
+        t = _check_time(table, rows, label)
+        runs.append(
+            TowRun(
+                label=label,
+                file=file,
+                t=t,
+                speed=c["speed"][rows],
+                force=force[rows],
+                pwm_us=c["pwm_us"][rows] if "pwm_us" in c else None,
+                rpm=c["rpm"][rows] if "rpm" in c else None,
+            )
+        )
+    return runs
+
+
+def _header(path: str | os.PathLike[str]) -> list[str]:
+    """Column names of a CSV file (first non-comment row); DataError if the file is missing."""
+    if not Path(path).is_file():
+        raise DataError("file not found", file=str(path))
+    with open(path, encoding="utf-8", newline="") as fh:
+        for row in csv.reader(fh):
+            if row and not row[0].lstrip().startswith("#"):
+                return [h.strip() for h in row]
+    return []
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class BollardRun:
+    """A bollard-pull record (usually a PWM staircase).
+
+    Attributes
+    ----------
+    label, file : str
+    t : (n,) array
+        Time, s.
+    pwm_us : (n,) array
+        Command, us.
+    thrust : (n,) array
+        Thrust, N.
+    rpm : (n,) array or None
+        Shaft speed, rev/min.
+    """
+
+    label: str
+    file: str
+    t: np.ndarray
+    pwm_us: np.ndarray
+    thrust: np.ndarray
+    rpm: np.ndarray | None = None
+
+
+def read_bollard_runs(path: str | os.PathLike[str]) -> list[BollardRun]:
+    """Read a bollard-pull CSV file (module docstring).
+
+    Parameters
+    ----------
+    path : path-like
+
+    Returns
+    -------
+    list of BollardRun
+
+    Raises
+    ------
+    DataError
+    """
+    table = read_table(path, ["t", "pwm_us", "thrust"], ["run", "rpm"])
+    c = table.columns
+    out = []
+    for label, rows in _split_runs(table):
+        t = _check_time(table, rows, label)
+        out.append(
+            BollardRun(
+                label=label,
+                file=table.file,
+                t=t,
+                pwm_us=c["pwm_us"][rows],
+                thrust=c["thrust"][rows],
+                rpm=c["rpm"][rows] if "rpm" in c else None,
+            )
+        )
+    return out
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class DecayRun:
+    """A free-decay roll record.
+
+    Attributes
+    ----------
+    label, file : str
+    t : (n,) array
+        Time, s.
+    roll : (n,) array
+        Roll angle, rad.
+    """
+
+    label: str
+    file: str
+    t: np.ndarray
+    roll: np.ndarray
+
+
+def read_decay_runs(path: str | os.PathLike[str]) -> list[DecayRun]:
+    """Read a free-decay CSV file (module docstring): ``t`` and ``roll`` (rad) or ``roll_deg``.
+
+    Parameters
+    ----------
+    path : path-like
+
+    Returns
+    -------
+    list of DecayRun
+
+    Raises
+    ------
+    DataError
+    """
+    file = str(path)
+    probe = read_table(path, ["t"], ["roll", "roll_deg"])
+    if "roll" in probe.columns:
+        roll_all = probe.columns["roll"]
+    elif "roll_deg" in probe.columns:
+        roll_all = np.deg2rad(probe.columns["roll_deg"])
+    else:
+        raise DataError("missing column 'roll' (rad) or 'roll_deg' (degrees)", file=file, key="roll")
+    table = read_table(path, ["t"], ["run", "roll", "roll_deg"])
+    out = []
+    for label, rows in _split_runs(table):
+        t = _check_time(table, rows, label)
+        out.append(DecayRun(label=label, file=file, t=t, roll=roll_all[rows]))
+    return out

@@ -1,0 +1,233 @@
+"""Free-decay fit: simulation-based least squares of a roll record (spec 03, identification step 6).
+
+A gravity-actuated pendulum (two connected modules) is released from a tilt and rolls back to its
+equilibrium; the unknowns ``theta = [r_b,y, r_b,z, D_|v|v, D_v]`` (CoB offset, m, and the damping that acts on
+the motion, positive magnitudes) minimise ``J = sum_k (phi_k - phi_hat_k(theta))^2`` between the measured roll
+``phi_k`` and the simulated roll ``phi_hat(theta)`` at the same times. Reported: the optimum with intervals
+(:mod:`murkit.sysid.lsq`, Jacobian by central differences of the simulation), its equilibrium angle, and the
+mean squared error of the fitted model on every other run.
+
+The model is injected: a ``simulate_roll(theta, t) -> phi`` callable per run (bound to that run's release
+state), so the same machinery serves the murkit morphology simulator and any stand-in. The intervals assume
+independent residuals; a simulator with a biased structure makes them optimistic.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from murkit.sysid.defaults import DEFAULT_CONFIDENCE
+from murkit.sysid.lsq import LsqFit, fit_least_squares
+
+SimulateRoll = Callable[[np.ndarray, np.ndarray], np.ndarray]
+"""``simulate_roll(theta, t) -> roll``: theta (4,) ``[r_by, r_bz, D_|v|v, D_v]``, t (n,) s; roll (n,) rad."""
+
+FREE_DECAY_PARAM_NAMES: tuple[str, str, str, str] = ("r_b_y", "r_b_z", "D_vabsv", "D_v")
+"""Names of ``theta`` in order."""
+FD_RELATIVE_STEP = 1e-6
+"""Relative central-difference step of the simulation Jacobian (simulations integrated to ~1e-10)."""
+EQUILIBRIUM_HORIZON_FACTOR = 20.0
+"""The equilibrium angle is the simulated roll after this many record lengths (the decay has died out)."""
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class DecayRecord:
+    """One measured decay and the simulator bound to its release state.
+
+    Attributes
+    ----------
+    label : str
+        Run label (``file#run``).
+    t : (n,) array
+        Time, s.
+    roll : (n,) array
+        Measured roll, rad.
+    simulate_roll : SimulateRoll
+        Model of this run.
+    """
+
+    label: str
+    t: np.ndarray
+    roll: np.ndarray
+    simulate_roll: SimulateRoll
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class FreeDecayFit:
+    """Result of :func:`identify_free_decay`.
+
+    Attributes
+    ----------
+    fit : LsqFit
+        Names :data:`FREE_DECAY_PARAM_NAMES`; data ``t`` and ``roll`` of the fitted run.
+    fit_run : str
+        Label of the fitted run.
+    equilibrium_angle : float
+        Roll at rest of the fitted model, rad.
+    mse_fit_run : float
+        Mean squared error on the fitted run, rad^2.
+    mse_other_runs : dict of str to float
+        Mean squared error on every other run, rad^2.
+    """
+
+    fit: LsqFit
+    fit_run: str
+    equilibrium_angle: float
+    mse_fit_run: float
+    mse_other_runs: dict[str, float]
+
+
+def _fd_jacobian(
+    simulate_roll: SimulateRoll, typical: np.ndarray
+) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """Central-difference Jacobian ``d roll / d theta`` (n, 4) of a simulator."""
+
+    def jac(theta: np.ndarray, t: np.ndarray) -> np.ndarray:
+        cols = []
+        for k in range(theta.size):
+            h = FD_RELATIVE_STEP * max(abs(float(theta[k])), float(typical[k]))
+            tp, tm = theta.copy(), theta.copy()
+            tp[k] += h
+            tm[k] -= h
+            cols.append((np.asarray(simulate_roll(tp, t)) - np.asarray(simulate_roll(tm, t))) / (2.0 * h))
+        return np.column_stack(cols)
+
+    return jac
+
+
+def fit_decay_run(
+    t: np.ndarray,
+    roll: np.ndarray,
+    simulate_roll: SimulateRoll,
+    *,
+    theta0: np.ndarray,
+    lower: np.ndarray | None = None,
+    upper: np.ndarray | None = None,
+    typical: np.ndarray | None = None,
+    confidence: float = DEFAULT_CONFIDENCE,
+) -> LsqFit:
+    """Minimise ``sum (phi_k - phi_hat_k(theta))^2`` over one record.
+
+    Parameters
+    ----------
+    t : (n,) array
+        Time, s.
+    roll : (n,) array
+        Measured roll, rad.
+    simulate_roll : SimulateRoll
+        Model of this run.
+    theta0 : (4,) array
+        Starting point ``[r_b,y, r_b,z, D_|v|v, D_v]``.
+    lower, upper : (4,) arrays, optional
+        Bounds (default: CoB free, damping >= 0).
+    typical : (4,) array, optional
+        Typical magnitudes setting the difference steps (default ``max(|theta0|, 1e-3)``).
+    confidence : float
+        Interval level.
+
+    Returns
+    -------
+    LsqFit
+    """
+    theta0 = np.asarray(theta0, dtype=float).reshape(4)
+    lo = np.array([-np.inf, -np.inf, 0.0, 0.0]) if lower is None else np.asarray(lower, dtype=float)
+    hi = np.full(4, np.inf) if upper is None else np.asarray(upper, dtype=float)
+    typ = np.maximum(np.abs(theta0), 1e-3) if typical is None else np.asarray(typical, dtype=float)
+
+    def model(theta: np.ndarray, tt: np.ndarray) -> np.ndarray:
+        return np.asarray(simulate_roll(theta, tt), dtype=float)
+
+    return fit_least_squares(
+        model,
+        _fd_jacobian(simulate_roll, typ),
+        np.asarray(t, dtype=float),
+        np.asarray(roll, dtype=float),
+        names=FREE_DECAY_PARAM_NAMES,
+        x0=theta0,
+        lower=lo,
+        upper=hi,
+        outlier_alpha=None,
+        confidence=confidence,
+    )
+
+
+def equilibrium_angle(simulate_roll: SimulateRoll, theta: np.ndarray, t: np.ndarray) -> float:
+    """Roll at rest of a model: the simulated roll after :data:`EQUILIBRIUM_HORIZON_FACTOR` record lengths.
+
+    Parameters
+    ----------
+    simulate_roll : SimulateRoll
+    theta : (4,) array
+    t : (n,) array
+        The record's time, s (sets the horizon).
+
+    Returns
+    -------
+    float, rad
+    """
+    t = np.asarray(t, dtype=float)
+    horizon = t[0] + EQUILIBRIUM_HORIZON_FACTOR * (t[-1] - t[0])
+    t_long = np.linspace(t[0], horizon, 2001)
+    return float(np.asarray(simulate_roll(np.asarray(theta, dtype=float), t_long))[-1])
+
+
+def identify_free_decay(
+    records: Sequence[DecayRecord],
+    *,
+    theta0: np.ndarray,
+    fit_index: int = 0,
+    lower: np.ndarray | None = None,
+    upper: np.ndarray | None = None,
+    typical: np.ndarray | None = None,
+    confidence: float = DEFAULT_CONFIDENCE,
+) -> FreeDecayFit:
+    """Fit one run and score the fitted model on every other run (module docstring).
+
+    Parameters
+    ----------
+    records : sequence of DecayRecord
+        Runs with their simulators.
+    theta0 : (4,) array
+        Starting point.
+    fit_index : int
+        Which run to fit.
+    lower, upper, typical : (4,) arrays, optional
+        As in :func:`fit_decay_run`.
+    confidence : float
+        Interval level.
+
+    Returns
+    -------
+    FreeDecayFit
+    """
+    if not records:
+        raise ValueError("no free-decay runs")
+    if not 0 <= fit_index < len(records):
+        raise ValueError(f"fit_index {fit_index} is outside 0..{len(records) - 1}")
+    rec = records[fit_index]
+    fit = fit_decay_run(
+        rec.t,
+        rec.roll,
+        rec.simulate_roll,
+        theta0=theta0,
+        lower=lower,
+        upper=upper,
+        typical=typical,
+        confidence=confidence,
+    )
+    theta = fit.params
+
+    def mse(r: DecayRecord) -> float:
+        return float(np.mean((np.asarray(r.simulate_roll(theta, r.t)) - r.roll) ** 2))
+
+    others = {r.label: mse(r) for i, r in enumerate(records) if i != fit_index}
+    return FreeDecayFit(
+        fit=fit,
+        fit_run=rec.label,
+        equilibrium_angle=equilibrium_angle(rec.simulate_roll, theta, rec.t),
+        mse_fit_run=mse(rec),
+        mse_other_runs=others,
+    )
