@@ -35,6 +35,9 @@ controller:
   rounds: 15          # L negotiation rounds per sample
   kappa: 30           # LOS multiplier step
   gamma: 2            # consensus multiplier step
+  # Table P7's weights. With R = 10 the input cost dominates the rendezvous pull P (eta - theta): the vehicles
+  # close only about 0.4 m in 40 s (not docked). With --set "controller.weights.R=[0.01, 0.01, 0.01]" they
+  # move at nearly full thrust, the cones and d_max become active, and they dock at about t = 21 s.
   weights: {P: [15, 15, 15], W: [10, 10, 10], R: [10, 10, 10]}
   discretisation: rk4
   cone_margin_deg: 0  # safety margin inside the field of view (the source used none)

@@ -39,12 +39,13 @@ from murkit.scenario.docking import docking_scenario_from_dict
 from murkit.sim.simulation import SimOptions, Simulation
 from murkit.sim.trajectory import Trajectory
 
-#: Docking phase: Table P7 of spec 06 with fewer negotiation rounds (5 instead of 15) so that the demo runs in
-#: about a minute, stopping at capture (at most 40 s).
+#: Docking phase: Table P7 of spec 06 with fewer negotiation rounds (5 instead of 15) and a small input weight
+#: R = 0.01 (with P7's R = 10 the input cost swamps the pull to the rendezvous point and the vehicles close only
+#: ~0.4 m in 40 s: measured, see the issue-5 note), stopping at capture.
 DEMO_DOCKING: dict[str, Any] = {
     "murkit": 1,
     "name": "demo-docking",
-    "description": "Table P7 (spec 06) with L = 5 rounds, stopping at capture",
+    "description": "Table P7 (spec 06) with L = 5 rounds and R = 0.01, stopping at capture",
     "vehicles": {
         "v1": {
             "model": {"M_diag": [10, 10, 1], "D_diag": [30, 30, 1], "u_max": [5, 5, 1.5]},
@@ -71,7 +72,7 @@ DEMO_DOCKING: dict[str, Any] = {
         "rounds": 5,
         "kappa": 30,
         "gamma": 2,
-        "weights": {"P": [15, 15, 15], "W": [10, 10, 10], "R": [10, 10, 10]},
+        "weights": {"P": [15, 15, 15], "W": [10, 10, 10], "R": [0.01, 0.01, 0.01]},
         "discretisation": "rk4",
         "cone_margin_deg": 0,
         "solver": {"name": "ipopt", "expand": True, "warm_start": True, "max_iter": 200},

@@ -12,8 +12,12 @@ dual_decomposition
     Consensus by dual decomposition with sub-gradient multiplier updates.
 cones
     Camera line-of-sight cones (half-plane normals, bearings).
+docking_setup
+    Validated description of a docking problem (vehicles, cameras, objects, links, tuning, capture).
+docking_model
+    Symbolic pieces shared by the docking controllers (planar prediction model, dock points, cone rows).
 docking_dmpc
-    The per-vehicle docking agent: local problem and multiplier state.
+    The per-vehicle docking agent: local problem and multiplier state; the messages it sends.
 transport
     Message exchange between agents and the in-process coordinator of the negotiation rounds.
 centralised
@@ -24,4 +28,6 @@ plant
     Plants the docking run drives (planar by default).
 docking_run
     Stepping a docking scenario sample by sample, and its results.
+docking_results, docking_figures
+    The result folder of a docking run and its two figures.
 """

@@ -114,6 +114,8 @@ def plot_bearings(result: DockingResult, path: str | os.PathLike[str]) -> None:
             m = np.degrees(cam.half_angle - sc.controller.cone_margin)
             ax.axhline(m, color="0.5", ls=":", lw=0.8, label="limit - margin")
             ax.axhline(-m, color="0.5", ls=":", lw=0.8)
+        if result.docking_time is not None:
+            ax.axvline(result.docking_time, color="g", ls="-.", lw=0.9, label="docked")
         ax.set_ylabel("deg")
         ax.set_title(f"{key} → {cam.target}", fontsize=9)
         ax.grid(True, alpha=0.3)

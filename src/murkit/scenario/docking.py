@@ -322,6 +322,32 @@ def _to_domain(doc: DockingScenarioFile, file: str | None) -> DockingScenario:
     )
 
 
+def _dotted(loc: Sequence[int | str]) -> str:
+    """``("capture", 0, "between")`` -> ``capture[0].between`` (the style of :mod:`murkit.scenario.yaml_io`)."""
+    out = ""
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else ("." if out else "") + str(part)
+    return out
+
+
+def _schema_error(err: ValidationError, file: str | None) -> ScenarioError:
+    """Turn a schema error into a ScenarioError, reporting an unknown key first.
+
+    An unknown key is usually a typo that also makes the intended key look missing; without one, the first
+    problem is reported as :func:`murkit.scenario.yaml_io.scenario_error_from_validation` does.
+    """
+    problems = err.errors(include_url=False)
+    unknown = [p for p in problems if p.get("type") == "extra_forbidden"]
+    if unknown:
+        more = f" ({len(problems) - 1} more problem(s) in the file)" if len(problems) > 1 else ""
+        return ScenarioError(
+            "unknown key (not part of the docking scenario format; check the spelling)" + more,
+            file=file,
+            key=_dotted(unknown[0]["loc"]),
+        )
+    return scenario_error_from_validation(err, file=file)
+
+
 def _parse_value(raw: str, key: str) -> Any:
     """Parse a ``--set`` value as YAML 1.2 (so ``1e3`` is a number and ``[1, 2]`` a list)."""
     y = YAML(typ="safe", pure=True)
@@ -407,7 +433,7 @@ def docking_scenario_from_dict(data: Any, *, file: str | None = None) -> Docking
     try:
         doc = DockingScenarioFile.model_validate(data)
     except ValidationError as err:
-        raise scenario_error_from_validation(err, file=file) from None
+        raise _schema_error(err, file) from None
     _cross_check(doc, file)
     try:
         return _to_domain(doc, file)
