@@ -1,6 +1,7 @@
 """``murkit identify`` end to end through the installed command (subprocess), on the shipped data sets: files
 written, intervals covering the synthetic truth, the preset loadable by murkit; bad input exits 2 with a message
-naming file and column and writes nothing."""
+naming file and column and writes nothing. The free-decay run fits the shipped 30 s records at the fit's
+default 0.1 s step from the automatic start (about 4 s)."""
 
 from __future__ import annotations
 
@@ -8,9 +9,11 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
+from scipy import stats
 
 from murkit.params.preset import load_preset
 from murkit.sysid import synthetic as S
@@ -111,13 +114,63 @@ def test_existing_output_folder_is_refused_without_force(drag_out: Path, tmp_pat
     assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
 
 
-def test_free_decay_says_it_needs_the_morphology_simulator(tmp_path: Path) -> None:
-    """Valid decay data but no simulator connected yet: exit 2 with that reason, nothing written."""
+@pytest.fixture(scope="module")
+def decay_out(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("cli") / "fd"
+    proc = murkit("identify", "free-decay", str(DATA / S.FILES["free_decay"]), "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert "warning" not in proc.stderr
+    return out
+
+
+def test_identify_free_decay_on_the_shipped_sphere_pair(decay_out: Path) -> None:
+    """The shipped decays (spec 03 item 6): the truth they were simulated with lies in every 95 % interval;
+    the equilibrium is the analytic one of the truth (within the interval's effect, 0.05 deg); the MSE on each
+    other run is the tracker's noise variance (0.2 deg) within its 99.9 % chi-square range; the preset loads
+    with the fitted CoB and damping on both hulls' translational axes; the figure is a PNG."""
+    doc = json.loads((decay_out / "free_decay_fit.json").read_text())
+    params = doc["parameters"]
+    for name, truth in zip(("r_b_y", "r_b_z", "D_vabsv", "D_v"), S.DECAY_TRUTH, strict=True):
+        assert params[name]["ci_low"] <= truth <= params[name]["ci_high"], (name, params[name])
+    ry, rz = S.DECAY_TRUTH[:2]
+    eq_truth = -90.0 - np.degrees(np.arctan2(ry + rz, ry - rz))  # spec 02: -pi/2 - atan2(s_z, s_y)
+    assert doc["equilibrium_angle_deg"] == pytest.approx(eq_truth, abs=0.05)
+    assert doc["fit_run"].endswith("#1") and len(doc["mse_other_runs"]) == 2
+    n = doc["runs"][1]["n_samples"]
+    lo, hi = stats.chi2.ppf([0.0005, 0.9995], n) / n * np.radians(S.DECAY_NOISE_DEG) ** 2
+    for mse in doc["mse_other_runs"].values():
+        assert lo <= mse <= hi
+    assert [r["release_roll_deg"] for r in doc["runs"]] == pytest.approx(list(S.DECAY_RELEASES_DEG))
+    preset = load_preset(decay_out / "preset.yaml")
+    assert preset.params.r_b[1] == pytest.approx(params["r_b_y"]["value"], rel=5e-6)
+    assert preset.params.r_b[2] == pytest.approx(params["r_b_z"]["value"], rel=5e-6)
+    np.testing.assert_allclose(preset.params.quadratic_damping[:3], params["D_vabsv"]["value"], rtol=5e-6)
+    np.testing.assert_allclose(preset.params.linear_damping[:3], params["D_v"]["value"], rtol=5e-6)
+    assert preset.params.mass == pytest.approx(load_preset("sphere-hull").params.mass)
+    assert preset.provenance["r_b"].status == "measured"
+    assert (decay_out / "free_decay.png").read_bytes().startswith(PNG_MAGIC)
+    assert json.loads((decay_out / "summary.json").read_text())["command"] == "free-decay"
+
+
+@pytest.mark.parametrize(
+    ("rows", "extra", "key"),
+    [
+        (lambda i: f"1,{0.1 * i:.1f},{-10 + 0.1 * i:.3f},{0 if i < 30 else 5}", (), "roll0_deg"),
+        (lambda i: f"1,{0.1 * i:.1f},{-10 + 0.1 * i:.3f},0", ("--fit-run", "2"), "--fit-run"),
+    ],
+    ids=["release-angle-changes-within-a-run", "fit-run-out-of-range"],
+)
+def test_free_decay_bad_input_exits_2_and_writes_nothing(
+    tmp_path: Path, rows: Any, extra: tuple[str, ...], key: str
+) -> None:
+    """A release angle that changes within a run, a fit run that does not exist: exit 2, the message names the
+    file and column or the option, nothing is written."""
     data = tmp_path / "decay.csv"
-    data.write_text(
-        "t,roll\n" + "\n".join(f"{0.05 * i:.2f},{0.3 * np.exp(-0.2 * i):.5f}" for i in range(60)) + "\n"
-    )
+    data.write_text("run,t,roll_deg,roll0_deg\n" + "\n".join(rows(i) for i in range(60)) + "\n")
     out = tmp_path / "fd"
-    proc = murkit("identify", "free-decay", str(data), "--out", str(out))
-    assert proc.returncode == 2 and "needs the morphology simulator" in proc.stderr
+    proc = murkit("identify", "free-decay", str(data), *extra, "--out", str(out))
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert key in proc.stderr
+    if key == "roll0_deg":
+        assert str(data) in proc.stderr
     assert not out.exists()

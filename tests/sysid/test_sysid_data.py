@@ -95,3 +95,22 @@ def test_bollard_and_decay_readers(tmp_path: Path) -> None:
     with pytest.raises(DataError) as info:
         read_decay_runs(bad)
     assert info.value.key == "roll"
+
+
+def test_decay_release_angle_column(tmp_path: Path) -> None:
+    """roll0_deg gives the release angle (converted to rad) per run; without it the first sample is used; a
+    release angle that changes within a run is refused naming the column."""
+    lines = ["run,t,roll_deg,roll0_deg"]
+    lines += [f"1,{0.1 * i:.1f},{10 - i:.1f},10.5" for i in range(25)]
+    lines += [f"2,{0.1 * i:.1f},{-20 + i:.1f},-20" for i in range(25)]
+    first, second = read_decay_runs(_write(tmp_path, lines, "d.csv"))
+    assert first.release_roll == pytest.approx(np.radians(10.5))
+    assert second.release_roll == pytest.approx(np.radians(-20.0))
+    (plain,) = read_decay_runs(
+        _write(tmp_path, ["t,roll", *[f"{0.1 * i:.1f},0.3" for i in range(25)]], "p.csv")
+    )
+    assert plain.roll0 is None and plain.release_roll == pytest.approx(0.3)
+    bad = _write(tmp_path, ["t,roll,roll0", *[f"{0.1 * i:.1f},0.3,{0.3 if i else 0.2}" for i in range(25)]])
+    with pytest.raises(DataError) as info:
+        read_decay_runs(bad)
+    assert info.value.key == "roll0" and "one value per run" in str(info.value)

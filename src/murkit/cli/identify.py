@@ -1,13 +1,19 @@
 """``murkit identify drag|thruster|free-decay DATA... --out DIR``: tank-test identification (spec 03).
 
 Writes into ``DIR`` (refused if it exists and is not empty, unless ``--force``): the parameters with their
-intervals as JSON (``drag_fit.json`` / ``thruster_fit.json``), a preset file the simulator loads
-(``preset.yaml``), PNG figures with confidence bands and excluded points marked, and ``summary.json``.
-Everything is computed and rendered before the folder is touched, so nothing is written on failure.
+intervals as JSON (``drag_fit.json`` / ``thruster_fit.json`` / ``free_decay_fit.json``), a preset file the
+simulator loads (``preset.yaml``), PNG figures with confidence bands and excluded points marked, and
+``summary.json``. Everything is computed and rendered before the folder is touched, so nothing is written on
+failure.
 
 ``DATA`` items are CSV files (columns documented in :mod:`murkit.sysid.data`), written ``KEY=PATH`` or plain
 ``PATH``: for ``drag`` the key is the axis (``surge=tow_surge.csv``; a plain path takes ``--axis``), for
-``thruster`` it is ``bollard`` or ``tow`` (a plain path is ``bollard``).
+``thruster`` it is ``bollard`` or ``tow`` (a plain path is ``bollard``); ``free-decay`` takes plain paths
+(every run of every file, in order; ``--fit-run`` picks the one fitted, the others are scored).
+
+``free-decay`` fits ``theta = [r_b,y, r_b,z, D_|v|v, D_v]`` of the two hulls of the free-decay rig
+(:mod:`murkit.sysid.decay_rig`: a hull preset twice, on a rod, hull B rolled about x) by least squares on
+murkit's morphology simulator, from the pendulum-equation guess unless ``--theta0`` is given.
 """
 
 from __future__ import annotations
@@ -38,12 +44,11 @@ AXES = TRANSLATIONAL_AXES + ROTATIONAL_AXES
 DEFAULT_DRAG_BASE = "bluerov-tank"
 DEFAULT_THRUSTER_BASE_TOW = "bluerov-tank"
 DEFAULT_THRUSTER_BASE_BOLLARD = "sphere-thruster"
-FREE_DECAY_UNAVAILABLE = (
-    "needs the morphology simulator: the free-decay fit simulates the gravity-actuated pendulum of two "
-    "connected modules with murkit's multibody simulator, which this version does not connect to "
-    "'murkit identify' yet (the fitting machinery is murkit.sysid.free_decay; call identify_free_decay with "
-    "your own simulate_roll from Python)"
-)
+DEFAULT_DECAY_HULL = "sphere-hull"
+DEFAULT_DECAY_ROD_M = 0.596
+DEFAULT_DECAY_MOUNT_DEG = 90.0
+DEFAULT_DECAY_DT = 0.1
+DEFAULT_DECAY_AXES = "surge,sway,heave"
 
 
 def register(sub: Any) -> None:
@@ -108,9 +113,62 @@ def register(sub: Any) -> None:
     _common_arguments(thr)
     thr.set_defaults(func=run)
 
-    fd = kinds.add_parser("free-decay", help="CoB offset and damping from free-decay roll records")
-    fd.add_argument("data", nargs="+", metavar="DATA", help="free-decay CSV files (t, roll or roll_deg)")
+    fd = kinds.add_parser(
+        "free-decay",
+        help="CoB offset and damping from free-decay roll records (simulation-based least squares)",
+        description="Fit theta = [r_b,y, r_b,z, D_|v|v, D_v] of two identical hulls joined by a rod (hull B "
+        "rolled about x) to one free-decay run with murkit's simulator; report the equilibrium angle and the "
+        "MSE on every other run; write the fitted hull as a preset.",
+    )
+    fd.add_argument(
+        "data",
+        nargs="+",
+        metavar="DATA",
+        help="free-decay CSV files: t, roll (rad) or roll_deg of hull A, optional run and roll0/roll0_deg",
+    )
+    fd.add_argument(
+        "--hull",
+        default=DEFAULT_DECAY_HULL,
+        help="preset (name or .yaml) of both hulls; the fitted preset starts from it "
+        f"(default {DEFAULT_DECAY_HULL})",
+    )
+    fd.add_argument(
+        "--rod-length",
+        type=float,
+        default=DEFAULT_DECAY_ROD_M,
+        help=f"CoM-to-CoM distance of the hulls, m (default {DEFAULT_DECAY_ROD_M})",
+    )
+    fd.add_argument(
+        "--mount-deg",
+        type=float,
+        default=DEFAULT_DECAY_MOUNT_DEG,
+        help=f"roll of hull B relative to hull A, deg (default {DEFAULT_DECAY_MOUNT_DEG:g})",
+    )
+    fd.add_argument(
+        "--damping-axes",
+        default=DEFAULT_DECAY_AXES,
+        help="translational axes of both hulls whose damping theta sets, comma separated "
+        f"(default {DEFAULT_DECAY_AXES})",
+    )
+    fd.add_argument(
+        "--fit-run", type=int, default=1, help="which run to fit, 1-based over all runs in order (default 1)"
+    )
+    fd.add_argument(
+        "--theta0",
+        nargs=4,
+        type=float,
+        metavar=("RBY", "RBZ", "DQ", "DL"),
+        help="starting point r_b,y (m), r_b,z (m), D_|v|v (kg/m), D_v (kg/s) "
+        "(default: the pendulum-equation guess)",
+    )
+    fd.add_argument(
+        "--dt",
+        type=float,
+        default=DEFAULT_DECAY_DT,
+        help=f"largest integration step of the simulation, s (default {DEFAULT_DECAY_DT})",
+    )
     add_out_arguments(fd)
+    fd.add_argument("--name", help="name of the written preset (default: '<hull>-identified')")
     fd.set_defaults(func=run)
     parser.set_defaults(func=_no_kind)
 
@@ -460,9 +518,109 @@ def _run_thruster(args: argparse.Namespace) -> int:
     return 0
 
 
+def _decay_rig(args: argparse.Namespace) -> Any:
+    from murkit.sysid.decay_rig import load_rig
+
+    _positive("--rod-length", args.rod_length)
+    _positive("--dt", args.dt)
+    if not math.isfinite(args.mount_deg):
+        raise MurkitInputError("--mount-deg must be a number", key="--mount-deg")
+    axes = tuple(a.strip() for a in args.damping_axes.split(",") if a.strip())
+    try:
+        return load_rig(
+            args.hull,
+            rod_length=args.rod_length,
+            mount_roll=math.radians(args.mount_deg),
+            damping_axes=axes,
+            dt=args.dt,
+        )
+    except MurkitInputError as err:
+        if err.key in ("rod_length", "mount_roll", "damping_axes", "dt"):
+            option = {"mount_roll": "--mount-deg"}.get(err.key, "--" + err.key.replace("_", "-"))
+            raise MurkitInputError(err.message, key=option) from None
+        raise
+
+
 def _run_free_decay(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from murkit.sysid.data import read_decay_runs
 
-    for path in args.data:
-        read_decay_runs(path)  # the data are checked (DataError) even though the fit cannot run yet
-    raise MurkitInputError(FREE_DECAY_UNAVAILABLE)
+    for item in args.data:
+        if "=" in item and not Path(item).exists():
+            raise MurkitInputError(f"'{item}': free-decay DATA are plain file paths", key="DATA")
+    runs = [r for path in args.data for r in read_decay_runs(path)]
+    if not 1 <= args.fit_run <= len(runs):
+        raise MurkitInputError(
+            f"--fit-run {args.fit_run}: the data hold runs 1..{len(runs)}", key="--fit-run"
+        )
+    theta0 = None
+    if args.theta0 is not None:
+        theta0 = np.asarray(args.theta0, dtype=float)
+        if not np.all(np.isfinite(theta0)) or theta0[2] < 0.0 or theta0[3] < 0.0:
+            raise MurkitInputError("--theta0 must be finite, with damping >= 0", key="--theta0")
+    rig = _decay_rig(args)
+
+    from murkit.errors import SolverError
+    from murkit.params.preset import load_preset
+    from murkit.sysid import plots, serialize
+    from murkit.sysid.decay_simulation import fit_warnings, identify_rig
+    from murkit.sysid.preset_writer import free_decay_preset, preset_text
+
+    try:
+        result, records, start = identify_rig(rig, runs, fit_index=args.fit_run - 1, theta0=theta0)
+    except ValueError as err:
+        raise _fail(err, args.data) from None
+    except SolverError as err:
+        raise DataError(
+            f"the simulation of the rig failed during the fit ({err}); try another start with --theta0 "
+            f"(data: {', '.join(args.data)})"
+        ) from None
+    name = args.name or f"{rig.hull_name}-identified"
+    r_b, r_b_source, coefficients = serialize.free_decay_coefficients(result, rig, args.data)
+    preset = free_decay_preset(
+        args.hull,
+        r_b,
+        r_b_source,
+        coefficients,
+        name=name,
+        description=f"{load_preset(args.hull).description} CoB and translational damping re-identified by "
+        "murkit identify free-decay.",
+        source_line=f"murkit identify free-decay on {', '.join(args.data)}",
+    )
+    doc = serialize.free_decay_json(result, rig=rig, theta0=start, runs=runs)
+    doc["preset"] = "preset.yaml"
+    doc["warnings"] = fit_warnings(result, rig, runs)
+    blobs = {"free_decay.png": plots.free_decay_figure(result, records)}
+    summary = {
+        "kind": "identify",
+        "command": "free-decay",
+        "files": list(args.data),
+        "outputs": ["free_decay_fit.json", "preset.yaml", *blobs],
+        "base_preset": rig.hull_name,
+        "preset_name": name,
+    }
+    header = [f"murkit preset written by 'murkit identify free-decay' (base preset: {rig.hull_name})"]
+    out = _write(
+        args.out,
+        args.force,
+        {"preset.yaml": preset_text(preset, header)},
+        blobs,
+        {"free_decay_fit.json": doc, "summary.json": summary},
+    )
+    fit = result.fit
+    units = ("m", "m", "kg/m", "kg/s")
+    for k, pname in enumerate(fit.names):
+        sys.stdout.write(
+            f"{pname} = {fit.params[k]:.5g} [{fit.ci_low[k]:.5g}, {fit.ci_high[k]:.5g}] {units[k]}\n"
+        )
+    sys.stdout.write(
+        f"equilibrium roll {math.degrees(result.equilibrium_angle):.3f} deg; fitted run {result.fit_run}: "
+        f"RMS {math.degrees(math.sqrt(result.mse_fit_run)):.3g} deg\n"
+    )
+    for label, mse in result.mse_other_runs.items():
+        sys.stdout.write(f"  {label}: MSE {mse:.3g} rad^2 (RMS {math.degrees(math.sqrt(mse)):.3g} deg)\n")
+    for warning in doc["warnings"]:
+        sys.stderr.write(f"murkit identify: warning: {warning}\n")
+    sys.stdout.write(f"results in {out}\n")
+    return 0

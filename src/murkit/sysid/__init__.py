@@ -13,6 +13,9 @@ The chain, one module per step:
 - :mod:`murkit.sysid.drag_fit`: ``f_D(u) = c1 |u| u + c2 u`` (step 4).
 - :mod:`murkit.sysid.thruster_fit`: PWM -> RPM, ``K_T(J)``, thrust-loss map, the two static maps (step 5).
 - :mod:`murkit.sysid.free_decay`: simulation-based least squares of a free-decay roll record (step 6).
+- :mod:`murkit.sysid.decay_rig`: the free-decay rig (two hulls on a rod), its pendulum equation and the
+  fit's starting point; :mod:`murkit.sysid.decay_simulation`: the rig on murkit's morphology simulator and
+  the fit.
 - :mod:`murkit.sysid.extrapolate`: ratio rules for unmeasured axes (spec 01).
 - :mod:`murkit.sysid.pipeline`: the steps chained for the ``murkit identify`` command.
 - :mod:`murkit.sysid.preset_writer`: identified coefficients as a preset file.

@@ -16,7 +16,10 @@ Towing-tank run (:func:`read_tow_runs`)
 Bollard pull (:func:`read_bollard_runs`)
     ``t`` s; ``pwm_us`` us; ``thrust`` N (signed, negative in reverse); optional ``rpm`` rev/min.
 Free decay (:func:`read_decay_runs`)
-    ``t`` s; ``roll`` rad or ``roll_deg`` degrees.
+    ``t`` s; ``roll`` rad or ``roll_deg`` degrees: the roll of the upright hull (hull A of the free-decay rig,
+    :mod:`murkit.sysid.decay_rig`), the first sample at the release (at rest); optional ``roll0`` rad or
+    ``roll0_deg`` degrees: the release angle, one value repeated on every row of a run (default: the first
+    roll sample).
 """
 
 from __future__ import annotations
@@ -326,19 +329,38 @@ class DecayRun:
     ----------
     label, file : str
     t : (n,) array
-        Time, s.
+        Time, s (``t[0]`` the release).
     roll : (n,) array
         Roll angle, rad.
+    roll0 : float or None
+        Release angle given by the file, rad.
     """
 
     label: str
     file: str
     t: np.ndarray
     roll: np.ndarray
+    roll0: float | None = None
+
+    @property
+    def release_roll(self) -> float:
+        """Release angle, rad: :attr:`roll0`, else the first roll sample."""
+        return float(self.roll[0]) if self.roll0 is None else float(self.roll0)
+
+
+def _angle_column(table: Table, name: str) -> np.ndarray | None:
+    """Column ``name`` (rad) or ``name_deg`` (degrees, converted) of a table, or None."""
+    if name in table.columns and f"{name}_deg" in table.columns:
+        raise DataError(f"give '{name}' (rad) or '{name}_deg' (degrees), not both", file=table.file, key=name)
+    if name in table.columns:
+        return table.columns[name]
+    if f"{name}_deg" in table.columns:
+        return np.asarray(np.deg2rad(table.columns[f"{name}_deg"]))
+    return None
 
 
 def read_decay_runs(path: str | os.PathLike[str]) -> list[DecayRun]:
-    """Read a free-decay CSV file (module docstring): ``t`` and ``roll`` (rad) or ``roll_deg``.
+    """Read a free-decay CSV file (module docstring): ``t``, ``roll`` or ``roll_deg``, optional ``roll0``.
 
     Parameters
     ----------
@@ -351,18 +373,29 @@ def read_decay_runs(path: str | os.PathLike[str]) -> list[DecayRun]:
     Raises
     ------
     DataError
+        Besides the common defects: no roll column, or a release angle that changes within a run.
     """
     file = str(path)
-    probe = read_table(path, ["t"], ["roll", "roll_deg"])
-    if "roll" in probe.columns:
-        roll_all = probe.columns["roll"]
-    elif "roll_deg" in probe.columns:
-        roll_all = np.deg2rad(probe.columns["roll_deg"])
-    else:
+    table = read_table(path, ["t"], ["run", "roll", "roll_deg", "roll0", "roll0_deg"])
+    roll_all = _angle_column(table, "roll")
+    if roll_all is None:
         raise DataError("missing column 'roll' (rad) or 'roll_deg' (degrees)", file=file, key="roll")
-    table = read_table(path, ["t"], ["run", "roll", "roll_deg"])
+    roll0_all = _angle_column(table, "roll0")
+    roll0_key = "roll0" if "roll0" in table.columns else "roll0_deg"
     out = []
     for label, rows in _split_runs(table):
         t = _check_time(table, rows, label)
-        out.append(DecayRun(label=label, file=file, t=t, roll=roll_all[rows]))
+        roll0 = None
+        if roll0_all is not None:
+            values = roll0_all[rows]
+            if np.any(values != values[0]):
+                bad = int(np.flatnonzero(values != values[0])[0])
+                raise DataError(
+                    f"the release angle must be one value per run; it changes at line "
+                    f"{table.lines[rows[bad]]} (run '{label}')",
+                    file=file,
+                    key=roll0_key,
+                )
+            roll0 = float(values[0])
+        out.append(DecayRun(label=label, file=file, t=t, roll=roll_all[rows], roll0=roll0))
     return out

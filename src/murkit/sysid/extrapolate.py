@@ -14,21 +14,22 @@ restoring stiffness r), ``N_r = (K_p / K_|p|p) N_|r|r`` (yaw, no restoring force
 Coefficient names follow :mod:`murkit.params.vehicle` (``X_u`` ... ``N_r``, ``X_uabsu`` ... ``N_rabsr``);
 values are positive magnitudes.
 
-Note: ``murkit.params`` may grow its own ratio-rule module for presets; the two should then be merged.
+The rules themselves are :mod:`murkit.params.ratio_rules` (the one implementation, which presets use too);
+this module applies them to named, provenance-carrying coefficients with intervals.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
-from murkit.params.vehicle import ADDED_MASS_NAMES
+from murkit.params import ratio_rules as rr
+from murkit.params.vehicle import ADDED_MASS_NAMES, DOF_NAMES, LINEAR_DAMPING_NAMES, QUADRATIC_DAMPING_NAMES
 
-LINEAR_FRACTION_OF_QUADRATIC = 0.16
-"""``D_L = 0.16 D_Q`` for translational axes (spec 01)."""
+LINEAR_FRACTION_OF_QUADRATIC = rr.LINEAR_FROM_QUADRATIC_FRACTION
+"""``D_L = 0.16 D_Q`` for translational axes (spec 01; from :mod:`murkit.params.ratio_rules`)."""
 
 MEASURED = "measured"
 DERIVED = "derived"
@@ -83,15 +84,25 @@ class RatioRule:
         return f"{self.target} = ({self.numerator} / {self.denominator}) {self.source} (spec 01 ratio rule)"
 
 
-RATIO_RULES: tuple[RatioRule, ...] = (
-    RatioRule(target="Y_vabsv", source="Z_wabsw", numerator="Y_vdot", denominator="Z_wdot"),
-    RatioRule(target="Y_v", source="Z_w", numerator="Y_vdot", denominator="Z_wdot"),
-    RatioRule(target="K_pabsp", source="M_qabsq", numerator="K_pdot", denominator="M_qdot"),
-    RatioRule(target="K_p", source="M_q", numerator="K_pdot", denominator="M_qdot"),
-    RatioRule(target="N_rabsr", source="M_qabsq", numerator="N_rdot", denominator="M_qdot"),
-    RatioRule(target="N_r", source="M_q", numerator="N_rdot", denominator="M_qdot"),
-)
-"""The ratio rules of spec 01, in the order they are listed there."""
+def _ratio_rules() -> tuple[RatioRule, ...]:
+    """The added-mass ratio rules of :data:`murkit.params.ratio_rules.ADDED_MASS_REFERENCE_AXIS`, by name."""
+    rules = []
+    for target, reference in rr.ADDED_MASS_REFERENCE_AXIS.items():
+        i, j = DOF_NAMES.index(target), DOF_NAMES.index(reference)
+        for names in (QUADRATIC_DAMPING_NAMES, LINEAR_DAMPING_NAMES):
+            rules.append(
+                RatioRule(
+                    target=names[i],
+                    source=names[j],
+                    numerator=ADDED_MASS_NAMES[i],
+                    denominator=ADDED_MASS_NAMES[j],
+                )
+            )
+    return tuple(rules)
+
+
+RATIO_RULES: tuple[RatioRule, ...] = _ratio_rules()
+"""The ratio rules of spec 01 (sway from heave, roll and yaw from pitch), in the order spec 01 lists them."""
 
 
 def extrapolate_unmeasured(
@@ -127,12 +138,12 @@ def extrapolate_unmeasured(
         if not den > 0.0:
             skipped.append(f"{rule.target}: {rule.denominator} is zero")
             continue
-        ratio = ma[rule.numerator] / den
+        num = ma[rule.numerator]
         derived[rule.target] = Coefficient(
             name=rule.target,
-            value=ratio * src.value,
-            ci_low=None if src.ci_low is None else ratio * src.ci_low,
-            ci_high=None if src.ci_high is None else ratio * src.ci_high,
+            value=rr.added_mass_ratio(num, den, src.value),
+            ci_low=None if src.ci_low is None else rr.added_mass_ratio(num, den, src.ci_low),
+            ci_high=None if src.ci_high is None else rr.added_mass_ratio(num, den, src.ci_high),
             status=DERIVED,
             source=(
                 f"{rule.describe()}: ({ma[rule.numerator]:.6g} / {den:.6g}) x {src.value:.6g}"
@@ -143,12 +154,17 @@ def extrapolate_unmeasured(
 
 
 def linear_from_quadratic(quadratic: float, fraction: float = LINEAR_FRACTION_OF_QUADRATIC) -> float:
-    """Return the translational linear drag ``D_L = 0.16 D_Q`` (spec 01; kg/m in, kg/s out)."""
-    return fraction * quadratic
+    """Return the translational linear drag ``D_L = 0.16 D_Q`` (spec 01; kg/m in, kg/s out).
+
+    :func:`murkit.params.ratio_rules.linear_from_quadratic`.
+    """
+    return rr.linear_from_quadratic(quadratic, fraction)
 
 
 def linear_from_damping_ratio(zeta: float, inertia: float, added_inertia: float, stiffness: float) -> float:
     """Rotational linear drag ``D_L = 2 zeta m sqrt(r / (m + m_a))`` (spec 01).
+
+    :func:`murkit.params.ratio_rules.rotational_linear_from_damping_ratio`.
 
     Parameters
     ----------
@@ -165,9 +181,8 @@ def linear_from_damping_ratio(zeta: float, inertia: float, added_inertia: float,
     -------
     float, kg m^2/s
     """
-    return 2.0 * zeta * inertia * math.sqrt(stiffness / (inertia + added_inertia))
+    return rr.rotational_linear_from_damping_ratio(zeta, inertia, added_inertia, stiffness)
 
 
-def yaw_linear_from_roll(K_p: float, K_pabsp: float, N_rabsr: float) -> float:
-    """Yaw linear drag ``N_r = (K_p / K_|p|p) N_|r|r`` (spec 01; yaw has no restoring force)."""
-    return K_p / K_pabsp * N_rabsr
+yaw_linear_from_roll = rr.yaw_linear_from_roll
+"""Yaw linear drag ``N_r = (K_p / K_|p|p) N_|r|r`` (spec 01), from :mod:`murkit.params.ratio_rules`."""

@@ -4,11 +4,12 @@ A gravity-actuated pendulum (two connected modules) is released from a tilt and 
 equilibrium; the unknowns ``theta = [r_b,y, r_b,z, D_|v|v, D_v]`` (CoB offset, m, and the damping that acts on
 the motion, positive magnitudes) minimise ``J = sum_k (phi_k - phi_hat_k(theta))^2`` between the measured roll
 ``phi_k`` and the simulated roll ``phi_hat(theta)`` at the same times. Reported: the optimum with intervals
-(:mod:`murkit.sysid.lsq`, Jacobian by central differences of the simulation), its equilibrium angle, and the
+(:mod:`murkit.sysid.lsq`, Jacobian by forward differences of the simulation), its equilibrium angle, and the
 mean squared error of the fitted model on every other run.
 
 The model is injected: a ``simulate_roll(theta, t) -> phi`` callable per run (bound to that run's release
-state), so the same machinery serves the murkit morphology simulator and any stand-in. The intervals assume
+state), so the same machinery serves the murkit morphology simulator (:mod:`murkit.sysid.decay_rig`, the
+sphere pair of table P3) and any stand-in. The intervals assume
 independent residuals; a simulator with a biased structure makes them optimistic.
 """
 
@@ -20,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from murkit.sysid.defaults import DEFAULT_CONFIDENCE
-from murkit.sysid.lsq import LsqFit, fit_least_squares
+from murkit.sysid.lsq import LsqFit, SolverOptions, fit_least_squares
 
 SimulateRoll = Callable[[np.ndarray, np.ndarray], np.ndarray]
 """``simulate_roll(theta, t) -> roll``: theta (4,) ``[r_by, r_bz, D_|v|v, D_v]``, t (n,) s; roll (n,) rad."""
@@ -28,9 +29,14 @@ SimulateRoll = Callable[[np.ndarray, np.ndarray], np.ndarray]
 FREE_DECAY_PARAM_NAMES: tuple[str, str, str, str] = ("r_b_y", "r_b_z", "D_vabsv", "D_v")
 """Names of ``theta`` in order."""
 FD_RELATIVE_STEP = 1e-6
-"""Relative central-difference step of the simulation Jacobian (simulations integrated to ~1e-10)."""
+"""Relative forward-difference step of the simulation Jacobian (a fixed-step simulation is smooth in theta to
+round-off, ~1e-14 rad, so the difference quotients carry ~1e-6 relative error)."""
 EQUILIBRIUM_HORIZON_FACTOR = 20.0
 """The equilibrium angle is the simulated roll after this many record lengths (the decay has died out)."""
+DECAY_SOLVER = SolverOptions(tolerance=1e-10, max_nfev=40)
+"""Solver settings of a decay fit: every model evaluation is a simulation (and a Jacobian 4 to 8 more), so
+the evaluations are capped; from a good start (e.g. :func:`murkit.sysid.decay_rig.initial_guess`) the fit
+converges in a handful. ``x_scale`` is set per fit from the typical magnitudes."""
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -81,18 +87,24 @@ class FreeDecayFit:
 
 
 def _fd_jacobian(
-    simulate_roll: SimulateRoll, typical: np.ndarray
+    simulate_roll: SimulateRoll, typical: np.ndarray, upper: np.ndarray
 ) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
-    """Central-difference Jacobian ``d roll / d theta`` (n, 4) of a simulator."""
+    """Forward-difference Jacobian ``d roll / d theta`` (n, 4) of a simulator (backward at an upper bound).
+
+    Forward differences cost one simulation per parameter; with the step :data:`FD_RELATIVE_STEP` their
+    truncation error (~1e-6 relative) is far below what the intervals resolve.
+    """
 
     def jac(theta: np.ndarray, t: np.ndarray) -> np.ndarray:
+        base = np.asarray(simulate_roll(theta, t))
         cols = []
         for k in range(theta.size):
             h = FD_RELATIVE_STEP * max(abs(float(theta[k])), float(typical[k]))
-            tp, tm = theta.copy(), theta.copy()
-            tp[k] += h
-            tm[k] -= h
-            cols.append((np.asarray(simulate_roll(tp, t)) - np.asarray(simulate_roll(tm, t))) / (2.0 * h))
+            if theta[k] + h > upper[k]:
+                h = -h
+            probe = theta.copy()
+            probe[k] += h
+            cols.append((np.asarray(simulate_roll(probe, t)) - base) / h)
         return np.column_stack(cols)
 
     return jac
@@ -108,6 +120,7 @@ def fit_decay_run(
     upper: np.ndarray | None = None,
     typical: np.ndarray | None = None,
     confidence: float = DEFAULT_CONFIDENCE,
+    solver: SolverOptions = DECAY_SOLVER,
 ) -> LsqFit:
     """Minimise ``sum (phi_k - phi_hat_k(theta))^2`` over one record.
 
@@ -127,6 +140,8 @@ def fit_decay_run(
         Typical magnitudes setting the difference steps (default ``max(|theta0|, 1e-3)``).
     confidence : float
         Interval level.
+    solver : SolverOptions
+        Solver settings (default :data:`DECAY_SOLVER`; its ``x_scale`` is replaced by ``typical``).
 
     Returns
     -------
@@ -142,7 +157,7 @@ def fit_decay_run(
 
     return fit_least_squares(
         model,
-        _fd_jacobian(simulate_roll, typ),
+        _fd_jacobian(simulate_roll, typ, hi),
         np.asarray(t, dtype=float),
         np.asarray(roll, dtype=float),
         names=FREE_DECAY_PARAM_NAMES,
@@ -151,6 +166,7 @@ def fit_decay_run(
         upper=hi,
         outlier_alpha=None,
         confidence=confidence,
+        solver=SolverOptions(tolerance=solver.tolerance, max_nfev=solver.max_nfev, x_scale=typ),
     )
 
 
@@ -183,6 +199,8 @@ def identify_free_decay(
     upper: np.ndarray | None = None,
     typical: np.ndarray | None = None,
     confidence: float = DEFAULT_CONFIDENCE,
+    solver: SolverOptions = DECAY_SOLVER,
+    equilibrium: Callable[[np.ndarray], float] | None = None,
 ) -> FreeDecayFit:
     """Fit one run and score the fitted model on every other run (module docstring).
 
@@ -198,6 +216,11 @@ def identify_free_decay(
         As in :func:`fit_decay_run`.
     confidence : float
         Interval level.
+    solver : SolverOptions
+        As in :func:`fit_decay_run`.
+    equilibrium : callable, optional
+        ``equilibrium(theta) -> roll at rest`` (rad) where the model has a closed form (e.g.
+        :func:`murkit.sysid.decay_rig.equilibrium_roll`); default :func:`equilibrium_angle` (long simulation).
 
     Returns
     -------
@@ -217,6 +240,7 @@ def identify_free_decay(
         upper=upper,
         typical=typical,
         confidence=confidence,
+        solver=solver,
     )
     theta = fit.params
 
@@ -227,7 +251,11 @@ def identify_free_decay(
     return FreeDecayFit(
         fit=fit,
         fit_run=rec.label,
-        equilibrium_angle=equilibrium_angle(rec.simulate_roll, theta, rec.t),
+        equilibrium_angle=(
+            equilibrium(theta)
+            if equilibrium is not None
+            else equilibrium_angle(rec.simulate_roll, theta, rec.t)
+        ),
         mse_fit_run=mse(rec),
         mse_other_runs=others,
     )

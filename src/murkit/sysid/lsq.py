@@ -43,6 +43,25 @@ EXACT_FIT_RTOL = 1e-9
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
+class SolverOptions:
+    """Settings of :func:`scipy.optimize.least_squares` (method ``trf``) for one fit.
+
+    Attributes
+    ----------
+    tolerance : float
+        ``ftol``, ``xtol`` and ``gtol``.
+    max_nfev : int
+        Most model evaluations (a simulation-based model keeps this small).
+    x_scale : float, str or (p,) array
+        Characteristic scale of each parameter (``"jac"``: from the Jacobian's columns).
+    """
+
+    tolerance: float = SOLVER_TOLERANCE
+    max_nfev: int = 2000
+    x_scale: float | str | np.ndarray = 1.0
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
 class Exclusion:
     """A data point left out of a fit.
 
@@ -96,6 +115,8 @@ class LsqFit:
         Coefficient of determination ``1 - SS_res / SS_tot`` of the included points (unweighted).
     cost : float
         Final ``0.5 sum r_i^2``.
+    nfev, njev : int
+        Model and Jacobian evaluations of the solver (all passes of the outlier rule together).
     """
 
     names: tuple[str, ...]
@@ -115,6 +136,8 @@ class LsqFit:
     exclusions: tuple[Exclusion, ...]
     r2: float
     cost: float
+    nfev: int = 0
+    njev: int = 0
 
     @property
     def stderr(self) -> np.ndarray:
@@ -169,7 +192,8 @@ def _solve(
     x0: np.ndarray,
     lower: np.ndarray,
     upper: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
+    solver: SolverOptions,
+) -> tuple[np.ndarray, int, int]:
     def residual(c: np.ndarray) -> np.ndarray:
         return np.asarray(sqrt_w * (y - model(c, x)), dtype=float)
 
@@ -183,13 +207,13 @@ def _solve(
         jac=residual_jac,
         bounds=(lower, upper),
         method="trf",
-        ftol=SOLVER_TOLERANCE,
-        xtol=SOLVER_TOLERANCE,
-        gtol=SOLVER_TOLERANCE,
-        max_nfev=2000,
+        ftol=solver.tolerance,
+        xtol=solver.tolerance,
+        gtol=solver.tolerance,
+        max_nfev=solver.max_nfev,
+        x_scale=solver.x_scale,
     )
-    params = np.asarray(sol.x, dtype=float)
-    return params, residual_jac(params)
+    return np.asarray(sol.x, dtype=float), int(sol.nfev), int(sol.njev or 0)
 
 
 def _statistics(
@@ -263,6 +287,7 @@ def fit_least_squares(
     exclude: Sequence[int] = (),
     outlier_alpha: float | None = DEFAULT_OUTLIER_ALPHA,
     confidence: float = DEFAULT_CONFIDENCE,
+    solver: SolverOptions | None = None,
 ) -> LsqFit:
     """Bounded weighted least squares with intervals and the outlier rule (module docstring).
 
@@ -288,6 +313,8 @@ def fit_least_squares(
         Family-wise level of the outlier rule; ``None`` disables it.
     confidence : float
         Confidence level of the intervals.
+    solver : SolverOptions, optional
+        Solver settings (default: converge fully, :data:`SOLVER_TOLERANCE`).
 
     Returns
     -------
@@ -318,10 +345,12 @@ def fit_least_squares(
         raise ValueError(f"{int(included.sum())} points left for {p} parameters: need at least {p + 1}")
 
     params = x0
+    nfev = njev = 0
     while True:
         idx = np.flatnonzero(included)
         xs, ys, sw = x[idx], y[idx], sqrt_w_all[idx]
-        params, _ = _solve(model, jac, xs, ys, sw, params, lo, hi)
+        params, n_f, n_j = _solve(model, jac, xs, ys, sw, params, lo, hi, solver or SolverOptions())
+        nfev, njev = nfev + n_f, njev + n_j
         free = ~_on_bound(params, lo, hi)
         r, cov, s2, dof, leverage, dof_free = _statistics(model, jac, xs, ys, sw, params, free)
         exact = s2 <= (EXACT_FIT_RTOL * float(np.max(np.abs(ys)))) ** 2
@@ -370,6 +399,8 @@ def fit_least_squares(
         exclusions=tuple(exclusions),
         r2=r2,
         cost=0.5 * float(r @ r),
+        nfev=nfev,
+        njev=njev,
     )
 
 

@@ -194,19 +194,37 @@ def thrust_loss_figure(result: ThrusterResult) -> bytes:
 
 
 def free_decay_figure(result: FreeDecayFit, records: Sequence[DecayRecord]) -> bytes:
-    """Measured and simulated roll of every run with the fitted parameters."""
-    fig = Figure(figsize=FIGSIZE)
-    ax = fig.add_subplot()
+    """Measured and simulated roll of every run with the fitted parameters, and the residuals.
+
+    The residual panel marks the fitted run's ``confidence`` band of a single residual
+    (``+- t s``, ``s^2`` the fit's residual variance): the other runs' residuals should stay inside it too.
+    """
+    fig = Figure(figsize=(FIGSIZE[0], FIGSIZE[1] * 1.5))
+    ax, ax_r = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [2, 1]})
     theta = result.fit.params
     for k, rec in enumerate(records):
         color = f"C{k % 10}"
-        ax.plot(rec.t, np.rad2deg(rec.roll), ".", ms=2, color=color, label=f"{rec.label} measured")
-        ax.plot(rec.t, np.rad2deg(rec.simulate_roll(theta, rec.t)), "-", color=color, lw=1, label="simulated")
+        sim = np.asarray(rec.simulate_roll(theta, rec.t))
+        tag = " (fitted)" if rec.label == result.fit_run else ""
+        short = rec.label.replace("\\", "/").rsplit("/", 1)[-1]
+        ax.plot(rec.t, np.rad2deg(rec.roll), ".", ms=2, color=color, label=f"{short}{tag} measured")
+        ax.plot(rec.t, np.rad2deg(sim), "-", color=color, lw=1, label="simulated")
+        ax_r.plot(rec.t, np.rad2deg(rec.roll - sim), ".", ms=2, color=color)
     ax.axhline(np.rad2deg(result.equilibrium_angle), color="0.4", ls=":", label="equilibrium")
-    ax.set_xlabel("t (s)")
+    half = np.rad2deg(result.fit.t_crit * np.sqrt(result.fit.s2))
+    ax_r.axhspan(
+        -half, half, color="0.5", alpha=0.2, lw=0, label=f"{result.fit.confidence:.0%} of a residual"
+    )
     ax.set_ylabel("roll (deg)")
-    ax.set_title("free decay")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+    ax.set_title(
+        f"free decay: {', '.join(f'{n} = {v:.4g}' for n, v in zip(result.fit.names, theta, strict=True))}"
+    )
+    ax.title.set_fontsize(8)
+    ax_r.set_xlabel("t (s)")
+    ax_r.set_ylabel("residual (deg)")
+    for a in (ax, ax_r):
+        a.grid(alpha=0.3)
+    ax.legend(fontsize=6, ncol=2)
+    ax_r.legend(fontsize=6)
     fig.tight_layout()
     return _png(fig)

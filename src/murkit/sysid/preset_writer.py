@@ -12,6 +12,9 @@ The output follows the preset format of :mod:`murkit.params.preset` (``murkit: 1
 - ``thrusters.model`` (and every item's own ``model``) becomes the identified thrust model: ``type: t200``
   with the fitted PWM -> RPM map and ``K_T(J)`` (or a bollard-only ``K_T0``), or ``type: pwm-static`` with the
   fitted ``K_L``, ``K_Q`` when that static map fits the bollard data better.
+- for a free-decay fit (:func:`free_decay_preset`): ``r_b`` becomes ``status: measured`` with the fitted
+  ``r_b,y``, ``r_b,z`` (``r_b,x`` kept; the file's body origin restored where the base gives ``r_g``), and the
+  damping axes the fit set are ``measured`` in both damping vectors.
 
 The text is validated with :func:`murkit.params.preset.preset_from_dict` before it is returned.
 """
@@ -191,6 +194,51 @@ def thruster_preset(
     ]
     raw["thrusters"] = thrusters
     note = f"murkit identify thruster replaced the thruster model of the base preset '{preset.name}'."
+    out = _finish(raw, name=name, description=description, source_line=source_line, note=note)
+    validate(out)
+    return out
+
+
+def free_decay_preset(
+    base: str | Path,
+    r_b: Sequence[float],
+    r_b_source: str,
+    coefficients: Mapping[str, Coefficient],
+    *,
+    name: str,
+    description: str,
+    source_line: str,
+) -> dict[str, Any]:
+    """Build the base preset with a free-decay fit's CoB and damping (module docstring).
+
+    Parameters
+    ----------
+    base : str or Path
+        Base preset (the tested hull).
+    r_b : (3,) sequence
+        Identified CoB relative to the CoM, m, in the body frame.
+    r_b_source : str
+        Provenance text of ``r_b`` (fit, data, intervals).
+    coefficients : mapping of name to Coefficient
+        Identified damping entries (``X_uabsu``, ``Y_v`` ...).
+    name, description, source_line : str
+        As in :func:`drag_preset`.
+
+    Returns
+    -------
+    dict
+        The preset mapping (validated).
+    """
+    preset, raw = load_base(base)
+    raw.pop("sign_convention", None)
+    for key in HYDRO_NAMES:
+        raw[key] = _hydro_block(preset, key, coefficients if key != "added_mass" else {})
+    file_r_b = [float(v) + float(g) for v, g in zip(r_b, preset.r_g, strict=True)]
+    raw["r_b"] = {"value": [_round(v) for v in file_r_b], "status": MEASURED, "source": r_b_source}
+    note = (
+        f"murkit identify free-decay replaced the base preset '{preset.name}' CoB (r_b) and the damping "
+        f"entries {', '.join(sorted(coefficients)) or 'none'} (measured)."
+    )
     out = _finish(raw, name=name, description=description, source_line=source_line, note=note)
     validate(out)
     return out

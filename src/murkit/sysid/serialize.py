@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 
 from murkit.params.vehicle import DOF_NAMES, LINEAR_DAMPING_NAMES, QUADRATIC_DAMPING_NAMES
+from murkit.sysid.data import DecayRun
+from murkit.sysid.decay_rig import DecayRig, pendulum_terms
 from murkit.sysid.defaults import ROTATIONAL_AXES
 from murkit.sysid.extrapolate import MEASURED, Coefficient
 from murkit.sysid.free_decay import FreeDecayFit
@@ -322,9 +324,15 @@ def thruster_model_entry(
     }
 
 
-def free_decay_json(result: FreeDecayFit) -> dict[str, Any]:
-    """Build the ``free_decay_fit.json`` document."""
-    return {
+def free_decay_json(
+    result: FreeDecayFit,
+    *,
+    rig: DecayRig | None = None,
+    theta0: np.ndarray | None = None,
+    runs: Sequence[DecayRun] = (),
+) -> dict[str, Any]:
+    """Build the ``free_decay_fit.json`` document (with the rig, the start and the runs where given)."""
+    doc: dict[str, Any] = {
         "kind": "identify-free-decay",
         "parameters_units": {"r_b_y": "m", "r_b_z": "m", "D_vabsv": "kg/m", "D_v": "kg/s"},
         **fit_json(result.fit),
@@ -334,4 +342,87 @@ def free_decay_json(result: FreeDecayFit) -> dict[str, Any]:
         "mse_fit_run": result.mse_fit_run,
         "mse_other_runs": result.mse_other_runs,
         "mse_units": "rad^2",
+        "solver": {"model_evaluations": result.fit.nfev, "jacobian_evaluations": result.fit.njev},
     }
+    if theta0 is not None:
+        doc["theta0"] = dict(zip(result.fit.names, np.asarray(theta0, dtype=float).tolist(), strict=True))
+    if rig is not None:
+        terms = pendulum_terms(rig, result.fit.params)
+        doc["rig"] = {
+            "hull_preset": rig.hull_name,
+            "rod_length_m": rig.rod_length,
+            "mount_roll_deg": float(np.rad2deg(rig.mount_roll)),
+            "damping_axes": list(rig.damping_axes),
+            "theta_applies_to": (
+                "both hulls: r_b = [preset r_b,x, r_b_y, r_b_z] in each hull's body frame; quadratic and "
+                f"linear damping of {', '.join(rig.damping_axes)}"
+            ),
+            "max_step_s": rig.dt,
+            "simulator": "murkit.sim.Simulation, compiled RK4, body-form weld, no drift control",
+        }
+        doc["pendulum"] = {
+            "combined_cob_offset_m": (0.5 * terms.s).tolist(),
+            "combined_cob_offset_note": "(r_b,A + r_b,B) / 2 in hull A's y-z plane (spec 02, case A)",
+            "inertia_kg_m2": terms.inertia,
+            "stiffness_N_m_per_rad": terms.stiffness,
+            "small_angle_period_s": terms.period,
+        }
+    if runs:
+        mse = {result.fit_run: result.mse_fit_run, **result.mse_other_runs}
+        doc["runs"] = [
+            {
+                "label": r.label,
+                "fitted": r.label == result.fit_run,
+                "release_roll_deg": float(np.rad2deg(r.release_roll)),
+                "release_from": "roll0 column" if r.roll0 is not None else "first sample",
+                "n_samples": int(r.t.size),
+                "duration_s": float(r.t[-1] - r.t[0]),
+                "mse": mse.get(r.label),
+                "rms_deg": float(np.rad2deg(np.sqrt(mse[r.label]))) if r.label in mse else None,
+            }
+            for r in runs
+        ]
+    return doc
+
+
+def free_decay_coefficients(
+    result: FreeDecayFit, rig: DecayRig, files: Sequence[str]
+) -> tuple[list[float], str, dict[str, Coefficient]]:
+    """CoB and damping entries of the fitted hull for :func:`murkit.sysid.preset_writer.free_decay_preset`.
+
+    Parameters
+    ----------
+    result : FreeDecayFit
+    rig : DecayRig
+    files : sequence of str
+        Data files (named in the provenance).
+
+    Returns
+    -------
+    r_b : list of 3 float
+        CoB relative to the CoM, m.
+    r_b_source : str
+    coefficients : dict of name to Coefficient
+    """
+    fit = result.fit
+    p, lo, hi = fit.params, fit.ci_low, fit.ci_high
+    level = f"{fit.confidence:.0%}"
+    where = f"free decay of run {result.fit_run} ({', '.join(files)}), murkit identify free-decay"
+    r_b = [float(rig.hull.r_b[0]), float(p[0]), float(p[1])]
+    r_b_source = (
+        f"{where}: r_b,y = {p[0]:.6g} m [{lo[0]:.6g}, {hi[0]:.6g}], r_b,z = {p[1]:.6g} m "
+        f"[{lo[1]:.6g}, {hi[1]:.6g}] ({level} intervals); r_b,x kept from the base preset"
+    )
+    out: dict[str, Coefficient] = {}
+    for axis in rig.damping_axes:
+        i = DOF_NAMES.index(axis)
+        for name, k in ((QUADRATIC_DAMPING_NAMES[i], 2), (LINEAR_DAMPING_NAMES[i], 3)):
+            out[name] = Coefficient(
+                name=name,
+                value=float(p[k]),
+                ci_low=float(lo[k]),
+                ci_high=float(hi[k]),
+                status=MEASURED,
+                source=f"{where}: {fit.names[k]} of the damping axes {', '.join(rig.damping_axes)}",
+            )
+    return r_b, r_b_source, out

@@ -31,6 +31,13 @@ horizontal T200s at 45 deg to the tow axis, all at the same PWM, towed at 0 ... 
 1600, 1700, 1800, 1900 us (4 s each) after the start; thrust per thruster
 ``rho D^4 n^2 (0.289 - 0.24 J)``, ``J = u cos45 / (n D)``, RPM from the table P6 map.
 
+Free decay (:func:`decay_dataset`): the sphere pair of table P3 (:mod:`murkit.sysid.decay_rig`: two
+``sphere-hull`` presets on a 0.596 m rod, hull B rolled 90 deg) simulated by murkit (compiled RK4 at a
+reference step of 0.01 s, ten times finer than the fit's) from ``theta`` = :data:`DECAY_TRUTH`, released at
+rest from hull-A rolls :data:`DECAY_RELEASES_DEG`, 30 s each, sampled at 10 Hz; the tracker's roll noise is
+white Gaussian, 0.2 deg (a motion-capture system's attitude noise on a small rigid body). The release angle
+is logged as ``roll0_deg`` (the angle the rig was held at).
+
 Regenerate the shipped files (``src/murkit/sysid/data``) with::
 
     python -m murkit.sysid.synthetic --out src/murkit/sysid/data
@@ -39,6 +46,7 @@ Regenerate the shipped files (``src/murkit/sysid/data``) with::
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 from collections.abc import Sequence
@@ -49,6 +57,8 @@ import numpy as np
 
 from murkit.results import atomic_write_text
 from murkit.sysid.bookkeeping import NO_BRACKET, BracketDrag
+from murkit.sysid.decay_rig import DecayRig, load_rig
+from murkit.sysid.decay_simulation import simulate_decay
 
 # --- truth (spec 06 tables P2, P4, P6; spec 07 item 1) ------------------------------------------------------
 P4_DRAG: dict[str, tuple[float, float]] = {
@@ -88,7 +98,14 @@ TOW_SPEEDS: dict[str, tuple[float, ...]] = {
     "pitch": (0.2, 0.4, 0.6, 0.8, 1.0),
 }
 """Set speeds of the towing data sets (m/s; pitch rad/s)."""
-SEEDS: dict[str, int] = {"surge": 3101, "heave": 3102, "pitch": 3103, "bollard": 3201, "thruster_tow": 3202}
+SEEDS: dict[str, int] = {
+    "surge": 3101,
+    "heave": 3102,
+    "pitch": 3103,
+    "bollard": 3201,
+    "thruster_tow": 3202,
+    "free_decay": 3301,
+}
 """Seeds of the shipped data sets."""
 FILES: dict[str, str] = {
     "surge": "tow_surge.csv",
@@ -96,8 +113,23 @@ FILES: dict[str, str] = {
     "pitch": "tow_pitch.csv",
     "bollard": "bollard_pull.csv",
     "thruster_tow": "tow_thrusters.csv",
+    "free_decay": "free_decay.csv",
 }
 """File names of the shipped data sets."""
+DECAY_TRUTH = (0.0025, -0.0114, 3.8, 0.67)
+"""``theta = [r_b,y m, r_b,z m, D_|v|v kg/m, D_v kg/s]`` of the free-decay set: table P2's CoB height
+(``BG_z`` = 11.4 mm, the sphere-hull preset's assumption) with a 2.5 mm lateral offset (ballast off
+centre) and table P3's translational damping."""
+DECAY_RELEASES_DEG = (0.0, 25.0, -100.0)
+"""Release rolls of hull A, deg (the equilibrium is -57.4 deg: swings of 57, 82 and 43 deg)."""
+DECAY_DURATION_S = 30.0
+"""Length of each free-decay record, s (about 3.5 periods)."""
+DECAY_FS = 10.0
+"""Tracker sample rate of the free-decay set, Hz."""
+DECAY_NOISE_DEG = 0.2
+"""Roll noise of the tracker, deg (standard deviation)."""
+DECAY_REFERENCE_DT = 0.01
+"""Integration step that makes the free-decay set, s (the fit steps at 0.1 s)."""
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -462,8 +494,58 @@ def thruster_tow_dataset(
     return _stack(runs)
 
 
+def decay_dataset(
+    *,
+    seed: int | None = None,
+    noise_deg: float | None = DECAY_NOISE_DEG,
+    theta: Sequence[float] = DECAY_TRUTH,
+    releases_deg: Sequence[float] = DECAY_RELEASES_DEG,
+    duration: float = DECAY_DURATION_S,
+    fs: float = DECAY_FS,
+    dt: float = DECAY_REFERENCE_DT,
+    rig: DecayRig | None = None,
+) -> dict[str, np.ndarray]:
+    """Free decays of the sphere pair simulated by murkit (module docstring).
+
+    Parameters
+    ----------
+    seed : int, optional
+        Default :data:`SEEDS` ``["free_decay"]``.
+    noise_deg : float or None
+        Tracker noise, deg; None: exact data.
+    theta : (4,) sequence
+        ``[r_b,y, r_b,z, D_|v|v, D_v]``.
+    releases_deg : sequence of float
+        Release roll of hull A per run, deg.
+    duration : float
+        Record length, s.
+    fs : float
+        Sample rate, Hz.
+    dt : float
+        Largest integration step, s.
+    rig : DecayRig, optional
+        Default: two ``sphere-hull`` presets on the P3 rod (:func:`murkit.sysid.decay_rig.load_rig`).
+
+    Returns
+    -------
+    dict with ``run, t, roll_deg, roll0_deg``
+    """
+    rng = np.random.default_rng(SEEDS["free_decay"] if seed is None else seed)
+    base = load_rig() if rig is None else rig
+    base = dataclasses.replace(base, dt=dt)
+    t = np.arange(0.0, duration + 0.5 / fs, 1.0 / fs)
+    runs = []
+    for phi0_deg in releases_deg:
+        roll = simulate_decay(base, np.asarray(theta, dtype=float), math.radians(phi0_deg), t)
+        roll_deg = np.rad2deg(roll)
+        if noise_deg is not None:
+            roll_deg = roll_deg + noise_deg * rng.standard_normal(t.size)
+        runs.append({"t": t, "roll_deg": roll_deg, "roll0_deg": np.full(t.size, float(phi0_deg))})
+    return _stack(runs)
+
+
 # --- files --------------------------------------------------------------------------------------------------
-_FORMATS: dict[str, str] = {"run": "%d", "t": "%.3f", "pwm_us": "%.0f", "phi_deg": "%g"}
+_FORMATS: dict[str, str] = {"run": "%d", "t": "%.3f", "pwm_us": "%.0f", "phi_deg": "%g", "roll0_deg": "%g"}
 _DEFAULT_FORMAT = "%.6g"
 
 
@@ -495,7 +577,12 @@ def write_datasets(out_dir: str | Path) -> list[Path]:
         path = out / FILES[axis]
         write_table(path, towing_dataset(axis))
         written.append(path)
-    for key, table in (("bollard", bollard_dataset()), ("thruster_tow", thruster_tow_dataset())):
+    tables = (
+        ("bollard", bollard_dataset()),
+        ("thruster_tow", thruster_tow_dataset()),
+        ("free_decay", decay_dataset()),
+    )
+    for key, table in tables:
         path = out / FILES[key]
         write_table(path, table)
         written.append(path)
