@@ -1,0 +1,386 @@
+"""Documentation: the Sphinx build is warning-free, the API reference and the scenario reference are complete,
+and the public API of the lead packages documents every parameter (style.md: numpydoc everywhere, "a test that
+fails when a public parameter is undocumented", as in python-control)."""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import inspect
+import pkgutil
+import re
+import subprocess
+import sys
+import typing
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import pytest
+
+import murkit
+
+ROOT = Path(__file__).resolve().parent.parent
+DOCS = ROOT / "docs"
+
+#: The whole HTML build takes about 20-40 s on 2 shared cores; this only guards against a hung build.
+SPHINX_TIMEOUT_S = 300
+
+#: Packages whose public functions, classes and methods must document every parameter (the lead-owned core).
+PARAMETER_CHECKED_PACKAGES = ("murkit.multibody", "murkit.sim", "murkit.dynamics", "murkit.kinematics")
+
+#: Public callables of PARAMETER_CHECKED_PACKAGES that miss parameters in their numpydoc ``Parameters`` section
+#: (or, for classes, ``Parameters``/``Attributes``), as found when this test was written. These files belong to
+#: the lead; the list shrinks as their docstrings are completed (then remove the entry).
+KNOWN_UNDOCUMENTED: dict[str, tuple[str, ...]] = {
+    "murkit.multibody.constraints.quat_left_matrix": ("q",),
+    "murkit.multibody.constraints.quat_right_matrix": ("q",),
+    "murkit.multibody.constraints.body_rows": ("conn",),
+    "murkit.multibody.constraints.position_residual": ("conn", "x_a", "x_b"),
+    "murkit.multibody.constraints.orientation_residual": ("conn", "x_a", "x_b"),
+    "murkit.multibody.constraints.quaternion_residual": ("conn", "x_a", "x_b"),
+    "murkit.multibody.morphology.pose_mismatch": ("conn", "p_a", "q_a", "p_b", "q_b"),
+    "murkit.multibody.morphology.relative_angle_error": ("q_rel", "q_a", "q_b"),
+    "murkit.multibody.morphology.Morphology": ("modules", "connections"),
+    "murkit.multibody.morphology.Morphology.index": ("name",),
+    "murkit.multibody.morphology.Morphology.module": ("name",),
+    "murkit.multibody.morphology.Morphology.with_connections": ("connections",),
+    "murkit.multibody.sparse.null_space_transforms": ("forest", "rows"),
+    "murkit.multibody.sparse.loops_consistent": ("forest", "rows", "rtol"),
+    "murkit.multibody.udwadia_kalaba.inverse_sqrt_spd": ("M",),
+    "murkit.multibody.udwadia_kalaba.ConstrainedAcceleration": ("nu_dot", "f_c"),
+    "murkit.multibody.udwadia_kalaba.solve_cholesky": ("nu_dot_u", "M_inv", "Phi", "b"),
+    "murkit.multibody.udwadia_kalaba.velocity_projection": ("nu", "M_inv", "Phi"),
+    "murkit.multibody.udwadia_kalaba.projection_matrix": ("M_inv", "Phi"),
+    "murkit.multibody.udwadia_kalaba.is_full_row_rank": ("Phi",),
+    "murkit.sim.compiled.CompiledStepper.multi_step": ("k",),
+    "murkit.sim.compiled.pack_commands": ("stepper", "wrench", "cmds"),
+    "murkit.sim.compiled.generate_source": ("stepper",),
+    "murkit.sim.compiled.compile_library": ("source", "compiler"),
+    "murkit.sim.compiled.StepRunner.outputs": ("X", "W", "U"),
+    "murkit.sim.inputs.ModuleInput.pwm_at": ("t",),
+    "murkit.sim.integrators.rk4_step": ("rhs", "t", "x", "h"),
+    "murkit.sim.integrators.integrate_adaptive": (
+        "rhs",
+        "t0",
+        "x0",
+        "t_out",
+        "rtol",
+        "atol",
+        "method",
+        "max_step",
+    ),
+    "murkit.sim.output.morphology_summary": ("morphology",),
+    "murkit.sim.simulation.Event": ("t", "kind", "a", "b", "point_n"),
+    "murkit.sim.simulation.table_rows": ("inp", "times"),
+    "murkit.sim.simulation.Simulation.state": ("name",),
+    "murkit.sim.simulation.Simulation.set_wrench": ("name", "wrench"),
+    "murkit.sim.simulation.Simulation.set_pwm": ("name", "pwm_us"),
+    "murkit.sim.simulation.Simulation.set_controller": ("controller", "period"),
+    "murkit.sim.simulation.Simulation.schedule": ("event",),
+    "murkit.sim.simulation.Simulation.disconnect": ("a", "b"),
+    "murkit.sim.simulation.Simulation.step": ("n_steps",),
+    "murkit.sim.simulation.Simulation.run_until": ("t_end", "progress"),
+    "murkit.sim.simulation.Simulation.trajectory": ("name",),
+    "murkit.sim.simulation.rotation": ("q",),
+    "murkit.sim.system.MorphologySystem.with_connections": ("connections",),
+    "murkit.sim.system.MorphologySystem.ned_constraints": ("X",),
+    "murkit.sim.system.MorphologySystem.unconstrained": ("X", "tau"),
+    "murkit.sim.system.MorphologySystem.constrained": ("X", "nu_dot_u"),
+    "murkit.sim.system.MorphologySystem.rhs": ("X", "tau"),
+    "murkit.sim.system.MorphologySystem.project_velocities": ("X",),
+    "murkit.sim.system.MorphologySystem.residuals": ("X",),
+    "murkit.sim.system.MorphologySystem.quick_residual": ("X",),
+    "murkit.sim.system.MorphologySystem.project_positions": ("X", "iterations"),
+    "murkit.sim.system.MorphologySystem.residuals_batch": ("Xs",),
+    "murkit.sim.system.applied_wrenches": ("system", "X", "wrench", "pwm"),
+    "murkit.sim.trajectory.trajectory_columns": ("module_names", "thruster_counts"),
+    "murkit.sim.trajectory.constraint_force_columns": ("module_names",),
+    "murkit.sim.trajectory.Trajectory.column": ("name",),
+    "murkit.sim.trajectory.Trajectory.states": ("module",),
+    "murkit.sim.trajectory.Trajectory.write": ("out_dir",),
+    "murkit.sim.trajectory.format_csv_block": ("rows",),
+    "murkit.sim.trajectory.StreamWriter.append": ("blocks",),
+    "murkit.dynamics.fossen.terms_from_params": ("params", "env"),
+    "murkit.dynamics.fossen.damping_force": ("ops",),
+    "murkit.dynamics.fossen.restoring_force": ("ops",),
+    "murkit.dynamics.fossen.current_in_body": ("ops", "R_nb", "v_c_n"),
+    "murkit.dynamics.fossen.nu_dot_unconstrained": ("ops",),
+    "murkit.dynamics.fossen.pose_rate": ("ops", "q", "nu", "gamma"),
+    "murkit.dynamics.fossen.kinetic_energy": ("M", "nu"),
+    "murkit.dynamics.fossen.restoring_energy": ("q", "p_n", "terms"),
+    "murkit.dynamics.fossen.state_vector": ("position", "quaternion", "velocity"),
+    "murkit.kinematics.rotations.R_from_euler": ("ops", "phi", "theta", "psi"),
+    "murkit.kinematics.rotations.T_euler": ("ops", "phi", "theta"),
+    "murkit.kinematics.rotations.T_q": ("ops", "q"),
+    "murkit.kinematics.rotations.J_q": ("ops", "q"),
+    "murkit.kinematics.rotations.quat_mult": ("ops", "a", "b"),
+    "murkit.kinematics.rotations.quat_conj": ("ops", "q"),
+    "murkit.kinematics.rotations.quat_normalize": ("q",),
+    "murkit.kinematics.rotations.quat_from_euler": ("phi", "theta", "psi"),
+    "murkit.kinematics.rotations.euler_from_quat": ("ops", "q"),
+    "murkit.kinematics.rotations.euler_from_quat_np": ("q",),
+}
+
+
+# --- the Sphinx build -----------------------------------------------------------------------------------------
+
+
+def test_sphinx_build_is_warning_free(tmp_path: Path) -> None:
+    """The user guide (Markdown via myst-parser) and the API reference (autodoc + napoleon over every module)
+    build with ``-W``: any warning (broken link, bad docstring markup, failed import of a module) fails."""
+    missing = [m for m in ("sphinx", "myst_parser") if importlib.util.find_spec(m) is None]
+    assert not missing, (
+        f"the documentation build needs {missing} (pip install 'sphinx>=7.3' 'myst-parser>=3,<6')"
+    )
+    cmd = [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html",
+           "-d", str(tmp_path / "doctrees"), str(DOCS), str(tmp_path / "html")]  # fmt: skip
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=SPHINX_TIMEOUT_S, cwd=ROOT)
+    assert r.returncode == 0, f"sphinx failed (exit {r.returncode}):\n{r.stderr[-6000:]}"
+    for page in ("index", "scenario-reference", "results", "reproduce", "api", "theory/multibody"):
+        assert (tmp_path / "html" / f"{page}.html").is_file(), page
+
+
+def _documentation_modules() -> list[str]:
+    """Every importable murkit module except the CLI layer (documented by ``murkit COMMAND -h``)."""
+    names = []
+    for info in pkgutil.walk_packages(murkit.__path__, "murkit."):
+        if info.name.startswith("murkit.cli") or info.name.endswith("__main__"):
+            continue
+        names.append(info.name)
+    return names
+
+
+def test_every_module_is_in_the_api_reference() -> None:
+    """Each murkit module (but the CLI) is in the API reference: named by an ``automodule`` entry under
+    docs/api/, or a submodule of a package named by a ``murkit-modules`` entry (which lists its submodules at
+    build time); so a new package cannot go undocumented silently, and every entry names a real module."""
+    listed: set[str] = set()
+    expanded: set[str] = set()
+    for page in (DOCS / "api").glob("*.rst"):
+        text = page.read_text(encoding="utf-8")
+        listed |= set(re.findall(r"^\.\. automodule:: (\S+)", text, re.M))
+        expanded |= set(re.findall(r"^\.\. murkit-modules:: (\S+)", text, re.M))
+    covered = listed | {m for m in _documentation_modules() if m.rpartition(".")[0] in expanded}
+    modules = set(_documentation_modules())
+    assert not sorted(modules - covered), f"add to docs/api/*.rst: {sorted(modules - covered)}"
+    stale = sorted(name for name in listed | expanded if importlib.util.find_spec(name) is None)
+    assert not stale, f"entries naming no module: {stale}"
+
+
+# --- the docstring normalisation of docs/conf.py ------------------------------------------------------------
+
+
+def _conf() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("murkit_docs_conf", DOCS / "conf.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_docstring_normalisation_repairs_only_what_it_names() -> None:
+    """Hand-written cases: absolute-value pipes (and the underscore of ``K_|p|p``) are escaped outside literals
+    (also across a line break inside an inline literal) and kept in literal blocks and tables; a nested bullet gets its blank line; a short
+    underline is lengthened; a Markdown fence becomes a code block; other lines are untouched."""
+    norm = _conf().normalise_docstring
+    assert norm(["|sin(pitch)| above 1"]) == [r"\|sin(pitch)\| above 1"]
+    assert norm(["``D_Q |nu| nu`` and |x|"]) == [r"``D_Q |nu| nu`` and \|x\|"]
+    assert norm(["c_Q = 2 K_|p|p + D_Q"]) == [r"c_Q = 2 K\_\|p\|p + D_Q"]
+    assert norm(["see ``K_T = 4 pi^2 tau /", "(rho |omega| omega)`` here"]) == [
+        "see ``K_T = 4 pi^2 tau /",
+        "(rho |omega| omega)`` here",
+    ]
+    assert norm(["Example::", "", "    a: |x|", "after |y|"]) == [
+        "Example::",
+        "",
+        "    a: |x|",
+        r"after \|y\|",
+    ]
+    assert norm(["| a | b |", "+---+---+"]) == ["| a | b |", "+---+---+"]
+    assert norm(["* item, either", "  - first", "  - second"]) == [
+        "* item, either",
+        "",
+        "  - first",
+        "  - second",
+    ]
+    assert norm(["Title (long)", "-----"]) == ["Title (long)", "------------"]
+    assert norm(["Intro.", "", "```yaml", "a: |x|", "```", "after |y|"]) == [
+        "Intro.",
+        "",
+        ".. code-block:: yaml",
+        "",
+        "   a: |x|",
+        "",
+        r"after \|y\|",
+    ]
+    plain = ["Plain text.", "", "Parameters", "----------", "x : float"]
+    assert norm(plain) == plain
+
+
+# --- the scenario reference covers the schema -------------------------------------------------------------------
+
+
+def _literals(annotation: Any) -> set[str]:
+    """String values of every ``Literal[...]`` inside a type annotation."""
+    if typing.get_origin(annotation) is typing.Literal:
+        return {v for v in typing.get_args(annotation) if isinstance(v, str)}
+    return set().union(*(_literals(arg) for arg in typing.get_args(annotation)))
+
+
+def _schema_fields(module: ModuleType) -> set[str]:
+    """Field names of the module's pydantic schema models, and the string values their Literal types allow."""
+    from pydantic import BaseModel
+
+    names: set[str] = set()
+    for obj in vars(module).values():
+        if inspect.isclass(obj) and issubclass(obj, BaseModel) and obj.__module__ == module.__name__:
+            for name, field in obj.model_fields.items():
+                names |= {name} | _literals(field.annotation)
+    return names
+
+
+@pytest.mark.parametrize(
+    "loader", ["murkit.scenario.morphology", "murkit.scenario.docking", "murkit.sweep.uncertainty"]
+)
+def test_scenario_reference_names_every_schema_key(loader: str) -> None:
+    """Every key of the strict scenario schemas (the pydantic models of the loader), and every value of their
+    enumerated keys (``integrator: rk4 | adaptive``), appears in docs/scenario-reference.md as code (`key`, or
+    inside a dotted `a.key`), so the reference cannot fall behind the format."""
+    text = (DOCS / "scenario-reference.md").read_text(encoding="utf-8")
+    text = re.sub(r"^```.*?^```", "", text, flags=re.M | re.S)  # fenced examples are not the reference
+    code = set()
+    for span in re.findall(r"`([^`]+)`", text):
+        code |= set(re.findall(r"[A-Za-z_][A-Za-z0-9_]*", span))
+    missing = sorted(_schema_fields(importlib.import_module(loader)) - code)
+    assert not missing, f"undocumented scenario keys of {loader}: {missing}"
+
+
+def test_scenario_reference_examples_load(tmp_path: Path) -> None:
+    """The YAML examples of docs/scenario-reference.md are valid scenarios, read and validated exactly as the CLI
+    reads a file (a docking file has ``vehicles``), so the reference never shows a file murkit would refuse."""
+    from murkit.scenario.docking import load_docking_scenario
+    from murkit.scenario.morphology import load_scenario
+
+    text = (DOCS / "scenario-reference.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"^```yaml\n(.*?)^```", text, re.M | re.S)
+    kinds = []
+    for i, block in enumerate(blocks):
+        path = tmp_path / f"example-{i}.yaml"
+        path.write_text(block, encoding="utf-8")
+        if re.search(r"^vehicles:", block, re.M):
+            load_docking_scenario(path)
+            kinds.append("docking")
+        else:
+            load_scenario(path)
+            kinds.append("morphology")
+    assert sorted(kinds) == ["docking", "morphology"]
+
+
+def test_reproduce_page_covers_every_shipped_example() -> None:
+    """docs/reproduce.md gives a command for every scenario in examples/."""
+    text = (DOCS / "reproduce.md").read_text(encoding="utf-8")
+    missing = [p.name for p in sorted((ROOT / "examples").glob("*.yaml")) if f"examples/{p.name}" not in text]
+    assert not missing, f"examples without a reproduction command in docs/reproduce.md: {missing}"
+
+
+# --- docstrings of the lead packages ---------------------------------------------------------------------------
+
+
+def _modules(package: str) -> list[ModuleType]:
+    pkg = importlib.import_module(package)
+    out = [pkg]
+    for info in pkgutil.iter_modules(pkg.__path__, package + "."):
+        out.append(importlib.import_module(info.name))
+    return out
+
+
+def _public_callables(package: str) -> list[tuple[str, Any, bool]]:
+    """``(qualified name, object, is_class)`` of the public functions, classes and methods defined in a package."""
+    found = []
+    for mod in _modules(package):
+        for name, obj in vars(mod).items():
+            if name.startswith("_") or getattr(obj, "__module__", None) != mod.__name__:
+                continue
+            qual = f"{mod.__name__}.{name}"
+            if inspect.isfunction(obj):
+                found.append((qual, obj, False))
+            elif inspect.isclass(obj):
+                found.append((qual, obj, True))
+                for mname, member in vars(obj).items():
+                    func = member.__func__ if isinstance(member, (staticmethod, classmethod)) else member
+                    if not mname.startswith("_") and inspect.isfunction(func):
+                        found.append((f"{qual}.{mname}", func, False))
+    return found
+
+
+def _sections(doc: str) -> dict[str, str]:
+    """numpydoc sections of a docstring: title -> body."""
+    doc = inspect.cleandoc(doc)
+    heads = list(re.finditer(r"^([A-Z][A-Za-z ]+)\n-{3,}[ \t]*$", doc, re.M))
+    return {
+        m.group(1).strip(): doc[m.end() : heads[i + 1].start() if i + 1 < len(heads) else len(doc)]
+        for i, m in enumerate(heads)
+    }
+
+
+def _documented_names(body: str) -> set[str]:
+    """Names of the entries of a numpydoc section (``a, b : type`` lines at the section's indentation)."""
+    names: set[str] = set()
+    for line in body.splitlines():
+        if line and not line[0].isspace():
+            head = line.split(" : ")[0]
+            names |= {n.strip().lstrip("*") for n in head.split(",")}
+    return names
+
+
+def _undocumented_parameters() -> dict[str, tuple[str, ...]]:
+    out: dict[str, tuple[str, ...]] = {}
+    for package in PARAMETER_CHECKED_PACKAGES:
+        for qual, obj, is_class in _public_callables(package):
+            try:
+                params = [
+                    p
+                    for p in inspect.signature(obj).parameters
+                    if p not in ("self", "cls") and not p.startswith("_")
+                ]
+            except (TypeError, ValueError):
+                continue
+            if not params:
+                continue
+            sections = _sections(obj.__doc__ or "")
+            have: set[str] = set()
+            for title in ("Parameters", "Attributes") if is_class else ("Parameters",):
+                have |= _documented_names(sections.get(title, ""))
+            missing = tuple(p for p in params if p not in have)
+            if missing:
+                out[qual] = missing
+    return out
+
+
+@pytest.mark.parametrize("package", PARAMETER_CHECKED_PACKAGES)
+def test_public_objects_have_docstrings(package: str) -> None:
+    """Every public function, class and method of the lead packages has a docstring (style.md)."""
+    bare = [q for q, obj, _ in _public_callables(package) if not (obj.__doc__ or "").strip()]
+    assert not bare, f"public objects without a docstring: {bare}"
+
+
+def test_no_new_undocumented_parameters() -> None:
+    """No public callable of the lead packages misses a parameter in its docstring beyond KNOWN_UNDOCUMENTED
+    (python-control's rule: a new or renamed parameter must be documented)."""
+    new = {
+        q: m
+        for q, m in _undocumented_parameters().items()
+        if not set(m) <= set(KNOWN_UNDOCUMENTED.get(q, ()))
+    }
+    assert not new, f"document these parameters (numpydoc 'Parameters' section): {new}"
+
+
+@pytest.mark.xfail(
+    strict=True, reason="KNOWN_UNDOCUMENTED lists docstrings of lead-owned files still to complete"
+)
+def test_every_public_parameter_is_documented() -> None:
+    """Every parameter of every public callable of the lead packages appears in its numpydoc ``Parameters``
+    (classes: ``Parameters`` or ``Attributes``) section. Expected to fail until KNOWN_UNDOCUMENTED is empty;
+    strict, so completing the docstrings turns it into a reminder to drop the xfail."""
+    assert _undocumented_parameters() == {}
