@@ -1,19 +1,115 @@
-"""``murkit sweep``: not built yet (see the open issues); exits with status 2 and says so."""
+"""``murkit sweep SCENARIO.yaml --samples N [--scheduler ADDRESS]``: Monte-Carlo over declared uncertainties on Dask.
+
+The scenario's ``uncertainties:`` section declares what varies and the seed (see
+:mod:`murkit.sweep.uncertainty`). Samples run one per task on a Dask ``LocalCluster`` bound to 127.0.0.1 (one
+worker process per core, or ``--workers K``) or on the scheduler at ``--scheduler ADDRESS``. Each sample is
+written to ``samples/`` as it finishes; ``--resume`` continues a folder (same scenario and seed), running only
+the samples it lacks. Then ``bands.csv``, ``metrics.csv``, ``summary.json``, figures and ``report.html``.
+
+Exit status: 0 when every sample finished (some may have failed numerically; the summary lists them), 1 when
+samples were lost to the cluster or none finished ok, 2 on bad input, 130 when interrupted.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import Any
+
+from murkit.cli.common import add_out_arguments, progress
+from murkit.errors import MurkitInputError
+
+MAX_SAMPLES = 1_000_000
+"""Largest ``--samples`` accepted."""
 
 
 def register(sub: Any) -> None:
     """Add the ``sweep`` subcommand."""
-    parser = sub.add_parser("sweep", help="(not built yet)")
+    parser = sub.add_parser(
+        "sweep", help="Monte-Carlo over the scenario's declared uncertainties on Dask", description=__doc__
+    )
+    parser.add_argument("scenario", help="scenario file (YAML, spec 00) with an 'uncertainties:' section")
+    parser.add_argument("--samples", type=int, help="number of samples (with --resume: default the folder's)")
+    parser.add_argument("--scheduler", help="address of a running Dask scheduler (default: a local cluster)")
+    parser.add_argument("--workers", type=int, help="workers of the local cluster (default: one per core)")
+    add_out_arguments(parser)
+    parser.add_argument("--resume", action="store_true", help="continue the sweep folder given by --out")
+    parser.add_argument("--no-report", action="store_true", help="skip the figures and report.html")
     parser.set_defaults(func=run)
 
 
+def _check_arguments(args: argparse.Namespace) -> None:
+    if args.samples is None and not args.resume:
+        raise MurkitInputError("give the number of samples: --samples N", key="--samples")
+    if args.samples is not None and not 1 <= args.samples <= MAX_SAMPLES:
+        raise MurkitInputError(
+            f"--samples must be between 1 and {MAX_SAMPLES}, got {args.samples}", key="--samples"
+        )
+    if args.resume and args.force:
+        raise MurkitInputError("--resume continues a folder and --force replaces it: give one of them")
+    if args.scheduler is not None and args.workers is not None:
+        raise MurkitInputError(
+            "--workers sets the size of the local cluster; the cluster at --scheduler has its own workers",
+            key="--workers",
+        )
+    if args.workers is not None and args.workers < 1:
+        raise MurkitInputError(f"--workers must be at least 1, got {args.workers}", key="--workers")
+
+
 def run(args: argparse.Namespace) -> int:
-    """Report that the command is not built yet."""
-    sys.stderr.write("murkit sweep: this command is not built yet in this version of murkit\n")
-    return 2
+    """Run the command; returns the exit status (see the module docstring)."""
+    from murkit.sweep.aggregate import aggregate
+    from murkit.sweep.plan import load_sweep
+    from murkit.sweep.runner import resume_folder, run_sweep, start_folder, sweep_client
+
+    _check_arguments(args)
+    plan = load_sweep(args.scenario)
+    out = Path(args.out) if args.out else Path("results") / f"{plan.name}-sweep"
+    if args.resume:
+        out, n_samples = resume_folder(out, plan, args.samples)
+    else:
+        n_samples = int(args.samples)
+        if out.exists() and (not out.is_dir() or any(out.iterdir())) and not args.force:
+            start_folder(out, plan, n_samples)  # refuses (nothing touched) before any cluster starts
+    with sweep_client(args.scheduler, args.workers) as (client, where):
+        if not args.resume:
+            out = start_folder(out, plan, n_samples, force=args.force)
+        bar = progress(n_samples, f"sweep {plan.name}", unit="sample")
+        try:
+            result = run_sweep(plan, out, n_samples, client, progress=bar)
+        finally:
+            bar.close()
+    summary = aggregate(out, plan, n_samples, run=result, extra={"scheduler": where})
+    if summary["samples_done"] and not args.no_report and result.status != "interrupted":
+        from murkit.report.figures import write_figures
+        from murkit.report.html import write_report
+
+        write_figures(out)
+        write_report(out)
+    rate = result.throughput_per_min
+    print(
+        f"murkit sweep: {plan.name}: {summary['samples_done']} of {n_samples} samples done, "
+        f"{summary['samples_failed']} failed, {summary['samples_missing']} missing ({where}; this run "
+        f"{result.done + result.failed} in {result.wall_time:.1f} s"
+        + (f", {rate:.1f} samples/min)" if rate else ")")
+    )
+    print(f"  results in {out}/")
+    if result.status == "interrupted":
+        sys.stderr.write(
+            f"murkit sweep: interrupted; finished samples are kept: rerun with --resume --out {out}\n"
+        )
+        return 130
+    if result.lost:
+        sys.stderr.write(
+            f"murkit sweep: {result.lost} sample(s) lost to the cluster ({'; '.join(result.lost_messages[:2])}); "
+            f"rerun with --resume --out {out}\n"
+        )
+        return 1
+    if summary["samples_failed"]:
+        first = summary["failures"][0]
+        sys.stderr.write(
+            f"murkit sweep: {summary['samples_failed']} sample(s) failed (sample {first['sample']}: "
+            f"{first['message']}); see summary.json\n"
+        )
+    return 0 if summary["samples_done"] else 1

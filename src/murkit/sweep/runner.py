@@ -1,0 +1,559 @@
+"""Running a sweep on Dask: one whole sample per task, results written per sample as they finish.
+
+Layout of a sweep folder::
+
+    sweep.json                  what the folder was started from (scenario digest, seed); --resume checks it
+    samples/sample-00042.csv    t + the sample's kept signals (band and metric signals)
+    samples/sample-00042.json   status (done | failed), message, seed, drawn values, end metrics, wall time
+    bands.csv, metrics.csv, summary.json, figures/, report.html    the aggregate (murkit.sweep.aggregate)
+
+The client builds each sample's scenario (:func:`murkit.sweep.plan.sample_scenario`) and submits
+:func:`run_sample` with a picklable :class:`SampleJob`, keeping a few tasks per worker in flight; as each task
+completes (``dask.distributed.as_completed``) the client writes that sample's two files atomically, the JSON
+last, so a sample counts as finished exactly when its JSON exists. A crash or Ctrl-C therefore loses only the
+samples in flight, and ``--resume`` runs what is missing. A sample that fails numerically (``SolverError``, a
+non-finite state, a drawn value the loader refuses) is recorded as failed with its message; a task lost to
+the cluster (a killed worker, a lost connection) is not written, so a resume runs it again.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import json
+import logging
+import os
+import time
+import uuid
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from murkit import __version__
+from murkit.errors import MurkitInputError
+from murkit.multibody.morphology import Morphology
+from murkit.params.vehicle import Environment
+from murkit.results import prepare_out_dir, read_csv, write_csv, write_json
+from murkit.sim.inputs import ModuleInput
+from murkit.sim.simulation import Event, SimOptions
+from murkit.sweep.plan import SweepPlan, sample_scenario
+from murkit.sweep.uncertainty import Metric, draw_values
+
+MANIFEST = "sweep.json"
+"""File in a sweep folder that records what the folder was started from."""
+SAMPLES_DIR = "samples"
+FORMAT_VERSION = 1
+TASKS_PER_WORKER = 2
+"""Tasks kept in flight per worker thread (one running, one queued, so a worker never waits for the client)."""
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class SampleJob:
+    """One sample, as sent to a worker (picklable; needs no files on the worker).
+
+    Attributes
+    ----------
+    index : int
+        Sample index k.
+    name : str
+        Scenario name.
+    morphology, X0, env, inputs, events, options, duration
+        The sample's scenario (see :class:`murkit.scenario.morphology.MorphologyScenario`).
+    signals : tuple of str
+        Trajectory columns the sample keeps.
+    metrics : tuple of Metric
+        End metrics to compute.
+    """
+
+    index: int
+    name: str
+    morphology: Morphology
+    X0: np.ndarray
+    env: Environment
+    inputs: Mapping[str, ModuleInput]
+    events: tuple[Event, ...]
+    options: SimOptions
+    duration: float
+    signals: tuple[str, ...]
+    metrics: tuple[Metric, ...]
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class SampleOutcome:
+    """What one sample produced.
+
+    Attributes
+    ----------
+    index : int
+    status : ``"done"`` or ``"failed"``
+    message : str or None
+        Why it failed.
+    columns : tuple of str
+        ``t`` then the kept signals.
+    data : (k, len(columns)) array
+        Trajectory subset (up to the failure for a failed sample; may have no rows).
+    metrics : dict of str to float
+        End metrics (empty for a failed sample).
+    wall_time : float
+        Seconds the worker spent on it.
+    steps : int
+        Integration steps taken.
+    """
+
+    index: int
+    status: str
+    message: str | None
+    columns: tuple[str, ...]
+    data: np.ndarray
+    metrics: dict[str, float] = field(default_factory=dict)
+    wall_time: float = 0.0
+    steps: int = 0
+
+
+def run_sample(job: SampleJob) -> SampleOutcome:
+    """Simulate one sample (the task each worker runs); never raises for a numerical failure.
+
+    Parameters
+    ----------
+    job : SampleJob
+
+    Returns
+    -------
+    SampleOutcome
+        ``"done"`` with the kept signals and end metrics, or ``"failed"`` with the error's type and message
+        (``SolverError``, non-finite states, linear-algebra and CasADi errors...) and the rows recorded so far.
+    """
+    from murkit.sim.simulation import Simulation
+
+    start = time.perf_counter()
+    columns = ("t", *job.signals)
+    sim = None
+    try:
+        sim = Simulation(job.morphology, job.X0, env=job.env, inputs=job.inputs, options=job.options)
+        for ev in job.events:
+            sim.schedule(ev)
+        sim.run_until(job.duration)
+    except Exception as err:  # a sample's failure is a result, not a crash of the sweep
+        data = np.zeros((0, len(columns)))
+        steps = 0
+        if sim is not None:
+            traj = sim.trajectory(job.name)
+            data = np.column_stack([traj.column(c) for c in columns]) if traj.data.shape[0] else data
+            steps = traj.steps
+        return SampleOutcome(
+            index=job.index,
+            status="failed",
+            message=f"{type(err).__name__}: {err}",
+            columns=columns,
+            data=data,
+            wall_time=time.perf_counter() - start,
+            steps=steps,
+        )
+    traj = sim.trajectory(job.name)
+    t = traj.t
+    metrics = {m.name: m.evaluate(t, traj.column(m.signal)) for m in job.metrics}
+    data = np.column_stack([traj.column(c) for c in columns])
+    return SampleOutcome(
+        index=job.index,
+        status="done",
+        message=None,
+        columns=columns,
+        data=data,
+        metrics=metrics,
+        wall_time=time.perf_counter() - start,
+        steps=traj.steps,
+    )
+
+
+# --- the sweep folder ----------------------------------------------------------------------------------------
+
+
+def sample_stem(k: int) -> str:
+    """File stem of sample ``k`` (``sample-00042``)."""
+    return f"sample-{k:05d}"
+
+
+def sample_record_path(out: Path, k: int) -> Path:
+    """Path of sample ``k``'s JSON record (its presence means the sample is finished)."""
+    return out / SAMPLES_DIR / f"{sample_stem(k)}.json"
+
+
+def write_sample(out: Path, plan: SweepPlan, outcome: SampleOutcome, values: Mapping[str, float]) -> None:
+    """Write one sample's CSV (when it has rows) and then its JSON record, each atomically.
+
+    Parameters
+    ----------
+    out : the sweep folder
+    plan : SweepPlan
+    outcome : SampleOutcome
+    values : the sample's drawn values (label to value)
+    """
+    folder = out / SAMPLES_DIR
+    stem = sample_stem(outcome.index)
+    if outcome.data.shape[0]:
+        write_csv(folder / f"{stem}.csv", list(outcome.columns), outcome.data)
+    record: dict[str, Any] = {
+        "sample": outcome.index,
+        "status": outcome.status,
+        "seed": {"entropy": plan.spec.seed, "spawn_key": [outcome.index]},
+        "draws": dict(values),
+        "metrics": outcome.metrics,
+        "wall_time": outcome.wall_time,
+        "steps": outcome.steps,
+    }
+    if outcome.message:
+        record["message"] = outcome.message
+    write_json(sample_record_path(out, outcome.index), record)
+
+
+def read_sample_record(out: Path, k: int) -> dict[str, Any] | None:
+    """Sample ``k``'s JSON record, or None when it is not finished (or its record is unreadable)."""
+    path = sample_record_path(out, k)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(data, dict) or data.get("sample") != k or data.get("status") not in ("done", "failed"):
+        return None
+    return data
+
+
+def finished_samples(out: Path, n_samples: int) -> dict[int, dict[str, Any]]:
+    """Records of the finished samples ``k < n_samples`` of a sweep folder."""
+    found: dict[int, dict[str, Any]] = {}
+    folder = out / SAMPLES_DIR
+    if not folder.is_dir():
+        return found
+    for path in folder.glob("sample-*.json"):
+        try:
+            k = int(path.stem.removeprefix("sample-"))
+        except ValueError:
+            continue
+        if k < n_samples:
+            record = read_sample_record(out, k)
+            if record is not None:
+                found[k] = record
+    return found
+
+
+def manifest(plan: SweepPlan, n_samples: int) -> dict[str, Any]:
+    """The ``sweep.json`` document of a sweep folder."""
+    return {
+        "murkit_sweep": FORMAT_VERSION,
+        "murkit_version": __version__,
+        "name": plan.name,
+        "scenario_file": str(Path(plan.file).resolve()) if plan.file else None,
+        "scenario_sha256": plan.digest,
+        "seed": plan.spec.seed,
+        "samples": n_samples,
+    }
+
+
+def start_folder(out: Path, plan: SweepPlan, n_samples: int, *, force: bool = False) -> Path:
+    """Create a new sweep folder (refusing to clobber; see :func:`murkit.results.prepare_out_dir`)."""
+    folder = prepare_out_dir(out, force=force)
+    (folder / SAMPLES_DIR).mkdir()
+    write_json(folder / MANIFEST, manifest(plan, n_samples))
+    # a summary from the start marks the folder as murkit's (so --force may replace a crashed sweep)
+    write_json(folder / "summary.json", {"kind": "sweep", "name": plan.name, "status": "running"})
+    return folder
+
+
+def resume_folder(out: Path, plan: SweepPlan, n_samples: int | None) -> tuple[Path, int]:
+    """Check that a sweep folder was started from this plan and return it with the sample count to reach.
+
+    Parameters
+    ----------
+    out : the folder
+    plan : SweepPlan
+    n_samples : int or None
+        Samples wanted; None keeps the folder's count.
+
+    Raises
+    ------
+    MurkitInputError
+        No sweep folder there, or it was started from another scenario or seed.
+    """
+    path = Path(out) / MANIFEST
+    try:
+        recorded = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise MurkitInputError(
+            f"nothing to resume: '{out}' is not a sweep folder (no {MANIFEST}); start it without --resume",
+            file=str(path),
+        ) from None
+    except (OSError, ValueError) as err:
+        raise MurkitInputError(f"cannot read the sweep folder's record: {err}", file=str(path)) from None
+    if not isinstance(recorded, dict) or recorded.get("murkit_sweep") != FORMAT_VERSION:
+        raise MurkitInputError(f"not a murkit sweep record (format {FORMAT_VERSION})", file=str(path))
+    if recorded.get("seed") != plan.spec.seed:
+        raise MurkitInputError(
+            f"the folder was started with seed {recorded.get('seed')}, the scenario now says {plan.spec.seed}; "
+            "resume with the same seed, or start a new folder",
+            file=plan.file,
+            key="uncertainties.seed",
+        )
+    if recorded.get("scenario_sha256") != plan.digest:
+        raise MurkitInputError(
+            f"the folder was started from a different scenario ({recorded.get('scenario_file')}, or its presets "
+            "changed since); resume with the same scenario, or start a new folder",
+            file=plan.file,
+        )
+    samples = int(recorded.get("samples", 0)) if n_samples is None else n_samples
+    if samples < 1:
+        raise MurkitInputError("the sweep record has no sample count; give --samples", file=str(path))
+    (Path(out) / SAMPLES_DIR).mkdir(exist_ok=True)
+    write_json(path, manifest(plan, samples))
+    return Path(out), samples
+
+
+# --- the run ------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class SweepRun:
+    """What one invocation of :func:`run_sweep` did.
+
+    Attributes
+    ----------
+    samples : int
+        Samples the folder should hold (0..samples-1).
+    finished_before : int
+        Samples already finished when it started (a resume).
+    done, failed, lost : int
+        Samples that finished ok, failed numerically, or were lost to the cluster in this run.
+    status : ``"completed"`` (every sample finished), ``"incomplete"`` (some lost) or ``"interrupted"``
+    wall_time : float
+        Seconds from the first submission to the last result.
+    workers : int
+        Worker threads of the cluster.
+    lost_messages : tuple of str
+        Why tasks were lost (first few).
+    """
+
+    samples: int
+    finished_before: int
+    done: int
+    failed: int
+    lost: int
+    status: str
+    wall_time: float
+    workers: int
+    lost_messages: tuple[str, ...] = ()
+
+    @property
+    def throughput_per_min(self) -> float | None:
+        """Samples finished per minute of wall time in this run (None when none ran)."""
+        n = self.done + self.failed
+        return 60.0 * n / self.wall_time if n and self.wall_time > 0 else None
+
+
+def _job(plan: SweepPlan, k: int) -> tuple[dict[str, float], SampleJob | SampleOutcome]:
+    """Sample ``k``'s job, or its failed outcome when the loader refuses its drawn values."""
+    try:
+        values, scenario = sample_scenario(plan, k)
+    except MurkitInputError as err:
+        columns = ("t", *plan.spec.signals())
+        return draw_values(plan.spec, k), SampleOutcome(
+            index=k,
+            status="failed",
+            message=f"drawn values refused: {err}",
+            columns=columns,
+            data=np.zeros((0, len(columns))),
+        )
+    return values, SampleJob(
+        index=k,
+        name=scenario.name,
+        morphology=scenario.morphology,
+        X0=scenario.X0,
+        env=scenario.env,
+        inputs=dict(scenario.inputs),
+        events=scenario.events,
+        options=scenario.options,
+        duration=scenario.duration,
+        signals=plan.spec.signals(),
+        metrics=plan.spec.metrics,
+    )
+
+
+def _distributed() -> Any:
+    """The ``dask.distributed`` module, imported on first use (it is slow to import and untyped)."""
+    return importlib.import_module("dask.distributed")
+
+
+def run_sweep(plan: SweepPlan, out: Path, n_samples: int, client: Any, *, progress: Any = None) -> SweepRun:
+    """Run the samples of ``range(n_samples)`` that the folder does not hold yet, writing each as it finishes.
+
+    Parameters
+    ----------
+    plan : SweepPlan
+    out : Path
+        A folder made by :func:`start_folder` or checked by :func:`resume_folder`.
+    n_samples : int
+    client : dask.distributed.Client
+        Connected to the cluster that runs the samples.
+    progress : tqdm-like, optional
+        Updated by one per finished sample (including those finished before).
+
+    Returns
+    -------
+    SweepRun
+        Ctrl-C (KeyboardInterrupt) cancels the tasks in flight and returns with status ``"interrupted"``.
+    """
+    dd = _distributed()
+    before = finished_samples(out, n_samples)
+    if progress is not None and before:
+        progress.update(len(before))
+    todo = iter([k for k in range(n_samples) if k not in before])
+    workers = int(sum(client.nthreads().values()))
+    window = max(1, TASKS_PER_WORKER * max(workers, 1))
+    token = uuid.uuid4().hex[:8]
+    pending: dict[Any, tuple[int, dict[str, float]]] = {}
+    done = failed = lost = 0
+    lost_messages: list[str] = []
+    status = "completed"
+    start = time.perf_counter()
+    completed = dd.as_completed()
+
+    def finish(outcome: SampleOutcome, values: Mapping[str, float]) -> None:
+        nonlocal done, failed
+        write_sample(out, plan, outcome, values)
+        if outcome.status == "done":
+            done += 1
+        else:
+            failed += 1
+        if progress is not None:
+            progress.update(1)
+
+    def submit_more() -> None:
+        while len(pending) < window:
+            k = next(todo, None)
+            if k is None:
+                return
+            values, job = _job(plan, k)
+            if isinstance(job, SampleOutcome):
+                finish(job, values)
+                continue
+            future = client.submit(run_sample, job, key=f"murkit-sweep-{token}-{k:05d}", pure=False)
+            pending[future] = (k, values)
+            completed.add(future)
+
+    try:
+        submit_more()
+        for future in completed:
+            k, values = pending.pop(future)
+            if future.status == "finished":
+                try:
+                    outcome = future.result()
+                except Exception as err:  # pragma: no cover - a finished future holds its result
+                    outcome = None
+                    lost_messages.append(f"sample {k}: {type(err).__name__}: {err}")
+                if isinstance(outcome, SampleOutcome):
+                    finish(outcome, values)
+                else:
+                    lost += 1
+            else:
+                lost += 1
+                try:
+                    exc = future.exception()
+                    reason = f"{type(exc).__name__}: {exc}"
+                except Exception as err:
+                    reason = f"{type(err).__name__}: {err}"
+                if len(lost_messages) < 5:
+                    lost_messages.append(f"sample {k} lost ({future.status}): {reason}")
+            future.release()
+            submit_more()
+    except KeyboardInterrupt:
+        status = "interrupted"
+        with contextlib.suppress(Exception):
+            client.cancel(list(pending))
+    if status != "interrupted" and lost:
+        status = "incomplete"
+    return SweepRun(
+        samples=n_samples,
+        finished_before=len(before),
+        done=done,
+        failed=failed,
+        lost=lost,
+        status=status,
+        wall_time=time.perf_counter() - start,
+        workers=workers,
+        lost_messages=tuple(lost_messages),
+    )
+
+
+@contextlib.contextmanager
+def sweep_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[tuple[Any, str]]:
+    """A Dask client on an existing scheduler, or on a new LocalCluster bound to 127.0.0.1.
+
+    Parameters
+    ----------
+    scheduler : str, optional
+        Address of a running scheduler (``tcp://host:port``). Without it a ``LocalCluster`` is started: worker
+        processes with one thread each, ``workers`` of them (default: one per core), bound to 127.0.0.1, no
+        dashboard; it is closed on exit.
+    workers : int, optional
+        Workers of the local cluster (not allowed with ``scheduler``).
+
+    Yields
+    ------
+    (client, description)
+        The connected client and a description (``"local, 2 workers"`` or the address).
+
+    Raises
+    ------
+    MurkitInputError
+        The scheduler cannot be reached or has no workers, or ``workers`` is given with ``scheduler``.
+    """
+    dd = _distributed()
+    if scheduler is not None:
+        if workers is not None:
+            raise MurkitInputError(
+                "--workers sets the size of the local cluster; it cannot be used with --scheduler"
+            )
+        try:
+            client = dd.Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError, ValueError) as err:
+            raise MurkitInputError(
+                f"cannot connect to the Dask scheduler at '{scheduler}': {err}", key="--scheduler"
+            ) from None
+        try:
+            try:
+                client.wait_for_workers(1, timeout=30)
+            except (TimeoutError, OSError) as err:
+                raise MurkitInputError(
+                    f"the Dask scheduler at '{scheduler}' has no workers ({err})", key="--scheduler"
+                ) from None
+            yield client, scheduler
+        finally:
+            client.close()
+        return
+    n = workers if workers is not None else (os.cpu_count() or 1)
+    if n < 1:
+        raise MurkitInputError(f"--workers must be at least 1, got {n}", key="--workers")
+    cluster = dd.LocalCluster(
+        n_workers=n,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+        silence_logs=logging.ERROR,
+        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+    )
+    try:
+        client = dd.Client(cluster)
+        try:
+            yield client, f"local, {n} worker{'s' if n != 1 else ''}"
+        finally:
+            client.close()
+    finally:
+        cluster.close()
+
+
+def read_sample_table(out: Path, k: int) -> dict[str, np.ndarray] | None:
+    """Sample ``k``'s trajectory subset (columns), or None when it has none."""
+    path = out / SAMPLES_DIR / f"{sample_stem(k)}.csv"
+    return read_csv(path) if path.exists() else None
