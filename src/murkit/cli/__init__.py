@@ -56,6 +56,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write(f"murkit {args.command}: interrupted\n")
         return 130
+    except BrokenPipeError:
+        # the reader of our output went away (e.g. `| head`): not an error of the run
+        sys.stderr.close()
+        return 0
     return status
 
 
