@@ -8,11 +8,13 @@ Timeline (one continuous clock):
 2. **Capture**: when the capture tolerances hold, both vehicles become full 6-DOF ``bluerov-tank`` modules at
    the captured poses (CoM = port point minus the port offset) and are welded at the midpoint of their ports:
    the velocities are projected onto the new connection (spec 02: impulsive, momentum conserving).
-3. **Straight run**: both vehicles' thrusters push the pair forward (allocation of a surge force per vehicle),
-   while a depth/attitude hold on the vertical thrusters keeps the pair level (the source's vehicles had their
-   own depth and attitude controllers); a controller callback at 20 Hz computes the PWMs.
-4. **Turn**: only v1's horizontal thrusters push (spec 04's turning run); the pair turns away from v1's side.
-5. **Undock**: the connection is broken and both vehicles coast apart under depth hold only.
+3. **Hold**: the docked pair holds station at the capture pose under the assembly controller
+   (:class:`murkit.assembly.controller.AssemblyController`: LQR with integral action on the composite model
+   generated from the welded morphology, QP allocation over all twelve thrusters, 20 Hz).
+4. **Waypoints**: the same controller flies the pair 2 m ahead while turning 90 deg to port, then holds the
+   last waypoint.
+5. **Undock**: the connection is broken; the controller rebuilds itself for the two single vehicles (bumpless:
+   integrators and pose errors carried over) and each holds station.
 """
 
 from __future__ import annotations
@@ -26,6 +28,10 @@ from typing import Any
 import numpy as np
 
 from murkit import __version__
+from murkit.assembly.controller import AssemblyController, ControllerConfig
+from murkit.assembly.frame import assembly_frame
+from murkit.assembly.reference import Waypoint
+from murkit.assembly.summary import control_summary, write_control_csv
 from murkit.backend import NUMPY
 from murkit.control.docking_results import write_docking_results
 from murkit.control.docking_run import DockingResult, DockingRun
@@ -33,7 +39,6 @@ from murkit.dynamics.fossen import state_vector
 from murkit.kinematics.rotations import R_from_quat, euler_from_quat, quat_from_euler
 from murkit.multibody.morphology import Module, Morphology
 from murkit.params.preset import Preset, load_preset
-from murkit.propulsion.allocation import allocate
 from murkit.results import MODULE_FIELDS, write_csv, write_json
 from murkit.scenario.docking import docking_scenario_from_dict
 from murkit.sim.simulation import SimOptions, Simulation
@@ -84,23 +89,24 @@ DEMO_DOCKING: dict[str, Any] = {
 #: Which port of each vehicle docks (v2 is on v1's port side: v1's port camera looks at it).
 DOCKING_PORTS = {"v1": "port", "v2": "starboard"}
 
-#: Morphology phases after capture: (name, duration s, surge force per vehicle N).
-PHASES: tuple[tuple[str, float, dict[str, float]], ...] = (
-    ("straight", 10.0, {"v1": 25.0, "v2": 25.0}),
-    ("turn", 10.0, {"v1": 25.0, "v2": 0.0}),
-    ("undocked", 5.0, {"v1": 0.0, "v2": 0.0}),
-)
+#: Morphology phases after capture: (name, duration s).
+PHASES: tuple[tuple[str, float], ...] = (("hold", 8.0), ("waypoints", 16.0), ("undocked", 6.0))
 
-#: Depth/attitude hold gains (PD on depth, roll and pitch), N/m, N s/m, N m/rad, N m s/rad.
-DEPTH_GAINS = (60.0, 40.0)
-ATTITUDE_GAINS = (8.0, 2.0)
-CONTROL_PERIOD = 0.02
+#: Waypoint leg of the docked pair, in the pair's heading frame at capture: ahead (m), to port (m), turn (rad).
+WAYPOINT_LEG = (2.0, 0.0, -np.pi / 2)
+#: Cruise speed (m/s) and heading rate (rad/s) along the leg.
+CRUISE_SPEED = 0.25
+YAW_RATE = np.radians(10.0)
+CONTROL_PERIOD = 0.05
 DT = 0.005
 
 
 @dataclass(frozen=True, kw_only=True)
 class DemoResult:
-    """What the demo produced: the result folder, the docking result and the morphology trajectory."""
+    """What the demo produced: result folder, docking result, morphology trajectory, controller tracking.
+
+    ``tracking_max`` is the largest tracking error of the assembly controller (m) after capture.
+    """
 
     out_dir: Path
     docking: DockingResult
@@ -108,6 +114,7 @@ class DemoResult:
     captured: bool
     t_capture: float
     wall_time: float
+    tracking_max: float | None = None
 
 
 def _port_offsets(preset: Preset) -> dict[str, np.ndarray]:
@@ -138,25 +145,24 @@ def _initial_6dof(docking: DockingResult, offsets: dict[str, np.ndarray]) -> np.
     return np.array(rows)
 
 
-def _hold_controller(preset: Preset, surge: dict[str, float]) -> Any:
-    """A 20 Hz controller: depth, roll and pitch hold plus a commanded surge force, allocated to PWMs."""
-    kz, dz = DEPTH_GAINS
-    ka, da = ATTITUDE_GAINS
-
-    def control(t: float, sim: Simulation) -> None:
-        for v in ("v1", "v2"):
-            x = sim.state(v)
-            roll, pitch, _ = np.asarray(euler_from_quat(NUMPY, x[3:7]))
-            R = np.asarray(R_from_quat(NUMPY, x[3:7]))
-            w_n = (R @ x[7:10])[2]
-            f_z_n = -kz * x[2] - dz * w_n  # hold z = 0 (NED force)
-            f_b = R.T @ np.array([0.0, 0.0, f_z_n])
-            wrench = np.array(
-                [surge[v] + f_b[0], f_b[1], f_b[2], -ka * roll - da * x[10], -ka * pitch - da * x[11], 0.0]
-            )
-            sim.set_pwm(v, np.asarray(allocate(wrench, preset.thrusters, rho=sim.system.env.rho).pwm_us))
-
-    return control
+def _pair_controller(sim: Simulation) -> AssemblyController:
+    """The assembly controller for the demo: hold the capture pose, then the waypoint leg (module docstring)."""
+    X = np.array([sim.state(n) for n in sim.names])
+    frame = assembly_frame(sim.system.morphology, X, sim.names, reference="v1")
+    p0, q0 = frame.pose(X)
+    yaw0 = float(np.asarray(euler_from_quat(NUMPY, q0))[2])
+    ahead, side, turn = WAYPOINT_LEG
+    c, s = np.cos(yaw0), np.sin(yaw0)
+    p1 = p0 + np.array([c * ahead - s * side, s * ahead + c * side, 0.0])
+    hold = PHASES[0][1]
+    config = ControllerConfig(
+        period=CONTROL_PERIOD,
+        reference="v1",
+        waypoints=(Waypoint(position=p0, yaw=yaw0, hold=hold), Waypoint(position=p1, yaw=yaw0 + turn)),
+        speed=CRUISE_SPEED,
+        yaw_rate=YAW_RATE,
+    )
+    return AssemblyController(config)
 
 
 def _combined_rows(
@@ -222,17 +228,21 @@ def run_demo(
         for i, v in enumerate(("v1", "v2"))
     ]
     sim.connect("v1", "v2", point_n=0.5 * (ports_n[0] + ports_n[1]))
-    log("phase 2/4: docked pair as one 6-DOF morphology (bluerov-tank x 2), welded at the ports")
-    total = sum(d for _, d, _ in PHASES)
+    log(
+        "phase 2/4: docked pair as one 6-DOF morphology (bluerov-tank x 2), welded at the ports; "
+        "holding station under the assembly LQR"
+    )
+    total = sum(d for _, d in PHASES)
     t_phase = 0.0
     phase_log = [{"name": "docking", "t0": 0.0, "t1": t_capture, "plant": "planar 3-DOF (spec 01 reduction)"}]
-    for i, (name, duration, surge) in enumerate(PHASES):
+    controller = _pair_controller(sim)
+    sim.set_controller(controller, CONTROL_PERIOD)
+    for name, duration in PHASES:
         if name == "undocked":
             sim.disconnect("v1", "v2")
-            log("phase 4/4: undocked; both coast under depth hold")
-        elif i == 1:
-            log("phase 3/4: turn with v1's thrusters only")
-        sim.set_controller(_hold_controller(preset, surge), CONTROL_PERIOD)
+            log("phase 4/4: undocked; the controller rebuilds for two vehicles, each holds station")
+        elif name == "waypoints":
+            log("phase 3/4: waypoint leg (2 m ahead, 90 deg turn) under the same controller")
         steps = round(duration / DT)
         done = 0
         while done < steps:
@@ -253,6 +263,7 @@ def run_demo(
     traj = sim.trajectory("demo")
     cols, rows = _combined_rows(docking, offsets, traj, t_capture)
     write_csv(out_dir / "trajectory.csv", cols, rows)
+    write_control_csv(out_dir / "control.csv", controller, t_offset=t_capture)
     shutil.copy(out_dir / "docking" / "bearings.csv", out_dir / "bearings.csv")
     wall = time.perf_counter() - start
     dock_summary = _load_json(out_dir / "docking" / "summary.json")
@@ -282,10 +293,20 @@ def run_demo(
         "modules": {m.name: {"size": [float(s) for s in m.size]} for m in modules},
         "connections": [],
         "events": events,
+        **_shifted_control_summary(controller, sim.t, t_capture),
     }  # fmt: skip
     write_json(out_dir / "summary.json", summary)
     return DemoResult(out_dir=out_dir, docking=docking, trajectory=traj, captured=captured, t_capture=t_capture,
-                      wall_time=wall)  # fmt: skip
+                      wall_time=wall, tracking_max=summary["tracking_error_max_m"])  # fmt: skip
+
+
+def _shifted_control_summary(controller: AssemblyController, t_end: float, t0: float) -> dict[str, Any]:
+    """The controller's summary keys on the demo's clock (morphology time + capture time)."""
+    out = control_summary(controller, t_end)
+    ctl = out["control"]
+    ctl["rebuilds"] = [{**r, "t": r["t"] + t0} for r in ctl["rebuilds"]]
+    ctl["tracking"]["window"] = [w + t0 for w in ctl["tracking"]["window"]]
+    return out
 
 
 def _subdir(out: Path, name: str) -> Path:

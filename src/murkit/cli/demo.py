@@ -70,6 +70,8 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"murkit demo: done in {result.wall_time:.0f} s wall; docking {f'at t = {result.t_capture:.2f} s' if result.captured else 'not captured'}"
     )
+    if result.tracking_max is not None:
+        print(f"  docked pair under the assembly LQR: largest tracking error {result.tracking_max:.3f} m")
     print(
         f"  results:  {out}/ (trajectory.csv, summary.json, bearings.csv, docking/, {len(figures)} figures)"
     )
