@@ -1,7 +1,16 @@
-"""``murkit dock SCENARIO.yaml [--out DIR]``: run a rendezvous-and-docking scenario (spec 00; spec 05).
+"""``murkit dock SCENARIO.yaml [--out DIR] [--agents inprocess|processes]``: run a docking scenario (spec 05).
 
 A thin layer over :func:`murkit.scenario.docking.load_docking_scenario`, :func:`murkit.control.docking_run.
-run_docking` and :func:`murkit.control.docking_results.write_docking_results`.
+run_docking` and :func:`murkit.control.docking_results.write_docking_results`. With ``--agents processes``
+every vehicle's agent runs in its own OS process and negotiates over Zenoh (issue 8;
+:mod:`murkit.distributed`): ``--network FILE`` sets link faults, timeouts and the message encoding
+(:mod:`murkit.distributed.network`), ``--router tcp/HOST:PORT`` joins a Zenoh router instead of the default
+peer mesh on loopback. The result folder then also holds ``network.csv``, ``agents/<vehicle>.log`` and a
+``"distributed"`` section and an ``"outcome"`` sentence in ``summary.json``.
+
+Exit status: 0 when the run finished, 1 when an agent process failed (results still written; the message names
+the agent), 2 for bad input, 130 when interrupted (Ctrl-C, SIGTERM, SIGHUP: the agents are stopped and the
+samples done so far are written).
 """
 
 from __future__ import annotations
@@ -36,6 +45,26 @@ def register(sub: Any) -> None:
     parser.add_argument(
         "--centralised", action="store_true", help="use the centralised MPC baseline instead of the DMPC"
     )
+    parser.add_argument(
+        "--agents",
+        choices=("inprocess", "processes"),
+        default="inprocess",
+        help="run the vehicles' agents in this process (default) or each in its own OS process over Zenoh",
+    )
+    parser.add_argument(
+        "--network",
+        metavar="NETWORK.yaml",
+        default=None,
+        help="with --agents processes: link faults (latency, jitter, loss, reordering, bandwidth), timeouts "
+        "and message encoding",
+    )
+    parser.add_argument(
+        "--router",
+        metavar="ENDPOINT",
+        default=None,
+        help="with --agents processes: Zenoh router to join, e.g. tcp/192.168.1.10:7447 (default: a peer "
+        "mesh on 127.0.0.1)",
+    )
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.set_defaults(func=run)
 
@@ -53,10 +82,32 @@ def run(args: argparse.Namespace) -> int:
         if args.samples < 1:
             raise MurkitInputError("--samples must be at least 1", key="--samples")
         overrides.append(f"simulation.samples={args.samples}")
+    processes = args.agents == "processes"
+    for option, value in (("--network", args.network), ("--router", args.router)):
+        if value is not None and not processes:
+            raise MurkitInputError(f"{option} needs --agents processes", key=option)
+    if processes and args.centralised:
+        raise MurkitInputError(
+            "--centralised runs one controller; it cannot use --agents processes", key="--agents"
+        )
     scenario = load_docking_scenario(args.scenario, overrides)
+    network = None
+    if processes:
+        from murkit.distributed.network import default_network, load_network
+        from murkit.distributed.zenoh_transport import check_endpoint
+
+        if args.router is not None and not check_endpoint(args.router):
+            raise MurkitInputError(
+                f"{args.router!r} is not a Zenoh endpoint (expected e.g. tcp/192.168.1.10:7447)",
+                key="--router",
+            )
+        network = load_network(args.network, scenario) if args.network else default_network(scenario)
     out_path = Path(args.out) if args.out else Path("results") / f"{scenario.name}-dock"
     out = prepare_out_dir(out_path, force=args.force)
 
+    if processes:
+        assert network is not None
+        return _run_processes(scenario, network, args, out)
     controller = None
     if args.centralised:
         from murkit.control.centralised import CentralisedDockingController
@@ -71,4 +122,79 @@ def run(args: argparse.Namespace) -> int:
         f"bit rate {result.bit_rate() / 1e6:.2f} Mbit/s; "
         f"results in {out}\n"
     )
+    return 0
+
+
+def _run_processes(scenario: Any, network: Any, args: argparse.Namespace, out: Path) -> int:
+    """``--agents processes``: agents as OS processes over Zenoh, stopped cleanly whatever happens."""
+    from murkit.control.docking_results import write_docking_results
+    from murkit.control.docking_run import DockingRun
+    from murkit.distributed.coordinator import PING_BYTES, AgentStartupError, ProcessDockingController
+    from murkit.distributed.processes import install_shutdown_signals, restore_signals
+    from murkit.distributed.results import write_distributed_results
+
+    controller: ProcessDockingController | None = None
+
+    def on_signal(signum: int, frame: Any) -> None:
+        # during the run: let the controller abandon the sample in progress, so the records stay whole
+        if controller is None:
+            raise KeyboardInterrupt
+        controller.interrupt()
+
+    previous = install_shutdown_signals(on_signal, interrupt=True)
+    interrupted = False
+    try:
+        try:
+            controller = ProcessDockingController(
+                scenario, network, router=args.router, log_dir=out / "agents"
+            )
+        except AgentStartupError as err:
+            sys.stderr.write(f"murkit dock: error: {err}\n")
+            return 1
+        rtt = controller.round_trip_summary()
+        pids = ", ".join(f"{n} pid {controller.pid(n)}" for n in scenario.vehicle_names())
+        med = max((r["median_s"] for r in rtt.values()), default=float("nan"))
+        sys.stderr.write(
+            f"murkit dock: {len(scenario.vehicles)} agent processes ready ({pids}); Zenoh round trip "
+            f"{med * 1e3:.2f} ms (median, {PING_BYTES} bytes)\n"
+        )
+        sys.stderr.flush()
+        run = DockingRun(scenario, controller=controller)
+        try:
+            with progress(scenario.samples, desc=f"dock {scenario.name}", unit="sample") as bar:
+                while not run.done and not controller.interrupted:
+                    run.step()
+                    bar.update(1)
+            interrupted = controller.interrupted
+        except KeyboardInterrupt:
+            interrupted = True
+        if run.index == 0:
+            sys.stderr.write("murkit dock: interrupted before the first sample; nothing written\n")
+            return 130
+        result = run.result()
+        write_docking_results(result, out, figures=not args.no_figures and not interrupted)
+        section = write_distributed_results(result, controller, out, interrupted=interrupted)
+    finally:
+        if controller is not None:
+            controller.close()
+        restore_signals(previous)
+
+    from murkit.distributed.results import outcome
+
+    rates = section["bit_rate_per_link"]
+    rate_text = ", ".join(f"{k} {v / 1e6:.2f} Mbit/s" for k, v in rates.items())
+    sys.stdout.write(
+        f"{scenario.name}: {outcome(result, controller, interrupted=interrupted)}; {result.t.size - 1} samples; "
+        f"agents as processes over Zenoh; bit rate per link {rate_text}; results in {out}\n"
+    )
+    if interrupted:
+        sys.stderr.write(f"murkit dock: interrupted; agents stopped; partial results in {out}\n")
+        return 130
+    if controller.failures:
+        for f in controller.failures:
+            sys.stderr.write(
+                f"murkit dock: agent {f['agent']} (pid {f['pid']}) {f['kind']} at sample {f['sample']}: "
+                f"{f['reason']}; log {f['log']}\n"
+            )
+        return 1
     return 0
