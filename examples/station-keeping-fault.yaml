@@ -1,4 +1,4 @@
-# Two docked BlueROVs hold station in a 0.2 m/s cross current (from the east); at t = 10 s the front-starboard
+# Two docked BlueROVs hold station in a 0.2 m/s cross current (water flowing towards the east); at t = 10 s the front-starboard
 # horizontal thruster (t1) of v1 dies. The residual between the commanded and the estimated wrench isolates it
 # and the allocation is rebuilt without it; summary.json reports the detection time and the tracking error
 # before and after the fault.

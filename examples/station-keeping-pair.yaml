@@ -1,5 +1,5 @@
 # Two BlueROVs (preset bluerov-tank) welded side by side at their ports hold station in a 0.2 m/s current
-# from the north-east, then move 1.5 m north and turn 90 deg, under the assembly LQR built from the generated
+# flowing towards the north-east, then move 1.5 m north and turn 90 deg, under the assembly LQR built from the generated
 # composite model (murkit.assembly). The pair is a standard-BlueROV2 assembly: rank 5, pitch only together
 # with surge (see `murkit.assembly.allocation.actuation_report`).
 murkit: 1

@@ -137,7 +137,10 @@ def test_sphinx_build_is_warning_free(tmp_path: Path) -> None:
            "-d", str(tmp_path / "doctrees"), str(DOCS), str(tmp_path / "html")]  # fmt: skip
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=SPHINX_TIMEOUT_S, cwd=ROOT)
     assert r.returncode == 0, f"sphinx failed (exit {r.returncode}):\n{r.stderr[-6000:]}"
-    for page in ("index", "scenario-reference", "results", "reproduce", "api", "theory/multibody"):
+    pages = ("index", "scenario-reference", "results", "reproduce", "api", "theory/multibody",
+             "theory/assembly-control", "decisions/004-dmpc-transport", "decisions/005-assembly-control",
+             "decisions/006-sweeps")  # fmt: skip
+    for page in pages:
         assert (tmp_path / "html" / f"{page}.html").is_file(), page
 
 
@@ -229,20 +232,30 @@ def _literals(annotation: Any) -> set[str]:
 
 
 def _schema_fields(module: ModuleType) -> set[str]:
-    """Field names of the module's pydantic schema models, and the string values their Literal types allow."""
+    """Keys of the module's pydantic schema models as written in a file (a field's alias, e.g. ``from`` for
+    ``from_``, else its name), and the string values their Literal types allow."""
     from pydantic import BaseModel
 
     names: set[str] = set()
     for obj in vars(module).values():
         if inspect.isclass(obj) and issubclass(obj, BaseModel) and obj.__module__ == module.__name__:
             for name, field in obj.model_fields.items():
-                names |= {name} | _literals(field.annotation)
+                names |= {field.alias or name} | _literals(field.annotation)
     return names
 
 
-@pytest.mark.parametrize(
-    "loader", ["murkit.scenario.morphology", "murkit.scenario.docking", "murkit.sweep.uncertainty"]
+#: Modules whose pydantic models define a file format documented in docs/scenario-reference.md: the morphology
+#: and docking scenarios, their ``uncertainties:``, ``controller:`` and ``faults:`` sections, and network files.
+SCHEMA_MODULES = (
+    "murkit.scenario.morphology",
+    "murkit.scenario.docking",
+    "murkit.sweep.uncertainty",
+    "murkit.assembly.scenario",
+    "murkit.distributed.network",
 )
+
+
+@pytest.mark.parametrize("loader", SCHEMA_MODULES)
 def test_scenario_reference_names_every_schema_key(loader: str) -> None:
     """Every key of the strict scenario schemas (the pydantic models of the loader), and every value of their
     enumerated keys (``integrator: rk4 | adaptive``), appears in docs/scenario-reference.md as code (`key`, or
@@ -257,8 +270,12 @@ def test_scenario_reference_names_every_schema_key(loader: str) -> None:
 
 
 def test_scenario_reference_examples_load(tmp_path: Path) -> None:
-    """The YAML examples of docs/scenario-reference.md are valid scenarios, read and validated exactly as the CLI
-    reads a file (a docking file has ``vehicles``), so the reference never shows a file murkit would refuse."""
+    """The YAML examples of docs/scenario-reference.md are valid, read and validated exactly as the CLI reads
+    a file: a docking scenario (it has ``vehicles``), a network file (no ``name``; checked against the shipped
+    Table-P7 scenario it is written for), or a morphology scenario whose ``controller:``/``faults:`` sections
+    are validated as ``murkit simulate`` validates them; so the reference never shows a file murkit would refuse."""
+    from murkit.assembly.scenario import control_from_scenario
+    from murkit.distributed.network import load_network
     from murkit.scenario.docking import load_docking_scenario
     from murkit.scenario.morphology import load_scenario
 
@@ -271,14 +288,17 @@ def test_scenario_reference_examples_load(tmp_path: Path) -> None:
         if re.search(r"^vehicles:", block, re.M):
             load_docking_scenario(path)
             kinds.append("docking")
+        elif not re.search(r"^name:", block, re.M):
+            load_network(path, load_docking_scenario(ROOT / "examples" / "docking-p7.yaml"))
+            kinds.append("network")
         else:
-            load_scenario(path)
-            kinds.append("morphology")
-    assert sorted(kinds) == ["docking", "morphology"]
+            config, _faults = control_from_scenario(load_scenario(path))
+            kinds.append("controlled" if config is not None else "morphology")
+    assert sorted(kinds) == ["controlled", "docking", "morphology", "network"]
 
 
 def test_reproduce_page_covers_every_shipped_example() -> None:
-    """docs/reproduce.md gives a command for every scenario in examples/."""
+    """docs/reproduce.md gives a command for every scenario (and network file) in examples/."""
     text = (DOCS / "reproduce.md").read_text(encoding="utf-8")
     missing = [p.name for p in sorted((ROOT / "examples").glob("*.yaml")) if f"examples/{p.name}" not in text]
     assert not missing, f"examples without a reproduction command in docs/reproduce.md: {missing}"

@@ -278,7 +278,7 @@ def run_demo(
         "murkit_version": __version__,
         "duration": float(rows[-1, 0]),
         "wall_time": wall,
-        "integrator": f"docking: RK{'4' if True else ''} plant at {scenario.controller.dt} s; morphology: rk4",
+        "integrator": f"docking: RK4 planar plant at {scenario.controller.dt} s; morphology: rk4 at {DT} s",
         "steps": traj.steps,
         "docking_plant": "planar 3-DOF model (spec 01 reduction, M = diag(10, 10, 1), D = diag(30, 30, 1))",
         "phases": phase_log,
