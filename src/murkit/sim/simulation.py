@@ -2,13 +2,22 @@
 
 :class:`Simulation` is the one stateful object (it lives over time); its results are an immutable
 :class:`~murkit.sim.trajectory.Trajectory`. :func:`simulate` runs a whole scenario.
+
+Stepping is done in chunks: between two controller calls or events the steps run inside one call of the
+compiled code (:class:`~murkit.sim.compiled.StepRunner`, which also checks the weld residuals after every
+``project_every``-th step and stops where a projection is due), so Python is paid per chunk, not per step.
+Output samples are buffered as raw states and commands and turned into result rows in blocks (Euler angles,
+thrusts, constraint forces and residuals vectorised), in memory or streamed to disk (``stream_to``). The
+NumPy reference (``backend="numpy"``) follows the same sequence one step at a time in Python.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -18,14 +27,25 @@ from murkit.errors import ScenarioError, SolverError
 from murkit.kinematics.rotations import R_from_quat, euler_from_quat
 from murkit.multibody.morphology import Connection, Morphology, connection_from_poses
 from murkit.params.vehicle import Environment
-from murkit.sim.compiled import CompiledStepper, build_stepper, pack_commands
+from murkit.sim.compiled import CODEGEN_MODES, CompiledStepper, StepRunner, build_stepper
 from murkit.sim.inputs import ModuleInput
 from murkit.sim.integrators import INTEGRATORS, integrate_adaptive, rk4_step
 from murkit.sim.system import ConstraintOptions, MorphologySystem, applied_wrenches
-from murkit.sim.trajectory import Trajectory
+from murkit.sim.trajectory import (
+    RESIDUAL_COLUMNS,
+    StreamWriter,
+    Trajectory,
+    constraint_force_columns,
+    trajectory_columns,
+)
 
 DRIFT_CONTROLS = ("projection", "baumgarte", "none")
 BACKENDS = ("compiled", "numpy")
+
+#: Most steps integrated per call of the compiled code (bounds the state buffer, 13n x this many doubles).
+MAX_CHUNK = 256
+#: Output samples buffered before they are turned into rows (and written, when streaming).
+SAMPLE_BLOCK = 1024
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -47,13 +67,17 @@ class SimOptions:
     constraints : ConstraintOptions
     output_every : int
         Record every k-th step.
-    backend : ``"compiled"`` (default: one CasADi function per RK4 step, body-form welds) or ``"numpy"``
-        (the straightforward reference). The compiled path is used only where it applies (fixed-step RK4,
-        body form, no Baumgarte); otherwise the NumPy path runs.
+    backend : ``"compiled"`` (default: CasADi functions of the whole RK4 step, body-form welds, k steps per
+        call) or ``"numpy"`` (the straightforward reference, one step at a time). The compiled path is used
+        only where it applies (fixed-step RK4, body form, no Baumgarte); otherwise the NumPy path runs.
     project_every : int
         Check the residuals every k-th step (drift ``"projection"``).
     projection_tolerance : float
         Project when the position residual (m) or attitude residual (rad) exceeds this; 0 = every check.
+    codegen : ``"auto"`` (default), ``"always"`` or ``"never"``
+        Whether the compiled backend generates and compiles C (cached per morphology) or stays in CasADi's
+        virtual machine; ``"auto"`` compiles once a run has spent about a second stepping (or the library is
+        cached). Results are the same either way.
     """
 
     dt: float = 0.005
@@ -68,6 +92,7 @@ class SimOptions:
     backend: str = "compiled"
     project_every: int = 1
     projection_tolerance: float = 1e-12
+    codegen: str = "auto"
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.dt) and self.dt > 0.0):
@@ -82,6 +107,8 @@ class SimOptions:
             raise ScenarioError("'project_every' must be >= 1", key="simulation.project_every")
         if self.backend not in BACKENDS:
             raise ScenarioError(f"'backend' must be one of {BACKENDS}", key="simulation.backend")
+        if self.codegen not in CODEGEN_MODES:
+            raise ScenarioError(f"'codegen' must be one of {CODEGEN_MODES}", key="simulation.codegen")
 
 
 Controller = Callable[[float, "Simulation"], None]
@@ -103,6 +130,81 @@ class Event:
     point_n: np.ndarray | None = None
 
 
+def table_rows(inp: ModuleInput, times: np.ndarray) -> np.ndarray:
+    """PWM of a command table at many times (len(times), n_pwm), us: :meth:`ModuleInput.pwm_at` vectorised."""
+    vals = inp.pwm_values
+    assert vals is not None
+    times = np.asarray(times, dtype=float)
+    if inp.pwm_times is None or vals.shape[0] == 1:
+        return np.tile(vals[0], (times.shape[0], 1))
+    ts = inp.pwm_times
+    if inp.interpolation == "linear":
+        return np.stack([np.interp(times, ts, vals[:, j]) for j in range(vals.shape[1])], axis=1)
+    idx = np.searchsorted(ts, times, side="right") - 1
+    out = vals[np.maximum(idx, 0)].copy()
+    out[idx < 0] = 1500.0
+    return out
+
+
+def _row_layout(n_thr: Sequence[int]) -> dict[str, Any]:
+    """Column indices of ``trajectory.csv`` rows (see :func:`~murkit.sim.trajectory.trajectory_columns`)."""
+    n = len(n_thr)
+    base = 1 + 16 * np.arange(n)[:, None]
+    pwm: list[int] = []
+    thrust: list[int] = []
+    thr_module: list[int] = []
+    col = 1 + 16 * n
+    for i, k in enumerate(n_thr):
+        pwm.extend(range(col, col + k))
+        thrust.extend(range(col + k, col + 2 * k))
+        thr_module.extend([i] * k)
+        col += 2 * k
+    return {
+        "ncols": col,
+        "pose": (base + np.arange(7)).reshape(-1),
+        "euler": (base + 7 + np.arange(3)).reshape(-1),
+        "vel": (base + 10 + np.arange(6)).reshape(-1),
+        "pwm": np.array(pwm, dtype=int),
+        "thrust": np.array(thrust, dtype=int),
+        "thr_module": np.array(thr_module, dtype=int),
+    }
+
+
+class _Samples:
+    """Raw output samples (time, states, commands) waiting to become result rows (preallocated)."""
+
+    def __init__(self, n: int, n_u: int, capacity: int) -> None:
+        self.t = np.zeros(capacity)
+        self.X = np.zeros((capacity, 13 * n))
+        self.W = np.zeros((capacity, 6 * n))
+        self.U = np.zeros((capacity, n_u))
+        self.mask = np.zeros((capacity, n), dtype=bool)
+        self.count = 0
+
+    @property
+    def free(self) -> int:
+        """Samples that still fit."""
+        return self.t.shape[0] - self.count
+
+    def add(self, t: Any, X: np.ndarray, W: np.ndarray, U: np.ndarray, mask: np.ndarray) -> None:
+        """Append ``m <= free`` samples: times (m,), states (m, 13n); W, U, mask per sample or held."""
+        c = self.count
+        m = X.shape[0]
+        e = c + m
+        self.t[c:e] = t
+        self.X[c:e] = X
+        self.W[c:e] = W
+        self.U[c:e] = U
+        self.mask[c:e] = mask
+        self.count = e
+
+    def take(self) -> tuple[np.ndarray, ...]:
+        """The buffered samples (copies), emptying the buffer."""
+        c = self.count
+        self.count = 0
+        return tuple(a[:c].copy() for a in (self.t, self.X, self.W, self.U, self.mask))
+
+
 class Simulation:
     """A running simulation of a morphology.
 
@@ -115,6 +217,10 @@ class Simulation:
     env : Environment
     inputs : mapping of module name to ModuleInput
     options : SimOptions
+    stream_to : path or None
+        Result folder to stream ``trajectory.csv``, ``residuals.csv`` and ``constraint_forces.csv`` to while
+        running (complete rows, flushed about every second; the files must not exist yet). The trajectory then
+        keeps only its last row in memory (see :class:`Trajectory`); call :meth:`close` at the end.
     """
 
     def __init__(
@@ -124,6 +230,7 @@ class Simulation:
         env: Environment | None = None,
         inputs: Mapping[str, ModuleInput] | None = None,
         options: SimOptions | None = None,
+        stream_to: str | Path | None = None,
     ) -> None:
         self.options = options or SimOptions()
         constraint_opts = self.options.constraints
@@ -152,6 +259,9 @@ class Simulation:
         for key in inputs:
             if key not in names:
                 raise ScenarioError(f"inputs for unknown module '{key}'", key=f"inputs.{key}")
+        mods = morphology.modules
+        self._n_thr = tuple(len(m.thrusters) for m in mods)
+        self._u_off = np.concatenate([[0], np.cumsum(self._n_thr)]).astype(int)
         self._wrench = np.zeros((self.system.n, 6))
         self._pwm: dict[int, np.ndarray] = {}
         self._tables: dict[int, ModuleInput] = {}
@@ -159,10 +269,9 @@ class Simulation:
             i = morphology.index(name)
             self._wrench[i] = inp.wrench
             if inp.pwm_values is not None:
-                n_thr = len(morphology.modules[i].thrusters)
-                if inp.n_pwm != n_thr:
+                if inp.n_pwm != self._n_thr[i]:
                     raise ScenarioError(
-                        f"module '{name}' has {n_thr} thrusters but {inp.n_pwm} PWM values were given",
+                        f"module '{name}' has {self._n_thr[i]} thrusters but {inp.n_pwm} PWM values were given",
                         key=f"inputs.{name}.pwm",
                     )
                 self._tables[i] = inp
@@ -170,18 +279,33 @@ class Simulation:
         self.event_log: list[dict[str, Any]] = []
         self._controller: Controller | None = None
         self._controller_period = 0
-        self._rows: list[np.ndarray] = []
-        self._residual_rows: list[np.ndarray] = []
-        self._fc_rows: list[np.ndarray] = []
-        self._last_thrusts: dict[int, np.ndarray] = {}
-        self._last_fc = np.zeros(6 * self.system.n)
-        self.max_residuals = np.zeros(4)
+        self._names = tuple(names)
+        self._index = {name: i for i, name in enumerate(names)}
+        self._u_held = np.full(int(self._u_off[-1]), 1500.0)
+        self._mask = np.array([i in self._tables for i in range(len(mods))])
+        self._samples = _Samples(len(mods), int(self._u_off[-1]), SAMPLE_BLOCK)
+        self._layout = _row_layout(self._n_thr)
+        self._blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self._max_res = np.zeros(4)
         self._wall = 0.0
+        self._out = np.zeros((MAX_CHUNK, 13 * self.system.n))
         self._stepper: CompiledStepper | None = None
+        self._runner: StepRunner | None = None
+        self._runners: dict[tuple[Any, ...], StepRunner] = {}
+        self._writer: StreamWriter | None = None
+        if stream_to is not None:
+            self._writer = StreamWriter(
+                Path(stream_to),
+                (
+                    trajectory_columns(names, self._n_thr),
+                    list(RESIDUAL_COLUMNS),
+                    constraint_force_columns(names),
+                ),
+            )
         self._refresh_stepper()
         # velocities inconsistent with the initial connections are projected (momentum-conserving, spec 02)
         self.X = self.system.project_velocities(self.X)
-        self._record()
+        self._sample(0.0, self.X.reshape(1, -1), self._pwm_rows(np.zeros(1)))
 
     def _use_compiled(self) -> bool:
         o = self.options
@@ -193,37 +317,64 @@ class Simulation:
         )
 
     def _refresh_stepper(self) -> None:
-        self._stepper = build_stepper(self.system, self.options.dt) if self._use_compiled() else None
+        if not self._use_compiled():
+            self._stepper, self._runner = None, None
+            return
+        # runners are kept per connection set, so a morphology that recurs (dock, undock, dock) is built once
+        key = tuple((c.a, c.b, c.r_a.tobytes(), c.r_b.tobytes(), c.q_rel.tobytes()) for c in self.connections)
+        runner = self._runners.get(key)
+        if runner is None:
+            stepper = build_stepper(self.system, self.options.dt, renormalise=self.options.renormalise)
+            runner = StepRunner(stepper, codegen=self.options.codegen)
+            self._runners[key] = runner
+        self._runner, self._stepper = runner, runner.stepper
 
     # --- driving -------------------------------------------------------------------------------------------
     @property
     def names(self) -> tuple[str, ...]:
         """Module names in state order."""
-        return self.system.morphology.names
+        return self._names
 
     @property
     def connections(self) -> tuple[Connection, ...]:
         """Current connections."""
         return self.system.morphology.connections
 
+    @property
+    def max_residuals(self) -> np.ndarray:
+        """Worst residuals so far (position m, angle rad, their rates), recorded samples and projections."""
+        self._flush_samples()
+        return self._max_res
+
+    @property
+    def runner(self) -> StepRunner | None:
+        """The compiled runner of the current connection set (None on the NumPy path)."""
+        return self._runner
+
+    def _module(self, name: str) -> int:
+        i = self._index.get(name)
+        if i is None:
+            return self.system.morphology.index(name)  # raises the ScenarioError naming the modules
+        return i
+
     def state(self, name: str) -> np.ndarray:
         """Current state ``[p, q, v, w]`` (13,) of a module (a copy)."""
-        return np.asarray(self.X[self.system.morphology.index(name)].copy())
+        return np.array(self.X[self._module(name)])
 
     def set_wrench(self, name: str, wrench: Sequence[float]) -> None:
         """Hold an external body wrench (6,) on a module from now on."""
-        self._wrench[self.system.morphology.index(name)] = np.asarray(wrench, dtype=float)
+        self._wrench[self._module(name)] = np.asarray(wrench, dtype=float)
 
     def set_pwm(self, name: str, pwm_us: Sequence[float] | np.ndarray) -> None:
         """Hold PWM commands (us, one per thruster) on a module from now on (replaces any table)."""
-        i = self.system.morphology.index(name)
-        cmd = np.asarray(pwm_us, dtype=float).reshape(-1)
-        if cmd.shape[0] != len(self.system.morphology.modules[i].thrusters) or not np.all(np.isfinite(cmd)):
-            raise ScenarioError(
-                f"module '{name}' needs {len(self.system.morphology.modules[i].thrusters)} PWM values"
-            )
+        i = self._module(name)
+        cmd = np.array(pwm_us, dtype=float).reshape(-1)
+        if cmd.shape[0] != self._n_thr[i] or not np.isfinite(cmd).all():
+            raise ScenarioError(f"module '{name}' needs {self._n_thr[i]} PWM values")
         self._tables.pop(i, None)
         self._pwm[i] = cmd
+        self._u_held[self._u_off[i] : self._u_off[i + 1]] = cmd
+        self._mask[i] = True
 
     def set_controller(self, controller: Controller, period: float) -> None:
         """Call ``controller(t, sim)`` every ``period`` s (rounded to whole steps); commands are held between."""
@@ -251,6 +402,7 @@ class Simulation:
         conn = connection_from_poses(
             a, b, self.X[ia, 0:3], self.X[ia, 3:7], self.X[ib, 0:3], self.X[ib, 3:7], point_n
         )
+        self._flush_samples()
         self.system = self.system.with_connections((*self.connections, conn))
         self.X = self.system.project_velocities(self.X)
         self._refresh_stepper()
@@ -265,11 +417,12 @@ class Simulation:
         kept = tuple(c for c in self.connections if {c.a, c.b} != pair)
         if len(kept) == len(self.connections):
             raise ScenarioError(f"no connection between '{a}' and '{b}' to break", key="events")
+        self._flush_samples()
         self.system = self.system.with_connections(kept)
         self._refresh_stepper()
         self.event_log.append({"t": self.t, "type": "disconnect", "between": [a, b]})
 
-    # --- stepping -------------------------------------------------------------------------------------------
+    # --- commands -------------------------------------------------------------------------------------------
     def _commands(self, t: float) -> dict[int, np.ndarray]:
         cmds = dict(self._pwm)
         for i, table in self._tables.items():
@@ -278,19 +431,18 @@ class Simulation:
                 cmds[i] = value
         return cmds
 
-    def _rhs_flat(self, cmds: dict[int, np.ndarray]) -> Callable[[float, np.ndarray], np.ndarray]:
-        n = self.system.n
+    def _held_pwm(self) -> np.ndarray:
+        """Packed PWM of all thrusters (n_thr,): held commands, 1500 us where a module has none."""
+        return self._u_held
 
-        def rhs(t: float, x: np.ndarray) -> np.ndarray:
-            X = x.reshape(n, 13)
-            tau, thrusts = applied_wrenches(self.system, X, self._wrench, cmds)
-            Xdot, acc = self.system.rhs(X, tau)
-            self._last_thrusts = thrusts
-            self._last_fc = acc.f_c
-            return Xdot.reshape(-1)
+    def _pwm_rows(self, times: np.ndarray) -> np.ndarray:
+        """Packed PWM at each of ``times`` (len(times), n_thr), with the tables evaluated."""
+        U = np.tile(self._u_held, (times.shape[0], 1))
+        for i, table in self._tables.items():
+            U[:, self._u_off[i] : self._u_off[i + 1]] = table_rows(table, times)
+        return U
 
-        return rhs
-
+    # --- stepping -------------------------------------------------------------------------------------------
     def _apply_events(self) -> None:
         while self._events and self._events[0].t <= self.t + 0.5 * self.options.dt:
             ev = self._events.pop(0)
@@ -299,64 +451,128 @@ class Simulation:
             else:
                 self.disconnect(ev.a, ev.b)
 
+    def _steps_to_next_stop(self) -> int:
+        """Steps that may run before a controller call or an event is due."""
+        k = MAX_CHUNK
+        if self._controller is not None:
+            k = min(k, self._controller_period - self.steps % self._controller_period)
+        if self._events:
+            dt, t_ev = self.options.dt, self._events[0].t
+            s = max(self.steps + 1, math.ceil((t_ev - 0.5 * dt) / dt) - 1)
+            while not t_ev <= s * dt + 0.5 * dt:
+                s += 1
+            k = min(k, s - self.steps)
+        return max(1, k)
+
     def step(self, n_steps: int = 1) -> None:
         """Advance ``n_steps`` fixed steps of ``dt`` (events, controller, integration, drift control, output)."""
-        dt = self.options.dt
         start = time.perf_counter()
-        for _ in range(n_steps):
+        remaining = n_steps
+        last_control = -1
+        while remaining > 0:
             self._apply_events()
-            if self._controller is not None and self.steps % self._controller_period == 0:
+            period = self._controller_period
+            if self._controller is not None and self.steps % period == 0 and last_control != self.steps:
+                last_control = self.steps
                 self._controller(self.t, self)
-            cmds = self._commands(self.t)
-            rhs = self._rhs_flat(cmds)
-            x = self.X.reshape(-1)
-            if self._stepper is not None:
-                w, u = pack_commands(self._stepper, self._wrench, cmds)
-                x_next = np.asarray(self._stepper.step(x, w, u)).reshape(-1)
-            elif self.options.integrator == "rk4":
-                x_next = rk4_step(rhs, self.t, x, dt)
-            else:
-                xs, _ = integrate_adaptive(
-                    rhs, self.t, x, np.array([self.t + dt]), rtol=self.options.rtol, atol=self.options.atol
-                )
-                x_next = xs[-1]
-            X = x_next.reshape(self.system.n, 13)
-            if not np.all(np.isfinite(X)):
-                bad = self.names[int(np.argmax(~np.all(np.isfinite(X), axis=1)))]
-                raise SolverError(f"state of module '{bad}' became non-finite at t = {self.t + dt:.6g} s")
-            if self.options.renormalise:
-                X[:, 3:7] /= np.linalg.norm(X[:, 3:7], axis=1, keepdims=True)
-            self.steps += 1
-            if (
-                self.options.drift == "projection"
-                and self.connections
-                and self.steps % self.options.project_every == 0
-                and max(self.system.quick_residual(X)) > self.options.projection_tolerance
-            ):
-                X = self.system.project_positions(X)
-            self.X = X
-            self.t = self.steps * dt
-            # evaluate outputs (thrusts, constraint forces) at the new state for the record
-            if self.steps % self.options.output_every == 0:
-                self._evaluate_outputs(rhs)
-                self._record()
+            k = min(remaining, self._steps_to_next_stop())
+            remaining -= self._advance(k)
+        if self._writer is not None and self._writer.due():
+            self._flush_samples()
+            self._writer.flush()
         self._wall += time.perf_counter() - start
 
-    def _evaluate_outputs(self, rhs: Callable[[float, np.ndarray], np.ndarray]) -> None:
-        if self._stepper is None:
-            rhs(self.t, self.X.reshape(-1))
+    def _advance(self, k: int) -> int:
+        """Integrate up to k steps, project where due, buffer the output samples; returns the steps done."""
+        dt, s0, n = self.options.dt, self.steps, self.system.n
+        o = self.options
+        check = o.project_every if o.drift == "projection" and self.connections else 0
+        tol = o.projection_tolerance
+        U_all = self._pwm_rows((s0 + np.arange(k + 1)) * dt) if self._tables else self._u_held
+        W = self._wrench.reshape(-1)
+        runner = self._runner
+        if runner is not None:
+            out = runner.out
+            done, info = runner.advance(
+                self.X.reshape(-1), W, U_all, k, check_every=check, check_offset=s0, tol=tol
+            )
+            bad = info[2] != 0.0
+            if info[3] > 0:  # projections done inside: fold the residuals seen before them into the report
+                self._max_res[:2] = np.maximum(self._max_res[:2], info[:2])
+            over = (
+                check > 0
+                and not bad
+                and runner.stepper.project is None
+                and (info[4] > tol or info[5] > tol)
+                and (s0 + done) % check == 0
+            )
+        else:
+            out = self._out
+            done, bad, over = self._advance_numpy(k, out, check, tol)
+        if bad:
+            self._finish(s0, done - 1, out, U_all)
+            X = out[done - 1].reshape(n, 13)
+            name = self.names[int(np.argmax(~np.all(np.isfinite(X), axis=1)))]
+            raise SolverError(f"state of module '{name}' became non-finite at t = {(s0 + done) * dt:.6g} s")
+        if over:
+            X = out[done - 1].reshape(n, 13)
+            self._max_res = np.maximum(self._max_res, self.system.residuals_batch(X[None])[0])
+            out[done - 1] = self.system.project_positions(X).reshape(-1)
+        self._finish(s0, done, out, U_all)
+        return done
+
+    def _finish(self, s0: int, done: int, out: np.ndarray, U_all: np.ndarray) -> None:
+        """Take the state after ``done`` steps and buffer the output samples among them."""
+        if done <= 0:
             return
-        cmds = self._commands(self.t)
-        w, u = pack_commands(self._stepper, self._wrench, cmds)
-        thrusts, f_c = self._stepper.outputs(self.X.reshape(-1), w, u)
-        thrusts = np.asarray(thrusts).reshape(-1)
-        self._last_fc = np.asarray(f_c).reshape(-1)
-        self._last_thrusts = {}
-        j0 = 0
-        for i, k in enumerate(self._stepper.n_thrusters):
-            if k:
-                self._last_thrusts[i] = thrusts[j0 : j0 + k]
-                j0 += k
+        every = self.options.output_every
+        j0 = (every - (s0 + 1) % every) % every
+        if j0 < done:
+            Xs = out[j0:done:every]
+            m = Xs.shape[0]
+            t = (
+                (s0 + 1 + j0 + every * np.arange(m)) * self.options.dt
+                if m > 1
+                else (s0 + 1 + j0) * self.options.dt
+            )
+            U = U_all[j0 + 1 : done + 1 : every] if U_all.ndim == 2 else U_all
+            self._sample(t, Xs, U)
+        self.X = out[done - 1].reshape(self.system.n, 13).copy()
+        self.steps = s0 + done
+        self.t = self.steps * self.options.dt
+
+    def _advance_numpy(self, k: int, out: np.ndarray, check: int, tol: float) -> tuple[int, bool, bool]:
+        """The straightforward reference: one RK4 (or adaptive) step at a time in NumPy."""
+        dt, n = self.options.dt, self.system.n
+        x = self.X.reshape(-1).copy()
+        for j in range(k):
+            t = (self.steps + j) * dt
+            cmds = self._commands(t)
+
+            def rhs(_t: float, xf: np.ndarray, cmds: dict[int, np.ndarray] = cmds) -> np.ndarray:
+                X = xf.reshape(n, 13)
+                tau, _ = applied_wrenches(self.system, X, self._wrench, cmds)
+                Xdot, _ = self.system.rhs(X, tau)
+                return Xdot.reshape(-1)
+
+            if self.options.integrator == "rk4":
+                x_next = rk4_step(rhs, t, x, dt)
+            else:
+                xs, _ = integrate_adaptive(
+                    rhs, t, x, np.array([t + dt]), rtol=self.options.rtol, atol=self.options.atol
+                )
+                x_next = xs[-1]
+            X = x_next.reshape(n, 13)
+            if not np.all(np.isfinite(X)):
+                out[j] = x_next
+                return j + 1, True, False
+            if self.options.renormalise:
+                X[:, 3:7] /= np.linalg.norm(X[:, 3:7], axis=1, keepdims=True)
+            out[j] = X.reshape(-1)
+            if check and (self.steps + j + 1) % check == 0 and max(self.system.quick_residual(X)) > tol:
+                return j + 1, False, True
+            x = out[j].copy()
+        return k, False, False
 
     def run_until(self, t_end: float, progress: Any = None) -> None:
         """Step until ``t_end`` (s); ``progress`` is an optional tqdm-like bar updated in simulated seconds."""
@@ -371,52 +587,109 @@ class Simulation:
                 progress.update(k * self.options.dt)
         self._apply_events()
 
-    def _record(self) -> None:
-        n = self.system.n
-        row = [self.t]
-        cmds = self._commands(self.t)
-        for i in range(n):
-            x = self.X[i]
-            eul = np.asarray(euler_from_quat(NUMPY, x[3:7]))
-            row.extend(x[0:7].tolist())
-            row.extend(eul.tolist())
-            row.extend(x[7:13].tolist())
-        pwm_cols: list[float] = []
-        for i, mod in enumerate(self.system.morphology.modules):
-            k = len(mod.thrusters)
-            if k:
-                cmd = cmds.get(i)
-                pwm_cols.extend((cmd if cmd is not None else np.full(k, np.nan)).tolist())
-                th = self._last_thrusts.get(i)
-                pwm_cols.extend((th if th is not None and cmd is not None else np.full(k, np.nan)).tolist())
-        row.extend(pwm_cols)
-        self._rows.append(np.asarray(row))
-        res = np.asarray(self.system.residuals(self.X))
-        self.max_residuals = np.maximum(self.max_residuals, res)
-        self._residual_rows.append(np.concatenate([[self.t], res]))
-        self._fc_rows.append(np.concatenate([[self.t], self._last_fc]))
+    # --- recording ------------------------------------------------------------------------------------------
+    def _sample(self, t: Any, Xs: np.ndarray, U: np.ndarray) -> None:
+        """Buffer output samples: times (m,) in s, flat states (m, 13n) and the PWM at those times."""
+        m = Xs.shape[0]
+        W = self._wrench.reshape(-1)
+        samples = self._samples
+        if m < samples.t.shape[0] - samples.count:  # the usual case: fits, and room is left
+            samples.add(t, Xs, W, U, self._mask)
+            return
+        j = 0
+        while j < m:
+            take = min(m - j, self._samples.free)
+            tj = t if np.ndim(t) == 0 else t[j : j + take]
+            Uj = U if U.ndim == 1 else U[j : j + take]
+            self._samples.add(tj, Xs[j : j + take], W, Uj, self._mask)
+            j += take
+            if self._samples.free == 0:
+                self._flush_samples()
+
+    def _outputs(
+        self, X: np.ndarray, W: np.ndarray, U: np.ndarray, mask: np.ndarray
+    ) -> tuple[np.ndarray, ...]:
+        """Thrusts, constraint wrenches, Euler angles and residuals at sample states (compiled or NumPy)."""
+        if self._runner is not None:
+            return self._runner.outputs(X, W, U)
+        n, m = self.system.n, X.shape[0]
+        TH = np.zeros((m, int(self._u_off[-1])))
+        FC = np.zeros((m, 6 * n))
+        for j in range(m):
+            cmds = {
+                i: U[j, self._u_off[i] : self._u_off[i + 1]]
+                for i in range(n)
+                if mask[j, i] and self._n_thr[i]
+            }
+            Xj = X[j].reshape(n, 13)
+            tau, thrusts = applied_wrenches(self.system, Xj, W[j].reshape(n, 6), cmds)
+            _, acc = self.system.rhs(Xj, tau)
+            FC[j] = acc.f_c
+            for i, th in thrusts.items():
+                TH[j, self._u_off[i] : self._u_off[i + 1]] = th
+        Xm = X.reshape(m, n, 13)
+        eul = np.asarray(euler_from_quat(NUMPY, Xm[..., 3:7].reshape(-1, 4).T)).reshape(3, m, n)
+        return TH, FC, np.moveaxis(eul, 0, -1).reshape(m, 3 * n), self.system.residuals_batch(Xm)
+
+    def _flush_samples(self) -> None:
+        """Turn the buffered samples into result rows (vectorised) and store or stream them."""
+        if self._samples.count == 0:
+            return
+        t, X, W, U, mask = self._samples.take()
+        m, n = t.shape[0], self.system.n
+        TH, FC, EUL, res = self._outputs(X, W, U, mask)
+        layout = self._layout
+        data = np.empty((m, layout["ncols"]))
+        data[:, 0] = t
+        data[:, layout["pose"]] = X.reshape(m, n, 13)[..., 0:7].reshape(m, -1)
+        data[:, layout["euler"]] = EUL
+        data[:, layout["vel"]] = X.reshape(m, n, 13)[..., 7:13].reshape(m, -1)
+        if TH.shape[1]:
+            on = mask[:, layout["thr_module"]]
+            data[:, layout["pwm"]] = np.where(on, U, np.nan)
+            data[:, layout["thrust"]] = np.where(on, TH, np.nan)
+        self._max_res = np.maximum(self._max_res, res.max(axis=0))
+        blocks = (data, np.concatenate([t[:, None], res], axis=1), np.concatenate([t[:, None], FC], axis=1))
+        if self._writer is not None:
+            self._writer.append(blocks)
+        else:
+            self._blocks.append(blocks)
+
+    def close(self) -> None:
+        """Write the remaining samples and close the streamed files (no-op without ``stream_to``)."""
+        self._flush_samples()
+        if self._writer is not None:
+            self._writer.close()
 
     def trajectory(self, name: str = "run") -> Trajectory:
-        """The recorded results so far, as an immutable Trajectory."""
+        """The recorded results so far, as an immutable Trajectory (streamed files are flushed first)."""
+        self._flush_samples()
         mods = self.system.morphology.modules
+        if self._writer is not None:
+            self._writer.flush()
+            data, residuals, forces = self._writer.last
+            rows = self._writer.rows
+            streamed: Path | None = self._writer.folder
+        else:
+            data, residuals, forces = (np.vstack([b[j] for b in self._blocks]) for j in range(3))
+            self._blocks = [(data, residuals, forces)]
+            rows, streamed = data.shape[0], None
+        mr = self._max_res
         return Trajectory(
             name=name,
             module_names=tuple(m.name for m in mods),
             thruster_counts=tuple(len(m.thrusters) for m in mods),
-            data=np.vstack(self._rows),
-            residuals=np.vstack(self._residual_rows),
-            constraint_forces=np.vstack(self._fc_rows),
+            data=data,
+            residuals=residuals,
+            constraint_forces=forces,
             events=tuple(self.event_log),
-            max_residuals=(
-                float(self.max_residuals[0]),
-                float(self.max_residuals[1]),
-                float(self.max_residuals[2]),
-                float(self.max_residuals[3]),
-            ),
+            max_residuals=(float(mr[0]), float(mr[1]), float(mr[2]), float(mr[3])),
             wall_time=self._wall,
             steps=self.steps,
             dt=self.options.dt,
             integrator=self.options.integrator,
+            streamed_to=streamed,
+            rows=rows,
         )
 
 
@@ -437,12 +710,13 @@ def simulate(
     controller: tuple[Controller, float] | None = None,
     name: str = "run",
     progress: Any = None,
+    stream_to: str | Path | None = None,
 ) -> Trajectory:
     """Simulate a morphology for ``duration`` seconds and return the Trajectory.
 
     Parameters
     ----------
-    morphology, X0, env, inputs, options : see :class:`Simulation`
+    morphology, X0, env, inputs, options, stream_to : see :class:`Simulation`
     duration : float
         Simulated time, s.
     events : connect/disconnect events
@@ -450,10 +724,12 @@ def simulate(
     name : run name stored in the result
     progress : optional tqdm-like bar
     """
-    sim = Simulation(morphology, X0, env=env, inputs=inputs, options=options)
+    sim = Simulation(morphology, X0, env=env, inputs=inputs, options=options, stream_to=stream_to)
     for ev in events:
         sim.schedule(ev)
     if controller is not None:
         sim.set_controller(*controller)
     sim.run_until(duration, progress=progress)
-    return sim.trajectory(name)
+    traj = sim.trajectory(name)
+    sim.close()
+    return traj

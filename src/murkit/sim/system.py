@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg
@@ -24,6 +25,15 @@ from murkit.multibody.constraints import (
     quaternion_residual,
 )
 from murkit.multibody.morphology import Connection, Morphology
+from murkit.multibody.sparse import (
+    SpanningForest,
+    SparseFallback,
+    TreeElimination,
+    constrained_sparse,
+    eliminate,
+    spanning_forest,
+    tree_elimination,
+)
 from murkit.multibody.udwadia_kalaba import (
     ConstrainedAcceleration,
     inverse_sqrt_spd,
@@ -36,6 +46,7 @@ from murkit.multibody.udwadia_kalaba import (
 from murkit.params.vehicle import Environment
 
 CONSTRAINT_FORMS = ("body", "ned")
+UK_METHOD_NAMES = ("auto", "cholesky", "pinv", "sparse")
 
 WrenchFn = Callable[[float, np.ndarray], np.ndarray]
 """Maps ``(t, X)`` to the applied body wrenches, an (n, 6) array."""
@@ -49,7 +60,9 @@ class ConstraintOptions:
     ----------
     form : ``"body"`` (constant rows, the fast path) or ``"ned"`` (the source's rows, the reference)
     orientation : ``"minimal"`` or ``"quaternion"`` rows (NED form only)
-    method : ``"auto"`` (Cholesky when full row rank, else pseudo-inverse), ``"cholesky"`` or ``"pinv"``
+    method : ``"auto"`` (Cholesky when full row rank, else pseudo-inverse; the constant body-form projection
+        ``P``), ``"cholesky"``, ``"pinv"`` or ``"sparse"`` (spanning-tree elimination of
+        :mod:`murkit.multibody.sparse`, O(n); dense pseudo-inverse where it does not apply)
     baumgarte : (alpha, beta) gains in 1/s for ``b <- b - 2 alpha c_dot - beta^2 c`` (NED form), or None
     """
 
@@ -61,8 +74,8 @@ class ConstraintOptions:
     def __post_init__(self) -> None:
         if self.form not in CONSTRAINT_FORMS:
             raise ValueError(f"form must be one of {CONSTRAINT_FORMS}")
-        if self.method not in ("auto", "cholesky", "pinv"):
-            raise ValueError("method must be auto, cholesky or pinv")
+        if self.method not in UK_METHOD_NAMES:
+            raise ValueError(f"method must be one of {UK_METHOD_NAMES}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -76,6 +89,14 @@ class MorphologySystem:
     options : ConstraintOptions
     gamma : float
         Quaternion unit-norm correction gain, 1/s (0 = off; renormalisation is done by the simulator).
+    forest : SpanningForest
+        Spanning forest of the connection graph (built once per connection set).
+    tree : TreeElimination or None
+        The spanning-tree elimination of the constant body-form rows (O(n) projections), or None when a loop is
+        inconsistent with the tree (the dense pseudo-inverse applies then).
+
+    The dense matrices ``P_body`` (constant body-form projection) and ``full_rank`` are computed on first use
+    (they cost O(n^3) for large morphologies; the compiled path and the sparse method do not need them).
     """
 
     morphology: Morphology
@@ -87,8 +108,8 @@ class MorphologySystem:
     M_inv: np.ndarray = field(init=False)
     M_inv_sqrt: np.ndarray = field(init=False)
     Phi_body: np.ndarray = field(init=False)
-    P_body: np.ndarray = field(init=False)
-    full_rank: bool = field(init=False)
+    forest: SpanningForest = field(init=False)
+    tree: TreeElimination | None = field(init=False)
 
     def __post_init__(self) -> None:
         terms = tuple(terms_from_params(m.params, self.env) for m in self.morphology.modules)
@@ -100,9 +121,26 @@ class MorphologySystem:
         )
         Phi = self._stack_body_rows()
         object.__setattr__(self, "Phi_body", Phi)
-        object.__setattr__(self, "full_rank", is_full_row_rank(Phi))
-        P = projection_matrix(self.M_inv, Phi) if Phi.shape[0] else np.eye(self.M.shape[0])
-        object.__setattr__(self, "P_body", P)
+        pairs = [self._pair(c) for c in self.morphology.connections]
+        forest = spanning_forest(self.n, pairs)
+        object.__setattr__(self, "forest", forest)
+        rows = [(body_rows(c)[:, :6], body_rows(c)[:, 6:]) for c in self.morphology.connections]
+        try:
+            tree: TreeElimination | None = tree_elimination(forest, [t.M for t in terms], rows)
+        except SparseFallback:
+            tree = None
+        object.__setattr__(self, "tree", tree)
+
+    @cached_property
+    def full_rank(self) -> bool:
+        """Whether the body-form rows are linearly independent (False for loops)."""
+        return is_full_row_rank(self.Phi_body)
+
+    @cached_property
+    def P_body(self) -> np.ndarray:
+        """Dense constant projection ``I - M^-1 Phi^T (Phi M^-1 Phi^T)^+ Phi`` of the body form (6n x 6n)."""
+        Phi = self.Phi_body
+        return projection_matrix(self.M_inv, Phi) if Phi.shape[0] else np.eye(self.M.shape[0])
 
     @property
     def n(self) -> int:
@@ -172,6 +210,11 @@ class MorphologySystem:
         if not self.morphology.connections:
             return ConstrainedAcceleration(nu_dot=nu_dot_u, f_c=np.zeros_like(nu_dot_u))
         method = self.options.method
+        if method == "sparse":
+            sparse = self._constrained_sparse(X, nu_dot_u)
+            if sparse is not None:
+                return sparse
+            method = "auto"
         if self.options.form == "body" and self.options.baumgarte is None and method == "auto":
             nu_dot = self.P_body @ nu_dot_u
             return ConstrainedAcceleration(nu_dot=nu_dot, f_c=self.M @ (nu_dot - nu_dot_u))
@@ -184,6 +227,28 @@ class MorphologySystem:
         if method == "cholesky" or (method == "auto" and full):
             return solve_cholesky(nu_dot_u, self.M_inv, Phi, b)
         return solve_pinv(nu_dot_u, self.M, self.M_inv_sqrt, Phi, b)
+
+    def _constrained_sparse(self, X: np.ndarray, nu_dot_u: np.ndarray) -> ConstrainedAcceleration | None:
+        """The sparse solve of :meth:`constrained`, or None where it does not apply (dense fallback)."""
+        if self.options.form == "body":
+            if self.tree is None:
+                return None
+            a_u = [nu_dot_u[6 * i : 6 * i + 6] for i in range(self.n)]
+            nu_dot = np.concatenate(eliminate(self.tree, a_u))
+            return ConstrainedAcceleration(nu_dot=nu_dot, f_c=self.M @ (nu_dot - nu_dot_u))
+        if self.options.orientation != "minimal":
+            return None
+        Phi, b = self.ned_constraints(X)
+        rows = []
+        for k, c in enumerate(self.morphology.connections):
+            ia, ib = self._pair(c)
+            rows.append(
+                (Phi[6 * k : 6 * k + 6, 6 * ia : 6 * ia + 6], Phi[6 * k : 6 * k + 6, 6 * ib : 6 * ib + 6])
+            )
+        try:
+            return constrained_sparse(self.forest, [t.M for t in self.terms], rows, nu_dot_u, b)
+        except SparseFallback:
+            return None
 
     def rhs(self, X: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, ConstrainedAcceleration]:
         """State derivative (n, 13) and the UK solve at state X under wrenches ``tau`` (n, 6)."""
@@ -199,6 +264,9 @@ class MorphologySystem:
         if not self.morphology.connections:
             return X.copy()
         out = X.copy()
+        if self.tree is not None:
+            out[:, 7:13] = np.array(eliminate(self.tree, list(X[:, 7:13])))
+            return out
         nu = velocity_projection(X[:, 7:13].reshape(-1), self.M_inv, self.Phi_body)
         out[:, 7:13] = nu.reshape(self.n, 6)
         return out
@@ -238,10 +306,14 @@ class MorphologySystem:
 
         Newton steps ``delta = -M^{-1} Phi^T (Phi M^{-1} Phi^T)^+ c`` with ``c = [c1; e_n]`` per connection and the
         minimal NED rows as the Jacobian of a pose perturbation ``p <- p + R dv``, ``R <- R exp(S(dw))``;
-        followed by the velocity projection.
+        followed by the velocity projection. The minimal-norm step is computed by the spanning-tree
+        elimination (O(n), :func:`murkit.multibody.sparse.eliminate` with ``x = 0``, ``b = -c``) when the
+        connections allow it, else densely.
         """
         if not self.morphology.connections:
             return X
+        if self.tree is not None:
+            return self._project_positions_sparse(X, iterations)
         out = X.copy()
         for _ in range(iterations):
             rows = []
@@ -270,6 +342,89 @@ class MorphologySystem:
                 out[i, 0:3] += R @ d[:3]
                 out[i, 3:7] = _rotate_body(out[i, 3:7], d[3:])
         return self.project_velocities(out)
+
+    def _project_positions_sparse(self, X: np.ndarray, iterations: int) -> np.ndarray:
+        out = X.copy()
+        M = [t.M for t in self.terms]
+        zeros = [np.zeros(6)] * self.n
+        for _ in range(iterations):
+            rows, cvec = [], []
+            for c in self.morphology.connections:
+                ia, ib = self._pair(c)
+                r, _ = ned_rows(c, out[ia], out[ib], "minimal")
+                rows.append((r[:, :6], r[:, 6:]))
+                cvec.append(
+                    -np.concatenate(
+                        [position_residual(c, out[ia], out[ib]), orientation_residual(c, out[ia], out[ib])]
+                    )
+                )
+            if max(np.max(np.abs(v)) for v in cvec) < 1e-15:
+                break
+            te = tree_elimination(self.forest, M, rows, check_loops=False)
+            delta = eliminate(te, zeros, cvec)
+            for i in range(self.n):
+                d = delta[i]
+                R = R_from_quat(NUMPY, out[i, 3:7])
+                out[i, 0:3] += R @ d[:3]
+                out[i, 3:7] = _rotate_body(out[i, 3:7], d[3:])
+        return self.project_velocities(out)
+
+    def residuals_batch(self, Xs: np.ndarray) -> np.ndarray:
+        """:meth:`residuals` of many states at once: ``Xs`` (k, n, 13) -> (k, 4), vectorised over connections."""
+        k = Xs.shape[0]
+        conns = self.morphology.connections
+        if not conns or k == 0:
+            return np.zeros((k, 4))
+        ia = np.array([self.morphology.index(c.a) for c in conns])
+        ib = np.array([self.morphology.index(c.b) for c in conns])
+        Xa, Xb = Xs[:, ia], Xs[:, ib]  # (k, m, 13)
+        Ra = _rotations(Xa[..., 3:7].reshape(-1, 4)).reshape(k, len(conns), 3, 3)
+        Rb = _rotations(Xb[..., 3:7].reshape(-1, 4)).reshape(k, len(conns), 3, 3)
+        r_a = np.array([c.r_a for c in conns])
+        r_b = np.array([c.r_b for c in conns])
+        c1 = (
+            Xa[..., 0:3]
+            + np.einsum("kmij,mj->kmi", Ra, r_a)
+            - Xb[..., 0:3]
+            - np.einsum("kmij,mj->kmi", Rb, r_b)
+        )
+        q_rel = np.array([c.q_rel for c in conns])
+        q_err = _quat_mult_batch(_quat_mult_batch(Xa[..., 3:7], q_rel[None]), _quat_conj(Xb[..., 3:7]))
+        vec_norm = np.linalg.norm(q_err[..., 1:], axis=-1)
+        angle = 2.0 * np.arctan2(vec_norm, np.abs(q_err[..., 0]))
+        v_a, w_a, v_b, w_b = Xa[..., 7:10], Xa[..., 10:13], Xb[..., 7:10], Xb[..., 10:13]
+        pos_rate = np.einsum("kmij,kmj->kmi", Ra, v_a + np.cross(w_a, r_a[None])) - np.einsum(
+            "kmij,kmj->kmi", Rb, v_b + np.cross(w_b, r_b[None])
+        )
+        ang_rate = np.einsum("kmij,kmj->kmi", Ra, w_a) - np.einsum("kmij,kmj->kmi", Rb, w_b)
+        return np.stack(
+            [
+                np.linalg.norm(c1, axis=-1).max(axis=1),
+                angle.max(axis=1),
+                np.linalg.norm(pos_rate, axis=-1).max(axis=1),
+                np.linalg.norm(ang_rate, axis=-1).max(axis=1),
+            ],
+            axis=1,
+        )
+
+
+def _quat_mult_batch(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Hamilton products of quaternion arrays (..., 4), scalar first."""
+    w0, x0, y0, z0 = np.moveaxis(p, -1, 0)
+    w1, x1, y1, z1 = np.moveaxis(q, -1, 0)
+    return np.stack(
+        [
+            w0 * w1 - x0 * x1 - y0 * y1 - z0 * z1,
+            w0 * x1 + x0 * w1 + y0 * z1 - z0 * y1,
+            w0 * y1 - x0 * z1 + y0 * w1 + z0 * x1,
+            w0 * z1 + x0 * y1 - y0 * x1 + z0 * w1,
+        ],
+        axis=-1,
+    )
+
+
+def _quat_conj(q: np.ndarray) -> np.ndarray:
+    return np.asarray(q * np.array([1.0, -1.0, -1.0, -1.0]))
 
 
 def _rotations(q: np.ndarray) -> np.ndarray:

@@ -1,0 +1,225 @@
+"""Docking controller in real time (issue 7, item 3): the fast configuration against the source-faithful one.
+
+Scenario (stated, because Table P7 as given never docks): ``examples/docking-p7.yaml`` with the input weight
+``R = diag(0.01, 0.01, 0.01)`` instead of P7's ``diag(10, 10, 10)``, for both configurations (with R = 10 the
+input cost dominates the rendezvous pull and the vehicles are still 5.4 m apart after 40 s; with R = 0.01 they
+move at nearly full thrust, the cones and d_max become active, and they dock). Everything else is Table P7:
+N = 30, δt = 0.05 s, L = 15 rounds, κ = 30, γ = 2, the cameras, the object and d_max. The full run stops at
+the capture (``simulation.stop_at_capture``) or after 800 samples; ``quick`` runs the first
+:data:`QUICK_SAMPLES` samples of both (the docking time is then not reached and not compared).
+
+* **Source-faithful** (:data:`FAITHFUL`): CasADi Opti, IPOPT with its defaults (MX graph, not expanded, no
+  dual warm start), every round started from the previous sample's solution, θ as decision variables,
+  projected sub-gradient updates, L = 15.
+* **Fast** (:data:`FAST`): see :data:`FAST` and the module-level notes in ``benchmarks/RESULTS.md``.
+
+Metric: the time each vehicle spends computing per sample, all L rounds included (its local solves and
+multiplier updates, :attr:`murkit.control.docking_dmpc.AgentStep.compute_cpu_time`), as CPU time of the
+process (the harness pins it to one core; wall-clock figures are in the notes); median and 95th percentile over
+both vehicles' samples. Closed-loop results: docking time, worst cone violation up to docking (bearing beyond
+the half-angle), worst excess of the distance to O_A over d_max. "At least as good" allows the solver-tolerance
+noise of :data:`CONE_TOL` and :data:`DISTANCE_TOL`.
+
+``python benchmarks/docking_speed.py [--quick]`` prints the rows; ``python -m benchmarks --only docking`` runs
+it inside the harness (``run``); ``rows(quick)`` returns plain dictionaries.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = ROOT / "examples" / "docking-p7.yaml"
+
+COMMON = ["controller.weights.R=[0.01, 0.01, 0.01]", "simulation.stop_at_capture=true"]
+"""Overrides of both configurations: the stated scenario change (R) and stopping at capture."""
+
+FAITHFUL = ["controller.solver.name=ipopt-opti-faithful", "controller.consensus=states"]
+"""The source-faithful configuration (Opti, IPOPT defaults, warm start from the previous sample only)."""
+
+FAST = [
+    "controller.solver.name=sqp",
+    "controller.solver.max_iter=1",
+    "controller.consensus=closed-form",
+    "controller.multiplier_update=nesterov",
+]
+"""The fast configuration: θ eliminated in closed form (6-state local problem), one SQP iteration per round
+(real-time iteration: ``sqpmethod`` + ``qrqp``, expanded SX, primal–dual warm start from the previous round and
+the shifted previous sample), Nesterov-accelerated multiplier updates with gradient restart; L = 15 as P7."""
+
+QUICK_SAMPLES = 30
+"""Samples of the quick run (1.5 s of the scenario)."""
+
+FULL_SAMPLES = 800
+"""Samples of the full run (40 s, Table P7), cut at the capture."""
+
+CONE_TOL = math.radians(0.01)
+"""rad: cone violations closer than this count as equal (the solvers' tolerances give ~1e-6 rad)."""
+
+DISTANCE_TOL = 1e-6
+"""m: distance violations closer than this count as equal (IPOPT's interior-point tolerance ~1e-8 m)."""
+
+MEDIAN_TARGET = 0.050
+"""s: median per vehicle and sample (δt, issue 7)."""
+
+P95_TARGET = 0.100
+"""s: 95th percentile per vehicle and sample (issue 7)."""
+
+SPEEDUP_TARGET = 6.0
+"""Median speed-up over the source-faithful configuration (issue 7)."""
+
+
+def measure(overrides: list[str], samples: int) -> dict[str, Any]:
+    """Run the scenario with ``overrides`` for at most ``samples`` samples; timing and closed-loop metrics.
+
+    Returns
+    -------
+    dict
+        ``cpu`` / ``wall``: (n_vehicles x n_samples,) per-vehicle compute time per sample, s; ``docking_time``
+        (s or None); ``cone`` (rad); ``distance`` (m); ``samples``; ``failed`` solves; ``run_wall`` (s).
+    """
+    from murkit.control.docking_run import run_docking
+    from murkit.scenario.docking import load_docking_scenario
+
+    sc = load_docking_scenario(SCENARIO, [*COMMON, f"simulation.samples={samples}", *overrides])
+    t0 = time.perf_counter()
+    r = run_docking(sc)
+    names = sc.vehicle_names()
+    return {
+        "cpu": np.concatenate([r.compute_cpu_time[v] for v in names]),
+        "wall": np.concatenate([r.compute_time[v] for v in names]),
+        "docking_time": r.docking_time,
+        "cone": max(r.cone_violation().values(), default=0.0),
+        "distance": max(r.distance_violation().values(), default=0.0),
+        "samples": int(r.t.size - 1),
+        "failed": int(sum(np.sum(r.failed_solves[v]) for v in names)),
+        "run_wall": time.perf_counter() - t0,
+    }
+
+
+def rows(quick: bool) -> list[dict[str, Any]]:
+    """Benchmark rows: metric, value, baseline, ratio, target (text), met, plus ``threshold`` (the target as
+    ``(op, number)``, the baseline's value plus the stated noise for "<= baseline") and ``note``.
+
+    Times are in ms, angles in degrees, distances in m, docking time in s.
+    """
+    samples = QUICK_SAMPLES if quick else FULL_SAMPLES
+    base = measure(FAITHFUL, samples)
+    fast = measure(FAST, samples)
+    med_f, med_b = float(np.median(fast["cpu"])), float(np.median(base["cpu"]))
+    p95_f, p95_b = float(np.percentile(fast["cpu"], 95)), float(np.percentile(base["cpu"], 95))
+    wall = (
+        f"wall clock: fast median {1e3 * np.median(fast['wall']):.1f} ms, p95 "
+        f"{1e3 * np.percentile(fast['wall'], 95):.1f} ms; faithful median {1e3 * np.median(base['wall']):.0f} ms"
+    )
+    scope = (
+        f"{'quick: first ' if quick else ''}{fast['samples']} / {base['samples']} samples (fast / faithful)"
+    )
+    out: list[dict[str, Any]] = [
+        {
+            "metric": "docking P7 (R=0.01): median compute per vehicle and sample, ms",
+            "value": 1e3 * med_f,
+            "baseline": 1e3 * med_b,
+            "ratio": med_f / med_b,
+            "target": f"<= {1e3 * MEDIAN_TARGET:.0f}",
+            "threshold": ("<=", 1e3 * MEDIAN_TARGET),
+            "met": med_f <= MEDIAN_TARGET,
+            "note": f"CPU time of each agent's 15 rounds (solves + multiplier updates); {scope}; {wall}",
+        },
+        {
+            "metric": "docking P7 (R=0.01): p95 compute per vehicle and sample, ms",
+            "value": 1e3 * p95_f,
+            "baseline": 1e3 * p95_b,
+            "ratio": p95_f / p95_b,
+            "target": f"<= {1e3 * P95_TARGET:.0f}",
+            "threshold": ("<=", 1e3 * P95_TARGET),
+            "met": p95_f <= P95_TARGET,
+            "note": "95th percentile over both vehicles' samples",
+        },
+        {
+            "metric": "docking P7 (R=0.01): speed-up of the median over source-faithful",
+            "value": med_b / med_f,
+            "baseline": 1.0,
+            "ratio": med_b / med_f,
+            "target": f">= {SPEEDUP_TARGET:.0f}",
+            "threshold": (">=", SPEEDUP_TARGET),
+            "met": med_b / med_f >= SPEEDUP_TARGET,
+            "note": "faithful: Opti + IPOPT defaults, warm start from the previous sample only, L = 15",
+        },
+    ]
+    d_f, d_b = fast["docking_time"], base["docking_time"]
+    if not quick:
+        out.append(
+            {
+                "metric": "docking P7 (R=0.01): docking time, s",
+                "value": math.nan if d_f is None else d_f,
+                "baseline": math.nan if d_b is None else d_b,
+                "ratio": (d_f / d_b) if (d_f is not None and d_b) else math.nan,
+                "target": "<= baseline",
+                "threshold": ("<=", math.inf if d_b is None else d_b + 1e-9),
+                "met": d_f is not None and (d_b is None or d_f <= d_b + 1e-9),
+                "note": "capture: dock points within 5 cm, headings within 5 deg, relative speed below 5 cm/s",
+            }
+        )
+    out += [
+        {
+            "metric": "docking P7 (R=0.01): worst cone violation up to docking, deg",
+            "value": math.degrees(fast["cone"]),
+            "baseline": math.degrees(base["cone"]),
+            "ratio": fast["cone"] / base["cone"] if base["cone"] > 0 else math.nan,
+            "target": "<= baseline",
+            "threshold": ("<=", math.degrees(base["cone"] + CONE_TOL)),
+            "met": fast["cone"] <= base["cone"] + CONE_TOL,
+            "note": f"bearing beyond the 25 deg half-angle, all cameras; equal within {math.degrees(CONE_TOL)} deg",
+        },
+        {
+            "metric": "docking P7 (R=0.01): worst distance violation (|p_OA - p_1| - d_max), m",
+            "value": fast["distance"],
+            "baseline": base["distance"],
+            "ratio": fast["distance"] / base["distance"] if base["distance"] > 0 else math.nan,
+            "target": "<= baseline",
+            "threshold": ("<=", base["distance"] + DISTANCE_TOL),
+            "met": fast["distance"] <= base["distance"] + DISTANCE_TOL,
+            "note": f"equal within {DISTANCE_TOL} m; failed solves fast {fast['failed']}, faithful {base['failed']}",
+        },
+    ]
+    return out
+
+
+def run(quick: bool) -> list[Any]:
+    """The rows as :class:`benchmarks.common.Metric` for ``python -m benchmarks``."""
+    from benchmarks.common import Metric
+
+    return [
+        Metric(
+            name=row["metric"],
+            value=float(row["value"]),
+            baseline=float(row["baseline"]),
+            target=row["threshold"],
+            note=row["note"],
+        )
+        for row in rows(quick)
+    ]
+
+
+def _print(table: list[dict[str, Any]]) -> None:
+    print("| metric | value | baseline | ratio | target | met |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for r in table:
+        print(
+            f"| {r['metric']} | {r['value']:.4g} | {r['baseline']:.4g} | {r['ratio']:.3g} | {r['target']} | "
+            f"{'yes' if r['met'] else 'NO'} |"
+        )
+    for r in table:
+        print(f"- {r['metric']}: {r['note']}")
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(ROOT / "src"))
+    _print(rows("--quick" in sys.argv[1:]))

@@ -1,0 +1,100 @@
+"""Issue 7, item 1: simulation speed of one BlueROV and of two BlueROVs joined by the bracket.
+
+RK4 at dt = 5 ms, thrusters on (``scenarios.PWM_ON``), outputs every 4 steps (50 Hz, as the example scenarios).
+The compiled path (generated C, compiled cold into a temporary cache so the compile time is measured) against
+the NumPy reference on the same scenario in the same run: real-time factor, speed-up, and the largest
+difference of any recorded value between the two trajectories. Then the same with a controller callback every
+20 ms (4 steps per compiled call).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from benchmarks.common import Metric, Stopwatch
+from benchmarks.scenarios import DT, PWM_ON, Case, pair_with_bracket, single
+from murkit.sim import SimOptions, Simulation
+
+
+def yaw_rate_controller(t: float, sim: Simulation) -> None:
+    """A 50 Hz loop on the first vehicle: yaw rate towards a slowly varying set-point by differential thrust."""
+    name = sim.names[0]
+    r = sim.state(name)[12]
+    d = max(-150.0, min(150.0, -300.0 * (r - 0.15 * np.sin(0.5 * t))))
+    sim.set_pwm(name, [1650 + d, 1600 - d, 1350 + d, 1400 - d, 1560, 1460])
+
+
+def make(case: Case, backend: str, controller: bool) -> Simulation:
+    """A fresh simulation of a case (compiled: C generated and compiled now, not timed)."""
+    sim = Simulation(case.morphology, case.X0, options=SimOptions(dt=DT, backend=backend, codegen="always",
+                                                                 output_every=4))  # fmt: skip
+    for name in case.driven:
+        sim.set_pwm(name, PWM_ON)
+    if controller:
+        sim.set_controller(yaw_rate_controller, 0.02)
+    return sim
+
+
+def rtf(
+    case: Case, backend: str, duration: float, repeats: int, controller: bool = False
+) -> tuple[float, float, Simulation]:
+    """Best real-time factors (CPU time, wall time) over ``repeats`` fresh runs (stepping and result rows)."""
+    best_cpu = best_wall = np.inf
+    sim = None
+    for _ in range(repeats):
+        sim = make(case, backend, controller)
+        with Stopwatch() as sw:
+            sim.run_until(duration)
+            sim.trajectory()
+        best_cpu, best_wall = min(best_cpu, sw.cpu), min(best_wall, sw.wall)
+    assert sim is not None
+    return duration / best_cpu, duration / best_wall, sim
+
+
+def max_difference(a: Simulation, b: Simulation) -> float:
+    """Largest absolute difference of any recorded value (states, angles, PWM, thrusts, residuals)."""
+    ta, tb = a.trajectory(), b.trajectory()
+    d = np.nanmax(np.abs(ta.data - tb.data))
+    return float(max(d, np.abs(ta.residuals - tb.residuals).max()))
+
+
+def compile_seconds(case: Case) -> float:
+    """Wall time of building and cold-compiling a case (the benchmark runs with an empty temporary cache)."""
+    start = time.perf_counter()
+    make(case, "compiled", False)
+    return time.perf_counter() - start
+
+
+def run(quick: bool) -> list[Metric]:
+    """Metrics of item 1 (real-time factors from CPU time; wall-clock ones in the notes)."""
+    duration = 20.0 if quick else 120.0
+    ref_duration = 1.0 if quick else 4.0
+    repeats = 3 if quick else 5
+    out = []
+    for case, target in ((single(), 3000.0), (pair_with_bracket(), 1000.0)):
+        t_build = compile_seconds(case)
+        fast, fast_w, _ = rtf(case, "compiled", duration, repeats)
+        ref, ref_w, ref_sim = rtf(case, "numpy", ref_duration, 1)
+        *_, same = rtf(case, "compiled", ref_duration, 1)
+        diff = max_difference(ref_sim, same)
+        fast_c, fast_cw, _ = rtf(case, "compiled", duration, repeats, controller=True)
+        ref_c, ref_cw, ref_c_sim = rtf(case, "numpy", ref_duration, 1, controller=True)
+        *_, same_c = rtf(case, "compiled", ref_duration, 1, controller=True)
+        diff_c = max_difference(ref_c_sim, same_c)
+        out += [
+            Metric(f"{case.name}: real-time factor (compiled vs NumPy)", fast, ref, (">=", target),
+                   f"{duration:g} s simulated, best of {repeats}; NumPy {ref_duration:g} s; wall clock "
+                   f"{fast_w:.0f} vs {ref_w:.2f}"),
+            Metric(f"{case.name}: max abs difference to NumPy", max(diff, 0.0), None, ("<=", 1e-9),
+                   f"all recorded values over {ref_duration:g} s"),
+            Metric(f"{case.name}, 50 Hz controller: real-time factor", fast_c, ref_c, (">=", target / 3),
+                   f"callback every 4 steps; target: a third of the open-loop one (our choice); wall clock "
+                   f"{fast_cw:.0f} vs {ref_cw:.2f}"),
+            Metric(f"{case.name}, 50 Hz controller: max abs difference to NumPy", max(diff_c, 0.0), None,
+                   ("<=", 1e-9), f"all recorded values over {ref_duration:g} s"),
+            Metric(f"{case.name}: build + cold compile (s)", t_build, None, ("<=", 10.0),
+                   "wall clock: CasADi graphs, C generation, gcc -O1"),
+        ]  # fmt: skip
+    return out
