@@ -2,22 +2,27 @@
 
 Unknown keys are errors; numbers follow YAML 1.2 (``1e3`` is a number); every refusal is a
 :class:`~murkit.errors.ScenarioError` naming the file and the dotted key. Initial poses must agree with the
-connections within 1e-6 m and 1e-6 rad, or the file is refused with the mismatch stated.
+connections within 1e-6 m and 1e-6 rad, or the file is refused with the mismatch stated. The file is read by
+:func:`murkit.scenario.yaml_io.load_yaml` (no aliases, duplicate keys, NaN/Inf or overflowing numbers), and
+every number must lie within the plausibility bounds below: a value beyond them is a typo, and refusing it
+keeps every product the simulator forms finite (so the run cannot end in a NaN the file caused).
 """
 
 from __future__ import annotations
 
+import os
+import re
+import stat
 from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, field_validator
 
 from murkit.backend import NUMPY
 from murkit.errors import MurkitInputError, ScenarioError
-from murkit.kinematics.rotations import R_from_quat, quat_from_euler
+from murkit.kinematics.rotations import R_from_quat, quat_conj, quat_from_euler, quat_mult
 from murkit.multibody.morphology import (
     POSE_TOLERANCE_M,
     Connection,
@@ -27,15 +32,50 @@ from murkit.multibody.morphology import (
 )
 from murkit.params.preset import Preset, load_preset, preset_from_dict
 from murkit.params.vehicle import Environment
-from murkit.scenario.yaml_io import load_yaml, scenario_error_from_validation
+from murkit.scenario.yaml_io import MAX_FILE_BYTES, load_yaml, scenario_error_from_validation
 from murkit.sim.inputs import ModuleInput
 from murkit.sim.simulation import Event, SimOptions
 from murkit.sim.system import ConstraintOptions
 
-Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
-Vec4 = Annotated[list[float], Field(min_length=4, max_length=4)]
-Vec6 = Annotated[list[float], Field(min_length=6, max_length=6)]
-Pair = Annotated[list[str], Field(min_length=2, max_length=2)]
+MAX_POSITION_M = 1e6
+"""Largest |coordinate| of a position or connection point, m (1000 km: anything beyond is a typo)."""
+MAX_SPEED = 1e3
+"""Largest |entry| of an initial velocity (m/s, rad/s) or of the current (m/s)."""
+MAX_WRENCH = 1e9
+"""Largest |entry| of a constant input wrench, N and N m."""
+MAX_ANGLE_DEG = 1e4
+"""Largest |initial Euler angle|, degrees (about 28 turns)."""
+MAX_GRAVITY = 1e3
+"""Largest gravitational acceleration, m/s^2 (100 g)."""
+MAX_DENSITY = 1e5
+"""Largest fluid density, kg/m^3 (five times osmium)."""
+MAX_DURATION_S = 1e7
+"""Longest run and latest time of any event or table row, s (about 116 days)."""
+MAX_STEPS = 100_000_000
+"""Most integration steps (duration / dt) of one run."""
+MAX_GAIN = 1e6
+"""Largest Baumgarte gain, 1/s."""
+MAX_PARAMETER = 1e9
+"""Largest |value| of a module parameter in SI (mass kg, inertia kg m^2, coefficients, volume, lengths m):
+with it, the weight, buoyancy and every force and moment the dynamics form stay far from overflow."""
+MODULE_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_-]{0,63}$")
+"""Module names: letters, digits, ``_`` and ``-``, at most 64 characters (they become ``<name>.<field>``
+columns and file names, so no dots, spaces or separators)."""
+
+_Pos = Annotated[float, Field(ge=-MAX_POSITION_M, le=MAX_POSITION_M)]
+_Speed = Annotated[float, Field(ge=-MAX_SPEED, le=MAX_SPEED)]
+_Wrench = Annotated[float, Field(ge=-MAX_WRENCH, le=MAX_WRENCH)]
+_Angle = Annotated[float, Field(ge=-MAX_ANGLE_DEG, le=MAX_ANGLE_DEG)]
+_QuatEntry = Annotated[float, Field(ge=-1.5, le=1.5)]
+_Gain = Annotated[float, Field(ge=0.0, le=MAX_GAIN)]
+Vec3 = Annotated[list[_Pos], Field(min_length=3, max_length=3)]
+Vec4 = Annotated[list[_QuatEntry], Field(min_length=4, max_length=4)]
+Speed3 = Annotated[list[_Speed], Field(min_length=3, max_length=3)]
+Speed6 = Annotated[list[_Speed], Field(min_length=6, max_length=6)]
+Wrench6 = Annotated[list[_Wrench], Field(min_length=6, max_length=6)]
+Angle3 = Annotated[list[_Angle], Field(min_length=3, max_length=3)]
+Pair = Annotated[list[Annotated[str, Field(max_length=64)]], Field(min_length=2, max_length=2)]
+Time = Annotated[float, Field(ge=0.0, le=MAX_DURATION_S)]
 
 DEFAULT_SIZE = (0.4, 0.3, 0.25)
 
@@ -47,35 +87,45 @@ class _Strict(BaseModel):
 class EnvironmentSpec(_Strict):
     """``environment:``: gravity (m/s^2), water density (kg/m^3), constant current in {n} (m/s)."""
 
-    g: Annotated[float, Field(gt=0)] = 9.81
-    rho: Annotated[float, Field(gt=0)] = 1000.0
-    current: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+    g: Annotated[float, Field(gt=0, le=MAX_GRAVITY)] = 9.81
+    rho: Annotated[float, Field(gt=0, le=MAX_DENSITY)] = 1000.0
+    current: Speed3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
 
 
 class ModuleSpec(_Strict):
     """One entry of ``modules:``."""
 
-    preset: str | None = None
+    preset: Annotated[str, Field(min_length=1, max_length=4096)] | None = None
     params: dict[str, Any] | None = None
     overrides: dict[str, Any] | None = None
     position: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
     quaternion: Vec4 | None = None
-    euler_deg: Vec3 | None = None
-    velocity: Vec6 = Field(default_factory=lambda: [0.0] * 6)
+    euler_deg: Angle3 | None = None
+    velocity: Speed6 = Field(default_factory=lambda: [0.0] * 6)
 
 
 class PwmTableSpec(_Strict):
     """A PWM time table: rows ``[t, pwm_1, ..., pwm_n]`` (s, us)."""
 
-    table: list[list[float]]
+    table: Annotated[list[list[float]], Field(min_length=1)]
     interpolation: Literal["hold", "linear"] = "hold"
+
+
+def _pwm_kind(v: Any) -> str:
+    return "PwmTableSpec" if isinstance(v, dict) else "list[float]"
 
 
 class InputSpec(_Strict):
     """One entry of ``inputs:``: a constant body wrench and/or PWM per thruster."""
 
-    wrench: Vec6 | None = None
-    pwm: list[float] | PwmTableSpec | None = None
+    wrench: Wrench6 | None = None
+    pwm: (
+        Annotated[
+            Annotated[list[float], Tag("list[float]")] | Annotated[PwmTableSpec, Tag("PwmTableSpec")],
+            Discriminator(_pwm_kind),
+        ]
+        | None
+    ) = None
 
 
 class EventSpec(_Strict):
@@ -85,7 +135,7 @@ class EventSpec(_Strict):
     A's port); default the midpoint of the two CoMs.
     """
 
-    at: Annotated[float, Field(ge=0)]
+    at: Time
     connect: Pair | None = None
     disconnect: Pair | None = None
     point: Vec3 | None = None
@@ -95,20 +145,20 @@ class EventSpec(_Strict):
 class SimulationSpec(_Strict):
     """``simulation:``."""
 
-    duration: Annotated[float, Field(gt=0)]
-    dt: Annotated[float, Field(gt=0)] = 0.005
+    duration: Annotated[float, Field(gt=0, le=MAX_DURATION_S)]
+    dt: Annotated[float, Field(gt=0, le=MAX_DURATION_S)] = 0.005
     integrator: Literal["rk4", "adaptive"] = "rk4"
-    rtol: Annotated[float, Field(gt=0)] = 1e-9
-    atol: Annotated[float, Field(gt=0)] = 1e-11
+    rtol: Annotated[float, Field(gt=0, le=1.0)] = 1e-9
+    atol: Annotated[float, Field(gt=0, le=1.0)] = 1e-11
     drift: Literal["projection", "baumgarte", "none"] = "projection"
-    baumgarte: Annotated[list[float], Field(min_length=2, max_length=2)] = Field(
+    baumgarte: Annotated[list[_Gain], Field(min_length=2, max_length=2)] = Field(
         default_factory=lambda: [5.0, 5.0]
     )
     constraint_form: Literal["body", "ned"] = "body"
     orientation: Literal["minimal", "quaternion"] = "minimal"
     uk_method: Literal["auto", "cholesky", "pinv"] = "auto"
-    output_every: Annotated[int, Field(ge=1)] = 1
-    project_every: Annotated[int, Field(ge=1)] = 1
+    output_every: Annotated[int, Field(ge=1, le=MAX_STEPS)] = 1
+    project_every: Annotated[int, Field(ge=1, le=MAX_STEPS)] = 1
     backend: Literal["compiled", "numpy"] = "compiled"
 
 
@@ -116,7 +166,7 @@ class ScenarioSpec(_Strict):
     """The whole morphology scenario file."""
 
     murkit: Literal[1]
-    name: Annotated[str, Field(min_length=1)]
+    name: Annotated[str, Field(min_length=1, max_length=100)]
     environment: EnvironmentSpec = Field(default_factory=EnvironmentSpec)
     modules: dict[str, ModuleSpec] = Field(min_length=1)
     connections: list[dict[str, Any]] = Field(default_factory=list)
@@ -128,11 +178,20 @@ class ScenarioSpec(_Strict):
     controller: dict[str, Any] | None = None  # closed-loop control of the morphology (murkit.assembly)
     faults: list[Any] | None = None  # thruster fault events (murkit.assembly)
 
+    @field_validator("murkit", mode="before")
+    @classmethod
+    def _integer_version(cls, v: Any) -> Any:
+        if type(v) is not int:
+            raise ValueError(f"the format version must be the integer 1, got {v!r}")
+        return v
+
     @field_validator("name")
     @classmethod
     def _safe_name(cls, v: str) -> str:
-        if any(c in v for c in "/\\\0") or v in (".", ".."):
-            raise ValueError("name must not contain path separators")
+        if any(c in v for c in "/\\") or v in (".", ".."):
+            raise ValueError("name must not contain path separators (it names the result folder)")
+        if not v.isprintable() or v != v.strip():
+            raise ValueError("name must be printable text without leading or trailing spaces")
         return v
 
 
@@ -169,25 +228,103 @@ class MorphologyScenario:
     extras: Mapping[str, Any]
 
 
+def _is_path(preset: str) -> bool:
+    """Whether a ``preset:`` value is a file path (the rule of :func:`murkit.params.preset.load_preset`)."""
+    return preset.endswith((".yaml", ".yml")) or "/" in preset or "\\" in preset
+
+
+def _preset_file(path: str, file: str | None, key: str) -> dict[str, Any]:
+    """Read a preset file named by a scenario with the scenario reader's limits (size, aliases, nesting...)."""
+    try:
+        st = os.stat(path)
+    except OSError as err:
+        raise ScenarioError(
+            f"cannot read preset file '{path}': {err.strerror or err}", file=file, key=key
+        ) from None
+    if not stat.S_ISREG(st.st_mode):
+        raise ScenarioError(f"preset '{path}' is not a regular file", file=file, key=key)
+    if st.st_size > MAX_FILE_BYTES:
+        raise ScenarioError(f"preset file '{path}' is larger than {MAX_FILE_BYTES} bytes", file=file, key=key)
+    try:
+        return load_yaml(path)
+    except ScenarioError as err:
+        raise ScenarioError(
+            f"{err.message} (the preset file of {key.rsplit('.', 1)[0]} in {file})", file=path, key=err.key
+        ) from None
+
+
+def _module_key(
+    name: str, spec: ModuleSpec, err: MurkitInputError, file: str | None
+) -> tuple[str | None, str]:
+    """Where a preset error lies: (file, dotted key) in the scenario, or in the preset file it names."""
+    key = f"modules.{name}"
+    inner = err.key or ""
+    if inner.startswith("overrides.") or inner == "overrides":
+        rest = inner.removeprefix("overrides").lstrip(".")
+        top = rest.split(".", 1)[0].split("[", 1)[0]
+        if rest.endswith(".value") and not isinstance((spec.overrides or {}).get(top), dict):
+            rest = rest.removesuffix(".value")  # a bare override: the user wrote no 'value' key
+        return file, f"{key}.overrides" + (f".{rest}" if rest else "")
+    if spec.params is not None:
+        return file, f"{key}.params" + (f".{inner}" if inner else "")
+    if err.file is not None and err.file != file and spec.preset is not None and _is_path(spec.preset):
+        return err.file, inner  # an error inside the user's preset file
+    return file, f"{key}.preset"
+
+
+def _check_magnitudes(node: Any, file: str | None, key: str) -> None:
+    """Refuse any number beyond :data:`MAX_PARAMETER` in preset data, naming its key.
+
+    The preset loader accepts any finite number, and its mass-matrix check then reports the overflow under no
+    key of the file.
+    """
+    stack: list[tuple[Any, str]] = [(node, key)]
+    while stack:
+        value, where = stack.pop()
+        if isinstance(value, dict):
+            stack.extend((v, f"{where}.{k}" if where else str(k)) for k, v in value.items())
+        elif isinstance(value, list):
+            stack.extend((v, f"{where}[{i}]") for i, v in enumerate(value))
+        elif isinstance(value, int | float) and not isinstance(value, bool) and abs(value) > MAX_PARAMETER:
+            raise ScenarioError(
+                f"magnitude {abs(value):.3g} is beyond the plausible {MAX_PARAMETER:g} for a module parameter "
+                "(SI units)",
+                file=file,
+                key=where or None,
+            )
+
+
 def _module(name: str, spec: ModuleSpec, file: str | None) -> tuple[Module, Preset]:
     key = f"modules.{name}"
     if (spec.preset is None) == (spec.params is None):
         raise ScenarioError("give exactly one of 'preset' or 'params'", file=file, key=key)
+    if spec.overrides:
+        _check_magnitudes(spec.overrides, file, f"{key}.overrides")
+    if spec.params is not None:
+        _check_magnitudes(spec.params, file, f"{key}.params")
     try:
-        if spec.preset is not None:
-            preset = load_preset(spec.preset, overrides=spec.overrides, overrides_file=file)
-        else:
+        if spec.params is not None:
             preset = preset_from_dict(
                 spec.params, source_file=file, overrides=spec.overrides, overrides_file=file
             )
+        elif spec.preset is not None and _is_path(spec.preset):
+            data = _preset_file(spec.preset, file, f"{key}.preset")
+            _check_magnitudes(data, spec.preset, "")
+            preset = preset_from_dict(
+                data,
+                source_file=spec.preset,
+                overrides=spec.overrides,
+                overrides_file=file,
+                require_version=True,
+            )
+        else:
+            assert spec.preset is not None
+            preset = load_preset(spec.preset, overrides=spec.overrides, overrides_file=file)
+    except ScenarioError:
+        raise
     except MurkitInputError as err:
-        inner = err.key or ""
-        raise ScenarioError(
-            err.message,
-            file=err.file or file,
-            key=f"{key}.{'overrides' if spec.overrides and inner in (spec.overrides or {}) else 'preset' if spec.preset else 'params'}"
-            + (f".{inner}" if inner and inner != "preset" else ""),
-        ) from None
+        where_file, where_key = _module_key(name, spec, err, file)
+        raise ScenarioError(err.message, file=where_file, key=where_key or None) from None
     size = np.asarray(preset.size if preset.size is not None else DEFAULT_SIZE, dtype=float)
     return (
         Module(
@@ -216,6 +353,31 @@ def _pose(name: str, spec: ModuleSpec, file: str | None) -> np.ndarray:
     else:
         q = np.array([1.0, 0.0, 0.0, 0.0])
     return np.concatenate([spec.position, q, spec.velocity])
+
+
+def _point(v: Any, module: str, file: str | None, key: str) -> np.ndarray:
+    """A connection point: 3 finite numbers within :data:`MAX_POSITION_M`, m."""
+    if not (
+        isinstance(v, list)
+        and len(v) == 3
+        and all(isinstance(e, int | float) and not isinstance(e, bool) for e in v)
+    ):
+        raise ScenarioError(
+            f"must be 3 numbers (the common point in {module}'s body frame, m), got {_short(v)}",
+            file=file,
+            key=key,
+        )
+    arr = np.asarray(v, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ScenarioError("contains NaN or Inf", file=file, key=key)
+    if float(np.abs(arr).max()) > MAX_POSITION_M:
+        raise ScenarioError(f"entries must lie within +-{MAX_POSITION_M:g} m", file=file, key=key)
+    return arr
+
+
+def _short(v: Any) -> str:
+    text = repr(v)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _connection(
@@ -264,22 +426,8 @@ def _connection(
     else:
         pts = []
         for m in (a, b):
-            v = raw.get(f"point_{m}")
-            arr = np.asarray(v, dtype=float) if isinstance(v, list) and len(v) == 3 else None
-            if arr is None or not all(
-                isinstance(e, (int, float)) and not isinstance(e, bool) for e in v or []
-            ):
-                raise ScenarioError(
-                    f"'point_{m}' must be 3 numbers (the common point in {m}'s body frame, m)",
-                    file=file,
-                    key=f"{key}.point_{m}",
-                )
-            if not np.all(np.isfinite(arr)):
-                raise ScenarioError(f"'point_{m}' contains NaN or Inf", file=file, key=f"{key}.point_{m}")
-            pts.append(arr)
+            pts.append(_point(raw.get(f"point_{m}"), m, file, f"{key}.point_{m}"))
         r_a, r_b = pts
-    from murkit.kinematics.rotations import quat_conj, quat_mult
-
     xa, xb = X[a], X[b]
     conn = Connection(
         a=a, b=b, r_a=r_a, r_b=r_b, q_rel=np.asarray(quat_mult(NUMPY, quat_conj(NUMPY, xa[3:7]), xb[3:7]))
@@ -325,6 +473,12 @@ def _inputs(spec: ScenarioSpec, modules: Mapping[str, Module], file: str | None)
                     )
                 arr = np.asarray(rows, dtype=float)
                 times, values, interp = arr[:, 0], arr[:, 1:], inp.pwm.interpolation
+                if np.any(times < 0.0) or np.any(times > MAX_DURATION_S):
+                    raise ScenarioError(
+                        f"table times (first column) must lie in [0, {MAX_DURATION_S:g}] s",
+                        file=file,
+                        key=f"{key}.pwm.table",
+                    )
             else:
                 if len(inp.pwm) != n_thr:
                     raise ScenarioError(
@@ -416,7 +570,27 @@ def scenario_from_dict(data: Any, *, file: str | None = None) -> MorphologyScena
     try:
         spec = ScenarioSpec.model_validate(data)
     except ValidationError as err:
-        raise scenario_error_from_validation(err, file=file) from None
+        raise scenario_error_from_validation(err, file=file, data=data) from None
+    for name in spec.modules:
+        if not MODULE_NAME.match(name):
+            raise ScenarioError(
+                f"module name {_short(name)} must be 1 to 64 letters, digits, '_' or '-' (it becomes the "
+                "column names <name>.x ...)",
+                file=file,
+                key=f"modules.{name}",
+            )
+    s = spec.simulation
+    if s.dt > s.duration:
+        raise ScenarioError(
+            f"dt ({s.dt} s) is longer than the run ({s.duration} s)", file=file, key="simulation.dt"
+        )
+    if s.duration / s.dt > MAX_STEPS:
+        raise ScenarioError(
+            f"the run would take {s.duration / s.dt:.3g} steps of {s.dt:g} s (at most {MAX_STEPS:.0e}); "
+            "choose a longer dt or a shorter duration",
+            file=file,
+            key="simulation.dt",
+        )
     modules: dict[str, Module] = {}
     presets: dict[str, Preset] = {}
     X: dict[str, np.ndarray] = {}
@@ -428,7 +602,6 @@ def scenario_from_dict(data: Any, *, file: str | None = None) -> MorphologyScena
         morphology = Morphology(modules=tuple(modules.values()), connections=connections)
     except ScenarioError as err:
         raise ScenarioError(err.message, file=file, key=err.key) from None
-    s = spec.simulation
     options = SimOptions(
         dt=s.dt,
         integrator=s.integrator,
@@ -441,10 +614,6 @@ def scenario_from_dict(data: Any, *, file: str | None = None) -> MorphologyScena
         project_every=s.project_every,
         backend=s.backend,
     )
-    if s.dt > s.duration:
-        raise ScenarioError(
-            f"dt ({s.dt} s) is longer than the run ({s.duration} s)", file=file, key="simulation.dt"
-        )
     env = Environment(
         g=spec.environment.g, rho=spec.environment.rho, current_n=np.asarray(spec.environment.current)
     )
@@ -463,7 +632,22 @@ def scenario_from_dict(data: Any, *, file: str | None = None) -> MorphologyScena
     )
 
 
-def load_scenario(path: str | Path) -> MorphologyScenario:
-    """Read and validate a morphology scenario file (see the module docstring)."""
+def load_scenario(path: str | os.PathLike[str]) -> MorphologyScenario:
+    """Read and validate a morphology scenario file (see the module docstring).
+
+    Parameters
+    ----------
+    path : path-like
+        The scenario file.
+
+    Returns
+    -------
+    MorphologyScenario
+
+    Raises
+    ------
+    ScenarioError
+        Any problem, naming the file and (where there is one) the dotted key.
+    """
     file = str(path)
     return scenario_from_dict(load_yaml(path), file=file)

@@ -1,81 +1,321 @@
-"""Reading scenario YAML safely (YAML 1.2, no aliases) and turning schema errors into clear messages."""
+"""Reading scenario YAML safely and turning schema errors into clear messages (spec 00, "Scenario files").
+
+Scenario files are hand-written, so anything unusual is refused with a :class:`~murkit.errors.ScenarioError`
+naming the file, the line and, where there is one, the dotted key (``modules.A.position[0]``):
+
+- files that are not regular files, larger than :data:`MAX_FILE_BYTES`, not UTF-8, with NUL bytes, or empty;
+- YAML syntax errors (with line and column), tab indentation, several documents in one file;
+- anchors and aliases (``&``/``*``: no "billion laughs" expansion), merge keys (``<<``) and explicit tags
+  other than YAML 1.2's core ones (``!!binary``, ``!!set``, ``!!python/...``, ``!custom``); unquoted dates;
+- nesting deeper than :data:`MAX_DEPTH`, more than :data:`MAX_NODES` values, strings longer than
+  :data:`MAX_SCALAR_CHARS` (checked while parsing, so the bound on time and memory holds before the document
+  is built);
+- duplicate keys in a mapping (YAML says keys are unique; a silent last-one-wins would drop a module);
+- empty (null) or non-scalar mapping keys;
+- NaN and infinities (``.nan``, ``.inf``), numbers that overflow to infinity (``1e400``) and integers outside
+  the 64-bit range (``|n| >= 2**63``, which NumPy cannot hold).
+
+Numbers follow YAML 1.2 (``1e3`` is a number; ``yes``/``no`` are strings).
+"""
 
 from __future__ import annotations
 
 import io
-from pathlib import Path
+import math
+import os
+import re
+import stat
+from collections.abc import Sequence
 from typing import Any
 
 from pydantic import ValidationError
 from ruamel.yaml import YAML
+from ruamel.yaml.composer import Composer
 from ruamel.yaml.error import MarkedYAMLError, YAMLError
+from ruamel.yaml.events import AliasEvent, ScalarEvent
+from ruamel.yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
 from murkit.errors import ScenarioError
 
-#: Largest scenario file accepted, bytes (scenario files are hand-written; a bigger one is a mistake).
-MAX_FILE_BYTES = 5_000_000
+MAX_FILE_BYTES = 1_000_000
+"""Largest scenario file accepted, bytes (hand-written files are a few kB; a long PWM table fits easily)."""
+MAX_DEPTH = 64
+"""Deepest nesting of mappings and sequences accepted (the scenario format needs 6)."""
+MAX_NODES = 30_000
+"""Most values (scalars, sequences, mappings) in one file: bounds the pure-Python parse to a few seconds."""
+MAX_SCALAR_CHARS = 10_000
+"""Longest single value (a name, a description), characters."""
+INT_LIMIT = 2**63
+"""Integers must satisfy ``|n| < INT_LIMIT`` (NumPy's int64)."""
+
+_NOT_PRINTABLE = re.compile("[^\t\n\r\x20-\x7e\x85\xa0-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
+"""Characters YAML 1.2 does not allow in a stream (its production [1] c-printable)."""
+_CORE = "tag:yaml.org,2002:"
+_ALLOWED_TAGS = frozenset(_CORE + t for t in ("str", "int", "float", "bool", "null", "seq", "map"))
 
 
-def _reject_aliases(node: Any, file: str) -> None:
-    """Walk the composed node graph and refuse anchors/aliases (no billion-laughs expansion)."""
-    stack = [node]
-    seen: set[int] = set()
-    while stack:
-        n = stack.pop()
-        if id(n) in seen:
-            raise ScenarioError(
-                "YAML anchors and aliases (&, *) are not allowed in scenario files", file=file
-            )
-        seen.add(id(n))
-        if getattr(n, "anchor", None):
-            raise ScenarioError(
-                "YAML anchors and aliases (&, *) are not allowed in scenario files", file=file
-            )
-        value = getattr(n, "value", None)
-        if isinstance(value, list):
-            for item in value:
-                if isinstance(item, tuple):
-                    stack.extend(item)
-                else:
-                    stack.append(item)
+class _Refusal(Exception):
+    """Raised inside the parser; :func:`load_yaml` turns it into a :class:`ScenarioError` with the file."""
+
+    def __init__(self, message: str, mark: Any = None, key: str | None = None) -> None:
+        super().__init__(message)
+        self.message = message
+        self.mark = mark
+        self.key = key
 
 
-def load_yaml(path: str | Path) -> dict[str, Any]:
-    """Parse a scenario file into a mapping.
+class _GuardedComposer(Composer):  # type: ignore[misc]
+    """ruamel's composer with limits checked before each node is built (depth, count, length, aliases).
 
-    Raises
-    ------
-    ScenarioError
-        Unreadable, too large, empty, binary or invalid YAML (with line and column), aliases, or a top level
-        that is not a mapping.
+    It also keeps the dotted key of the node being composed, so that a refusal names it.
     """
-    file = str(path)
+
+    def __init__(self, loader: Any = None) -> None:
+        super().__init__(loader)
+        self.node_count = 0
+        self.paths: list[str] = [""]
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        path = self.paths[-1]
+        if isinstance(index, int):
+            path = _join(path, index)
+        elif isinstance(index, ScalarNode):
+            path = _join(path, str(index.value))
+        event = self.parser.peek_event()
+        key = path or None
+        if isinstance(event, AliasEvent) or getattr(event, "anchor", None) is not None:
+            raise _Refusal(
+                "YAML anchors and aliases (&, *) are not allowed in scenario files", event.start_mark, key
+            )
+        self.node_count += 1
+        if self.node_count > MAX_NODES:
+            raise _Refusal(f"the file holds more than {MAX_NODES} values", event.start_mark, key)
+        if self.depth >= MAX_DEPTH:
+            short = path if len(path) <= 80 else path[:77] + "..."
+            raise _Refusal(
+                f"values are nested deeper than {MAX_DEPTH} levels", event.start_mark, short or None
+            )
+        if isinstance(event, ScalarEvent) and len(event.value) > MAX_SCALAR_CHARS:
+            raise _Refusal(f"a value is longer than {MAX_SCALAR_CHARS} characters", event.start_mark, key)
+        self.paths.append(path)
+        try:
+            return super().compose_node(parent, index)
+        finally:
+            self.paths.pop()
+
+
+def _yaml() -> YAML:
+    yaml = YAML(typ="safe", pure=True)
+    yaml.version = (1, 2)
+    yaml.Composer = _GuardedComposer
+    return yaml
+
+
+def _join(path: str, part: int | str) -> str:
+    if isinstance(part, int):
+        return f"{path}[{part}]"
+    return f"{path}.{part}" if path else part
+
+
+def _float_value(text: str) -> float:
+    """The value of a YAML 1.2 float scalar (``.nan``, ``.inf``, ``1e400`` included)."""
+    s = text.strip().lower().replace("_", "")
+    if s == ".nan":
+        return math.nan
+    if s in (".inf", "+.inf", "-.inf"):
+        return -math.inf if s.startswith("-") else math.inf
     try:
-        raw = Path(path).read_bytes()
+        return float(s)
+    except ValueError:
+        return 0.0  # not a float after all: the constructor reports it
+
+
+def _int_in_range(text: str) -> bool:
+    s = text.strip().replace("_", "")
+    body = s[1:] if s[:1] in ("+", "-") else s
+    if len(body) > 80:  # far beyond 2**63 in any base (and keeps int() away from huge digit strings)
+        return False
+    try:
+        if body[:2] in ("0x", "0o", "0b"):
+            value = int(body[2:], {"0x": 16, "0o": 8, "0b": 2}[body[:2]])
+        else:
+            value = int(body, 10) if body else 0
+    except ValueError:
+        return True  # not an int after all: the constructor reports it
+    return value < INT_LIMIT
+
+
+def _check_tree(root: Node) -> None:
+    """Walk the composed document (iteratively) and refuse what the module docstring lists, naming the key."""
+    stack: list[tuple[Node, str]] = [(root, "")]
+    while stack:
+        node, path = stack.pop()
+        tag = str(node.tag)
+        if tag not in _ALLOWED_TAGS:
+            if tag == _CORE + "timestamp":
+                raise _Refusal(
+                    "dates are not values of the scenario format (quote it to make it text)",
+                    node.start_mark,
+                    path or None,
+                )
+            raise _Refusal(
+                f"YAML tag '{tag}' is not allowed in scenario files", node.start_mark, path or None
+            )
+        if isinstance(node, ScalarNode):
+            if tag == _CORE + "float":
+                value = _float_value(node.value)
+                if math.isnan(value):
+                    raise _Refusal("NaN is not allowed in scenario files", node.start_mark, path or None)
+                if math.isinf(value):
+                    what = (
+                        "infinity is not allowed in scenario files"
+                        if "inf" in node.value.lower()
+                        else f"the number {node.value[:30]} is too large (it overflows to infinity)"
+                    )
+                    raise _Refusal(f"{what}; values must be finite", node.start_mark, path or None)
+            elif tag == _CORE + "int" and not _int_in_range(node.value):
+                raise _Refusal(
+                    f"the integer {node.value[:30]}{'...' if len(node.value) > 30 else ''} is out of range "
+                    "(|n| < 2**63)",
+                    node.start_mark,
+                    path or None,
+                )
+        elif isinstance(node, SequenceNode):
+            stack.extend((item, _join(path, i)) for i, item in enumerate(node.value))
+        elif isinstance(node, MappingNode):
+            seen: dict[tuple[str, str], Any] = {}
+            for key_node, value_node in node.value:
+                key_tag = str(key_node.tag)
+                if not isinstance(key_node, ScalarNode):
+                    raise _Refusal(
+                        "a key must be a plain name, not a list or a mapping",
+                        key_node.start_mark,
+                        path or None,
+                    )
+                if key_tag == _CORE + "merge":
+                    raise _Refusal(
+                        "YAML merge keys (<<) are not allowed in scenario files",
+                        key_node.start_mark,
+                        path or None,
+                    )
+                if key_tag == _CORE + "null":
+                    raise _Refusal("a key is empty (null)", key_node.start_mark, path or None)
+                stack.append((key_node, _join(path, key_node.value)))
+                ident = (key_tag, key_node.value)
+                if ident in seen:
+                    first = seen[ident]
+                    raise _Refusal(
+                        f"duplicate key '{key_node.value}' (first given at line {first.line + 1}); keys of a "
+                        "mapping must be unique",
+                        key_node.start_mark,
+                        _join(path, key_node.value),
+                    )
+                seen[ident] = key_node.start_mark
+                stack.append((value_node, _join(path, key_node.value)))
+
+
+def _where(mark: Any) -> str:
+    return f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+
+
+def _read_bytes(path: str | os.PathLike[str], file: str) -> bytes:
+    """The file's bytes, refusing non-regular files (folders, devices, FIFOs) and files over the size limit."""
+    try:
+        st = os.stat(path)
+    except OSError as err:
+        raise ScenarioError(f"cannot read the file: {err.strerror or err}", file=file) from None
+    if stat.S_ISDIR(st.st_mode):
+        raise ScenarioError("is a folder, not a scenario file", file=file)
+    if not stat.S_ISREG(st.st_mode):
+        raise ScenarioError("is not a regular file (a device or a pipe?)", file=file)
+    if st.st_size > MAX_FILE_BYTES:
+        raise ScenarioError(f"file is larger than {MAX_FILE_BYTES} bytes", file=file)
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_FILE_BYTES + 1)
     except OSError as err:
         raise ScenarioError(f"cannot read the file: {err.strerror or err}", file=file) from None
     if len(raw) > MAX_FILE_BYTES:
         raise ScenarioError(f"file is larger than {MAX_FILE_BYTES} bytes", file=file)
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise ScenarioError("file is not UTF-8 text (binary data?)", file=file) from None
+    return raw
+
+
+def parse_yaml_text(text: str, *, file: str | None = None) -> Any:
+    """Parse YAML text under the rules of the module docstring.
+
+    Parameters
+    ----------
+    text : str
+        The document.
+    file : str, optional
+        Named in error messages.
+
+    Returns
+    -------
+    object
+        The parsed document (mappings as dict, sequences as list, YAML 1.2 core scalars).
+
+    Raises
+    ------
+    ScenarioError
+        Any refusal of the module docstring, with line and column, and the dotted key where there is one.
+    """
     if "\0" in text:
         raise ScenarioError("file contains NUL bytes (binary data?)", file=file)
+    bad = _NOT_PRINTABLE.search(text)
+    if bad is not None:
+        line = text.count("\n", 0, bad.start()) + 1
+        column = bad.start() - (text.rfind("\n", 0, bad.start()) + 1) + 1
+        raise ScenarioError(
+            f"character U+{ord(bad.group()):04X} at line {line}, column {column} is not allowed in YAML text "
+            "(write control characters as escapes inside double quotes)",
+            file=file,
+        )
     if not text.strip():
         raise ScenarioError("file is empty", file=file)
-    yaml = YAML(typ="safe", pure=True)
-    yaml.version = (1, 2)
+    yaml = _yaml()
     try:
         node = yaml.compose(io.StringIO(text))
-        _reject_aliases(node, file)
-        data = yaml.load(io.StringIO(text))
+        if node is None:
+            raise ScenarioError("file is empty (only comments)", file=file)
+        _check_tree(node)
+        return yaml.constructor.construct_document(node)
+    except _Refusal as err:
+        raise ScenarioError(err.message + _where(err.mark), file=file, key=err.key) from None
     except MarkedYAMLError as err:
         mark = err.problem_mark or err.context_mark
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        raise ScenarioError(f"invalid YAML{where}: {err.problem or err.context}", file=file) from None
-    except (YAMLError, RecursionError, ValueError) as err:
-        raise ScenarioError(f"invalid YAML: {err}", file=file) from None
+        problem = err.problem or err.context or "invalid YAML"
+        raise ScenarioError(f"invalid YAML{_where(mark)}: {problem}", file=file) from None
+    except (YAMLError, RecursionError, ValueError, OverflowError, TypeError) as err:
+        raise ScenarioError(f"invalid YAML: {str(err)[:200]}", file=file) from None
+
+
+def load_yaml(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Read and parse a scenario file into a mapping (rules in the module docstring).
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+
+    Returns
+    -------
+    dict
+        The top-level mapping.
+
+    Raises
+    ------
+    ScenarioError
+        Unreadable, too large, empty, binary or invalid YAML (with line and column), a refused construct (with
+        the dotted key where there is one), or a top level that is not a mapping.
+    """
+    file = str(path)
+    raw = _read_bytes(path, file)
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ScenarioError(f"file is not UTF-8 text (binary data?) at byte {err.start}", file=file) from None
+    data = parse_yaml_text(text.removeprefix("\ufeff"), file=file)
     if not isinstance(data, dict):
         raise ScenarioError("the top level must be a mapping of keys (murkit, name, ...)", file=file)
     return data
@@ -84,29 +324,76 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
 def _dotted(loc: tuple[int | str, ...]) -> str:
     out = ""
     for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        else:
-            out += ("." if out else "") + str(part)
+        out = _join(out, part)
     return out
 
 
-def scenario_error_from_validation(err: ValidationError, *, file: str | None) -> ScenarioError:
-    """The first schema error as a :class:`ScenarioError` naming the dotted key (and how many more there are)."""
+def _key_from_loc(loc: Sequence[int | str], data: Any) -> tuple[str, bool]:
+    """Dotted key of a pydantic error location, following the document (drops union tags such as ``list[float]``).
+
+    Returns the key and whether the error is about a mapping key itself (pydantic's ``[key]``).
+    """
+    out = ""
+    node = data
+    about_key = False
+    for i, part in enumerate(loc):
+        if part == "[key]":
+            about_key = True
+            break
+        if isinstance(node, dict) and part in node:
+            out = f"{out}.{part}" if out else str(part)
+            node = node[part]
+        elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
+            out = _join(out, part)
+            node = node[part]
+        elif i == len(loc) - 1 and isinstance(node, dict) and isinstance(part, str):
+            out = _join(out, part)  # a missing key
+            node = None
+        # otherwise a union member's tag (or a path below a wrong-typed value): not part of the file's key
+    return out, about_key
+
+
+def scenario_error_from_validation(
+    err: ValidationError, *, file: str | None, data: Any = None
+) -> ScenarioError:
+    """The first schema error as a :class:`ScenarioError` naming the dotted key (and how many more there are).
+
+    Parameters
+    ----------
+    err : pydantic.ValidationError
+    file : str or None
+        Named in the message.
+    data : object, optional
+        The validated document; when given, the key is found by following the error's location through it
+        (so union member tags and pydantic's internal names never appear in the key).
+
+    Returns
+    -------
+    ScenarioError
+    """
     errors = err.errors(include_url=False)
     first = errors[0]
-    loc = tuple(
-        p for p in first["loc"] if not (isinstance(p, str) and p.startswith(("function-", "list[", "union[")))
-    )
     kind = first["type"]
+    if data is not None:
+        key, about_key = _key_from_loc(first["loc"], data)
+    else:
+        loc = tuple(
+            p
+            for p in first["loc"]
+            if not (isinstance(p, str) and p.startswith(("function-", "list[", "union[", "dict[")))
+        )
+        about_key = "[key]" in loc
+        key = _dotted(tuple(p for p in loc if p != "[key]"))
     if kind == "extra_forbidden":
         msg = "unknown key (not part of the scenario format)"
     elif kind == "missing":
         msg = "required key is missing"
     else:
-        msg = first["msg"]
-        if "input" in first and kind not in ("missing",):
+        msg = first["msg"].removeprefix("Value error, ")
+        if "input" in first:
             shown = repr(first["input"])
-            msg += f" (got {shown[:60]})"
+            msg += f" (got {shown[:60]}{'...' if len(shown) > 60 else ''})"
+    if about_key:
+        msg = f"this key (a name) is invalid: {msg}"
     more = f" ({len(errors) - 1} more problem(s) in the file)" if len(errors) > 1 else ""
-    return ScenarioError(msg + more, file=file, key=_dotted(loc) or None)
+    return ScenarioError(msg + more, file=file, key=key or None)

@@ -1,0 +1,358 @@
+"""Hostile docking scenario files (``murkit dock``): every malformed or adversarial file is refused with a
+:class:`~murkit.errors.MurkitInputError` naming the file and the key (spec 00: exit status 2, no traceback).
+
+Reference: the docking scenario format (``murkit.scenario.docking`` module docstring, ``examples/docking-p7.yaml``,
+spec 05 / Table P7). The mutations start from the shipped example (checked to load) and have outcomes known
+independently of the loader. Defects of ``murkit/scenario/docking.py`` (owned elsewhere) are kept visible as
+strict xfails with the reason stated.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from pathlib import Path
+
+import pytest
+from hostile import (
+    BILLION_LAUGHS,
+    EXAMPLES,
+    WRONG_VALUES,
+    Pairs,
+    Raw,
+    category,
+    deleted,
+    dotted,
+    emit_document,
+    expect_main_refusal,
+    expect_refusal,
+    get,
+    mapping_paths,
+    numeric_paths,
+    replaced,
+    walk,
+    write,
+)
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from murkit.scenario.docking import docking_scenario_from_dict, load_docking_scenario
+from murkit.scenario.yaml_io import MAX_DEPTH, load_yaml
+
+SETTINGS = settings(
+    max_examples=25,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+AREA = "dock scenario"
+
+BASE = load_yaml(EXAMPLES / "docking-p7.yaml")
+"""The shipped Table P7 scenario: two vehicles with cameras, an object, a link, capture, controller tuning."""
+
+NONE_OK = {("description",)}
+"""Slots whose default is ``null``."""
+
+ALL_PATHS = [p for p, _ in walk(BASE) if p]
+MAPPINGS = mapping_paths(BASE)
+
+KNOWN_HUGE_GAPS = {
+    ("vehicles", "v1", "model", "M_diag", 0), ("vehicles", "v1", "model", "D_diag", 0),
+    ("vehicles", "v1", "model", "u_max", 0), ("vehicles", "v1", "initial", "position", 0),
+    ("vehicles", "v1", "initial", "yaw"), ("vehicles", "v1", "initial", "velocity", 0),
+    ("vehicles", "v1", "cameras", "front", "mounting_angle_deg"), ("vehicles", "v1", "distance_limits", 0, "d_max"),
+    ("vehicles", "v1", "size", 0), ("objects", "O_A", 0), ("controller", "dt"), ("controller", "horizon"),
+    ("controller", "rounds"), ("controller", "kappa"), ("controller", "gamma"), ("controller", "weights", "P", 0),
+    ("controller", "weights", "R", 0), ("controller", "weights", "W", 0), ("controller", "solver", "max_iter"), ("capture", 0, "position_tol"),
+    ("capture", 0, "speed_tol"), ("capture", 0, "heading_tol_deg"), ("simulation", "samples"), ("simulation", "plant_substeps"),
+}  # fmt: skip
+"""Representative numeric slots where the docking loader accepts 1e308 (or 10**18 for counts): see the xfail
+test below. The property test skips every slot of the same kind (same key name)."""
+_GAP_NAMES = {next(p for p in reversed(path) if isinstance(p, str)) for path in KNOWN_HUGE_GAPS}
+NUMERIC = numeric_paths(BASE)
+NUMERIC_CHECKED = [p for p in NUMERIC if next(x for x in reversed(p) if isinstance(x, str)) not in _GAP_NAMES]
+
+
+@pytest.fixture(scope="module")
+def work(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("hostile-docking")
+
+
+def _write_doc(work: Path, doc, name: str = "d.yaml") -> Path:
+    return write(work, name, emit_document(doc))
+
+
+def test_base_document_is_valid(work):
+    """The shipped example, rewritten by the test's YAML writer, loads."""
+    sc = load_docking_scenario(_write_doc(work, BASE))
+    assert [v.name for v in sc.vehicles] == ["v1", "v2"]
+
+
+@SETTINGS
+@given(path=st.sampled_from(ALL_PATHS), data=st.data())
+def test_wrong_type_anywhere(work, path, data):
+    """A value of another type at any key is refused, naming that key (or the entry that holds it)."""
+    original = get(BASE, path)
+    allowed = {category(original)} | ({"null"} if path in NONE_OK else set())
+    if path[-1] == "options":  # solver options: any mapping of numbers and strings
+        allowed.add("dict")
+    kinds = [k for k in WRONG_VALUES if k not in allowed]
+    kind = data.draw(st.sampled_from(kinds))
+    doc = replaced(BASE, path, copy.deepcopy(WRONG_VALUES[kind]))
+    p = _write_doc(work, doc)
+    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key=dotted(path))
+
+
+REQUIRED = [
+    ("murkit",), ("name",), ("vehicles",), ("controller",), ("simulation",),
+    ("vehicles", "v1", "model"), ("vehicles", "v1", "initial"), ("vehicles", "v1", "model", "M_diag"),
+    ("vehicles", "v1", "initial", "position"), ("vehicles", "v1", "initial", "yaw"),
+    ("vehicles", "v1", "cameras", "front", "target"), ("vehicles", "v1", "cameras", "front", "half_angle_deg"),
+    ("vehicles", "v1", "distance_limits", 0, "d_max"), ("controller", "dt"), ("controller", "horizon"),
+    ("controller", "weights"), ("controller", "weights", "R"), ("capture", 0, "between"),
+    ("simulation", "samples"),
+]  # fmt: skip
+
+
+@SETTINGS
+@given(path=st.sampled_from(REQUIRED))
+def test_missing_required_key(work, path):
+    """Removing a required key is refused, naming it (or the entry that lacks it)."""
+    p = _write_doc(work, deleted(BASE, path))
+    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key=dotted(path))
+
+
+@SETTINGS
+@given(
+    path=st.sampled_from([m for m in MAPPINGS if m[-1:] != ("options",)]),
+    name=st.from_regex(r"\Azz[a-z0-9_]{0,10}\Z"),
+    value=st.sampled_from(list(WRONG_VALUES.values())),
+)
+def test_unknown_key_at_every_level(work, path, name, value):
+    """An unknown key at any level is refused naming it (in ``vehicles``/``objects``/``cameras`` it is a new
+    entry whose value is wrong, also refused there)."""
+    doc = copy.deepcopy(BASE)
+    get(doc, path)[name] = copy.deepcopy(value)
+    p = _write_doc(work, doc)
+    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key=dotted((*path, name)))
+
+
+@SETTINGS
+@given(path=st.sampled_from(MAPPINGS), data=st.data())
+def test_duplicate_key_is_an_error_naming_it(work, path, data):
+    """A key given twice (a vehicle defined twice, a weight given twice) is refused naming that key."""
+    node = get(BASE, path) if path else BASE
+    key = data.draw(st.sampled_from(sorted(node, key=str)))
+    pairs = Pairs((*node.items(), (key, node[key])))
+    doc = pairs if not path else replaced(BASE, path, pairs)
+    p = _write_doc(work, doc)
+    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key=dotted((*path, key)), exact=True)
+
+
+@SETTINGS
+@given(path=st.sampled_from(NUMERIC), text=st.sampled_from([".nan", ".inf", "-.inf", "1e400", "-1e999"]))
+def test_non_finite_numbers_in_the_file(work, path, text):
+    """NaN, infinities and overflowing numbers in the file are refused at their key."""
+    p = _write_doc(work, replaced(BASE, path, Raw(text)))
+    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key=dotted(path), exact=True)
+
+
+@SETTINGS
+@given(path=st.sampled_from(NUMERIC_CHECKED), value=st.sampled_from([1e308, -1e308, 1e300]))
+def test_huge_numbers_where_bounded(work, path, value):
+    """Absurd magnitudes are refused at their key where the loader bounds the slot (angles under 90 deg...)."""
+    p = _write_doc(work, replaced(BASE, path, value))
+    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key=dotted(path))
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="bug in murkit/scenario/docking.py: no upper bounds; 1e308 (controller.dt, kappa, gamma, weights, "
+    "M_diag, D_diag, u_max, positions, yaw, velocities, mounting angles, d_max, size, objects, tolerances) and "
+    "10**18 (horizon, rounds, samples, plant_substeps, max_iter) are accepted, so the run overflows or never ends",
+)
+@pytest.mark.parametrize("path", sorted(KNOWN_HUGE_GAPS, key=str), ids=dotted)
+def test_huge_numbers_docking_gaps(work, path):
+    """Absurd magnitudes must be refused at their key (they are accepted today)."""
+    value = 10**18 if isinstance(get(BASE, path), int) else 1e308
+    p = _write_doc(work, replaced(BASE, path, value))
+    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key=dotted(path))
+
+
+@pytest.mark.parametrize(
+    ("edit", "key"),
+    [
+        (lambda d: d["links"].append(["v1", "v9"]), "links[1]"),
+        (lambda d: d["links"].append(["v2", "v2"]), "links[1]"),
+        (lambda d: d["links"].append(["v2", "v1"]), "links[1]"),
+        (lambda d: d["vehicles"]["v1"]["cameras"]["front"].update(target="nowhere"), "vehicles.v1.cameras.front.target"),
+        (lambda d: d["vehicles"]["v1"]["cameras"]["front"].update(target="v1"), "vehicles.v1.cameras.front.target"),
+        (lambda d: d["vehicles"]["v1"]["distance_limits"][0].update(object="v2"), "vehicles.v1.distance_limits[0].object"),
+        (lambda d: d["capture"][0].update(between=["v1", "v7"]), "capture[0].between[1]"),
+        (lambda d: d["capture"][0].update(between=["v1", "v1"]), "capture[0].between"),
+        (lambda d: d["objects"].update(v2=[0.0, 0.0]), "objects.v2"),
+        (lambda d: d.__setitem__("links", []), "vehicles.v1.cameras.port.target"),
+        (lambda d: d["controller"].update(cone_margin_deg=30.0), "controller.cone_margin_deg"),
+        (lambda d: d["vehicles"]["v1"]["initial"].update(yaw_deg=10.0), "vehicles.v1.initial"),
+        (lambda d: d["vehicles"]["v1"]["model"].update(M_diag=[0.0, 10.0, 1.0]), "vehicles.v1.model"),
+        (lambda d: d.update(murkit=2), "murkit"),
+        (lambda d: d.update(murkit=True), "murkit"),
+        (lambda d: d.update(name="bad/name"), "name"),
+        (lambda d: d["vehicles"].update({"bad name": d["vehicles"]["v2"]}), "vehicles"),
+    ],
+    ids=["unknown-link", "self-link", "link-twice", "unknown-target", "own-target", "limit-to-vehicle",
+         "capture-unknown", "capture-self", "object-is-vehicle", "cone-not-linked", "margin", "yaw-twice",
+         "zero-mass", "version-2", "version-true", "name-slash", "vehicle-name"],
+)  # fmt: skip
+def test_inconsistent_references(work, edit, key):
+    """References to missing vehicles/objects and contradictory settings are refused at their key."""
+    doc = copy.deepcopy(BASE)
+    edit(doc)
+    p = _write_doc(work, doc)
+    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key=key)
+
+
+@pytest.mark.xfail(strict=True, reason="bug in murkit/scenario/docking.py: a 'capture' entry for the same pair "
+                   "given twice (possibly with other tolerances) is accepted; which one applies is undefined")  # fmt: skip
+def test_capture_pair_given_twice(work):
+    """Two capture rules for the same pair contradict each other: refused at the second."""
+    doc = copy.deepcopy(BASE)
+    doc["capture"].append({"between": ["v2", "v1"], "position_tol": 1.0})
+    p = _write_doc(work, doc)
+    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key="capture[1]")
+
+
+@pytest.mark.xfail(strict=True, reason="bug in murkit/scenario/docking.py: 'murkit: 1.0' (a float) is accepted "
+                   "as the format version 1; the morphology loader refuses it")  # fmt: skip
+def test_float_version(work):
+    """The format version is the integer 1."""
+    p = _write_doc(work, replaced(BASE, ("murkit",), 1.0))
+    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key="murkit")
+
+
+@pytest.mark.xfail(strict=True, reason="bug in murkit/scenario/docking.py: controller.solver.options are passed "
+                   "to IPOPT unvalidated (unknown option names, wrong types such as print_level: banana, NaN "
+                   "tolerances from --set) and fail only when the run starts")  # fmt: skip
+@pytest.mark.parametrize("options", [{"no_such_option": 3}, {"print_level": "banana"}, {"tol": -1.0}])
+def test_solver_options_are_validated(work, options):
+    """Unknown or ill-typed IPOPT options are bad input: refused at their key before the run."""
+    doc = copy.deepcopy(BASE)
+    doc["controller"]["solver"]["options"] = options
+    p = _write_doc(work, doc)
+    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key="controller.solver.options")
+
+
+# --- NaN and infinities that bypass the file: --set overrides and the dict API --------------------------------
+
+NAN_REFUSED = [
+    (("vehicles", "v1", "model", "M_diag", 0), math.nan), (("vehicles", "v1", "distance_limits", 0, "d_max"), math.nan),
+    (("capture", 0, "position_tol"), math.nan), (("vehicles", "v1", "cameras", "front", "half_angle_deg"), math.inf),
+    (("controller", "kappa"), math.nan), (("controller", "weights", "R", 1), math.inf),
+    (("vehicles", "v1", "size", 2), -math.inf),
+]  # fmt: skip
+NAN_KEYLESS = [
+    (("vehicles", "v1", "initial", "yaw"), math.nan), (("vehicles", "v1", "initial", "position", 0), math.inf),
+    (("vehicles", "v2", "initial", "velocity", 2), math.nan), (("objects", "O_A", 1), math.nan),
+    (("vehicles", "v1", "dock_point"), [math.nan, 0.0]),
+]  # fmt: skip
+NAN_ACCEPTED = [
+    (("vehicles", "v1", "cameras", "front", "mounting_angle_deg"), math.nan),
+    (("vehicles", "v2", "cameras", "starboard", "mounting_angle_deg"), -math.inf),
+    (("vehicles", "v1", "distance_limits", 0, "d_max"), math.inf), (("controller", "dt"), math.inf),
+    (("controller", "kappa"), math.inf), (("controller", "gamma"), math.inf), (("capture", 0, "position_tol"), math.inf),
+    (("capture", 0, "heading_tol_deg"), math.inf), (("capture", 0, "speed_tol"), math.inf),
+]  # fmt: skip
+SET_ACCEPTED = ["vehicles.v1.cameras.front.mounting_angle_deg=.nan", "controller.dt=.inf", "controller.kappa=.inf",
+                "controller.gamma=.inf"]  # fmt: skip
+
+
+def _ids(case):
+    return dotted(case[0]) if isinstance(case, tuple) and isinstance(case[0], tuple) else str(case)
+
+
+@pytest.mark.parametrize(("path", "value"), NAN_REFUSED, ids=[_ids(c) for c in NAN_REFUSED])
+def test_nan_through_the_dict_api(path, value):
+    """NaN/Inf given without the YAML layer (the dict API the demo uses) is refused at its key here."""
+    doc = replaced(BASE, path, value)
+    expect_refusal(
+        AREA, lambda: docking_scenario_from_dict(doc, file="d.yaml"), file="d.yaml", key=dotted(path)
+    )
+
+
+@pytest.mark.xfail(strict=True, reason="bug in murkit/scenario/docking.py: NaN/Inf in initial poses, velocities, "
+                   "objects and dock points are refused by the domain objects (DockingScenario/VehicleSpec) with "
+                   "a message naming 'v1.x0' or 'objects.O_A' but no key (ScenarioError(str(err), file=file))")  # fmt: skip
+@pytest.mark.parametrize(("path", "value"), NAN_KEYLESS, ids=[_ids(c) for c in NAN_KEYLESS])
+def test_nan_refusals_name_the_key(path, value):
+    doc = replaced(BASE, path, value)
+    expect_refusal(
+        AREA, lambda: docking_scenario_from_dict(doc, file="d.yaml"), file="d.yaml", key=dotted(path)
+    )
+
+
+@pytest.mark.xfail(strict=True, reason="bug in murkit/scenario/docking.py: its schema lacks allow_inf_nan=False, "
+                   "so NaN/Inf given by the dict API (the demo's path) are accepted for camera mounting angles, "
+                   "d_max, controller dt/kappa/gamma and capture tolerances (in a file, yaml_io refuses them)")  # fmt: skip
+@pytest.mark.parametrize(("path", "value"), NAN_ACCEPTED, ids=[_ids(c) for c in NAN_ACCEPTED])
+def test_nan_accepted_by_the_dict_api(path, value):
+    doc = replaced(BASE, path, value)
+    expect_refusal(
+        AREA, lambda: docking_scenario_from_dict(doc, file="d.yaml"), file="d.yaml", key=dotted(path)
+    )
+
+
+@pytest.mark.xfail(strict=True, reason="bug in murkit/scenario/docking.py: 'murkit dock --set KEY=.nan' (or .inf) "
+                   "is accepted for unbounded keys: overrides bypass yaml_io and the schema allows NaN/Inf")  # fmt: skip
+@pytest.mark.parametrize("override", SET_ACCEPTED)
+def test_nan_through_set_overrides(work, override):
+    """``murkit dock --set KEY=.nan`` must be refused at KEY."""
+    p = _write_doc(work, BASE)
+    key = override.split("=")[0]
+    expect_refusal(AREA, lambda: load_docking_scenario(p, [override]), file=p, key=key)
+
+
+@pytest.mark.parametrize(
+    "override",
+    ["controller.rounds", "=5", "controller..=1", "controller.rounds=[1, &a 2]", "controller.rounds=*a",
+     "name.sub=1", "controller.rounds={a: [}"],
+)  # fmt: skip
+def test_malformed_set_overrides(work, override):
+    """Malformed ``--set`` items are refused (the file is named where the override applies to it)."""
+    p = _write_doc(work, BASE)
+    expect_refusal(AREA, lambda: load_docking_scenario(p, [override]), file=None, other_files=(str(p), None))
+
+
+# --- text-level attacks (same reader as the morphology files) -----------------------------------------------
+
+
+@SETTINGS
+@given(blob=st.binary(min_size=1, max_size=2000))
+def test_binary_garbage(work, blob):
+    """Random bytes never load."""
+    p = write(work, "garbage.yaml", blob)
+    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p)
+
+
+@SETTINGS
+@given(depth=st.integers(MAX_DEPTH + 1, 3000), path=st.sampled_from(ALL_PATHS))
+def test_deep_nesting(work, depth, path):
+    """Nesting past the limit anywhere is refused without a RecursionError."""
+    p = _write_doc(work, replaced(BASE, path, Raw("[" * depth + "]" * depth)))
+    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p)
+
+
+def test_billion_laughs(work):
+    """Aliases are refused before expansion."""
+    p = write(work, "laughs.yaml", BILLION_LAUGHS)
+    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p)
+
+
+@settings(SETTINGS, max_examples=10)
+@given(path=st.sampled_from(NUMERIC), text=st.sampled_from([".nan", "1e400"]))
+def test_cli_dock_exit_status_2(work, path, text):
+    """``murkit dock`` returns 2 with a message naming the file and the key (main() in this process)."""
+    p = _write_doc(work, replaced(BASE, path, Raw(text)), "cli.yaml")
+    expect_main_refusal(
+        "dock CLI", ["dock", str(p), "--out", str(work / "out")], file=str(p), key=dotted(path)
+    )
+    assert not (work / "out").exists()
