@@ -14,7 +14,15 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
-from hostile import BILLION_LAUGHS, EXAMPLES, CliResult, check_cli_refusal, run_cli, write
+from hostile import (
+    BILLION_LAUGHS,
+    EXAMPLES,
+    SUBPROCESS_TIMEOUT_S,
+    CliResult,
+    check_cli_refusal,
+    run_cli,
+    write,
+)
 
 from murkit.scenario.yaml_io import MAX_NODES
 
@@ -29,8 +37,9 @@ simulation: {duration: 0.1, dt: 0.01}
 """
 _RUN = "t,A.x,A.y,A.yaw\n" + "".join(f"{0.1 * i:.1f},{0.01 * i},{0.02 * i},0.1\n" for i in range(30))
 _DECAY = "t,roll_deg\n" + "".join(f"{0.1 * i:.1f},{10 * 0.9**i}\n" for i in range(40))
-FIFO_TIMEOUT_S = 5.0
-"""Time after which a read of an empty FIFO counts as a hang."""
+FIFO_TIMEOUT_S = SUBPROCESS_TIMEOUT_S
+"""Time after which a read of an empty FIFO counts as a hang: the general limit, since a blocked read never ends
+and a start-up of four concurrent CLI processes on two busy cores was measured at 6.7 s (more than 5 s)."""
 
 
 def _cases(tmp: Path) -> dict[str, tuple[list[str], str, str | None, float | None]]:
@@ -104,28 +113,11 @@ def results(tmp_path_factory) -> dict[str, tuple[CliResult, str, str | None]]:
         return dict(pool.map(one, cases.items()))
 
 
-def _bug(reason: str):
-    return pytest.mark.xfail(strict=True, reason=reason)
-
-
 CASES = [
     "simulate-billion-laughs", "simulate-deep-nesting", "simulate-duplicate-module", "simulate-overflow",
     "simulate-preset-dev-zero", "simulate-binary", "simulate-too-many-values", "dock-nan", "dock-billion-laughs",
-    "compare-binary",
-    pytest.param("compare-huge-field", marks=_bug("bug in murkit/validation/readers.py: a cell over 131072 "
-                                                  "characters raises _csv.Error (traceback, exit 1)")),
-    pytest.param("compare-dev-zero", marks=_bug("bug in murkit/validation/readers.py: no regular-file or size "
-                                                "check; reading /dev/zero grows without bound (MemoryError at the "
-                                                "1 GiB limit, traceback)")),
-    pytest.param("compare-fifo", marks=_bug("bug in murkit/validation/readers.py: a FIFO is opened and read, "
-                                            "so murkit compare blocks forever")),
-    pytest.param("identify-binary", marks=_bug("bug in murkit/sysid/data.py: UnicodeDecodeError on a non-UTF-8 "
-                                               "file (traceback, exit 1)")),
-    pytest.param("identify-preset-dev-zero", marks=_bug("bug in murkit/params/preset.py (load_preset): reads a "
-                                                        "preset path without a regular-file or size check; "
-                                                        "/dev/zero ends in MemoryError at 1 GiB (a FIFO blocks)")),
-    pytest.param("identify-preset-deep", marks=_bug("bug in murkit/params/preset.py (read_yaml): deep nesting "
-                                                    "raises RecursionError (traceback); only YAMLError is caught")),
+    "compare-binary", "compare-huge-field", "compare-dev-zero", "compare-fifo", "identify-binary",
+    "identify-preset-dev-zero", "identify-preset-deep",
 ]  # fmt: skip
 
 

@@ -5,7 +5,7 @@ file and the column (spec 00: exit status 2; spec 03/04: the same code must acce
 Reference: the column contracts in the two readers' module docstrings. Each property test starts from a valid
 table (checked to load) and applies one defect whose expected outcome follows from those contracts: a cell
 that is not a finite number, a duplicated or missing column, time that is not strictly increasing, too few
-samples. Defects of the readers (owned elsewhere) are kept visible as strict xfails with the reason stated.
+samples; a file that is not text, not UTF-8, not a regular file or not well-formed CSV.
 """
 
 from __future__ import annotations
@@ -200,11 +200,10 @@ def test_ragged_short_row(work, reader):
 _SYSID = [r for r in READERS if r.area.startswith("identify")]
 
 
-@pytest.mark.xfail(strict=True, reason="bug in murkit/sysid/data.py (read_table): a row with more fields than the "
-                   "header is accepted and the extra fields ignored, so a decimal comma (0,5 for 0.5) shifts the "
-                   "columns and gives wrong numbers silently")  # fmt: skip
 @pytest.mark.parametrize("reader", _SYSID, ids=[r.area for r in _SYSID])
 def test_ragged_long_row_sysid(work, reader):
+    """A row with more fields than the header is refused (a decimal comma, 0,5 for 0.5, would shift the columns
+    and give wrong numbers silently)."""
     lines = reader.text().splitlines()
     lines[7] += ",7"  # one more field than the header
     p = write(work, "long.csv", "\n".join(lines) + "\n")
@@ -229,29 +228,24 @@ def test_binary_garbage_compare(work, blob):
     expect_refusal("compare CSV", lambda: read_run_csv(p), file=p)
 
 
-@pytest.mark.xfail(strict=True, reason="bug in murkit/sysid/data.py (read_table, _header): the file is opened "
-                   "as UTF-8 without catching UnicodeDecodeError, so a binary or Latin-1 file ends in a traceback")  # fmt: skip
 @pytest.mark.parametrize("reader", _SYSID, ids=[r.area for r in _SYSID])
 @pytest.mark.parametrize("content", [bytes(range(256)) * 4, "t,speed,f_total\n0,é,1\n".encode("latin-1")],
                          ids=["binary", "latin-1"])  # fmt: skip
 def test_non_utf8_sysid(work, reader, content):
+    """Bytes that are not UTF-8 (binary data, a Latin-1 export) are refused naming the file, not a traceback."""
     p = write(work, "latin.csv", content)
     expect_refusal(reader.area, lambda: reader.read(p), file=p)
 
 
-@pytest.mark.xfail(strict=True, reason="bug in murkit/validation/readers.py and murkit/sysid/data.py: a cell "
-                   "longer than csv's field limit (131072 characters) raises _csv.Error, a traceback")  # fmt: skip
 @pytest.mark.parametrize("reader", READERS, ids=IDS)
 def test_huge_field(work, reader):
+    """A cell longer than the csv module's field limit (131072 characters) is refused naming the file."""
     rows = [list(row) for row in reader.rows]
     rows[3][1] = "9" * 200_000
     p = write(work, "bigfield.csv", reader.text(rows=rows))
     expect_refusal(reader.area, lambda: reader.read(p), file=p)
 
 
-@pytest.mark.xfail(strict=True, reason="bug in murkit/sysid/data.py: opened as 'utf-8', not 'utf-8-sig', so the "
-                   "byte-order mark of an Excel-exported CSV becomes part of the first column name and a valid "
-                   "file is refused ('missing column t')")  # fmt: skip
 @pytest.mark.parametrize("reader", _SYSID, ids=[r.area for r in _SYSID])
 def test_byte_order_mark_sysid(work, reader):
     """A UTF-8 byte-order mark (Excel's 'CSV UTF-8') is not part of the data: the file loads."""

@@ -359,11 +359,6 @@ def test_asymmetric_inertia(work, skew):
     expect_refusal(AREA, lambda: load_scenario(p), file=p, key="modules.A.overrides.inertia")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug in murkit/params/vehicle.py (ModuleParams): principal moments violating the triangle "
-    "inequality I1 <= I2 + I3 (no rigid body has them) are accepted because only SPD is checked",
-)
 def test_inertia_violating_the_triangle_inequality(work):
     """diag(10, 1, 1) kg m^2 is positive definite but no mass distribution has it (I_x <= I_y + I_z)."""
     p = _write_doc(work, replaced(BASE, ("modules", "A", "overrides"), {"inertia": [10.0, 1.0, 1.0]}))
@@ -679,29 +674,26 @@ def test_scenario_from_dict_refuses_non_finite_values_given_directly():
 # --- preset files loaded directly (murkit.params.preset, used by identify --base-preset / --hull) -------------
 
 
-@pytest.mark.xfail(strict=True, reason="bug in murkit/params/preset.py (read_yaml): deep nesting raises "
-                   "RecursionError (only YAMLError is caught); a scenario's preset path is guarded by yaml_io")  # fmt: skip
 def test_load_preset_deep_nesting(work):
+    """500 levels of nesting in a preset file are refused naming the file (no RecursionError)."""
     from murkit.params.preset import load_preset
 
     p = write(work, "deep-preset.yaml", "murkit: 1\nname: " + "[" * 500 + "]" * 500 + "\n")
     expect_refusal("preset file", lambda: load_preset(p), file=p)
 
 
-@pytest.mark.xfail(strict=True, reason="bug in murkit/params/preset.py (read_yaml): a duplicate key is refused "
-                   "with the key only inside the message text (key=None)")  # fmt: skip
 def test_load_preset_duplicate_key(work):
+    """A key given twice in a preset file is refused naming that key (YAML keys are unique)."""
     from murkit.params.preset import load_preset
 
     p = write(work, "dup-preset.yaml", "murkit: 1\nname: a\nname: b\n")
     expect_refusal("preset file", lambda: load_preset(p), file=p, key="name", exact=True)
 
 
-@pytest.mark.xfail(strict=True, reason="bug in murkit/params/preset.py (preset_from_dict): no magnitude bound; "
-                   "r_b or damping of 1e308 are accepted (the simulation then overflows), and a mass of 1e308 is "
-                   "refused under the key 'mass matrix M_RB + M_A' with 'smallest eigenvalue 0.0015' (positive)")  # fmt: skip
 @pytest.mark.parametrize("key", ["mass", "r_b", "linear_damping"])
 def test_preset_from_dict_huge_values(key):
+    """1e308 (finite, absurd) for a mass, a CoB or a damping is refused at that key by the dict API (sweeps and
+    inline parameters): it would overflow the dynamics."""
     from murkit.params.preset import preset_from_dict
 
     data = copy.deepcopy(_TEST_MODULE)

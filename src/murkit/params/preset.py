@@ -2,8 +2,11 @@
 
 The shipped presets live in ``murkit/params/presets/<name>.yaml`` (names are part of the scenario-file
 contract, spec 00/06); ``TEMPLATE.yaml`` there is the documented template for a user's own vehicle (spec 07
-item 4). Files are read with ruamel.yaml in safe, pure mode as YAML 1.2 (so ``1e3`` is the number 1000, and
-``yes``/``no`` are strings, not booleans).
+item 4). Files are read by the scenario files' strict YAML 1.2 reader (:mod:`murkit.scenario.yaml_io`: ``1e3``
+is the number 1000, ``yes``/``no`` are strings; only regular UTF-8 files up to
+:data:`~murkit.scenario.yaml_io.MAX_FILE_BYTES`; no tags or merge keys; duplicate keys, NaN, infinities and deep
+nesting refused with the key), except that anchors and aliases are accepted, each alias counted at its expanded
+size (YAML dumpers write them for shared values). Every number must lie within :data:`MAX_PARAMETER` in magnitude.
 
 File format (every unknown key is an error; see ``TEMPLATE.yaml`` for a commented example)
 -----------------------------------------------------------------------------------------
@@ -20,6 +23,7 @@ Top level::
     inertia_about: com        # or origin (optional; default com)
     mass, inertia, added_mass, linear_damping, quadratic_damping, r_b, buoyancy   # required, tagged
     r_g, thrusters, ports, size                                                 # optional, tagged
+    inertia_triangle_waiver: "..."   # optional text: see "Inertia" below
 
 Tagged values. Every number carries its provenance: ``status`` is ``measured`` (stated by the cited source:
 a measurement, a CFD/boundary-element computation, or a value the source defines, as for the verification
@@ -41,6 +45,14 @@ definite matrix; ``added_mass`` (kg, kg m^2), ``linear_damping`` (kg/s, kg m^2/s
 the CoM has ``r_b[2] < 0``); ``buoyancy``: ``{volume: V}`` (m^3, ``B = rho g V`` at the scenario's water) or
 ``{neutral: true}`` (``B = W``), tagged; ``size``: hull box ``[length, width, height]``, m (> 0, for the 3-D
 replay); ``thrusters`` and ``ports`` below.
+
+Inertia. The principal moments (eigenvalues of the tensor about the CoM) must satisfy the rigid-body triangle
+inequality ``I_1 <= I_2 + I_3`` (:func:`murkit.params.vehicle.check_rigid_body_inertia`); positive definiteness
+alone admits tensors no mass distribution has (``diag(10, 1, 1)``). A source whose tabulated inertia violates it
+can be kept as tabulated only by saying so: ``inertia_triangle_waiver`` gives the reason as text and turns the
+check off for this preset (its own inertia and any override of it, so that sweeps varying its mass or inertia
+work). It cannot be set by overrides. The shipped ``sphere-thruster`` and ``sphere-hull`` presets carry it for
+spec 06 table P2's inertia (``Ixx + Izz = 0.15 < Iyy = 0.16`` kg m^2).
 
 Sign convention. ``positive-magnitudes`` stores hydrodynamic coefficients as magnitudes (Fossen's
 ``X_udot = -5.5`` is written ``5.5``). ``fossen-negative`` files write them as the source's negative
@@ -89,8 +101,8 @@ positions are in the file's body frame (shifted by ``r_g`` like the file's own).
 from __future__ import annotations
 
 import dataclasses
-import io
 import math
+import reprlib
 import types
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -99,12 +111,11 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
-from ruamel.yaml import YAML
-from ruamel.yaml.error import MarkedYAMLError, YAMLError
 
-from murkit.errors import ParameterError
+from murkit.errors import ParameterError, ScenarioError
 from murkit.params.vehicle import DOF_NAMES, ModuleParams
 from murkit.propulsion.params import PropellerMap, StaticPwmMap, ThrusterParams
+from murkit.scenario.yaml_io import MAX_FILE_BYTES, decode_utf8, parse_yaml_text, read_regular_file
 
 FORMAT_VERSION = 1
 """Value of the ``murkit:`` key of preset files."""
@@ -144,11 +155,25 @@ _REQUIRED = (
     "r_b",
     "buoyancy",
 )
-_OPTIONAL = ("murkit", "notes", "sign_convention", "inertia_about", "r_g", "thrusters", "ports", "size")
+_OPTIONAL = (
+    "murkit",
+    "notes",
+    "sign_convention",
+    "inertia_about",
+    "r_g",
+    "thrusters",
+    "ports",
+    "size",
+    "inertia_triangle_waiver",
+)
 PRESET_KEYS: tuple[str, ...] = _REQUIRED + _OPTIONAL
 """Every top-level key a preset file may have."""
-_NOT_OVERRIDABLE = ("murkit", "sign_convention")
+_NOT_OVERRIDABLE = ("murkit", "sign_convention", "inertia_triangle_waiver")
 _TAG_KEYS = ("status", "rule", "source")
+MAX_PARAMETER = 1e9
+"""Largest |number| in a preset, SI (mass kg, inertia kg m^2, coefficients, volume, lengths m, PWM us): anything
+beyond is a typo or a unit error, and with it the weight, buoyancy and every force the dynamics form stay far from
+overflow (the scenario loader's bound of the same name agrees)."""
 _OVERRIDE_SOURCE = "override"
 
 
@@ -260,16 +285,26 @@ class _Where:
         return ParameterError(message, file=self.file, key=self.prefix + key)
 
 
+_SHORT = reprlib.Repr()
+"""A bounded repr for messages (a value may be a large aliased structure)."""
+_SHORT.maxlevel, _SHORT.maxlist, _SHORT.maxdict, _SHORT.maxstring, _SHORT.maxother = 2, 4, 4, 36, 36
+
+
 def _describe(x: Any) -> str:
-    text = repr(x)
+    text = _SHORT.repr(x)
     return f"{type(x).__name__} {text if len(text) < 40 else text[:37] + '...'}"
 
 
 def _number(w: _Where, key: str, x: Any) -> float:
     if isinstance(x, bool) or not isinstance(x, int | float):
         raise w.err(key, f"must be a number, got {_describe(x)}")
-    if not math.isfinite(x):
+    if isinstance(x, float) and not math.isfinite(x):
         raise w.err(key, "must be finite, got NaN or Inf")
+    if abs(x) > MAX_PARAMETER:
+        shown = f"{x:.3g}" if isinstance(x, float) or abs(x) < 10**300 else "over 1e300"  # huge int: no float
+        raise w.err(
+            key, f"magnitude {shown} is beyond the plausible {MAX_PARAMETER:g} for a preset value (SI units)"
+        )
     return float(x)
 
 
@@ -591,6 +626,9 @@ def preset_from_dict(
     convention = _choice(
         fw, "sign_convention", data.get("sign_convention", SIGN_CONVENTIONS[0]), SIGN_CONVENTIONS
     )
+    waiver = None
+    if "inertia_triangle_waiver" in data:
+        waiver = _string(fw, "inertia_triangle_waiver", data["inertia_triangle_waiver"])
     inertia_about = "com"
     if "inertia_about" in merged:
         inertia_about = _choice(
@@ -658,6 +696,7 @@ def preset_from_dict(
             quadratic_damping=hydro["quadratic_damping"],
             r_b=r_b - r_g,
             volume=volume,
+            rigid_body_inertia=waiver is None,
         )
     except ParameterError as err:
         where = get(err.key)[1] if err.key in merged else fw
@@ -679,14 +718,13 @@ def preset_from_dict(
     )
 
 
-def _yaml() -> YAML:
-    yaml = YAML(typ="safe", pure=True)
-    yaml.version = (1, 2)
-    return yaml
-
-
 def read_yaml(text: str, *, file: str | None = None) -> Any:
-    """Parse YAML 1.2 text (safe, pure ruamel.yaml); syntax errors become a :class:`ParameterError`.
+    """Parse preset YAML text under the rules of :func:`murkit.scenario.yaml_io.parse_yaml_text`.
+
+    YAML 1.2 core schema; tags, merge keys, duplicate keys, NaN, infinities, deep nesting and oversized
+    documents are refused. Anchors and aliases are accepted (YAML dumpers write them for shared values), each
+    alias counted at its expanded size, so an alias bomb is refused before it is built. A leading byte-order
+    mark is dropped.
 
     Parameters
     ----------
@@ -699,16 +737,16 @@ def read_yaml(text: str, *, file: str | None = None) -> Any:
     -------
     object
         The parsed document (mappings as dict, sequences as list).
+
+    Raises
+    ------
+    ParameterError
+        With the line (and the dotted key where there is one) of what is refused.
     """
     try:
-        return _yaml().load(io.StringIO(text))
-    except MarkedYAMLError as err:
-        mark = err.problem_mark or err.context_mark
-        line = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
-        problem = err.problem or err.context or "invalid YAML"
-        raise ParameterError(f"invalid YAML at {line}{problem}", file=file) from None
-    except YAMLError as err:
-        raise ParameterError(f"invalid YAML: {err}", file=file) from None
+        return parse_yaml_text(text.removeprefix("\ufeff"), file=file, document="preset files", aliases=True)
+    except ScenarioError as err:
+        raise ParameterError(err.message, file=err.file, key=err.key) from None
 
 
 def _shipped_dir() -> Any:
@@ -746,16 +784,18 @@ def load_preset(
     Raises
     ------
     ParameterError
-        Unknown name (the message lists the shipped ones), missing file, invalid YAML (with its line), or any
-        invalid value (naming the file and key).
+        Unknown name (the message lists the shipped ones), a path that is missing, not a regular file (a
+        folder, a device, a FIFO) or larger than :data:`~murkit.scenario.yaml_io.MAX_FILE_BYTES`, text that is
+        not UTF-8, invalid or refused YAML (with its line and key), or any invalid value (naming the file and
+        key).
     """
     if _is_path(name_or_path):
         path = Path(name_or_path)
         file = str(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as err:
-            raise ParameterError(f"cannot read preset file: {err.strerror or err}", file=file) from None
+        raw = read_regular_file(
+            path, file=file, max_bytes=MAX_FILE_BYTES, error=ParameterError, what="preset file"
+        )
+        text = decode_utf8(raw, file=file, error=ParameterError)
     else:
         name = str(name_or_path)
         if name not in SHIPPED_PRESETS:

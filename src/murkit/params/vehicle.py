@@ -22,6 +22,11 @@ QUADRATIC_DAMPING_NAMES: tuple[str, ...] = ("X_uabsu", "Y_vabsv", "Z_wabsw", "K_
 
 #: Eigenvalue floor (relative to the largest) below which a mass matrix counts as not positive definite.
 SPD_RELATIVE_TOLERANCE = 1e-12
+#: Slack of the triangle inequality of principal moments, relative to the largest moment. Equality holds for a
+#: planar body (a thin plate, ``I_z = I_x + I_y``), and tabulated moments rounded to three significant digits
+#: are each off by up to 0.5 %: the shipped bracket (a plate, table P5 geometry) exceeds it by 0.05 % after
+#: rounding. 1 % admits that and still refuses a typo or a swapped axis, which are off by far more.
+TRIANGLE_RELATIVE_TOLERANCE = 1e-2
 
 
 def _vector(name: str, value: Any, n: int) -> np.ndarray:
@@ -34,13 +39,51 @@ def _vector(name: str, value: Any, n: int) -> np.ndarray:
     return arr
 
 
-def _check_spd(name: str, matrix: np.ndarray) -> None:
+def _check_spd(name: str, matrix: np.ndarray, key: str | None) -> None:
     if not np.allclose(matrix, matrix.T, rtol=0.0, atol=1e-12 * max(1.0, float(np.abs(matrix).max()))):
-        raise ParameterError(f"'{name}' must be symmetric", key=name)
+        raise ParameterError(f"'{name}' must be symmetric", key=key)
     eig = np.linalg.eigvalsh(matrix)
-    if eig.min() <= SPD_RELATIVE_TOLERANCE * max(eig.max(), 0.0) or eig.min() <= 0.0:
+    if eig.min() <= 0.0:
         raise ParameterError(
-            f"'{name}' must be positive definite (smallest eigenvalue {eig.min():.3g})", key=name
+            f"'{name}' must be positive definite (smallest eigenvalue {eig.min():.3g})", key=key
+        )
+    if eig.min() <= SPD_RELATIVE_TOLERANCE * eig.max():
+        raise ParameterError(
+            f"'{name}' must be positive definite to working precision: its smallest eigenvalue "
+            f"{eig.min():.3g} is below {SPD_RELATIVE_TOLERANCE:g} times its largest {eig.max():.3g} "
+            "(numerically singular; are the units SI?)",
+            key=key,
+        )
+
+
+def check_rigid_body_inertia(inertia: np.ndarray, *, key: str = "inertia") -> None:
+    """Refuse principal moments that no rigid body has: the triangle inequality ``I_1 <= I_2 + I_3``.
+
+    For any mass distribution ``I_x + I_y - I_z = 2 * integral(z^2 dm) >= 0`` in the principal frame (and
+    cyclically), so the largest principal moment is at most the sum of the other two; equality holds for a
+    planar body. Checked on the eigenvalues of the tensor, so a rotated (full) matrix is judged alike; slack
+    :data:`TRIANGLE_RELATIVE_TOLERANCE` times the largest moment (spec 01, rigid-body inertia ``I_g``).
+
+    Parameters
+    ----------
+    inertia : (3, 3) array
+        Symmetric positive definite inertia tensor about the CoM in {b}, kg m^2.
+    key : str
+        Key named by the error.
+
+    Raises
+    ------
+    ParameterError
+        When the largest principal moment exceeds the sum of the other two.
+    """
+    moments = np.sort(np.linalg.eigvalsh(np.asarray(inertia, dtype=float)))
+    excess = float(moments[2] - moments[0] - moments[1])
+    if excess > TRIANGLE_RELATIVE_TOLERANCE * float(moments[2]):
+        raise ParameterError(
+            f"'inertia' has principal moments {', '.join(f'{m:.4g}' for m in moments)} kg m^2: the largest "
+            f"exceeds the sum of the other two by {excess:.3g}, which no rigid body can (I1 <= I2 + I3 for any "
+            "mass distribution); check the values and their axes",
+            key=key,
         )
 
 
@@ -91,6 +134,12 @@ class ModuleParams:
         Centre of buoyancy in {b}, m (z down: a CoB above the CoM has ``r_b[2] < 0``).
     volume : float or None
         Displaced volume, m^3; buoyancy ``B = rho g volume``. ``None`` means neutrally buoyant (``B = W``).
+    rigid_body_inertia : bool
+        Also require the principal moments of ``inertia`` to satisfy the rigid-body triangle inequality
+        (:func:`check_rigid_body_inertia`). The preset loader sets it for all user input (preset files,
+        scenario parameters and overrides) unless the preset declares ``inertia_triangle_waiver``; it is off
+        by default so that tabulated numbers used directly in code (spec 06 table P2, whose inertia violates
+        the inequality) keep working. Kept by :func:`dataclasses.replace`, so varied copies are checked too.
     """
 
     mass: float
@@ -100,6 +149,7 @@ class ModuleParams:
     quadratic_damping: np.ndarray = field(default_factory=lambda: np.zeros(6))
     r_b: np.ndarray = field(default_factory=lambda: np.zeros(3))
     volume: float | None = None
+    rigid_body_inertia: bool = False
 
     VECTOR_FIELDS: ClassVar[tuple[tuple[str, tuple[str, ...]], ...]] = (
         ("added_mass", ADDED_MASS_NAMES),
@@ -118,7 +168,9 @@ class ModuleParams:
             raise ParameterError(
                 "'inertia' must be 3 finite numbers (diagonal) or a 3x3 matrix", key="inertia"
             )
-        _check_spd("inertia", inertia)
+        _check_spd("inertia", inertia, "inertia")
+        if self.rigid_body_inertia:
+            check_rigid_body_inertia(inertia)
         inertia.setflags(write=False)
         object.__setattr__(self, "inertia", inertia)
         for key, _ in self.VECTOR_FIELDS:
@@ -135,7 +187,7 @@ class ModuleParams:
             object.__setattr__(self, key, arr)
         if self.volume is not None and (not np.isfinite(self.volume) or self.volume <= 0.0):
             raise ParameterError(f"'volume' must be positive, got {self.volume}", key="volume")
-        _check_spd("mass matrix M_RB + M_A", self.M)
+        _check_spd("mass matrix M_RB + M_A (mass, inertia, added_mass)", self.M, None)
 
     @property
     def M_RB(self) -> np.ndarray:

@@ -5,8 +5,10 @@ naming the file, the line and, where there is one, the dotted key (``modules.A.p
 
 - files that are not regular files, larger than :data:`MAX_FILE_BYTES`, not UTF-8, with NUL bytes, or empty;
 - YAML syntax errors (with line and column), tab indentation, several documents in one file;
-- anchors and aliases (``&``/``*``: no "billion laughs" expansion), merge keys (``<<``) and explicit tags
-  other than YAML 1.2's core ones (``!!binary``, ``!!set``, ``!!python/...``, ``!custom``); unquoted dates;
+- anchors and aliases (``&``/``*``: no "billion laughs" expansion; preset files, which YAML dumpers may write
+  with aliases for shared values, accept them through ``parse_yaml_text(aliases=True)``, each alias counted at
+  its expanded size against the limits below), merge keys (``<<``) and explicit tags other than YAML 1.2's core
+  ones (``!!binary``, ``!!set``, ``!!python/...``, ``!custom``); unquoted dates;
 - nesting deeper than :data:`MAX_DEPTH`, more than :data:`MAX_NODES` values, strings longer than
   :data:`MAX_SCALAR_CHARS` (checked while parsing, so the bound on time and memory holds before the document
   is built);
@@ -35,7 +37,7 @@ from ruamel.yaml.error import MarkedYAMLError, YAMLError
 from ruamel.yaml.events import AliasEvent, ScalarEvent
 from ruamel.yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
-from murkit.errors import ScenarioError
+from murkit.errors import MurkitInputError, ScenarioError
 
 MAX_FILE_BYTES = 1_000_000
 """Largest scenario file accepted, bytes (hand-written files are a few kB; a long PWM table fits easily)."""
@@ -50,6 +52,8 @@ INT_LIMIT = 2**63
 
 _NOT_PRINTABLE = re.compile("[^\t\n\r\x20-\x7e\x85\xa0-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
 """Characters YAML 1.2 does not allow in a stream (its production [1] c-printable)."""
+_DOCUMENTS = "scenario files"
+"""What the refusal messages call the files (:func:`parse_yaml_text` ``document=`` replaces it)."""
 _CORE = "tag:yaml.org,2002:"
 _ALLOWED_TAGS = frozenset(_CORE + t for t in ("str", "int", "float", "bool", "null", "seq", "map"))
 
@@ -70,10 +74,51 @@ class _GuardedComposer(Composer):  # type: ignore[misc]
     It also keeps the dotted key of the node being composed, so that a refusal names it.
     """
 
+    allow_aliases = False
+    """Refuse anchors and aliases (scenario files); :class:`_AliasComposer` counts them instead."""
+
     def __init__(self, loader: Any = None) -> None:
         super().__init__(loader)
         self.node_count = 0
         self.paths: list[str] = [""]
+        self.open_anchors: set[str] = set()
+        self.sizes: dict[int, tuple[int, int]] = {}
+
+    def expanded(self, node: Node) -> tuple[int, int]:
+        """(values, levels below) of ``node`` with every alias inside expanded (memoised per node)."""
+        known = self.sizes.get(id(node))
+        if known is not None:
+            return known
+        children: list[Node] = []
+        if isinstance(node, SequenceNode):
+            children = list(node.value)
+        elif isinstance(node, MappingNode):
+            children = [n for pair in node.value for n in pair]
+        sizes = [self.expanded(c) for c in children]
+        levels = 1 + max(h for _, h in sizes) if sizes else 0
+        out = (1 + sum(n for n, _ in sizes), levels)
+        self.sizes[id(node)] = out
+        return out
+
+    def _alias(self, event: Any, key: str | None) -> None:
+        """Count an alias at the size of what it stands for (no "billion laughs"), refusing recursion."""
+        if event.anchor in self.open_anchors:
+            raise _Refusal(
+                "an alias (*) refers to the value that contains it (recursive)", event.start_mark, key
+            )
+        node = self.anchors.get(event.anchor)
+        if node is None:
+            return  # undefined alias: ruamel reports it
+        count, levels = self.expanded(node)
+        self.node_count += count
+        if self.node_count > MAX_NODES:
+            raise _Refusal(
+                f"the file holds more than {MAX_NODES} values (aliases counted at their expanded size)",
+                event.start_mark,
+                key,
+            )
+        if self.depth + levels >= MAX_DEPTH:
+            raise _Refusal(f"values are nested deeper than {MAX_DEPTH} levels", event.start_mark, key)
 
     def compose_node(self, parent: Any, index: Any) -> Any:
         path = self.paths[-1]
@@ -83,10 +128,14 @@ class _GuardedComposer(Composer):  # type: ignore[misc]
             path = _join(path, str(index.value))
         event = self.parser.peek_event()
         key = path or None
-        if isinstance(event, AliasEvent) or getattr(event, "anchor", None) is not None:
+        anchor = getattr(event, "anchor", None)
+        if not self.allow_aliases and (isinstance(event, AliasEvent) or anchor is not None):
             raise _Refusal(
-                "YAML anchors and aliases (&, *) are not allowed in scenario files", event.start_mark, key
+                f"YAML anchors and aliases (&, *) are not allowed in {_DOCUMENTS}", event.start_mark, key
             )
+        if isinstance(event, AliasEvent):
+            self._alias(event, key)
+            return super().compose_node(parent, index)
         self.node_count += 1
         if self.node_count > MAX_NODES:
             raise _Refusal(f"the file holds more than {MAX_NODES} values", event.start_mark, key)
@@ -98,16 +147,25 @@ class _GuardedComposer(Composer):  # type: ignore[misc]
         if isinstance(event, ScalarEvent) and len(event.value) > MAX_SCALAR_CHARS:
             raise _Refusal(f"a value is longer than {MAX_SCALAR_CHARS} characters", event.start_mark, key)
         self.paths.append(path)
+        if anchor is not None:
+            self.open_anchors.add(anchor)
         try:
             return super().compose_node(parent, index)
         finally:
             self.paths.pop()
+            self.open_anchors.discard(anchor)
 
 
-def _yaml() -> YAML:
+class _AliasComposer(_GuardedComposer):
+    """The guarded composer that accepts anchors and aliases, each alias counted at its expanded size."""
+
+    allow_aliases = True
+
+
+def _yaml(aliases: bool = False) -> YAML:
     yaml = YAML(typ="safe", pure=True)
     yaml.version = (1, 2)
-    yaml.Composer = _GuardedComposer
+    yaml.Composer = _AliasComposer if aliases else _GuardedComposer
     return yaml
 
 
@@ -158,21 +216,25 @@ def _check_tree(root: Node) -> None:
                     node.start_mark,
                     path or None,
                 )
-            raise _Refusal(
-                f"YAML tag '{tag}' is not allowed in scenario files", node.start_mark, path or None
-            )
+            raise _Refusal(f"YAML tag '{tag}' is not allowed in {_DOCUMENTS}", node.start_mark, path or None)
         if isinstance(node, ScalarNode):
             if tag == _CORE + "float":
                 value = _float_value(node.value)
                 if math.isnan(value):
-                    raise _Refusal("NaN is not allowed in scenario files", node.start_mark, path or None)
+                    raise _Refusal(
+                        f"NaN is not allowed in {_DOCUMENTS}; values must be finite (not NaN or Inf)",
+                        node.start_mark,
+                        path or None,
+                    )
                 if math.isinf(value):
                     what = (
-                        "infinity is not allowed in scenario files"
+                        f"infinity is not allowed in {_DOCUMENTS}"
                         if "inf" in node.value.lower()
                         else f"the number {node.value[:30]} is too large (it overflows to infinity)"
                     )
-                    raise _Refusal(f"{what}; values must be finite", node.start_mark, path or None)
+                    raise _Refusal(
+                        f"{what}; values must be finite (not NaN or Inf)", node.start_mark, path or None
+                    )
             elif tag == _CORE + "int" and not _int_in_range(node.value):
                 raise _Refusal(
                     f"the integer {node.value[:30]}{'...' if len(node.value) > 30 else ''} is out of range "
@@ -194,7 +256,7 @@ def _check_tree(root: Node) -> None:
                     )
                 if key_tag == _CORE + "merge":
                     raise _Refusal(
-                        "YAML merge keys (<<) are not allowed in scenario files",
+                        f"YAML merge keys (<<) are not allowed in {_DOCUMENTS}",
                         key_node.start_mark,
                         path or None,
                     )
@@ -218,29 +280,136 @@ def _where(mark: Any) -> str:
     return f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
 
 
-def _read_bytes(path: str | os.PathLike[str], file: str) -> bytes:
-    """The file's bytes, refusing non-regular files (folders, devices, FIFOs) and files over the size limit."""
+def check_regular_file(
+    path: str | os.PathLike[str],
+    *,
+    file: str,
+    max_bytes: int,
+    error: type[MurkitInputError] = ScenarioError,
+    what: str = "scenario file",
+    missing: str | None = None,
+) -> int:
+    """Refuse, before opening it, a path that cannot be read safely as a file.
+
+    That is a missing path, a folder, a device or a FIFO (reading ``/dev/zero`` never ends, opening a FIFO
+    blocks) or a file over ``max_bytes``.
+
+    Parameters
+    ----------
+    path : path-like
+        The path.
+    file : str
+        Named in error messages.
+    max_bytes : int
+        Largest size accepted, bytes.
+    error : type of MurkitInputError
+        The error raised (:class:`ScenarioError`, :class:`~murkit.errors.ParameterError`,
+        :class:`~murkit.errors.DataError`).
+    what : str
+        What the file should be, for the message about a folder ("scenario file", "CSV file").
+    missing : str, optional
+        Message for a path that does not exist (default: "cannot read the file: <reason>").
+
+    Returns
+    -------
+    int
+        The file's size, bytes.
+
+    Raises
+    ------
+    MurkitInputError
+        Of type ``error``, naming ``file``.
+    """
     try:
         st = os.stat(path)
-    except OSError as err:
-        raise ScenarioError(f"cannot read the file: {err.strerror or err}", file=file) from None
+    except FileNotFoundError as err:
+        raise error(missing or f"cannot read the file: {err.strerror or err}", file=file) from None
+    except (OSError, ValueError) as err:  # ValueError: a NUL byte in the path
+        raise error(f"cannot read the file: {getattr(err, 'strerror', None) or err}", file=file) from None
     if stat.S_ISDIR(st.st_mode):
-        raise ScenarioError("is a folder, not a scenario file", file=file)
+        raise error(f"is a folder, not a {what}", file=file)
     if not stat.S_ISREG(st.st_mode):
-        raise ScenarioError("is not a regular file (a device or a pipe?)", file=file)
-    if st.st_size > MAX_FILE_BYTES:
-        raise ScenarioError(f"file is larger than {MAX_FILE_BYTES} bytes", file=file)
+        raise error("is not a regular file (a device or a pipe?)", file=file)
+    if st.st_size > max_bytes:
+        raise error(f"file is larger than {max_bytes} bytes", file=file)
+    return int(st.st_size)
+
+
+def read_regular_file(
+    path: str | os.PathLike[str],
+    *,
+    file: str,
+    max_bytes: int = MAX_FILE_BYTES,
+    error: type[MurkitInputError] = ScenarioError,
+    what: str = "scenario file",
+) -> bytes:
+    """The bytes of a regular file of at most ``max_bytes`` (checks of :func:`check_regular_file`).
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    file : str
+        Named in error messages.
+    max_bytes : int
+        Largest size accepted, bytes (also enforced while reading, for a file that grows).
+    error : type of MurkitInputError
+        The error raised.
+    what : str
+        What the file should be (see :func:`check_regular_file`).
+
+    Returns
+    -------
+    bytes
+
+    Raises
+    ------
+    MurkitInputError
+        Of type ``error``, naming ``file``.
+    """
+    check_regular_file(path, file=file, max_bytes=max_bytes, error=error, what=what)
     try:
         with open(path, "rb") as fh:
-            raw = fh.read(MAX_FILE_BYTES + 1)
+            raw = fh.read(max_bytes + 1)
     except OSError as err:
-        raise ScenarioError(f"cannot read the file: {err.strerror or err}", file=file) from None
-    if len(raw) > MAX_FILE_BYTES:
-        raise ScenarioError(f"file is larger than {MAX_FILE_BYTES} bytes", file=file)
+        raise error(f"cannot read the file: {err.strerror or err}", file=file) from None
+    if len(raw) > max_bytes:
+        raise error(f"file is larger than {max_bytes} bytes", file=file)
     return raw
 
 
-def parse_yaml_text(text: str, *, file: str | None = None) -> Any:
+def decode_utf8(raw: bytes, *, file: str, error: type[MurkitInputError] = ScenarioError) -> str:
+    """Decode a file's bytes as UTF-8, dropping a leading byte-order mark (as editors on Windows write it).
+
+    Parameters
+    ----------
+    raw : bytes
+        The file's content.
+    file : str
+        Named in error messages.
+    error : type of MurkitInputError
+        The error raised.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    MurkitInputError
+        Of type ``error``, when the bytes are not UTF-8 (binary data, or another encoding such as Latin-1).
+    """
+    try:
+        return raw.decode("utf-8").removeprefix("\ufeff")
+    except UnicodeDecodeError as err:
+        raise error(
+            f"file is not UTF-8 text (binary data, or another encoding?) at byte {err.start}", file=file
+        ) from None
+
+
+def parse_yaml_text(
+    text: str, *, file: str | None = None, document: str = _DOCUMENTS, aliases: bool = False
+) -> Any:
     """Parse YAML text under the rules of the module docstring.
 
     Parameters
@@ -249,6 +418,12 @@ def parse_yaml_text(text: str, *, file: str | None = None) -> Any:
         The document.
     file : str, optional
         Named in error messages.
+    document : str
+        What the messages call such files ("scenario files", "preset files").
+    aliases : bool
+        Accept anchors and aliases (``&a``, ``*a``, as YAML dumpers write shared values), each alias counted
+        at its expanded size against :data:`MAX_NODES` and :data:`MAX_DEPTH` (so an alias bomb is refused
+        before it is built); recursive aliases are refused. Merge keys (``<<``) stay refused.
 
     Returns
     -------
@@ -273,7 +448,7 @@ def parse_yaml_text(text: str, *, file: str | None = None) -> Any:
         )
     if not text.strip():
         raise ScenarioError("file is empty", file=file)
-    yaml = _yaml()
+    yaml = _yaml(aliases)
     try:
         node = yaml.compose(io.StringIO(text))
         if node is None:
@@ -281,7 +456,8 @@ def parse_yaml_text(text: str, *, file: str | None = None) -> Any:
         _check_tree(node)
         return yaml.constructor.construct_document(node)
     except _Refusal as err:
-        raise ScenarioError(err.message + _where(err.mark), file=file, key=err.key) from None
+        message = err.message.replace(_DOCUMENTS, document)
+        raise ScenarioError(message + _where(err.mark), file=file, key=err.key) from None
     except MarkedYAMLError as err:
         mark = err.problem_mark or err.context_mark
         problem = err.problem or err.context or "invalid YAML"
@@ -310,12 +486,7 @@ def load_yaml(path: str | os.PathLike[str]) -> dict[str, Any]:
         the dotted key where there is one), or a top level that is not a mapping.
     """
     file = str(path)
-    raw = _read_bytes(path, file)
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as err:
-        raise ScenarioError(f"file is not UTF-8 text (binary data?) at byte {err.start}", file=file) from None
-    data = parse_yaml_text(text.removeprefix("\ufeff"), file=file)
+    data = parse_yaml_text(decode_utf8(read_regular_file(path, file=file), file=file), file=file)
     if not isinstance(data, dict):
         raise ScenarioError("the top level must be a mapping of keys (murkit, name, ...)", file=file)
     return data

@@ -1,11 +1,14 @@
 """CSV readers of tank-experiment data (spec 03, "the same code must accept a user's CSV files").
 
-Every file is comma separated with one header row of column names; lines starting with ``#`` are comments;
-columns not listed here are ignored. SI units, except where a name carries a unit suffix (``_deg`` degrees,
-``_us`` microseconds). An optional integer column ``run`` splits one file into several runs (each run's rows
-contiguous or not; each run sorted by time as given). Errors are :class:`murkit.errors.DataError` naming the
-file and the column (missing column, empty or non-numeric cell, NaN, time not strictly increasing, non-uniform
-sampling, too few samples).
+Every file is UTF-8 text (a leading byte-order mark, as Excel's "CSV UTF-8" writes, is dropped), comma
+separated, with one header row of column names; lines starting with ``#`` are comments; every other row has
+exactly as many fields as the header (a decimal comma would shift the columns); columns not listed here are
+ignored. SI units, except where a name carries a unit suffix (``_deg`` degrees, ``_us`` microseconds). An
+optional integer column ``run`` splits one file into several runs (each run's rows contiguous or not; each run
+sorted by time as given). Errors are :class:`murkit.errors.DataError` naming the file and the column (missing
+column, empty or non-numeric cell, NaN, time not strictly increasing, non-uniform sampling, too few samples),
+or the file alone (not a regular file -- a folder, a device, a FIFO --, larger than :data:`MAX_FILE_BYTES`,
+not UTF-8, broken CSV quoting, a cell over the CSV field limit, a row with the wrong number of fields).
 
 Towing-tank run (:func:`read_tow_runs`)
     ``t`` time, s; ``speed`` measured carriage speed, m/s (rad/s on a rotating rig, e.g. pitch); the force as
@@ -29,17 +32,19 @@ import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from murkit.errors import DataError
+from murkit.scenario.yaml_io import check_regular_file
 from murkit.sysid.bookkeeping import total_force
 
 MIN_SAMPLES = 20
 """Fewest samples a run may have (a plateau, a filter and a variance need some)."""
 SAMPLING_JITTER = 0.5
 """Largest allowed ``|dt - median(dt)| / median(dt)``: the filters assume uniform sampling."""
+MAX_FILE_BYTES = 1 << 30
+"""Largest data file accepted, bytes (1 GiB: hours of tank data at 1 kHz; split anything larger)."""
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -61,6 +66,30 @@ class Table:
     lines: np.ndarray
 
 
+def _rows(path: str | os.PathLike[str]) -> tuple[str, list[tuple[int, list[str]]]]:
+    """The file's non-comment, non-empty rows as (line number, fields), refusing what cannot be read as CSV."""
+    file = str(path)
+    check_regular_file(
+        path, file=file, max_bytes=MAX_FILE_BYTES, error=DataError, what="CSV file", missing="file not found"
+    )
+    rows: list[tuple[int, list[str]]] = []
+    try:
+        with open(path, encoding="utf-8-sig", newline="") as fh:
+            reader = csv.reader(fh)
+            for row in reader:
+                if row and not row[0].lstrip().startswith("#"):
+                    rows.append((reader.line_num, row))
+    except UnicodeDecodeError as err:
+        raise DataError(
+            f"file is not UTF-8 text (binary data, or another encoding?) at byte {err.start}", file=file
+        ) from None
+    except csv.Error as err:  # a cell over the field limit, a NUL byte, broken quoting
+        raise DataError(f"not a readable CSV file: {err}", file=file) from None
+    except OSError as err:
+        raise DataError(f"cannot read the file: {err.strerror or err}", file=file) from None
+    return file, rows
+
+
 def read_table(path: str | os.PathLike[str], required: Sequence[str], optional: Sequence[str] = ()) -> Table:
     """Read the named columns of a CSV file and check every cell is a finite number.
 
@@ -80,18 +109,15 @@ def read_table(path: str | os.PathLike[str], required: Sequence[str], optional: 
     Raises
     ------
     DataError
-        Missing file or column, duplicated column, empty or non-numeric cell, NaN or infinity.
+        Unreadable file (module docstring), missing or duplicated column, a row with another number of fields
+        than the header, empty or non-numeric cell, NaN or infinity.
     """
-    file = str(path)
-    p = Path(path)
-    if not p.is_file():
-        raise DataError("file not found", file=file)
-    with open(p, encoding="utf-8", newline="") as fh:
-        rows = [
-            (i + 1, row)
-            for i, row in enumerate(csv.reader(fh))
-            if row and not row[0].lstrip().startswith("#")
-        ]
+    return _table(*_rows(path), required, optional)
+
+
+def _table(
+    file: str, rows: list[tuple[int, list[str]]], required: Sequence[str], optional: Sequence[str]
+) -> Table:
     if not rows:
         raise DataError("file is empty (no header row)", file=file)
     header = [h.strip() for h in rows[0][1]]
@@ -107,18 +133,23 @@ def read_table(path: str | os.PathLike[str], required: Sequence[str], optional: 
     values = {c: np.empty(len(body)) for c in wanted}
     lines = np.array([line for line, _ in body], dtype=int)
     for k, (line, row) in enumerate(body):
+        if len(row) != len(header):
+            raise DataError(
+                f"line {line} has {len(row)} fields but the header has {len(header)} (a decimal comma, or a "
+                "missing or extra separator?)",
+                file=file,
+            )
         for c in wanted:
-            j = index[c]
-            cell = row[j].strip() if j < len(row) else ""
+            cell = row[index[c]].strip()
             if cell == "":
                 raise DataError(f"empty cell at line {line}", file=file, key=c)
             try:
                 v = float(cell)
             except ValueError:
-                raise DataError(f"'{cell}' at line {line} is not a number", file=file, key=c) from None
+                raise DataError(f"'{cell[:40]}' at line {line} is not a number", file=file, key=c) from None
             if not math.isfinite(v):
                 raise DataError(
-                    f"{cell} at line {line}: NaN or infinite values are not allowed", file=file, key=c
+                    f"{cell[:40]} at line {line}: NaN or infinite values are not allowed", file=file, key=c
                 )
             values[c][k] = v
     return Table(file=file, columns=values, lines=lines)
@@ -216,13 +247,13 @@ def read_tow_runs(path: str | os.PathLike[str], *, require_pwm: bool = False) ->
     ------
     DataError
     """
-    file = str(path)
-    header = _header(path)
+    file, raw_rows = _rows(path)
+    header = [h.strip() for h in raw_rows[0][1]] if raw_rows else []
     combined = "f_total" in header
     force_cols = ["f_total"] if combined else ["f_m1", "f_m2", "f_m3", "phi_deg"]
     required = ["t", "speed", *force_cols] + (["pwm_us"] if require_pwm else [])
     optional = ["run", "rpm"] + ([] if require_pwm else ["pwm_us"])
-    table = read_table(path, required, optional)
+    table = _table(file, raw_rows, required, optional)
     c = table.columns
     if combined:
         force = c["f_total"]
@@ -250,17 +281,6 @@ def read_tow_runs(path: str | os.PathLike[str], *, require_pwm: bool = False) ->
             )
         )
     return runs
-
-
-def _header(path: str | os.PathLike[str]) -> list[str]:
-    """Column names of a CSV file (first non-comment row); DataError if the file is missing."""
-    if not Path(path).is_file():
-        raise DataError("file not found", file=str(path))
-    with open(path, encoding="utf-8", newline="") as fh:
-        for row in csv.reader(fh):
-            if row and not row[0].lstrip().startswith("#"):
-                return [h.strip() for h in row]
-    return []
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

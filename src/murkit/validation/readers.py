@@ -20,8 +20,9 @@ column                        unit        meaning
 
 Any subset of these columns is accepted (a tracker log may only have ``t``, ``A.x``, ``A.y``, ``A.yaw``);
 extra numeric columns are kept. Empty cells and ``nan`` are NaN, refused unless the column is named in
-``allow_nan`` (tracker dropouts). Every error is a :class:`murkit.errors.DataError` naming the file and the
-column.
+``allow_nan`` (tracker dropouts). Every row has as many fields as the header. The file must be a regular file
+(not a folder, a device or a FIFO) of at most :data:`MAX_CSV_BYTES`, in UTF-8 (a leading byte-order mark is
+dropped). Every error is a :class:`murkit.errors.DataError` naming the file and, where there is one, the column.
 
 Bags
 ----
@@ -47,10 +48,14 @@ import numpy as np
 
 from murkit.errors import DataError
 from murkit.kinematics.rotations import euler_from_quat_np
+from murkit.scenario.yaml_io import check_regular_file
 from murkit.validation.align import align_commands_and_poses, check_time
 
 MIN_POINTS: int = 3
 """Fewest samples a run must have by default (a rate needs two, a comparison a few more)."""
+
+MAX_CSV_BYTES: int = 1 << 30
+"""Largest CSV run accepted, bytes (1 GiB: an hour of a few modules' trajectory at 100 Hz is well below)."""
 
 POSE_TYPES: tuple[str, ...] = (
     "geometry_msgs/msg/PoseStamped",
@@ -95,12 +100,21 @@ def read_run_csv(
         cell, NaN, a non-monotonic time column or too few rows.
     """
     name = str(path)
+    check_regular_file(
+        path, file=name, max_bytes=MAX_CSV_BYTES, error=DataError, what="CSV file", missing="file not found"
+    )
     try:
         with open(path, encoding="utf-8-sig", newline="") as fh:
             rows = list(csv.reader(fh))
     except FileNotFoundError:
         raise DataError("file not found", file=name) from None
-    except (OSError, UnicodeDecodeError) as err:
+    except UnicodeDecodeError as err:
+        raise DataError(
+            f"file is not UTF-8 text (binary data, or another encoding?) at byte {err.start}", file=name
+        ) from None
+    except csv.Error as err:  # a cell over the field limit, a NUL byte, broken quoting
+        raise DataError(f"not a readable CSV file: {err}", file=name) from None
+    except OSError as err:
         raise DataError(f"cannot read the file ({err})", file=name) from None
     rows = [r for r in rows if r and any(cell.strip() for cell in r)]
     if not rows:

@@ -30,7 +30,10 @@ sign_convention: positive-magnitudes
 mass: {value: 11.0, status: measured, source: "weighed in air"}              # kg, > 0
 # Inertia about the CoM in the body frame (x forward, y starboard, z down), kg m^2: three numbers (the
 # diagonal) or a 3x3 symmetric positive-definite matrix. If yours is about the body origin instead of the
-# CoM, set `inertia_about: origin` and give `r_g`: murkit applies the parallel-axis theorem.
+# CoM, set `inertia_about: origin` and give `r_g`: murkit applies the parallel-axis theorem. The principal
+# moments must satisfy the rigid-body triangle inequality (largest <= sum of the other two, within 1 %); a
+# source's tabulated inertia that violates it can only be kept by stating why, e.g.
+#   inertia_triangle_waiver: "table X as tabulated: Ixx + Izz < Iyy"
 inertia_about: com
 inertia:
   value: [[0.20, 0.0, 0.0], [0.0, 0.25, 0.0], [0.0, 0.0, 0.25]]

@@ -14,6 +14,11 @@ notes: >-
   as spec 06 asks. The rod of the two-hull test (0.596 m, 0.5 kg) is not part of this preset: a scenario
   models it (e.g. as a third, passive module or a rigid connection). The linear drag does not follow the
   0.16 x quadratic rule (0.67 vs 0.608): kept as tabulated.
+# Table P2's inertia violates the rigid-body triangle inequality (Ixx + Izz = 0.15 < Iyy = 0.16 kg m^2), which
+# murkit refuses unless the preset says why it keeps it (as sphere-thruster does, for the same numbers).
+inertia_triangle_waiver: >-
+  spec 06 table P2's inertia as tabulated (taken over as the assumption spec 06 asks for): Ixx + Izz = 0.15 <
+  Iyy = 0.16 kg m^2, which no rigid body has; kept so that the spec's numbers are reproduced exactly
 mass: {value: 14.3, status: assumed, source: "not in the source; table P2's mass (spec 06 asks to take P2's)"}
 inertia: {value: [0.13, 0.16, 0.02], status: assumed, source: "not in the source; table P2's inertia"}
 added_mass:

@@ -17,7 +17,13 @@ notes: >-
   the table's rounding. The rotational linear entries do NOT follow from the table's damping ratio zeta = 0.02
   by the spec-01 rule D_L = 2 zeta m sqrt(r/(m + m_a)) with r = B BG_z (that gives 0.018 for roll and pitch,
   against 0.05 and 0.0353), so they are kept as tabulated. The inertia violates the rigid-body triangle
-  inequality (Ixx + Izz = 0.15 < Iyy = 0.16); kept as tabulated.
+  inequality (Ixx + Izz = 0.15 < Iyy = 0.16); kept as tabulated, which 'inertia_triangle_waiver' declares.
+# murkit refuses principal moments that no rigid body has (I1 <= I2 + I3) unless the preset says why it keeps
+# them. Table P2's are kept as the source gives them: the spec's tables are the reference of the tests, and no
+# correction is implied by the source (the 0.01 kg m^2 excess may be a typo in any of the three moments).
+inertia_triangle_waiver: >-
+  spec 06 table P2 as tabulated: Ixx + Izz = 0.15 < Iyy = 0.16 kg m^2 (no rigid body has these principal
+  moments); kept so that the spec's numbers are reproduced exactly
 mass: {value: 14.3, status: measured, source: "table P2"}
 inertia: {value: [0.13, 0.16, 0.02], status: measured, source: "table P2 (Ixx, Iyy, Izz)"}
 added_mass:
