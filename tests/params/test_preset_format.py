@@ -11,7 +11,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from conftest import PresetWriter, minimal_preset
+from preset_cases import PresetWriter, minimal_preset
 
 from murkit.params.preset import Provenance, load_preset, preset_from_dict, read_yaml, template_path
 from murkit.params.vehicle import DOF_NAMES

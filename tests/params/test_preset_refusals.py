@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from conftest import MINIMAL_PRESET_YAML, PresetWriter, minimal_preset
+from preset_cases import MINIMAL_PRESET_YAML, PresetWriter, minimal_preset
 
 from murkit.errors import ParameterError
 from murkit.params.preset import SHIPPED_PRESETS, load_preset
