@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import shutil
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -36,11 +36,13 @@ from murkit.backend import NUMPY
 from murkit.control.docking_results import write_docking_results
 from murkit.control.docking_run import DockingResult, DockingRun
 from murkit.dynamics.fossen import state_vector
+from murkit.errors import SolverError
 from murkit.kinematics.rotations import R_from_quat, euler_from_quat, quat_from_euler
 from murkit.multibody.morphology import Module, Morphology
 from murkit.params.preset import Preset, load_preset
 from murkit.results import MODULE_FIELDS, write_csv, write_json
 from murkit.scenario.docking import docking_scenario_from_dict
+from murkit.sim.interrupt import deferred_interrupts
 from murkit.sim.simulation import SimOptions, Simulation
 from murkit.sim.trajectory import Trajectory
 
@@ -105,16 +107,18 @@ DT = 0.005
 class DemoResult:
     """What the demo produced: result folder, docking result, morphology trajectory, controller tracking.
 
-    ``tracking_max`` is the largest tracking error of the assembly controller (m) after capture.
+    ``tracking_max`` is the largest tracking error of the assembly controller (m) after capture; ``status`` is
+    ``"completed"`` (an interrupted or failed demo raises after writing its files).
     """
 
     out_dir: Path
-    docking: DockingResult
+    docking: DockingResult | None
     trajectory: Trajectory
     captured: bool
     t_capture: float
     wall_time: float
     tracking_max: float | None = None
+    status: str = "completed"
 
 
 def _port_offsets(preset: Preset) -> dict[str, np.ndarray]:
@@ -182,10 +186,35 @@ def _combined_rows(
     return cols, np.vstack([dock_block[:-1], morph])
 
 
+@dataclass
+class _Progress:
+    """What the demo has produced so far (filled phase by phase; written whatever the outcome)."""
+
+    run: DockingRun
+    docking: DockingResult | None = None
+    offsets: dict[str, np.ndarray] | None = None
+    modules: tuple[Module, ...] = ()
+    sim: Simulation | None = None
+    controller: AssemblyController | None = None
+    t_capture: float = 0.0
+    phase_log: list[dict[str, Any]] = field(default_factory=list)
+
+    @property
+    def t_reached(self) -> float:
+        """Time reached on the demo's clock, s."""
+        if self.sim is not None:
+            return self.t_capture + self.sim.t
+        return self.run.t
+
+
 def run_demo(
     out_dir: Path, *, progress: Any = None, log: Any = print, docking_samples: int | None = None
 ) -> DemoResult:
     """Run the whole demo into an existing, empty result folder and write every file (see module docstring).
+
+    A Ctrl-C / SIGTERM (``KeyboardInterrupt``) or a numerical fault (``SolverError``) ends the demo early: the
+    files are written for what was reached (complete rows, ``summary.json`` with ``"status"`` ``"interrupted"``
+    or ``"failed"``, ``"t_reached"`` and the message), then the exception is raised again.
 
     Parameters
     ----------
@@ -195,28 +224,57 @@ def run_demo(
     docking_samples : cap on the docking phase's samples (default: the scenario's 800, stopping at capture)
     """
     start = time.perf_counter()
+    write_json(out_dir / "summary.json", {"kind": "demo", "name": "demo", "status": "running"})
     spec = {**DEMO_DOCKING, "simulation": dict(DEMO_DOCKING["simulation"])}
     if docking_samples is not None:
         spec["simulation"]["samples"] = int(docking_samples)
     scenario = docking_scenario_from_dict(spec, file="<murkit demo>")
-    run = DockingRun(scenario)
+    state = _Progress(run=DockingRun(scenario))
+    status, message = "completed", None
+    try:
+        _docking_phase(state, progress, log)
+        _morphology_phases(state, progress, log)
+    except KeyboardInterrupt as err:
+        status = "interrupted"
+        message = f"interrupted ({err.args[0] if err.args else 'SIGINT'}) at t = {state.t_reached:.6g} s"
+        log(f"  {message}; writing the results reached so far")
+        with deferred_interrupts():
+            _write_results(state, out_dir, status, message, start)
+        raise
+    except SolverError as err:
+        status, message = "failed", str(err)
+        with deferred_interrupts():
+            _write_results(state, out_dir, status, message, start)
+        raise
+    with deferred_interrupts():
+        return _write_results(state, out_dir, status, message, start)
+
+
+def _docking_phase(state: _Progress, progress: Any, log: Any) -> None:
+    """Phase 1: the distributed MPC until capture (or the sample cap); each sample is never cut by a signal."""
+    run = state.run
+    scenario = run.scenario
     log("phase 1/4: rendezvous and docking (distributed MPC, planar plant, L = 5 rounds)")
     while not run.done:
-        run.step()
+        with deferred_interrupts():
+            run.step()
         if progress is not None:
             progress("docking", run.index / scenario.samples)
-    docking = run.result()
-    write_docking_results(docking, _subdir(out_dir, "docking"), figures=True)
-    captured = docking.docked
-    t_capture = float(docking.t[-1])
+    state.docking = docking = run.result()
+    state.t_capture = float(docking.t[-1])
     log(
-        f"  {'captured' if captured else 'NOT captured (connecting at the closest approach)'} at t = "
-        f"{t_capture:.2f} s after {docking.t.size - 1} samples"
+        f"  {'captured' if docking.docked else 'NOT captured (connecting at the closest approach)'} at t = "
+        f"{state.t_capture:.2f} s after {docking.t.size - 1} samples"
     )
 
+
+def _morphology_phases(state: _Progress, progress: Any, log: Any) -> None:
+    """Phases 2-4: the welded pair under the assembly controller, the waypoint leg, the undock."""
+    docking = state.docking
+    assert docking is not None
     preset = load_preset("bluerov-tank")
-    offsets = _port_offsets(preset)
-    modules = tuple(
+    offsets = state.offsets = _port_offsets(preset)
+    state.modules = modules = tuple(
         Module(name=v, params=preset.params, thrusters=preset.thrusters, ports=dict(preset.ports),
                size=np.asarray(preset.size, dtype=float))
         for v in ("v1", "v2")
@@ -228,17 +286,29 @@ def run_demo(
         for i, v in enumerate(("v1", "v2"))
     ]
     sim.connect("v1", "v2", point_n=0.5 * (ports_n[0] + ports_n[1]))
-    log(
-        "phase 2/4: docked pair as one 6-DOF morphology (bluerov-tank x 2), welded at the ports; "
-        "holding station under the assembly LQR"
-    )
     total = sum(d for _, d in PHASES)
     t_phase = 0.0
-    phase_log = [{"name": "docking", "t0": 0.0, "t1": t_capture, "plant": "planar 3-DOF (spec 01 reduction)"}]
+    t_capture = state.t_capture
+    state.phase_log = [
+        {"name": "docking", "t0": 0.0, "t1": t_capture, "plant": "planar 3-DOF (spec 01 reduction)"}
+    ]
     controller = _pair_controller(sim)
     sim.set_controller(controller, CONTROL_PERIOD)
+    state.sim, state.controller = sim, controller
     for name, duration in PHASES:
-        if name == "undocked":
+        entry = {
+            "name": name,
+            "t0": t_capture + t_phase,
+            "t1": t_capture + t_phase,
+            "plant": "6-DOF morphology",
+        }
+        state.phase_log.append(entry)
+        if name == "hold":
+            log(
+                "phase 2/4: docked pair as one 6-DOF morphology (bluerov-tank x 2), welded at the ports; "
+                "holding station under the assembly LQR"
+            )
+        elif name == "undocked":
             sim.disconnect("v1", "v2")
             log("phase 4/4: undocked; the controller rebuilds for two vehicles, each holds station")
         elif name == "waypoints":
@@ -249,55 +319,132 @@ def run_demo(
             k = min(100, steps - done)
             sim.step(k)
             done += k
+            entry["t1"] = t_capture + sim.t
             if progress is not None:
                 progress(name, (t_phase + done * DT) / total)
-        phase_log.append(
-            {
-                "name": name,
-                "t0": t_capture + t_phase,
-                "t1": t_capture + t_phase + duration,
-                "plant": "6-DOF morphology",
-            }
-        )
         t_phase += duration
-    traj = sim.trajectory("demo")
-    cols, rows = _combined_rows(docking, offsets, traj, t_capture)
+
+
+def _docking_rows(docking: DockingResult, offsets: dict[str, np.ndarray]) -> tuple[list[str], np.ndarray]:
+    """The docking phase's rows alone (the demo stopped before the weld), CoM fields."""
+    cols = ["t"] + [f"{v}.{f}" for v in ("v1", "v2") for f in MODULE_FIELDS]
+    blocks = [docking.t[:, None]] + [_com_fields(docking.module_states[v], offsets[v]) for v in ("v1", "v2")]
+    return cols, np.hstack(blocks)
+
+
+def _write_results(
+    state: _Progress, out_dir: Path, status: str, message: str | None, start: float
+) -> DemoResult:
+    """Write the result folder for what was reached (every phase done, or up to an interruption or fault)."""
+    if state.docking is None and state.run.index == 0:
+        return _write_nothing_reached(state, out_dir, status, message, start)
+    figures = status != "interrupted"  # after Ctrl-C, leave quickly: the data are what matters
+    docking = state.docking if state.docking is not None else state.run.result()
+    scenario = state.run.scenario
+    dock_error = _write_docking(docking, out_dir, figures=figures, strict=status == "completed")
+    offsets = state.offsets if state.offsets is not None else _port_offsets(load_preset("bluerov-tank"))
+    sim, controller = state.sim, state.controller
+    t_capture = float(docking.t[-1]) if state.docking is not None else state.t_capture
+    captured = docking.docked
+    traj = sim.trajectory("demo") if sim is not None else None
+    if traj is not None:
+        cols, rows = _combined_rows(docking, offsets, traj, t_capture)
+    else:
+        cols, rows = _docking_rows(docking, offsets)
     write_csv(out_dir / "trajectory.csv", cols, rows)
-    write_control_csv(out_dir / "control.csv", controller, t_offset=t_capture)
-    shutil.copy(out_dir / "docking" / "bearings.csv", out_dir / "bearings.csv")
+    if controller is not None:
+        write_control_csv(out_dir / "control.csv", controller, t_offset=t_capture)
+    if dock_error is None:
+        shutil.copy(out_dir / "docking" / "bearings.csv", out_dir / "bearings.csv")
     wall = time.perf_counter() - start
-    dock_summary = _load_json(out_dir / "docking" / "summary.json")
+    dock_summary = _load_json(out_dir / "docking" / "summary.json") if dock_error is None else {}
     events = [{"t": t_capture, "type": "docked", "between": ["v1", "v2"]}] if captured else []
-    events += [
-        {"t": e["t"] + t_capture, "type": e["type"], "between": list(e["between"])} for e in traj.events
+    if traj is not None:
+        events += [
+            {"t": e["t"] + t_capture, "type": e["type"], "between": list(e["between"])} for e in traj.events
+        ]
+    phase_log = state.phase_log or [
+        {
+            "name": "docking",
+            "t0": 0.0,
+            "t1": float(docking.t[-1]),
+            "plant": "planar 3-DOF (spec 01 reduction)",
+        }
     ]
     summary: dict[str, Any] = {
         "kind": "demo",
         "name": "demo",
-        "status": "completed",
+        "status": status,
         "murkit_version": __version__,
-        "duration": float(rows[-1, 0]),
+        "duration": float(rows[-1, 0]) if rows.shape[0] else 0.0,
+        "t_reached": state.t_reached,
         "wall_time": wall,
         "integrator": f"docking: RK4 planar plant at {scenario.controller.dt} s; morphology: rk4 at {DT} s",
-        "steps": traj.steps,
+        "steps": traj.steps if traj is not None else 0,
         "docking_plant": "planar 3-DOF model (spec 01 reduction, M = diag(10, 10, 1), D = diag(30, 30, 1))",
         "phases": phase_log,
         "docked": captured,
         "docking_time": t_capture if captured else None,
-        "max_constraint_residuals": traj.summary()["max_constraint_residuals"],
+        "max_constraint_residuals": traj.summary()["max_constraint_residuals"] if traj is not None else None,
         "docking": {k: dock_summary.get(k) for k in ("docking_time", "bearings", "bit_rate", "fallbacks", "max_distance")
                     if k in dock_summary},
         "bit_rate": dock_summary.get("bit_rate"),
         "cameras": dock_summary.get("cameras", []),
         "objects": dock_summary.get("objects", {}),
-        "modules": {m.name: {"size": [float(s) for s in m.size]} for m in modules},
+        "modules": {m.name: {"size": [float(s) for s in m.size]} for m in state.modules}
+        or {v: {"size": list(DEMO_DOCKING["vehicles"][v]["size"])} for v in ("v1", "v2")},
         "connections": [],
         "events": events,
-        **_shifted_control_summary(controller, sim.t, t_capture),
     }  # fmt: skip
+    if message:
+        summary["message"] = message
+    if dock_error is not None:
+        summary["docking_results_error"] = dock_error
+    if sim is not None and sim.fault is not None:
+        summary["fault"] = {**sim.fault.to_dict(), "t": sim.fault.t + t_capture}
+    if controller is not None and sim is not None:
+        summary.update(_shifted_control_summary(controller, sim.t, t_capture))
     write_json(out_dir / "summary.json", summary)
-    return DemoResult(out_dir=out_dir, docking=docking, trajectory=traj, captured=captured, t_capture=t_capture,
-                      wall_time=wall, tracking_max=summary["tracking_error_max_m"])  # fmt: skip
+    tracking = summary.get("tracking_error_max_m")
+    empty = traj if traj is not None else _empty_trajectory()
+    return DemoResult(out_dir=out_dir, docking=docking, trajectory=empty, captured=captured, t_capture=t_capture,
+                      wall_time=wall, tracking_max=tracking, status=status)  # fmt: skip
+
+
+def _write_docking(docking: DockingResult, out_dir: Path, *, figures: bool, strict: bool) -> str | None:
+    """Write the docking sub-folder; after an interruption or a fault its failure is reported, not raised.
+
+    The top-level files of an ended run matter more than the sub-folder: a writer's error there must not lose
+    them. Returns None, or the error as text.
+    """
+    try:
+        write_docking_results(docking, _subdir(out_dir, "docking"), figures=figures)
+    except Exception as err:  # reported in the summary of a run that ended early
+        if strict:
+            raise
+        return f"{type(err).__name__}: {err}"
+    return None
+
+
+def _write_nothing_reached(
+    state: _Progress, out_dir: Path, status: str, message: str | None, start: float
+) -> DemoResult:
+    """Stopped before the first docking sample: a header-only trajectory and the summary saying so."""
+    cols = ["t"] + [f"{v}.{f}" for v in ("v1", "v2") for f in MODULE_FIELDS]
+    write_csv(out_dir / "trajectory.csv", cols, np.zeros((0, len(cols))))
+    summary: dict[str, Any] = {"kind": "demo", "name": "demo", "status": status, "murkit_version": __version__,
+                               "duration": 0.0, "t_reached": 0.0, "wall_time": time.perf_counter() - start,
+                               "phases": [], "events": [], "message": message}  # fmt: skip
+    write_json(out_dir / "summary.json", summary)
+    return DemoResult(out_dir=out_dir, docking=None, trajectory=_empty_trajectory(), captured=False,
+                      t_capture=0.0, wall_time=summary["wall_time"], status=status)  # fmt: skip
+
+
+def _empty_trajectory() -> Trajectory:
+    """A trajectory of no rows (the demo stopped before the morphology phase)."""
+    return Trajectory(name="demo", module_names=(), thruster_counts=(), data=np.zeros((0, 1)),
+                      residuals=np.zeros((0, 5)), constraint_forces=np.zeros((0, 1)), events=(),
+                      max_residuals=(0.0, 0.0, 0.0, 0.0), wall_time=0.0, steps=0, dt=DT, integrator="rk4", rows=0)  # fmt: skip
 
 
 def _shifted_control_summary(controller: AssemblyController, t_end: float, t0: float) -> dict[str, Any]:

@@ -1,7 +1,9 @@
 """Result folders (spec 00, "Result folder"): creation without clobbering, atomic writes, CSV and JSON files.
 
 Every writer writes to a temporary file in the same folder and renames it into place, so an interrupted run
-never leaves a half-written file behind.
+never leaves a half-written file behind. Files streamed while a run goes on (``trajectory.csv`` of a long
+simulation) are appended whole lines at a time instead; :func:`read_csv` drops a partial last line, which only
+a process killed in the middle of a write (``kill -9``) can leave, and :func:`trim_partial_line` removes it.
 """
 
 from __future__ import annotations
@@ -11,7 +13,8 @@ import math
 import os
 import shutil
 import tempfile
-from collections.abc import Iterable, Mapping, Sequence
+import warnings
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -124,14 +127,56 @@ def write_csv(path: str | os.PathLike[str], columns: Sequence[str], rows: np.nda
     atomic_write_text(path, "\n".join(lines) + "\n")
 
 
+def _complete_lines(fh: Iterable[str]) -> Iterator[str]:
+    """The lines of a text stream that end with a newline (a last line without one is a partial row)."""
+    for line in fh:
+        if line.endswith("\n"):
+            yield line
+
+
 def read_csv(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
-    """Read a numeric CSV with a header into columns (empty cells become NaN)."""
-    with open(path, encoding="utf-8") as fh:
+    """Read a numeric CSV with a header into columns (empty cells become NaN).
+
+    Every row murkit writes ends with a newline, and streamed files are appended whole lines at a time; a last
+    line without its newline can only be the part of a row written when the process was killed (``kill -9``,
+    power loss) and is dropped: the table read is the complete rows.
+    """
+    with open(path, encoding="utf-8") as fh, warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*Empty input file", category=UserWarning)
         header = fh.readline().strip().split(",")
-        data = np.genfromtxt(fh, delimiter=",", dtype=float, ndmin=2)
+        data = np.genfromtxt(_complete_lines(fh), delimiter=",", dtype=float, ndmin=2)
     if data.size == 0:
         data = np.zeros((0, len(header)))
     return {name: data[:, i] for i, name in enumerate(header)}
+
+
+def trim_partial_line(path: str | os.PathLike[str]) -> int:
+    """Cut a partial last row (no newline at the end) off a streamed CSV in place; returns the bytes removed.
+
+    For repairing the files of a run that was killed while appending (see :func:`read_csv`, which skips such a
+    row when reading). A file that ends with a newline is left untouched.
+    """
+    target = Path(path)
+    size = target.stat().st_size
+    if size == 0:
+        return 0
+    with open(target, "rb+") as fh:
+        fh.seek(size - 1)
+        if fh.read(1) == b"\n":
+            return 0
+        pos, block = size, 1 << 16
+        while pos > 0:
+            start = max(0, pos - block)
+            fh.seek(start)
+            chunk = fh.read(pos - start)
+            k = chunk.rfind(b"\n")
+            if k >= 0:
+                keep = start + k + 1
+                fh.truncate(keep)
+                return size - keep
+            pos = start
+        fh.truncate(0)
+        return size
 
 
 def append_csv_rows(fh: Any, rows: Iterable[Sequence[float]]) -> None:

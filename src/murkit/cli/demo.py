@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -34,10 +35,27 @@ def _default_out() -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the demo and write the result folder (a new ``murkit-demo[-k]`` folder unless ``--out`` is given)."""
+    """Run the demo and write the result folder (a new ``murkit-demo[-k]`` folder unless ``--out`` is given).
+
+    Ctrl-C (SIGINT) or SIGTERM ends it early with the results reached so far written (``summary.json``
+    ``"status": "interrupted"``), exit status 130 / 143; a numerical fault gives ``"failed"`` and exit status 1.
+    """
+    from murkit.sim.interrupt import Interrupted, exit_status, signal_handlers
+
+    try:
+        with signal_handlers():
+            return _run(args)
+    except KeyboardInterrupt as err:
+        name = err.args[0] if isinstance(err, Interrupted) and err.args else "SIGINT"
+        sys.stderr.write(f"murkit demo: interrupted ({name}); the results reached so far are written\n")
+        return exit_status(err)
+
+
+def _run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from murkit.demo import run_demo
+    from murkit.errors import SolverError
     from murkit.report.figures import write_figures
     from murkit.report.html import write_report
 
@@ -59,6 +77,10 @@ def run(args: argparse.Namespace) -> int:
     log("murkit demo: two BlueROVs rendezvous and dock, fly as one morphology, and undock")
     try:
         result = run_demo(out, progress=progress, log=log, docking_samples=args.docking_samples)
+    except SolverError as err:
+        sys.stderr.write(textwrap.fill(f"murkit demo: failed: {err}", width=110) + "\n")
+        print(f"  partial results in {out}/")
+        return 1
     finally:
         bar.close()
     figures = write_figures(out)

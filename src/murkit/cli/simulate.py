@@ -4,26 +4,41 @@ When the scenario has a ``controller:`` section (and optionally ``faults:``), th
 :class:`murkit.assembly.controller.AssemblyController` with the fault layer between its commands and the
 thrusters; the result folder then also holds ``control.csv`` and the summary reports tracking errors,
 rebuilds and fault detection times.
+
+The rows are streamed to the result folder while the run goes on (memory stays flat however long it is), and
+``summary.json`` says ``"status": "running"`` until the end. The summary also holds the run's energy balance
+(thruster work, dissipation, change of stored energy; :mod:`murkit.sim.energy`).
+
+Ending a run early keeps a consistent result folder (complete rows up to the time reached):
+
+* Ctrl-C (SIGINT) or SIGTERM: ``"status": "interrupted"`` with ``"t_reached"``; exit status 130 / 143.
+* A numerical fault (a non-finite state or command, a weld residual over its bound): ``"status": "failed"``
+  with the diagnostic in ``"message"`` and ``"fault"``; exit status 1 and the diagnostic on stderr.
+* ``kill -9``: ``summary.json`` still says ``"running"``; a streamed file may end in a partial row, which
+  :func:`murkit.results.read_csv` drops.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
+import textwrap
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from murkit.cli.common import add_out_arguments, progress
 from murkit.errors import SolverError
-from murkit.results import prepare_out_dir
-from murkit.scenario.morphology import load_scenario
-from murkit.sim.output import write_run
-from murkit.sim.simulation import Simulation
+from murkit.results import prepare_out_dir, write_json
+from murkit.sim.interrupt import Interrupted, deferred_interrupts, exit_status, signal_handlers
 
 
 def register(sub: Any) -> None:
     """Add the ``simulate`` subcommand."""
-    parser = sub.add_parser("simulate", help="simulate a morphology scenario", description=__doc__)
+    parser = sub.add_parser("simulate", help="simulate a morphology scenario", description=__doc__,
+                            formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     parser.add_argument("scenario", help="scenario file (YAML, spec 00)")
     add_out_arguments(parser)
     parser.add_argument("--mcap", action="store_true", help="also write run.mcap (Foxglove / ROS 2 tools)")
@@ -32,14 +47,39 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the command; returns the exit status (0 ok, 1 numerical failure, 2 bad input, 130 interrupted)."""
+    """Run the command; returns the exit status (0 ok, 1 numerical failure, 2 bad input, 130/143 interrupted)."""
+    try:
+        with signal_handlers():
+            return _run(args)
+    except Interrupted as err:  # outside the run (loading, building, figures): the folder is as it was
+        sys.stderr.write(f"murkit simulate: interrupted ({signal_name(err)})\n")
+        return exit_status(err)
+
+
+def signal_name(err: BaseException) -> str:
+    """``"SIGINT"`` / ``"SIGTERM"`` of an interruption."""
+    return str(err.args[0]) if isinstance(err, Interrupted) and err.args else "SIGINT"
+
+
+def _run(args: argparse.Namespace) -> int:
     from murkit.assembly.scenario import control_from_scenario
+    from murkit.scenario.morphology import load_scenario
+    from murkit.sim.output import write_run
+    from murkit.sim.simulation import Simulation
 
     scenario = load_scenario(args.scenario)
     config, faults = control_from_scenario(scenario)
     out = prepare_out_dir(args.out or Path("results") / scenario.name, force=args.force)
+    write_json(out / "summary.json", {"kind": "simulate", "name": scenario.name, "status": "running",
+                                      "scenario_file": str(Path(args.scenario).resolve())})  # fmt: skip
+    options = dataclasses.replace(scenario.options, energy=True)
     sim = Simulation(
-        scenario.morphology, scenario.X0, env=scenario.env, inputs=scenario.inputs, options=scenario.options
+        scenario.morphology,
+        scenario.X0,
+        env=scenario.env,
+        inputs=scenario.inputs,
+        options=options,
+        stream_to=out,
     )
     for ev in scenario.events:
         sim.schedule(ev)
@@ -55,40 +95,64 @@ def run(args: argparse.Namespace) -> int:
     bar = progress(scenario.duration, f"simulate {scenario.name}")
     try:
         sim.run_until(scenario.duration, progress=bar)
-    except KeyboardInterrupt:
-        status, message, code = "interrupted", f"interrupted at t = {sim.t:.3f} s", 130
-    except SolverError as err:
-        status, message, code = "failed", str(err), 1
+    except KeyboardInterrupt as err:
+        status, code = "interrupted", exit_status(err)
+        message = f"interrupted by {signal_name(err)} at t = {sim.t:.6g} s; the rows up to there are kept"
+    except (SolverError, ArithmeticError, np.linalg.LinAlgError) as err:  # numerical failures of the run
+        text = (
+            str(err) if isinstance(err, SolverError) else f"{type(err).__name__} at t = {sim.t:.6g} s: {err}"
+        )
+        status, message, code = "failed", text, 1
     finally:
         bar.close()
-    extra: dict[str, Any] = {"scenario_file": str(Path(args.scenario).resolve())}
-    traj = sim.trajectory(scenario.name)
-    if controller is not None:
-        from murkit.assembly.summary import control_summary, fault_events, write_control_csv
+    extra: dict[str, Any] = {"scenario_file": str(Path(args.scenario).resolve()), "t_reached": sim.t}
+    with deferred_interrupts():  # a second signal does not cut the result files
+        traj = sim.trajectory(scenario.name)
+        sim.close()
+        extra["energy"] = sim.energy().to_dict()
+        if sim.fault is not None:
+            extra["fault"] = sim.fault.to_dict()
+        if controller is not None:
+            from murkit.assembly.summary import control_summary, fault_events, write_control_csv
 
-        extra.update(control_summary(controller, sim.t))
-        extra["events"] = traj.summary()["events"] + fault_events(controller)
-        write_control_csv(out / "control.csv", controller)
-    write_run(out, traj, scenario.morphology, status=status, message=message, extra=extra)
-    if not args.no_figures:
-        from murkit.report.figures import write_figures
-
-        write_figures(out)
-    if args.mcap:
-        from murkit.report.mcap_export import export_mcap
-
-        export_mcap(out, out / "run.mcap")
-    t = sim.trajectory(scenario.name)
+            extra.update(control_summary(controller, sim.t))
+            extra["events"] = traj.summary()["events"] + fault_events(controller)
+            write_control_csv(out / "control.csv", controller)
+        write_run(out, traj, scenario.morphology, status=status, message=message, extra=extra)
+    if status != "interrupted":  # after Ctrl-C, leave quickly: the data are on disk
+        _extras(out, args)
     print(
-        f"murkit simulate: {scenario.name}: {status}; {t.steps} steps of {t.dt:g} s in {t.wall_time:.2f} s wall"
+        f"murkit simulate: {scenario.name}: {status} at t = {sim.t:.6g} s; {traj.steps} steps of {traj.dt:g} s "
+        f"in {traj.wall_time:.2f} s wall"
     )
-    print(f"  max constraint residuals: {t.max_residuals[0]:.2e} m, {t.max_residuals[1]:.2e} rad")
+    print(f"  max constraint residuals: {traj.max_residuals[0]:.2e} m, {traj.max_residuals[1]:.2e} rad")
+    e = extra["energy"]
+    print(
+        f"  energy: thrusters {e['thruster_work_J']:.4g} J, dissipated {e['dissipated_J']:.4g} J, stored "
+        f"{e['final_J'] - e['initial_J']:+.4g} J; balance error {e['error_J']:.2e} J"
+    )
     if controller is not None:
         _print_control(extra)
     print(f"  results in {out}/")
     if message:
-        sys.stderr.write(f"murkit simulate: {message}\n")
+        lead = "murkit simulate: " + ("" if status == "interrupted" else f"{status}: ")
+        sys.stderr.write(textwrap.fill(lead + message, width=110) + "\n")
     return code
+
+
+def _extras(out: Path, args: argparse.Namespace) -> None:
+    """Figures and MCAP; a failure here is reported, the result folder stays valid."""
+    try:
+        if not args.no_figures:
+            from murkit.report.figures import write_figures
+
+            write_figures(out)
+        if args.mcap:
+            from murkit.report.mcap_export import export_mcap
+
+            export_mcap(out, out / "run.mcap")
+    except (OSError, ValueError, RuntimeError) as err:
+        sys.stderr.write(f"murkit simulate: figures/MCAP not written ({type(err).__name__}: {err})\n")
 
 
 def _print_control(extra: dict[str, Any]) -> None:

@@ -40,7 +40,8 @@ import numpy as np
 
 from murkit.backend import CASADI
 from murkit.backend import NUMPY as NUMPY_OPS
-from murkit.dynamics.fossen import HydroTerms, nu_dot_unconstrained, pose_rate
+from murkit.dynamics.fossen import HydroTerms, damping_force, nu_dot_unconstrained, pose_rate
+from murkit.errors import SolverError
 from murkit.kinematics.rotations import R_from_quat, euler_from_quat, quat_conj, quat_mult, skew
 from murkit.multibody.sparse import SparseFallback, eliminate, tree_elimination
 from murkit.propulsion.geometry import thruster_thrusts, wrench_from_thrusts
@@ -116,6 +117,9 @@ class CompiledStepper:
         Seconds spent building the graphs.
     code_size : int
         Instructions of the scalar code that C generation emits (for the compile-time estimate).
+    energy : bool
+        Whether ``step`` has the second output ``(3n,)``: the work of the thrusters, of the external wrenches
+        and the dissipated energy of each module over the step, J (:mod:`murkit.sim.energy`).
     """
 
     step: Any
@@ -129,6 +133,7 @@ class CompiledStepper:
     expanded: bool = True
     build_time: float = 0.0
     code_size: int = 0
+    energy: bool = False
 
     def multi_step(self, k: int) -> Any:
         """``(X, wrench, pwm) -> X after k steps`` (CasADi ``mapaccum``, commands held)."""
@@ -137,6 +142,8 @@ class CompiledStepper:
         w = ca.MX.sym("w", self.step.size1_in(1))
         u = ca.MX.sym("u", self.step.size1_in(2))
         out = acc(X, ca.repmat(w, 1, k), ca.repmat(u, 1, k))
+        if isinstance(out, (list, tuple)):  # with the energy output: the states are the first
+            out = out[0]
         return ca.Function(f"step{k}", [X, w, u], [out[:, -1]])
 
 
@@ -146,8 +153,12 @@ def _kind_key(system: MorphologySystem, i: int) -> bytes:
     return b"|".join(parts) + pickle.dumps(system.morphology.modules[i].thrusters)
 
 
-def _kind_function(system: MorphologySystem, i: int) -> Any:
-    """``(x (13), w (6)[, u (n_thr)]) -> (xdot_free (13) = [pose_dot; nu_dot_u], thrusts)`` of module i."""
+def _kind_function(system: MorphologySystem, i: int, energy: bool = False) -> Any:
+    """``(x (13), w (6)[, u (n_thr)]) -> (xdot_free (13) = [pose_dot; nu_dot_u], thrusts[, power (3)])``.
+
+    With ``energy`` the third output holds the powers of :mod:`murkit.sim.energy` (W): thrusters
+    ``tau_thr . nu``, external ``w . nu`` and damping ``nu_r . D(nu_r) nu_r``.
+    """
     mod = system.morphology.modules[i]
     terms = _casadi_terms(system.terms[i])
     x = ca.SX.sym("x", 13)
@@ -156,16 +167,24 @@ def _kind_function(system: MorphologySystem, i: int) -> Any:
     tau = w
     ins = [x, w]
     thrusts: Any = ca.SX(0, 1)
+    R = R_from_quat(CASADI, q)
+    v_c_b = R.T @ ca.DM(system.env.current_n)
+    p_thr: Any = ca.SX(0.0)
     if mod.thrusters:
         u = ca.SX.sym("u", len(mod.thrusters))
         ins.append(u)
-        R = R_from_quat(CASADI, q)
-        v_c_b = R.T @ ca.DM(system.env.current_n)
         thrusts = thruster_thrusts(CASADI, u, nu, v_c_b, mod.thrusters, system.env.rho)
-        tau = tau + wrench_from_thrusts(CASADI, thrusts, mod.thrusters)
+        tau_thr = wrench_from_thrusts(CASADI, thrusts, mod.thrusters)
+        tau = tau + tau_thr
+        p_thr = ca.dot(tau_thr, nu)
     a_u = nu_dot_unconstrained(CASADI, q, nu, tau, terms)
     pose_dot = pose_rate(CASADI, q, nu, system.gamma)
-    return ca.Function(f"kind{i}", ins, [ca.vertcat(pose_dot, a_u), thrusts], {"cse": True})
+    outs = [ca.vertcat(pose_dot, a_u), thrusts]
+    if energy:
+        nu_r = nu - ca.vertcat(v_c_b, ca.DM.zeros(3))
+        p_damp = ca.dot(nu_r, damping_force(CASADI, terms.D_L, terms.D_Q, nu_r))
+        outs.append(ca.vertcat(p_thr, ca.dot(w, nu), p_damp))
+    return ca.Function(f"kind{i}", ins, outs, {"cse": True})
 
 
 def _projection_function(system: MorphologySystem) -> Any:
@@ -290,7 +309,9 @@ def _project_function(system: MorphologySystem) -> Any | None:
     return ca.Function("weld_project", [X], [X_new], {"cse": True})
 
 
-def build_stepper(system: MorphologySystem, dt: float, *, renormalise: bool = True) -> CompiledStepper:
+def build_stepper(
+    system: MorphologySystem, dt: float, *, renormalise: bool = True, energy: bool = False
+) -> CompiledStepper:
     """Build the RK4 step of a morphology with body-form (constant) welds.
 
     Parameters
@@ -300,6 +321,10 @@ def build_stepper(system: MorphologySystem, dt: float, *, renormalise: bool = Tr
         Step, s.
     renormalise : bool
         Renormalise the quaternions at the end of the step (as :class:`~murkit.sim.Simulation` does).
+    energy : bool
+        Also integrate the powers of :mod:`murkit.sim.energy` over the step with the RK4 weights (a second
+        output of ``step``: the work of the thrusters, of the external wrenches and the dissipated energy of
+        each module during the step, (3n,) J).
     """
     start = time.perf_counter()
     mods = system.morphology.modules
@@ -309,17 +334,17 @@ def build_stepper(system: MorphologySystem, dt: float, *, renormalise: bool = Tr
     kinds: dict[bytes, list[int]] = {}
     for i in range(n):
         kinds.setdefault(_kind_key(system, i), []).append(i)
-    kind_fns = {key: _kind_function(system, idx[0]) for key, idx in kinds.items()}
+    kind_fns = {key: _kind_function(system, idx[0], energy) for key, idx in kinds.items()}
     proj = _projection_function(system)
 
     X = ca.MX.sym("X", 13 * n)
     W = ca.MX.sym("wrench", 6 * n)
     U = ca.MX.sym("pwm", int(u_off[-1]))
 
-    def stage(Xs: Any) -> tuple[Any, Any, Any]:
+    def stage(Xs: Any) -> tuple[Any, Any, Any, Any]:
         Xm = ca.reshape(Xs, 13, n)
         Wm = ca.reshape(W, 6, n)
-        outs, ths, order = [], {}, []
+        outs, pows, ths, order = [], [], {}, []
         for key, idx in kinds.items():
             fn = kind_fns[key]
             sel = idx if len(idx) < n else slice(None)
@@ -328,34 +353,53 @@ def build_stepper(system: MorphologySystem, dt: float, *, renormalise: bool = Tr
             if k:
                 rows = np.concatenate([np.arange(u_off[i], u_off[i] + k) for i in idx]).tolist()
                 args.append(ca.reshape(U[rows], k, len(idx)))
-            y, th = fn.map(len(idx), "serial")(*args) if len(idx) > 1 else fn(*args)
+            res = fn.map(len(idx), "serial")(*args) if len(idx) > 1 else fn(*args)
+            y, th = res[0], res[1]
             outs.append(y)
+            if energy:
+                pows.append(res[2])
             order.extend(idx)
             for j, i in enumerate(idx):
                 if k:
                     ths[i] = th[:, j]
         Y = ca.horzcat(*outs)
+        perm = [order.index(i) for i in range(n)]
         if order != list(range(n)):
-            Y = Y[:, [order.index(i) for i in range(n)]]
+            Y = Y[:, perm]
+        power: Any = ca.MX(0, 1)
+        if energy:
+            P = ca.horzcat(*pows)
+            if order != list(range(n)):
+                P = P[:, perm]
+            power = ca.reshape(P, 3 * n, 1)
         a_u = ca.reshape(Y[7:13, :], 6 * n, 1)
         a_c = proj(a_u)
         xdot = ca.reshape(ca.vertcat(Y[0:7, :], ca.reshape(a_c, 6, n)), 13 * n, 1)
         thrusts = ca.vertcat(*[ths[i] for i in range(n) if n_thr[i]]) if u_off[-1] else ca.MX(0, 1)
-        return xdot, thrusts, a_c - a_u
+        return xdot, thrusts, a_c - a_u, power
 
-    xdot_fn = ca.Function("xdot", [X, W, U], [stage(X)[0]])
-    k1 = xdot_fn(X, W, U)
-    k2 = xdot_fn(X + 0.5 * dt * k1, W, U)
-    k3 = xdot_fn(X + 0.5 * dt * k2, W, U)
-    k4 = xdot_fn(X + dt * k3, W, U)
+    xdot0, _, _, power0 = stage(X)
+    xdot_fn = ca.Function("xdot", [X, W, U], [xdot0, power0] if energy else [xdot0])
+
+    def rates(Xs: Any) -> tuple[Any, Any]:
+        out = xdot_fn(Xs, W, U)
+        return (out[0], out[1]) if energy else (out, None)
+
+    k1, p1 = rates(X)
+    k2, p2 = rates(X + 0.5 * dt * k1)
+    k3, p3 = rates(X + 0.5 * dt * k2)
+    k4, p4 = rates(X + dt * k3)
     X_next = X + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
     if renormalise:
         Xn = ca.reshape(X_next, 13, n)
         q = Xn[3:7, :]
         norm = ca.sqrt(ca.sum1(q * q))
         X_next = ca.reshape(ca.vertcat(Xn[0:3, :], q / ca.repmat(norm, 4, 1), Xn[7:13, :]), 13 * n, 1)
-    step = ca.Function("rk4_step", [X, W, U], [X_next])
-    _, thrusts, da = stage(X)
+    step_outs = [X_next]
+    if energy:
+        step_outs.append((dt / 6.0) * (p1 + 2 * p2 + 2 * p3 + p4))
+    step = ca.Function("rk4_step", [X, W, U], step_outs)
+    _, thrusts, da, _ = stage(X)
     M_blocks = [ca.DM(t.M) for t in system.terms]
     f_c = ca.vertcat(*[M_blocks[i] @ da[6 * i : 6 * i + 6] for i in range(n)])
     eul, res = _report_function(system)(X)
@@ -388,6 +432,7 @@ def build_stepper(system: MorphologySystem, dt: float, *, renormalise: bool = Tr
         expanded=expanded,
         build_time=time.perf_counter() - start,
         code_size=code_size,
+        energy=energy,
     )
 
 
@@ -409,7 +454,8 @@ _DRIVER = r"""
 /* murkit: k RK4 steps per call with per-step command rows; after every check_every-th step the weld residual
    is evaluated and, above tol, the state is projected (or, without a projection, the loop stops there);
    the loop also stops at a non-finite state. info: [max position and angle residual before projections,
-   non-finite flag, projections done, last quick residual (2)]. */
+   non-finite flag, projections done, last quick residual (2)]. With the energy output, Es receives the work
+   increments of each step (MK_NE per step). */
 #include <stdlib.h>
 #include <math.h>
 #define MK_NX {nx}
@@ -421,9 +467,11 @@ _DRIVER = r"""
 #define MK_SZ_IW {sz_iw}
 #define MK_SZ_W {sz_w}
 #define MK_HAS_PROJECT {has_project}
+#define MK_HAS_ENERGY {has_energy}
+#define MK_NE {ne}
 CASADI_SYMBOL_EXPORT long long murkit_advance(const casadi_real* x0, const casadi_real* W, long long w_stride,
     const casadi_real* U, long long u_stride, long long k, long long check_every, long long check_offset,
-    casadi_real tol, casadi_real* Xs, casadi_real* info) {{
+    casadi_real tol, casadi_real* Xs, casadi_real* info, casadi_real* Es) {{
   const casadi_real* arg[MK_SZ_ARG + 1];
   casadi_real* res[MK_SZ_RES + 1];
   casadi_int* iw = (casadi_int*) malloc(sizeof(casadi_int) * (MK_SZ_IW + 1));
@@ -438,6 +486,9 @@ CASADI_SYMBOL_EXPORT long long murkit_advance(const casadi_real* x0, const casad
     arg[1] = W + j * w_stride;
     arg[2] = U + j * u_stride;
     res[0] = xj;
+#if MK_HAS_ENERGY
+    res[1] = Es + j * MK_NE;
+#endif
     if (rk4_step(arg, res, iw, w, 0)) {{ done = -1; break; }}
     for (i = 0; i < MK_NX; ++i) {{
       if (!isfinite(xj[i])) {{ info[2] = 1.0; break; }}
@@ -540,6 +591,8 @@ def generate_source(stepper: CompiledStepper) -> str:
         "sz_iw": max(f.sz_iw() for f in fns),
         "sz_w": max(f.sz_w() for f in fns),
         "has_project": int(stepper.project is not None),
+        "has_energy": int(stepper.energy),
+        "ne": 3 * stepper.n_modules,
     }
     return src + _DRIVER.format(**sizes)
 
@@ -592,7 +645,7 @@ class _CLibrary:
         self.lib = ctypes.CDLL(str(path))
         self.advance = self.lib.murkit_advance
         self.advance.restype = _I
-        self.advance.argtypes = [_P, _P, _I, _P, _I, _I, _I, _I, ctypes.c_double, _P, _P]
+        self.advance.argtypes = [_P, _P, _I, _P, _I, _I, _I, _I, ctypes.c_double, _P, _P, _P]
         self.outputs = self.lib.murkit_outputs
         self.outputs.restype = ctypes.c_int
         self.outputs.argtypes = [_P, _P, _I, _P, _I, _I, _P, _P, _P, _P]
@@ -621,6 +674,9 @@ class StepRunner:
         Drift projections done inside :meth:`advance` so far.
     out : (chunk_max, 13n) array
         States after each step of the last :meth:`advance` call.
+    energy_out : (chunk_max, 3n) array
+        With an energy stepper: the work increments of each step of the last :meth:`advance` call (thrusters,
+        external, dissipated per module, J); zeros otherwise.
     """
 
     stepper: CompiledStepper
@@ -635,6 +691,7 @@ class StepRunner:
     _p: dict[str, int] = field(default_factory=dict, repr=False)
     _failed: bool = False
     out: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
+    energy_out: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
 
     def __post_init__(self) -> None:
         if self.codegen not in CODEGEN_MODES:
@@ -656,7 +713,12 @@ class StepRunner:
             np.zeros((chunk_max, max(1, n_u))),
         )
         self.out = np.zeros((chunk_max, 13 * n))
-        self._p = {key: _ptr(b[key]) for key in ("X0", "W", "U", "info")} | {"out": _ptr(self.out)}
+        self.energy_out = np.zeros((chunk_max, 3 * n))
+        b["e"] = np.zeros(3 * n)
+        self._p = {key: _ptr(b[key]) for key in ("X0", "W", "U", "info")} | {
+            "out": _ptr(self.out),
+            "energy": _ptr(self.energy_out),
+        }
         b["th"], b["fc"], b["eul"], b["res4"] = (
             np.zeros(max(1, n_u)),
             np.zeros(6 * n),
@@ -675,7 +737,7 @@ class StepRunner:
             b[name] = trigger
 
         cmd = [b["x"], b["w"], b["u"][:n_u]]
-        bind(st.step, cmd, [b["xn"]], "step")
+        bind(st.step, cmd, [b["xn"], b["e"]] if st.energy else [b["xn"]], "step")
         bind(st.residual, [b["xn"]], [b["r"]], "resid")
         bind(st.outputs, cmd, [b["th"][:n_u], b["fc"], b["eul"], b["res4"]], "out")
         bind(st.residual_report, [b["xn"]], [b["res4"]], "report")
@@ -772,10 +834,13 @@ class StepRunner:
             ws = 0 if W.ndim == 1 else W.shape[1]
             us = 0 if U.ndim == 1 else b["U"].shape[1]
             done = self._lib.advance(
-                p["X0"], p["W"], ws, p["U"], us, k, check_every, check_offset, tol, p["out"], p["info"]
-            )
+                p["X0"], p["W"], ws, p["U"], us, k, check_every, check_offset, tol, p["out"], p["info"],
+                p["energy"],
+            )  # fmt: skip
             if done < 0:
-                raise RuntimeError("compiled step failed")
+                raise SolverError(
+                    "the compiled RK4 step reported a failure (CasADi function returned an error)"
+                )
             self.projections += int(info[3])
             return int(done), info
         w_stride = 0 if W.ndim == 1 else W.shape[1]
@@ -790,6 +855,7 @@ class StepRunner:
         if u_stride == 0 and n_u:
             u[:n_u] = U
         done = k
+        st = self.stepper
         step, resid, project = b["step"], b["resid"], b.get("project")
         for j in range(k):
             if w_stride:
@@ -802,6 +868,8 @@ class StepRunner:
                 info[2] = 1.0
                 done = j + 1
                 break
+            if st.energy:
+                self.energy_out[j] = b["e"]
             if check_every > 0 and (check_offset + j + 1) % check_every == 0:
                 resid()
                 info[4:6] = r[0:2]
@@ -820,6 +888,18 @@ class StepRunner:
         self.vm_time += time.perf_counter() - start
         self.projections += int(info[3])
         return done, info
+
+    def residuals(self, x: np.ndarray) -> np.ndarray:
+        """Weld residuals of one state (4,): position m, angle rad and their rates (``residual_report``).
+
+        Parameters
+        ----------
+        x : (13n,) state
+        """
+        b = self._bufs
+        b["xn"][:] = x
+        b["report"]()
+        return np.array(b["res4"])
 
     def outputs(self, X: np.ndarray, W: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, ...]:
         """Recorded quantities at m sample states.
@@ -853,7 +933,9 @@ class StepRunner:
                 _ptr(EUL), _ptr(RES),
             )  # fmt: skip
             if flag:
-                raise RuntimeError("compiled outputs failed")
+                raise SolverError(
+                    "the compiled outputs reported a failure (CasADi function returned an error)"
+                )
             return TH, FC, EUL, RES
         start = time.perf_counter()
         for j in range(m):

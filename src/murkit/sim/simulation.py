@@ -9,6 +9,12 @@ compiled code (:class:`~murkit.sim.compiled.StepRunner`, which also checks the w
 Output samples are buffered as raw states and commands and turned into result rows in blocks (Euler angles,
 thrusts, constraint forces and residuals vectorised), in memory or streamed to disk (``stream_to``). The
 NumPy reference (``backend="numpy"``) follows the same sequence one step at a time in Python.
+
+After each chunk the run is checked for numerical faults (:mod:`murkit.sim.faults`): the compiled loop stops at
+the first non-finite state, and a weld residual over the bound is located to its step (among the stored states,
+or by re-running the chunk step by step in CasADi's virtual machine when the stored states are projected).
+With ``SimOptions(energy=True)`` the work of the thrusters and external wrenches and the damping dissipation
+are integrated inside each step (:mod:`murkit.sim.energy`).
 """
 
 from __future__ import annotations
@@ -23,13 +29,23 @@ from typing import Any
 import numpy as np
 
 from murkit.backend import NUMPY
-from murkit.errors import ScenarioError, SolverError
+from murkit.errors import ScenarioError
 from murkit.kinematics.rotations import R_from_quat, euler_from_quat
 from murkit.multibody.morphology import Connection, Morphology, connection_from_poses
 from murkit.params.vehicle import Environment
 from murkit.sim.compiled import CODEGEN_MODES, CompiledStepper, StepRunner, build_stepper
+from murkit.sim.energy import EnergyBalance, module_powers, stored_energy
+from murkit.sim.faults import (
+    WRENCH_TERMS,
+    Fault,
+    locate_residual_fault,
+    nonfinite_input_fault,
+    nonfinite_state_fault,
+)
 from murkit.sim.inputs import ModuleInput
 from murkit.sim.integrators import INTEGRATORS, integrate_adaptive, rk4_step
+from murkit.sim.interrupt import deferred_interrupts
+from murkit.sim.recording import SampleBuffer, row_layout, table_rows
 from murkit.sim.system import ConstraintOptions, MorphologySystem, applied_wrenches
 from murkit.sim.trajectory import (
     RESIDUAL_COLUMNS,
@@ -78,6 +94,13 @@ class SimOptions:
         Whether the compiled backend generates and compiles C (cached per morphology) or stays in CasADi's
         virtual machine; ``"auto"`` compiles once a run has spent about a second stepping (or the library is
         cached). Results are the same either way.
+    residual_bound : (position m, angle rad)
+        The run stops with a numerical fault (:mod:`murkit.sim.faults`) when a weld residual exceeds these
+        after a step (measured before the drift projection); default 1 mm and 1 mrad, far above what a healthy
+        run reaches (~1e-12 with projection, ~1e-8 over ten minutes without). ``inf`` disables a bound.
+    energy : bool
+        Account for the energy balance (:mod:`murkit.sim.energy`): the work of the thrusters and of the external
+        wrenches and the dissipated energy are integrated inside each step; see :meth:`Simulation.energy`.
     """
 
     dt: float = 0.005
@@ -93,6 +116,8 @@ class SimOptions:
     project_every: int = 1
     projection_tolerance: float = 1e-12
     codegen: str = "auto"
+    residual_bound: tuple[float, float] = (1e-3, 1e-3)
+    energy: bool = False
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.dt) and self.dt > 0.0):
@@ -109,6 +134,12 @@ class SimOptions:
             raise ScenarioError(f"'backend' must be one of {BACKENDS}", key="simulation.backend")
         if self.codegen not in CODEGEN_MODES:
             raise ScenarioError(f"'codegen' must be one of {CODEGEN_MODES}", key="simulation.codegen")
+        bound = tuple(self.residual_bound)
+        if len(bound) != 2 or not all(isinstance(b, (int, float)) and b > 0.0 for b in bound):
+            raise ScenarioError(
+                "'residual_bound' must be two positive numbers (position m, angle rad; inf disables)",
+                key="simulation.residual_bound",
+            )
 
 
 Controller = Callable[[float, "Simulation"], None]
@@ -130,83 +161,12 @@ class Event:
     point_n: np.ndarray | None = None
 
 
-def table_rows(inp: ModuleInput, times: np.ndarray) -> np.ndarray:
-    """PWM of a command table at many times (len(times), n_pwm), us: :meth:`ModuleInput.pwm_at` vectorised."""
-    vals = inp.pwm_values
-    assert vals is not None
-    times = np.asarray(times, dtype=float)
-    if inp.pwm_times is None or vals.shape[0] == 1:
-        return np.tile(vals[0], (times.shape[0], 1))
-    ts = inp.pwm_times
-    if inp.interpolation == "linear":
-        return np.stack([np.interp(times, ts, vals[:, j]) for j in range(vals.shape[1])], axis=1)
-    idx = np.searchsorted(ts, times, side="right") - 1
-    out = vals[np.maximum(idx, 0)].copy()
-    out[idx < 0] = 1500.0
-    return out
-
-
-def _row_layout(n_thr: Sequence[int]) -> dict[str, Any]:
-    """Column indices of ``trajectory.csv`` rows (see :func:`~murkit.sim.trajectory.trajectory_columns`)."""
-    n = len(n_thr)
-    base = 1 + 16 * np.arange(n)[:, None]
-    pwm: list[int] = []
-    thrust: list[int] = []
-    thr_module: list[int] = []
-    col = 1 + 16 * n
-    for i, k in enumerate(n_thr):
-        pwm.extend(range(col, col + k))
-        thrust.extend(range(col + k, col + 2 * k))
-        thr_module.extend([i] * k)
-        col += 2 * k
-    return {
-        "ncols": col,
-        "pose": (base + np.arange(7)).reshape(-1),
-        "euler": (base + 7 + np.arange(3)).reshape(-1),
-        "vel": (base + 10 + np.arange(6)).reshape(-1),
-        "pwm": np.array(pwm, dtype=int),
-        "thrust": np.array(thrust, dtype=int),
-        "thr_module": np.array(thr_module, dtype=int),
-    }
-
-
-class _Samples:
-    """Raw output samples (time, states, commands) waiting to become result rows (preallocated)."""
-
-    def __init__(self, n: int, n_u: int, capacity: int) -> None:
-        self.t = np.zeros(capacity)
-        self.X = np.zeros((capacity, 13 * n))
-        self.W = np.zeros((capacity, 6 * n))
-        self.U = np.zeros((capacity, n_u))
-        self.mask = np.zeros((capacity, n), dtype=bool)
-        self.count = 0
-
-    @property
-    def free(self) -> int:
-        """Samples that still fit."""
-        return self.t.shape[0] - self.count
-
-    def add(self, t: Any, X: np.ndarray, W: np.ndarray, U: np.ndarray, mask: np.ndarray) -> None:
-        """Append ``m <= free`` samples: times (m,), states (m, 13n); W, U, mask per sample or held."""
-        c = self.count
-        m = X.shape[0]
-        e = c + m
-        self.t[c:e] = t
-        self.X[c:e] = X
-        self.W[c:e] = W
-        self.U[c:e] = U
-        self.mask[c:e] = mask
-        self.count = e
-
-    def take(self) -> tuple[np.ndarray, ...]:
-        """The buffered samples (copies), emptying the buffer."""
-        c = self.count
-        self.count = 0
-        return tuple(a[:c].copy() for a in (self.t, self.X, self.W, self.U, self.mask))
-
-
 class Simulation:
     """A running simulation of a morphology.
+
+    Each chunk of steps (with its controller call and recording) runs inside
+    :func:`~murkit.sim.interrupt.deferred_interrupts`: under :func:`~murkit.sim.interrupt.signal_handlers` a
+    SIGINT/SIGTERM interrupts between chunks, never inside one.
 
     Parameters
     ----------
@@ -221,6 +181,13 @@ class Simulation:
         Result folder to stream ``trajectory.csv``, ``residuals.csv`` and ``constraint_forces.csv`` to while
         running (complete rows, flushed about every second; the files must not exist yet). The trajectory then
         keeps only its last row in memory (see :class:`Trajectory`); call :meth:`close` at the end.
+
+    Attributes
+    ----------
+    fault : Fault or None
+        Why the run stopped, when a step raised :class:`~murkit.errors.SolverError` for a numerical fault
+        (non-finite state or command, weld residual over ``SimOptions.residual_bound``; :mod:`murkit.sim.faults`).
+        The state, time and recorded rows are those of the last good step.
     """
 
     def __init__(
@@ -283,12 +250,16 @@ class Simulation:
         self._index = {name: i for i, name in enumerate(names)}
         self._u_held = np.full(int(self._u_off[-1]), 1500.0)
         self._mask = np.array([i in self._tables for i in range(len(mods))])
-        self._samples = _Samples(len(mods), int(self._u_off[-1]), SAMPLE_BLOCK)
-        self._layout = _row_layout(self._n_thr)
+        self._samples = SampleBuffer(len(mods), int(self._u_off[-1]), SAMPLE_BLOCK)
+        self._layout = row_layout(self._n_thr)
         self._blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self._max_res = np.zeros(4)
         self._wall = 0.0
         self._out = np.zeros((MAX_CHUNK, 13 * self.system.n))
+        self._e_out = np.zeros((MAX_CHUNK, 3 * self.system.n))
+        self._work = np.zeros((self.system.n, 3))
+        self._e_projections = 0.0
+        self.fault: Fault | None = None
         self._stepper: CompiledStepper | None = None
         self._runner: StepRunner | None = None
         self._runners: dict[tuple[Any, ...], StepRunner] = {}
@@ -305,6 +276,7 @@ class Simulation:
         self._refresh_stepper()
         # velocities inconsistent with the initial connections are projected (momentum-conserving, spec 02)
         self.X = self.system.project_velocities(self.X)
+        self._e0 = sum(stored_energy(self.system, self.X))
         self._sample(0.0, self.X.reshape(1, -1), self._pwm_rows(np.zeros(1)))
 
     def _use_compiled(self) -> bool:
@@ -324,7 +296,9 @@ class Simulation:
         key = tuple((c.a, c.b, c.r_a.tobytes(), c.r_b.tobytes(), c.q_rel.tobytes()) for c in self.connections)
         runner = self._runners.get(key)
         if runner is None:
-            stepper = build_stepper(self.system, self.options.dt, renormalise=self.options.renormalise)
+            stepper = build_stepper(
+                self.system, self.options.dt, renormalise=self.options.renormalise, energy=self.options.energy
+            )
             runner = StepRunner(stepper, codegen=self.options.codegen)
             self._runners[key] = runner
         self._runner, self._stepper = runner, runner.stepper
@@ -361,16 +335,46 @@ class Simulation:
         """Current state ``[p, q, v, w]`` (13,) of a module (a copy)."""
         return np.array(self.X[self._module(name)])
 
-    def set_wrench(self, name: str, wrench: Sequence[float]) -> None:
-        """Hold an external body wrench (6,) on a module from now on."""
-        self._wrench[self._module(name)] = np.asarray(wrench, dtype=float)
+    def set_wrench(self, name: str, wrench: Sequence[float] | np.ndarray) -> None:
+        """Hold an external body wrench (6,) on a module from now on.
+
+        Raises
+        ------
+        ScenarioError
+            For a wrong shape.
+        SolverError
+            For a non-finite entry (a numerical fault of the caller, e.g. a controller: recorded in :attr:`fault`).
+        """
+        i = self._module(name)
+        w = np.array(wrench, dtype=float).reshape(-1)
+        if w.shape != (6,):
+            raise ScenarioError(f"a wrench on module '{name}' needs 6 values [X, Y, Z, K, M, N]")
+        if not np.isfinite(w).all():
+            bad = [WRENCH_TERMS[j] for j in np.flatnonzero(~np.isfinite(w))]
+            self._input_fault(name, bad, "wrench")
+        self._wrench[i] = w
+
+    def _input_fault(self, name: str, terms: Sequence[str], what: str) -> None:
+        fault = nonfinite_input_fault(name, terms, what, t=self.t, step=self.steps)
+        self.fault = fault
+        raise fault.error()
 
     def set_pwm(self, name: str, pwm_us: Sequence[float] | np.ndarray) -> None:
-        """Hold PWM commands (us, one per thruster) on a module from now on (replaces any table)."""
+        """Hold PWM commands (us, one per thruster) on a module from now on (replaces any table).
+
+        Raises
+        ------
+        ScenarioError
+            For a wrong number of values.
+        SolverError
+            For a non-finite command (a numerical fault, recorded in :attr:`fault`).
+        """
         i = self._module(name)
         cmd = np.array(pwm_us, dtype=float).reshape(-1)
-        if cmd.shape[0] != self._n_thr[i] or not np.isfinite(cmd).all():
+        if cmd.shape[0] != self._n_thr[i]:
             raise ScenarioError(f"module '{name}' needs {self._n_thr[i]} PWM values")
+        if not np.isfinite(cmd).all():
+            self._input_fault(name, [f"pwm{j + 1}" for j in np.flatnonzero(~np.isfinite(cmd))], "PWM command")
         self._tables.pop(i, None)
         self._pwm[i] = cmd
         self._u_held[self._u_off[i] : self._u_off[i + 1]] = cmd
@@ -403,8 +407,11 @@ class Simulation:
             a, b, self.X[ia, 0:3], self.X[ia, 3:7], self.X[ib, 0:3], self.X[ib, 3:7], point_n
         )
         self._flush_samples()
+        e_before = sum(stored_energy(self.system, self.X)) if self.options.energy else 0.0
         self.system = self.system.with_connections((*self.connections, conn))
         self.X = self.system.project_velocities(self.X)
+        if self.options.energy:
+            self._e_projections += sum(stored_energy(self.system, self.X)) - e_before
         self._refresh_stepper()
         self.event_log.append(
             {"t": self.t, "type": "connect", "between": [a, b], "point_n": np.asarray(point_n)}
@@ -469,21 +476,34 @@ class Simulation:
         start = time.perf_counter()
         remaining = n_steps
         last_control = -1
-        while remaining > 0:
-            self._apply_events()
-            period = self._controller_period
-            if self._controller is not None and self.steps % period == 0 and last_control != self.steps:
-                last_control = self.steps
-                self._controller(self.t, self)
-            k = min(remaining, self._steps_to_next_stop())
-            remaining -= self._advance(k)
-        if self._writer is not None and self._writer.due():
-            self._flush_samples()
-            self._writer.flush()
-        self._wall += time.perf_counter() - start
+        try:
+            while remaining > 0:
+                # one chunk (events, controller call, integration, recording) is never cut by SIGINT/SIGTERM
+                with deferred_interrupts():
+                    self._apply_events()
+                    period = self._controller_period
+                    if (
+                        self._controller is not None
+                        and self.steps % period == 0
+                        and last_control != self.steps
+                    ):
+                        last_control = self.steps
+                        self._controller(self.t, self)
+                    k = min(remaining, self._steps_to_next_stop())
+                    remaining -= self._advance(k)
+            with deferred_interrupts():
+                if self._writer is not None and self._writer.due():
+                    self._flush_samples()
+                    self._writer.flush()
+        finally:
+            self._wall += time.perf_counter() - start
 
     def _advance(self, k: int) -> int:
-        """Integrate up to k steps, project where due, buffer the output samples; returns the steps done."""
+        """Integrate up to k steps, project where due, buffer the output samples; returns the steps done.
+
+        Stops at a numerical fault (non-finite state, weld residual over ``residual_bound``): the steps before
+        the bad one are kept, :attr:`fault` is set and SolverError raised.
+        """
         dt, s0, n = self.options.dt, self.steps, self.system.n
         o = self.options
         check = o.project_every if o.drift == "projection" and self.connections else 0
@@ -491,12 +511,15 @@ class Simulation:
         U_all = self._pwm_rows((s0 + np.arange(k + 1)) * dt) if self._tables else self._u_held
         W = self._wrench.reshape(-1)
         runner = self._runner
+        pre: tuple[float, float] | None = None
         if runner is not None:
-            out = runner.out
+            out, E = runner.out, runner.energy_out
             done, info = runner.advance(
                 self.X.reshape(-1), W, U_all, k, check_every=check, check_offset=s0, tol=tol
             )
             bad = info[2] != 0.0
+            if check > 0:
+                pre = (float(info[0]), float(info[1]))  # worst residual before the projections of this chunk
             if info[3] > 0:  # projections done inside: fold the residuals seen before them into the report
                 self._max_res[:2] = np.maximum(self._max_res[:2], info[:2])
             over = (
@@ -507,22 +530,69 @@ class Simulation:
                 and (s0 + done) % check == 0
             )
         else:
-            out = self._out
-            done, bad, over = self._advance_numpy(k, out, check, tol)
+            out, E = self._out, self._e_out
+            done, bad, over = self._advance_numpy(k, out, E, check, tol)
+        # a residual over its bound before the first non-finite state is the earlier fault
+        located = self._residual_fault(s0, done - 1 if bad else done, out, U_all, pre)
+        if located is not None:
+            self._stop(s0, located[0], out, U_all, E, located[1])
         if bad:
-            self._finish(s0, done - 1, out, U_all)
-            X = out[done - 1].reshape(n, 13)
-            name = self.names[int(np.argmax(~np.all(np.isfinite(X), axis=1)))]
-            raise SolverError(f"state of module '{name}' became non-finite at t = {(s0 + done) * dt:.6g} s")
+            X_good = out[done - 2] if done > 1 else self.X.reshape(-1)
+            fault = nonfinite_state_fault(
+                self.names, out[done - 1].reshape(n, 13), X_good.reshape(n, 13), step=s0 + done, dt=dt
+            )
+            self._stop(s0, done - 1, out, U_all, E, fault)
         if over:
             X = out[done - 1].reshape(n, 13)
             self._max_res = np.maximum(self._max_res, self.system.residuals_batch(X[None])[0])
-            out[done - 1] = self.system.project_positions(X).reshape(-1)
-        self._finish(s0, done, out, U_all)
+            X_new = self.system.project_positions(X)
+            if o.energy:
+                self._e_projections += sum(stored_energy(self.system, X_new)) - sum(
+                    stored_energy(self.system, X)
+                )
+            out[done - 1] = X_new.reshape(-1)
+        self._finish(s0, done, out, U_all, E)
         return done
 
-    def _finish(self, s0: int, done: int, out: np.ndarray, U_all: np.ndarray) -> None:
-        """Take the state after ``done`` steps and buffer the output samples among them."""
+    def _stop(
+        self, s0: int, keep: int, out: np.ndarray, U_all: np.ndarray, E: np.ndarray, fault: Fault
+    ) -> None:
+        """Keep the ``keep`` good steps of a chunk, record the fault and raise it."""
+        self._finish(s0, keep, out, U_all, E)
+        self.fault = fault
+        raise fault.error()
+
+    def _residual_fault(
+        self, s0: int, done: int, out: np.ndarray, U_all: np.ndarray, pre: tuple[float, float] | None
+    ) -> tuple[int, Fault] | None:
+        """The first step of a chunk whose weld residual exceeds ``residual_bound`` (index in the chunk), or None.
+
+        Checked on the chunk's last state and, where the compiled loop projected, on the worst residual it saw
+        before its projections (``pre``); only then are the steps located: among the stored states, or, when the
+        stored states are projected, by re-running the chunk's steps one by one in CasADi's virtual machine
+        from the stored states (the same function as the compiled C) and measuring before projecting.
+        """
+        bp, ba = self.options.residual_bound
+        if not self.connections or done <= 0 or (math.isinf(bp) and math.isinf(ba)):
+            return None
+        n, sys_ = self.system.n, self.system
+        runner = self._runner
+        last = (
+            runner.residuals(out[done - 1])
+            if runner
+            else sys_.residuals_batch(out[done - 1].reshape(1, n, 13))[0]
+        )
+        pre_bad = pre is not None and (pre[0] > bp or pre[1] > ba)
+        if not (last[0] > bp or last[1] > ba or pre_bad):
+            return None
+        step_fn = self._runner.stepper.step if pre_bad and self._runner is not None else None
+        return locate_residual_fault(
+            sys_, self.X.reshape(-1), out[:done], step_fn, self._wrench.reshape(-1), U_all,
+            (bp, ba), s0=s0, dt=self.options.dt, projected=self.options.drift == "projection",
+        )  # fmt: skip
+
+    def _finish(self, s0: int, done: int, out: np.ndarray, U_all: np.ndarray, E: np.ndarray) -> None:
+        """Take the state after ``done`` steps, add their work increments and buffer their output samples."""
         if done <= 0:
             return
         every = self.options.output_every
@@ -537,35 +607,53 @@ class Simulation:
             )
             U = U_all[j0 + 1 : done + 1 : every] if U_all.ndim == 2 else U_all
             self._sample(t, Xs, U)
+        if self.options.energy:
+            self._work += E[:done].sum(axis=0).reshape(self.system.n, 3)
         self.X = out[done - 1].reshape(self.system.n, 13).copy()
         self.steps = s0 + done
         self.t = self.steps * self.options.dt
 
-    def _advance_numpy(self, k: int, out: np.ndarray, check: int, tol: float) -> tuple[int, bool, bool]:
-        """The straightforward reference: one RK4 (or adaptive) step at a time in NumPy."""
+    def _advance_numpy(
+        self, k: int, out: np.ndarray, E_out: np.ndarray, check: int, tol: float
+    ) -> tuple[int, bool, bool]:
+        """The straightforward reference: one RK4 (or adaptive) step at a time in NumPy.
+
+        With energy accounting the powers of :func:`murkit.sim.energy.module_powers` are integrated as extra
+        states of the same step (their increments go to ``E_out``).
+        """
         dt, n = self.options.dt, self.system.n
+        energy = self.options.energy
+        nx = 13 * n
+        W = self._wrench.copy()
         x = self.X.reshape(-1).copy()
         for j in range(k):
             t = (self.steps + j) * dt
             cmds = self._commands(t)
 
-            def rhs(_t: float, xf: np.ndarray, cmds: dict[int, np.ndarray] = cmds) -> np.ndarray:
-                X = xf.reshape(n, 13)
-                tau, _ = applied_wrenches(self.system, X, self._wrench, cmds)
+            def rhs(_t: float, z: np.ndarray, cmds: dict[int, np.ndarray] = cmds) -> np.ndarray:
+                X = z[:nx].reshape(n, 13)
+                tau, _ = applied_wrenches(self.system, X, W, cmds)
                 Xdot, _ = self.system.rhs(X, tau)
-                return Xdot.reshape(-1)
+                if not energy:
+                    return Xdot.reshape(-1)
+                P = module_powers(self.system, X, tau - W, W)
+                return np.concatenate([Xdot.reshape(-1), P.reshape(-1)])
 
+            z = np.concatenate([x, np.zeros(3 * n)]) if energy else x
             if self.options.integrator == "rk4":
-                x_next = rk4_step(rhs, t, x, dt)
+                z_next = rk4_step(rhs, t, z, dt)
             else:
-                xs, _ = integrate_adaptive(
-                    rhs, t, x, np.array([t + dt]), rtol=self.options.rtol, atol=self.options.atol
+                zs, _ = integrate_adaptive(
+                    rhs, t, z, np.array([t + dt]), rtol=self.options.rtol, atol=self.options.atol
                 )
-                x_next = xs[-1]
+                z_next = zs[-1]
+            x_next = z_next[:nx]
             X = x_next.reshape(n, 13)
             if not np.all(np.isfinite(X)):
                 out[j] = x_next
                 return j + 1, True, False
+            if energy:
+                E_out[j] = z_next[nx:]
             if self.options.renormalise:
                 X[:, 3:7] /= np.linalg.norm(X[:, 3:7], axis=1, keepdims=True)
             out[j] = X.reshape(-1)
@@ -573,6 +661,23 @@ class Simulation:
                 return j + 1, False, True
             x = out[j].copy()
         return k, False, False
+
+    def energy(self) -> EnergyBalance:
+        """The energy balance so far (:mod:`murkit.sim.energy`); needs ``SimOptions(energy=True)``."""
+        if not self.options.energy:
+            raise ValueError("energy accounting is off: run with SimOptions(energy=True)")
+        kin, pot = stored_energy(self.system, self.X)
+        return EnergyBalance(
+            module_names=self.names,
+            initial=float(self._e0),
+            kinetic=kin,
+            potential=pot,
+            thruster_work=self._work[:, 0].copy(),
+            external_work=self._work[:, 1].copy(),
+            dissipated=self._work[:, 2].copy(),
+            projections=float(self._e_projections),
+            t=self.t,
+        )
 
     def run_until(self, t_end: float, progress: Any = None) -> None:
         """Step until ``t_end`` (s); ``progress`` is an optional tqdm-like bar updated in simulated seconds."""
@@ -657,12 +762,17 @@ class Simulation:
 
     def close(self) -> None:
         """Write the remaining samples and close the streamed files (no-op without ``stream_to``)."""
-        self._flush_samples()
-        if self._writer is not None:
-            self._writer.close()
+        with deferred_interrupts():
+            self._flush_samples()
+            if self._writer is not None:
+                self._writer.close()
 
     def trajectory(self, name: str = "run") -> Trajectory:
         """The recorded results so far, as an immutable Trajectory (streamed files are flushed first)."""
+        with deferred_interrupts():
+            return self._trajectory(name)
+
+    def _trajectory(self, name: str) -> Trajectory:
         self._flush_samples()
         mods = self.system.morphology.modules
         if self._writer is not None:

@@ -161,8 +161,11 @@ class StreamWriter:
     """Appends complete rows to the result files of a running simulation (long runs in bounded memory).
 
     Rows are formatted as :func:`murkit.results.write_csv` formats them and kept until ``flush_every`` seconds
-    have passed (or ``max_pending`` bytes are waiting); then each file gets them in one unbuffered ``write``,
-    so the files on disk end with a complete row at all times.
+    have passed (or ``max_pending`` bytes are waiting); then each file gets them in one unbuffered ``write``
+    (repeated until every byte is written), so the files on disk end with a complete row at all times, except
+    after a ``kill -9`` in the middle of a write: :func:`murkit.results.read_csv` drops such a partial last
+    line. The simulation writes inside :func:`murkit.sim.interrupt.deferred_interrupts`, so a handled SIGINT /
+    SIGTERM never cuts a block: the three files then hold the same rows.
 
     Parameters
     ----------
@@ -222,7 +225,9 @@ class StreamWriter:
         """Write the pending rows (whole lines, one write per file)."""
         for fh, pending in zip(self._handles, self._pending, strict=True):
             if pending and not fh.closed:
-                fh.write("".join(pending).encode())
+                data = memoryview("".join(pending).encode())
+                while data:  # an unbuffered write may be partial: finish the lines
+                    data = data[fh.write(data) :]
             pending.clear()
         self._pending_bytes = 0
         self._last_flush = time.perf_counter()

@@ -1,0 +1,162 @@
+"""Energy balance of a morphology run (issue 9, item 4; spec 01 and spec 02).
+
+The stored energy of module i is its kinetic energy, rigid body and added mass together, plus the potential of
+gravity and buoyancy (spec 01, restoring forces with ``r_g = 0``):
+
+``E_i = 1/2 nu_i^T M_i nu_i + U_i(p_i, q_i)``,  ``U_i = -W z_i + B z_CoB,i`` (z down).
+
+Along a motion, ``dE_i/dt = nu_i^T (tau_thr,i + tau_ext,i + f_c,i) - nu_r,i^T D(nu_r,i) nu_r,i`` since the
+Coriolis term is skew (``nu^T C(nu) nu = 0``) and ``d U_i/dt = nu_i^T g_i(eta)``. The weld forces do no work on
+motions the welds allow (body form ``Phi nu = 0``, spec 02), so summed over the morphology, with no current,
+
+``E(t) - E(0) = W_thr + W_ext - D + Delta_proj``
+
+where ``W_thr = int sum tau_thr,i . nu_i dt`` (thruster work), ``W_ext`` the work of the external wrenches,
+``D = int sum nu_i . D(nu_i) nu_i dt >= 0`` (dissipated by damping) and ``Delta_proj`` the energy change of the
+projections done outside the integration step: the impulsive velocity projection of a connect (a perfectly
+inelastic impact, <= 0) and drift projections done in Python (the dense fallback). The drift projections inside
+the compiled loop are not counted: their energy change is part of the balance error. The powers are integrated
+inside each RK4 step with the step's own weights (quadrature states), so the balance closes to the
+integration error. With a current the kinetic energy relative to the ground is not the storage function of
+the damping, and the balance does not close; it is still reported.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from murkit.backend import NUMPY
+from murkit.dynamics.fossen import current_in_body, damping_force, kinetic_energy, restoring_energy
+from murkit.kinematics.rotations import R_from_quat
+from murkit.sim.system import MorphologySystem
+
+POWER_TERMS = ("thrusters", "external", "damping")
+"""The three powers integrated per module, in this order (W): ``tau_thr . nu``, ``tau_ext . nu``,
+``nu_r . D(nu_r) nu_r``."""
+
+
+def stored_energy(system: MorphologySystem, X: np.ndarray) -> tuple[float, float]:
+    """Kinetic and potential energy of a morphology state (J), summed over modules (module docstring).
+
+    Parameters
+    ----------
+    system : MorphologySystem
+    X : (n, 13) states ``[p_n, q, v_b, w_b]``
+    """
+    kin = sum(kinetic_energy(t.M, X[i, 7:13]) for i, t in enumerate(system.terms))
+    pot = sum(restoring_energy(X[i, 3:7], X[i, 0:3], t) for i, t in enumerate(system.terms))
+    return float(kin), float(pot)
+
+
+def module_powers(
+    system: MorphologySystem, X: np.ndarray, tau_thr: np.ndarray, tau_ext: np.ndarray
+) -> np.ndarray:
+    """Powers per module (n, 3), W: thrusters ``tau_thr . nu``, external ``tau_ext . nu``, damping ``nu_r . D nu_r``.
+
+    Parameters
+    ----------
+    system : MorphologySystem
+    X : (n, 13) states
+    tau_thr, tau_ext : (n, 6) thruster and external body wrenches, N and N m in {b}
+    """
+    out = np.zeros((system.n, 3))
+    for i, t in enumerate(system.terms):
+        nu = X[i, 7:13]
+        R = np.asarray(R_from_quat(NUMPY, X[i, 3:7]))
+        v_c_b = np.asarray(current_in_body(NUMPY, R, t.v_c_n)).reshape(3)
+        nu_r = nu - np.concatenate([v_c_b, np.zeros(3)])
+        out[i, 0] = tau_thr[i] @ nu
+        out[i, 1] = tau_ext[i] @ nu
+        out[i, 2] = nu_r @ np.asarray(damping_force(NUMPY, t.D_L, t.D_Q, nu_r)).reshape(6)
+    return out
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class EnergyBalance:
+    """The energy balance of a run so far (module docstring), J.
+
+    Attributes
+    ----------
+    module_names : tuple of str
+    initial : float
+        Stored energy at t = 0 (after the initial velocity projection).
+    kinetic, potential : float
+        Stored energy now.
+    thruster_work, external_work, dissipated : (n,) arrays
+        Work of the thrusters and of the external wrenches on each module, and the energy its damping
+        dissipated (>= 0).
+    projections : float
+        Energy change of the projections outside the step (connects: <= 0; drift projections in Python).
+    t : float
+        Time of the balance, s.
+    """
+
+    module_names: tuple[str, ...]
+    initial: float
+    kinetic: float
+    potential: float
+    thruster_work: np.ndarray
+    external_work: np.ndarray
+    dissipated: np.ndarray
+    projections: float
+    t: float
+
+    @property
+    def change(self) -> float:
+        """``E(t) - E(0)``, J."""
+        return self.kinetic + self.potential - self.initial
+
+    @property
+    def supplied(self) -> float:
+        """``W_thr + W_ext - D + Delta_proj``: what the balance says the change should be, J."""
+        return float(
+            self.thruster_work.sum() + self.external_work.sum() - self.dissipated.sum() + self.projections
+        )
+
+    @property
+    def error(self) -> float:
+        """``E(t) - E(0) - (W_thr + W_ext - D + Delta_proj)``, J (zero up to integration error without current)."""
+        return self.change - self.supplied
+
+    @property
+    def scale(self) -> float:
+        """The largest energy flow (J): the reference of :attr:`relative_error`."""
+        flows = (
+            float(np.abs(self.thruster_work).sum() + np.abs(self.external_work).sum()),
+            float(self.dissipated.sum()),
+            abs(self.change),
+            abs(self.projections),
+        )
+        return max(max(flows), 1e-300)
+
+    @property
+    def relative_error(self) -> float:
+        """``|error| / scale``."""
+        return abs(self.error) / self.scale
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``"energy"`` entry of ``summary.json`` (J)."""
+        return {
+            "t": self.t,
+            "initial_J": self.initial,
+            "final_J": self.kinetic + self.potential,
+            "kinetic_J": self.kinetic,
+            "potential_J": self.potential,
+            "thruster_work_J": float(self.thruster_work.sum()),
+            "external_work_J": float(self.external_work.sum()),
+            "dissipated_J": float(self.dissipated.sum()),
+            "projections_J": self.projections,
+            "error_J": self.error,
+            "relative_error": self.relative_error,
+            "per_module": {
+                name: {
+                    "thruster_work_J": float(self.thruster_work[i]),
+                    "external_work_J": float(self.external_work[i]),
+                    "dissipated_J": float(self.dissipated[i]),
+                }
+                for i, name in enumerate(self.module_names)
+            },
+        }
