@@ -66,6 +66,7 @@ def register(sub: Any) -> None:
         "mesh on 127.0.0.1)",
     )
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    parser.add_argument("--mcap", action="store_true", help="also write run.mcap (Foxglove / ROS 2 tools)")
     parser.set_defaults(func=run)
 
 
@@ -116,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
     with progress(scenario.samples, desc=f"dock {scenario.name}", unit="sample") as bar:
         result = run_docking(scenario, bar.update, controller=controller)
     write_docking_results(result, out, figures=not args.no_figures)
+    _maybe_mcap(args, out)
     status = f"docked at t = {result.docking_time:.2f} s" if result.docking_time is not None else "not docked"
     sys.stdout.write(
         f"{scenario.name}: {status}; {result.t.size - 1} samples; "
@@ -123,6 +125,13 @@ def run(args: argparse.Namespace) -> int:
         f"results in {out}\n"
     )
     return 0
+
+
+def _maybe_mcap(args: argparse.Namespace, out: Path) -> None:
+    if getattr(args, "mcap", False):
+        from murkit.report.mcap_export import export_mcap
+
+        export_mcap(out, out / "run.mcap")
 
 
 def _run_processes(scenario: Any, network: Any, args: argparse.Namespace, out: Path) -> int:
@@ -174,6 +183,7 @@ def _run_processes(scenario: Any, network: Any, args: argparse.Namespace, out: P
         result = run.result()
         write_docking_results(result, out, figures=not args.no_figures and not interrupted)
         section = write_distributed_results(result, controller, out, interrupted=interrupted)
+        _maybe_mcap(args, out)
     finally:
         if controller is not None:
             controller.close()
