@@ -11,7 +11,9 @@ the capture (``simulation.stop_at_capture``) or after 800 samples; ``quick`` run
 * **Source-faithful** (:data:`FAITHFUL`): CasADi Opti, IPOPT with its defaults (MX graph, not expanded, no
   dual warm start), every round started from the previous sample's solution, θ as decision variables,
   projected sub-gradient updates, L = 15.
-* **Fast** (:data:`FAST`): see :data:`FAST` and the module-level notes in ``benchmarks/RESULTS.md``.
+* **Fast** (:data:`FAST`): the same scenario and the same L = 15 rounds; the local problem reduced in closed
+  form, a real-time-iteration SQP with a structure-exploiting QP solver, a converged final round, Nesterov's
+  multiplier updates.
 
 Metric: the time each vehicle spends computing per sample, all L rounds included (its local solves and
 multiplier updates, :attr:`murkit.control.docking_dmpc.AgentStep.compute_cpu_time`), as CPU time of the
@@ -46,12 +48,15 @@ FAITHFUL = ["controller.solver.name=ipopt-opti-faithful", "controller.consensus=
 FAST = [
     "controller.solver.name=sqp",
     "controller.solver.max_iter=1",
+    "controller.solver.final_max_iter=20",
     "controller.consensus=closed-form",
     "controller.multiplier_update=nesterov",
 ]
-"""The fast configuration: θ eliminated in closed form (6-state local problem), one SQP iteration per round
-(real-time iteration: ``sqpmethod`` + ``qrqp``, expanded SX, primal–dual warm start from the previous round and
-the shifted previous sample), Nesterov-accelerated multiplier updates with gradient restart; L = 15 as P7."""
+"""The fast configuration: θ eliminated in closed form (the exact 6-state reduction of the local problem), one
+SQP iteration per round (real-time iteration: ``sqpmethod`` with HPIPM on the stage structure, expanded SX,
+one packed call per solve, primal–dual warm start from the previous round and the shifted previous sample), the
+final round's SQP converged (at most 20 iterations, usually 1) so the applied plan meets the hard constraints,
+Nesterov-accelerated multiplier updates with gradient restart; L = 15 rounds as Table P7."""
 
 QUICK_SAMPLES = 30
 """Samples of the quick run (1.5 s of the scenario)."""

@@ -80,6 +80,37 @@ def test_yaml12_numbers_are_numbers(tmp_path: Path) -> None:
         (lambda d: d["vehicles"]["v1"]["initial"].update(yaw_deg=3.0), "vehicles.v1.initial"),
         (lambda d: d["capture"][0].update(between=["v1", "v1"]), "capture[0].between"),
         (lambda d: d["controller"].update(cone_margin_deg=30), "controller.cone_margin_deg"),
+        (lambda d: d["controller"]["solver"].update(name="snopt"), "controller.solver.name"),
+        (lambda d: d["controller"].update(multiplier_update="newton"), "controller.multiplier_update"),
+        (lambda d: d["controller"].update(time_budget=0), "controller.time_budget"),
+        (lambda d: d["simulation"].update(plant="bluerov"), "simulation.plant"),
+        (lambda d: d["simulation"].update(bluerov={"depth": 2.0}), "simulation.bluerov"),
+        (
+            lambda d: d["simulation"].update(plant="bluerov-6dof", bluerov={"dt": 0.03}),
+            "simulation.bluerov.dt",
+        ),
+        (
+            lambda d: d["simulation"].update(plant="bluerov-6dof", bluerov={"preset": "no-such-rov"}),
+            "simulation.bluerov.preset",
+        ),
+        (
+            lambda d: d["simulation"].update(plant="bluerov-6dof", bluerov={"preset": "bluerov-bracket"}),
+            "simulation.bluerov.preset",
+        ),
+        (
+            lambda d: d["controller"]["solver"].update(options={"no_such_option": 3}),
+            "controller.solver.options",
+        ),
+        (lambda d: d["controller"]["solver"].update(options={"tol": -1.0}), "controller.solver.options"),
+        (
+            lambda d: d["controller"]["solver"].update(options={"tol": float("nan")}),
+            "controller.solver.options",
+        ),
+        (
+            lambda d: d["controller"]["solver"].update(name="ipopt-opti-faithful", options={"tol": 1e-6}),
+            "controller.solver.options",
+        ),
+        (lambda d: d["controller"]["solver"].update(final_max_iter=3), "controller.solver.final_max_iter"),
     ],
     ids=[
         "unknown key",
@@ -95,6 +126,19 @@ def test_yaml12_numbers_are_numbers(tmp_path: Path) -> None:
         "yaw given twice",
         "capture with itself",
         "margin eats the cone",
+        "unknown solver",
+        "unknown multiplier update",
+        "zero time budget",
+        "unknown plant",
+        "bluerov settings without the 6-DOF plant",
+        "plant step does not divide dt",
+        "unknown preset",
+        "preset without thrusters",
+        "unknown solver option",
+        "solver option out of range",
+        "NaN solver option",
+        "options for the faithful configuration",
+        "final_max_iter without sqp",
     ],
 )
 def test_bad_scenarios_name_the_key(edit, key: str) -> None:
@@ -126,3 +170,40 @@ def test_overrides_are_typed_and_validated() -> None:
         apply_overrides({"a": 1}, ["a.b=2"])
     with pytest.raises(ScenarioError):
         apply_overrides({"a": 1}, ["novalue"])
+
+
+def test_solver_and_plant_keys_reach_the_settings() -> None:
+    """The issue-7 keys (solver name, multiplier update, consensus form, time budget) and the 6-DOF plant keys
+    arrive in the domain objects as written (time budget in s, depth in m); the defaults are documented ones:
+    IPOPT stage-wise, sub-gradient updates, closed-form consensus, no time budget, planar plant."""
+    sc = load_docking_scenario(P7)
+    c = sc.controller
+    assert (c.solver, c.multiplier_update, c.consensus, c.time_budget) == (
+        "ipopt",
+        "subgradient",
+        "closed-form",
+        None,
+    )
+    assert sc.plant == "planar"
+    sc = load_docking_scenario(
+        P7,
+        [
+            "controller.solver.name=sqp",
+            "controller.solver.max_iter=1",
+            "controller.multiplier_update=nesterov",
+            "controller.consensus=states",
+            "controller.time_budget=0.04",
+            "simulation.plant=bluerov-6dof",
+            "simulation.bluerov={depth: 2.5, dt: 0.01, gains: {k_z: 50}}",
+        ],
+    )
+    c = sc.controller
+    assert (c.solver, c.multiplier_update, c.consensus, c.time_budget) == ("sqp", "nesterov", "states", 0.04)
+    assert c.solver_options["max_iter"] == 1
+    assert sc.plant == "bluerov-6dof"
+    assert (sc.bluerov.depth, sc.bluerov.dt, sc.bluerov.gains.k_z, sc.bluerov.preset) == (
+        2.5,
+        0.01,
+        50.0,
+        "bluerov-tank",
+    )

@@ -90,3 +90,20 @@ def test_with_a_local_constraint_matches_a_central_nlp() -> None:
     assert res.converged
     for v in GRAPH.vertices:
         np.testing.assert_allclose(res.y[v], y_c, atol=CONSTRAINED_TOL)
+
+
+def test_nesterov_updates_reach_the_same_optimum_in_fewer_rounds() -> None:
+    """Accelerated multiplier updates (spec 05 names them as the remedy for the sub-linear sub-gradient method):
+    the same step γ taken from Nesterov's extrapolated point converges to the same central closed-form optimum,
+    in at most half the rounds the plain sub-gradient needs for the same tolerance on this toy problem (its
+    dual is a strongly concave quadratic, where the accelerated rate is about 1 - sqrt(γ m) against 1 - γ m)."""
+    minimisers = {v: (lambda c, v=v: TARGETS[v] - np.linalg.solve(WEIGHTS[v], c)) for v in GRAPH.vertices}
+    plain = solve_consensus_dual(GRAPH, minimisers, 2, gamma=0.1, max_iterations=5000, tol=1e-9)
+    fast = solve_consensus_dual(
+        GRAPH, minimisers, 2, gamma=0.1, max_iterations=5000, tol=1e-9, method="nesterov"
+    )
+    y_star = _central_quadratic()
+    assert plain.converged and fast.converged
+    for v in GRAPH.vertices:
+        np.testing.assert_allclose(fast.y[v], y_star, atol=STATE_TOL)
+    assert fast.iterations <= plain.iterations // 2, (fast.iterations, plain.iterations)

@@ -17,15 +17,19 @@ docking_setup
 docking_model
     Symbolic pieces shared by the docking controllers (planar prediction model, dock points, cone rows).
 docking_dmpc
-    The per-vehicle docking agent: local problem and multiplier state; the messages it sends.
+    The per-vehicle docking agent: multiplier state and updates (sub-gradient or Nesterov); its messages.
+local_solvers
+    The agents' local problems and their solvers (stage-wise IPOPT / fatrop / real-time-iteration SQP, and
+    the source-faithful Opti configuration).
 transport
     Message exchange between agents and the in-process coordinator of the negotiation rounds.
 centralised
     The centralised docking MPC baseline (Laplacian cost, hard cones).
 capture
     Docking detection.
-plant
-    Plants the docking run drives (planar by default).
+plant, plant_bluerov
+    Plants the docking run drives: planar by default, or 6-DOF BlueROVs with thruster allocation and their
+    own depth/attitude hold.
 docking_run
     Stepping a docking scenario sample by sample, and its results.
 docking_results, docking_figures

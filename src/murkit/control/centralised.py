@@ -123,9 +123,10 @@ class CentralisedDockingController:
     def compute(self, sample: int, states: Mapping[str, np.ndarray]) -> ControlOutput:
         """Solve the centralised problem from the measured states and return the first inputs."""
         z0 = np.concatenate([np.asarray(states[n], dtype=float) for n in self.names])
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         step = self.controller.step(z0)
         t_solve = time.perf_counter() - t0
+        c_solve = time.process_time() - c0
         X = step.solution.x if step.solution.success else self.controller.mpc.guess()[0]
         plans = {n: X[:, NX * i : NX * (i + 1)] for i, n in enumerate(self.names)}
         return ControlOutput(
@@ -140,4 +141,6 @@ class CentralisedDockingController:
             time_exchange=0.0,
             time_update=0.0,
             multipliers={},
+            compute_times={n: t_solve for n in self.names},
+            compute_cpu_times={n: c_solve for n in self.names},
         )

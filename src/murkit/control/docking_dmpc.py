@@ -10,9 +10,10 @@ Local problem of vehicle i (spec 05): over its states X_i, inputs U_i and consen
 ``Σ_{k=0}^{N} [ l_i + Σ_{j∈N_i} (λ_jiᵀ A_ji - λ_ijᵀ A_ij) x_i + Σ_{e∈E_i} µ_eᵀ A_e θ_i ]``, with
 ``l_i = (η_i - θ_i)ᵀ P (η_i - θ_i) + ν_iᵀ W ν_i + u_iᵀ R u_i`` (no input term at k = N), subject to the
 RK4 planar dynamics, ``|u| ≤ u_max`` and the purely local constraints: the cone on every inspected object
-(exact in the vehicle's own heading) and ``|p_O - p_i|² ≤ d_max²``. The consensus sequence is carried as
-three extra states ``θ_{k+1} = θ_k + w_k`` with a free increment ``w_k`` and a free ``θ_0``, an exact
-reformulation that keeps the problem in stage-wise optimal-control form.
+(exact in the vehicle's own heading) and ``|p_O - p_i|² ≤ d_max²``. How it is transcribed and solved (θ as
+extra states or eliminated in closed form; IPOPT, fatrop, SQP, or the source's Opti configuration) is the
+business of :mod:`murkit.control.local_solvers`, chosen by ``controller.solver`` and
+``controller.consensus``.
 
 Coupled cones (a camera of i on vehicle j) use the heading of the camera's owner fixed along its latest
 prediction, ``A_ij = A(ψ̄_i + φ, α - margin)``, so they are linear in the positions. ``ψ̄`` is the owner's
@@ -25,23 +26,39 @@ every round (projected sub-gradient):
 from __future__ import annotations
 
 import struct
+import time
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import ClassVar
 
-import casadi as ca
 import numpy as np
 
 from murkit.control.cones import cone_matrices
-from murkit.control.docking_model import cone_rows, dock_pose, dock_pose_np, planar_step, quadratic
-from murkit.control.docking_setup import CameraSpec, DmpcSettings, DockingScenario, VehicleSpec
-from murkit.control.mpc import MPC, Fallback, OcpDefinition, PlanFallback
+from murkit.control.docking_model import NTHETA, NU, NX
+from murkit.control.docking_setup import CameraSpec, DockingScenario
+from murkit.control.dual_decomposition import nesterov_weights
+from murkit.control.local_solvers import (
+    LocalSolution,
+    StageWiseSolver,
+    make_local_solver,
+)
+from murkit.control.local_solvers import build_local_problem as build_local_problem
+from murkit.control.local_solvers import make_mpc as make_mpc
+from murkit.control.mpc import MPC, Fallback, PlanFallback
 
-NX = 6
-"""Planar state size ``[N, E, ψ, u, v, r]``."""
-NU = 3
-"""Planar input size ``[X, Y, N]``."""
-NTHETA = 3
-"""Consensus pose size ``[N, E, ψ]``."""
+__all__ = [
+    "FLOAT_BITS",
+    "NTHETA",
+    "NU",
+    "NX",
+    "AgentMessage",
+    "AgentStep",
+    "ConsensusEdge",
+    "CoupledCone",
+    "DockingAgent",
+    "build_local_problem",
+    "make_mpc",
+]
+
 FLOAT_BITS = 64
 """Bits per transmitted number (IEEE float64)."""
 
@@ -114,6 +131,9 @@ class CoupledCone:
         Half-angle used in the constraint (field of view minus the safety margin), rad.
     lam : (N, 2) multipliers ``λ`` of the two half-planes at stages k = 1 … N (>= 0).
     heading : (N+1,) owner's predicted heading ψ̄ the cone is linearised about, rad.
+    lam_hat : (N, 2), optional
+        The point the local problems are solved at this round: ``lam`` for the sub-gradient method, the
+        extrapolated point for Nesterov's; None means ``lam``.
     """
 
     owner: str
@@ -122,6 +142,13 @@ class CoupledCone:
     alpha: float
     lam: np.ndarray
     heading: np.ndarray
+    lam_hat: np.ndarray | None = None
+    since_restart: float = 0.0
+
+    @property
+    def lam_point(self) -> np.ndarray:
+        """Multipliers the local problems use this round."""
+        return self.lam if self.lam_hat is None else self.lam_hat
 
     @property
     def key(self) -> str:
@@ -135,12 +162,22 @@ class CoupledCone:
 
 @dataclass(kw_only=True, slots=True)
 class ConsensusEdge:
-    """A consensus edge ``θ_tail = θ_head`` and its multipliers ``µ`` (N+1, 3)."""
+    """A consensus edge ``θ_tail = θ_head`` and its multipliers ``µ`` (N+1, 3).
+
+    ``mu_hat``: the round's solve point (None: ``mu``), as ``lam_hat`` of :class:`CoupledCone`.
+    """
 
     index: int
     tail: str
     head: str
     mu: np.ndarray
+    mu_hat: np.ndarray | None = None
+    since_restart: float = 0.0
+
+    @property
+    def mu_point(self) -> np.ndarray:
+        """Multipliers the local problems use this round."""
+        return self.mu if self.mu_hat is None else self.mu_hat
 
     @property
     def key(self) -> str:
@@ -161,6 +198,12 @@ class AgentStep:
     solve_times : (L,) wall time of each round's local solve, s.
     successes : (L,) whether each round's solve succeeded.
     iterations : (L,) solver iterations per round.
+    compute_time : float
+        Wall time this agent spent computing in the sample, s: ``begin_sample``, every ``solve_round`` and
+        ``receive`` (solves and multiplier updates), ``end_sample``; waiting for messages is not included.
+    compute_cpu_time : float
+        The same span in CPU time of the process, s (equal to ``compute_time`` on an otherwise idle core; on a
+        shared machine it is what the agent itself consumed).
     """
 
     u: np.ndarray
@@ -170,6 +213,8 @@ class AgentStep:
     solve_times: np.ndarray
     successes: np.ndarray
     iterations: np.ndarray
+    compute_time: float = 0.0
+    compute_cpu_time: float = 0.0
 
 
 @dataclass(kw_only=True, slots=True)
@@ -183,94 +228,13 @@ class _SampleState:
     solve_times: list[float] = field(default_factory=list)
     successes: list[bool] = field(default_factory=list)
     iterations: list[int] = field(default_factory=list)
+    compute_time: float = 0.0
+    compute_cpu_time: float = 0.0
 
-
-def build_local_problem(scenario: DockingScenario, vehicle: VehicleSpec) -> tuple[OcpDefinition, list[Any]]:
-    """Build the local optimal-control problem of one vehicle (spec 05, "Local problem of vehicle i").
-
-    Parameters
-    ----------
-    scenario : DockingScenario
-    vehicle : VehicleSpec
-
-    Returns
-    -------
-    ocp : OcpDefinition
-        State ``[x (6), θ (3)]``, input ``[u (3), w (3)]``, stage parameters ``[c_p (2), c_θ (3)]`` (the
-        linear multiplier terms on position and consensus), global parameters: per object camera the object
-        position (2), per distance limit the object position (2) and d_max (1).
-    local : list
-        ``("cone", camera)`` / ``("distance", limit)`` entries in global-parameter order.
-    """
-    s = scenario.controller
-    F = planar_step(vehicle, s.dt, s.tableau)
-    local: list[Any] = [("cone", c) for c in vehicle.cameras if c.target in scenario.objects]
-    local += [("distance", d) for d in vehicle.distance_limits]
-    n_param = sum(2 if kind == "cone" else 3 for kind, _ in local)
-    n_path = sum(2 if kind == "cone" else 1 for kind, _ in local)
-
-    def step(z: Any, a: Any) -> Any:
-        return ca.vertcat(F(z[0:NX], a[0:NU]), z[NX : NX + NTHETA] + a[NU : NU + NTHETA])
-
-    def state_cost(z: Any, pk: Any) -> Any:
-        x, theta = z[0:NX], z[NX : NX + NTHETA]
-        e = dock_pose(x, vehicle.dock_point) - theta
-        return (
-            quadratic(e, vehicle.P)
-            + quadratic(x[3:6], vehicle.W)
-            + ca.dot(pk[0:2], x[0:2])
-            + ca.dot(pk[2:5], theta)
-        )
-
-    def stage_cost(z: Any, a: Any, pk: Any, p: Any) -> Any:
-        return state_cost(z, pk) + quadratic(a[0:NU], vehicle.R)
-
-    def terminal_cost(z: Any, pk: Any, p: Any) -> Any:
-        return state_cost(z, pk)
-
-    def path(z: Any, pk: Any, p: Any) -> Any:
-        rows: list[Any] = []
-        i = 0
-        for kind, item in local:
-            if kind == "cone":
-                e = p[i : i + 2] - z[0:2]
-                rows.append(cone_rows(z[2], item.mounting_angle, item.half_angle - s.cone_margin, e))
-                i += 2
-            else:
-                e = p[i : i + 2] - z[0:2]
-                rows.append(ca.dot(e, e) - p[i + 2] ** 2)
-                i += 3
-        return ca.vertcat(*rows)
-
-    inf = np.full(NTHETA, np.inf)
-    ocp = OcpDefinition(
-        nx=NX + NTHETA,
-        nu=NU + NTHETA,
-        horizon=s.horizon,
-        step=step,
-        stage_cost=stage_cost,
-        terminal_cost=terminal_cost,
-        u_lo=np.concatenate([-vehicle.u_max, -inf]),
-        u_hi=np.concatenate([vehicle.u_max, inf]),
-        n_stage_param=5,
-        n_param=n_param,
-        path_constraint=path if n_path else None,
-        n_path=n_path,
-        fixed_initial=tuple(range(NX)),
-        name=f"dmpc_{vehicle.name}",
-    )
-    return ocp, local
-
-
-def make_mpc(ocp: OcpDefinition, settings: DmpcSettings) -> MPC:
-    """Build the solver of a docking problem with the scenario's solver settings."""
-    return MPC(
-        ocp,
-        solver=settings.solver,
-        expand=settings.expand,
-        solver_options=settings.solver_options,
-        warm_start=settings.warm_start,
-    )
+    def charge(self, wall0: float, cpu0: float) -> None:
+        """Add the wall and CPU time since ``(wall0, cpu0)`` to the sample's compute time."""
+        self.compute_time += time.perf_counter() - wall0
+        self.compute_cpu_time += time.process_time() - cpu0
 
 
 def _shift_rows(a: np.ndarray) -> np.ndarray:
@@ -284,9 +248,17 @@ class DockingAgent:
     Parameters
     ----------
     scenario : DockingScenario
-        The whole problem (the agent reads its own vehicle, its links and the cameras it takes part in).
+        The whole problem (the agent reads its own vehicle, its links and the cameras it takes part in; the
+        local solver and the multiplier update follow ``scenario.controller``).
     name : str
         This vehicle's name.
+
+    Attributes
+    ----------
+    solver : LocalSolver
+        The solver of the local problem (:mod:`murkit.control.local_solvers`).
+    mpc : MPC or None
+        The stage-wise solver's :class:`~murkit.control.mpc.MPC` (None for the Opti baseline).
     """
 
     def __init__(self, scenario: DockingScenario, name: str) -> None:
@@ -295,8 +267,10 @@ class DockingAgent:
         self.settings = scenario.controller
         self.horizon = self.settings.horizon
         N = self.horizon
-        ocp, self._local = build_local_problem(scenario, self.vehicle)
-        self.mpc = make_mpc(ocp, self.settings)
+        self.solver = make_local_solver(scenario, self.vehicle)
+        self.mpc: MPC | None = self.solver.mpc if isinstance(self.solver, StageWiseSolver) else None
+        self._local = self.solver.local
+        self._nesterov = self.settings.multiplier_update == "nesterov"
         self._objects = scenario.objects
         self._global = self._global_params()
         graph = scenario.graph
@@ -351,17 +325,16 @@ class DockingAgent:
     # -- one sample ------------------------------------------------------------------------------------------
     def begin_sample(self, x_meas: np.ndarray, sample: int) -> None:
         """Start a sample from the measured state ``x_meas`` (6,): shift plans, headings and multipliers."""
+        t0, c0 = time.perf_counter(), time.process_time()
         x_meas = np.asarray(x_meas, dtype=float).reshape(NX)
         N = self.horizon
         if self._n_samples == 0:
-            theta0 = dock_pose_np(x_meas, self.vehicle.dock_point)
-            guess = np.concatenate([np.tile(x_meas, (N + 1, 1)), np.tile(theta0, (N + 1, 1))], axis=1)
-            self.mpc.set_guess(guess, np.zeros((N, NU + NTHETA)))
+            self.solver.start(x_meas)
             for cone in self.cones:
                 if cone.owner == self.name:
                     cone.heading = np.full(N + 1, x_meas[2])
         else:
-            self.mpc.shift()
+            self.solver.next_sample()
             for cone in self.cones:
                 cone.heading = _shift_rows(cone.heading)
                 if self.settings.shift_multipliers:
@@ -369,36 +342,48 @@ class DockingAgent:
             if self.settings.shift_multipliers:
                 for edge in self.edges:
                     edge.mu = _shift_rows(edge.mu)
+        for cone in self.cones:  # restart the momentum: the first round solves at the carried iterate
+            cone.lam_hat, cone.since_restart = None, 0.0
+        for edge in self.edges:
+            edge.mu_hat, edge.since_restart = None, 0.0
         self._n_samples += 1
         self._sample = _SampleState(x_meas=x_meas, sample=sample)
+        self._sample.charge(t0, c0)
 
     def stage_coefficients(self) -> np.ndarray:
         """Linear multiplier terms ``[c_p (2), c_θ (3)]`` per stage, (N+1, 5), from the current multipliers.
 
         ``c_p = Σ_{cameras of i on j} -A_ijᵀ λ_ij + Σ_{cameras of j on i} A_jiᵀ λ_ji`` at k = 1 … N and
-        ``c_θ = Σ_{e∈E_i} sign(i, e) µ_e`` at k = 0 … N (spec 05, local problem).
+        ``c_θ = Σ_{e∈E_i} sign(i, e) µ_e`` at k = 0 … N (spec 05, local problem), with λ and µ at the
+        round's solve point (the extrapolated point under Nesterov's update).
         """
         N = self.horizon
         c = np.zeros((N + 1, 5))
         for cone in self.cones:
             sign = -1.0 if cone.owner == self.name else 1.0
-            c[1:, 0:2] += sign * np.einsum("kij,ki->kj", cone.matrices(), cone.lam)
+            c[1:, 0:2] += sign * np.einsum("kij,ki->kj", cone.matrices(), cone.lam_point)
         for edge in self.edges:
-            c[:, 2:5] += (1.0 if edge.tail == self.name else -1.0) * edge.mu
+            c[:, 2:5] += (1.0 if edge.tail == self.name else -1.0) * edge.mu_point
         return c
 
-    def solve_round(self) -> AgentMessage:
-        """Solve the local problem with the current multipliers and return the message to broadcast."""
+    def solve_round(self, final: bool | None = None) -> AgentMessage:
+        """Solve the local problem with the current multipliers and return the message to broadcast.
+
+        Parameters
+        ----------
+        final : bool, optional
+            Whether this is the sample's last round (its plan is applied); by default the round numbered
+            ``rounds - 1``. A coordinator that stops early (real-time guard) says so, so the last round run
+            gets the final solve (``final_max_iter``).
+        """
+        t0, c0 = time.perf_counter(), time.process_time()
         st = self._require_sample()
-        z0 = np.concatenate([st.x_meas, np.zeros(NTHETA)])
-        sol = self.mpc.solve(z0, self.stage_coefficients(), self._global)
+        last = st.round == self.settings.rounds - 1 if final is None else final
+        sol: LocalSolution = self.solver.solve(st.x_meas, self.stage_coefficients(), self._global, final=last)
         if sol.success:
-            Z, A = sol.x, sol.u
-            st.u_plan = A[:, 0:NU]
-        else:
-            Z, A = self.mpc.guess()  # the last good plan (shifted): what the neighbours get instead
-        st.X = Z[:, 0:NX].copy()
-        st.theta = Z[:, NX : NX + NTHETA].copy()
+            st.u_plan = sol.U
+        st.X = sol.X
+        st.theta = sol.theta
         st.solve_times.append(sol.solve_time)
         st.successes.append(sol.success)
         st.iterations.append(sol.iterations)
@@ -409,6 +394,7 @@ class DockingAgent:
             sender=self.name, sample=st.sample, round=st.round, X=st.X, theta=st.theta, success=sol.success
         )
         st.round += 1
+        st.charge(t0, c0)
         return msg
 
     def receive(self, inbox: dict[str, AgentMessage]) -> None:
@@ -419,6 +405,7 @@ class DockingAgent:
         inbox : dict neighbour name -> AgentMessage
             A missing neighbour leaves the multipliers of its constraints unchanged this round.
         """
+        t0, c0 = time.perf_counter(), time.process_time()
         st = self._require_sample()
         plans: dict[str, tuple[np.ndarray, np.ndarray]] = {self.name: (st.X, st.theta)}
         for sender, msg in inbox.items():
@@ -430,14 +417,34 @@ class DockingAgent:
             X_o, X_t = plans[cone.owner][0], plans[cone.target][0]
             cone.heading = X_o[:, 2].copy()
             residual = np.einsum("kij,kj->ki", cone.matrices(), X_t[1:, 0:2] - X_o[1:, 0:2])
-            cone.lam = np.maximum(0.0, cone.lam + kappa * residual)
+            point = cone.lam_point
+            new = np.maximum(0.0, point + kappa * residual)
+            if self._nesterov:
+                beta, cone.since_restart = self._momentum(new - point, new - cone.lam, cone.since_restart)
+                cone.lam_hat = np.maximum(0.0, new + beta * (new - cone.lam))
+            cone.lam = new
         for edge in self.edges:
             if edge.tail not in plans or edge.head not in plans:
                 continue
-            edge.mu = edge.mu + gamma * (plans[edge.tail][1] - plans[edge.head][1])
+            point = edge.mu_point
+            new_mu = point + gamma * (plans[edge.tail][1] - plans[edge.head][1])
+            if self._nesterov:
+                beta, edge.since_restart = self._momentum(
+                    new_mu - point, new_mu - edge.mu, edge.since_restart
+                )
+                edge.mu_hat = new_mu + beta * (new_mu - edge.mu)
+            edge.mu = new_mu
+        st.charge(t0, c0)
+
+    @staticmethod
+    def _momentum(step: np.ndarray, change: np.ndarray, since: float) -> tuple[float, float]:
+        """Nesterov weight of one multiplier block and its updated restart counter."""
+        beta, counter = nesterov_weights(step[None], change[None], np.array([since]))
+        return float(beta[0]), float(counter[0])
 
     def end_sample(self) -> AgentStep:
         """Finish the sample: the input of the last successful round, else the fallback (never raises)."""
+        t0, c0 = time.perf_counter(), time.process_time()
         st = self._require_sample()
         if st.u_plan is not None:
             u, kind = self._fallback.accept(st.u_plan), Fallback.NONE
@@ -452,6 +459,8 @@ class DockingAgent:
             solve_times=np.asarray(st.solve_times),
             successes=np.asarray(st.successes, dtype=bool),
             iterations=np.asarray(st.iterations, dtype=int),
+            compute_time=st.compute_time + time.perf_counter() - t0,
+            compute_cpu_time=st.compute_cpu_time + time.process_time() - c0,
         )
 
     def _require_sample(self) -> _SampleState:

@@ -17,6 +17,13 @@ from murkit.control.discretisation import ButcherTableau, discrete_step
 from murkit.control.docking_setup import VehicleSpec
 from murkit.dynamics.planar import planar_rhs
 
+NX = 6
+"""Planar state size ``[N, E, ψ, u, v, r]``."""
+NU = 3
+"""Planar input size ``[X, Y, N]``."""
+NTHETA = 3
+"""Consensus pose size ``[N, E, ψ]``."""
+
 
 def planar_step(vehicle: VehicleSpec, dt: float, tableau: ButcherTableau) -> Any:
     """Discrete planar model ``x_{k+1} = F(x_k, u_k)`` of a vehicle for CasADi symbols (spec 05).

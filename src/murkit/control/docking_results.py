@@ -36,14 +36,27 @@ def _quantiles(a: np.ndarray) -> dict[str, float]:
 def timing_summary(result: DockingResult) -> dict[str, Any]:
     """Time per sample split into local solves, message exchange and multiplier updates, s, against δt.
 
-    ``parallel_solve`` is the solve time the sample would take with every vehicle on its own computer:
-    per round the slowest vehicle, summed over the rounds.
+    ``vehicle_compute_cpu`` / ``_wall``: what each vehicle spent computing per sample, all rounds (its solves
+    and multiplier updates), over both vehicles' samples (issue 7's metric). ``parallel_solve`` is the solve
+    time the sample would take with every vehicle on its own computer: per round the slowest vehicle, summed
+    over the rounds.
     """
     per_vehicle = np.stack([result.solve_times[v] for v in result.scenario.vehicle_names()], axis=0)
     parallel = np.nansum(np.nanmax(per_vehicle, axis=0), axis=1) if per_vehicle.size else np.zeros(0)
     per_vehicle_sample = np.nansum(per_vehicle, axis=2).ravel() if per_vehicle.size else np.zeros(0)
+    names = result.scenario.vehicle_names()
+    empty = np.zeros(0)
+    compute = np.concatenate([result.compute_cpu_time.get(v, empty) for v in names])
+    compute_wall = np.concatenate([result.compute_time.get(v, empty) for v in names])
+    s = result.scenario.controller
     return {
-        "budget_dt": result.scenario.controller.dt,
+        "budget_dt": s.dt,
+        "solver": s.solver,
+        "multiplier_update": s.multiplier_update,
+        "consensus": s.consensus,
+        "vehicle_compute_cpu": _quantiles(compute),
+        "vehicle_compute_wall": _quantiles(compute_wall),
+        "rounds_run": _quantiles(result.rounds_run),
         "sample": _quantiles(result.time_sample),
         "local_solves": _quantiles(result.time_solve),
         "message_exchange": _quantiles(result.time_exchange),
@@ -192,12 +205,20 @@ def write_docking_results(
         st = result.solve_times[name]
         scols += [f"{name}.solve_time.r{r}" for r in range(st.shape[1])]
         sdata.append(st)
-        scols += [f"{name}.failed_solves", f"{name}.fallback"]
+        scols += [
+            f"{name}.failed_solves",
+            f"{name}.fallback",
+            f"{name}.compute_time",
+            f"{name}.compute_cpu_time",
+        ]
         sdata += [result.failed_solves[name].reshape(n, 1), result.fallbacks[name].reshape(n, 1)]
+        for series in (result.compute_time, result.compute_cpu_time):
+            sdata.append(np.asarray(series.get(name, np.full(n, np.nan)), dtype=float).reshape(n, 1))
     scols += [f"bits.r{r}" for r in range(rounds)]
     sdata.append(result.bits_per_round.reshape(n, rounds))
-    scols += ["time_solve", "time_exchange", "time_update", "time_sample"]
+    scols += ["time_solve", "time_exchange", "time_update", "time_sample", "rounds_run"]
     sdata += [result.time_solve, result.time_exchange, result.time_update, result.time_sample]
+    sdata.append(result.rounds_run if result.rounds_run.size == n else np.full(n, np.nan))
     write_csv(out / "solver.csv", scols, np.column_stack([np.asarray(a).reshape(n, -1) for a in sdata]))
 
     write_json(out / "summary.json", docking_summary(result))

@@ -20,7 +20,7 @@ from murkit.control.cones import bearing
 from murkit.control.docking_model import dock_pose_np
 from murkit.control.docking_setup import DockingScenario
 from murkit.control.mpc import Fallback
-from murkit.control.plant import PlanarPlant, Plant
+from murkit.control.plant import Plant, make_plant
 from murkit.control.transport import ControlOutput, DistributedDockingController, DockingController
 
 FALLBACK_CODES: dict[Fallback, int] = {Fallback.NONE: 0, Fallback.SHIFTED: 1, Fallback.ZERO: 2}
@@ -103,6 +103,9 @@ class DockingResult:
     multipliers : (n, len(multiplier_columns)) multiplier summaries after each sample.
     wall_time : float
         Wall time of the whole run, s.
+    compute_time : dict vehicle -> (n,) wall time each vehicle spent computing per sample (all rounds), s.
+    compute_cpu_time : dict vehicle -> (n,) the same in CPU time, s.
+    rounds_run : (n,) negotiation rounds run per sample.
     """
 
     scenario: DockingScenario
@@ -126,6 +129,9 @@ class DockingResult:
     multiplier_columns: list[str]
     multipliers: np.ndarray
     wall_time: float
+    compute_time: dict[str, np.ndarray] = field(default_factory=dict)
+    compute_cpu_time: dict[str, np.ndarray] = field(default_factory=dict)
+    rounds_run: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
 
     @property
     def docked(self) -> bool:
@@ -197,7 +203,8 @@ class DockingRun:
         The distributed MPC of spec 05 by default; e.g.
         :class:`murkit.control.centralised.CentralisedDockingController` for the baseline.
     plant : Plant, optional
-        The planar plant of the scenario's vehicles by default.
+        The plant the scenario's ``simulation.plant`` names by default (:func:`murkit.control.plant.
+        make_plant`: planar, or 6-DOF BlueROVs).
     """
 
     def __init__(
@@ -209,7 +216,7 @@ class DockingRun:
     ) -> None:
         self.scenario = scenario
         self.controller: DockingController = controller or DistributedDockingController(scenario)
-        self.plant: Plant = plant or PlanarPlant(scenario.vehicles, substeps=scenario.plant_substeps)
+        self.plant: Plant = plant or make_plant(scenario)
         self.dt = scenario.controller.dt
         self.capture = CaptureMonitor(scenario.capture, {v.name: v for v in scenario.vehicles})
         self.index = 0
@@ -303,7 +310,12 @@ class DockingRun:
             fallbacks={
                 v: np.array([FALLBACK_CODES[c.fallbacks[v]] for c in log.controls], dtype=int) for v in names
             },
-            bits_per_round=np.array([c.bits_per_round for c in log.controls], dtype=float).reshape(n, -1)
+            bits_per_round=np.array(
+                [
+                    np.pad(np.asarray(c.bits_per_round, dtype=float), (0, rounds - len(c.bits_per_round)))
+                    for c in log.controls
+                ]
+            ).reshape(n, -1)
             if n
             else np.zeros((0, 0)),
             time_solve=np.array([c.time_solve for c in log.controls]),
@@ -315,6 +327,15 @@ class DockingRun:
                 [[c.multipliers.get(k, math.nan) for k in cols] for c in log.controls], dtype=float
             ).reshape(n, len(cols)),
             wall_time=self._wall,
+            compute_time={
+                v: np.array([c.compute_times.get(v, math.nan) for c in log.controls], dtype=float)
+                for v in names
+            },
+            compute_cpu_time={
+                v: np.array([c.compute_cpu_times.get(v, math.nan) for c in log.controls], dtype=float)
+                for v in names
+            },
+            rounds_run=np.array([c.rounds_run for c in log.controls], dtype=int),
         )
 
 

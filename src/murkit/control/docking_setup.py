@@ -6,6 +6,7 @@ from a scenario file. Angles are in rad and lengths in m here (files use ``_deg`
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -154,6 +155,14 @@ class CaptureSpec:
             raise ValueError("capture tolerances must be positive")
 
 
+SOLVERS = ("ipopt", "fatrop", "sqp", "ipopt-opti-faithful")
+"""Local-problem solvers of the docking agents (see :class:`DmpcSettings`)."""
+MULTIPLIER_UPDATES = ("subgradient", "nesterov")
+"""Multiplier update schemes of the negotiation rounds."""
+CONSENSUS_FORMS = ("states", "closed-form")
+"""How the local problem carries the consensus sequence θ."""
+
+
 @dataclass(frozen=True, kw_only=True, slots=True)
 class DmpcSettings:
     """Tuning of the docking controllers (spec 05; Table P7).
@@ -178,13 +187,34 @@ class DmpcSettings:
         Shift the multiplier sequences one stage at each new sample (aligned with the receding horizon)
         instead of keeping them as they are.
     solver : str
-        CasADi ``nlpsol`` plugin.
+        Local-problem solver, one of :data:`SOLVERS`: ``"ipopt"`` (stage-wise layout, expanded, primal–dual
+        warm start from the previous round), ``"fatrop"`` (the same layout handed to fatrop with its stage
+        structure), ``"sqp"`` (CasADi ``sqpmethod`` with the HPIPM QP solver on the stage structure,
+        primal–dual warm start; with ``max_iter: 1`` a real-time iteration per round) and ``"ipopt-opti-faithful"`` (the source's
+        configuration: CasADi Opti, IPOPT defaults, warm start from the previous sample only).
     expand : bool
-        Expand the problem graphs to SX.
+        Expand the problem graphs to SX (stage-wise solvers).
     warm_start : bool
-        Warm-start every solve (primal and dual).
+        Warm-start every solve (primal and dual; stage-wise solvers).
     solver_options : mapping
-        Options of the plugin (IPOPT sub-options).
+        Options of the solver: IPOPT or fatrop sub-options, ``sqpmethod`` options (``max_iter`` = SQP
+        iterations per round).
+    multiplier_update : str
+        One of :data:`MULTIPLIER_UPDATES`: ``"subgradient"`` (spec 05: projected sub-gradient steps κ, γ) or
+        ``"nesterov"`` (the same steps taken from Nesterov's extrapolated point, momentum restarted every
+        sample).
+    consensus : str
+        One of :data:`CONSENSUS_FORMS`: ``"states"`` (θ carried as three extra states with free increments)
+        or ``"closed-form"`` (θ eliminated: for P > 0 the minimiser over θ is ``θ_k = q_k - c_θ,k / (2P)``,
+        an exact reduction to the 6-state problem; falls back to ``"states"`` when some P entry is 0).
+    final_max_iter : int or None
+        ``"sqp"`` only: SQP iterations of the final round of a sample (the round whose plan is applied), so a
+        real-time-iteration scheme (``max_iter: 1``) applies a converged plan that meets its hard constraints.
+        None: as every other round.
+    time_budget : float or None
+        Real-time guard of the in-process coordinator, s per sample: no new negotiation round starts when the
+        time used so far plus the slowest round of the sample would exceed it (measured by the
+        coordinator's own clock; at least one round always runs). None: every round runs.
     """
 
     dt: float = 0.05
@@ -199,14 +229,95 @@ class DmpcSettings:
     expand: bool = True
     warm_start: bool = True
     solver_options: Mapping[str, Any] = field(default_factory=lambda: {"max_iter": 200})
+    multiplier_update: str = "subgradient"
+    consensus: str = "closed-form"
+    final_max_iter: int | None = None
+    time_budget: float | None = None
 
     def __post_init__(self) -> None:
         if not self.dt > 0.0 or self.horizon < 1 or self.rounds < 1:
             raise ValueError("dt must be positive, horizon and rounds at least 1")
+        if self.solver not in SOLVERS:
+            raise ValueError(f"solver must be one of {SOLVERS}")
+        if self.multiplier_update not in MULTIPLIER_UPDATES:
+            raise ValueError(f"multiplier_update must be one of {MULTIPLIER_UPDATES}")
+        if self.consensus not in CONSENSUS_FORMS:
+            raise ValueError(f"consensus must be one of {CONSENSUS_FORMS}")
+        if self.final_max_iter is not None and self.final_max_iter < 1:
+            raise ValueError("final_max_iter must be at least 1 (or None)")
+        if self.time_budget is not None and not self.time_budget > 0.0:
+            raise ValueError("time_budget must be positive (or None)")
         if not (self.kappa > 0.0 and self.gamma > 0.0):
             raise ValueError("kappa and gamma must be positive")
         if self.cone_margin < 0.0:
             raise ValueError("cone_margin must be non-negative")
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class HoldGains:
+    """Gains of the vehicles' own depth and attitude hold (the inner loop of :class:`BlueRovPlant`).
+
+    Parameters
+    ----------
+    k_z : float
+        Depth stiffness, N/m.
+    d_z : float
+        Depth damping, N s/m.
+    k_att : float
+        Roll/pitch stiffness, N m/rad.
+    d_att : float
+        Roll/pitch damping, N m s/rad.
+
+    Notes
+    -----
+    Defaults place the heave loop of a ``bluerov-tank`` (m + Z_ẇ = 24.7 kg) near ω = 2 rad/s, ζ = 1, and add
+    roll damping to the buoyancy moment (B · 0.1 m ≈ 11 N m/rad).
+    """
+
+    k_z: float = 100.0
+    d_z: float = 100.0
+    k_att: float = 4.0
+    d_att: float = 2.0
+
+    def __post_init__(self) -> None:
+        if min(self.k_z, self.d_z, self.k_att, self.d_att) < 0.0:
+            raise ValueError("hold gains must be non-negative")
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class BlueRovPlantOptions:
+    """Settings of :class:`BlueRovPlant` (scenario key ``simulation.bluerov``).
+
+    Parameters
+    ----------
+    preset : str
+        Vehicle preset name or file (every vehicle of the scenario uses it).
+    depth : float
+        Depth the hold keeps (and the initial depth), m (NED z, down positive).
+    dt : float
+        Simulation step (RK4), s; must divide the controller's sample time.
+    hold_period : float
+        Period of the vehicles' inner loop (hold + allocation), s, rounded to whole simulation steps (100 Hz
+        by default; the commands are held in between).
+    rho : float
+        Water density, kg/m³.
+    gains : HoldGains
+    """
+
+    preset: str = "bluerov-tank"
+    depth: float = 1.0
+    dt: float = 0.005
+    hold_period: float = 0.01
+    rho: float = 1000.0
+    gains: HoldGains = field(default_factory=HoldGains)
+
+    def __post_init__(self) -> None:
+        if not (self.dt > 0.0 and self.rho > 0.0 and self.hold_period > 0.0 and math.isfinite(self.depth)):
+            raise ValueError("bluerov plant: dt, hold_period and rho must be positive and depth finite")
+
+
+PLANTS = ("planar", "bluerov-6dof")
+"""Plants a docking scenario can name (``simulation.plant``)."""
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -230,6 +341,11 @@ class DockingScenario:
         End the run at the first capture.
     source : str, optional
         File the scenario came from.
+    plant : str
+        ``"planar"`` (the planar model, default) or ``"bluerov-6dof"`` (:class:`murkit.control.plant_bluerov.
+        BlueRovPlant`).
+    bluerov : BlueRovPlantOptions
+        Settings of the 6-DOF plant (used when ``plant`` is ``"bluerov-6dof"``).
     """
 
     name: str
@@ -242,6 +358,8 @@ class DockingScenario:
     plant_substeps: int = 1
     stop_at_capture: bool = False
     source: str | None = None
+    plant: str = "planar"
+    bluerov: BlueRovPlantOptions = field(default_factory=BlueRovPlantOptions)
 
     def __post_init__(self) -> None:
         names = [v.name for v in self.vehicles]
@@ -270,6 +388,8 @@ class DockingScenario:
                 raise ValueError(f"capture {cap.between}: must name two different vehicles")
         if self.samples < 1 or self.plant_substeps < 1:
             raise ValueError("samples and plant_substeps must be at least 1")
+        if self.plant not in PLANTS:
+            raise ValueError(f"plant must be one of {PLANTS}")
 
     @property
     def graph(self) -> Graph:

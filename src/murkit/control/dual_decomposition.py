@@ -8,6 +8,15 @@ equalities with multipliers ``µ_e`` gives the local Lagrangians
 
 which every vertex minimises on its own; the multipliers then take a sub-gradient step on the edge's residual,
 ``µ_e ← µ_e + γ_e (y*_tail - y*_head)``.
+
+The sub-gradient method converges sub-linearly (linearly, at rate ``1 - γ m`` for strongly convex quadratics,
+slow when the step must be small); spec 05 names accelerated updates as the remedy. ``method="nesterov"``
+takes the same step from Nesterov's extrapolated point: the vertices minimise at ``ν_r``, then
+``µ_{r+1} = ν_r + γ g(ν_r)`` and ``ν_{r+1} = µ_{r+1} + β_e (µ_{r+1} - µ_r)`` with ``β_e = s_e/(s_e+3)``, ``s_e``
+the rounds since edge e's momentum last restarted; it restarts (``s_e = 0``) when the step opposes the
+momentum, ``(µ_{r+1} - ν_r)ᵀ(µ_{r+1} - µ_r) < 0`` (the gradient restart of O'Donoghue & Candès, 2015, per
+edge so that both ends of an edge decide alike). Accelerated gradient ascent on the concave dual: about
+``sqrt(L/m)`` rather than ``L/m`` rounds per digit, without knowing the strong concavity m.
 """
 
 from __future__ import annotations
@@ -65,6 +74,28 @@ def subgradient_step(graph: Graph, mu: np.ndarray, y: Mapping[str, np.ndarray], 
     return np.asarray(mu, dtype=float) + gamma * edge_residuals(graph, y)
 
 
+def nesterov_weights(
+    step: np.ndarray, momentum: np.ndarray, since_restart: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Momentum weights of Nesterov's update with per-block gradient restart (module docstring).
+
+    Parameters
+    ----------
+    step : (n_blocks, ...) the step just taken, ``µ_{r+1} - ν_r``.
+    momentum : (n_blocks, ...) the change of the iterate, ``µ_{r+1} - µ_r``.
+    since_restart : (n_blocks,) rounds since each block's momentum restarted.
+
+    Returns
+    -------
+    beta : (n_blocks,) weights ``s/(s+3)`` after the restart test.
+    since_restart : (n_blocks,) the updated counters (incremented; 0 where restarted, then 1).
+    """
+    n = since_restart.shape[0]
+    dot = np.sum(np.reshape(step * momentum, (n, -1)), axis=1)
+    s = np.where(dot < 0.0, 0.0, since_restart)
+    return s / (s + 3.0), s + 1.0
+
+
 @dataclass(frozen=True, kw_only=True, slots=True)
 class DualDecompositionResult:
     """Outcome of :func:`solve_consensus_dual`.
@@ -96,6 +127,7 @@ def solve_consensus_dual(
     max_iterations: int,
     tol: float,
     mu0: np.ndarray | None = None,
+    method: str = "subgradient",
 ) -> DualDecompositionResult:
     """Solve ``min Σ_i J_i(y)`` by dual decomposition with a constant sub-gradient step (spec 05).
 
@@ -115,6 +147,9 @@ def solve_consensus_dual(
         Stop when every edge residual is below this (same unit as ``y``).
     mu0 : (n_edges, n_y), optional
         Starting multipliers (zero by default).
+    method : ``"subgradient"`` or ``"nesterov"``
+        Plain sub-gradient steps, or the same steps from Nesterov's extrapolated point (module docstring).
+        The residual reported and tested is the one at the point the vertices minimised at.
 
     Returns
     -------
@@ -122,19 +157,30 @@ def solve_consensus_dual(
     """
     if gamma <= 0.0:
         raise ValueError("gamma must be positive")
+    if method not in ("subgradient", "nesterov"):
+        raise ValueError(f"unknown method {method!r}")
     mu = np.zeros((len(graph.edges), n_y)) if mu0 is None else np.array(mu0, dtype=float)
+    point = mu.copy()  # where the vertices minimise (the extrapolated point for Nesterov)
+    since_restart = np.zeros(len(graph.edges))
     history: list[float] = []
     y: dict[str, np.ndarray] = {}
     converged = False
     for _ in range(max_iterations):
-        coeffs = consensus_coefficients(graph, mu)
+        coeffs = consensus_coefficients(graph, point)
         y = {v: np.asarray(minimisers[v](coeffs[v]), dtype=float) for v in graph.vertices}
         residual = float(np.max(np.abs(edge_residuals(graph, y)))) if graph.edges else 0.0
         history.append(residual)
         if residual < tol:
             converged = True
+            mu = point
             break
-        mu = subgradient_step(graph, mu, y, gamma)
+        new = subgradient_step(graph, point, y, gamma)
+        if method == "nesterov":
+            beta, since_restart = nesterov_weights(new - point, new - mu, since_restart)
+            point = new + beta[:, None] * (new - mu)
+        else:
+            point = new
+        mu = new
     return DualDecompositionResult(
         y=y, mu=mu, residual_history=np.asarray(history), iterations=len(history), converged=converged
     )

@@ -47,6 +47,16 @@ IPOPT_WARM_START: dict[str, Any] = {
 }
 """IPOPT options that make a primal–dual initial guess count (used when ``warm_start`` is on)."""
 
+FATROP_QUIET: dict[str, Any] = {"print_level": 0}
+"""fatrop options that silence its iteration log."""
+
+ITERATION_LIMIT_STATUSES = frozenset(
+    {"Maximum_Iterations_Exceeded", "Maximum_CpuTime_Exceeded", "Search_Direction_Becomes_Too_Small"}
+)
+"""Return statuses that mean "stopped with a usable iterate" rather than "failed": at the iteration (or time)
+limit, or (SQP) with a step below its minimum size, where the iterate no longer moves but the dual tolerance
+was not met (e.g. with an interior-point QP solver's finite accuracy)."""
+
 
 @dataclass(frozen=True, kw_only=True, slots=True)
 class OcpDefinition:
@@ -183,8 +193,10 @@ class _Layout:
 
     x_idx: list[np.ndarray] = field(default_factory=list)
     u_idx: list[np.ndarray] = field(default_factory=list)
-    g_init: int = 0
-    g_stage: int = 0
+    g_dyn: list[np.ndarray] = field(default_factory=list)
+    """Rows of the dynamics gap ``x_{k+1} - F(x_k, u_k)``, k = 0 … N-1."""
+    g_path: list[np.ndarray] = field(default_factory=list)
+    """Rows of the constraints of stage k = 0 … N (the initial-state fixing at k = 0, ``h(x_k)`` after)."""
 
 
 class MPC:
@@ -200,7 +212,21 @@ class MPC:
     solver_options : mapping, optional
         Plugin options (for IPOPT: the ``ipopt`` sub-options), merged over the quiet defaults.
     warm_start : bool
-        Start every solve from the previous solution (primal and, for IPOPT, dual).
+        Start every solve from the previous solution (primal and dual).
+    accept_iteration_limit : bool
+        Count a solve that stops with a finite iterate for one of :data:`ITERATION_LIMIT_STATUSES` as a
+        success: the real-time-iteration use of an SQP method (``sqpmethod`` with a small ``max_iter``), where
+        the iterate is refined by the next call rather than solved to convergence.
+    refine_options : mapping, optional
+        Options merged over ``solver_options`` for a second solver of the same problem, used by
+        ``solve(..., refine=True)`` (e.g. ``{"max_iter": 20}`` to converge a real-time-iteration scheme's
+        final solve); both share the warm start.
+
+    Notes
+    -----
+    ``solver="fatrop"`` and ``solver="sqpmethod"`` with ``qpsol`` ``"hpipm"`` or ``"fatrop"`` receive the
+    stage structure (``N``, ``nx``, ``nu``, ``ng`` per stage) of the layout, so they exploit it (spec 08,
+    "Optimisation").
     """
 
     def __init__(
@@ -211,22 +237,36 @@ class MPC:
         expand: bool = True,
         solver_options: Mapping[str, Any] | None = None,
         warm_start: bool = True,
+        accept_iteration_limit: bool = False,
+        refine_options: Mapping[str, Any] | None = None,
     ) -> None:
         self.ocp = ocp
         self.warm_start = warm_start
+        self.accept_iteration_limit = accept_iteration_limit
         self._layout = _Layout()
-        self._solver, self._bounds = self._build(solver, expand, dict(solver_options or {}))
+        nlp, self._bounds = self._transcribe()
+        self._solver = self._nlpsol(nlp, solver, expand, dict(solver_options or {}))
+        self._refine_solver = None
+        if refine_options is not None:
+            self._refine_solver = self._nlpsol(
+                nlp, solver, expand, {**dict(solver_options or {}), **dict(refine_options)}
+            )
         n_w = int(self._bounds["lbx"].size)
         n_g = int(self._bounds["lbg"].size)
+        self._n_p = ocp.nx + (ocp.horizon + 1) * ocp.n_stage_param + ocp.n_param
         self._w0 = np.zeros(n_w)
         self._lam_x0 = np.zeros(n_w)
         self._lam_g0 = np.zeros(n_g)
         self._has_guess = False
+        self._x_index = np.array(self._layout.x_idx)
+        self._u_index = np.array(self._layout.u_idx)
+        self._shift_w, self._shift_g = self._shift_maps()
+        self._packed = self._pack(self._solver)
+        self._packed_refine = None if self._refine_solver is None else self._pack(self._refine_solver)
 
     # -- construction --------------------------------------------------------------------------------------
-    def _build(
-        self, solver: str, expand: bool, user_opts: dict[str, Any]
-    ) -> tuple[Any, dict[str, np.ndarray]]:
+    def _transcribe(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        """Multiple-shooting transcription in fatrop's stage order; fills the layout."""
         o = self.ocp
         N = o.horizon
         xs, us = ca.SX.sym("x", o.nx), ca.SX.sym("u", o.nu)
@@ -243,6 +283,7 @@ class MPC:
         x_init = ca.MX.sym("x_init", o.nx)
         p_stage = ca.MX.sym("p_stage", o.n_stage_param, N + 1)
         p_glob = ca.MX.sym("p_glob", o.n_param)
+        lay = self._layout
         w: list[Any] = []
         lbw: list[np.ndarray] = []
         ubw: list[np.ndarray] = []
@@ -250,37 +291,45 @@ class MPC:
         lbg: list[np.ndarray] = []
         ubg: list[np.ndarray] = []
         J: Any = 0
-        offset = 0
+        w_off = g_off = 0
         fixed = list(o.fixed)
-        for k in range(N + 1):
-            w.append(x[k])
-            lbw.append(np.full(o.nx, -np.inf))
-            ubw.append(np.full(o.nx, np.inf))
-            self._layout.x_idx.append(np.arange(offset, offset + o.nx))
-            offset += o.nx
+
+        def add_g(expr: Any, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+            nonlocal g_off
+            g.append(expr)
+            lbg.append(lo)
+            ubg.append(hi)
+            idx = np.arange(g_off, g_off + lo.size)
+            g_off += lo.size
+            return idx
+
+        def add_w(var: Any, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+            nonlocal w_off
+            w.append(var)
+            lbw.append(lo)
+            ubw.append(hi)
+            idx = np.arange(w_off, w_off + lo.size)
+            w_off += lo.size
+            return idx
+
+        def stage_rows(k: int) -> np.ndarray:
             if k == 0:
-                g.append(x[0][fixed] - x_init[fixed])
-                lbg.append(np.zeros(len(fixed)))
-                ubg.append(np.zeros(len(fixed)))
-            else:
-                if H is not None:
-                    g.append(H(x[k], p_stage[:, k], p_glob))
-                    lbg.append(np.full(o.n_path, -np.inf))
-                    ubg.append(np.zeros(o.n_path))
-            if k == N:
-                J = J + LN(x[k], p_stage[:, k], p_glob)
-                break
-            w.append(u[k])
-            lbw.append(np.asarray(o.u_lo, dtype=float))
-            ubw.append(np.asarray(o.u_hi, dtype=float))
-            self._layout.u_idx.append(np.arange(offset, offset + o.nu))
-            offset += o.nu
+                return add_g(x[0][fixed] - x_init[fixed], np.zeros(len(fixed)), np.zeros(len(fixed)))
+            if H is None:
+                return np.arange(g_off, g_off)
+            return add_g(H(x[k], p_stage[:, k], p_glob), np.full(o.n_path, -np.inf), np.zeros(o.n_path))
+
+        # fatrop's stage order: per stage k < N the dynamics gap x_{k+1} - F(x_k, u_k), then the constraints
+        # of stage k (x_0 fixing at k = 0, h(x_k) for k >= 1); finally h(x_N)
+        for k in range(N):
+            lay.x_idx.append(add_w(x[k], np.full(o.nx, -np.inf), np.full(o.nx, np.inf)))
+            lay.u_idx.append(add_w(u[k], np.asarray(o.u_lo, dtype=float), np.asarray(o.u_hi, dtype=float)))
             J = J + L(x[k], u[k], p_stage[:, k], p_glob)
-            g.append(x[k + 1] - F(x[k], u[k]))
-            lbg.append(np.zeros(o.nx))
-            ubg.append(np.zeros(o.nx))
-        self._layout.g_init = len(fixed)
-        self._layout.g_stage = o.nx + o.n_path
+            lay.g_dyn.append(add_g(x[k + 1] - F(x[k], u[k]), np.zeros(o.nx), np.zeros(o.nx)))
+            lay.g_path.append(stage_rows(k))
+        lay.x_idx.append(add_w(x[N], np.full(o.nx, -np.inf), np.full(o.nx, np.inf)))
+        J = J + LN(x[N], p_stage[:, N], p_glob)
+        lay.g_path.append(stage_rows(N))
 
         nlp = {
             "x": ca.vertcat(*w),
@@ -288,6 +337,19 @@ class MPC:
             "g": ca.vertcat(*g),
             "p": ca.vertcat(x_init, ca.vec(p_stage), p_glob),
         }
+        bounds = {
+            "lbx": np.concatenate(lbw),
+            "ubx": np.concatenate(ubw),
+            "lbg": np.concatenate(lbg),
+            "ubg": np.concatenate(ubg),
+        }
+        return nlp, bounds
+
+    def _nlpsol(self, nlp: dict[str, Any], solver: str, expand: bool, user_opts: dict[str, Any]) -> Any:
+        """Create the CasADi solver of the transcribed problem with its (structure-aware) options."""
+        o = self.ocp
+        N = o.horizon
+        lay = self._layout
         opts: dict[str, Any] = {"expand": expand, "print_time": False, "error_on_fail": False}
         if solver == "ipopt":
             ipopt_opts = dict(IPOPT_QUIET)
@@ -295,24 +357,61 @@ class MPC:
                 ipopt_opts.update(IPOPT_WARM_START)
             ipopt_opts.update(user_opts)
             opts["ipopt"] = ipopt_opts
+        elif solver == "fatrop":
+            fatrop_opts = dict(FATROP_QUIET)
+            fatrop_opts.update(user_opts)
+            opts.update(
+                structure_detection="manual",
+                N=N,
+                nx=[o.nx] * (N + 1),
+                nu=[o.nu] * N + [0],
+                ng=[int(idx.size) for idx in lay.g_path],
+                fatrop=fatrop_opts,
+            )
         else:
             opts.update(user_opts)
-        nlp_solver = ca.nlpsol(o.name, solver, nlp, opts)
-        bounds = {
-            "lbx": np.concatenate(lbw),
-            "ubx": np.concatenate(ubw),
-            "lbg": np.concatenate(lbg),
-            "ubg": np.concatenate(ubg),
-        }
-        return nlp_solver, bounds
+            if solver == "sqpmethod" and opts.get("qpsol") in ("hpipm", "fatrop"):
+                structure = {
+                    "N": N,
+                    "nx": [o.nx] * (N + 1),
+                    "nu": [o.nu] * N + [0],
+                    "ng": [int(idx.size) for idx in lay.g_path],
+                }
+                if opts["qpsol"] == "fatrop":
+                    structure["structure_detection"] = "manual"
+                opts["qpsol_options"] = {**structure, **dict(opts.get("qpsol_options", {}))}
+        return ca.nlpsol(o.name, solver, nlp, opts)
+
+    def _pack(self, solver: Any) -> Any:
+        """Wrap the solver in one CasADi function with packed input and output, bounds built in.
+
+        Input ``[x0, p, lam_x0, lam_g0]``, output ``[x, lam_x, lam_g, f]``. Converting a NumPy array to a CasADi matrix costs tens of microseconds whatever its size, so one packed
+        argument and one packed result instead of eight and four save most of the call overhead of a small
+        solve (the solver's statistics are read from the wrapper).
+        """
+        n_w, n_g, n_p = self._w0.size, self._lam_g0.size, self._n_p
+        z = ca.MX.sym("z", 2 * n_w + n_p + n_g)
+        x0, p, lam_x0, lam_g0 = ca.vertsplit(z, [0, n_w, n_w + n_p, 2 * n_w + n_p, 2 * n_w + n_p + n_g])
+        b = self._bounds
+        res = solver(
+            x0=x0,
+            p=p,
+            lam_x0=lam_x0,
+            lam_g0=lam_g0,
+            lbx=ca.DM(b["lbx"]),
+            ubx=ca.DM(b["ubx"]),
+            lbg=ca.DM(b["lbg"]),
+            ubg=ca.DM(b["ubg"]),
+        )
+        return ca.Function(
+            f"{self.ocp.name}_packed", [z], [ca.vertcat(res["x"], res["lam_x"], res["lam_g"], res["f"])]
+        )
 
     # -- warm start ------------------------------------------------------------------------------------------
     def set_guess(self, x: np.ndarray, u: np.ndarray) -> None:
         """Set the primal initial guess: states ``(N+1, nx)``, inputs ``(N, nu)``; duals reset to zero."""
-        for k, idx in enumerate(self._layout.x_idx):
-            self._w0[idx] = x[k]
-        for k, idx in enumerate(self._layout.u_idx):
-            self._w0[idx] = u[k]
+        self._w0[self._x_index] = np.asarray(x, dtype=float)
+        self._w0[self._u_index] = np.asarray(u, dtype=float)
         self._lam_x0[:] = 0.0
         self._lam_g0[:] = 0.0
         self._has_guess = True
@@ -321,20 +420,24 @@ class MPC:
         """Shift the primal and dual guesses one stage forward (receding horizon), repeating the last one."""
         if not self._has_guess:
             return
-        xi, ui = self._layout.x_idx, self._layout.u_idx
-        for arr in (self._w0, self._lam_x0):
-            old = arr.copy()
-            for k in range(len(xi)):
-                arr[xi[k]] = old[xi[min(k + 1, len(xi) - 1)]]
-            for k in range(len(ui)):
-                arr[ui[k]] = old[ui[min(k + 1, len(ui) - 1)]]
-        gi, gs = self._layout.g_init, self._layout.g_stage
-        old_g = self._lam_g0.copy()
-        # stage blocks after the initial one: [dyn_0, h_1], [dyn_1, h_2], ... (dynamics of k, path of k+1)
-        n_blocks = self.ocp.horizon
-        for k in range(n_blocks):
-            src = min(k + 1, n_blocks - 1)
-            self._lam_g0[gi + k * gs : gi + (k + 1) * gs] = old_g[gi + src * gs : gi + (src + 1) * gs]
+        self._w0 = self._w0[self._shift_w]
+        self._lam_x0 = self._lam_x0[self._shift_w]
+        self._lam_g0 = self._lam_g0[self._shift_g]
+
+    def _shift_maps(self) -> tuple[np.ndarray, np.ndarray]:
+        """Index maps that shift the decision and constraint vectors one stage (last stage repeated)."""
+        lay = self._layout
+        sw = np.arange(self._w0.size)
+        for idx in (lay.x_idx, lay.u_idx):
+            for k in range(len(idx)):
+                sw[idx[k]] = idx[min(k + 1, len(idx) - 1)]
+        sg = np.arange(self._lam_g0.size)
+        dyn, path = lay.g_dyn, lay.g_path
+        for k in range(len(dyn)):
+            sg[dyn[k]] = dyn[min(k + 1, len(dyn) - 1)]
+        for k in range(1, len(path)):  # the initial-state rows (k = 0) keep their multipliers
+            sg[path[k]] = path[min(k + 1, len(path) - 1)]
+        return sw, sg
 
     # -- solving ---------------------------------------------------------------------------------------------
     def solve(
@@ -342,6 +445,8 @@ class MPC:
         x_init: np.ndarray,
         stage_params: np.ndarray | None = None,
         params: np.ndarray | None = None,
+        *,
+        refine: bool = False,
     ) -> MpcSolution:
         """Solve once from the current guess; on success the solution becomes the next guess.
 
@@ -352,6 +457,8 @@ class MPC:
             Per-stage parameters ``p_k``.
         params : (n_param,), optional
             Global parameters ``p``.
+        refine : bool
+            Use the solver built with ``refine_options`` (the main one when there is none).
 
         Returns
         -------
@@ -363,41 +470,39 @@ class MPC:
         x_init = np.asarray(x_init, dtype=float).reshape(o.nx)
         ps = np.zeros((N + 1, o.n_stage_param)) if stage_params is None else np.asarray(stage_params, float)
         pg = np.zeros(o.n_param) if params is None else np.asarray(params, dtype=float).reshape(o.n_param)
-        p = np.concatenate([x_init, ps.reshape(N + 1, o.n_stage_param).ravel(), pg])
         if not self._has_guess:
             self.set_guess(np.tile(x_init, (N + 1, 1)), np.zeros((N, o.nu)))
-        args: dict[str, Any] = dict(self._bounds, p=p, x0=self._w0)
-        if self.warm_start:
-            args["lam_x0"] = self._lam_x0
-            args["lam_g0"] = self._lam_g0
+        z = np.concatenate([self._w0, x_init, ps.reshape(-1), pg, self._lam_x0, self._lam_g0])
+        n_w, n_g = self._w0.size, self._lam_g0.size
+        packed = self._packed_refine if refine and self._packed_refine is not None else self._packed
         t0 = time.perf_counter()
         try:
-            out = self._solver(**args)
-            stats = self._solver.stats()
+            out = packed(z).full().ravel()
+            stats = packed.stats()
             status = str(stats.get("return_status", "unknown"))
             success = bool(stats.get("success", False))
             iterations = int(stats.get("iter_count", -1))
+            if not success and self.accept_iteration_limit and status in ITERATION_LIMIT_STATUSES:
+                success = True
         except RuntimeError as err:  # evaluation errors inside the solver: a failed solve, not a crash
             out, status, success, iterations = None, f"exception: {err}", False, -1
         solve_time = time.perf_counter() - t0
         if out is not None:
-            w = np.asarray(out["x"]).ravel()
-            cost = float(out["f"])
+            w = out[0:n_w]
+            cost = float(out[-1])
             success = success and bool(np.all(np.isfinite(w))) and math.isfinite(cost)
         else:
-            w, cost = np.full(self._w0.size, np.nan), math.nan
-        X = np.array([w[idx] for idx in self._layout.x_idx])
-        U = np.array([w[idx] for idx in self._layout.u_idx])
+            w, cost = np.full(n_w, np.nan), math.nan
         if success and out is not None:
             self._w0 = w.copy()
             if self.warm_start:
-                self._lam_x0 = np.asarray(out["lam_x"]).ravel().copy()
-                self._lam_g0 = np.asarray(out["lam_g"]).ravel().copy()
+                self._lam_x0 = out[n_w : 2 * n_w].copy()
+                self._lam_g0 = out[2 * n_w : 2 * n_w + n_g].copy()
         return MpcSolution(
             success=success,
             status=status,
-            x=X,
-            u=U,
+            x=w[self._x_index],
+            u=w[self._u_index],
             cost=cost if success else math.nan,
             iterations=iterations,
             solve_time=solve_time,
@@ -405,9 +510,7 @@ class MPC:
 
     def guess(self) -> tuple[np.ndarray, np.ndarray]:
         """Return the current primal guess: states ``(N+1, nx)`` and inputs ``(N, nu)``."""
-        X = np.array([self._w0[idx] for idx in self._layout.x_idx])
-        U = np.array([self._w0[idx] for idx in self._layout.u_idx])
-        return X, U
+        return self._w0[self._x_index], self._w0[self._u_index]
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

@@ -1,8 +1,9 @@
 """Plants a docking run drives: the planar model by default, any other model through :class:`Plant`.
 
 A plant holds the true state of every vehicle, reports the planar states the controllers measure and
-integrates the applied inputs over one sample. A 6-DOF plant (e.g. BlueROVs with thruster allocation and their
-own depth/attitude hold, issue 5 item 8) implements the same three methods.
+integrates the applied inputs over one sample. The 6-DOF plant (BlueROVs with thruster allocation and their
+own depth/attitude hold, issue 5 item 8) is :class:`murkit.control.plant_bluerov.BlueRovPlant`;
+:func:`make_plant` builds the one a scenario's ``simulation.plant`` names.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import numpy as np
 
 from murkit.backend import NUMPY
 from murkit.control.discretisation import RK4, ButcherTableau, discrete_step
-from murkit.control.docking_setup import VehicleSpec
+from murkit.control.docking_setup import DockingScenario, VehicleSpec
 from murkit.dynamics.planar import planar_rhs
 from murkit.kinematics.rotations import quat_from_euler
 from murkit.results import MODULE_FIELDS
@@ -84,3 +85,12 @@ class PlanarPlant:
     def module_states(self) -> dict[str, np.ndarray]:
         """Return the 16 trajectory fields per vehicle."""
         return {n: planar_module_fields(x) for n, x in self._x.items()}
+
+
+def make_plant(scenario: DockingScenario) -> Plant:
+    """The plant a scenario names: ``"planar"`` (default) or ``"bluerov-6dof"``."""
+    if scenario.plant == "bluerov-6dof":
+        from murkit.control.plant_bluerov import BlueRovPlant
+
+        return BlueRovPlant(scenario.vehicles, scenario.bluerov)
+    return PlanarPlant(scenario.vehicles, substeps=scenario.plant_substeps)

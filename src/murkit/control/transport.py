@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -85,6 +85,13 @@ class ControlOutput:
         Wall time of the sample spent in local solves, message exchange and multiplier updates, s.
     multipliers : dict column -> value
         Summary of the multipliers after the sample (see :func:`multiplier_summary`).
+    compute_times : dict vehicle -> float
+        Wall time each vehicle spent computing in the sample (all rounds: local solves and multiplier
+        updates; a centralised controller reports its one solve), s.
+    compute_cpu_times : dict vehicle -> float
+        The same in CPU time, s.
+    rounds_run : int
+        Negotiation rounds run (fewer than L when the real-time guard stopped the negotiation).
     """
 
     inputs: dict[str, np.ndarray]
@@ -98,6 +105,9 @@ class ControlOutput:
     time_exchange: float
     time_update: float
     multipliers: dict[str, float]
+    compute_times: dict[str, float] = field(default_factory=dict)
+    compute_cpu_times: dict[str, float] = field(default_factory=dict)
+    rounds_run: int = 1
 
 
 class DockingController(Protocol):
@@ -148,16 +158,37 @@ class DistributedDockingController:
     scenario : DockingScenario
     transport : Transport, optional
         Message exchange (in-process broadcast by default).
+    time_budget : float, optional
+        Real-time guard, s per sample (default ``scenario.controller.time_budget``; None: off). Before each
+        round after the first, the coordinator's own clock decides: a round whose successor would not fit
+        (time used so far plus twice the slowest round so far beyond the budget) is announced to the agents
+        as the final one (``solve_round(final=True)``) and the negotiation stops after it; the agents apply
+        its plan. A solver's own time limit is checked only between its iterations and overruns (spec
+        08), so the guard does not rely on one. The agents' multiplier copies stay identical because every
+        agent runs the same rounds.
+
+    Attributes
+    ----------
+    truncated_samples : int
+        Samples in which the guard stopped the negotiation early.
     """
 
     label = "distributed"
 
-    def __init__(self, scenario: DockingScenario, transport: Transport | None = None) -> None:
+    def __init__(
+        self,
+        scenario: DockingScenario,
+        transport: Transport | None = None,
+        *,
+        time_budget: float | None = None,
+    ) -> None:
         self.scenario = scenario
         self.rounds = scenario.controller.rounds
+        self.time_budget = scenario.controller.time_budget if time_budget is None else time_budget
         self.agents = {v.name: DockingAgent(scenario, v.name) for v in scenario.vehicles}
         self.transport: Transport = transport or InProcessTransport(scenario.graph)
         self._columns = list(multiplier_summary(self.agents))
+        self.truncated_samples = 0
 
     def multiplier_columns(self) -> list[str]:
         """Names of the multiplier summary entries."""
@@ -165,13 +196,20 @@ class DistributedDockingController:
 
     def compute(self, sample: int, states: Mapping[str, np.ndarray]) -> ControlOutput:
         """Run the L negotiation rounds of one sample and return the first inputs (spec 05, "Algorithm")."""
+        t_start = time.perf_counter()
         t_solve = t_exchange = t_update = 0.0
+        slowest = 0.0
         bits: list[int] = []
         for name, agent in self.agents.items():
             agent.begin_sample(states[name], sample)
-        for _ in range(self.rounds):
+        budget = self.time_budget
+        for r in range(self.rounds):
             t0 = time.perf_counter()
-            outgoing = {name: agent.solve_round() for name, agent in self.agents.items()}
+            used = t0 - t_start
+            if r > 0 and budget is not None and used + slowest > budget:
+                break
+            last = r == self.rounds - 1 or (r > 0 and budget is not None and used + 2.0 * slowest > budget)
+            outgoing = {name: agent.solve_round(final=last) for name, agent in self.agents.items()}
             t1 = time.perf_counter()
             inbox = self.transport.exchange(outgoing)
             bits.append(self.transport.bits_last_round)
@@ -182,6 +220,11 @@ class DistributedDockingController:
             t_solve += t1 - t0
             t_exchange += t2 - t1
             t_update += t3 - t2
+            slowest = max(slowest, t3 - t0)
+            if last:
+                break
+        if len(bits) < self.rounds:
+            self.truncated_samples += 1
         steps: dict[str, AgentStep] = {name: agent.end_sample() for name, agent in self.agents.items()}
         return ControlOutput(
             inputs={n: s.u for n, s in steps.items()},
@@ -195,4 +238,7 @@ class DistributedDockingController:
             time_exchange=t_exchange,
             time_update=t_update,
             multipliers=multiplier_summary(self.agents),
+            compute_times={n: s.compute_time for n, s in steps.items()},
+            compute_cpu_times={n: s.compute_cpu_time for n, s in steps.items()},
+            rounds_run=len(bits),
         )

@@ -26,11 +26,13 @@ from ruamel.yaml.error import YAMLError
 
 from murkit.control.discretisation import TABLEAUX
 from murkit.control.docking_setup import (
+    BlueRovPlantOptions,
     CameraSpec,
     CaptureSpec,
     DistanceLimit,
     DmpcSettings,
     DockingScenario,
+    HoldGains,
     VehicleSpec,
 )
 from murkit.errors import ScenarioError
@@ -137,13 +139,23 @@ class VehicleFile(_Strict):
 
 
 class SolverFile(_Strict):
-    """``controller.solver``: the NLP solver (IPOPT through CasADi) and its options."""
+    """``controller.solver``: the local-problem solver and its options (see ``DmpcSettings.solver``).
 
-    name: Literal["ipopt"] = "ipopt"
+    ``ipopt`` (stage-wise, expanded, primal–dual warm start), ``fatrop`` (stage structure handed over),
+    ``sqp`` (``sqpmethod`` + HPIPM; ``max_iter`` is the SQP iterations per round, 1 = real-time iteration)
+    or ``ipopt-opti-faithful`` (the source's configuration: Opti, IPOPT defaults, warm start from the
+    previous sample only; ``expand``, ``warm_start``, ``max_iter`` and ``options`` do not apply to it).
+    ``final_max_iter`` (``sqp`` only): SQP iterations of each sample's final round, whose plan is applied.
+    ``options``: passed to the solver (IPOPT or fatrop sub-options, ``sqpmethod`` options such as ``qpsol``
+    and ``qpsol_options``); CasADi refuses unknown ones when the controller is built.
+    """
+
+    name: Literal["ipopt", "fatrop", "sqp", "ipopt-opti-faithful"] = "ipopt"
     expand: bool = True
     warm_start: bool = True
     max_iter: Annotated[int, Field(ge=1)] = 200
-    options: dict[str, int | float | str] = Field(default_factory=dict)
+    final_max_iter: Annotated[int, Field(ge=1)] | None = None
+    options: dict[str, Any] = Field(default_factory=dict)
 
 
 class ControllerFile(_Strict):
@@ -159,6 +171,9 @@ class ControllerFile(_Strict):
     cone_margin_deg: Annotated[float, Field(ge=0.0)] = 0.0
     shift_multipliers: bool = True
     solver: SolverFile = Field(default_factory=SolverFile)
+    multiplier_update: Literal["subgradient", "nesterov"] = "subgradient"
+    consensus: Literal["closed-form", "states"] = "closed-form"
+    time_budget: Annotated[float, Field(gt=0.0)] | None = None
 
 
 class CaptureFile(_Strict):
@@ -170,12 +185,34 @@ class CaptureFile(_Strict):
     speed_tol: Annotated[float, Field(gt=0.0)] = 0.05
 
 
+class HoldGainsFile(_Strict):
+    """``simulation.bluerov.gains``: the vehicles' own depth and attitude hold."""
+
+    k_z: Annotated[float, Field(ge=0.0)] = 100.0
+    d_z: Annotated[float, Field(ge=0.0)] = 100.0
+    k_att: Annotated[float, Field(ge=0.0)] = 4.0
+    d_att: Annotated[float, Field(ge=0.0)] = 2.0
+
+
+class BlueRovFile(_Strict):
+    """``simulation.bluerov``: the 6-DOF plant (preset, hold depth, step, inner-loop period, water, gains)."""
+
+    preset: Annotated[str, Field(min_length=1)] = "bluerov-tank"
+    depth: float = 1.0
+    dt: Annotated[float, Field(gt=0.0)] = 0.005
+    hold_period: Annotated[float, Field(gt=0.0)] = 0.01
+    rho: Annotated[float, Field(gt=0.0)] = 1000.0
+    gains: HoldGainsFile = Field(default_factory=HoldGainsFile)
+
+
 class SimulationFile(_Strict):
-    """``simulation``: run length and plant integration."""
+    """``simulation``: run length and the plant (``planar`` or ``bluerov-6dof``)."""
 
     samples: Annotated[int, Field(ge=1)]
     plant_substeps: Annotated[int, Field(ge=1)] = 1
     stop_at_capture: bool = False
+    plant: Literal["planar", "bluerov-6dof"] = "planar"
+    bluerov: BlueRovFile | None = None
 
 
 class DockingScenarioFile(_Strict):
@@ -242,6 +279,42 @@ def _cross_check(doc: DockingScenarioFile, file: str | None) -> None:
             raise ScenarioError(
                 "capture must name two different vehicles", file=file, key=f"capture[{i}].between"
             )
+    if doc.controller.solver.final_max_iter is not None and doc.controller.solver.name != "sqp":
+        raise ScenarioError(
+            "'final_max_iter' applies to the 'sqp' solver only",
+            file=file,
+            key="controller.solver.final_max_iter",
+        )
+    sim = doc.simulation
+    if sim.bluerov is not None:
+        if sim.plant != "bluerov-6dof":
+            raise ScenarioError(
+                "'bluerov' settings need 'plant: bluerov-6dof'", file=file, key="simulation.bluerov"
+            )
+        ratio = doc.controller.dt / sim.bluerov.dt
+        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+            raise ScenarioError(
+                f"the plant step {sim.bluerov.dt} s must divide the sample time {doc.controller.dt} s",
+                file=file,
+                key="simulation.bluerov.dt",
+            )
+    if sim.plant == "bluerov-6dof":
+        from murkit.errors import MurkitInputError
+        from murkit.params.preset import load_preset
+
+        preset = sim.bluerov.preset if sim.bluerov is not None else "bluerov-tank"
+        try:
+            found = load_preset(preset)
+        except MurkitInputError as err:
+            raise ScenarioError(
+                f"preset {preset!r}: {err}", file=file, key="simulation.bluerov.preset"
+            ) from None
+        if not found.thrusters:
+            raise ScenarioError(
+                f"preset {preset!r} has no thrusters to allocate to",
+                file=file,
+                key="simulation.bluerov.preset",
+            )
     margin = doc.controller.cone_margin_deg
     for vname, veh in doc.vehicles.items():
         for cname, cam in veh.cameras.items():
@@ -252,6 +325,19 @@ def _cross_check(doc: DockingScenarioFile, file: str | None) -> None:
                     file=file,
                     key="controller.cone_margin_deg",
                 )
+
+
+def _bluerov_options(b: BlueRovFile | None) -> BlueRovPlantOptions:
+    if b is None:
+        return BlueRovPlantOptions()
+    return BlueRovPlantOptions(
+        preset=b.preset,
+        depth=b.depth,
+        dt=b.dt,
+        hold_period=b.hold_period,
+        rho=b.rho,
+        gains=HoldGains(k_z=b.gains.k_z, d_z=b.gains.d_z, k_att=b.gains.k_att, d_att=b.gains.d_att),
+    )
 
 
 def _to_domain(doc: DockingScenarioFile, file: str | None) -> DockingScenario:
@@ -270,6 +356,10 @@ def _to_domain(doc: DockingScenarioFile, file: str | None) -> DockingScenario:
         expand=c.solver.expand,
         warm_start=c.solver.warm_start,
         solver_options=solver_options,
+        multiplier_update=c.multiplier_update,
+        consensus=c.consensus,
+        final_max_iter=c.solver.final_max_iter,
+        time_budget=c.time_budget,
     )
     vehicles = []
     for name, v in doc.vehicles.items():
@@ -319,6 +409,8 @@ def _to_domain(doc: DockingScenarioFile, file: str | None) -> DockingScenario:
         plant_substeps=doc.simulation.plant_substeps,
         stop_at_capture=doc.simulation.stop_at_capture,
         source=file,
+        plant=doc.simulation.plant,
+        bluerov=_bluerov_options(doc.simulation.bluerov),
     )
 
 
@@ -436,9 +528,51 @@ def docking_scenario_from_dict(data: Any, *, file: str | None = None) -> Docking
         raise _schema_error(err, file) from None
     _cross_check(doc, file)
     try:
-        return _to_domain(doc, file)
+        scenario = _to_domain(doc, file)
     except ValueError as err:  # remaining physical checks of the domain objects
         raise ScenarioError(str(err), file=file) from None
+    _check_solver_options(doc, scenario, file)
+    return scenario
+
+
+def _finite_values(value: Any) -> bool:
+    """Whether every number in an option value (nested mappings and lists) is finite."""
+    if isinstance(value, dict):
+        return all(_finite_values(v) for v in value.values())
+    if isinstance(value, list | tuple):
+        return all(_finite_values(v) for v in value)
+    if isinstance(value, float):
+        return math.isfinite(value)
+    return True
+
+
+def _check_solver_options(doc: DockingScenarioFile, scenario: DockingScenario, file: str | None) -> None:
+    """Refuse solver options the solver would refuse, before the run.
+
+    ``controller.solver.options`` go to CasADi / IPOPT / fatrop unchanged. They are tried on a one-step
+    problem with the scenario's solver settings (the same routing as the agents'), so an unknown name, a wrong
+    type or a value out of the solver's range is reported here, at its key, instead of when the run starts;
+    non-finite numbers are refused outright (IPOPT accepts a NaN tolerance).
+    """
+    key = "controller.solver.options"
+    options = doc.controller.solver.options
+    if not options:
+        return
+    if doc.controller.solver.name == "ipopt-opti-faithful":
+        raise ScenarioError(
+            "the source-faithful configuration runs IPOPT with its defaults: it takes no solver options",
+            file=file,
+            key=key,
+        )
+    if not _finite_values(options):
+        raise ScenarioError("solver options must be finite numbers", file=file, key=key)
+    from murkit.control.local_solvers import probe_solver_options
+
+    problem = probe_solver_options(scenario.controller)
+    if problem is not None:
+        raise ScenarioError(
+            f"the {doc.controller.solver.name} solver refuses these options: {problem}", file=file, key=key
+        )
 
 
 def load_docking_scenario(path: str | os.PathLike[str], overrides: Sequence[str] = ()) -> DockingScenario:
