@@ -230,9 +230,6 @@ def test_float_version(work):
     expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key="murkit")
 
 
-@pytest.mark.xfail(strict=True, reason="bug in murkit/scenario/docking.py: controller.solver.options are passed "
-                   "to IPOPT unvalidated (unknown option names, wrong types such as print_level: banana, NaN "
-                   "tolerances from --set) and fail only when the run starts")  # fmt: skip
 @pytest.mark.parametrize("options", [{"no_such_option": 3}, {"print_level": "banana"}, {"tol": -1.0}])
 def test_solver_options_are_validated(work, options):
     """Unknown or ill-typed IPOPT options are bad input: refused at their key before the run."""
