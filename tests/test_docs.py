@@ -265,7 +265,9 @@ def test_scenario_reference_names_every_schema_key(loader: str) -> None:
     code = set()
     for span in re.findall(r"`([^`]+)`", text):
         code |= set(re.findall(r"[A-Za-z_][A-Za-z0-9_]*", span))
-        code |= set(re.findall(r"[A-Za-z_][A-Za-z0-9_-]*[A-Za-z0-9_]", span))  # hyphenated values (closed-form)
+        code |= set(
+            re.findall(r"[A-Za-z_][A-Za-z0-9_-]*[A-Za-z0-9_]", span)
+        )  # hyphenated values (closed-form)
     missing = sorted(_schema_fields(importlib.import_module(loader)) - code)
     assert not missing, f"undocumented scenario keys of {loader}: {missing}"
 
