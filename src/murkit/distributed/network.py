@@ -50,7 +50,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from murkit.control.docking_setup import DockingScenario
 from murkit.errors import ScenarioError
-from murkit.scenario.yaml_io import load_yaml, scenario_error_from_validation
+from murkit.scenario.yaml_io import load_yaml, require_versioned_mapping, scenario_error_from_validation
 
 FORMAT_VERSION = 1
 """The network-file format version this loader reads (the ``murkit:`` key)."""
@@ -332,14 +332,7 @@ def network_from_dict(data: Any, scenario: DockingScenario, *, file: str | None 
     ScenarioError
         Any problem, naming the file and the dotted key.
     """
-    if not isinstance(data, dict):
-        raise ScenarioError("the top level must be a mapping", file=file)
-    if "murkit" not in data:
-        raise ScenarioError(
-            f"the format version is missing: a network file must start with 'murkit: {FORMAT_VERSION}'",
-            file=file,
-            key="murkit",
-        )
+    data = require_versioned_mapping(data, file=file, version=FORMAT_VERSION, document="a network file")
     try:
         doc = NetworkFile.model_validate(data)
     except ValidationError as err:

@@ -36,7 +36,7 @@ from murkit.control.docking_setup import (
     VehicleSpec,
 )
 from murkit.errors import ScenarioError
-from murkit.scenario.yaml_io import load_yaml, scenario_error_from_validation
+from murkit.scenario.yaml_io import load_yaml, require_versioned_mapping, scenario_error_from_validation
 
 FORMAT_VERSION = 1
 """The scenario format version this loader reads (the ``murkit:`` key)."""
@@ -508,14 +508,7 @@ def docking_scenario_from_dict(data: Any, *, file: str | None = None) -> Docking
     ScenarioError
         Any problem, naming the file and the dotted key.
     """
-    if not isinstance(data, dict):
-        raise ScenarioError("the top level must be a mapping", file=file)
-    if "murkit" not in data:
-        raise ScenarioError(
-            f"the format version is missing: a scenario file must start with 'murkit: {FORMAT_VERSION}'",
-            file=file,
-            key="murkit",
-        )
+    data = require_versioned_mapping(data, file=file, version=FORMAT_VERSION, document="a scenario file")
     if data["murkit"] != FORMAT_VERSION or isinstance(data["murkit"], bool):
         raise ScenarioError(
             f"unsupported format version {data['murkit']!r}; this murkit reads 'murkit: {FORMAT_VERSION}'",

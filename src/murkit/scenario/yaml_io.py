@@ -568,3 +568,29 @@ def scenario_error_from_validation(
         msg = f"this key (a name) is invalid: {msg}"
     more = f" ({len(errors) - 1} more problem(s) in the file)" if len(errors) > 1 else ""
     return ScenarioError(msg + more, file=file, key=key or None)
+
+
+def require_versioned_mapping(data: Any, *, file: str | None, version: int, document: str) -> dict[str, Any]:
+    """Check that a parsed file is a mapping that states its format version (``murkit: N``).
+
+    Parameters
+    ----------
+    data : the parsed document
+    file : file name for the messages
+    version : the format version this murkit reads
+    document : what the file is, for the message (e.g. ``"a scenario file"``)
+
+    Raises
+    ------
+    ScenarioError
+        Not a mapping, or no ``murkit`` key.
+    """
+    if not isinstance(data, dict):
+        raise ScenarioError("the top level must be a mapping", file=file)
+    if "murkit" not in data:
+        raise ScenarioError(
+            f"the format version is missing: {document} must start with 'murkit: {version}'",
+            file=file,
+            key="murkit",
+        )
+    return data
