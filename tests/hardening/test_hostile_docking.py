@@ -3,8 +3,8 @@
 
 Reference: the docking scenario format (``murkit.scenario.docking`` module docstring, ``examples/docking-p7.yaml``,
 spec 05 / Table P7). The mutations start from the shipped example (checked to load) and have outcomes known
-independently of the loader. Defects of ``murkit/scenario/docking.py`` (owned elsewhere) are kept visible as
-strict xfails with the reason stated.
+independently of the loader: the bounds are those of :mod:`murkit.scenario.limits`, and 1e308 or 10**18 is beyond
+every one of them.
 """
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ NONE_OK = {("description",)}
 ALL_PATHS = [p for p, _ in walk(BASE) if p]
 MAPPINGS = mapping_paths(BASE)
 
-KNOWN_HUGE_GAPS = {
+HUGE_SLOTS = {
     ("vehicles", "v1", "model", "M_diag", 0), ("vehicles", "v1", "model", "D_diag", 0),
     ("vehicles", "v1", "model", "u_max", 0), ("vehicles", "v1", "initial", "position", 0),
     ("vehicles", "v1", "initial", "yaw"), ("vehicles", "v1", "initial", "velocity", 0),
@@ -66,11 +66,9 @@ KNOWN_HUGE_GAPS = {
     ("controller", "weights", "R", 0), ("controller", "weights", "W", 0), ("controller", "solver", "max_iter"), ("capture", 0, "position_tol"),
     ("capture", 0, "speed_tol"), ("capture", 0, "heading_tol_deg"), ("simulation", "samples"), ("simulation", "plant_substeps"),
 }  # fmt: skip
-"""Representative numeric slots where the docking loader accepts 1e308 (or 10**18 for counts): see the xfail
-test below. The property test skips every slot of the same kind (same key name)."""
-_GAP_NAMES = {next(p for p in reversed(path) if isinstance(p, str)) for path in KNOWN_HUGE_GAPS}
+"""One numeric slot of every kind (key name), each checked explicitly for 1e308 (or 10**18 for counts) below; the
+property test draws from all numeric slots."""
 NUMERIC = numeric_paths(BASE)
-NUMERIC_CHECKED = [p for p in NUMERIC if next(x for x in reversed(p) if isinstance(x, str)) not in _GAP_NAMES]
 
 
 @pytest.fixture(scope="module")
@@ -158,22 +156,16 @@ def test_non_finite_numbers_in_the_file(work, path, text):
 
 
 @SETTINGS
-@given(path=st.sampled_from(NUMERIC_CHECKED), value=st.sampled_from([1e308, -1e308, 1e300]))
-def test_huge_numbers_where_bounded(work, path, value):
-    """Absurd magnitudes are refused at their key where the loader bounds the slot (angles under 90 deg...)."""
+@given(path=st.sampled_from(NUMERIC), value=st.sampled_from([1e308, -1e308, 1e300]))
+def test_huge_numbers_anywhere(work, path, value):
+    """Absurd magnitudes are refused at their key, wherever they are (every number has a bound)."""
     p = _write_doc(work, replaced(BASE, path, value))
     expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key=dotted(path))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug in murkit/scenario/docking.py: no upper bounds; 1e308 (controller.dt, kappa, gamma, weights, "
-    "M_diag, D_diag, u_max, positions, yaw, velocities, mounting angles, d_max, size, objects, tolerances) and "
-    "10**18 (horizon, rounds, samples, plant_substeps, max_iter) are accepted, so the run overflows or never ends",
-)
-@pytest.mark.parametrize("path", sorted(KNOWN_HUGE_GAPS, key=str), ids=dotted)
-def test_huge_numbers_docking_gaps(work, path):
-    """Absurd magnitudes must be refused at their key (they are accepted today)."""
+@pytest.mark.parametrize("path", sorted(HUGE_SLOTS, key=str), ids=dotted)
+def test_huge_numbers_every_kind_of_slot(work, path):
+    """1e308 (10**18 for counts) is refused at its key in every kind of slot: the run would overflow or never end."""
     value = 10**18 if isinstance(get(BASE, path), int) else 1e308
     p = _write_doc(work, replaced(BASE, path, value))
     expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key=dotted(path))
@@ -212,8 +204,6 @@ def test_inconsistent_references(work, edit, key):
     expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key=key)
 
 
-@pytest.mark.xfail(strict=True, reason="bug in murkit/scenario/docking.py: a 'capture' entry for the same pair "
-                   "given twice (possibly with other tolerances) is accepted; which one applies is undefined")  # fmt: skip
 def test_capture_pair_given_twice(work):
     """Two capture rules for the same pair contradict each other: refused at the second."""
     doc = copy.deepcopy(BASE)
@@ -222,8 +212,6 @@ def test_capture_pair_given_twice(work):
     expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key="capture[1]")
 
 
-@pytest.mark.xfail(strict=True, reason="bug in murkit/scenario/docking.py: 'murkit: 1.0' (a float) is accepted "
-                   "as the format version 1; the morphology loader refuses it")  # fmt: skip
 def test_float_version(work):
     """The format version is the integer 1."""
     p = _write_doc(work, replaced(BASE, ("murkit",), 1.0))
@@ -246,21 +234,18 @@ NAN_REFUSED = [
     (("capture", 0, "position_tol"), math.nan), (("vehicles", "v1", "cameras", "front", "half_angle_deg"), math.inf),
     (("controller", "kappa"), math.nan), (("controller", "weights", "R", 1), math.inf),
     (("vehicles", "v1", "size", 2), -math.inf),
-]  # fmt: skip
-NAN_KEYLESS = [
     (("vehicles", "v1", "initial", "yaw"), math.nan), (("vehicles", "v1", "initial", "position", 0), math.inf),
     (("vehicles", "v2", "initial", "velocity", 2), math.nan), (("objects", "O_A", 1), math.nan),
     (("vehicles", "v1", "dock_point"), [math.nan, 0.0]),
-]  # fmt: skip
-NAN_ACCEPTED = [
     (("vehicles", "v1", "cameras", "front", "mounting_angle_deg"), math.nan),
     (("vehicles", "v2", "cameras", "starboard", "mounting_angle_deg"), -math.inf),
     (("vehicles", "v1", "distance_limits", 0, "d_max"), math.inf), (("controller", "dt"), math.inf),
     (("controller", "kappa"), math.inf), (("controller", "gamma"), math.inf), (("capture", 0, "position_tol"), math.inf),
     (("capture", 0, "heading_tol_deg"), math.inf), (("capture", 0, "speed_tol"), math.inf),
 ]  # fmt: skip
-SET_ACCEPTED = ["vehicles.v1.cameras.front.mounting_angle_deg=.nan", "controller.dt=.inf", "controller.kappa=.inf",
-                "controller.gamma=.inf"]  # fmt: skip
+"""NaN and infinities in every kind of slot (poses, velocities, objects, angles, limits, tuning, tolerances)."""
+SET_NON_FINITE = ["vehicles.v1.cameras.front.mounting_angle_deg=.nan", "controller.dt=.inf", "controller.kappa=.inf",
+                  "controller.gamma=.inf", "vehicles.v1.initial.position=[0, .nan]", "controller.rounds=1e400"]  # fmt: skip
 
 
 def _ids(case):
@@ -269,40 +254,16 @@ def _ids(case):
 
 @pytest.mark.parametrize(("path", "value"), NAN_REFUSED, ids=[_ids(c) for c in NAN_REFUSED])
 def test_nan_through_the_dict_api(path, value):
-    """NaN/Inf given without the YAML layer (the dict API the demo uses) is refused at its key here."""
+    """NaN/Inf given without the YAML layer (the dict API the demo uses) is refused at its key."""
     doc = replaced(BASE, path, value)
     expect_refusal(
         AREA, lambda: docking_scenario_from_dict(doc, file="d.yaml"), file="d.yaml", key=dotted(path)
     )
 
 
-@pytest.mark.xfail(strict=True, reason="bug in murkit/scenario/docking.py: NaN/Inf in initial poses, velocities, "
-                   "objects and dock points are refused by the domain objects (DockingScenario/VehicleSpec) with "
-                   "a message naming 'v1.x0' or 'objects.O_A' but no key (ScenarioError(str(err), file=file))")  # fmt: skip
-@pytest.mark.parametrize(("path", "value"), NAN_KEYLESS, ids=[_ids(c) for c in NAN_KEYLESS])
-def test_nan_refusals_name_the_key(path, value):
-    doc = replaced(BASE, path, value)
-    expect_refusal(
-        AREA, lambda: docking_scenario_from_dict(doc, file="d.yaml"), file="d.yaml", key=dotted(path)
-    )
-
-
-@pytest.mark.xfail(strict=True, reason="bug in murkit/scenario/docking.py: its schema lacks allow_inf_nan=False, "
-                   "so NaN/Inf given by the dict API (the demo's path) are accepted for camera mounting angles, "
-                   "d_max, controller dt/kappa/gamma and capture tolerances (in a file, yaml_io refuses them)")  # fmt: skip
-@pytest.mark.parametrize(("path", "value"), NAN_ACCEPTED, ids=[_ids(c) for c in NAN_ACCEPTED])
-def test_nan_accepted_by_the_dict_api(path, value):
-    doc = replaced(BASE, path, value)
-    expect_refusal(
-        AREA, lambda: docking_scenario_from_dict(doc, file="d.yaml"), file="d.yaml", key=dotted(path)
-    )
-
-
-@pytest.mark.xfail(strict=True, reason="bug in murkit/scenario/docking.py: 'murkit dock --set KEY=.nan' (or .inf) "
-                   "is accepted for unbounded keys: overrides bypass yaml_io and the schema allows NaN/Inf")  # fmt: skip
-@pytest.mark.parametrize("override", SET_ACCEPTED)
+@pytest.mark.parametrize("override", SET_NON_FINITE)
 def test_nan_through_set_overrides(work, override):
-    """``murkit dock --set KEY=.nan`` must be refused at KEY."""
+    """``murkit dock --set KEY=.nan`` (or an infinity, or an overflowing number) is refused at KEY, naming the file."""
     p = _write_doc(work, BASE)
     key = override.split("=")[0]
     expect_refusal(AREA, lambda: load_docking_scenario(p, [override]), file=p, key=key)

@@ -115,6 +115,7 @@ import numpy as np
 from murkit.errors import ParameterError, ScenarioError
 from murkit.params.vehicle import DOF_NAMES, ModuleParams
 from murkit.propulsion.params import PropellerMap, StaticPwmMap, ThrusterParams
+from murkit.scenario.limits import MAX_PARAMETER
 from murkit.scenario.yaml_io import MAX_FILE_BYTES, decode_utf8, parse_yaml_text, read_regular_file
 
 FORMAT_VERSION = 1
@@ -170,10 +171,6 @@ PRESET_KEYS: tuple[str, ...] = _REQUIRED + _OPTIONAL
 """Every top-level key a preset file may have."""
 _NOT_OVERRIDABLE = ("murkit", "sign_convention", "inertia_triangle_waiver")
 _TAG_KEYS = ("status", "rule", "source")
-MAX_PARAMETER = 1e9
-"""Largest |number| in a preset, SI (mass kg, inertia kg m^2, coefficients, volume, lengths m, PWM us): anything
-beyond is a typo or a unit error, and with it the weight, buoyancy and every force the dynamics form stay far from
-overflow (the scenario loader's bound of the same name agrees)."""
 _OVERRIDE_SOURCE = "override"
 
 

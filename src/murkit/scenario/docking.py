@@ -12,7 +12,6 @@ file are in degrees where the key says ``_deg``; the loaded
 from __future__ import annotations
 
 import copy
-import io
 import math
 import os
 from collections.abc import Sequence
@@ -21,8 +20,6 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
-from ruamel.yaml import YAML
-from ruamel.yaml.error import YAMLError
 
 from murkit.control.discretisation import TABLEAUX
 from murkit.control.docking_setup import (
@@ -36,18 +33,44 @@ from murkit.control.docking_setup import (
     VehicleSpec,
 )
 from murkit.errors import ScenarioError
-from murkit.scenario.yaml_io import load_yaml, require_versioned_mapping, scenario_error_from_validation
+from murkit.scenario.limits import (
+    MAX_ANGLE_DEG,
+    MAX_COUNT,
+    MAX_DENSITY,
+    MAX_DURATION_S,
+    MAX_GAIN,
+    MAX_HORIZON,
+    MAX_PARAMETER,
+    MAX_POSITION_M,
+    MAX_SAMPLE_TIME_S,
+    MAX_SPEED,
+)
+from murkit.scenario.yaml_io import (
+    load_yaml,
+    parse_yaml_text,
+    require_versioned_mapping,
+    scenario_error_from_validation,
+)
 
 FORMAT_VERSION = 1
 """The scenario format version this loader reads (the ``murkit:`` key)."""
 
-Vec2 = Annotated[list[float], Field(min_length=2, max_length=2)]
-Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+_Pos = Annotated[float, Field(ge=-MAX_POSITION_M, le=MAX_POSITION_M)]
+_Speed = Annotated[float, Field(ge=-MAX_SPEED, le=MAX_SPEED)]
+_Param = Annotated[float, Field(le=MAX_PARAMETER)]
+_Length = Annotated[float, Field(gt=0.0, le=MAX_POSITION_M)]
+_Angle = Annotated[float, Field(ge=-MAX_ANGLE_DEG, le=MAX_ANGLE_DEG)]
+_Gain = Annotated[float, Field(ge=0.0, le=MAX_GAIN)]
+_SampleTime = Annotated[float, Field(gt=0.0, le=MAX_SAMPLE_TIME_S)]
+Vec2 = Annotated[list[_Pos], Field(min_length=2, max_length=2)]
+Speed3 = Annotated[list[_Speed], Field(min_length=3, max_length=3)]
+Param3 = Annotated[list[_Param], Field(min_length=3, max_length=3)]
 Name = Annotated[str, Field(pattern=r"^[A-Za-z][A-Za-z0-9_]*$", max_length=64)]
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+    # Every number finite (also through the dict API and ``--set``) and within the bounds of murkit.scenario.limits.
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
 
 
 def _positive(values: Sequence[float], what: str, *, allow_zero: bool = False) -> None:
@@ -59,9 +82,9 @@ def _positive(values: Sequence[float], what: str, *, allow_zero: bool = False) -
 class PlanarModelFile(_Strict):
     """``vehicles.<name>.model``: the planar model of spec 05 (diagonal M and D)."""
 
-    M_diag: Vec3
-    D_diag: Vec3
-    u_max: Vec3
+    M_diag: Param3
+    D_diag: Param3
+    u_max: Param3
 
     @model_validator(mode="after")
     def _check(self) -> PlanarModelFile:
@@ -75,9 +98,11 @@ class InitialFile(_Strict):
     """``vehicles.<name>.initial``: position (N, E; m), heading (``yaw`` rad or ``yaw_deg``), velocity."""
 
     position: Vec2
-    yaw: float | None = None
-    yaw_deg: float | None = None
-    velocity: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+    yaw: Annotated[float, Field(ge=-math.radians(MAX_ANGLE_DEG), le=math.radians(MAX_ANGLE_DEG))] | None = (
+        None
+    )
+    yaw_deg: _Angle | None = None
+    velocity: Speed3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
 
     @model_validator(mode="after")
     def _check(self) -> InitialFile:
@@ -94,9 +119,9 @@ class InitialFile(_Strict):
 class WeightsFile(_Strict):
     """Diagonals of the stage-cost weights P (pose error), W (velocity), R (input)."""
 
-    P: Vec3
-    W: Vec3
-    R: Vec3
+    P: Param3
+    W: Param3
+    R: Param3
 
     @model_validator(mode="after")
     def _check(self) -> WeightsFile:
@@ -109,7 +134,7 @@ class WeightsFile(_Strict):
 class CameraFile(_Strict):
     """``vehicles.<name>.cameras.<camera>``."""
 
-    mounting_angle_deg: float
+    mounting_angle_deg: Annotated[float, Field(ge=-360.0, le=360.0)]
     half_angle_deg: Annotated[float, Field(gt=0.0, lt=90.0)]
     target: str
 
@@ -118,7 +143,7 @@ class DistanceLimitFile(_Strict):
     """``vehicles.<name>.distance_limits[i]``: stay within ``d_max`` (m) of an object."""
 
     object: str
-    d_max: Annotated[float, Field(gt=0.0)]
+    d_max: _Length
 
 
 class VehicleFile(_Strict):
@@ -130,7 +155,7 @@ class VehicleFile(_Strict):
     cameras: dict[Name, CameraFile] = Field(default_factory=dict)
     distance_limits: list[DistanceLimitFile] = Field(default_factory=list)
     dock_point: Vec2 = Field(default_factory=lambda: [0.0, 0.0])
-    size: Vec3 = Field(default_factory=lambda: [0.46, 0.34, 0.25])
+    size: Param3 = Field(default_factory=lambda: [0.46, 0.34, 0.25])
 
     @model_validator(mode="after")
     def _check(self) -> VehicleFile:
@@ -153,63 +178,63 @@ class SolverFile(_Strict):
     name: Literal["ipopt", "fatrop", "sqp", "ipopt-opti-faithful"] = "ipopt"
     expand: bool = True
     warm_start: bool = True
-    max_iter: Annotated[int, Field(ge=1)] = 200
-    final_max_iter: Annotated[int, Field(ge=1)] | None = None
+    max_iter: Annotated[int, Field(ge=1, le=MAX_COUNT)] = 200
+    final_max_iter: Annotated[int, Field(ge=1, le=MAX_COUNT)] | None = None
     options: dict[str, Any] = Field(default_factory=dict)
 
 
 class ControllerFile(_Strict):
     """``controller``: tuning of the docking MPC (Table P7)."""
 
-    dt: Annotated[float, Field(gt=0.0)]
-    horizon: Annotated[int, Field(ge=1)]
-    rounds: Annotated[int, Field(ge=1)]
-    kappa: Annotated[float, Field(gt=0.0)]
-    gamma: Annotated[float, Field(gt=0.0)]
+    dt: _SampleTime
+    horizon: Annotated[int, Field(ge=1, le=MAX_HORIZON)]
+    rounds: Annotated[int, Field(ge=1, le=MAX_HORIZON)]
+    kappa: Annotated[float, Field(gt=0.0, le=MAX_GAIN)]
+    gamma: Annotated[float, Field(gt=0.0, le=MAX_GAIN)]
     weights: WeightsFile
     discretisation: Literal["euler", "midpoint", "heun3", "rk4"] = "rk4"
-    cone_margin_deg: Annotated[float, Field(ge=0.0)] = 0.0
+    cone_margin_deg: Annotated[float, Field(ge=0.0, lt=90.0)] = 0.0
     shift_multipliers: bool = True
     solver: SolverFile = Field(default_factory=SolverFile)
     multiplier_update: Literal["subgradient", "nesterov"] = "subgradient"
     consensus: Literal["closed-form", "states"] = "closed-form"
-    time_budget: Annotated[float, Field(gt=0.0)] | None = None
+    time_budget: _SampleTime | None = None
 
 
 class CaptureFile(_Strict):
     """``capture[i]``: docking detection tolerances of one pair."""
 
     between: Annotated[list[str], Field(min_length=2, max_length=2)]
-    position_tol: Annotated[float, Field(gt=0.0)] = 0.05
-    heading_tol_deg: Annotated[float, Field(gt=0.0)] = 5.0
-    speed_tol: Annotated[float, Field(gt=0.0)] = 0.05
+    position_tol: _Length = 0.05
+    heading_tol_deg: Annotated[float, Field(gt=0.0, le=180.0)] = 5.0
+    speed_tol: Annotated[float, Field(gt=0.0, le=MAX_SPEED)] = 0.05
 
 
 class HoldGainsFile(_Strict):
     """``simulation.bluerov.gains``: the vehicles' own depth and attitude hold."""
 
-    k_z: Annotated[float, Field(ge=0.0)] = 100.0
-    d_z: Annotated[float, Field(ge=0.0)] = 100.0
-    k_att: Annotated[float, Field(ge=0.0)] = 4.0
-    d_att: Annotated[float, Field(ge=0.0)] = 2.0
+    k_z: _Gain = 100.0
+    d_z: _Gain = 100.0
+    k_att: _Gain = 4.0
+    d_att: _Gain = 2.0
 
 
 class BlueRovFile(_Strict):
     """``simulation.bluerov``: the 6-DOF plant (preset, hold depth, step, inner-loop period, water, gains)."""
 
     preset: Annotated[str, Field(min_length=1)] = "bluerov-tank"
-    depth: float = 1.0
-    dt: Annotated[float, Field(gt=0.0)] = 0.005
-    hold_period: Annotated[float, Field(gt=0.0)] = 0.01
-    rho: Annotated[float, Field(gt=0.0)] = 1000.0
+    depth: _Pos = 1.0
+    dt: _SampleTime = 0.005
+    hold_period: _SampleTime = 0.01
+    rho: Annotated[float, Field(gt=0.0, le=MAX_DENSITY)] = 1000.0
     gains: HoldGainsFile = Field(default_factory=HoldGainsFile)
 
 
 class SimulationFile(_Strict):
     """``simulation``: run length and the plant (``planar`` or ``bluerov-6dof``)."""
 
-    samples: Annotated[int, Field(ge=1)]
-    plant_substeps: Annotated[int, Field(ge=1)] = 1
+    samples: Annotated[int, Field(ge=1, le=MAX_COUNT)]
+    plant_substeps: Annotated[int, Field(ge=1, le=MAX_HORIZON)] = 1
     stop_at_capture: bool = False
     plant: Literal["planar", "bluerov-6dof"] = "planar"
     bluerov: BlueRovFile | None = None
@@ -271,6 +296,7 @@ def _cross_check(doc: DockingScenarioFile, file: str | None) -> None:
                     file=file,
                     key=f"vehicles.{vname}.distance_limits[{i}].object",
                 )
+    captured: dict[frozenset[str], int] = {}
     for i, cap in enumerate(doc.capture):
         for j, end in enumerate(cap.between):
             if end not in vehicles:
@@ -279,6 +305,23 @@ def _cross_check(doc: DockingScenarioFile, file: str | None) -> None:
             raise ScenarioError(
                 "capture must name two different vehicles", file=file, key=f"capture[{i}].between"
             )
+        pair = frozenset(cap.between)
+        if pair in captured:
+            raise ScenarioError(
+                f"the pair {cap.between[0]}-{cap.between[1]} already has a capture rule (capture[{captured[pair]}]); "
+                "give one rule per pair",
+                file=file,
+                key=f"capture[{i}]",
+            )
+        captured[pair] = i
+    run_time = doc.simulation.samples * doc.controller.dt
+    if run_time > MAX_DURATION_S:
+        raise ScenarioError(
+            f"the run would last {run_time:.3g} s ({doc.simulation.samples} samples of {doc.controller.dt:g} s; at "
+            f"most {MAX_DURATION_S:.0e} s)",
+            file=file,
+            key="simulation.samples",
+        )
     if doc.controller.solver.final_max_iter is not None and doc.controller.solver.name != "sqp":
         raise ScenarioError(
             "'final_max_iter' applies to the 'sqp' solver only",
@@ -440,16 +483,18 @@ def _schema_error(err: ValidationError, file: str | None) -> ScenarioError:
     return scenario_error_from_validation(err, file=file)
 
 
-def _parse_value(raw: str, key: str) -> Any:
-    """Parse a ``--set`` value as YAML 1.2 (so ``1e3`` is a number and ``[1, 2]`` a list)."""
-    y = YAML(typ="safe", pure=True)
-    y.version = (1, 2)
-    if "&" in raw or "*" in raw:
-        raise ScenarioError("YAML anchors and aliases are not allowed in overrides", key=key)
+def _parse_value(raw: str, key: str, file: str | None) -> Any:
+    """Parse a ``--set`` value with the scenario reader's rules.
+
+    YAML 1.2, so ``1e3`` is a number and ``[1, 2]`` a list; no aliases, NaN, infinities or overflowing numbers;
+    the same size and depth limits as a file.
+    """
+    if not raw.strip():
+        return None
     try:
-        return y.load(io.StringIO(raw))
-    except YAMLError as err:
-        raise ScenarioError(f"the value {raw!r} is not valid YAML: {err}", key=key) from None
+        return parse_yaml_text(raw, document="overrides")
+    except ScenarioError as err:
+        raise ScenarioError(f"--set {key}={raw[:60]!r}: {err.message}", file=file, key=key) from None
 
 
 def apply_overrides(
@@ -478,7 +523,7 @@ def apply_overrides(
         parts = [p for p in key.strip().split(".") if p]
         if not sep or not parts:
             raise ScenarioError(f"override {item!r} must look like KEY=VALUE", file=file, key=key or None)
-        value = _parse_value(raw, key)
+        value = _parse_value(raw, key, file)
         node: Any = out
         for depth, part in enumerate(parts[:-1]):
             nxt = node.setdefault(part, {}) if isinstance(node, dict) else None
@@ -508,13 +553,9 @@ def docking_scenario_from_dict(data: Any, *, file: str | None = None) -> Docking
     ScenarioError
         Any problem, naming the file and the dotted key.
     """
-    data = require_versioned_mapping(data, file=file, version=FORMAT_VERSION, document="a scenario file")
-    if data["murkit"] != FORMAT_VERSION or isinstance(data["murkit"], bool):
-        raise ScenarioError(
-            f"unsupported format version {data['murkit']!r}; this murkit reads 'murkit: {FORMAT_VERSION}'",
-            file=file,
-            key="murkit",
-        )
+    data = require_versioned_mapping(
+        data, file=file, version=FORMAT_VERSION, document="a docking scenario file"
+    )
     try:
         doc = DockingScenarioFile.model_validate(data)
     except ValidationError as err:

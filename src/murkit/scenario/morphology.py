@@ -32,32 +32,31 @@ from murkit.multibody.morphology import (
 )
 from murkit.params.preset import Preset, load_preset, preset_from_dict
 from murkit.params.vehicle import Environment
-from murkit.scenario.yaml_io import MAX_FILE_BYTES, load_yaml, scenario_error_from_validation
+from murkit.scenario.limits import (
+    MAX_ANGLE_DEG,
+    MAX_DENSITY,
+    MAX_DURATION_S,
+    MAX_GAIN,
+    MAX_GRAVITY,
+    MAX_PARAMETER,
+    MAX_POSITION_M,
+    MAX_SPEED,
+    MAX_STEPS,
+    MAX_WRENCH,
+)
+from murkit.scenario.yaml_io import (
+    MAX_FILE_BYTES,
+    load_yaml,
+    require_versioned_mapping,
+    scenario_error_from_validation,
+)
 from murkit.sim.inputs import ModuleInput
 from murkit.sim.simulation import Event, SimOptions
 from murkit.sim.system import ConstraintOptions
 
-MAX_POSITION_M = 1e6
-"""Largest |coordinate| of a position or connection point, m (1000 km: anything beyond is a typo)."""
-MAX_SPEED = 1e3
-"""Largest |entry| of an initial velocity (m/s, rad/s) or of the current (m/s)."""
-MAX_WRENCH = 1e9
-"""Largest |entry| of a constant input wrench, N and N m."""
-MAX_ANGLE_DEG = 1e4
-"""Largest |initial Euler angle|, degrees (about 28 turns)."""
-MAX_GRAVITY = 1e3
-"""Largest gravitational acceleration, m/s^2 (100 g)."""
-MAX_DENSITY = 1e5
-"""Largest fluid density, kg/m^3 (five times osmium)."""
-MAX_DURATION_S = 1e7
-"""Longest run and latest time of any event or table row, s (about 116 days)."""
-MAX_STEPS = 100_000_000
-"""Most integration steps (duration / dt) of one run."""
-MAX_GAIN = 1e6
-"""Largest Baumgarte gain, 1/s."""
-MAX_PARAMETER = 1e9
-"""Largest |value| of a module parameter in SI (mass kg, inertia kg m^2, coefficients, volume, lengths m):
-with it, the weight, buoyancy and every force and moment the dynamics form stay far from overflow."""
+FORMAT_VERSION = 1
+"""The scenario format version this loader reads (the ``murkit:`` key)."""
+
 MODULE_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_-]{0,63}$")
 """Module names: letters, digits, ``_`` and ``-``, at most 64 characters (they become ``<name>.<field>``
 columns and file names, so no dots, spaces or separators)."""
@@ -177,13 +176,6 @@ class ScenarioSpec(_Strict):
     uncertainties: dict[str, Any] | list[Any] | None = None  # Monte-Carlo sweeps (murkit.sweep)
     controller: dict[str, Any] | None = None  # closed-loop control of the morphology (murkit.assembly)
     faults: list[Any] | None = None  # thruster fault events (murkit.assembly)
-
-    @field_validator("murkit", mode="before")
-    @classmethod
-    def _integer_version(cls, v: Any) -> Any:
-        if type(v) is not int:
-            raise ValueError(f"the format version must be the integer 1, got {v!r}")
-        return v
 
     @field_validator("name")
     @classmethod
@@ -561,12 +553,7 @@ def _check_event_sequence(events: list[Event], spec: ScenarioSpec, file: str | N
 
 def scenario_from_dict(data: Any, *, file: str | None = None) -> MorphologyScenario:
     """Validate a parsed scenario document and build everything needed to simulate it."""
-    if not isinstance(data, dict):
-        raise ScenarioError(
-            "a scenario file must be a mapping of keys (murkit, name, modules, ...)", file=file
-        )
-    if "murkit" not in data:
-        raise ScenarioError("missing format version: add 'murkit: 1' at the top", file=file, key="murkit")
+    data = require_versioned_mapping(data, file=file, version=FORMAT_VERSION, document="a scenario file")
     try:
         spec = ScenarioSpec.model_validate(data)
     except ValidationError as err:

@@ -583,13 +583,24 @@ def require_versioned_mapping(data: Any, *, file: str | None, version: int, docu
     Raises
     ------
     ScenarioError
-        Not a mapping, or no ``murkit`` key.
+        Not a mapping, no ``murkit`` key, or a version other than the integer ``version`` (``1.0``, ``true``
+        and ``"1"`` are refused: the version is compared exactly, not coerced).
     """
     if not isinstance(data, dict):
-        raise ScenarioError("the top level must be a mapping", file=file)
+        raise ScenarioError(
+            f"the top level of {document} must be a mapping of keys (murkit, name, ...)", file=file
+        )
     if "murkit" not in data:
         raise ScenarioError(
             f"the format version is missing: {document} must start with 'murkit: {version}'",
+            file=file,
+            key="murkit",
+        )
+    stated = data["murkit"]
+    if type(stated) is not int or stated != version:
+        shown = repr(stated)
+        raise ScenarioError(
+            f"unsupported format version {shown[:40]}: this murkit reads the integer 'murkit: {version}'",
             file=file,
             key="murkit",
         )
