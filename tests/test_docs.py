@@ -29,99 +29,6 @@ SPHINX_TIMEOUT_S = 300
 #: Packages whose public functions, classes and methods must document every parameter (the lead-owned core).
 PARAMETER_CHECKED_PACKAGES = ("murkit.multibody", "murkit.sim", "murkit.dynamics", "murkit.kinematics")
 
-#: Public callables of PARAMETER_CHECKED_PACKAGES that miss parameters in their numpydoc ``Parameters`` section
-#: (or, for classes, ``Parameters``/``Attributes``), as found when this test was written. These files belong to
-#: the lead; the list shrinks as their docstrings are completed (then remove the entry).
-KNOWN_UNDOCUMENTED: dict[str, tuple[str, ...]] = {
-    "murkit.multibody.constraints.quat_left_matrix": ("q",),
-    "murkit.multibody.constraints.quat_right_matrix": ("q",),
-    "murkit.multibody.constraints.body_rows": ("conn",),
-    "murkit.multibody.constraints.position_residual": ("conn", "x_a", "x_b"),
-    "murkit.multibody.constraints.orientation_residual": ("conn", "x_a", "x_b"),
-    "murkit.multibody.constraints.quaternion_residual": ("conn", "x_a", "x_b"),
-    "murkit.multibody.morphology.pose_mismatch": ("conn", "p_a", "q_a", "p_b", "q_b"),
-    "murkit.multibody.morphology.relative_angle_error": ("q_rel", "q_a", "q_b"),
-    "murkit.multibody.morphology.Morphology": ("modules", "connections"),
-    "murkit.multibody.morphology.Morphology.index": ("name",),
-    "murkit.multibody.morphology.Morphology.module": ("name",),
-    "murkit.multibody.morphology.Morphology.with_connections": ("connections",),
-    "murkit.multibody.sparse.null_space_transforms": ("forest", "rows"),
-    "murkit.multibody.sparse.loops_consistent": ("forest", "rows", "rtol"),
-    "murkit.multibody.udwadia_kalaba.inverse_sqrt_spd": ("M",),
-    "murkit.multibody.udwadia_kalaba.ConstrainedAcceleration": ("nu_dot", "f_c"),
-    "murkit.multibody.udwadia_kalaba.solve_cholesky": ("nu_dot_u", "M_inv", "Phi", "b"),
-    "murkit.multibody.udwadia_kalaba.velocity_projection": ("nu", "M_inv", "Phi"),
-    "murkit.multibody.udwadia_kalaba.projection_matrix": ("M_inv", "Phi"),
-    "murkit.multibody.udwadia_kalaba.is_full_row_rank": ("Phi",),
-    "murkit.sim.compiled.CompiledStepper.multi_step": ("k",),
-    "murkit.sim.compiled.pack_commands": ("stepper", "wrench", "cmds"),
-    "murkit.sim.compiled.generate_source": ("stepper",),
-    "murkit.sim.compiled.compile_library": ("source", "compiler"),
-    "murkit.sim.compiled.StepRunner.outputs": ("X", "W", "U"),
-    "murkit.sim.inputs.ModuleInput.pwm_at": ("t",),
-    "murkit.sim.integrators.rk4_step": ("rhs", "t", "x", "h"),
-    "murkit.sim.integrators.integrate_adaptive": (
-        "rhs",
-        "t0",
-        "x0",
-        "t_out",
-        "rtol",
-        "atol",
-        "method",
-        "max_step",
-    ),
-    "murkit.sim.output.morphology_summary": ("morphology",),
-    "murkit.sim.simulation.Event": ("t", "kind", "a", "b", "point_n"),
-    "murkit.sim.simulation.table_rows": ("inp", "times"),
-    "murkit.sim.simulation.Simulation.state": ("name",),
-    "murkit.sim.simulation.Simulation.set_wrench": ("name", "wrench"),
-    "murkit.sim.simulation.Simulation.set_pwm": ("name", "pwm_us"),
-    "murkit.sim.simulation.Simulation.set_controller": ("controller", "period"),
-    "murkit.sim.simulation.Simulation.schedule": ("event",),
-    "murkit.sim.simulation.Simulation.disconnect": ("a", "b"),
-    "murkit.sim.simulation.Simulation.step": ("n_steps",),
-    "murkit.sim.simulation.Simulation.run_until": ("t_end", "progress"),
-    "murkit.sim.simulation.Simulation.trajectory": ("name",),
-    "murkit.sim.simulation.rotation": ("q",),
-    "murkit.sim.system.MorphologySystem.with_connections": ("connections",),
-    "murkit.sim.system.MorphologySystem.ned_constraints": ("X",),
-    "murkit.sim.system.MorphologySystem.unconstrained": ("X", "tau"),
-    "murkit.sim.system.MorphologySystem.constrained": ("X", "nu_dot_u"),
-    "murkit.sim.system.MorphologySystem.rhs": ("X", "tau"),
-    "murkit.sim.system.MorphologySystem.project_velocities": ("X",),
-    "murkit.sim.system.MorphologySystem.residuals": ("X",),
-    "murkit.sim.system.MorphologySystem.quick_residual": ("X",),
-    "murkit.sim.system.MorphologySystem.project_positions": ("X", "iterations"),
-    "murkit.sim.system.MorphologySystem.residuals_batch": ("Xs",),
-    "murkit.sim.system.applied_wrenches": ("system", "X", "wrench", "pwm"),
-    "murkit.sim.trajectory.trajectory_columns": ("module_names", "thruster_counts"),
-    "murkit.sim.trajectory.constraint_force_columns": ("module_names",),
-    "murkit.sim.trajectory.Trajectory.column": ("name",),
-    "murkit.sim.trajectory.Trajectory.states": ("module",),
-    "murkit.sim.trajectory.Trajectory.write": ("out_dir",),
-    "murkit.sim.trajectory.format_csv_block": ("rows",),
-    "murkit.sim.trajectory.StreamWriter.append": ("blocks",),
-    "murkit.dynamics.fossen.terms_from_params": ("params", "env"),
-    "murkit.dynamics.fossen.damping_force": ("ops",),
-    "murkit.dynamics.fossen.restoring_force": ("ops",),
-    "murkit.dynamics.fossen.current_in_body": ("ops", "R_nb", "v_c_n"),
-    "murkit.dynamics.fossen.nu_dot_unconstrained": ("ops",),
-    "murkit.dynamics.fossen.pose_rate": ("ops", "q", "nu", "gamma"),
-    "murkit.dynamics.fossen.kinetic_energy": ("M", "nu"),
-    "murkit.dynamics.fossen.restoring_energy": ("q", "p_n", "terms"),
-    "murkit.dynamics.fossen.state_vector": ("position", "quaternion", "velocity"),
-    "murkit.kinematics.rotations.R_from_euler": ("ops", "phi", "theta", "psi"),
-    "murkit.kinematics.rotations.T_euler": ("ops", "phi", "theta"),
-    "murkit.kinematics.rotations.T_q": ("ops", "q"),
-    "murkit.kinematics.rotations.J_q": ("ops", "q"),
-    "murkit.kinematics.rotations.quat_mult": ("ops", "a", "b"),
-    "murkit.kinematics.rotations.quat_conj": ("ops", "q"),
-    "murkit.kinematics.rotations.quat_normalize": ("q",),
-    "murkit.kinematics.rotations.quat_from_euler": ("phi", "theta", "psi"),
-    "murkit.kinematics.rotations.euler_from_quat": ("ops", "q"),
-    "murkit.kinematics.rotations.euler_from_quat_np": ("q",),
-}
-
 
 # --- the Sphinx build -----------------------------------------------------------------------------------------
 
@@ -388,22 +295,9 @@ def test_public_objects_have_docstrings(package: str) -> None:
     assert not bare, f"public objects without a docstring: {bare}"
 
 
-def test_no_new_undocumented_parameters() -> None:
-    """No public callable of the lead packages misses a parameter in its docstring beyond KNOWN_UNDOCUMENTED
-    (python-control's rule: a new or renamed parameter must be documented)."""
-    new = {
-        q: m
-        for q, m in _undocumented_parameters().items()
-        if not set(m) <= set(KNOWN_UNDOCUMENTED.get(q, ()))
-    }
-    assert not new, f"document these parameters (numpydoc 'Parameters' section): {new}"
-
-
-@pytest.mark.xfail(
-    strict=True, reason="KNOWN_UNDOCUMENTED lists docstrings of lead-owned files still to complete"
-)
 def test_every_public_parameter_is_documented() -> None:
     """Every parameter of every public callable of the lead packages appears in its numpydoc ``Parameters``
-    (classes: ``Parameters`` or ``Attributes``) section. Expected to fail until KNOWN_UNDOCUMENTED is empty;
-    strict, so completing the docstrings turns it into a reminder to drop the xfail."""
-    assert _undocumented_parameters() == {}
+    (classes: ``Parameters`` or ``Attributes``) section (numpydoc; python-control's rule: a new or renamed
+    parameter must be documented)."""
+    missing = _undocumented_parameters()
+    assert not missing, f"document these parameters (numpydoc 'Parameters' section): {missing}"

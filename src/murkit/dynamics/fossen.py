@@ -48,7 +48,22 @@ class HydroTerms(NamedTuple):
 
 
 def terms_from_params(params: ModuleParams, env: Environment) -> HydroTerms:
-    """NumPy :class:`HydroTerms` of a parameter set in an environment."""
+    """NumPy :class:`HydroTerms` of a parameter set in an environment.
+
+    Parameters
+    ----------
+    params : ModuleParams
+        Mass, inertia, added mass, damping magnitudes, centre of buoyancy and volume of the module (spec 01,
+        "Kinetics").
+    env : Environment
+        Gravity ``g`` (m/s^2) and water density ``rho`` (kg/m^3) for ``W = m g`` and ``B = rho g V``
+        (``B = W`` when the parameters give no volume), and the constant current ``current_n`` in {n}, m/s.
+
+    Returns
+    -------
+    HydroTerms
+        NumPy arrays; ``M_inv`` is the inverse of ``M = M_RB + M_A``.
+    """
     M = params.M
     return HydroTerms(
         M=M,
@@ -91,12 +106,22 @@ def damping_force(ops: Ops, D_L: Array, D_Q: Array, nu_r: Array) -> Array:
 
     Parameters
     ----------
-    D_L, D_Q : (6,) positive magnitudes (kg/s ..., kg/m ...)
-    nu_r : (6,) velocity relative to the water, in {b}
+    ops : backend
+        Array backend, ``NUMPY`` or ``CASADI`` (:mod:`murkit.backend`).
+    D_L : (6,) array
+        Linear damping magnitudes ``[X_u, Y_v, Z_w, K_p, M_q, N_r]`` (positive): kg/s for the translations,
+        kg m^2/s (N m s/rad) for the rotations.
+    D_Q : (6,) array
+        Quadratic damping magnitudes ``[X_|u|u, ..., N_|r|r]`` (positive): kg/m for the translations, kg m^2
+        (N m s^2/rad^2) for the rotations.
+    nu_r : (6,) vector
+        Velocity relative to the water ``[v_r, omega]`` in {b}, m/s and rad/s.
 
     Returns
     -------
-    (6,) generalised force opposing the motion is ``-damping_force``.
+    (6,) vector
+        ``D(nu_r) nu_r`` in {b}, N and N m: it enters the left-hand side of the equation of motion, so the
+        damping wrench acting on the body is ``-damping_force``.
     """
     return D_L * nu_r + D_Q * ops.fabs(nu_r) * nu_r
 
@@ -106,6 +131,8 @@ def restoring_force(ops: Ops, R_nb: Array, W: Array, B: Array, r_b: Array) -> Ar
 
     Parameters
     ----------
+    ops : backend
+        Array backend, ``NUMPY`` or ``CASADI`` (:mod:`murkit.backend`).
     R_nb : (3, 3) rotation body -> NED
     W, B : weight and buoyancy, N
     r_b : (3,) centre of buoyancy in {b}, m
@@ -122,7 +149,22 @@ def restoring_force(ops: Ops, R_nb: Array, W: Array, B: Array, r_b: Array) -> Ar
 
 
 def current_in_body(ops: Ops, R_nb: Array, v_c_n: Array) -> Array:
-    """Current velocity expressed in {b} (``R^T v_c``)."""
+    """Current velocity expressed in {b} (``R^T v_c``).
+
+    Parameters
+    ----------
+    ops : backend
+        Array backend, ``NUMPY`` or ``CASADI`` (:mod:`murkit.backend`).
+    R_nb : (3, 3) matrix
+        Rotation body {b} to NED {n} of the module.
+    v_c_n : (3,) vector
+        Current velocity in {n}, m/s.
+
+    Returns
+    -------
+    (3,) vector
+        The same current in {b}, m/s.
+    """
     return ops.transpose(R_nb) @ v_c_n
 
 
@@ -133,16 +175,26 @@ def nu_dot_unconstrained(ops: Ops, q: Array, nu: Array, tau: Array, terms: Hydro
     velocity relative to a constant, irrotational current (Fossen 2011, property 8.1; with no current
     ``nu_r = nu``), then ``nu_dot = nu_r_dot + [-omega x R^T v_c; 0]``.
 
+    Spec 01, "Kinetics" (``M nu_dot + C(nu) nu + D(nu) nu + g(eta) = tau``), and spec 02, "Simulator loop"
+    (step 1, the unconstrained acceleration of each module).
+
     Parameters
     ----------
-    q : (4,) attitude quaternion
-    nu : (6,) body velocity
-    tau : (6,) applied body wrench (thrusters, external), N and N m
+    ops : backend
+        Array backend, ``NUMPY`` or ``CASADI`` (:mod:`murkit.backend`).
+    q : (4,) unit quaternion
+        Attitude, scalar first, body {b} to NED {n}.
+    nu : (6,) vector
+        Body velocity ``[v, omega]`` relative to {n}, in {b}, m/s and rad/s.
+    tau : (6,) vector
+        Applied body wrench (thrusters, external) ``[X, Y, Z, K, M, N]`` in {b}, N and N m.
     terms : HydroTerms
+        Coefficients of the module (:func:`terms_from_params`), NumPy constants or CasADi symbols.
 
     Returns
     -------
-    (6,) ``nu_dot``
+    (6,) vector
+        ``nu_dot = [v_dot, omega_dot]`` in {b}, m/s^2 and rad/s^2.
     """
     R = R_from_quat(ops, q)
     v_c_b = current_in_body(ops, R, terms.v_c_n)
@@ -159,7 +211,27 @@ def nu_dot_unconstrained(ops: Ops, q: Array, nu: Array, tau: Array, terms: Hydro
 
 
 def pose_rate(ops: Ops, q: Array, nu: Array, gamma: float = 0.0) -> Array:
-    """``eta_dot = J_q(eta) nu`` (7,), with the optional unit-norm correction gain ``gamma`` (spec 01)."""
+    """``eta_dot = J_q(eta) nu`` (7,), with the optional unit-norm correction gain ``gamma`` (spec 01).
+
+    Spec 01, "Kinematics": ``p_dot = R(q) v`` and ``q_dot = T_q(q) omega + (gamma / 2)(1 - q^T q) q``
+    (:func:`murkit.kinematics.rotations.quat_rate`).
+
+    Parameters
+    ----------
+    ops : backend
+        Array backend, ``NUMPY`` or ``CASADI`` (:mod:`murkit.backend`).
+    q : (4,) quaternion
+        Attitude, scalar first, body {b} to NED {n}.
+    nu : (6,) vector
+        Body velocity ``[v, omega]`` relative to {n}, in {b}, m/s and rad/s.
+    gamma : float
+        Unit-norm correction gain, 1/s, >= 0 (0: the plain kinematics).
+
+    Returns
+    -------
+    (7,) vector
+        ``[p_dot (3) in {n}, m/s; q_dot (4), 1/s]``.
+    """
     R = R_from_quat(ops, q)
     return ops.vec([R @ nu[0:3], quat_rate(ops, q, nu[3:6], gamma)])
 
@@ -181,12 +253,43 @@ def module_rhs(ops: Ops, x: Array, tau: Array, terms: HydroTerms, gamma: float =
 
 
 def kinetic_energy(M: np.ndarray, nu: np.ndarray) -> float:
-    """Kinetic energy including added mass, ``1/2 nu^T M nu`` (J)."""
+    """Kinetic energy including added mass, ``1/2 nu^T M nu`` (J).
+
+    Parameters
+    ----------
+    M : (6, 6) array
+        Total mass matrix ``M_RB + M_A`` (kg, kg m, kg m^2 blocks).
+    nu : (6,) array
+        Body velocity ``[v, omega]`` in {b}, m/s and rad/s.
+
+    Returns
+    -------
+    float
+        Kinetic energy, J.
+    """
     return 0.5 * float(nu @ M @ nu)
 
 
 def restoring_energy(q: np.ndarray, p_n: np.ndarray, terms: HydroTerms) -> float:
-    """Potential of gravity and buoyancy (J): ``-W z_CoM + B z_CoB`` with z down (NumPy)."""
+    """Potential of gravity and buoyancy (J): ``-W z_CoM + B z_CoB`` with z down (NumPy).
+
+    The potential whose negative gradient is the restoring force of spec 01, "Kinetics" (``f_g = [0, 0, W]``
+    at the CoM, ``f_b = [0, 0, -B]`` at the CoB, in {n}); zero when both points are at ``z = 0``.
+
+    Parameters
+    ----------
+    q : (4,) array
+        Attitude quaternion, scalar first, body {b} to NED {n}.
+    p_n : (3,) array
+        Position of the CoM (the body origin) in {n}, m.
+    terms : HydroTerms
+        NumPy coefficients: weight ``W`` and buoyancy ``B`` (N), centre of buoyancy ``r_b`` in {b} (m).
+
+    Returns
+    -------
+    float
+        Potential energy, J.
+    """
     R = R_from_quat(NUMPY, q)
     z_cob = p_n[2] + (R @ terms.r_b)[2]
     return float(-terms.W * p_n[2] + terms.B * z_cob)
@@ -197,7 +300,22 @@ def state_vector(
     quaternion: ArrayLike = (1.0, 0.0, 0.0, 0.0),
     velocity: ArrayLike = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
 ) -> np.ndarray:
-    """One module's state ``[p_nb_n, q_nb, v_nb_b, w_nb_b]`` (13,) from its parts (quaternion normalised)."""
+    """One module's state ``[p_nb_n, q_nb, v_nb_b, w_nb_b]`` (13,) from its parts (quaternion normalised).
+
+    Parameters
+    ----------
+    position : (3,) array_like
+        Position ``p_nb_n`` of the body origin (CoM) in {n}, m.
+    quaternion : (4,) array_like
+        Attitude ``q_nb``, scalar first, body {b} to NED {n}; non-zero, normalised here.
+    velocity : (6,) array_like
+        Body velocity ``[v_nb_b, w_nb_b]`` in {b}, m/s and rad/s.
+
+    Returns
+    -------
+    (13,) array
+        ``[p (3), q (4), v (3), w (3)]``.
+    """
     q = np.asarray(quaternion, dtype=float)
     return np.concatenate(
         [np.asarray(position, dtype=float), q / np.linalg.norm(q), np.asarray(velocity, dtype=float)]

@@ -48,7 +48,21 @@ def R_from_quat(ops: Ops, q: Array) -> Array:
 
 
 def R_from_euler(ops: Ops, phi: Array, theta: Array, psi: Array) -> Array:
-    """Rotation ``R_nb = Rz(psi) Ry(theta) Rx(phi)`` from roll, pitch, yaw in rad (spec 01)."""
+    """Rotation ``R_nb = Rz(psi) Ry(theta) Rx(phi)`` (body {b} to NED {n}) from zyx Euler angles.
+
+    Spec 01, "Kinematics": ``R(Theta) = Rz(psi) Ry(theta) Rx(phi)``.
+
+    Parameters
+    ----------
+    ops : backend
+        Array backend, ``NUMPY`` or ``CASADI`` (:mod:`murkit.backend`).
+    phi, theta, psi : scalar
+        Roll, pitch and yaw of {b} relative to {n}, rad (floats, or CasADi scalars).
+
+    Returns
+    -------
+    (3, 3) rotation matrix ``R_nb``
+    """
     cphi, sphi = ops.cos(phi), ops.sin(phi)
     cth, sth = ops.cos(theta), ops.sin(theta)
     cpsi, spsi = ops.cos(psi), ops.sin(psi)
@@ -62,14 +76,47 @@ def R_from_euler(ops: Ops, phi: Array, theta: Array, psi: Array) -> Array:
 
 
 def T_euler(ops: Ops, phi: Array, theta: Array) -> Array:
-    """Euler-rate transform ``T_Theta`` with ``Theta_dot = T_Theta omega`` (singular at pitch +-90 deg)."""
+    """Euler-rate transform ``T_Theta`` with ``Theta_dot = T_Theta omega`` (singular at pitch +-90 deg).
+
+    Spec 01, "Kinematics": ``T_Theta = [[1, s_phi t_theta, c_phi t_theta], [0, c_phi, -s_phi],
+    [0, s_phi / c_theta, c_phi / c_theta]]``. Yaw does not enter.
+
+    Parameters
+    ----------
+    ops : backend
+        Array backend, ``NUMPY`` or ``CASADI`` (:mod:`murkit.backend`).
+    phi, theta : scalar
+        Roll and pitch, rad (floats, or CasADi scalars).
+
+    Returns
+    -------
+    (3, 3) matrix
+        Maps the angular velocity ``omega`` of {b} relative to {n}, in {b} (rad/s), to the Euler-angle rates
+        ``[phi_dot, theta_dot, psi_dot]`` (rad/s).
+    """
     cphi, sphi = ops.cos(phi), ops.sin(phi)
     cth, tth = ops.cos(theta), ops.tan(theta)
     return ops.mat([[1.0, sphi * tth, cphi * tth], [0.0, cphi, -sphi], [0.0, sphi / cth, cphi / cth]])
 
 
 def T_q(ops: Ops, q: Array) -> Array:
-    """Quaternion-rate transform ``T_q = 1/2 [[-eps^T], [eta I3 + S(eps)]]`` (4 x 3), ``q_dot = T_q omega``."""
+    """Quaternion-rate transform ``T_q = 1/2 [[-eps^T], [eta I3 + S(eps)]]`` (4 x 3), ``q_dot = T_q omega``.
+
+    Spec 01, "Kinematics" (quaternion rate).
+
+    Parameters
+    ----------
+    ops : backend
+        Array backend, ``NUMPY`` or ``CASADI`` (:mod:`murkit.backend`).
+    q : (4,) quaternion
+        ``[eta, eps1, eps2, eps3]``, scalar first, body {b} to NED {n} (the formula is linear in ``q``; it is
+        not normalised here).
+
+    Returns
+    -------
+    (4, 3) matrix
+        Maps the angular velocity ``omega`` of {b} relative to {n}, in {b} (rad/s), to ``q_dot`` (1/s).
+    """
     eta, e1, e2, e3 = q[0], q[1], q[2], q[3]
     return 0.5 * ops.mat([[-e1, -e2, -e3], [eta, -e3, e2], [e3, eta, -e1], [-e2, e1, eta]])
 
@@ -94,12 +141,42 @@ def quat_rate(ops: Ops, q: Array, omega_b: Array, gamma: float = 0.0) -> Array:
 
 
 def J_q(ops: Ops, q: Array) -> Array:
-    """Pose-rate Jacobian ``J_q = blockdiag(R(q), T_q(q))`` (7 x 6), ``eta_dot = J_q nu``."""
+    """Pose-rate Jacobian ``J_q = blockdiag(R(q), T_q(q))`` (7 x 6), ``eta_dot = J_q nu``.
+
+    Spec 01, "Kinematics" (whole pose).
+
+    Parameters
+    ----------
+    ops : backend
+        Array backend, ``NUMPY`` or ``CASADI`` (:mod:`murkit.backend`).
+    q : (4,) unit quaternion
+        Attitude ``[eta, eps1, eps2, eps3]``, scalar first, body {b} to NED {n}.
+
+    Returns
+    -------
+    (7, 6) matrix
+        Maps the body velocity ``nu = [v, omega]`` (in {b}, m/s and rad/s) to ``eta_dot = [p_dot, q_dot]``
+        (position rate in {n}, m/s; quaternion rate, 1/s).
+    """
     return ops.blocks([[R_from_quat(ops, q), ops.zeros(3, 3)], [ops.zeros(4, 3), T_q(ops, q)]])
 
 
 def quat_mult(ops: Ops, a: Array, b: Array) -> Array:
-    """Hamilton product ``a (x) b`` of two scalar-first quaternions."""
+    """Hamilton product ``a (x) b`` of two scalar-first quaternions.
+
+    For unit quaternions it composes rotations: ``R(a (x) b) = R(a) R(b)`` (e.g. ``q_nb (x) q_bc = q_nc``).
+
+    Parameters
+    ----------
+    ops : backend
+        Array backend, ``NUMPY`` or ``CASADI`` (:mod:`murkit.backend`).
+    a, b : (4,) quaternions
+        Scalar first, ``[w, x, y, z]``.
+
+    Returns
+    -------
+    (4,) quaternion ``a (x) b``, scalar first
+    """
     a0, a1, a2, a3 = a[0], a[1], a[2], a[3]
     b0, b1, b2, b3 = b[0], b[1], b[2], b[3]
     return ops.vec(
@@ -113,18 +190,52 @@ def quat_mult(ops: Ops, a: Array, b: Array) -> Array:
 
 
 def quat_conj(ops: Ops, q: Array) -> Array:
-    """Conjugate ``q* = [eta, -eps]``."""
+    """Conjugate ``q* = [eta, -eps]`` (the inverse of a unit quaternion: ``R(q*) = R(q)^T``).
+
+    Parameters
+    ----------
+    ops : backend
+        Array backend, ``NUMPY`` or ``CASADI`` (:mod:`murkit.backend`).
+    q : (4,) quaternion
+        ``[eta, eps1, eps2, eps3]``, scalar first.
+
+    Returns
+    -------
+    (4,) quaternion ``[eta, -eps1, -eps2, -eps3]``
+    """
     return ops.vec([q[0], -q[1], -q[2], -q[3]])
 
 
 def quat_normalize(q: Array) -> Array:
-    """Project a NumPy quaternion back onto the unit sphere (post-step renormalisation)."""
+    """Project a NumPy quaternion back onto the unit sphere (post-step renormalisation, spec 01).
+
+    Parameters
+    ----------
+    q : (4,) array_like
+        Quaternion, scalar first, non-zero (NumPy only).
+
+    Returns
+    -------
+    (4,) array ``q / |q|``
+    """
     q = np.asarray(q, dtype=float)
     return q / np.linalg.norm(q)
 
 
 def quat_from_euler(phi: float, theta: float, psi: float) -> np.ndarray:
-    """Unit quaternion (scalar first) of ``Rz(psi) Ry(theta) Rx(phi)``; angles in rad (NumPy only)."""
+    """Unit quaternion (scalar first) of ``Rz(psi) Ry(theta) Rx(phi)``; angles in rad (NumPy only).
+
+    Parameters
+    ----------
+    phi, theta, psi : float
+        Roll, pitch and yaw of {b} relative to {n} (zyx convention), rad.
+
+    Returns
+    -------
+    (4,) array
+        Unit quaternion ``[eta, eps1, eps2, eps3]``, body {b} to NED {n}, with ``R_from_quat(q)`` equal to
+        :func:`R_from_euler` of the same angles.
+    """
     cr, sr = np.cos(phi / 2), np.sin(phi / 2)
     cp, sp = np.cos(theta / 2), np.sin(theta / 2)
     cy, sy = np.cos(psi / 2), np.sin(psi / 2)
@@ -139,7 +250,25 @@ def quat_from_euler(phi: float, theta: float, psi: float) -> np.ndarray:
 
 
 def euler_from_quat(ops: Ops, q: Array) -> Array:
-    """Roll, pitch, yaw (rad) of a unit quaternion (zyx convention; pitch clipped at +-90 deg)."""
+    """Roll, pitch, yaw (rad) of a unit quaternion (zyx convention; pitch clipped at +-90 deg).
+
+    The inverse of :func:`quat_from_euler` (spec 01: Euler angles are derived for output only). At gimbal lock
+    (``|sin(pitch)| > 1 - GIMBAL_LOCK_TOLERANCE``) only ``psi - phi`` (or ``psi + phi``) is defined: roll is
+    reported as 0 and yaw as ``2 atan2(q3, q0)`` wrapped to ``[-pi, pi]``.
+
+    Parameters
+    ----------
+    ops : backend
+        Array backend, ``NUMPY`` or ``CASADI`` (:mod:`murkit.backend`).
+    q : (4,) unit quaternion
+        Attitude ``[q0, q1, q2, q3]``, scalar first, body {b} to NED {n}. With NumPy a (4, k) array of k
+        quaternions (columns) is accepted too; the result then holds ``[phi (k), theta (k), psi (k)]`` (3k,).
+
+    Returns
+    -------
+    (3,) vector
+        ``[phi, theta, psi]``: roll and yaw in ``[-pi, pi]``, pitch in ``[-pi/2, pi/2]``, rad.
+    """
     q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
     s_theta = ops.clip(2.0 * (q0 * q2 - q3 * q1), -1.0, 1.0)
     theta = ops.arcsin(s_theta)
@@ -155,5 +284,16 @@ def euler_from_quat(ops: Ops, q: Array) -> Array:
 
 
 def euler_from_quat_np(q: Array) -> np.ndarray:
-    """NumPy shortcut of :func:`euler_from_quat`."""
+    """NumPy shortcut of :func:`euler_from_quat`.
+
+    Parameters
+    ----------
+    q : (4,) array_like
+        Unit quaternion, scalar first, body {b} to NED {n}.
+
+    Returns
+    -------
+    (3,) array
+        Roll, pitch, yaw, rad.
+    """
     return np.asarray(euler_from_quat(NUMPY, np.asarray(q, dtype=float)))

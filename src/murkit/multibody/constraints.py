@@ -25,13 +25,33 @@ ORIENTATION_FORMS = ("minimal", "quaternion")
 
 
 def quat_left_matrix(q: np.ndarray) -> np.ndarray:
-    """``L(q)`` with ``q (x) p = L(q) p`` (4 x 4)."""
+    """``L(q)`` with ``q (x) p = L(q) p`` (4 x 4).
+
+    Parameters
+    ----------
+    q : (4,) array
+        Quaternion ``[w, x, y, z]``, scalar first (the left factor of the Hamilton product).
+
+    Returns
+    -------
+    (4, 4) array
+    """
     w, x, y, z = q
     return np.array([[w, -x, -y, -z], [x, w, -z, y], [y, z, w, -x], [z, -y, x, w]])
 
 
 def quat_right_matrix(q: np.ndarray) -> np.ndarray:
-    """``Rm(q)`` with ``p (x) q = Rm(q) p`` (4 x 4)."""
+    """``Rm(q)`` with ``p (x) q = Rm(q) p`` (4 x 4).
+
+    Parameters
+    ----------
+    q : (4,) array
+        Quaternion ``[w, x, y, z]``, scalar first (the right factor of the Hamilton product).
+
+    Returns
+    -------
+    (4, 4) array
+    """
     w, x, y, z = q
     return np.array([[w, -x, -y, -z], [x, w, z, -y], [y, -z, w, x], [z, y, -x, w]])
 
@@ -44,10 +64,16 @@ def ned_rows(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Constraint rows of the NED (source) form for one connection.
 
+    Spec 02, "The rigid connection between modules A and B": position rows ``Phi1``, ``b1`` and the
+    orientation rows ``Phi2``, ``b2`` of the chosen form (see the module docstring for the quaternion form).
+
     Parameters
     ----------
     conn : Connection
-    x_a, x_b : (13,) module states ``[p, q, v, w]``
+        The weld: common point ``r_a``, ``r_b`` in the body frames of A and B (m) and relative attitude
+        ``q_rel`` (:class:`~murkit.multibody.morphology.Connection`).
+    x_a, x_b : (13,) arrays
+        States ``[p_n (3), q (4, scalar first, body->NED), v_b (3), w_b (3)]`` of modules A and B.
     orientation : ``"minimal"`` (3 rows) or ``"quaternion"`` (4 rows)
 
     Returns
@@ -86,7 +112,19 @@ def ned_rows(
 def body_rows(conn: Connection) -> np.ndarray:
     """Constant constraint rows of the body form (6 x 12); ``b = 0``.
 
-    Rows: ``C^T v_A + (S(r_B) C^T - C^T S(r_A)) w_A - v_B = 0`` and ``C^T w_A - w_B = 0``.
+    Rows: ``C^T v_A + (S(r_B) C^T - C^T S(r_A)) w_A - v_B = 0`` and ``C^T w_A - w_B = 0`` (spec 02, "The same
+    weld in body-frame velocities", with ``C = C_AB``).
+
+    Parameters
+    ----------
+    conn : Connection
+        The weld: common point ``r_a``, ``r_b`` in the body frames of A and B (m) and relative attitude
+        ``q_rel`` (:class:`~murkit.multibody.morphology.Connection`).
+
+    Returns
+    -------
+    (6, 12) array
+        Rows acting on ``[v_A, w_A, v_B, w_B]`` (each in its own body frame), or on their derivatives.
     """
     Ct = conn.C_ab.T
     I3 = np.eye(3)
@@ -97,7 +135,23 @@ def body_rows(conn: Connection) -> np.ndarray:
 
 
 def position_residual(conn: Connection, x_a: np.ndarray, x_b: np.ndarray) -> np.ndarray:
-    """Loop-closure residual ``c1 = p_A + R_A r_A - p_B - R_B r_B`` in {n}, m (3,)."""
+    """Loop-closure residual ``c1 = p_A + R_A r_A - p_B - R_B r_B`` in {n}, m (3,).
+
+    Spec 02, "The rigid connection between modules A and B" (position loop closure).
+
+    Parameters
+    ----------
+    conn : Connection
+        The weld: common point ``r_a``, ``r_b`` in the body frames of A and B (m) and relative attitude
+        ``q_rel`` (:class:`~murkit.multibody.morphology.Connection`).
+    x_a, x_b : (13,) arrays
+        States ``[p_n (3), q (4, scalar first, body->NED), v_b (3), w_b (3)]`` of modules A and B.
+
+    Returns
+    -------
+    (3,) array
+        ``c1`` in {n}, m (zero when the weld holds).
+    """
     R_a = R_from_quat(NUMPY, x_a[3:7])
     R_b = R_from_quat(NUMPY, x_b[3:7])
     return np.asarray(x_a[0:3] + R_a @ conn.r_a - x_b[0:3] - R_b @ conn.r_b)
@@ -108,6 +162,19 @@ def orientation_residual(conn: Connection, x_a: np.ndarray, x_b: np.ndarray) -> 
 
     It is the rotation vector of ``R_A C_AB R_B^T`` (identity when the weld holds); to first order a pose
     perturbation ``R_i <- R_i (I + S(d_i))`` changes it by ``R_A d_A - R_B d_B``, the minimal orientation rows.
+
+    Parameters
+    ----------
+    conn : Connection
+        The weld: common point ``r_a``, ``r_b`` in the body frames of A and B (m) and relative attitude
+        ``q_rel`` (:class:`~murkit.multibody.morphology.Connection`).
+    x_a, x_b : (13,) arrays
+        States ``[p_n (3), q (4, scalar first, body->NED), v_b (3), w_b (3)]`` of modules A and B.
+
+    Returns
+    -------
+    (3,) array
+        Rotation vector in {n}, rad (angle in ``[0, pi]`` times the unit axis; zero when the weld holds).
     """
     q_err = np.asarray(quat_mult(NUMPY, quat_mult(NUMPY, x_a[3:7], conn.q_rel), quat_conj(NUMPY, x_b[3:7])))
     if q_err[0] < 0.0:
@@ -120,5 +187,22 @@ def orientation_residual(conn: Connection, x_a: np.ndarray, x_b: np.ndarray) -> 
 
 
 def quaternion_residual(conn: Connection, x_a: np.ndarray, x_b: np.ndarray) -> np.ndarray:
-    """Residual of the 4-row quaternion form, ``c2 = q_A* (x) q_B - q_rel`` (4,)."""
+    """Residual of the 4-row quaternion form, ``c2 = q_A* (x) q_B - q_rel`` (4,).
+
+    Spec 02, "The rigid connection between modules A and B" (orientation), with the constant relative
+    quaternion ``q_A* (x) q_B`` instead of the source's ``q_A (x) q_B*`` (see the module docstring).
+
+    Parameters
+    ----------
+    conn : Connection
+        The weld: common point ``r_a``, ``r_b`` in the body frames of A and B (m) and relative attitude
+        ``q_rel`` (:class:`~murkit.multibody.morphology.Connection`).
+    x_a, x_b : (13,) arrays
+        States ``[p_n (3), q (4, scalar first, body->NED), v_b (3), w_b (3)]`` of modules A and B.
+
+    Returns
+    -------
+    (4,) array
+        ``c2``, dimensionless (zero when the weld holds; not sign-invariant: ``-q_rel`` is the same attitude).
+    """
     return np.asarray(np.asarray(quat_mult(NUMPY, quat_conj(NUMPY, x_a[3:7]), x_b[3:7])) - conn.q_rel)

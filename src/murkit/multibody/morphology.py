@@ -62,7 +62,8 @@ class Connection:
     r_a, r_b : (3,) arrays
         The common point in the body frames of a and b, m.
     q_rel : (4,) array
-        Constant relative attitude ``q_a* (x) q_b`` (body frame of a to body frame of b).
+        Constant relative attitude ``q_a* (x) q_b`` of b with respect to a, scalar first: ``R(q_rel) = C_AB =
+        R_A^T R_B`` maps vectors in b's body frame to a's body frame.
     """
 
     a: str
@@ -102,7 +103,27 @@ def connection_from_poses(
 def pose_mismatch(
     conn: Connection, p_a: np.ndarray, q_a: np.ndarray, p_b: np.ndarray, q_b: np.ndarray
 ) -> tuple[float, float]:
-    """Position (m) and angle (rad) by which two poses violate a connection."""
+    """Position (m) and angle (rad) by which two poses violate a connection.
+
+    The norm of the loop-closure residual ``c1 = p_A + R_A r_A - p_B - R_B r_B`` (spec 02, "The rigid
+    connection between modules A and B") and :func:`relative_angle_error` of the attitudes.
+
+    Parameters
+    ----------
+    conn : Connection
+        The weld (``r_a``, ``r_b`` in the body frames, m; ``q_rel``).
+    p_a, p_b : (3,) arrays
+        Positions of modules a and b in {n}, m.
+    q_a, q_b : (4,) arrays
+        Attitudes of a and b, unit quaternions, scalar first, body->NED.
+
+    Returns
+    -------
+    position : float
+        ``|c1|``, m.
+    angle : float
+        Rotation angle of the relative-attitude error, rad, in ``[0, pi]``.
+    """
     R_a = np.asarray(R_from_quat(NUMPY, q_a))
     R_b = np.asarray(R_from_quat(NUMPY, q_b))
     c1 = p_a + R_a @ conn.r_a - p_b - R_b @ conn.r_b
@@ -110,7 +131,20 @@ def pose_mismatch(
 
 
 def relative_angle_error(q_rel: np.ndarray, q_a: np.ndarray, q_b: np.ndarray) -> float:
-    """Rotation angle (rad) of ``q_rel* (x) q_a* (x) q_b``: how far the relative attitude is from ``q_rel``."""
+    """Rotation angle (rad) of ``q_rel* (x) q_a* (x) q_b``: how far the relative attitude is from ``q_rel``.
+
+    Parameters
+    ----------
+    q_rel : (4,) array
+        The connection's relative attitude ``q_a* (x) q_b`` (unit quaternion, scalar first).
+    q_a, q_b : (4,) arrays
+        Attitudes of modules a and b, unit quaternions, scalar first, body->NED.
+
+    Returns
+    -------
+    float
+        Angle in ``[0, pi]``, rad (sign of the quaternion ignored).
+    """
     q_ab = quat_mult(NUMPY, quat_conj(NUMPY, q_a), q_b)
     q_err = np.asarray(quat_mult(NUMPY, quat_conj(NUMPY, q_rel), q_ab))
     return 2.0 * float(np.arctan2(np.linalg.norm(q_err[1:]), abs(q_err[0])))
@@ -120,8 +154,15 @@ def relative_angle_error(q_rel: np.ndarray, q_a: np.ndarray, q_b: np.ndarray) ->
 class Morphology:
     """Modules and the rigid connections between them (any graph).
 
-    Validation (raises :class:`ScenarioError`): duplicate module names, connections naming unknown modules,
-    self-connections, duplicate connections between the same pair.
+    Validation (raises :class:`ScenarioError`): no modules, duplicate module names, connections naming unknown
+    modules, self-connections, duplicate connections between the same pair.
+
+    Attributes
+    ----------
+    modules : tuple of Module
+        The bodies, in state order (row i of the (n, 13) state is ``modules[i]``).
+    connections : tuple of Connection
+        The rigid welds between them (any graph: chains, trees, loops); empty for free bodies.
     """
 
     modules: tuple[Module, ...]
@@ -160,18 +201,56 @@ class Morphology:
         return tuple(m.name for m in self.modules)
 
     def index(self, name: str) -> int:
-        """State index of a module."""
+        """State index of a module.
+
+        Parameters
+        ----------
+        name : str
+            Module name.
+
+        Returns
+        -------
+        int
+            Row of the module in the (n, 13) state.
+
+        Raises
+        ------
+        ScenarioError
+            For an unknown name (the message lists the modules).
+        """
         try:
             return self.names.index(name)
         except ValueError:
             raise ScenarioError(f"unknown module '{name}' (modules: {', '.join(self.names)})") from None
 
     def module(self, name: str) -> Module:
-        """The module called ``name``."""
+        """The module called ``name``.
+
+        Parameters
+        ----------
+        name : str
+            Module name.
+
+        Raises
+        ------
+        ScenarioError
+            For an unknown name.
+        """
         return self.modules[self.index(name)]
 
     def with_connections(self, connections: Sequence[Connection]) -> Morphology:
-        """The same modules with another set of connections (validated)."""
+        """The same modules with another set of connections (validated).
+
+        Parameters
+        ----------
+        connections : sequence of Connection
+            The new connection set (replaces the current one).
+
+        Raises
+        ------
+        ScenarioError
+            As the constructor (unknown modules, self-connections, duplicate pairs).
+        """
         return Morphology(modules=self.modules, connections=tuple(connections))
 
     def components(self) -> list[list[str]]:

@@ -313,6 +313,21 @@ def null_space_transforms(forest: SpanningForest, rows: Sequence[Rows]) -> list[
 
     For a tree connection with parent ``p`` and child ``c``, ``Phi_p nu_p + Phi_c nu_c = 0`` gives
     ``T_c = -Phi_c^-1 Phi_p T_p`` (square, invertible 6 x 6 blocks: the minimal rows of a weld).
+
+    Parameters
+    ----------
+    forest : SpanningForest
+        Spanning forest of the connection graph (:func:`spanning_forest`); ``nu_root`` is the velocity of the
+        root of each module's component.
+    rows : sequence of (Phi_a, Phi_b)
+        Constraint rows of every connection, in connection order: (6, 6) blocks acting on the velocities
+        ``[v, w]`` (in {b}) of the connection's modules a and b; the child's block of each tree connection
+        must be invertible. Loop connections are not used.
+
+    Returns
+    -------
+    list of (6, 6) arrays
+        ``T_i`` for every module, in module order (the identity for a root).
     """
     T: list[np.ndarray] = [np.eye(6) for _ in range(forest.n_modules)]
     for k in reversed(forest.order):  # parents before children
@@ -326,6 +341,21 @@ def loops_consistent(forest: SpanningForest, rows: Sequence[Rows], rtol: float =
 
     ``Phi_l,a T_a + Phi_l,b T_b = 0`` to ``rtol`` for each loop connection ``l`` (see
     :func:`null_space_transforms`). True for a forest.
+
+    Parameters
+    ----------
+    forest : SpanningForest
+        Spanning forest of the connection graph; its ``loops`` are the connections checked.
+    rows : sequence of (Phi_a, Phi_b)
+        Constraint rows of every connection, in connection order ((6, 6) blocks on the velocities of modules a
+        and b; the child's block of each tree connection must be invertible).
+    rtol : float
+        Relative tolerance: the largest entry of ``Phi_l,a T_a + Phi_l,b T_b`` must not exceed ``rtol`` times
+        the sum of the largest entries of its two terms (default :data:`LOOP_RTOL`).
+
+    Returns
+    -------
+    bool
     """
     if not forest.loops:
         return True

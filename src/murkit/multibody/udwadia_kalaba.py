@@ -22,14 +22,38 @@ PINV_RCOND = 1e-10
 
 
 def inverse_sqrt_spd(M: np.ndarray) -> np.ndarray:
-    """Symmetric inverse square root ``M^{-1/2}`` of an SPD matrix (eigendecomposition)."""
+    """Symmetric inverse square root ``M^{-1/2}`` of an SPD matrix (eigendecomposition).
+
+    The weighting ``W = M^{-1/2}`` of the pseudo-inverse path (spec 02, "Why Udwadia–Kalaba in
+    quasi-velocities").
+
+    Parameters
+    ----------
+    M : (k, k) array
+        Symmetric positive definite matrix (a module's or the stacked block-diagonal mass matrix).
+
+    Returns
+    -------
+    (k, k) array
+        Symmetric ``M^{-1/2}`` with ``M^{-1/2} M M^{-1/2} = I``.
+    """
     w, V = np.linalg.eigh(M)
     return np.asarray((V / np.sqrt(w)) @ V.T)
 
 
 @dataclass(frozen=True, slots=True)
 class ConstrainedAcceleration:
-    """Result of one Udwadia–Kalaba solve: constrained accelerations and the constraint forces (stacked)."""
+    """Result of one Udwadia–Kalaba solve: constrained accelerations and the constraint forces (stacked).
+
+    Attributes
+    ----------
+    nu_dot : (6n,) array
+        Constrained accelerations ``nu_dot_c``, module after module ``[v_dot, w_dot]`` in each module's {b},
+        m/s^2 and rad/s^2.
+    f_c : (6n,) array
+        Constraint wrenches ``f_c = M (nu_dot_c - nu_dot_u)``, module after module ``[force, torque]`` in each
+        module's {b}, N and N m (spec 02).
+    """
 
     nu_dot: np.ndarray
     f_c: np.ndarray
@@ -56,7 +80,31 @@ def solve_pinv(
 def solve_cholesky(
     nu_dot_u: np.ndarray, M_inv: np.ndarray, Phi: np.ndarray, b: np.ndarray
 ) -> ConstrainedAcceleration:
-    """Cholesky path (full row rank only); raises :class:`SolverError` if ``Phi M^-1 Phi^T`` is singular."""
+    """Cholesky path (full row rank only); raises :class:`SolverError` if ``Phi M^-1 Phi^T`` is singular.
+
+    Spec 02, "Why Udwadia–Kalaba in quasi-velocities":
+    ``nu_dot_c = nu_dot_u + M^{-1} Phi^T (Phi M^{-1} Phi^T)^{-1} (b - Phi nu_dot_u)``, ``f_c = Phi^T lambda``.
+
+    Parameters
+    ----------
+    nu_dot_u : (6n,) array
+        Stacked unconstrained accelerations ``[v_dot, w_dot]`` of the n modules (each in its {b}).
+    M_inv : (6n, 6n) array
+        Inverse of the block-diagonal mass matrix ``M = blockdiag(M_1, ..., M_n)``.
+    Phi : (m, 6n) array
+        Constraint rows ``Phi nu_dot = b``; full row rank.
+    b : (m,) array
+        Right-hand side.
+
+    Returns
+    -------
+    ConstrainedAcceleration
+
+    Raises
+    ------
+    SolverError
+        When ``Phi M^-1 Phi^T`` is not positive definite (redundant rows, e.g. a loop).
+    """
     MinvPt = M_inv @ Phi.T
     K = Phi @ MinvPt
     try:
@@ -72,7 +120,22 @@ def solve_cholesky(
 def velocity_projection(nu: np.ndarray, M_inv: np.ndarray, Phi: np.ndarray) -> np.ndarray:
     """Impulsive, momentum-conserving projection onto ``Phi nu = 0`` (spec 02, docking).
 
-    ``Delta nu = -M^{-1} Phi^T (Phi M^{-1} Phi^T)^+ Phi nu``; returns ``nu + Delta nu``.
+    ``Delta nu = -M^{-1} Phi^T (Phi M^{-1} Phi^T)^+ Phi nu`` (spec 02, "Simulator loop"); returns
+    ``nu + Delta nu``.
+
+    Parameters
+    ----------
+    nu : (6n,) array
+        Stacked body velocities ``[v, w]`` of the n modules (each in its {b}), m/s and rad/s.
+    M_inv : (6n, 6n) array
+        Inverse of the block-diagonal mass matrix.
+    Phi : (m, 6n) array
+        Velocity constraint rows (any rank: the pseudo-inverse handles redundant rows).
+
+    Returns
+    -------
+    (6n,) array
+        The projected velocities, with ``Phi nu = 0``.
     """
     MinvPt = M_inv @ Phi.T
     K = Phi @ MinvPt
@@ -80,7 +143,22 @@ def velocity_projection(nu: np.ndarray, M_inv: np.ndarray, Phi: np.ndarray) -> n
 
 
 def projection_matrix(M_inv: np.ndarray, Phi: np.ndarray) -> np.ndarray:
-    """Constant UK projection ``P = I - M^{-1} Phi^T (Phi M^{-1} Phi^T)^+ Phi`` for ``b = 0`` (body form)."""
+    """Constant UK projection ``P = I - M^{-1} Phi^T (Phi M^{-1} Phi^T)^+ Phi`` for ``b = 0`` (body form).
+
+    ``nu_dot_c = P nu_dot_u`` (spec 02, "The same weld in body-frame velocities").
+
+    Parameters
+    ----------
+    M_inv : (6n, 6n) array
+        Inverse of the block-diagonal mass matrix.
+    Phi : (m, 6n) array
+        Constant constraint rows (any rank).
+
+    Returns
+    -------
+    (6n, 6n) array
+        ``P``.
+    """
     MinvPt = M_inv @ Phi.T
     K = Phi @ MinvPt
     n = M_inv.shape[0]
@@ -88,7 +166,19 @@ def projection_matrix(M_inv: np.ndarray, Phi: np.ndarray) -> np.ndarray:
 
 
 def is_full_row_rank(Phi: np.ndarray) -> bool:
-    """Whether the constraint rows are linearly independent (numerically)."""
+    """Whether the constraint rows are linearly independent (numerically).
+
+    Parameters
+    ----------
+    Phi : (m, k) array
+        Constraint rows.
+
+    Returns
+    -------
+    bool
+        True when ``m <= k`` and the smallest singular value exceeds :data:`PINV_RCOND` times the largest
+        (True for ``m = 0``).
+    """
     if Phi.shape[0] == 0:
         return True
     s = np.linalg.svd(Phi, compute_uv=False)

@@ -136,7 +136,19 @@ class CompiledStepper:
     energy: bool = False
 
     def multi_step(self, k: int) -> Any:
-        """``(X, wrench, pwm) -> X after k steps`` (CasADi ``mapaccum``, commands held)."""
+        """``(X, wrench, pwm) -> X after k steps`` (CasADi ``mapaccum``, commands held).
+
+        Parameters
+        ----------
+        k : int
+            Number of RK4 steps of :attr:`dt` (>= 1).
+
+        Returns
+        -------
+        casadi.Function
+            ``step<k>``: ``(X (13n), wrench (6n), pwm (n_thr)) -> X_next (13n)``, the state after ``k`` steps
+            with the wrenches (N, N m, in {b}) and PWM commands (us) held; the energy output is dropped.
+        """
         acc = self.step.mapaccum("step_acc", k, [0], [0])
         X = ca.MX.sym("X", self.step.size1_in(0))
         w = ca.MX.sym("w", self.step.size1_in(1))
@@ -439,7 +451,26 @@ def build_stepper(
 def pack_commands(
     stepper: CompiledStepper, wrench: np.ndarray, cmds: dict[int, np.ndarray]
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Flatten held commands for the compiled functions (neutral 1500 us where a module has no command)."""
+    """Flatten held commands for the compiled functions (neutral 1500 us where a module has no command).
+
+    Parameters
+    ----------
+    stepper : CompiledStepper
+        Gives the thrusters per module (``n_thrusters``), which fix the packing order.
+    wrench : (n, 6) array
+        External body wrench ``[X, Y, Z, K, M, N]`` on each module in its {b}, N and N m (any shape with 6n
+        entries, module after module).
+    cmds : dict of int to array
+        PWM commands per module index (state order), one per thruster, us; modules with thrusters that are
+        missing get 1500 us.
+
+    Returns
+    -------
+    wrench : (6n,) array
+        The wrenches flattened, module after module.
+    pwm : (n_thr,) array
+        The PWM of all thrusters, module after module, us (empty without thrusters).
+    """
     parts = []
     for i, k in enumerate(stepper.n_thrusters):
         if k:
@@ -566,7 +597,20 @@ def find_compiler() -> str | None:
 
 
 def generate_source(stepper: CompiledStepper) -> str:
-    """C source of the step, outputs and residual functions plus the k-step driver loop."""
+    """C source of the step, outputs and residual functions plus the k-step driver loop.
+
+    Parameters
+    ----------
+    stepper : CompiledStepper
+        Its ``step``, ``outputs``, ``residual``, ``residual_report`` and (when not None) ``project`` functions
+        are generated with ``casadi.CodeGenerator``; the driver exports ``murkit_advance`` and
+        ``murkit_outputs``.
+
+    Returns
+    -------
+    str
+        The C source (compile with :func:`compile_library`).
+    """
     fns = [stepper.step, stepper.outputs, stepper.residual, stepper.residual_report]
     if stepper.project is not None:
         fns.append(stepper.project)
@@ -598,7 +642,32 @@ def generate_source(stepper: CompiledStepper) -> str:
 
 
 def compile_library(source: str, compiler: str) -> tuple[Path, float]:
-    """Compile (or find in the cache) a shared library; returns its path and the seconds spent compiling."""
+    """Compile (or find in the cache) a shared library; returns its path and the seconds spent compiling.
+
+    The library lives in :func:`cache_dir` under a name keyed by the hash of the source, the compiler, its
+    version and :data:`CFLAGS`; older libraries beyond :data:`CACHE_MAX_LIBRARIES` are removed.
+
+    Parameters
+    ----------
+    source : str
+        C source (:func:`generate_source`).
+    compiler : str
+        C compiler command (:func:`find_compiler`), called with :data:`CFLAGS` and ``-lm``.
+
+    Returns
+    -------
+    path : Path
+        The shared library.
+    seconds : float
+        Wall time spent compiling, s (0 on a cache hit).
+
+    Raises
+    ------
+    subprocess.CalledProcessError
+        When the compiler fails.
+    subprocess.TimeoutExpired
+        When compiling takes more than 900 s.
+    """
     version = subprocess.run([compiler, "--version"], capture_output=True, text=True, check=False).stdout
     key = hashlib.sha256("\n".join([source, compiler, version, *CFLAGS]).encode()).hexdigest()[:24]
     folder = cache_dir()

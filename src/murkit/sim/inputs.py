@@ -64,7 +64,21 @@ class ModuleInput:
         return 0 if self.pwm_values is None else int(self.pwm_values.shape[1])
 
     def pwm_at(self, t: float) -> np.ndarray | None:
-        """PWM commands at time ``t`` (us), or None."""
+        """PWM commands at time ``t`` (us), or None.
+
+        Parameters
+        ----------
+        t : float
+            Simulation time, s.
+
+        Returns
+        -------
+        (n_thrusters,) array or None
+            PWM per thruster, us: the single row of a constant command (or the first row when there are no
+            table times); with ``"hold"`` the last table row at or before ``t`` (1500 us, neutral, before the
+            first time); with ``"linear"`` interpolated between rows (the first and last row held outside the
+            table). None when the module has no PWM commands.
+        """
         if self.pwm_values is None:
             return None
         if self.pwm_times is None or self.pwm_values.shape[0] == 1:

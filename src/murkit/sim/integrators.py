@@ -18,7 +18,26 @@ INTEGRATORS = ("rk4", "adaptive")
 
 
 def rk4_step(rhs: Rhs, t: float, x: np.ndarray, h: float) -> np.ndarray:
-    """One classical Runge–Kutta step of size ``h`` for ``x_dot = rhs(t, x)`` (order 4)."""
+    """One classical Runge–Kutta step of size ``h`` for ``x_dot = rhs(t, x)`` (order 4).
+
+    The default fixed-step method of spec 02, "Simulator loop" (step 3).
+
+    Parameters
+    ----------
+    rhs : callable
+        ``rhs(t, x) -> x_dot``, same shape as ``x``; evaluated four times.
+    t : float
+        Time at the start of the step, s.
+    x : (n,) array
+        State at ``t`` (any flat state, e.g. the stacked morphology state, 13 entries per module).
+    h : float
+        Step size, s.
+
+    Returns
+    -------
+    (n,) array
+        State at ``t + h`` (a new array; ``x`` is not modified).
+    """
     k1 = rhs(t, x)
     k2 = rhs(t + 0.5 * h, x + 0.5 * h * k1)
     k3 = rhs(t + 0.5 * h, x + 0.5 * h * k2)
@@ -38,6 +57,27 @@ def integrate_adaptive(
     max_step: float = np.inf,
 ) -> tuple[np.ndarray, int]:
     """Integrate from ``t0`` to ``t_out[-1]`` with an adaptive embedded RK pair, returning states at ``t_out``.
+
+    The adaptive reference integrator of spec 02, "Simulator loop" (``scipy.integrate.solve_ivp``).
+
+    Parameters
+    ----------
+    rhs : callable
+        ``rhs(t, x) -> x_dot`` with ``x`` and ``x_dot`` of shape (n,).
+    t0 : float
+        Initial time, s.
+    x0 : (n,) array
+        State at ``t0``.
+    t_out : (k,) array
+        Output times, s, within ``[t0, t_out[-1]]`` and increasing; the last one is the end time.
+    rtol, atol : float
+        Relative and absolute local error tolerances of the step-size control (``atol`` in the units of the
+        state entries).
+    method : str
+        SciPy's method name: ``"DOP853"`` (default, order 8), ``"RK45"`` or ``"RK23"`` (or any other
+        ``solve_ivp`` method).
+    max_step : float
+        Largest step, s (default unbounded).
 
     Returns
     -------

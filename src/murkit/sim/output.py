@@ -14,7 +14,22 @@ RUN_STATUSES = ("completed", "interrupted", "failed")
 
 
 def morphology_summary(morphology: Morphology) -> dict[str, Any]:
-    """The report keys of ``summary.json`` that describe the bodies and their connections at t = 0."""
+    """The report keys of ``summary.json`` that describe the bodies and their connections at t = 0.
+
+    Spec 00, "Result folder": ``"modules"`` (per module its box ``size`` [length, width, height] in m and its
+    number of thrusters) and ``"connections"`` (``between`` and the common point in each body frame, m, as
+    ``point_<name>`` and as ``point_A`` / ``point_B``).
+
+    Parameters
+    ----------
+    morphology : Morphology
+        The modules and connections to describe (for a run: those at t = 0).
+
+    Returns
+    -------
+    dict
+        ``{"modules": {...}, "connections": [...]}``, JSON-serialisable.
+    """
     return {
         "modules": {
             m.name: {"size": [float(v) for v in m.size], "thrusters": len(m.thrusters)}

@@ -152,6 +152,18 @@ class Event:
 
     For a connect, ``point_n`` is the common point in {n} at that moment (m), or ``None`` for the midpoint
     between the two CoMs; the connection takes the current relative pose.
+
+    Attributes
+    ----------
+    t : float
+        Simulation time of the event, s; it is applied at the first step boundary no earlier than
+        ``t - dt / 2`` (the nearest boundary; at once when that has passed).
+    kind : str
+        ``"connect"`` or ``"disconnect"`` (checked by :meth:`Simulation.schedule`).
+    a, b : str
+        Names of the two modules.
+    point_n : (3,) array or None
+        Connect only: the common (welding) point in {n}, m; None for the midpoint of the two CoMs.
     """
 
     t: float
@@ -332,16 +344,35 @@ class Simulation:
         return i
 
     def state(self, name: str) -> np.ndarray:
-        """Current state ``[p, q, v, w]`` (13,) of a module (a copy)."""
+        """Current state ``[p, q, v, w]`` (13,) of a module (a copy).
+
+        Parameters
+        ----------
+        name : str
+            Module name (:attr:`names`); an unknown name raises :class:`~murkit.errors.ScenarioError`.
+
+        Returns
+        -------
+        (13,) array
+            ``[p_n (3) m, q (4, scalar first, body->NED), v_b (3) m/s, w_b (3) rad/s]``.
+        """
         return np.array(self.X[self._module(name)])
 
     def set_wrench(self, name: str, wrench: Sequence[float] | np.ndarray) -> None:
         """Hold an external body wrench (6,) on a module from now on.
 
+        Parameters
+        ----------
+        name : str
+            Module name (:attr:`names`); an unknown name raises :class:`~murkit.errors.ScenarioError`.
+        wrench : (6,) array_like
+            ``[X, Y, Z, K, M, N]`` in the module's {b}, N and N m; replaces the wrench held so far (thruster
+            wrenches are added to it).
+
         Raises
         ------
         ScenarioError
-            For a wrong shape.
+            For an unknown module or a wrong shape.
         SolverError
             For a non-finite entry (a numerical fault of the caller, e.g. a controller: recorded in :attr:`fault`).
         """
@@ -362,10 +393,17 @@ class Simulation:
     def set_pwm(self, name: str, pwm_us: Sequence[float] | np.ndarray) -> None:
         """Hold PWM commands (us, one per thruster) on a module from now on (replaces any table).
 
+        Parameters
+        ----------
+        name : str
+            Module name (:attr:`names`); an unknown name raises :class:`~murkit.errors.ScenarioError`.
+        pwm_us : (n_thrusters,) array_like
+            PWM pulse width per thruster of the module, in the order of its thrusters, us.
+
         Raises
         ------
         ScenarioError
-            For a wrong number of values.
+            For an unknown module or a wrong number of values.
         SolverError
             For a non-finite command (a numerical fault, recorded in :attr:`fault`).
         """
@@ -381,12 +419,35 @@ class Simulation:
         self._mask[i] = True
 
     def set_controller(self, controller: Controller, period: float) -> None:
-        """Call ``controller(t, sim)`` every ``period`` s (rounded to whole steps); commands are held between."""
+        """Call ``controller(t, sim)`` every ``period`` s (rounded to whole steps); commands are held between.
+
+        Parameters
+        ----------
+        controller : callable
+            ``controller(t, sim) -> None`` with the simulation time ``t`` (s) and this simulation; it acts
+            through :meth:`set_pwm` / :meth:`set_wrench`. Called by :meth:`step` at every step boundary whose
+            step count is a multiple of the period (after the events due there, before the steps that follow;
+            t = 0 for a new simulation).
+        period : float
+            Control period, s; rounded to a whole number of steps ``dt`` (at least one).
+        """
         self._controller = controller
         self._controller_period = max(1, round(period / self.options.dt))
 
     def schedule(self, event: Event) -> None:
-        """Schedule a connect/disconnect event."""
+        """Schedule a connect/disconnect event.
+
+        Parameters
+        ----------
+        event : Event
+            Applied by :meth:`step` / :meth:`run_until` at the first step boundary no earlier than
+            ``event.t - dt / 2`` (see :class:`Event`).
+
+        Raises
+        ------
+        ScenarioError
+            For a kind other than ``"connect"`` or ``"disconnect"``.
+        """
         if event.kind not in ("connect", "disconnect"):
             raise ScenarioError(f"unknown event '{event.kind}'", key="events")
         self._events.append(event)
@@ -419,7 +480,18 @@ class Simulation:
         return conn
 
     def disconnect(self, a: str, b: str) -> None:
-        """Break the connection between two modules now."""
+        """Break the connection between two modules now.
+
+        Parameters
+        ----------
+        a, b : str
+            Names of the two modules (in either order).
+
+        Raises
+        ------
+        ScenarioError
+            When the two modules are not connected.
+        """
         pair = {a, b}
         kept = tuple(c for c in self.connections if {c.a, c.b} != pair)
         if len(kept) == len(self.connections):
@@ -472,7 +544,18 @@ class Simulation:
         return max(1, k)
 
     def step(self, n_steps: int = 1) -> None:
-        """Advance ``n_steps`` fixed steps of ``dt`` (events, controller, integration, drift control, output)."""
+        """Advance ``n_steps`` fixed steps of ``dt`` (events, controller, integration, drift control, output).
+
+        Parameters
+        ----------
+        n_steps : int
+            Number of steps of ``SimOptions.dt`` to integrate (0 or less: no step is taken).
+
+        Raises
+        ------
+        SolverError
+            At a numerical fault (recorded in :attr:`fault`; the steps before it are kept).
+        """
         start = time.perf_counter()
         remaining = n_steps
         last_control = -1
@@ -680,7 +763,18 @@ class Simulation:
         )
 
     def run_until(self, t_end: float, progress: Any = None) -> None:
-        """Step until ``t_end`` (s); ``progress`` is an optional tqdm-like bar updated in simulated seconds."""
+        """Step until ``t_end`` (s); ``progress`` is an optional tqdm-like bar updated in simulated seconds.
+
+        Events due at the end time are applied before returning.
+
+        Parameters
+        ----------
+        t_end : float
+            Absolute simulation time to reach, s (rounded to a whole number of steps; at or before the current
+            time no step is taken).
+        progress : object with ``update(seconds)``, or None
+            Updated with the simulated seconds of every chunk of about 0.5 s.
+        """
         n_total = round(t_end / self.options.dt) - self.steps
         chunk = max(1, round(0.5 / self.options.dt))
         done = 0
@@ -768,7 +862,13 @@ class Simulation:
                 self._writer.close()
 
     def trajectory(self, name: str = "run") -> Trajectory:
-        """The recorded results so far, as an immutable Trajectory (streamed files are flushed first)."""
+        """The recorded results so far, as an immutable Trajectory (streamed files are flushed first).
+
+        Parameters
+        ----------
+        name : str
+            Run name stored in the result (``Trajectory.name``, the ``name`` of ``summary.json``).
+        """
         with deferred_interrupts():
             return self._trajectory(name)
 
@@ -804,7 +904,18 @@ class Simulation:
 
 
 def rotation(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix of a NumPy quaternion (convenience for users)."""
+    """Rotation matrix of a NumPy quaternion (convenience for users).
+
+    Parameters
+    ----------
+    q : (4,) array
+        Unit quaternion, scalar first, body {b} to NED {n} (e.g. ``sim.state(name)[3:7]``).
+
+    Returns
+    -------
+    (3, 3) array
+        ``R_nb`` (spec 01, "Kinematics").
+    """
     return np.asarray(R_from_quat(NUMPY, q))
 
 

@@ -148,7 +148,14 @@ class MorphologySystem:
         return len(self.morphology.modules)
 
     def with_connections(self, connections: tuple[Connection, ...]) -> MorphologySystem:
-        """A new system with another connection set (constant matrices rebuilt)."""
+        """A new system with another connection set (constant matrices rebuilt).
+
+        Parameters
+        ----------
+        connections : tuple of Connection
+            The new connection set (validated by :meth:`Morphology.with_connections`); modules, environment,
+            options and ``gamma`` are kept.
+        """
         return MorphologySystem(
             morphology=self.morphology.with_connections(connections),
             env=self.env,
@@ -170,7 +177,25 @@ class MorphologySystem:
         return Phi
 
     def ned_constraints(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Stacked NED-form rows ``Phi (m, 6n)`` and ``b (m,)`` at state X, with Baumgarte if configured."""
+        """Stacked NED-form rows ``Phi (m, 6n)`` and ``b (m,)`` at state X, with Baumgarte if configured.
+
+        One block of :func:`~murkit.multibody.constraints.ned_rows` per connection (6 rows with the minimal
+        orientation form, 7 with the quaternion form); with Baumgarte gains ``(alpha, beta)`` the right-hand
+        side becomes ``b - 2 alpha c_dot - beta^2 c`` (spec 02, "Drift").
+
+        Parameters
+        ----------
+        X : (n, 13) array
+            Morphology state; row i is module i's ``[p_n (3), q (4, scalar first, body->NED), v_b (3),
+            w_b (3)]``.
+
+        Returns
+        -------
+        Phi : (m, 6n) array
+            Rows acting on the stacked ``[v_dot, w_dot]`` of all modules (each in its {b}).
+        b : (m,) array
+            Right-hand side.
+        """
         form = self.options.orientation
         per = 6 if form == "minimal" else 7
         conns = self.morphology.connections
@@ -197,7 +222,25 @@ class MorphologySystem:
         return Phi, b
 
     def unconstrained(self, X: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """Stacked unconstrained accelerations (6n,) from applied wrenches ``tau`` (n, 6)."""
+        """Stacked unconstrained accelerations (6n,) from applied wrenches ``tau`` (n, 6).
+
+        Spec 02, "Simulator loop", step 1: ``M_i nu_dot_u,i = tau_i - C_i nu_i - D_i nu_i - g_i`` per module
+        (:func:`~murkit.dynamics.fossen.nu_dot_unconstrained`).
+
+        Parameters
+        ----------
+        X : (n, 13) array
+            Morphology state; row i is module i's ``[p_n (3), q (4, scalar first, body->NED), v_b (3),
+            w_b (3)]``.
+        tau : (n, 6) array
+            Applied body wrench ``[X, Y, Z, K, M, N]`` on each module in its {b} (thrusters plus external),
+            N and N m.
+
+        Returns
+        -------
+        (6n,) array
+            ``[v_dot, w_dot]`` of each module in its {b}, m/s^2 and rad/s^2, module after module.
+        """
         return np.concatenate(
             [
                 np.asarray(nu_dot_unconstrained(NUMPY, X[i, 3:7], X[i, 7:13], tau[i], self.terms[i]))
@@ -206,7 +249,23 @@ class MorphologySystem:
         )
 
     def constrained(self, X: np.ndarray, nu_dot_u: np.ndarray) -> ConstrainedAcceleration:
-        """Udwadia–Kalaba accelerations and constraint forces at state X."""
+        """Udwadia–Kalaba accelerations and constraint forces at state X.
+
+        Spec 02, "Why Udwadia–Kalaba in quasi-velocities", by the form and method of :attr:`options`.
+
+        Parameters
+        ----------
+        X : (n, 13) array
+            Morphology state; row i is module i's ``[p_n (3), q (4, scalar first, body->NED), v_b (3),
+            w_b (3)]``.
+        nu_dot_u : (6n,) array
+            Stacked unconstrained accelerations (:meth:`unconstrained`), m/s^2 and rad/s^2 in each {b}.
+
+        Returns
+        -------
+        ConstrainedAcceleration
+            ``nu_dot`` (6n,) and the constraint wrenches ``f_c`` (6n,) in each module's {b}.
+        """
         if not self.morphology.connections:
             return ConstrainedAcceleration(nu_dot=nu_dot_u, f_c=np.zeros_like(nu_dot_u))
         method = self.options.method
@@ -251,7 +310,26 @@ class MorphologySystem:
             return None
 
     def rhs(self, X: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, ConstrainedAcceleration]:
-        """State derivative (n, 13) and the UK solve at state X under wrenches ``tau`` (n, 6)."""
+        """State derivative (n, 13) and the UK solve at state X under wrenches ``tau`` (n, 6).
+
+        Spec 02, "Simulator loop": ``[eta_dot; nu_dot_c]`` per module, ``eta_dot = J_q(eta) nu`` with the gain
+        :attr:`gamma`.
+
+        Parameters
+        ----------
+        X : (n, 13) array
+            Morphology state; row i is module i's ``[p_n (3), q (4, scalar first, body->NED), v_b (3),
+            w_b (3)]``.
+        tau : (n, 6) array
+            Applied body wrench on each module in its {b}, N and N m.
+
+        Returns
+        -------
+        Xdot : (n, 13) array
+            ``[p_dot (in {n}, m/s), q_dot (1/s), v_dot (m/s^2), w_dot (rad/s^2)]`` of each module.
+        acc : ConstrainedAcceleration
+            The constrained accelerations and constraint wrenches.
+        """
         acc = self.constrained(X, self.unconstrained(X, tau))
         Xdot = np.empty_like(X)
         for i in range(self.n):
@@ -260,7 +338,22 @@ class MorphologySystem:
         return Xdot, acc
 
     def project_velocities(self, X: np.ndarray) -> np.ndarray:
-        """Impulsive projection of all velocities onto the connections (spec 02; used at a connect)."""
+        """Impulsive projection of all velocities onto the connections (spec 02; used at a connect).
+
+        The momentum-conserving ``Delta nu = -M^-1 Phi^T (Phi M^-1 Phi^T)^+ Phi nu`` of spec 02, "Simulator
+        loop", with the constant body-form rows.
+
+        Parameters
+        ----------
+        X : (n, 13) array
+            Morphology state; row i is module i's ``[p_n (3), q (4, scalar first, body->NED), v_b (3),
+            w_b (3)]``.
+
+        Returns
+        -------
+        (n, 13) array
+            A copy of ``X`` with projected velocities (poses unchanged).
+        """
         if not self.morphology.connections:
             return X.copy()
         out = X.copy()
@@ -272,7 +365,23 @@ class MorphologySystem:
         return out
 
     def residuals(self, X: np.ndarray) -> tuple[float, float, float, float]:
-        """Worst position (m) and angle (rad) residual over all connections, and their rates (m/s, rad/s)."""
+        """Worst position (m) and angle (rad) residual over all connections, and their rates (m/s, rad/s).
+
+        Spec 02, "Drift": ``|c1|`` (:func:`~murkit.multibody.constraints.position_residual`), the angle of
+        the attitude error (:func:`~murkit.multibody.constraints.orientation_residual`) and the norms of the
+        minimal NED rows applied to the velocities.
+
+        Parameters
+        ----------
+        X : (n, 13) array
+            Morphology state; row i is module i's ``[p_n (3), q (4, scalar first, body->NED), v_b (3),
+            w_b (3)]``.
+
+        Returns
+        -------
+        tuple of 4 floats
+            Position m, angle rad, position rate m/s, angle rate rad/s (zeros without connections).
+        """
         pos = ang = 0.0
         pos_rate = ang_rate = 0.0
         for c in self.morphology.connections:
@@ -286,7 +395,22 @@ class MorphologySystem:
         return pos, ang, pos_rate, ang_rate
 
     def quick_residual(self, X: np.ndarray) -> tuple[float, float]:
-        """Worst position (m) and attitude (Frobenius of ``R_A C - R_B``, ~rad) residual, vectorised (cheap)."""
+        """Worst position (m) and attitude (largest entry of ``R_A C - R_B``, ~rad) residual, vectorised.
+
+        The cheap projection test of the simulator: the largest absolute component of ``c1`` over all
+        connections and the largest absolute entry of ``R_A C_AB - R_B``.
+
+        Parameters
+        ----------
+        X : (n, 13) array
+            Morphology state; row i is module i's ``[p_n (3), q (4, scalar first, body->NED), v_b (3),
+            w_b (3)]``.
+
+        Returns
+        -------
+        tuple of 2 floats
+            Position m (infinity norm), attitude (dimensionless, ~rad); zeros without connections.
+        """
         conns = self.morphology.connections
         if not conns:
             return 0.0, 0.0
@@ -308,7 +432,20 @@ class MorphologySystem:
         minimal NED rows as the Jacobian of a pose perturbation ``p <- p + R dv``, ``R <- R exp(S(dw))``;
         followed by the velocity projection. The minimal-norm step is computed by the spanning-tree
         elimination (O(n), :func:`murkit.multibody.sparse.eliminate` with ``x = 0``, ``b = -c``) when the
-        connections allow it, else densely.
+        connections allow it, else densely (spec 02, "Drift").
+
+        Parameters
+        ----------
+        X : (n, 13) array
+            Morphology state; row i is module i's ``[p_n (3), q (4, scalar first, body->NED), v_b (3),
+            w_b (3)]``.
+        iterations : int
+            Most Newton steps (fewer when every residual is below 1e-15).
+
+        Returns
+        -------
+        (n, 13) array
+            Projected states (``X`` itself without connections).
         """
         if not self.morphology.connections:
             return X
@@ -370,7 +507,18 @@ class MorphologySystem:
         return self.project_velocities(out)
 
     def residuals_batch(self, Xs: np.ndarray) -> np.ndarray:
-        """:meth:`residuals` of many states at once: ``Xs`` (k, n, 13) -> (k, 4), vectorised over connections."""
+        """:meth:`residuals` of many states at once: ``Xs`` (k, n, 13) -> (k, 4), vectorised over connections.
+
+        Parameters
+        ----------
+        Xs : (k, n, 13) array
+            k morphology states (rows ``[p_n, q, v_b, w_b]`` per module).
+
+        Returns
+        -------
+        (k, 4) array
+            Per state: position m, angle rad, position rate m/s, angle rate rad/s (zeros without connections).
+        """
         k = Xs.shape[0]
         conns = self.morphology.connections
         if not conns or k == 0:
@@ -468,7 +616,28 @@ def applied_wrenches(
 ) -> tuple[np.ndarray, dict[int, np.ndarray]]:
     """Body wrenches (n, 6): external wrenches plus thruster wrenches from held PWM commands.
 
-    Returns the wrenches and, per module with thrusters, the per-thruster thrusts (N).
+    Returns the wrenches and, per module with thrusters, the per-thruster thrusts (N). Thrust depends on the
+    inflow: each module's velocity relative to the current of :attr:`MorphologySystem.env` (spec 03,
+    "Propulsion chain").
+
+    Parameters
+    ----------
+    system : MorphologySystem
+        Gives the modules' thrusters, the water density and the current.
+    X : (n, 13) array
+        Morphology state; row i is module i's ``[p_n (3), q (4, scalar first, body->NED), v_b (3), w_b (3)]``.
+    wrench : (n, 6) array
+        External body wrench ``[X, Y, Z, K, M, N]`` on each module in its {b}, N and N m (not modified).
+    pwm : mapping of int to array
+        PWM commands per module index (state order), one per thruster of that module, us; modules without an
+        entry get no thruster wrench.
+
+    Returns
+    -------
+    tau : (n, 6) array
+        Total applied body wrenches in each module's {b}, N and N m.
+    thrusts : dict of int to array
+        Thrust of each thruster, N, for the modules in ``pwm``.
     """
     tau = np.array(wrench, dtype=float, copy=True)
     thrusts: dict[int, np.ndarray] = {}

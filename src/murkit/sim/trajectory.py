@@ -20,7 +20,21 @@ RESULT_FILES = ("trajectory.csv", "residuals.csv", "constraint_forces.csv")
 
 
 def trajectory_columns(module_names: Sequence[str], thruster_counts: Sequence[int]) -> list[str]:
-    """Columns of ``trajectory.csv`` (spec 00): ``t``, the module fields, then PWM and thrust per thruster."""
+    """Columns of ``trajectory.csv`` (spec 00): ``t``, the module fields, then PWM and thrust per thruster.
+
+    Parameters
+    ----------
+    module_names : sequence of str
+        Module names in state order; each gives ``<name>.<field>`` for the fields of
+        :data:`murkit.results.MODULE_FIELDS` (``x y z qw qx qy qz roll pitch yaw u v w p q r``).
+    thruster_counts : sequence of int
+        Thrusters per module (same order and length); each thruster ``k`` (from 1) adds ``<name>.pwm<k>``
+        (us) and, after the module's PWM columns, ``<name>.thrust<k>`` (N).
+
+    Returns
+    -------
+    list of str
+    """
     cols = ["t"]
     for name in module_names:
         cols.extend(f"{name}.{f}" for f in MODULE_FIELDS)
@@ -31,7 +45,18 @@ def trajectory_columns(module_names: Sequence[str], thruster_counts: Sequence[in
 
 
 def constraint_force_columns(module_names: Sequence[str]) -> list[str]:
-    """Columns of ``constraint_forces.csv``: ``t`` and the constraint wrench on each module in {b}."""
+    """Columns of ``constraint_forces.csv``: ``t`` and the constraint wrench on each module in {b}.
+
+    Parameters
+    ----------
+    module_names : sequence of str
+        Module names in state order; each gives ``<name>.fc_X`` ... ``<name>.fc_N`` (N, N m, in the module's
+        {b}).
+
+    Returns
+    -------
+    list of str
+    """
     return ["t"] + [f"{n}.fc_{c}" for n in module_names for c in ("X", "Y", "Z", "K", "M", "N")]
 
 
@@ -92,11 +117,44 @@ class Trajectory:
         return np.asarray(self.data[:, 0])
 
     def column(self, name: str) -> np.ndarray:
-        """One column by name (e.g. ``"A.roll"``)."""
+        """One column by name (e.g. ``"A.roll"``).
+
+        Parameters
+        ----------
+        name : str
+            A column of :meth:`columns` (``"t"``, ``"<module>.<field>"``, ``"<module>.pwm<k>"``,
+            ``"<module>.thrust<k>"``).
+
+        Returns
+        -------
+        (k,) array
+            The column over the output samples (SI units, rad; PWM in us; NaN where a module had no command).
+
+        Raises
+        ------
+        ValueError
+            For an unknown column.
+        """
         return np.asarray(self.data[:, self.columns().index(name)])
 
     def states(self, module: str) -> np.ndarray:
-        """(k, 13) states ``[p, q, v, w]`` of one module over time."""
+        """(k, 13) states ``[p, q, v, w]`` of one module over time.
+
+        Parameters
+        ----------
+        module : str
+            Module name.
+
+        Returns
+        -------
+        (k, 13) array
+            ``[p_n (3) m, q (4, scalar first, body->NED), v_b (3) m/s, w_b (3) rad/s]`` per output sample.
+
+        Raises
+        ------
+        ValueError
+            For an unknown module.
+        """
         cols = self.columns()
         i0 = cols.index(f"{module}.x")
         pose = self.data[:, i0 : i0 + 7]
@@ -108,6 +166,16 @@ class Trajectory:
 
         A streamed trajectory's files are already complete: in their own folder nothing is written, elsewhere
         they are copied.
+
+        Parameters
+        ----------
+        out_dir : Path
+            Existing result folder (see :func:`murkit.results.prepare_out_dir`).
+
+        Returns
+        -------
+        list of Path
+            The three files, in the order of :data:`RESULT_FILES`.
         """
         paths = [out_dir / name for name in RESULT_FILES]
         if self.streamed_to is not None:
@@ -205,7 +273,14 @@ class StreamWriter:
         self.last: list[np.ndarray] = [np.zeros((0, len(h))) for h in headers]
 
     def append(self, blocks: Sequence[np.ndarray]) -> None:
-        """Add one block of rows per file (equal row counts)."""
+        """Add one block of rows per file (equal row counts).
+
+        Parameters
+        ----------
+        blocks : sequence of three (k, columns) arrays
+            Rows for ``trajectory.csv``, ``residuals.csv`` and ``constraint_forces.csv`` (in
+            :data:`RESULT_FILES` order), each with the columns of its header; written when a flush is due.
+        """
         if blocks[0].shape[0] == 0:
             return
         for pending, block in zip(self._pending, blocks, strict=True):
