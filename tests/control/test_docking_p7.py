@@ -168,3 +168,5 @@ def test_infeasible_problem_falls_back_and_is_counted() -> None:
     summary = docking_summary(run.result())
     assert summary["fallbacks_by_vehicle"] == {"v1": 7, "v2": 0}
     assert summary["failed_solves_by_vehicle"]["v1"] == 7 * 2
+    # and why: IPOPT's own verdict on every failed solve (its restoration phase proves the cut infeasible)
+    assert summary["failed_solve_statuses"] == {"v1": {"Infeasible_Problem_Detected": 7 * 2}, "v2": {}}

@@ -138,6 +138,34 @@ def test_faulty_run_is_reproducible_from_its_seed(
             np.testing.assert_allclose(traj[f"{v}.{f}"], res.states[v][:, i], rtol=CSV_TOL, atol=CSV_TOL)
 
 
+def test_corrupted_messages_are_refused_and_the_run_carries_on(short_p7: DockingScenario) -> None:
+    """20 % of the messages on both links arrive corrupted (one number NaN; network file key ``corrupt``, seed 11).
+    Each receiving agent refuses every corrupted message and carries on as if it were lost (its neighbour's last
+    good message, shifted): the number refused per link equals the number the link corrupted, replayed here
+    from the same per-message seeds (murkit.distributed.faults; 60 samples x 3 rounds, no other fault), every
+    state stays finite, v1 keeps d_max, the vehicles still dock, and the refusals reach summary.json's link
+    statistics and each vehicle's ``rejected_messages``."""
+    from murkit.control.docking_results import docking_summary
+    from murkit.distributed.faults import LinkEmulator, RoundClock
+
+    net = network_from_dict({"murkit": 1, "seed": 11, "defaults": {"corrupt": 0.2}}, short_p7)
+    with ProcessDockingController(short_p7, net) as ctl:
+        res = run_docking(short_p7, controller=ctl)
+        stats = ctl.link_statistics()
+    clock = RoundClock(dt=short_p7.controller.dt, round_period=net.timing.round_period_s)
+    for a, b in (("v1", "v2"), ("v2", "v1")):
+        em = LinkEmulator(net.links[(a, b)], clock, net.seed, a, b)
+        corrupted = sum(em.admit(k, r, MSG_BYTES * 8).corrupted for k in range(60) for r in range(3))
+        assert 0 < corrupted < 0.4 * 180  # 36 expected, 5 sigma = 27
+        assert stats[f"{a}->{b}"]["rejected"] == corrupted
+        assert int(np.sum(res.rejected_messages[b])) == corrupted
+        assert np.all(np.isfinite(res.states[a]))
+    assert np.max(res.distances["v1.O_A"]) <= 3.0 + D_MAX_TOL
+    assert res.docked
+    s = docking_summary(res)
+    assert s["rejected_messages"] == stats["v1->v2"]["rejected"] + stats["v2->v1"]["rejected"]
+
+
 def test_killed_agent_makes_its_neighbour_hold_and_report(short_p7: DockingScenario) -> None:
     """v2's process is killed (SIGKILL) after 15 samples. The coordinator reports v2 as failed by SIGKILL and
     gives it zero input; v1 stops waiting for it after one round timeout, declares the link lost once nothing

@@ -26,6 +26,7 @@ every round (projected sub-gradient):
 from __future__ import annotations
 
 import struct
+import sys
 import time
 from dataclasses import dataclass, field
 from typing import ClassVar
@@ -204,6 +205,12 @@ class AgentStep:
     compute_cpu_time : float
         The same span in CPU time of the process, s (equal to ``compute_time`` on an otherwise idle core; on a
         shared machine it is what the agent itself consumed).
+    failure_statuses : tuple of str
+        The solver's return status of each failed solve in the sample (e.g. ``"Diverging_Iterates"``,
+        ``"Infeasible_Problem_Detected"``), in round order.
+    rejected_messages : int
+        Neighbour messages of the sample refused as unusable (non-finite numbers, wrong shape, wrong sender,
+        sample or round): each is treated as not received (see :meth:`DockingAgent.receive`).
     """
 
     u: np.ndarray
@@ -215,6 +222,8 @@ class AgentStep:
     iterations: np.ndarray
     compute_time: float = 0.0
     compute_cpu_time: float = 0.0
+    failure_statuses: tuple[str, ...] = ()
+    rejected_messages: int = 0
 
 
 @dataclass(kw_only=True, slots=True)
@@ -228,6 +237,8 @@ class _SampleState:
     solve_times: list[float] = field(default_factory=list)
     successes: list[bool] = field(default_factory=list)
     iterations: list[int] = field(default_factory=list)
+    failure_statuses: list[str] = field(default_factory=list)
+    rejected: int = 0
     compute_time: float = 0.0
     compute_cpu_time: float = 0.0
 
@@ -387,6 +398,8 @@ class DockingAgent:
         st.solve_times.append(sol.solve_time)
         st.successes.append(sol.success)
         st.iterations.append(sol.iterations)
+        if not sol.success:
+            st.failure_statuses.append(sol.status)
         for cone in self.cones:
             if cone.owner == self.name:
                 cone.heading = st.X[:, 2].copy()
@@ -403,13 +416,24 @@ class DockingAgent:
         Parameters
         ----------
         inbox : dict neighbour name -> AgentMessage
-            A missing neighbour leaves the multipliers of its constraints unchanged this round.
+            A missing neighbour leaves the multipliers of its constraints unchanged this round. So does an
+            unusable message (see :meth:`message_problem`): it is counted in the sample's
+            ``rejected_messages`` and reported on stderr, and never reaches the multipliers, so one NaN from a
+            neighbour cannot poison every later solve.
         """
         t0, c0 = time.perf_counter(), time.process_time()
         st = self._require_sample()
         plans: dict[str, tuple[np.ndarray, np.ndarray]] = {self.name: (st.X, st.theta)}
         for sender, msg in inbox.items():
-            plans[sender] = (np.asarray(msg.X), np.asarray(msg.theta))
+            problem = self.message_problem(sender, msg, st.sample)
+            if problem is not None:
+                st.rejected += 1
+                sys.stderr.write(
+                    f"agent {self.name}: ignored the message from {sender} (sample {st.sample}, round "
+                    f"{st.round - 1}): {problem}\n"
+                )
+                continue
+            plans[sender] = (np.asarray(msg.X, dtype=float), np.asarray(msg.theta, dtype=float))
         kappa, gamma = self.settings.kappa, self.settings.gamma
         for cone in self.cones:
             if cone.owner not in plans or cone.target not in plans:
@@ -436,6 +460,27 @@ class DockingAgent:
             edge.mu = new_mu
         st.charge(t0, c0)
 
+    def message_problem(self, sender: str, msg: AgentMessage, sample: int | None = None) -> str | None:
+        """Why a neighbour's message cannot be used, or None when it can.
+
+        A usable message comes from a neighbour under its own name, belongs to ``sample`` (when given) or an
+        earlier one (a shifted old plan), and carries an (N+1, 6) state and an (N+1, 3) consensus sequence of
+        finite numbers.
+        """
+        if sender not in self.neighbours or msg.sender != sender:
+            return f"sender {msg.sender!r} is not the neighbour {sender!r} of {self.name!r}"
+        if sample is not None and msg.sample > sample:
+            return f"it belongs to the future sample {msg.sample}"
+        N = self.horizon
+        X, theta = np.asarray(msg.X), np.asarray(msg.theta)
+        if X.shape != (N + 1, NX) or theta.shape != (N + 1, NTHETA):
+            return f"shapes {X.shape} and {theta.shape} instead of {(N + 1, NX)} and {(N + 1, NTHETA)}"
+        if not (np.issubdtype(X.dtype, np.number) and np.issubdtype(theta.dtype, np.number)):
+            return "the trajectories are not numbers"
+        if not (np.all(np.isfinite(X)) and np.all(np.isfinite(theta))):
+            return "non-finite numbers (NaN or infinity) in the predicted trajectory or consensus sequence"
+        return None
+
     @staticmethod
     def _momentum(step: np.ndarray, change: np.ndarray, since: float) -> tuple[float, float]:
         """Nesterov weight of one multiplier block and its updated restart counter."""
@@ -461,6 +506,8 @@ class DockingAgent:
             iterations=np.asarray(st.iterations, dtype=int),
             compute_time=st.compute_time + time.perf_counter() - t0,
             compute_cpu_time=st.compute_cpu_time + time.process_time() - c0,
+            failure_statuses=tuple(st.failure_statuses),
+            rejected_messages=st.rejected,
         )
 
     def _require_sample(self) -> _SampleState:

@@ -96,6 +96,7 @@ def docking_summary(result: DockingResult) -> dict[str, Any]:
             }
     fallbacks = {v: int(np.count_nonzero(result.fallbacks[v])) for v in sc.vehicle_names()}
     failed = {v: int(np.sum(result.failed_solves[v])) for v in sc.vehicle_names()}
+    rejected = {v: int(np.sum(result.rejected_messages.get(v, 0))) for v in sc.vehicle_names()}
     bits_round = result.bits_per_round
     docking_time = result.docking_time
     events = [
@@ -136,6 +137,9 @@ def docking_summary(result: DockingResult) -> dict[str, Any]:
         "fallbacks_by_vehicle": fallbacks,
         "failed_solves": int(sum(failed.values())),
         "failed_solves_by_vehicle": failed,
+        "failed_solve_statuses": {v: dict(result.failure_statuses.get(v, {})) for v in sc.vehicle_names()},
+        "rejected_messages": int(sum(rejected.values())),
+        "rejected_messages_by_vehicle": rejected,
         "timing": timing_summary(result),
         "cameras": [
             {
@@ -210,10 +214,12 @@ def write_docking_results(
             f"{name}.fallback",
             f"{name}.compute_time",
             f"{name}.compute_cpu_time",
+            f"{name}.rejected_messages",
         ]
         sdata += [result.failed_solves[name].reshape(n, 1), result.fallbacks[name].reshape(n, 1)]
         for series in (result.compute_time, result.compute_cpu_time):
             sdata.append(np.asarray(series.get(name, np.full(n, np.nan)), dtype=float).reshape(n, 1))
+        sdata.append(np.asarray(result.rejected_messages.get(name, np.zeros(n)), dtype=float).reshape(n, 1))
     scols += [f"bits.r{r}" for r in range(rounds)]
     sdata.append(result.bits_per_round.reshape(n, rounds))
     scols += ["time_solve", "time_exchange", "time_update", "time_sample", "rounds_run"]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -106,6 +107,9 @@ class DockingResult:
     compute_time : dict vehicle -> (n,) wall time each vehicle spent computing per sample (all rounds), s.
     compute_cpu_time : dict vehicle -> (n,) the same in CPU time, s.
     rounds_run : (n,) negotiation rounds run per sample.
+    rejected_messages : dict vehicle -> (n,) neighbour messages refused as unusable per sample.
+    failure_statuses : dict vehicle -> dict status -> count
+        How often each solver return status ended a failed solve over the run.
     """
 
     scenario: DockingScenario
@@ -132,6 +136,8 @@ class DockingResult:
     compute_time: dict[str, np.ndarray] = field(default_factory=dict)
     compute_cpu_time: dict[str, np.ndarray] = field(default_factory=dict)
     rounds_run: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    rejected_messages: dict[str, np.ndarray] = field(default_factory=dict)
+    failure_statuses: dict[str, dict[str, int]] = field(default_factory=dict)
 
     @property
     def docked(self) -> bool:
@@ -336,6 +342,13 @@ class DockingRun:
                 for v in names
             },
             rounds_run=np.array([c.rounds_run for c in log.controls], dtype=int),
+            rejected_messages={
+                v: np.array([c.rejected_messages.get(v, 0) for c in log.controls], dtype=int) for v in names
+            },
+            failure_statuses={
+                v: dict(Counter(s for c in log.controls for s in c.failure_statuses.get(v, ())))
+                for v in names
+            },
         )
 
 

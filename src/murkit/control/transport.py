@@ -92,6 +92,10 @@ class ControlOutput:
         The same in CPU time, s.
     rounds_run : int
         Negotiation rounds run (fewer than L when the real-time guard stopped the negotiation).
+    failure_statuses : dict vehicle -> tuple of str
+        The solver's return status of each failed solve in the sample (why the fallback was needed).
+    rejected_messages : dict vehicle -> int
+        Neighbour messages the vehicle refused as unusable in the sample (non-finite numbers, wrong shape).
     """
 
     inputs: dict[str, np.ndarray]
@@ -108,6 +112,8 @@ class ControlOutput:
     compute_times: dict[str, float] = field(default_factory=dict)
     compute_cpu_times: dict[str, float] = field(default_factory=dict)
     rounds_run: int = 1
+    failure_statuses: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    rejected_messages: dict[str, int] = field(default_factory=dict)
 
 
 class DockingController(Protocol):
@@ -241,4 +247,6 @@ class DistributedDockingController:
             compute_times={n: s.compute_time for n, s in steps.items()},
             compute_cpu_times={n: s.compute_cpu_time for n, s in steps.items()},
             rounds_run=len(bits),
+            failure_statuses={n: s.failure_statuses for n, s in steps.items()},
+            rejected_messages={n: s.rejected_messages for n, s in steps.items()},
         )

@@ -41,7 +41,7 @@ from murkit.control.docking_dmpc import AgentMessage, DockingAgent
 from murkit.control.docking_setup import DockingScenario
 from murkit.control.transport import multiplier_summary
 from murkit.distributed import wire
-from murkit.distributed.faults import LinkEmulator, RoundClock
+from murkit.distributed.faults import LinkEmulator, RoundClock, corrupt_payload
 from murkit.distributed.hold import hold_input
 from murkit.distributed.network import NetworkSpec
 from murkit.distributed.processes import set_parent_death_signal
@@ -120,6 +120,7 @@ class _Neighbour:
             "absent": 0,
             "superseded": 0,
             "round_timeouts": 0,
+            "rejected": 0,
         }
     )
 
@@ -267,6 +268,16 @@ class AgentRuntime:
             d = nb.emulator.admit(msg.sample, msg.round, bits)
             if d.lost:
                 nb.counts["dropped_in_link" if d.reason == "queue" else "lost_in_link"] += 1
+                continue
+            if d.corrupted:
+                msg = corrupt_payload(msg, d.corrupt_at)
+            problem = self.agent.message_problem(nb.name, msg)
+            if problem is not None:  # as if lost: the neighbour's last good message (shifted) stands for it
+                nb.counts["rejected"] += 1
+                sys.stderr.write(
+                    f"agent {self.name}: ignored the message from {nb.name} (sample {msg.sample}, round "
+                    f"{msg.round}): {problem}\n"
+                )
                 continue
             heapq.heappush(nb.pending, (d.arrival, msg.sample, msg.round, bits, msg))
         nb.raw.clear()
@@ -416,6 +427,8 @@ class AgentRuntime:
             "bits_sent": bits_sent,
             "bits_per_round": bits_per_round,
             "received": counts,
+            "failure_statuses": list(step.failure_statuses),
+            "rejected": step.rejected_messages + sum(c["rejected"] for c in counts.values()),
             "t_solve": t_solve,
             "t_wait": t_wait,
             "t_update": t_update,

@@ -422,6 +422,8 @@ class ProcessDockingController:
         consensus: dict[str, np.ndarray] = {}
         solve_times: dict[str, np.ndarray] = {}
         failed_solves: dict[str, int] = {}
+        statuses: dict[str, tuple[str, ...]] = {}
+        rejected: dict[str, int] = {}
         bits = np.zeros(L, dtype=int)
         for name, a in self.agents.items():
             rep = reports.get(name)
@@ -432,6 +434,8 @@ class ProcessDockingController:
                 consensus[name] = np.asarray(rep["theta"], dtype=float)
                 solve_times[name] = np.asarray(rep["solve_times"], dtype=float)
                 failed_solves[name] = int(np.sum(~np.asarray(rep["successes"], dtype=bool)))
+                statuses[name] = tuple(str(s) for s in rep["failure_statuses"])
+                rejected[name] = int(rep["rejected"])
                 per_round = np.asarray(rep["bits_per_round"], dtype=int)
                 bits[: per_round.size] += per_round
                 a.last_plan, a.last_theta, a.last_sample = plans[name], consensus[name], sample
@@ -470,6 +474,8 @@ class ProcessDockingController:
             time_exchange=max((float(r["t_wait"]) for r in reports.values()), default=0.0),
             time_update=max((float(r["t_update"]) for r in reports.values()), default=0.0),
             multipliers=multipliers,
+            failure_statuses=statuses,
+            rejected_messages=rejected,
         )
 
     # -- shutdown ----------------------------------------------------------------------------------------------

@@ -13,7 +13,8 @@ Link model (one :class:`LinkEmulator` per directed link, at the receiving end, l
 a message of ``b`` bits waits for the link when a bandwidth cap ``B`` is set (transmission starts at
 ``max(s, end of the previous transmission)`` and takes ``b / B``; when ``queue_limit`` messages are already
 in transmission or waiting it is dropped), then travels ``max(0, latency + jitter · U(-1, 1))`` (plus ``reorder_delay`` with probability
-``reorder``, so later messages overtake it), and is lost with probability ``loss``. Each message's random
+``reorder``, so later messages overtake it), and is lost with probability ``loss``; one that is not lost arrives
+corrupted with probability ``corrupt`` (the receiver finds a NaN in it and must treat it as lost). Each message's random
 draws come from its own seed ``(seed, link, k, r)``, so a realisation does not depend on the order or
 timing in which messages reach the emulator: a faulty run is reproducible from its seed.
 """
@@ -26,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from murkit.control.docking_dmpc import AgentMessage
 from murkit.distributed.network import LinkFaults
 
 TIME_EPS = 1e-9
@@ -76,6 +78,10 @@ class Delivery:
     reason : str
         ``""``, ``"loss"`` (random loss) or ``"queue"`` (dropped by a full queue).
     bits : int
+    corrupted : bool
+        The message arrives with a corrupted payload (see :func:`corrupt_payload`).
+    corrupt_at : float
+        Where in the payload the corruption lands, as a fraction in [0, 1) of its length.
     """
 
     sample: int
@@ -85,6 +91,8 @@ class Delivery:
     lost: bool
     reason: str
     bits: int
+    corrupted: bool = False
+    corrupt_at: float = 0.0
 
 
 def link_id(sender: str, recipient: str) -> int:
@@ -112,10 +120,10 @@ class LinkEmulator:
         self._link = link_id(sender, recipient)
         self._free = -np.inf
         self._queue: collections.deque[float] = collections.deque()
-        self.counts = {"messages": 0, "lost": 0, "dropped": 0, "bits": 0}
+        self.counts = {"messages": 0, "lost": 0, "dropped": 0, "bits": 0, "corrupted": 0}
 
     def _draws(self, sample: int, rnd: int) -> np.ndarray:
-        """Four U(0, 1) numbers of message (k, r): loss, jitter, reorder, spare."""
+        """Four U(0, 1) numbers of message (k, r): loss, jitter, reorder, corruption."""
         seq = np.random.SeedSequence([self._seed, self._link, int(sample), int(rnd)])
         return np.random.default_rng(seq).random(4)
 
@@ -157,6 +165,9 @@ class LinkEmulator:
         lost = bool(u[0] < f.loss)
         if lost:
             self.counts["lost"] += 1
+        corrupted = not lost and bool(u[3] < f.corrupt)
+        if corrupted:
+            self.counts["corrupted"] += 1
         return Delivery(
             sample=sample,
             round=rnd,
@@ -165,4 +176,31 @@ class LinkEmulator:
             lost=lost,
             reason="loss" if lost else "",
             bits=bits,
+            corrupted=corrupted,
+            corrupt_at=float(u[3] / f.corrupt) if corrupted else 0.0,
         )
+
+
+def corrupt_payload(msg: AgentMessage, at: float) -> AgentMessage:
+    """The message with one number of its payload (X then theta, row-major) replaced by NaN.
+
+    Parameters
+    ----------
+    msg : AgentMessage
+    at : float
+        Position of the corrupted number as a fraction in [0, 1) of the payload length.
+
+    Returns
+    -------
+    AgentMessage
+        A copy; ``msg`` is not changed.
+    """
+    X, theta = np.array(msg.X, dtype=float), np.array(msg.theta, dtype=float)
+    i = min(int(at * (X.size + theta.size)), X.size + theta.size - 1)
+    if i < X.size:
+        X.reshape(-1)[i] = np.nan
+    else:
+        theta.reshape(-1)[i - X.size] = np.nan
+    return AgentMessage(
+        sender=msg.sender, sample=msg.sample, round=msg.round, X=X, theta=theta, success=msg.success
+    )

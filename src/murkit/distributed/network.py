@@ -26,6 +26,7 @@ file and the dotted key. Example (all keys optional except ``murkit``)::
       reorder_delay_s: 0.05
       bandwidth_bps: null      # link capacity, bit/s (messages queue behind each other); null: unlimited
       queue_limit: null        # with a bandwidth cap: at most this many messages on the link, more are dropped
+      corrupt: 0.0             # probability a delivered message's payload is corrupted (a number becomes NaN)
     links:
       - {between: [v1, v2], latency_s: 0.1, loss: 0.1}   # both directions
       - {from: v2, to: v1, loss: 0.3}                     # one direction (later entries win)
@@ -74,6 +75,7 @@ class LinkFaultsFile(_Strict):
     reorder_delay_s: NonNeg | None = None
     bandwidth_bps: Positive | None = None
     queue_limit: Annotated[int, Field(ge=1)] | None = None
+    corrupt: Probability | None = None
 
 
 class LinkEntryFile(LinkFaultsFile):
@@ -158,6 +160,9 @@ class LinkFaults:
     queue_limit : int or None
         With a bandwidth cap, the most messages in transmission or waiting on the link; a message that finds
         the link full is dropped. None: unlimited.
+    corrupt : float
+        Probability that a message that is not lost arrives with a corrupted payload (one number NaN, as from
+        a bit error in a float's exponent): the receiver must refuse it and carry on as if it were lost.
     """
 
     latency_s: float = 0.0
@@ -167,13 +172,14 @@ class LinkFaults:
     reorder_delay_s: float = 0.05
     bandwidth_bps: float | None = None
     queue_limit: int | None = None
+    corrupt: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("latency_s", "jitter_s", "reorder_delay_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"{name} must be a non-negative finite number")
-        for name in ("loss", "reorder"):
+        for name in ("loss", "reorder", "corrupt"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must be a probability in [0, 1]")
         if self.bandwidth_bps is not None and not (
@@ -192,6 +198,7 @@ class LinkFaults:
             and self.loss == 0.0
             and self.reorder == 0.0
             and self.bandwidth_bps is None
+            and self.corrupt == 0.0
         )
 
     def as_dict(self) -> dict[str, Any]:
@@ -204,6 +211,7 @@ class LinkFaults:
             "reorder_delay_s": self.reorder_delay_s,
             "bandwidth_bps": self.bandwidth_bps,
             "queue_limit": self.queue_limit,
+            "corrupt": self.corrupt,
         }
 
 
