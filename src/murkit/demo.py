@@ -37,12 +37,12 @@ from murkit.control.docking_results import write_docking_results
 from murkit.control.docking_run import DockingResult, DockingRun
 from murkit.dynamics.fossen import state_vector
 from murkit.errors import SolverError
+from murkit.interrupt import deferred_interrupts
 from murkit.kinematics.rotations import R_from_quat, euler_from_quat, quat_from_euler
 from murkit.multibody.morphology import Module, Morphology
 from murkit.params.preset import Preset, load_preset
 from murkit.results import MODULE_FIELDS, write_csv, write_json
 from murkit.scenario.docking import docking_scenario_from_dict
-from murkit.sim.interrupt import deferred_interrupts
 from murkit.sim.simulation import SimOptions, Simulation
 from murkit.sim.trajectory import Trajectory
 

@@ -11,8 +11,8 @@ import signal
 import numpy as np
 import pytest
 
+from murkit.interrupt import Interrupted, deferred_interrupts, exit_status, signal_handlers
 from murkit.results import read_csv, trim_partial_line, write_csv
-from murkit.sim.interrupt import Interrupted, deferred_interrupts, exit_status, signal_handlers
 
 
 @pytest.mark.parametrize(

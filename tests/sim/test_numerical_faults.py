@@ -179,3 +179,55 @@ def test_residual_bound_is_validated():
     for bad in ((0.0, 1e-3), (np.nan, 1e-3), (1e-3,)):
         with pytest.raises(ScenarioError, match="residual_bound"):
             SimOptions(residual_bound=bad)
+
+
+SPIN_SCENARIO = """\
+murkit: 1
+name: spin
+modules:
+  A: {preset: bluerov-tank, position: [0, 0, 0]}
+  B: {preset: bluerov-tank, position: [0, 0.338, 0]}
+connections:
+  - {between: [A, B], ports: [starboard, port]}
+inputs:
+  B: {wrench: [0, 0, 0, 0, 0, 200]}
+simulation: {duration: 0.5, dt: 0.01, drift: none, codegen: never%s}
+"""
+"""Two BlueROVs welded port to starboard (ports at ±0.169 m), one spun up by a 200 N m yaw moment, without drift
+control: the weld residual grows with the RK4 error by ~5e-8 m per step at first."""
+
+
+@pytest.mark.parametrize(
+    ("bound", "status", "code"), [(None, "completed", 0), ("[1.0e-7, 1000]", "failed", 1)]
+)
+def test_residual_bound_from_the_scenario_file(tmp_path, bound, status, code):
+    """``simulation.residual_bound`` in a scenario file reaches the run: the default (1 mm, 1 mrad) lets the
+    0.5 s spin-up finish; a bound of 1e-7 m stops it as failed (exit 1) naming the connection and that bound."""
+    import json
+    import subprocess
+    import sys
+
+    path = tmp_path / "spin.yaml"
+    path.write_text(SPIN_SCENARIO % ("" if bound is None else f", residual_bound: {bound}"))
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "murkit.cli", "simulate", str(path), "--out", str(out), "--no-figures"]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert r.returncode == code, r.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == status
+    if status == "failed":
+        assert "connection 'A'-'B'" in summary["message"] and "bound 1e-07 m" in summary["message"]
+    else:
+        assert summary["max_constraint_residuals"]["position_m"] < 1e-3
+
+
+@pytest.mark.parametrize("bound", ["[0, 1]", "[1.0e-3]", "[1.0e7, 1]", "[1, -1]"])
+def test_residual_bound_key_is_validated_in_the_file(tmp_path, bound):
+    """Non-positive, missing or absurd bounds in the file are refused at ``simulation.residual_bound``."""
+    from murkit.scenario.morphology import load_scenario
+
+    path = tmp_path / "spin.yaml"
+    path.write_text(SPIN_SCENARIO % f", residual_bound: {bound}")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    assert info.value.key is not None and info.value.key.startswith("simulation.residual_bound")

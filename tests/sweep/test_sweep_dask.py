@@ -239,10 +239,11 @@ def test_killed_worker_loses_no_finished_sample_and_resume_completes(
     assert json.loads((out / "summary.json").read_text())["run"]["done"] == lost
 
 
-def test_interrupted_sweep_keeps_finished_samples(cluster: Any, tmp_path: Path) -> None:
-    """Ctrl-C (SIGINT) while a sweep is mid-run: exit 130, every finished sample kept (a record and its
-    trajectory), the summary saying "interrupted" with the count on disk, and a pointer to --resume (which the
-    kill test exercises)."""
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_interrupted_sweep_keeps_finished_samples(cluster: Any, tmp_path: Path, sig: signal.Signals) -> None:
+    """Ctrl-C (SIGINT) or SIGTERM while a sweep is mid-run: exit 128 + N (130, 143: the shell convention), every
+    finished sample kept (a record and its trajectory), the summary saying "interrupted" with the count on disk,
+    and a pointer to --resume (which the kill test exercises)."""
     scenario = write_doc(tmp_path / "surge.yaml", surge_doc())
     out = tmp_path / "out"
     address = cluster.scheduler.address
@@ -255,13 +256,13 @@ def test_interrupted_sweep_keeps_finished_samples(cluster: Any, tmp_path: Path) 
         )
         try:
             _mid_run(cluster, victim, out, proc)
-            proc.send_signal(signal.SIGINT)
+            proc.send_signal(sig)
             _, err = proc.communicate(timeout=WAIT_S)
         finally:
             if proc.poll() is None:
                 proc.kill()
                 proc.wait()
-    assert proc.returncode == 130, err
+    assert proc.returncode == 128 + sig, err
     assert "--resume" in err and "Traceback" not in err
     summary = json.loads((out / "summary.json").read_text())
     records = _records(out)

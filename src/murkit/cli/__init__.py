@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
 import traceback
 from collections.abc import Sequence
@@ -53,9 +54,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             traceback.print_exc()
         sys.stderr.write(f"murkit {args.command}: error: {err}\n")
         return 2
-    except KeyboardInterrupt:
-        sys.stderr.write(f"murkit {args.command}: interrupted\n")
-        return 130
+    except KeyboardInterrupt as err:  # outside the commands' own handling (loading, building, cluster start)
+        from murkit.interrupt import exit_status
+
+        code = exit_status(err)
+        sys.stderr.write(f"murkit {args.command}: interrupted ({signal.Signals(code - 128).name})\n")
+        return code
     except BrokenPipeError:
         # the reader of our output went away (e.g. `| head`): not an error of the run
         sys.stderr.close()

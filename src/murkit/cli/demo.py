@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     Ctrl-C (SIGINT) or SIGTERM ends it early with the results reached so far written (``summary.json``
     ``"status": "interrupted"``), exit status 130 / 143; a numerical fault gives ``"failed"`` and exit status 1.
     """
-    from murkit.sim.interrupt import Interrupted, exit_status, signal_handlers
+    from murkit.interrupt import Interrupted, exit_status, signal_handlers
 
     try:
         with signal_handlers():

@@ -9,8 +9,11 @@ peer mesh on loopback. The result folder then also holds ``network.csv``, ``agen
 ``"distributed"`` section and an ``"outcome"`` sentence in ``summary.json``.
 
 Exit status: 0 when the run finished, 1 when an agent process failed (results still written; the message names
-the agent), 2 for bad input, 130 when interrupted (Ctrl-C, SIGTERM, SIGHUP: the agents are stopped and the
-samples done so far are written).
+the agent), 2 for bad input, 128 + the signal when interrupted (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP with
+``--agents processes``): a sample in progress is finished (in-process) or abandoned (processes: the agents are
+stopped), and the samples done so far are written with ``"status": "interrupted"`` and ``"t_reached"`` in
+``summary.json`` (no figures). While the run is under way ``summary.json`` says ``"running"``, so a folder of a
+run killed with SIGKILL is recognisable.
 """
 
 from __future__ import annotations
@@ -72,8 +75,6 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Load, run and write; bad input raises :class:`murkit.errors.MurkitInputError` (exit status 2)."""
-    from murkit.control.docking_results import write_docking_results
-    from murkit.control.docking_run import run_docking
     from murkit.errors import MurkitInputError
     from murkit.results import prepare_out_dir
     from murkit.scenario.docking import load_docking_scenario
@@ -106,24 +107,85 @@ def run(args: argparse.Namespace) -> int:
     out_path = Path(args.out) if args.out else Path("results") / f"{scenario.name}-dock"
     out = prepare_out_dir(out_path, force=args.force)
 
+    _mark_running(scenario, out)
     if processes:
         assert network is not None
         return _run_processes(scenario, network, args, out)
-    controller = None
-    if args.centralised:
-        from murkit.control.centralised import CentralisedDockingController
+    from murkit.interrupt import signal_handlers
 
-        controller = CentralisedDockingController(scenario)
-    with progress(scenario.samples, desc=f"dock {scenario.name}", unit="sample") as bar:
-        result = run_docking(scenario, bar.update, controller=controller)
-    write_docking_results(result, out, figures=not args.no_figures)
-    _maybe_mcap(args, out)
+    with signal_handlers():
+        return _run_inprocess(scenario, args, out)
+
+
+def _mark_running(scenario: Any, out: Path) -> None:
+    """``summary.json`` saying ``"running"`` until the run's own summary replaces it."""
+    from murkit.results import write_json
+
+    write_json(out / "summary.json", {"kind": "dock", "name": scenario.name, "status": "running"})
+
+
+def _write_interrupted_before_start(scenario: Any, out: Path) -> None:
+    from murkit.results import write_json
+
+    write_json(
+        out / "summary.json",
+        {"kind": "dock", "name": scenario.name, "status": "interrupted", "t_reached": 0.0},
+    )
+    sys.stderr.write("murkit dock: interrupted before the first sample; no samples to write\n")
+
+
+def _run_inprocess(scenario: Any, args: argparse.Namespace, out: Path) -> int:
+    """Agents in this process: each sample runs whole (a signal is acted on between samples)."""
+    from murkit.control.docking_results import write_docking_results
+    from murkit.control.docking_run import DockingRun
+    from murkit.interrupt import deferred_interrupts, exit_status
+
+    run: DockingRun | None = None
+    stopped: BaseException | None = None
+    try:
+        controller = None
+        if args.centralised:
+            from murkit.control.centralised import CentralisedDockingController
+
+            controller = CentralisedDockingController(scenario)
+        run = DockingRun(scenario, controller=controller)
+        sys.stdout.write(
+            f"{scenario.name}: running {scenario.samples} samples of {scenario.controller.dt:g} s "
+            f"({run.controller.label} MPC, {len(scenario.vehicles)} vehicles)\n"
+        )
+        sys.stdout.flush()
+        with progress(scenario.samples, desc=f"dock {scenario.name}", unit="sample") as bar:
+            while not run.done:
+                with deferred_interrupts():
+                    run.step()
+                bar.update(1)
+    except KeyboardInterrupt as err:
+        stopped = err
+    if run is None or run.index == 0:
+        assert stopped is not None
+        _write_interrupted_before_start(scenario, out)
+        return exit_status(stopped)
+    with deferred_interrupts():  # a second signal does not cut the result files
+        result = run.result()
+        write_docking_results(
+            result,
+            out,
+            figures=not args.no_figures and stopped is None,
+            status="completed" if stopped is None else "interrupted",
+        )
+        if stopped is None:
+            _maybe_mcap(args, out)
     status = f"docked at t = {result.docking_time:.2f} s" if result.docking_time is not None else "not docked"
     sys.stdout.write(
         f"{scenario.name}: {status}; {result.t.size - 1} samples; "
         f"bit rate {result.bit_rate() / 1e6:.2f} Mbit/s; "
         f"results in {out}\n"
     )
+    if stopped is not None:
+        sys.stderr.write(
+            f"murkit dock: interrupted at t = {result.t[-1]:.6g} s; the samples up to there are in {out}\n"
+        )
+        return exit_status(stopped)
     return 0
 
 
@@ -141,11 +203,14 @@ def _run_processes(scenario: Any, network: Any, args: argparse.Namespace, out: P
     from murkit.distributed.coordinator import PING_BYTES, AgentStartupError, ProcessDockingController
     from murkit.distributed.processes import install_shutdown_signals, restore_signals
     from murkit.distributed.results import write_distributed_results
+    from murkit.results import write_json
 
     controller: ProcessDockingController | None = None
+    received: list[int] = []
 
     def on_signal(signum: int, frame: Any) -> None:
         # during the run: let the controller abandon the sample in progress, so the records stay whole
+        received.append(signum)
         if controller is None:
             raise KeyboardInterrupt
         controller.interrupt()
@@ -158,6 +223,8 @@ def _run_processes(scenario: Any, network: Any, args: argparse.Namespace, out: P
                 scenario, network, router=args.router, log_dir=out / "agents"
             )
         except AgentStartupError as err:
+            write_json(out / "summary.json", {"kind": "dock", "name": scenario.name, "status": "failed",
+                                              "message": str(err)})  # fmt: skip
             sys.stderr.write(f"murkit dock: error: {err}\n")
             return 1
         rtt = controller.round_trip_summary()
@@ -178,10 +245,15 @@ def _run_processes(scenario: Any, network: Any, args: argparse.Namespace, out: P
         except KeyboardInterrupt:
             interrupted = True
         if run.index == 0:
-            sys.stderr.write("murkit dock: interrupted before the first sample; nothing written\n")
-            return 130
+            _write_interrupted_before_start(scenario, out)
+            return 128 + (received[0] if received else 2)
         result = run.result()
-        write_docking_results(result, out, figures=not args.no_figures and not interrupted)
+        write_docking_results(
+            result,
+            out,
+            figures=not args.no_figures and not interrupted,
+            status="interrupted" if interrupted else "completed",
+        )
         section = write_distributed_results(result, controller, out, interrupted=interrupted)
         _maybe_mcap(args, out)
     finally:
@@ -199,7 +271,7 @@ def _run_processes(scenario: Any, network: Any, args: argparse.Namespace, out: P
     )
     if interrupted:
         sys.stderr.write(f"murkit dock: interrupted; agents stopped; partial results in {out}\n")
-        return 130
+        return 128 + (received[0] if received else 2)
     if controller.failures:
         for f in controller.failures:
             sys.stderr.write(

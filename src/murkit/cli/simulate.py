@@ -31,8 +31,8 @@ import numpy as np
 
 from murkit.cli.common import add_out_arguments, progress
 from murkit.errors import SolverError
+from murkit.interrupt import Interrupted, deferred_interrupts, exit_status, signal_handlers
 from murkit.results import prepare_out_dir, write_json
-from murkit.sim.interrupt import Interrupted, deferred_interrupts, exit_status, signal_handlers
 
 
 def register(sub: Any) -> None:

@@ -7,7 +7,8 @@ written to ``samples/`` as it finishes; ``--resume`` continues a folder (same sc
 the samples it lacks. Then ``bands.csv``, ``metrics.csv``, ``summary.json``, figures and ``report.html``.
 
 Exit status: 0 when every sample finished (some may have failed numerically; the summary lists them), 1 when
-samples were lost to the cluster or none finished ok, 2 on bad input, 130 when interrupted.
+samples were lost to the cluster or none finished ok, 2 on bad input, 128 + the signal when interrupted (130
+Ctrl-C, 143 SIGTERM; the samples finished so far are kept and ``summary.json`` says ``"interrupted"``).
 """
 
 from __future__ import annotations
@@ -72,7 +73,9 @@ def run(args: argparse.Namespace) -> int:
         n_samples = int(args.samples)
         if out.exists() and (not out.is_dir() or any(out.iterdir())) and not args.force:
             start_folder(out, plan, n_samples)  # refuses (nothing touched) before any cluster starts
-    with sweep_client(args.scheduler, args.workers) as (client, where):
+    from murkit.interrupt import deferred_interrupts, signal_handlers
+
+    with signal_handlers(), sweep_client(args.scheduler, args.workers) as (client, where):
         if not args.resume:
             out = start_folder(out, plan, n_samples, force=args.force)
         bar = progress(n_samples, f"sweep {plan.name}", unit="sample")
@@ -80,7 +83,8 @@ def run(args: argparse.Namespace) -> int:
             result = run_sweep(plan, out, n_samples, client, progress=bar)
         finally:
             bar.close()
-    summary = aggregate(out, plan, n_samples, run=result, extra={"scheduler": where})
+    with deferred_interrupts():  # the aggregate files are not cut by a second signal
+        summary = aggregate(out, plan, n_samples, run=result, extra={"scheduler": where})
     if summary["samples_done"] and not args.no_report and result.status != "interrupted":
         from murkit.report.figures import write_figures
         from murkit.report.html import write_report
@@ -99,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.write(
             f"murkit sweep: interrupted; finished samples are kept: rerun with --resume --out {out}\n"
         )
-        return 130
+        return 128 + (result.signal or 2)
     if result.lost:
         sys.stderr.write(
             f"murkit sweep: {result.lost} sample(s) lost to the cluster ({'; '.join(result.lost_messages[:2])}); "

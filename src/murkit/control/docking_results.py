@@ -67,8 +67,16 @@ def timing_summary(result: DockingResult) -> dict[str, Any]:
     }
 
 
-def docking_summary(result: DockingResult) -> dict[str, Any]:
-    """Build the ``summary.json`` document of a docking run (spec 00 keys plus the report keys)."""
+def docking_summary(result: DockingResult, *, status: str = "completed") -> dict[str, Any]:
+    """Build the ``summary.json`` document of a docking run (spec 00 keys plus the report keys).
+
+    Parameters
+    ----------
+    result : DockingResult
+    status : str
+        ``"completed"`` (the run reached its last sample or capture) or ``"interrupted"`` (Ctrl-C or SIGTERM:
+        the samples up to ``t_reached`` are kept).
+    """
     sc = result.scenario
     cones = result.cone_violation()
     cones_after = result.cone_violation(after_docking=True)
@@ -105,6 +113,8 @@ def docking_summary(result: DockingResult) -> dict[str, Any]:
     ]
     return {
         "kind": "dock",
+        "status": status,
+        "t_reached": float(result.t[-1]),
         "name": sc.name,
         "scenario": sc.source,
         "controller": result.controller,
@@ -159,9 +169,11 @@ def docking_summary(result: DockingResult) -> dict[str, Any]:
 
 
 def write_docking_results(
-    result: DockingResult, out_dir: str | os.PathLike[str], *, figures: bool = True
+    result: DockingResult, out_dir: str | os.PathLike[str], *, figures: bool = True, status: str = "completed"
 ) -> Path:
     """Write a docking run's result folder (the folder must exist; see ``murkit.results.prepare_out_dir``).
+
+    Every file is written atomically (a temporary file renamed into place), ``summary.json`` last.
 
     Parameters
     ----------
@@ -169,6 +181,8 @@ def write_docking_results(
     out_dir : existing folder
     figures : bool
         Also draw the two PNG figures.
+    status : str
+        ``summary.json``'s ``status`` (see :func:`docking_summary`).
 
     Returns
     -------
@@ -227,7 +241,7 @@ def write_docking_results(
     sdata.append(result.rounds_run if result.rounds_run.size == n else np.full(n, np.nan))
     write_csv(out / "solver.csv", scols, np.column_stack([np.asarray(a).reshape(n, -1) for a in sdata]))
 
-    write_json(out / "summary.json", docking_summary(result))
+    write_json(out / "summary.json", docking_summary(result, status=status))
     if figures:
         from murkit.control.docking_figures import plot_bearings, plot_trajectories
 

@@ -159,6 +159,10 @@ class SimulationSpec(_Strict):
     output_every: Annotated[int, Field(ge=1, le=MAX_STEPS)] = 1
     project_every: Annotated[int, Field(ge=1, le=MAX_STEPS)] = 1
     backend: Literal["compiled", "numpy"] = "compiled"
+    codegen: Literal["auto", "always", "never"] = "auto"
+    residual_bound: Annotated[
+        list[Annotated[float, Field(gt=0, le=MAX_POSITION_M)]], Field(min_length=2, max_length=2)
+    ] = Field(default_factory=lambda: [1e-3, 1e-3])
 
 
 class ScenarioSpec(_Strict):
@@ -600,6 +604,8 @@ def scenario_from_dict(data: Any, *, file: str | None = None) -> MorphologyScena
         output_every=s.output_every,
         project_every=s.project_every,
         backend=s.backend,
+        codegen=s.codegen,
+        residual_bound=(s.residual_bound[0], s.residual_bound[1]),
     )
     env = Environment(
         g=spec.environment.g, rho=spec.environment.rho, current_n=np.asarray(spec.environment.current)

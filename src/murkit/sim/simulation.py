@@ -30,6 +30,7 @@ import numpy as np
 
 from murkit.backend import NUMPY
 from murkit.errors import ScenarioError
+from murkit.interrupt import deferred_interrupts
 from murkit.kinematics.rotations import R_from_quat, euler_from_quat
 from murkit.multibody.morphology import Connection, Morphology, connection_from_poses
 from murkit.params.vehicle import Environment
@@ -44,7 +45,6 @@ from murkit.sim.faults import (
 )
 from murkit.sim.inputs import ModuleInput
 from murkit.sim.integrators import INTEGRATORS, integrate_adaptive, rk4_step
-from murkit.sim.interrupt import deferred_interrupts
 from murkit.sim.recording import SampleBuffer, row_layout, table_rows
 from murkit.sim.system import ConstraintOptions, MorphologySystem, applied_wrenches
 from murkit.sim.trajectory import (
@@ -177,7 +177,7 @@ class Simulation:
     """A running simulation of a morphology.
 
     Each chunk of steps (with its controller call and recording) runs inside
-    :func:`~murkit.sim.interrupt.deferred_interrupts`: under :func:`~murkit.sim.interrupt.signal_handlers` a
+    :func:`~murkit.interrupt.deferred_interrupts`: under :func:`~murkit.interrupt.signal_handlers` a
     SIGINT/SIGTERM interrupts between chunks, never inside one.
 
     Parameters

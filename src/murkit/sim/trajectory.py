@@ -232,7 +232,7 @@ class StreamWriter:
     have passed (or ``max_pending`` bytes are waiting); then each file gets them in one unbuffered ``write``
     (repeated until every byte is written), so the files on disk end with a complete row at all times, except
     after a ``kill -9`` in the middle of a write: :func:`murkit.results.read_csv` drops such a partial last
-    line. The simulation writes inside :func:`murkit.sim.interrupt.deferred_interrupts`, so a handled SIGINT /
+    line. The simulation writes inside :func:`murkit.interrupt.deferred_interrupts`, so a handled SIGINT /
     SIGTERM never cuts a block: the three files then hold the same rows.
 
     Parameters

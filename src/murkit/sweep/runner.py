@@ -34,6 +34,7 @@ import numpy as np
 
 from murkit import __version__
 from murkit.errors import MurkitInputError
+from murkit.interrupt import deferred_interrupts, exit_status
 from murkit.multibody.morphology import Morphology
 from murkit.params.vehicle import Environment
 from murkit.results import prepare_out_dir, read_csv, write_csv, write_json
@@ -332,6 +333,9 @@ class SweepRun:
         Worker threads of the cluster.
     lost_messages : tuple of str
         Why tasks were lost (first few).
+    signal : int or None
+        The signal that interrupted the run (SIGINT 2, SIGTERM 15; see :mod:`murkit.interrupt`), None when it
+        was not interrupted.
     """
 
     samples: int
@@ -343,6 +347,7 @@ class SweepRun:
     wall_time: float
     workers: int
     lost_messages: tuple[str, ...] = ()
+    signal: int | None = None
 
     @property
     def throughput_per_min(self) -> float | None:
@@ -415,12 +420,14 @@ def run_sweep(plan: SweepPlan, out: Path, n_samples: int, client: Any, *, progre
     done = failed = lost = 0
     lost_messages: list[str] = []
     status = "completed"
+    signum: int | None = None
     start = time.perf_counter()
     completed = dd.as_completed()
 
     def finish(outcome: SampleOutcome, values: Mapping[str, float]) -> None:
         nonlocal done, failed
-        write_sample(out, plan, outcome, values)
+        with deferred_interrupts():  # a sample's record and trajectory are written together
+            write_sample(out, plan, outcome, values)
         if outcome.status == "done":
             done += 1
         else:
@@ -466,8 +473,9 @@ def run_sweep(plan: SweepPlan, out: Path, n_samples: int, client: Any, *, progre
                     lost_messages.append(f"sample {k} lost ({future.status}): {reason}")
             future.release()
             submit_more()
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as err:
         status = "interrupted"
+        signum = exit_status(err) - 128
         with contextlib.suppress(Exception):
             client.cancel(list(pending))
     if status != "interrupted" and lost:
@@ -482,6 +490,7 @@ def run_sweep(plan: SweepPlan, out: Path, n_samples: int, client: Any, *, progre
         wall_time=time.perf_counter() - start,
         workers=workers,
         lost_messages=tuple(lost_messages),
+        signal=signum,
     )
 
 
