@@ -110,6 +110,7 @@ def _run(args: argparse.Namespace) -> int:
         traj = sim.trajectory(scenario.name)
         sim.close()
         extra["energy"] = sim.energy().to_dict()
+        extra["pwm_saturated_commands"] = sim.pwm_saturations
         if sim.fault is not None:
             extra["fault"] = sim.fault.to_dict()
         if controller is not None:

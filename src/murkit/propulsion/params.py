@@ -7,6 +7,7 @@ thruster (:class:`StaticPwmMap`: ``tau = K_L dPWM + K_Q |dPWM| dPWM``).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -144,3 +145,21 @@ class ThrusterParams:
         return np.array(
             [np.cos(elevation) * np.cos(azimuth), -np.cos(elevation) * np.sin(azimuth), np.sin(elevation)]
         )
+
+
+def pwm_range_text(thrusters: Sequence[ThrusterParams]) -> str:
+    """The PWM ranges of a module's thrusters for messages: ``"1100..1900 us"`` when they agree, else per name.
+
+    Parameters
+    ----------
+    thrusters : sequence of ThrusterParams
+
+    Returns
+    -------
+    str
+    """
+    ranges = [(t.pwm_min_us, t.pwm_max_us) for t in thrusters]
+    if len(set(ranges)) == 1:
+        lo, hi = ranges[0]
+        return f"{lo:g}..{hi:g} us"
+    return ", ".join(f"{t.name} {t.pwm_min_us:g}..{t.pwm_max_us:g} us" for t in thrusters)

@@ -483,8 +483,20 @@ def _inputs(spec: ScenarioSpec, modules: Mapping[str, Module], file: str | None)
                         key=f"{key}.pwm",
                     )
                 values = np.asarray([inp.pwm], dtype=float)
-            if np.any(values < 1000.0) or np.any(values > 2000.0):
-                raise ScenarioError("PWM values must lie in [1000, 2000] us", file=file, key=f"{key}.pwm")
+            thr = modules[name].thrusters
+            lo = np.array([t.pwm_min_us for t in thr])
+            hi = np.array([t.pwm_max_us for t in thr])
+            bad = np.argwhere((values < lo) | (values > hi))
+            if bad.size:
+                r, k = (int(v) for v in bad[0])
+                where = f"{key}.pwm.table[{r}][{k + 1}]" if times is not None else f"{key}.pwm[{k}]"
+                raise ScenarioError(
+                    f"PWM {values[r, k]:g} us is outside thruster {thr[k].name}'s range {thr[k].pwm_min_us:g}.."
+                    f"{thr[k].pwm_max_us:g} us (its preset's pwm_min_us, pwm_max_us; the thrust map holds only "
+                    "there)",
+                    file=file,
+                    key=where,
+                )
         try:
             out[name] = ModuleInput(
                 wrench=np.asarray(inp.wrench if inp.wrench is not None else [0.0] * 6),

@@ -34,6 +34,7 @@ from murkit.interrupt import deferred_interrupts
 from murkit.kinematics.rotations import R_from_quat, euler_from_quat
 from murkit.multibody.morphology import Connection, Morphology, connection_from_poses
 from murkit.params.vehicle import Environment
+from murkit.propulsion.params import pwm_range_text
 from murkit.sim.compiled import CODEGEN_MODES, CompiledStepper, StepRunner, build_stepper
 from murkit.sim.energy import EnergyBalance, module_powers, stored_energy
 from murkit.sim.faults import (
@@ -244,6 +245,11 @@ class Simulation:
         self._wrench = np.zeros((self.system.n, 6))
         self._pwm: dict[int, np.ndarray] = {}
         self._tables: dict[int, ModuleInput] = {}
+        self._pwm_range = tuple(
+            (np.array([t.pwm_min_us for t in m.thrusters]), np.array([t.pwm_max_us for t in m.thrusters]))
+            for m in mods
+        )
+        self._pwm_saturated = dict.fromkeys(names, 0)
         for name, inp in inputs.items():
             i = morphology.index(name)
             self._wrench[i] = inp.wrench
@@ -251,6 +257,14 @@ class Simulation:
                 if inp.n_pwm != self._n_thr[i]:
                     raise ScenarioError(
                         f"module '{name}' has {self._n_thr[i]} thrusters but {inp.n_pwm} PWM values were given",
+                        key=f"inputs.{name}.pwm",
+                    )
+                lo, hi = self._pwm_range[i]
+                values = np.asarray(inp.pwm_values, dtype=float).reshape(-1, self._n_thr[i])
+                if np.any(values < lo) or np.any(values > hi):
+                    raise ScenarioError(
+                        f"PWM inputs of module '{name}' leave its thrusters' range ({pwm_range_text(mods[i].thrusters)}"
+                        "; the thrust maps hold only there)",
                         key=f"inputs.{name}.pwm",
                     )
                 self._tables[i] = inp
@@ -390,8 +404,16 @@ class Simulation:
         self.fault = fault
         raise fault.error()
 
+    @property
+    def pwm_saturations(self) -> dict[str, int]:
+        """Commands of :meth:`set_pwm` clamped to a thruster's ``[pwm_min_us, pwm_max_us]``, per module."""
+        return dict(self._pwm_saturated)
+
     def set_pwm(self, name: str, pwm_us: Sequence[float] | np.ndarray) -> None:
         """Hold PWM commands (us, one per thruster) on a module from now on (replaces any table).
+
+        A command outside a thruster's ``[pwm_min_us, pwm_max_us]`` is clamped to it, as the ESC does, and
+        counted in :attr:`pwm_saturations` (the thrust maps are not extrapolated).
 
         Parameters
         ----------
@@ -413,6 +435,10 @@ class Simulation:
             raise ScenarioError(f"module '{name}' needs {self._n_thr[i]} PWM values")
         if not np.isfinite(cmd).all():
             self._input_fault(name, [f"pwm{j + 1}" for j in np.flatnonzero(~np.isfinite(cmd))], "PWM command")
+        lo, hi = self._pwm_range[i]
+        clamped = np.clip(cmd, lo, hi)
+        self._pwm_saturated[name] += int(np.count_nonzero(clamped != cmd))
+        cmd = clamped
         self._tables.pop(i, None)
         self._pwm[i] = cmd
         self._u_held[self._u_off[i] : self._u_off[i + 1]] = cmd
