@@ -33,7 +33,10 @@ def _doc(pwm) -> dict:
     [
         ([1500, 1500, 1950, 1500, 1500, 1500], "inputs.A.pwm[2]"),
         ([1500, 1500, 1500, 1500, 1500, 1099.5], "inputs.A.pwm[5]"),
-        ({"table": [[0, *[1500] * 6], [0.5, 1500, 1050, 1500, 1500, 1500, 1500]]}, "inputs.A.pwm.table[1][2]"),
+        (
+            {"table": [[0, *[1500] * 6], [0.5, 1500, 1050, 1500, 1500, 1500, 1500]]},
+            "inputs.A.pwm.table[1][2]",
+        ),
     ],
 )
 def test_file_values_outside_the_thruster_range_are_refused_at_their_key(pwm, key) -> None:
@@ -58,8 +61,10 @@ def _single() -> tuple[Morphology, np.ndarray]:
 def test_api_inputs_outside_the_range_are_refused() -> None:
     """A ModuleInput given to Simulation directly is checked like a file's."""
     mor, X = _single()
-    with pytest.raises(ScenarioError, match="1100..1900 us"):
-        Simulation(mor, X, inputs={"A": ModuleInput(pwm_values=np.array([[1500, 1500, 1500, 1500, 2000, 1500]]))})
+    with pytest.raises(ScenarioError, match=r"1100\.\.1900 us"):
+        Simulation(
+            mor, X, inputs={"A": ModuleInput(pwm_values=np.array([[1500, 1500, 1500, 1500, 2000, 1500]]))}
+        )
 
 
 def test_controller_commands_are_clamped_like_the_esc() -> None:
