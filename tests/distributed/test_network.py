@@ -66,6 +66,18 @@ links:
         ("murkit: 1\nagents:\n  v3: {crash_at_sample: 2}\n", "agents.v3", "unknown vehicle"),
         ("murkit: 1\nmessage: {precision: float16}\n", "message.precision", "float64"),
         ("seed: 1\n", "murkit", "format version"),
+        ("murkit: 1.0\n", "murkit", "format version"),
+        (
+            "murkit: 1\ntiming: {round_timeout_s: 1.0e9}\n",
+            "timing.round_timeout_s",
+            "less than or equal to 3600",
+        ),
+        ("murkit: 1\ndefaults: {latency_s: 1.0e308}\n", "defaults.latency_s", "less than or equal"),
+        (
+            "murkit: 1\nlinks:\n  - {between: [v1, v2], corrupt: 2}\n",
+            "links[0].corrupt",
+            "less than or equal to 1",
+        ),
     ],
 )
 def test_bad_files_name_file_and_key(

@@ -51,18 +51,23 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from murkit.control.docking_setup import DockingScenario
 from murkit.errors import ScenarioError
+from murkit.scenario.limits import MAX_DURATION_S
 from murkit.scenario.yaml_io import load_yaml, require_versioned_mapping, scenario_error_from_validation
 
 FORMAT_VERSION = 1
 """The network-file format version this loader reads (the ``murkit:`` key)."""
 
-NonNeg = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
-Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+MAX_WALL_TIMEOUT_S = 3600.0
+"""Longest wall-clock timeout, s: a larger one would leave a run hanging for hours on a dead agent."""
+
+NonNeg = Annotated[float, Field(ge=0.0, le=MAX_DURATION_S, allow_inf_nan=False)]
+Positive = Annotated[float, Field(gt=0.0, le=MAX_DURATION_S, allow_inf_nan=False)]
+WallTimeout = Annotated[float, Field(gt=0.0, le=MAX_WALL_TIMEOUT_S, allow_inf_nan=False)]
 Probability = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
 
 
 class LinkFaultsFile(_Strict):
@@ -99,9 +104,9 @@ class TimingFile(_Strict):
 
     round_period_s: Positive | None = None
     link_timeout_s: Positive = 0.5
-    round_timeout_s: Positive = 5.0
-    sample_timeout_s: Positive | None = None
-    startup_timeout_s: Positive = 120.0
+    round_timeout_s: WallTimeout = 5.0
+    sample_timeout_s: WallTimeout | None = None
+    startup_timeout_s: WallTimeout = 120.0
 
 
 class MessageFile(_Strict):
