@@ -63,6 +63,8 @@ REFUSALS = [
     ("bad type", BASE.replace("type: lqr", "type: pid"), "controller.type"),
     ("missing type", BASE.replace("  type: lqr\n", ""), "controller.type"),
     ("string period", BASE.replace("period: 0.05", "period: '0.05'"), "controller.period"),
+    # 0.055 s is 5.5 steps of dt = 0.01 s: the controller would silently run every 0.06 s
+    ("period not a multiple of dt", BASE.replace("period: 0.05", "period: 0.055"), "controller.period"),
     (
         "unknown gains key",
         BASE.replace("period: 0.05", "period: 0.05\n  gains: {kp: 3}"),

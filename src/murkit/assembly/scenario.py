@@ -40,11 +40,23 @@ from murkit.assembly.faults import DetectionOptions, ThrusterFault
 from murkit.assembly.lqr import Gains
 from murkit.assembly.reference import Waypoint
 from murkit.errors import MurkitInputError, ScenarioError
+from murkit.scenario.limits import (
+    MAX_ANGLE_DEG,
+    MAX_DURATION_S,
+    MAX_PARAMETER,
+    MAX_POSITION_M,
+    MAX_SAMPLE_TIME_S,
+    MAX_SPEED,
+)
 from murkit.scenario.morphology import MorphologyScenario
 from murkit.scenario.yaml_io import scenario_error_from_validation
 
-Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
-Positive = Annotated[float, Field(gt=0)]
+_Pos = Annotated[float, Field(ge=-MAX_POSITION_M, le=MAX_POSITION_M)]
+Vec3 = Annotated[list[_Pos], Field(min_length=3, max_length=3)]
+Positive = Annotated[float, Field(gt=0, le=MAX_PARAMETER)]
+"""A positive setting (speeds, scales, thresholds, weights, rate limits), within the plausibility bound."""
+Seconds = Annotated[float, Field(ge=0, le=MAX_DURATION_S)]
+Angle = Annotated[float, Field(ge=-MAX_ANGLE_DEG, le=MAX_ANGLE_DEG)]
 
 
 class _Strict(BaseModel):
@@ -55,8 +67,8 @@ class WaypointSpec(_Strict):
     """A waypoint or setpoint: position of the combined CoM in {n} (m), heading (deg), hold time (s)."""
 
     position: Vec3
-    yaw_deg: float | None = None
-    hold: Annotated[float, Field(ge=0)] = 0.0
+    yaw_deg: Angle | None = None
+    hold: Seconds = 0.0
 
 
 class GainsSpec(_Strict):
@@ -90,25 +102,25 @@ class DetectionSpec(_Strict):
     enabled: bool = True
     threshold: Positive = 0.5
     explained: Annotated[float, Field(gt=0, le=1)] = 0.8
-    confirm: Annotated[float, Field(ge=0)] = 0.2
-    filter_time: Annotated[float, Field(ge=0)] = 0.1
+    confirm: Seconds = 0.2
+    filter_time: Seconds = 0.1
 
 
 class ControllerSpec(_Strict):
     """The ``controller:`` section."""
 
     type: Literal["lqr", "mpc"]
-    period: Positive = 0.05
+    period: Annotated[float, Field(gt=0, le=MAX_SAMPLE_TIME_S)] = 0.05
     reference: str | None = None
     setpoint: WaypointSpec | None = None
     waypoints: list[WaypointSpec] | None = None
-    speed: Positive = 0.2
-    yaw_rate_deg: Positive = 10.0
+    speed: Annotated[float, Field(gt=0, le=MAX_SPEED)] = 0.2
+    yaw_rate_deg: Annotated[float, Field(gt=0, le=MAX_ANGLE_DEG)] = 10.0
     gains: Any = "auto"  # "auto" or a GainsSpec mapping, validated in controller_from_section
     allocation: AllocationSpec = Field(default_factory=AllocationSpec)
     mpc: MpcSpec | None = None
     detection: DetectionSpec = Field(default_factory=DetectionSpec)
-    blend_time: Positive = 3.0
+    blend_time: Annotated[float, Field(gt=0, le=MAX_DURATION_S)] = 3.0
 
 
 class FaultSpec(_Strict):
@@ -154,9 +166,18 @@ def controller_from_section(raw: Any, scenario: MorphologyScenario) -> Controlle
         raise ScenarioError("'waypoints' needs at least one waypoint", file=file, key="controller.waypoints")
     if spec.mpc is not None and spec.type != "mpc":
         raise ScenarioError("'mpc' settings need 'type: mpc'", file=file, key="controller.mpc")
-    if spec.period < scenario.options.dt:
+    dt = scenario.options.dt
+    if spec.period < dt:
         raise ScenarioError(
-            f"'period' ({spec.period} s) is shorter than the step dt ({scenario.options.dt} s)",
+            f"'period' ({spec.period} s) is shorter than the step dt ({dt} s)",
+            file=file,
+            key="controller.period",
+        )
+    steps = spec.period / dt
+    if abs(steps - round(steps)) > 1e-6 * steps:
+        raise ScenarioError(
+            f"'period' ({spec.period} s) is not a whole number of steps dt = {dt} s (the controller runs at "
+            f"step boundaries: {round(steps) * dt:g} s would be used instead); choose a multiple of dt",
             file=file,
             key="controller.period",
         )

@@ -57,6 +57,9 @@ from murkit.sim.trajectory import (
 )
 
 DRIFT_CONTROLS = ("projection", "baumgarte", "none")
+
+MAX_CONTROLLER_STEPS = 100_000_000
+"""Longest controller period in steps (a longer one never runs: a mistake, not a controller)."""
 BACKENDS = ("compiled", "numpy")
 
 #: Most steps integrated per call of the compiled code (bounds the state buffer, 13n x this many doubles).
@@ -456,9 +459,21 @@ class Simulation:
             t = 0 for a new simulation).
         period : float
             Control period, s; rounded to a whole number of steps ``dt`` (at least one).
+
+        Raises
+        ------
+        ScenarioError
+            For a period that is not a positive finite number of at most :data:`MAX_CONTROLLER_STEPS` steps.
         """
+        steps = period / self.options.dt if math.isfinite(period) and period > 0 else math.nan
+        if not (math.isfinite(steps) and steps <= MAX_CONTROLLER_STEPS):
+            raise ScenarioError(
+                f"the controller period must be a positive number of seconds, at most {MAX_CONTROLLER_STEPS} "
+                f"steps of dt = {self.options.dt:g} s; got {period!r}",
+                key="controller.period",
+            )
         self._controller = controller
-        self._controller_period = max(1, round(period / self.options.dt))
+        self._controller_period = max(1, round(steps))
 
     def schedule(self, event: Event) -> None:
         """Schedule a connect/disconnect event.

@@ -49,6 +49,7 @@ from murkit.backend import NUMPY
 from murkit.errors import ScenarioError
 from murkit.kinematics.rotations import euler_from_quat
 from murkit.results import MODULE_FIELDS
+from murkit.scenario.limits import MAX_PARAMETER
 from murkit.scenario.morphology import MorphologyScenario
 from murkit.scenario.yaml_io import scenario_error_from_validation
 
@@ -80,6 +81,10 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
 
 
+_Value = Annotated[float, Field(ge=-MAX_PARAMETER, le=MAX_PARAMETER)]
+"""A distribution's mean or bound (SI, or a fraction when relative), within the plausibility bound of presets."""
+
+
 class ParameterSpec(_Strict):
     """One entry of ``uncertainties.parameters`` (see the module docstring)."""
 
@@ -88,10 +93,10 @@ class ParameterSpec(_Strict):
     distribution: Literal["normal", "uniform"]
     relative: bool
     shared: bool = False
-    mean: float | None = None
-    std: Annotated[float, Field(gt=0)] | None = None
-    low: float | None = None
-    high: float | None = None
+    mean: _Value | None = None
+    std: Annotated[float, Field(gt=0, le=MAX_PARAMETER)] | None = None
+    low: _Value | None = None
+    high: _Value | None = None
 
 
 class UncertaintiesSpec(_Strict):
