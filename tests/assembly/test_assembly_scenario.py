@@ -102,6 +102,16 @@ REFUSALS = [
     ("fault unknown module", BASE.replace("module: v1", "module: v7"), "faults[0].module"),
     ("fault thruster range", BASE.replace("thruster: 1", "thruster: 9"), "faults[0].thruster"),
     ("fault thruster name", BASE.replace("thruster: 1", "thruster: t9"), "faults[0].thruster"),
+    (
+        "same thruster, same onset twice",
+        BASE.replace("kind: dead}", "kind: dead}\n  - {at: 3.0, module: v1, thruster: t1, kind: stuck}"),
+        "faults[1]",
+    ),
+    (
+        "rate limit without the QP",
+        BASE.replace("period: 0.05", "period: 0.05\n  allocation: {method: pinv, rate_limit: 100}"),
+        "controller.allocation.rate_limit",
+    ),
     ("fault thruster zero", BASE.replace("thruster: 1", "thruster: 0"), "faults[0].thruster"),
     ("fault thruster float", BASE.replace("thruster: 1", "thruster: 1.5"), "faults[0].thruster"),
     ("fault kind", BASE.replace("kind: dead", "kind: broken"), "faults[0].kind"),

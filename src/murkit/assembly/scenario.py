@@ -189,6 +189,15 @@ def controller_from_section(raw: Any, scenario: MorphologyScenario) -> Controlle
                 file=file,
                 key=f"inputs.{name}.pwm",
             )
+    alloc = spec.allocation
+    if alloc.method != "qp":
+        for option in ("rate_limit", "weights"):
+            if getattr(alloc, option) is not None:
+                raise ScenarioError(
+                    f"'{option}' applies to 'method: qp' only (the pseudo-inverse has no bounds or weights)",
+                    file=file,
+                    key=f"controller.allocation.{option}",
+                )
     weights: dict[str, list[float]] = {}
     for name, values in (spec.allocation.weights or {}).items():
         key = f"controller.allocation.weights.{name}"
@@ -258,6 +267,7 @@ def faults_from_section(raw: Any, scenario: MorphologyScenario) -> tuple[Thruste
             "'faults' must be a list of {at, module, thruster, kind, value}", file=file, key="faults"
         )
     out = []
+    seen: dict[tuple[str, int, float], int] = {}
     for i, entry in enumerate(raw):
         key = f"faults[{i}]"
         spec: FaultSpec = _validate(FaultSpec, entry, file, key)
@@ -300,6 +310,15 @@ def faults_from_section(raw: Any, scenario: MorphologyScenario) -> tuple[Thruste
                 file=file,
                 key=f"{key}.at",
             )
+        onset = (spec.module, index, spec.at)
+        if onset in seen:
+            raise ScenarioError(
+                f"thruster {index + 1} of '{spec.module}' already has a fault starting at {spec.at} s "
+                f"(faults[{seen[onset]}]): which one applies would be undefined",
+                file=file,
+                key=key,
+            )
+        seen[onset] = i
         try:
             out.append(
                 ThrusterFault(
