@@ -19,6 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hypothesis import HealthCheck, settings
+
 from murkit.errors import MurkitInputError
 
 _NOT_YAML_PRINTABLE = re.compile("[^\t\n\r\x20-\x7e\x85\xa0-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
@@ -31,6 +33,15 @@ SUBPROCESS_MEMORY_BYTES = 1 << 30
 """Address-space limit of the CLI subprocesses (1 GiB): a refusal must not need more."""
 SUBPROCESS_TIMEOUT_S = 20.0
 """Wall-clock limit of one CLI subprocess: a refusal must come well within it."""
+
+SETTINGS = settings(
+    max_examples=25,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+"""Hypothesis settings of every hostile-input test: 25 derandomised examples per property (reproducible runs
+within the suite's time budget), no deadline (a refusal may read a file or start a subprocess)."""
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLES = REPO / "examples"

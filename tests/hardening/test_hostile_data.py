@@ -18,19 +18,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from hostile import expect_main_refusal, expect_refusal, write
-from hypothesis import HealthCheck, given, settings
+from hostile import SETTINGS, expect_main_refusal, expect_refusal, write
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from murkit.sysid.data import read_bollard_runs, read_decay_runs, read_tow_runs
 from murkit.validation.readers import read_run_csv
-
-SETTINGS = settings(
-    max_examples=25,
-    deadline=None,
-    derandomize=True,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-)
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,7 @@ import pytest
 from hostile import (
     BILLION_LAUGHS,
     EXAMPLES,
+    SETTINGS,
     WRONG_VALUES,
     Pairs,
     Raw,
@@ -33,18 +34,12 @@ from hostile import (
     walk,
     write,
 )
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from murkit.scenario.docking import docking_scenario_from_dict, load_docking_scenario
 from murkit.scenario.yaml_io import MAX_DEPTH, load_yaml
 
-SETTINGS = settings(
-    max_examples=25,
-    deadline=None,
-    derandomize=True,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-)
 AREA = "dock scenario"
 
 BASE = load_yaml(EXAMPLES / "docking-p7.yaml")

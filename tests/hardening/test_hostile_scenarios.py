@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 from hostile import (
     BILLION_LAUGHS,
+    SETTINGS,
     WRONG_VALUES,
     Pairs,
     Raw,
@@ -37,19 +38,13 @@ from hostile import (
     walk,
     write,
 )
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from murkit.params.preset import read_yaml
 from murkit.scenario.morphology import MODULE_NAME, load_scenario, scenario_from_dict
 from murkit.scenario.yaml_io import MAX_DEPTH, MAX_FILE_BYTES, MAX_SCALAR_CHARS
 
-SETTINGS = settings(
-    max_examples=25,
-    deadline=None,
-    derandomize=True,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-)
 AREA = "simulate scenario"
 
 _TEST_MODULE = read_yaml(

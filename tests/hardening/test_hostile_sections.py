@@ -20,6 +20,7 @@ from pathlib import Path
 
 import pytest
 from hostile import (
+    SETTINGS,
     WRONG_VALUES,
     Pairs,
     Raw,
@@ -36,7 +37,7 @@ from hostile import (
     walk,
     write,
 )
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 from murkit.assembly.scenario import control_from_scenario
@@ -44,12 +45,6 @@ from murkit.scenario.morphology import load_scenario, scenario_from_dict
 from murkit.scenario.yaml_io import MAX_DEPTH
 from murkit.sweep.plan import load_sweep, plan_from_dict
 
-SETTINGS = settings(
-    max_examples=25,
-    deadline=None,
-    derandomize=True,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-)
 AREAS = {
     "controller": "controller section",
     "faults": "faults section",
