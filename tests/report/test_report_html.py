@@ -146,3 +146,30 @@ def test_hostile_names_are_escaped(circle_result: Path) -> None:
     (circle_result / "summary.json").write_text(json.dumps(summary))
     parsed = _parse(write_report(circle_result))
     assert sum(1 for t, _ in parsed.tags if t == "script") == 4
+
+
+def test_control_log_is_plotted_with_fault_markers(circle_result: Path) -> None:
+    """A control.csv (the assembly controller's log; here hand-written: an error decaying as e^-t, a yaw error
+    of 0.1 rad, commanded and achieved surge force) gives a Control figure whose traces are the file's columns
+    in the axis units (yaw in degrees), and a ``fault`` event in summary.json is drawn as an orange line."""
+    t = np.arange(0.0, 5.0 + 1e-9, 0.05)
+    cols = {"t": t, "position_error": np.exp(-t), "yaw_error": np.full_like(t, 0.1),
+            "tau_X": 10.0 * np.cos(t), "achieved_X": 9.0 * np.cos(t)}  # fmt: skip
+    header = list(cols)
+    rows = np.column_stack([cols[c] for c in header])
+    (circle_result / "control.csv").write_text(
+        ",".join(header) + "\n" + "\n".join(",".join(f"{v:.12g}" for v in r) for r in rows) + "\n"
+    )
+    summary = json.loads((circle_result / "summary.json").read_text())
+    summary["events"].append({"t": 2.5, "type": "fault", "module": "A", "thruster": 1, "kind": "dead"})
+    (circle_result / "summary.json").write_text(json.dumps(summary))
+    path = write_report(circle_result)
+    payload = json.loads("".join(_parse(path).data_block))
+    fig = next(f for f in payload["figures"] if f["id"] == "fig-control")["figure"]
+    traces = {d["name"]: d for d in fig["data"]}
+    assert set(traces) == {"position_error", "yaw_error", "tau_X", "achieved_X"}
+    np.testing.assert_allclose(_array(traces["position_error"]["y"]), np.exp(-t), rtol=1e-10)
+    np.testing.assert_allclose(_array(traces["yaw_error"]["y"]), np.degrees(0.1), rtol=1e-10)
+    np.testing.assert_allclose(_array(traces["achieved_X"]["y"]), 9.0 * np.cos(t), atol=1e-10)
+    lines = [s for s in fig["layout"]["shapes"] if s.get("x0") == 2.5]
+    assert lines and all(s["line"]["color"] == "#ff7f0e" for s in lines)

@@ -46,7 +46,13 @@ PALETTE: tuple[str, ...] = (
 )  # fmt: skip
 """Module colours, the same in the plots and the replay."""
 
-EVENT_COLOURS: dict[str, str] = {"connect": "#2ca02c", "disconnect": "#d62728", "docked": "#1f77b4"}
+EVENT_COLOURS: dict[str, str] = {
+    "connect": "#2ca02c",
+    "disconnect": "#d62728",
+    "docked": "#1f77b4",
+    "fault": "#ff7f0e",
+    "fault_detected": "#9467bd",
+}
 """Event line colours by type (others grey)."""
 
 MAX_PANELS: int = 12
@@ -196,6 +202,41 @@ def _bearings_figure(data: ResultData) -> go.Figure | None:
     fig.update_xaxes(title_text="t [s]", row=len(cams), col=1)
     _mark_events(fig, data)
     return _layout(fig, 170 * len(cams) + 110, "Target bearing relative to the camera axis")
+
+
+CONTROL_PANELS: tuple[tuple[str, tuple[str, ...], float, str], ...] = (
+    ("tracking error", ("position_error",), 1.0, "position error [m]"),
+    ("yaw error", ("yaw_error",), float(np.degrees(1.0)), "yaw error [deg]"),
+    ("force", ("tau_X", "tau_Y", "tau_Z", "achieved_X", "achieved_Y", "achieved_Z"), 1.0, "force [N]"),
+    ("moment", ("tau_K", "tau_M", "tau_N", "achieved_K", "achieved_M", "achieved_N"), 1.0, "moment [N m]"),
+    ("detector", ("residual_X", "residual_Y", "residual_Z"), 1.0, "residual force [N]"),
+)
+"""Panels of the control figure: title, ``control.csv`` columns, scale to the axis unit, axis label. A panel
+is drawn when its columns are in the file (``tau_*`` commanded, ``achieved_*`` after allocation)."""
+
+
+def _control_figure(data: ResultData) -> go.Figure | None:
+    table = data.control
+    if table is None or table["t"].size == 0:
+        return None
+    panels = [p for p in CONTROL_PANELS if any(c in table for c in p[1])]
+    if not panels:
+        return None
+    idx = downsample_indices(table["t"].size, HTML_MAX_SAMPLES)
+    t = table["t"][idx]
+    fig = make_subplots(rows=len(panels), cols=1, shared_xaxes=True, vertical_spacing=0.05)
+    for r, (_, columns, scale, label) in enumerate(panels, start=1):
+        for c in columns:
+            if c in table:
+                dash = "dot" if c.startswith("achieved_") else None
+                fig.add_trace(
+                    go.Scatter(x=t, y=table[c][idx] * scale, mode="lines", name=c,
+                               line={"width": 1.2, "dash": dash}), row=r, col=1,
+                )  # fmt: skip
+        fig.update_yaxes(title_text=label, row=r, col=1)
+    fig.update_xaxes(title_text="t [s]", row=len(panels), col=1)
+    _mark_events(fig, data)
+    return _layout(fig, 170 * len(panels) + 110, "Assembly controller (commanded solid, achieved dotted)")
 
 
 def _thruster_figure(data: ResultData, idx: np.ndarray) -> go.Figure | None:
@@ -388,6 +429,7 @@ def render_report(data: ResultData, *, max_samples: int = HTML_MAX_SAMPLES) -> s
             ("fig-thrusters", "Thrusters", _thruster_figure(data, idx)),
         ]  # fmt: skip
     figures += [
+        ("fig-control", "Control", _control_figure(data)),
         ("fig-bearings", "Camera bearings", _bearings_figure(data)),
         ("fig-bands", "Sweep bands", _bands_figure(data)),
         ("fig-metrics", "Sweep metrics", _metrics_figure(data)),
@@ -441,7 +483,8 @@ def render_report(data: ResultData, *, max_samples: int = HTML_MAX_SAMPLES) -> s
         f"<style>{_asset('report.css')}</style></head><body>"
         f"<header><h1>murkit report: {html.escape(title)}</h1><p>{html.escape(data.kind)} run, "
         f"{modules}{html.escape(str(data.folder))}; generated {generated} by murkit "
-        f"{__version__}. Dashed lines on the plots mark events (green connect, red disconnect, blue docked)."
+        f"{__version__}. Dashed lines on the plots mark events (green connect, red disconnect, blue docked, "
+        "orange thruster fault, purple fault detected)."
         "</p></header><main>" + "".join(body) + "</main>"
         f'<script type="application/json" id="murkit-data">{data_json}</script>'
         f"<script>{_script_safe(plotly.offline.get_plotlyjs())}</script>"

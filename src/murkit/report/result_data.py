@@ -3,8 +3,8 @@
 Every writer of :mod:`murkit.report` goes through :func:`load_result`, so a bad folder gives the same
 :class:`~murkit.errors.DataError` (naming the file and key) whichever output was asked for.
 
-Files read, when present: ``trajectory.csv``, ``summary.json``, ``bearings.csv`` (docking runs) and, for
-sweeps, ``bands.csv`` and ``metrics.csv``. A folder needs ``trajectory.csv`` or one of the sweep tables.
+Files read, when present: ``trajectory.csv``, ``summary.json``, ``bearings.csv`` (docking runs), ``control.csv``
+(runs under the assembly controller) and, for sweeps, ``bands.csv`` and ``metrics.csv``. A folder needs ``trajectory.csv`` or one of the sweep tables.
 Frames: positions ``p_nb_n`` in NED (m), quaternions ``q_nb`` scalar first (body to NED), body velocities
 ``nu`` linear first (m/s, rad/s).
 """
@@ -162,6 +162,9 @@ class ResultData:
         ``bands.csv`` columns, when present.
     metrics : dict of str to ndarray or None
         ``metrics.csv`` columns, when present.
+    control : dict of str to ndarray or None
+        ``control.csv`` columns (the assembly controller's log: errors in m and rad, wrenches in N and N m),
+        when present.
     """
 
     folder: Path
@@ -176,6 +179,7 @@ class ResultData:
     bearings: dict[str, np.ndarray] | None = None
     bands: dict[str, np.ndarray] | None = None
     metrics: dict[str, np.ndarray] | None = None
+    control: dict[str, np.ndarray] | None = None
 
     def module(self, name: str) -> ModuleTrack:
         """Return the track of module ``name`` (KeyError if absent)."""
@@ -481,7 +485,7 @@ def load_result(result_dir: str | Path) -> ResultData:
             raise _fail("expected a JSON object at the top level", summary_path)
         summary = loaded
     traj_path = folder / "trajectory.csv"
-    tables = {name: folder / f"{name}.csv" for name in ("bearings", "bands", "metrics")}
+    tables = {name: folder / f"{name}.csv" for name in ("bearings", "bands", "metrics", "control")}
     read = {name: _read_table(p) for name, p in tables.items() if p.exists()}
     if not traj_path.exists() and "bands" not in read and "metrics" not in read:
         raise MurkitInputError(
@@ -504,7 +508,7 @@ def load_result(result_dir: str | Path) -> ResultData:
     events = _events(summary, names, summary_path)
     kind = summary.get("kind", "result")
     for name, table in read.items():
-        if name in ("bearings", "bands") and "t" not in table:
+        if name in ("bearings", "bands", "control") and "t" not in table:
             raise _fail("missing the time column", tables[name], "t")
     return ResultData(
         folder=folder,
@@ -519,4 +523,5 @@ def load_result(result_dir: str | Path) -> ResultData:
         bearings=read.get("bearings"),
         bands=read.get("bands"),
         metrics=read.get("metrics"),
+        control=read.get("control"),
     )
