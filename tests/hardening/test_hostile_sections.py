@@ -532,8 +532,10 @@ UNCERTAINTY_CASES = [
     (lambda d: d.pop("uncertainties"), "uncertainties"),
     (lambda d: d.update(uncertainties=None), "uncertainties"),
     (lambda d: d.update(uncertainties=[1, 2]), "uncertainties"),
-    (lambda d: d.update(controller=copy.deepcopy(LQR["controller"])), "controller"),
+    # closed-loop sweeps validate their controller and faults on the nominal scenario, before any sample:
+    (lambda d: d.update(controller={"type": "lqr", "reference": "Z"}), "controller.reference"),
     (lambda d: d.update(faults=copy.deepcopy(MPC["faults"])), "faults"),
+    (lambda d: d.update(controller={"type": "lqr"}), "inputs.D.pwm"),
 ]  # fmt: skip
 """From the ``uncertainties`` table and the docstring of ``murkit.sweep.uncertainty``: keys outside the list
 of preset / initial / input keys, an index out of range or negative, a vector key without index or a scalar
@@ -541,8 +543,9 @@ with one, an unknown, missing or twice-listed module, the initial position or at
 relative or thruster-less or non-constant PWM uncertainty, ``volume`` of a neutrally buoyant module, a
 relative uncertainty of a nominal 0 (A's quadratic damping), the other distribution's keys, std <= 0, low >=
 high, an unknown distribution, a seed that is not an integer >= 0, no parameters, a value made uncertain
-twice, unknown or repeated signals and metrics, a sweep without uncertainties, and ``controller:`` /
-``faults:`` (refused by ``murkit sweep``)."""
+twice, unknown or repeated signals and metrics, a sweep without uncertainties, and closed-loop sections that
+are invalid for the nominal scenario (a controller naming an unknown module, faults without a controller, a
+controller over PWM inputs)."""
 
 
 @pytest.mark.parametrize(
@@ -620,7 +623,7 @@ SWEEP_CLI = [
     pytest.param((*_P1, "std"), -0.05, f"{_P}[1].std", id="negative-std"),
     pytest.param((*_P1, "modules", 1), "Z", f"{_P}[1].modules[1]", id="unknown-module"),
     pytest.param((*_P1, "std"), Raw(".inf"), f"{_P}[1].std", id="std-inf"),
-    pytest.param(("controller",), {"type": "lqr"}, "controller", id="controller-section"),
+    pytest.param(("controller",), {"type": "lqr"}, "inputs.D.pwm", id="controller-over-pwm-inputs"),
     pytest.param(
         (*_P1, "std"),
         1e308,

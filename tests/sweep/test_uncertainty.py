@@ -331,11 +331,11 @@ def test_structural_refusals() -> None:
     with pytest.raises(ScenarioError, match="connected at t = 0") as err:
         _plan(welded)
     assert err.value.key == "uncertainties.parameters[0].modules[0]"
-    closed = surge_doc()
-    closed["faults"] = []
-    with pytest.raises(ScenarioError, match="open-loop") as err:
+    closed = surge_doc()  # closed loop over the thruster-less test module: nothing to control
+    closed["controller"] = {"type": "lqr"}
+    with pytest.raises(ScenarioError, match="no module has thrusters") as err:
         _plan(closed)
-    assert err.value.key == "faults"
+    assert err.value.key == "controller"
     pwm = copy.deepcopy(surge_doc())
     pwm["modules"]["A"] = {"preset": "bluerov-tank"}
     pwm["inputs"]["A"] = {"pwm": [1500.0] * 6}

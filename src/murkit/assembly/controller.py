@@ -279,6 +279,11 @@ class AssemblyController:
         Fault layer between command and thruster.
     detection_env : Environment, optional
         The water the fault detector assumes (default: the simulation's environment, current included).
+    model : Morphology, optional
+        The morphology the controller believes: its modules' parameters (mass, inertia, damping, thrusters) are
+        what it designs, allocates and detects faults with, while the connections are always the simulation's
+        current ones. Default: the simulated modules themselves (a perfect model). A Monte-Carlo sweep passes
+        the nominal modules, so each sample's drawn plant meets the controller designed for the nominal one.
     """
 
     def __init__(
@@ -287,10 +292,12 @@ class AssemblyController:
         *,
         faults: FaultInjector | None = None,
         detection_env: Environment | None = None,
+        model: Morphology | None = None,
     ) -> None:
         self.config = config
         self.faults = faults
         self.detection_env = detection_env
+        self.model = model
         self.units: list[AssemblyUnit] = []
         self.failed: set[tuple[str, int]] = set()
         self.detections: list[Detection] = []
@@ -311,8 +318,19 @@ class AssemblyController:
     def _topology(sim: Any, failed: set[tuple[str, int]]) -> tuple[Any, ...]:
         return (tuple(sorted(tuple(sorted((c.a, c.b))) for c in sim.connections)), tuple(sorted(failed)))
 
+    def _believed(self, sim: Any) -> Morphology:
+        """The controller's model of the current morphology (see ``model``)."""
+        plant: Morphology = sim.system.morphology
+        if self.model is None:
+            return plant
+        if self.model.names != plant.names:
+            raise ScenarioError(
+                f"the controller's model has modules {list(self.model.names)}, the simulation {list(plant.names)}"
+            )
+        return Morphology(modules=self.model.modules, connections=plant.connections)
+
     def _build_unit(self, t: float, sim: Any, X: np.ndarray, names: list[str]) -> AssemblyUnit | None:
-        morph = sim.system.morphology
+        morph = self._believed(sim)
         env = sim.system.env
         try:
             built = design_assembly(
@@ -382,7 +400,7 @@ class AssemblyController:
 
     def _rebuild(self, t: float, sim: Any, X: np.ndarray) -> None:
         old = self.units
-        morph = sim.system.morphology
+        morph = self._believed(sim)
         if self._reference is None:
             self._reference = next((m.name for m in morph.modules if m.thrusters), morph.names[0])
         if self._path is None:

@@ -149,6 +149,12 @@ def controller_from_section(raw: Any, scenario: MorphologyScenario) -> Controlle
         )
     spec: ControllerSpec = _validate(ControllerSpec, raw, file, "controller")
     names = scenario.morphology.names
+    if not any(m.thrusters for m in scenario.morphology.modules):
+        raise ScenarioError(
+            "no module has thrusters: the controller would have nothing to drive (the run would be open loop)",
+            file=file,
+            key="controller",
+        )
     if spec.reference is not None:
         if spec.reference not in names:
             raise ScenarioError(

@@ -193,6 +193,15 @@ def aggregate(
         "duration": plan.scenario.duration,
         "dt": plan.scenario.options.dt,
         "integrator": plan.scenario.options.integrator,
+        "closed_loop": (
+            {
+                "controller": plan.controller.kind,
+                "designed_for": "nominal modules",
+                "faults": len(plan.faults),
+            }
+            if plan.controller is not None
+            else None
+        ),
         "failures": [
             {"sample": k, "message": records[k].get("message", "")} for k in failed[:MAX_LISTED_FAILURES]
         ],

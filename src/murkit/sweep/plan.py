@@ -9,6 +9,12 @@ refuses makes that sample fail with the loader's message instead of producing a 
 Presets named by ``preset:`` are parsed once, when the plan is made, and written into each sample's document
 inline (``params:``, validated by the same :func:`murkit.params.preset.preset_from_dict`): a sample's document
 then needs no file, and building it costs about a millisecond instead of a YAML parse per module.
+
+Closed loop: a scenario with a ``controller:`` (and ``faults:``) section is swept with the controller designed
+for the *nominal* modules (what the engineer knows), while each sample's plant has the drawn parameters: the
+Monte-Carlo question is how a fixed design copes with the vehicles it did not model. The controller and fault
+sections are validated once, on the nominal scenario, before any sample runs; uncertainties on PWM inputs are
+refused with a controller (it drives the thrusters itself).
 """
 
 from __future__ import annotations
@@ -23,6 +29,9 @@ from typing import Any
 
 import numpy as np
 
+from murkit.assembly.controller import ControllerConfig
+from murkit.assembly.faults import ThrusterFault
+from murkit.assembly.scenario import control_from_scenario
 from murkit.backend import NUMPY
 from murkit.errors import MurkitInputError, ScenarioError
 from murkit.kinematics.rotations import euler_from_quat
@@ -30,9 +39,6 @@ from murkit.params.preset import read_yaml
 from murkit.scenario.morphology import MorphologyScenario, scenario_from_dict
 from murkit.scenario.yaml_io import load_yaml
 from murkit.sweep.uncertainty import SECTION, SweepSpec, draw_values, parse_uncertainties
-
-UNSUPPORTED_SECTIONS: tuple[str, ...] = ("controller", "faults")
-"""Scenario sections a sweep refuses (closed-loop control and thruster faults are run by ``murkit simulate``)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -56,6 +62,10 @@ class SweepPlan:
         started from (``--resume`` refuses another).
     preset_documents : mapping of module name to mapping
         The parsed preset file of each module given by ``preset:`` (inlined into sample documents).
+    controller : ControllerConfig or None
+        The validated ``controller:`` section (None: open loop).
+    faults : tuple of ThrusterFault
+        The validated ``faults:`` section.
     """
 
     name: str
@@ -65,6 +75,8 @@ class SweepPlan:
     spec: SweepSpec
     digest: str
     preset_documents: Mapping[str, Mapping[str, Any]]
+    controller: ControllerConfig | None = None
+    faults: tuple[ThrusterFault, ...] = ()
 
 
 def _digest(document: Mapping[str, Any], scenario: MorphologyScenario) -> str:
@@ -94,19 +106,19 @@ def plan_from_dict(document: Mapping[str, Any], *, file: str | None = None) -> S
     Raises
     ------
     ScenarioError
-        Naming the file and the dotted key; also for a ``controller:`` or ``faults:`` section (not swept).
+        Naming the file and the dotted key (the ``controller:`` and ``faults:`` sections included).
     """
     scenario = scenario_from_dict(copy.deepcopy(dict(document)), file=file)
-    for section in UNSUPPORTED_SECTIONS:
-        if scenario.extras.get(section) is not None:
-            raise ScenarioError(
-                f"murkit sweep runs open-loop scenarios (inputs and events); a '{section}:' section is not "
-                "swept yet (whether the controller should know each sample's drawn model is a choice the sweep "
-                "does not make for you); remove it to sweep the open-loop motion",
-                file=file,
-                key=section,
-            )
+    controller, faults = control_from_scenario(scenario)
     spec = parse_uncertainties(scenario, document)
+    if controller is not None:
+        for i, p in enumerate(spec.parameters):
+            if p.group == "input" and p.field == "pwm":
+                raise ScenarioError(
+                    "the controller drives the thrusters: PWM inputs cannot be uncertain in a closed-loop sweep",
+                    file=file,
+                    key=f"{SECTION}.parameters[{i}].key",
+                )
     return SweepPlan(
         name=scenario.name,
         file=file,
@@ -115,6 +127,8 @@ def plan_from_dict(document: Mapping[str, Any], *, file: str | None = None) -> S
         spec=spec,
         digest=_digest(document, scenario),
         preset_documents=_preset_documents(document, scenario),
+        controller=controller,
+        faults=faults,
     )
 
 

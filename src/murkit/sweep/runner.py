@@ -33,6 +33,8 @@ from typing import Any
 import numpy as np
 
 from murkit import __version__
+from murkit.assembly.controller import ControllerConfig
+from murkit.assembly.faults import ThrusterFault
 from murkit.errors import MurkitInputError
 from murkit.interrupt import deferred_interrupts, exit_status
 from murkit.multibody.morphology import Morphology
@@ -67,6 +69,13 @@ class SampleJob:
         Trajectory columns the sample keeps.
     metrics : tuple of Metric
         End metrics to compute.
+    controller : ControllerConfig or None
+        Closed loop: the assembly controller's configuration (None: open loop).
+    faults : tuple of ThrusterFault
+        Thruster faults injected between the controller and the thrusters.
+    model : Morphology or None
+        The nominal morphology the controller is designed for (its modules' parameters; the sample's plant is
+        ``morphology``).
     """
 
     index: int
@@ -80,6 +89,9 @@ class SampleJob:
     duration: float
     signals: tuple[str, ...]
     metrics: tuple[Metric, ...]
+    controller: ControllerConfig | None = None
+    faults: tuple[ThrusterFault, ...] = ()
+    model: Morphology | None = None
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -136,6 +148,14 @@ def run_sample(job: SampleJob) -> SampleOutcome:
         sim = Simulation(job.morphology, job.X0, env=job.env, inputs=job.inputs, options=job.options)
         for ev in job.events:
             sim.schedule(ev)
+        if job.controller is not None:
+            from murkit.assembly.controller import AssemblyController
+            from murkit.assembly.faults import FaultInjector
+
+            injector = FaultInjector(job.faults, job.morphology, rho=job.env.rho) if job.faults else None
+            sim.set_controller(
+                AssemblyController(job.controller, faults=injector, model=job.model), job.controller.period
+            )
         sim.run_until(job.duration)
     except Exception as err:  # a sample's failure is a result, not a crash of the sweep
         data = np.zeros((0, len(columns)))
@@ -381,6 +401,9 @@ def _job(plan: SweepPlan, k: int) -> tuple[dict[str, float], SampleJob | SampleO
         duration=scenario.duration,
         signals=plan.spec.signals(),
         metrics=plan.spec.metrics,
+        controller=plan.controller,
+        faults=plan.faults,
+        model=plan.scenario.morphology if plan.controller is not None else None,
     )
 
 
