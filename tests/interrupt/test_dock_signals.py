@@ -27,8 +27,9 @@ P7 = ROOT / "examples" / "docking-p7.yaml"
 #: Wall time allowed for the controller to be built and the run to start, and for the folder after the signal, s.
 START_TIMEOUT_S = 120.0
 EXIT_TIMEOUT_S = 60.0
-#: Wall time the run is left to go before the signal, s (a P7 sample takes ~0.1-0.3 s here: several samples).
-RUN_FOR_S = 3.0
+#: Wall time the run is left to go before the signal, s (a P7 sample takes ~0.1-0.3 s here: tens of samples, and
+#: at least one on a machine several times slower).
+RUN_FOR_S = 5.0
 
 
 def _start(tmp_path: Path) -> tuple[subprocess.Popen[str], Path]:
