@@ -32,7 +32,7 @@ from murkit.backend import NUMPY
 from murkit.errors import ParameterError
 from murkit.multibody.morphology import Morphology
 from murkit.propulsion.geometry import configuration_matrix
-from murkit.propulsion.params import ThrusterParams
+from murkit.propulsion.params import ThrusterParams, pwm_limits
 from murkit.propulsion.thrust import dead_zone_edge_thrust, pwm_from_thrust, thrust
 
 DOF_NAMES = ("X", "Y", "Z", "K", "M", "N")
@@ -380,8 +380,7 @@ def _finish(
     pwm = {name: values.copy() for name, values in layout.neutral_pwm.items()}
     produced = np.zeros(layout.size)
     values = np.zeros(layout.size)
-    p_lo = np.array([th.params.pwm_min_us for th in layout.thrusters])
-    p_hi = np.array([th.params.pwm_max_us for th in layout.thrusters])
+    p_lo, p_hi = pwm_limits([th.params for th in layout.thrusters])
     for model, idx in layout.groups():
         values[idx] = np.clip(pwm_from_thrust(tau[idx], model, layout.rho), p_lo[idx], p_hi[idx])
         produced[idx] = thrust(NUMPY, values[idx], np.zeros(idx.size), model, layout.rho)

@@ -44,19 +44,18 @@ from murkit.scenario.limits import (
     MAX_ANGLE_DEG,
     MAX_DURATION_S,
     MAX_PARAMETER,
-    MAX_POSITION_M,
-    MAX_SAMPLE_TIME_S,
     MAX_SPEED,
+    AngleDeg,
+    Duration,
+    Position,
+    SampleTime,
 )
 from murkit.scenario.morphology import MorphologyScenario
 from murkit.scenario.yaml_io import scenario_error_from_validation
 
-_Pos = Annotated[float, Field(ge=-MAX_POSITION_M, le=MAX_POSITION_M)]
-Vec3 = Annotated[list[_Pos], Field(min_length=3, max_length=3)]
+Vec3 = Annotated[list[Position], Field(min_length=3, max_length=3)]
 Positive = Annotated[float, Field(gt=0, le=MAX_PARAMETER)]
 """A positive setting (speeds, scales, thresholds, weights, rate limits), within the plausibility bound."""
-Seconds = Annotated[float, Field(ge=0, le=MAX_DURATION_S)]
-Angle = Annotated[float, Field(ge=-MAX_ANGLE_DEG, le=MAX_ANGLE_DEG)]
 
 
 class _Strict(BaseModel):
@@ -67,8 +66,8 @@ class WaypointSpec(_Strict):
     """A waypoint or setpoint: position of the combined CoM in {n} (m), heading (deg), hold time (s)."""
 
     position: Vec3
-    yaw_deg: Angle | None = None
-    hold: Seconds = 0.0
+    yaw_deg: AngleDeg | None = None
+    hold: Duration = 0.0
 
 
 class GainsSpec(_Strict):
@@ -102,15 +101,15 @@ class DetectionSpec(_Strict):
     enabled: bool = True
     threshold: Positive = 0.5
     explained: Annotated[float, Field(gt=0, le=1)] = 0.8
-    confirm: Seconds = 0.2
-    filter_time: Seconds = 0.1
+    confirm: Duration = 0.2
+    filter_time: Duration = 0.1
 
 
 class ControllerSpec(_Strict):
     """The ``controller:`` section."""
 
     type: Literal["lqr", "mpc"]
-    period: Annotated[float, Field(gt=0, le=MAX_SAMPLE_TIME_S)] = 0.05
+    period: SampleTime = 0.05
     reference: str | None = None
     setpoint: WaypointSpec | None = None
     waypoints: list[WaypointSpec] | None = None

@@ -107,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
     out_path = Path(args.out) if args.out else Path("results") / f"{scenario.name}-dock"
     out = prepare_out_dir(out_path, force=args.force)
 
-    _mark_running(scenario, out)
+    _write_status(scenario, out, "running")
     if processes:
         assert network is not None
         return _run_processes(scenario, network, args, out)
@@ -117,20 +117,15 @@ def run(args: argparse.Namespace) -> int:
         return _run_inprocess(scenario, args, out)
 
 
-def _mark_running(scenario: Any, out: Path) -> None:
-    """``summary.json`` saying ``"running"`` until the run's own summary replaces it."""
+def _write_status(scenario: Any, out: Path, status: str, **extra: Any) -> None:
+    """A bare ``summary.json`` with the run's status (``running`` until the run's own summary replaces it)."""
     from murkit.results import write_json
 
-    write_json(out / "summary.json", {"kind": "dock", "name": scenario.name, "status": "running"})
+    write_json(out / "summary.json", {"kind": "dock", "name": scenario.name, "status": status, **extra})
 
 
 def _write_interrupted_before_start(scenario: Any, out: Path) -> None:
-    from murkit.results import write_json
-
-    write_json(
-        out / "summary.json",
-        {"kind": "dock", "name": scenario.name, "status": "interrupted", "t_reached": 0.0},
-    )
+    _write_status(scenario, out, "interrupted", t_reached=0.0)
     sys.stderr.write("murkit dock: interrupted before the first sample; no samples to write\n")
 
 
@@ -203,10 +198,12 @@ def _run_processes(scenario: Any, network: Any, args: argparse.Namespace, out: P
     from murkit.distributed.coordinator import PING_BYTES, AgentStartupError, ProcessDockingController
     from murkit.distributed.processes import install_shutdown_signals, restore_signals
     from murkit.distributed.results import write_distributed_results
-    from murkit.results import write_json
 
     controller: ProcessDockingController | None = None
     received: list[int] = []
+
+    def interrupted_status() -> int:
+        return 128 + (received[0] if received else 2)  # 130 when the stop came as a KeyboardInterrupt
 
     def on_signal(signum: int, frame: Any) -> None:
         # during the run: let the controller abandon the sample in progress, so the records stay whole
@@ -223,8 +220,7 @@ def _run_processes(scenario: Any, network: Any, args: argparse.Namespace, out: P
                 scenario, network, router=args.router, log_dir=out / "agents"
             )
         except AgentStartupError as err:
-            write_json(out / "summary.json", {"kind": "dock", "name": scenario.name, "status": "failed",
-                                              "message": str(err)})  # fmt: skip
+            _write_status(scenario, out, "failed", message=str(err))
             sys.stderr.write(f"murkit dock: error: {err}\n")
             return 1
         rtt = controller.round_trip_summary()
@@ -246,7 +242,7 @@ def _run_processes(scenario: Any, network: Any, args: argparse.Namespace, out: P
             interrupted = True
         if run.index == 0:
             _write_interrupted_before_start(scenario, out)
-            return 128 + (received[0] if received else 2)
+            return interrupted_status()
         result = run.result()
         write_docking_results(
             result,
@@ -271,7 +267,7 @@ def _run_processes(scenario: Any, network: Any, args: argparse.Namespace, out: P
     )
     if interrupted:
         sys.stderr.write(f"murkit dock: interrupted; agents stopped; partial results in {out}\n")
-        return 128 + (received[0] if received else 2)
+        return interrupted_status()
     if controller.failures:
         for f in controller.failures:
             sys.stderr.write(

@@ -18,7 +18,7 @@ import numpy as np
 from murkit.backend import NUMPY, Array
 from murkit.errors import MurkitInputError, ParameterError
 from murkit.propulsion.geometry import configuration_matrix
-from murkit.propulsion.params import ThrusterParams
+from murkit.propulsion.params import ThrusterParams, pwm_limits
 from murkit.propulsion.thrust import ThrustModel, dead_zone_edge_thrust, pwm_from_thrust, thrust
 
 #: Singular values below this fraction of the largest are treated as zero in the pseudo-inverse, so a
@@ -168,8 +168,7 @@ def allocate(
     B = configuration_matrix(thrusters)
     tau_star = allocation_matrix(B, weights) @ wrench
     n = len(thrusters)
-    pwm_lo = np.array([th.pwm_min_us for th in thrusters])
-    pwm_hi = np.array([th.pwm_max_us for th in thrusters])
+    pwm_lo, pwm_hi = pwm_limits(thrusters)
     lo, hi, edge_lo, edge_hi = (np.zeros(n) for _ in range(4))
     for model, idx in _model_groups(thrusters):
         a = thrust(NUMPY, pwm_lo[idx], np.zeros(idx.size), model, rho)

@@ -147,6 +147,23 @@ class ThrusterParams:
         )
 
 
+def pwm_limits(thrusters: Sequence[ThrusterParams]) -> tuple[np.ndarray, np.ndarray]:
+    """The PWM ranges of thrusters as arrays ``(pwm_min_us, pwm_max_us)``, each (n,), us.
+
+    Parameters
+    ----------
+    thrusters : sequence of ThrusterParams
+
+    Returns
+    -------
+    tuple of (n,) arrays
+    """
+    return (
+        np.array([t.pwm_min_us for t in thrusters], dtype=float),
+        np.array([t.pwm_max_us for t in thrusters], dtype=float),
+    )
+
+
 def pwm_range_text(thrusters: Sequence[ThrusterParams]) -> str:
     """The PWM ranges of a module's thrusters for messages: ``"1100..1900 us"`` when they agree, else per name.
 

@@ -42,8 +42,12 @@ from murkit.scenario.limits import (
     MAX_HORIZON,
     MAX_PARAMETER,
     MAX_POSITION_M,
-    MAX_SAMPLE_TIME_S,
     MAX_SPEED,
+    AngleDeg,
+    Gain,
+    Position,
+    SampleTime,
+    Speed,
 )
 from murkit.scenario.yaml_io import (
     load_yaml,
@@ -55,15 +59,10 @@ from murkit.scenario.yaml_io import (
 FORMAT_VERSION = 1
 """The scenario format version this loader reads (the ``murkit:`` key)."""
 
-_Pos = Annotated[float, Field(ge=-MAX_POSITION_M, le=MAX_POSITION_M)]
-_Speed = Annotated[float, Field(ge=-MAX_SPEED, le=MAX_SPEED)]
 _Param = Annotated[float, Field(le=MAX_PARAMETER)]
 _Length = Annotated[float, Field(gt=0.0, le=MAX_POSITION_M)]
-_Angle = Annotated[float, Field(ge=-MAX_ANGLE_DEG, le=MAX_ANGLE_DEG)]
-_Gain = Annotated[float, Field(ge=0.0, le=MAX_GAIN)]
-_SampleTime = Annotated[float, Field(gt=0.0, le=MAX_SAMPLE_TIME_S)]
-Vec2 = Annotated[list[_Pos], Field(min_length=2, max_length=2)]
-Speed3 = Annotated[list[_Speed], Field(min_length=3, max_length=3)]
+Vec2 = Annotated[list[Position], Field(min_length=2, max_length=2)]
+Speed3 = Annotated[list[Speed], Field(min_length=3, max_length=3)]
 Param3 = Annotated[list[_Param], Field(min_length=3, max_length=3)]
 Name = Annotated[str, Field(pattern=r"^[A-Za-z][A-Za-z0-9_]*$", max_length=64)]
 
@@ -101,7 +100,7 @@ class InitialFile(_Strict):
     yaw: Annotated[float, Field(ge=-math.radians(MAX_ANGLE_DEG), le=math.radians(MAX_ANGLE_DEG))] | None = (
         None
     )
-    yaw_deg: _Angle | None = None
+    yaw_deg: AngleDeg | None = None
     velocity: Speed3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
 
     @model_validator(mode="after")
@@ -186,7 +185,7 @@ class SolverFile(_Strict):
 class ControllerFile(_Strict):
     """``controller``: tuning of the docking MPC (Table P7)."""
 
-    dt: _SampleTime
+    dt: SampleTime
     horizon: Annotated[int, Field(ge=1, le=MAX_HORIZON)]
     rounds: Annotated[int, Field(ge=1, le=MAX_HORIZON)]
     kappa: Annotated[float, Field(gt=0.0, le=MAX_GAIN)]
@@ -198,7 +197,7 @@ class ControllerFile(_Strict):
     solver: SolverFile = Field(default_factory=SolverFile)
     multiplier_update: Literal["subgradient", "nesterov"] = "subgradient"
     consensus: Literal["closed-form", "states"] = "closed-form"
-    time_budget: _SampleTime | None = None
+    time_budget: SampleTime | None = None
 
 
 class CaptureFile(_Strict):
@@ -213,19 +212,19 @@ class CaptureFile(_Strict):
 class HoldGainsFile(_Strict):
     """``simulation.bluerov.gains``: the vehicles' own depth and attitude hold."""
 
-    k_z: _Gain = 100.0
-    d_z: _Gain = 100.0
-    k_att: _Gain = 4.0
-    d_att: _Gain = 2.0
+    k_z: Gain = 100.0
+    d_z: Gain = 100.0
+    k_att: Gain = 4.0
+    d_att: Gain = 2.0
 
 
 class BlueRovFile(_Strict):
     """``simulation.bluerov``: the 6-DOF plant (preset, hold depth, step, inner-loop period, water, gains)."""
 
     preset: Annotated[str, Field(min_length=1)] = "bluerov-tank"
-    depth: _Pos = 1.0
-    dt: _SampleTime = 0.005
-    hold_period: _SampleTime = 0.01
+    depth: Position = 1.0
+    dt: SampleTime = 0.005
+    hold_period: SampleTime = 0.01
     rho: Annotated[float, Field(gt=0.0, le=MAX_DENSITY)] = 1000.0
     gains: HoldGainsFile = Field(default_factory=HoldGainsFile)
 

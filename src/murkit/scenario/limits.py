@@ -7,6 +7,10 @@ in SI units. The reasoning is in ``docs/decisions/`` (hardening) and the scenari
 
 from __future__ import annotations
 
+from typing import Annotated
+
+from pydantic import Field
+
 MAX_POSITION_M = 1e6
 """Largest |coordinate| of a position or connection point, m (1000 km: anything beyond is a typo)."""
 MAX_SPEED = 1e3
@@ -34,3 +38,17 @@ MAX_HORIZON = 10_000
 """Longest MPC horizon and most negotiation rounds per sample (the problem grows linearly with both)."""
 MAX_SAMPLE_TIME_S = 3600.0
 """Longest controller sample time or time budget, s."""
+
+# Field types of the schemas (pydantic), one per kind of quantity:
+Position = Annotated[float, Field(ge=-MAX_POSITION_M, le=MAX_POSITION_M)]
+"""A coordinate, m."""
+Speed = Annotated[float, Field(ge=-MAX_SPEED, le=MAX_SPEED)]
+"""A velocity entry, m/s or rad/s."""
+AngleDeg = Annotated[float, Field(ge=-MAX_ANGLE_DEG, le=MAX_ANGLE_DEG)]
+"""An angle, degrees."""
+Gain = Annotated[float, Field(ge=0.0, le=MAX_GAIN)]
+"""A non-negative gain."""
+Duration = Annotated[float, Field(ge=0.0, le=MAX_DURATION_S)]
+"""A time or time span, s (from 0)."""
+SampleTime = Annotated[float, Field(gt=0.0, le=MAX_SAMPLE_TIME_S)]
+"""A controller sample time, period or time budget, s."""

@@ -32,17 +32,20 @@ from murkit.multibody.morphology import (
 )
 from murkit.params.preset import Preset, load_preset, preset_from_dict
 from murkit.params.vehicle import Environment
+from murkit.propulsion.params import pwm_limits
 from murkit.scenario.limits import (
-    MAX_ANGLE_DEG,
     MAX_DENSITY,
     MAX_DURATION_S,
-    MAX_GAIN,
     MAX_GRAVITY,
     MAX_PARAMETER,
     MAX_POSITION_M,
-    MAX_SPEED,
     MAX_STEPS,
     MAX_WRENCH,
+    AngleDeg,
+    Duration,
+    Gain,
+    Position,
+    Speed,
 )
 from murkit.scenario.yaml_io import (
     MAX_FILE_BYTES,
@@ -61,20 +64,16 @@ MODULE_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_-]{0,63}$")
 """Module names: letters, digits, ``_`` and ``-``, at most 64 characters (they become ``<name>.<field>``
 columns and file names, so no dots, spaces or separators)."""
 
-_Pos = Annotated[float, Field(ge=-MAX_POSITION_M, le=MAX_POSITION_M)]
-_Speed = Annotated[float, Field(ge=-MAX_SPEED, le=MAX_SPEED)]
 _Wrench = Annotated[float, Field(ge=-MAX_WRENCH, le=MAX_WRENCH)]
-_Angle = Annotated[float, Field(ge=-MAX_ANGLE_DEG, le=MAX_ANGLE_DEG)]
 _QuatEntry = Annotated[float, Field(ge=-1.5, le=1.5)]
-_Gain = Annotated[float, Field(ge=0.0, le=MAX_GAIN)]
-Vec3 = Annotated[list[_Pos], Field(min_length=3, max_length=3)]
+Vec3 = Annotated[list[Position], Field(min_length=3, max_length=3)]
 Vec4 = Annotated[list[_QuatEntry], Field(min_length=4, max_length=4)]
-Speed3 = Annotated[list[_Speed], Field(min_length=3, max_length=3)]
-Speed6 = Annotated[list[_Speed], Field(min_length=6, max_length=6)]
+Speed3 = Annotated[list[Speed], Field(min_length=3, max_length=3)]
+Speed6 = Annotated[list[Speed], Field(min_length=6, max_length=6)]
 Wrench6 = Annotated[list[_Wrench], Field(min_length=6, max_length=6)]
-Angle3 = Annotated[list[_Angle], Field(min_length=3, max_length=3)]
+Angle3 = Annotated[list[AngleDeg], Field(min_length=3, max_length=3)]
 Pair = Annotated[list[Annotated[str, Field(max_length=64)]], Field(min_length=2, max_length=2)]
-Time = Annotated[float, Field(ge=0.0, le=MAX_DURATION_S)]
+Time = Duration
 
 DEFAULT_SIZE = (0.4, 0.3, 0.25)
 
@@ -150,7 +149,7 @@ class SimulationSpec(_Strict):
     rtol: Annotated[float, Field(gt=0, le=1.0)] = 1e-9
     atol: Annotated[float, Field(gt=0, le=1.0)] = 1e-11
     drift: Literal["projection", "baumgarte", "none"] = "projection"
-    baumgarte: Annotated[list[_Gain], Field(min_length=2, max_length=2)] = Field(
+    baumgarte: Annotated[list[Gain], Field(min_length=2, max_length=2)] = Field(
         default_factory=lambda: [5.0, 5.0]
     )
     constraint_form: Literal["body", "ned"] = "body"
@@ -484,8 +483,7 @@ def _inputs(spec: ScenarioSpec, modules: Mapping[str, Module], file: str | None)
                     )
                 values = np.asarray([inp.pwm], dtype=float)
             thr = modules[name].thrusters
-            lo = np.array([t.pwm_min_us for t in thr])
-            hi = np.array([t.pwm_max_us for t in thr])
+            lo, hi = pwm_limits(thr)
             bad = np.argwhere((values < lo) | (values > hi))
             if bad.size:
                 r, k = (int(v) for v in bad[0])

@@ -34,7 +34,8 @@ from murkit.interrupt import deferred_interrupts
 from murkit.kinematics.rotations import R_from_quat, euler_from_quat
 from murkit.multibody.morphology import Connection, Morphology, connection_from_poses
 from murkit.params.vehicle import Environment
-from murkit.propulsion.params import pwm_range_text
+from murkit.propulsion.params import pwm_limits, pwm_range_text
+from murkit.scenario.limits import MAX_STEPS
 from murkit.sim.compiled import CODEGEN_MODES, CompiledStepper, StepRunner, build_stepper
 from murkit.sim.energy import EnergyBalance, module_powers, stored_energy
 from murkit.sim.faults import (
@@ -57,9 +58,6 @@ from murkit.sim.trajectory import (
 )
 
 DRIFT_CONTROLS = ("projection", "baumgarte", "none")
-
-MAX_CONTROLLER_STEPS = 100_000_000
-"""Longest controller period in steps (a longer one never runs: a mistake, not a controller)."""
 BACKENDS = ("compiled", "numpy")
 
 #: Most steps integrated per call of the compiled code (bounds the state buffer, 13n x this many doubles).
@@ -248,10 +246,7 @@ class Simulation:
         self._wrench = np.zeros((self.system.n, 6))
         self._pwm: dict[int, np.ndarray] = {}
         self._tables: dict[int, ModuleInput] = {}
-        self._pwm_range = tuple(
-            (np.array([t.pwm_min_us for t in m.thrusters]), np.array([t.pwm_max_us for t in m.thrusters]))
-            for m in mods
-        )
+        self._pwm_range = tuple(pwm_limits(m.thrusters) for m in mods)
         self._pwm_saturated = dict.fromkeys(names, 0)
         for name, inp in inputs.items():
             i = morphology.index(name)
@@ -463,12 +458,13 @@ class Simulation:
         Raises
         ------
         ScenarioError
-            For a period that is not a positive finite number of at most :data:`MAX_CONTROLLER_STEPS` steps.
+            For a period that is not a positive finite number of at most
+            :data:`murkit.scenario.limits.MAX_STEPS` steps (a longer one never runs: a mistake, not a controller).
         """
         steps = period / self.options.dt if math.isfinite(period) and period > 0 else math.nan
-        if not (math.isfinite(steps) and steps <= MAX_CONTROLLER_STEPS):
+        if not (math.isfinite(steps) and steps <= MAX_STEPS):
             raise ScenarioError(
-                f"the controller period must be a positive number of seconds, at most {MAX_CONTROLLER_STEPS} "
+                f"the controller period must be a positive number of seconds, at most {MAX_STEPS} "
                 f"steps of dt = {self.options.dt:g} s; got {period!r}",
                 key="controller.period",
             )
