@@ -16,7 +16,7 @@ the capture (``simulation.stop_at_capture``) or after 800 samples; ``quick`` run
   multiplier updates.
 
 Metric: the time each vehicle spends computing per sample, all L rounds included (its local solves and
-multiplier updates, :attr:`murkit.control.docking_dmpc.AgentStep.compute_cpu_time`), as CPU time of the
+multiplier updates, :attr:`murkit.docking.dmpc.AgentStep.compute_cpu_time`), as CPU time of the
 process (the harness pins it to one core; wall-clock figures are in the notes); median and 95th percentile over
 both vehicles' samples. Closed-loop results: docking time, worst cone violation up to docking (bearing beyond
 the half-angle), worst excess of the distance to O_A over d_max. "At least as good" allows the solver-tolerance
@@ -89,7 +89,7 @@ def measure(overrides: list[str], samples: int) -> dict[str, Any]:
         ``cpu`` / ``wall``: (n_vehicles x n_samples,) per-vehicle compute time per sample, s; ``docking_time``
         (s or None); ``cone`` (rad); ``distance`` (m); ``samples``; ``failed`` solves; ``run_wall`` (s).
     """
-    from murkit.control.docking_run import run_docking
+    from murkit.docking.run import run_docking
     from murkit.scenario.docking import load_docking_scenario
 
     sc = load_docking_scenario(SCENARIO, [*COMMON, f"simulation.samples={samples}", *overrides])

@@ -176,6 +176,8 @@ class ModulesDirective(SphinxDirective):
         for info in sorted(
             pkgutil.iter_modules(package.__path__, package.__name__ + "."), key=lambda i: i.name
         ):
+            if info.ispkg:  # a subpackage has a page of its own
+                continue
             title = f"``{info.name}``"
             lines += [title, "-" * len(title), "", f".. automodule:: {info.name}", ""]
         container = nodes.section()

@@ -1,4 +1,4 @@
-# Network file for a multi-process docking run (format: murkit.distributed.network): the v1-v2 link of
+# Network file for a multi-process docking run (format: murkit.docking.agents.network): the v1-v2 link of
 # examples/docking-p7.yaml with 100 ms one-way latency and 10 % message loss in both directions. Faults act on
 # the simulated round clock (round period dt / rounds = 3.3 ms), so 100 ms delays every message by 30 rounds,
 # i.e. two samples; a round without a fresh message uses the neighbour's last delivered one, shifted.

@@ -157,8 +157,8 @@ SCHEMA_MODULES = (
     "murkit.scenario.morphology",
     "murkit.scenario.docking",
     "murkit.sweep.uncertainty",
-    "murkit.assembly.scenario",
-    "murkit.distributed.network",
+    "murkit.scenario.control_sections",
+    "murkit.docking.agents.network",
 )
 
 
@@ -184,8 +184,8 @@ def test_scenario_reference_examples_load(tmp_path: Path) -> None:
     a file: a docking scenario (it has ``vehicles``), a network file (no ``name``; checked against the shipped
     Table-P7 scenario it is written for), or a morphology scenario whose ``controller:``/``faults:`` sections
     are validated as ``murkit simulate`` validates them; so the reference never shows a file murkit would refuse."""
-    from murkit.assembly.scenario import control_from_scenario
-    from murkit.distributed.network import load_network
+    from murkit.docking.agents.network import load_network
+    from murkit.scenario.control_sections import control_from_scenario
     from murkit.scenario.docking import load_docking_scenario
     from murkit.scenario.morphology import load_scenario
 

@@ -33,8 +33,8 @@ from murkit.assembly.frame import assembly_frame
 from murkit.assembly.reference import Waypoint
 from murkit.assembly.summary import control_summary, write_control_csv
 from murkit.backend import NUMPY
-from murkit.control.docking_results import write_docking_results
-from murkit.control.docking_run import DockingResult, DockingRun
+from murkit.docking.results import write_docking_results
+from murkit.docking.run import DockingResult, DockingRun
 from murkit.dynamics.fossen import state_vector
 from murkit.errors import SolverError
 from murkit.interrupt import deferred_interrupts

@@ -177,10 +177,3 @@ def trim_partial_line(path: str | os.PathLike[str]) -> int:
             pos = start
         fh.truncate(0)
         return size
-
-
-def append_csv_rows(fh: Any, rows: Iterable[Sequence[float]]) -> None:
-    """Append complete rows to an open CSV stream and flush (streaming writers for long runs)."""
-    for row in rows:
-        fh.write(",".join("" if not math.isfinite(v) else f"{v:.10g}" for v in row) + "\n")
-    fh.flush()

@@ -8,7 +8,7 @@ import pytest
 from assembly_morphologies import build
 
 from murkit.assembly.controller import AssemblyController, ControllerConfig
-from murkit.assembly.faults import FaultInjector, ThrusterFault
+from murkit.assembly.thruster_faults import FaultInjector, ThrusterFault
 from murkit.backend import NUMPY
 from murkit.kinematics.rotations import R_from_quat
 from murkit.params.vehicle import Environment
@@ -147,7 +147,7 @@ def test_mpc_option_flies_the_bracket_morphology_with_a_weakened_thruster():
     and v2's vertical thruster weakened to 30 % at 6 s is isolated within 0.5 s (measured 0.40 s)."""
     from pathlib import Path
 
-    from murkit.assembly.scenario import control_from_scenario
+    from murkit.scenario.control_sections import control_from_scenario
     from murkit.scenario.morphology import load_scenario
 
     sc = load_scenario(Path(__file__).resolve().parents[2] / "examples" / "station-keeping-mpc.yaml")

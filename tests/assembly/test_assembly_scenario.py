@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from murkit.assembly.scenario import control_from_scenario
 from murkit.errors import ScenarioError
 from murkit.results import read_csv
+from murkit.scenario.control_sections import control_from_scenario
 from murkit.scenario.morphology import load_scenario
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"

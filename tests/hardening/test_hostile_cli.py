@@ -24,7 +24,7 @@ from hostile import (
     write,
 )
 
-from murkit.scenario.yaml_io import MAX_NODES
+from murkit.formats.yaml_io import MAX_NODES
 
 _VALID = """murkit: 1
 name: cli

@@ -3,7 +3,7 @@
 
 Reference: the docking scenario format (``murkit.scenario.docking`` module docstring, ``examples/docking-p7.yaml``,
 spec 05 / Table P7). The mutations start from the shipped example (checked to load) and have outcomes known
-independently of the loader: the bounds are those of :mod:`murkit.scenario.limits`, and 1e308 or 10**18 is beyond
+independently of the loader: the bounds are those of :mod:`murkit.formats.limits`, and 1e308 or 10**18 is beyond
 every one of them.
 """
 
@@ -37,8 +37,8 @@ from hostile import (
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from murkit.formats.yaml_io import MAX_DEPTH, load_yaml
 from murkit.scenario.docking import docking_scenario_from_dict, load_docking_scenario
-from murkit.scenario.yaml_io import MAX_DEPTH, load_yaml
 
 AREA = "dock scenario"
 

@@ -41,9 +41,9 @@ from hostile import (
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from murkit.formats.yaml_io import MAX_DEPTH, MAX_FILE_BYTES, MAX_SCALAR_CHARS
 from murkit.params.preset import read_yaml
 from murkit.scenario.morphology import MODULE_NAME, load_scenario, scenario_from_dict
-from murkit.scenario.yaml_io import MAX_DEPTH, MAX_FILE_BYTES, MAX_SCALAR_CHARS
 
 AREA = "simulate scenario"
 

@@ -3,11 +3,11 @@ section is refused with a :class:`~murkit.errors.MurkitInputError` naming the fi
 00: exit status 2, no traceback), before anything runs.
 
 The morphology loader passes these three sections through raw; the features that own them validate them:
-``murkit simulate`` calls :func:`murkit.assembly.scenario.control_from_scenario` on the loaded scenario, and
+``murkit simulate`` calls :func:`murkit.scenario.control_sections.control_from_scenario` on the loaded scenario, and
 ``murkit sweep`` calls :func:`murkit.sweep.plan.load_sweep`. Reference: ``docs/scenario-reference.md`` (the
 key tables of ``controller``, ``faults[i]`` and ``uncertainties``, and the rules at its top: nothing is
 coerced, unknown keys are errors, every number is finite and within the plausibility bounds of
-:mod:`murkit.scenario.limits`), the module docstrings of :mod:`murkit.assembly.scenario` and
+:mod:`murkit.formats.limits`), the module docstrings of :mod:`murkit.scenario.control_sections` and
 :mod:`murkit.sweep.uncertainty`. Each mutation starts from a valid document (checked to load) and its expected
 outcome follows from those documents, not from the code under test.
 """
@@ -40,9 +40,9 @@ from hostile import (
 from hypothesis import given
 from hypothesis import strategies as st
 
-from murkit.assembly.scenario import control_from_scenario
+from murkit.formats.yaml_io import MAX_DEPTH
+from murkit.scenario.control_sections import control_from_scenario
 from murkit.scenario.morphology import load_scenario, scenario_from_dict
-from murkit.scenario.yaml_io import MAX_DEPTH
 from murkit.sweep.plan import load_sweep, plan_from_dict
 
 AREAS = {

@@ -7,6 +7,6 @@
   linearisation;
 * :mod:`~murkit.assembly.lqr` and :mod:`~murkit.assembly.mpc`: LQR with integral action, and the MPC option;
 * :mod:`~murkit.assembly.controller`: the controller that rebuilds itself when the morphology changes;
-* :mod:`~murkit.assembly.faults`: fault injection and residual-based detection;
-* :mod:`~murkit.assembly.scenario`: the ``controller:`` and ``faults:`` scenario sections.
+* :mod:`~murkit.assembly.thruster_faults`: fault injection and residual-based detection;
+* :mod:`~murkit.scenario.control_sections`: the ``controller:`` and ``faults:`` scenario sections.
 """

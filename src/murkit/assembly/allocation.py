@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import warnings
-from collections.abc import Collection, Mapping, Sequence
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -533,9 +533,3 @@ class QpAllocator:
         t = np.clip(np.asarray(t, dtype=float), lo, hi)
         self.previous = t.copy()
         return _finish(L, t, wrench, method != "qp", 1.0, method)
-
-
-def pwm_commands(layout: AssemblyLayout, thrusts: Sequence[float]) -> dict[str, np.ndarray]:
-    """PWM per module (us) for thrusts of the active thrusters (N), through the inverse static map."""
-    alloc = _finish(layout, np.asarray(thrusts, dtype=float), np.zeros(6), False, 1.0, "direct")
-    return dict(alloc.pwm_us)

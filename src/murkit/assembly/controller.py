@@ -21,8 +21,8 @@ input), then allocation to PWMs. Integration pauses while the allocation saturat
   target moved rigidly with the old-to-new offset), so the proportional term does not jump; the assembly
   that follows the path then closes that offset onto the path over ``blend_time``.
 
-**Faults**: an optional :class:`~murkit.assembly.faults.FaultInjector` changes the PWMs on their way to the
-simulator (the controller keeps what it commanded); a :class:`~murkit.assembly.faults.FaultDetector` per
+**Faults**: an optional :class:`~murkit.assembly.thruster_faults.FaultInjector` changes the PWMs on their way to the
+simulator (the controller keeps what it commanded); a :class:`~murkit.assembly.thruster_faults.FaultDetector` per
 assembly finds the failed thruster, which is then left out of the allocation (its assembly is rebuilt
 without it, with the same transfer), and a stuck thruster's estimated thrust is fed forward.
 """
@@ -44,12 +44,12 @@ from murkit.assembly.allocation import (
     allocate_pinv,
     assembly_layout,
 )
-from murkit.assembly.faults import Detection, DetectionOptions, FaultDetector, FaultInjector
 from murkit.assembly.frame import AssemblyFrame, assembly_frame, components_with_thrusters
 from murkit.assembly.linearise import LinearModel, linearise_hover
 from murkit.assembly.lqr import Gains, LqrDesign, basis_capacity, design_lqr
 from murkit.assembly.mpc import AssemblyMpc
 from murkit.assembly.reference import ReferencePath, Waypoint, hold_path, waypoint_path, wrap_angle
+from murkit.assembly.thruster_faults import Detection, DetectionOptions, FaultDetector, FaultInjector
 from murkit.backend import NUMPY
 from murkit.errors import ScenarioError
 from murkit.kinematics.rotations import R_from_quat, euler_from_quat
@@ -62,7 +62,7 @@ ALLOCATORS = ("qp", "pinv")
 
 @dataclass(frozen=True, kw_only=True)
 class ControllerConfig:
-    """What the controller does (the ``controller:`` section of a scenario, :mod:`murkit.assembly.scenario`).
+    """What the controller does (the ``controller:`` section of a scenario, :mod:`murkit.scenario.control_sections`).
 
     Attributes
     ----------

@@ -1,10 +1,10 @@
 """``murkit dock SCENARIO.yaml [--out DIR] [--agents inprocess|processes]``: run a docking scenario (spec 05).
 
-A thin layer over :func:`murkit.scenario.docking.load_docking_scenario`, :func:`murkit.control.docking_run.
-run_docking` and :func:`murkit.control.docking_results.write_docking_results`. With ``--agents processes``
+A thin layer over :func:`murkit.scenario.docking.load_docking_scenario`, :func:`murkit.docking.run.
+run_docking` and :func:`murkit.docking.results.write_docking_results`. With ``--agents processes``
 every vehicle's agent runs in its own OS process and negotiates over Zenoh (issue 8;
-:mod:`murkit.distributed`): ``--network FILE`` sets link faults, timeouts and the message encoding
-(:mod:`murkit.distributed.network`), ``--router tcp/HOST:PORT`` joins a Zenoh router instead of the default
+:mod:`murkit.docking.agents`): ``--network FILE`` sets link faults, timeouts and the message encoding
+(:mod:`murkit.docking.agents.network`), ``--router tcp/HOST:PORT`` joins a Zenoh router instead of the default
 peer mesh on loopback. The result folder then also holds ``network.csv``, ``agents/<vehicle>.log`` and a
 ``"distributed"`` section and an ``"outcome"`` sentence in ``summary.json``.
 
@@ -95,8 +95,8 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_docking_scenario(args.scenario, overrides)
     network = None
     if processes:
-        from murkit.distributed.network import default_network, load_network
-        from murkit.distributed.zenoh_transport import check_endpoint
+        from murkit.docking.agents.network import default_network, load_network
+        from murkit.docking.agents.zenoh_transport import check_endpoint
 
         if args.router is not None and not check_endpoint(args.router):
             raise MurkitInputError(
@@ -131,8 +131,8 @@ def _write_interrupted_before_start(scenario: Any, out: Path) -> None:
 
 def _run_inprocess(scenario: Any, args: argparse.Namespace, out: Path) -> int:
     """Agents in this process: each sample runs whole (a signal is acted on between samples)."""
-    from murkit.control.docking_results import write_docking_results
-    from murkit.control.docking_run import DockingRun
+    from murkit.docking.results import write_docking_results
+    from murkit.docking.run import DockingRun
     from murkit.interrupt import deferred_interrupts, exit_status
 
     run: DockingRun | None = None
@@ -140,7 +140,7 @@ def _run_inprocess(scenario: Any, args: argparse.Namespace, out: Path) -> int:
     try:
         controller = None
         if args.centralised:
-            from murkit.control.centralised import CentralisedDockingController
+            from murkit.docking.centralised import CentralisedDockingController
 
             controller = CentralisedDockingController(scenario)
         run = DockingRun(scenario, controller=controller)
@@ -193,11 +193,11 @@ def _maybe_mcap(args: argparse.Namespace, out: Path) -> None:
 
 def _run_processes(scenario: Any, network: Any, args: argparse.Namespace, out: Path) -> int:
     """``--agents processes``: agents as OS processes over Zenoh, stopped cleanly whatever happens."""
-    from murkit.control.docking_results import write_docking_results
-    from murkit.control.docking_run import DockingRun
-    from murkit.distributed.coordinator import PING_BYTES, AgentStartupError, ProcessDockingController
-    from murkit.distributed.processes import install_shutdown_signals, restore_signals
-    from murkit.distributed.results import write_distributed_results
+    from murkit.docking.agents.coordinator import PING_BYTES, AgentStartupError, ProcessDockingController
+    from murkit.docking.agents.processes import install_shutdown_signals, restore_signals
+    from murkit.docking.agents.results import write_distributed_results
+    from murkit.docking.results import write_docking_results
+    from murkit.docking.run import DockingRun
 
     controller: ProcessDockingController | None = None
     received: list[int] = []
@@ -257,7 +257,7 @@ def _run_processes(scenario: Any, network: Any, args: argparse.Namespace, out: P
             controller.close()
         restore_signals(previous)
 
-    from murkit.distributed.results import outcome
+    from murkit.docking.agents.results import outcome
 
     rates = section["bit_rate_per_link"]
     rate_text = ", ".join(f"{k} {v / 1e6:.2f} Mbit/s" for k, v in rates.items())

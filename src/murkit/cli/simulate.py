@@ -62,7 +62,7 @@ def signal_name(err: BaseException) -> str:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from murkit.assembly.scenario import control_from_scenario
+    from murkit.scenario.control_sections import control_from_scenario
     from murkit.scenario.morphology import load_scenario
     from murkit.sim.output import write_run
     from murkit.sim.simulation import Simulation
@@ -86,7 +86,7 @@ def _run(args: argparse.Namespace) -> int:
     controller = None
     if config is not None:
         from murkit.assembly.controller import AssemblyController
-        from murkit.assembly.faults import FaultInjector
+        from murkit.assembly.thruster_faults import FaultInjector
 
         injector = FaultInjector(faults, scenario.morphology, rho=scenario.env.rho) if faults else None
         controller = AssemblyController(config, faults=injector)

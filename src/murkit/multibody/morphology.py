@@ -20,7 +20,7 @@ import numpy as np
 from murkit.backend import NUMPY
 from murkit.errors import ScenarioError
 from murkit.kinematics.rotations import R_from_quat, quat_conj, quat_mult
-from murkit.params.preset import Port
+from murkit.params.port import Port
 from murkit.params.vehicle import ModuleParams
 from murkit.propulsion.params import ThrusterParams
 

@@ -1,28 +1,11 @@
-"""Frozen, validated parameter dataclasses and the shipped presets (spec 06, 07)."""
+"""Frozen, validated parameter dataclasses (spec 06, 07); the preset files are read by :mod:`.preset`.
 
-from murkit.params.preset import (
-    SHIPPED_PRESETS,
-    Port,
-    Preset,
-    PresetSummary,
-    Provenance,
-    list_presets,
-    load_preset,
-    preset_from_dict,
-    template_path,
-)
+The package itself holds the core's parameter types only (:class:`ModuleParams`, :class:`Environment`,
+:class:`Port`), so importing it loads neither pydantic nor the YAML reader; the preset loader
+(:func:`murkit.params.preset.load_preset`, ``Module.from_preset``) is imported where a file is read.
+"""
+
+from murkit.params.port import Port
 from murkit.params.vehicle import Environment, ModuleParams
 
-__all__ = [
-    "SHIPPED_PRESETS",
-    "Environment",
-    "ModuleParams",
-    "Port",
-    "Preset",
-    "PresetSummary",
-    "Provenance",
-    "list_presets",
-    "load_preset",
-    "preset_from_dict",
-    "template_path",
-]
+__all__ = ["Environment", "ModuleParams", "Port"]

@@ -2,9 +2,9 @@
 
 The shipped presets live in ``murkit/params/presets/<name>.yaml`` (names are part of the scenario-file
 contract, spec 00/06); ``TEMPLATE.yaml`` there is the documented template for a user's own vehicle (spec 07
-item 4). Files are read by the scenario files' strict YAML 1.2 reader (:mod:`murkit.scenario.yaml_io`: ``1e3``
+item 4). Files are read by the scenario files' strict YAML 1.2 reader (:mod:`murkit.formats.yaml_io`: ``1e3``
 is the number 1000, ``yes``/``no`` are strings; only regular UTF-8 files up to
-:data:`~murkit.scenario.yaml_io.MAX_FILE_BYTES`; no tags or merge keys; duplicate keys, NaN, infinities and deep
+:data:`~murkit.formats.yaml_io.MAX_FILE_BYTES`; no tags or merge keys; duplicate keys, NaN, infinities and deep
 nesting refused with the key), except that anchors and aliases are accepted, each alias counted at its expanded
 size (YAML dumpers write them for shared values). Every number must lie within :data:`MAX_PARAMETER` in magnitude.
 
@@ -113,10 +113,11 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from murkit.errors import ParameterError, ScenarioError
+from murkit.formats.limits import MAX_PARAMETER
+from murkit.formats.yaml_io import MAX_FILE_BYTES, decode_utf8, parse_yaml_text, read_regular_file
+from murkit.params.port import Port
 from murkit.params.vehicle import DOF_NAMES, ModuleParams
 from murkit.propulsion.params import PropellerMap, StaticPwmMap, ThrusterParams
-from murkit.scenario.limits import MAX_PARAMETER
-from murkit.scenario.yaml_io import MAX_FILE_BYTES, decode_utf8, parse_yaml_text, read_regular_file
 
 FORMAT_VERSION = 1
 """Value of the ``murkit:`` key of preset files."""
@@ -198,25 +199,6 @@ class PresetSummary(NamedTuple):
     name: str
     description: str
     sources: tuple[str, ...]
-
-
-@dataclass(frozen=True, kw_only=True, slots=True)
-class Port:
-    """A named docking port of a module.
-
-    Attributes
-    ----------
-    name : str
-        Port name (used by scenario connections ``ports: [A's, B's]``).
-    position : (3,) array
-        Port point in {b} (origin at the CoM), m.
-    normal : (3,) array
-        Outward unit normal in {b}.
-    """
-
-    name: str
-    position: np.ndarray
-    normal: np.ndarray
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -716,7 +698,7 @@ def preset_from_dict(
 
 
 def read_yaml(text: str, *, file: str | None = None) -> Any:
-    """Parse preset YAML text under the rules of :func:`murkit.scenario.yaml_io.parse_yaml_text`.
+    """Parse preset YAML text under the rules of :func:`murkit.formats.yaml_io.parse_yaml_text`.
 
     YAML 1.2 core schema; tags, merge keys, duplicate keys, NaN, infinities, deep nesting and oversized
     documents are refused. Anchors and aliases are accepted (YAML dumpers write them for shared values), each
@@ -782,7 +764,7 @@ def load_preset(
     ------
     ParameterError
         Unknown name (the message lists the shipped ones), a path that is missing, not a regular file (a
-        folder, a device, a FIFO) or larger than :data:`~murkit.scenario.yaml_io.MAX_FILE_BYTES`, text that is
+        folder, a device, a FIFO) or larger than :data:`~murkit.formats.yaml_io.MAX_FILE_BYTES`, text that is
         not UTF-8, invalid or refused YAML (with its line and key), or any invalid value (naming the file and
         key).
     """

@@ -5,7 +5,7 @@ limits), fixed objects, the communication links, the controller tuning, the capt
 length. Every key is validated strictly (unknown keys and wrong types are errors, nothing is coerced), and
 every problem becomes a :class:`murkit.errors.ScenarioError` naming the file and the dotted key. Angles in the
 file are in degrees where the key says ``_deg``; the loaded
-:class:`~murkit.control.docking_setup.DockingScenario` is SI (rad) throughout. Example:
+:class:`~murkit.docking.setup.DockingScenario` is SI (rad) throughout. Example:
 ``examples/docking-p7.yaml``.
 """
 
@@ -19,10 +19,10 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, model_validator
 
 from murkit.control.discretisation import TABLEAUX
-from murkit.control.docking_setup import (
+from murkit.docking.setup import (
     BlueRovPlantOptions,
     CameraSpec,
     CaptureSpec,
@@ -33,7 +33,7 @@ from murkit.control.docking_setup import (
     VehicleSpec,
 )
 from murkit.errors import ScenarioError
-from murkit.scenario.limits import (
+from murkit.formats.limits import (
     MAX_ANGLE_DEG,
     MAX_COUNT,
     MAX_DENSITY,
@@ -43,13 +43,9 @@ from murkit.scenario.limits import (
     MAX_PARAMETER,
     MAX_POSITION_M,
     MAX_SPEED,
-    AngleDeg,
-    Gain,
-    Position,
-    SampleTime,
-    Speed,
 )
-from murkit.scenario.yaml_io import (
+from murkit.formats.schema import AngleDeg, Gain, Position, SampleTime, Speed, StrictModel
+from murkit.formats.yaml_io import (
     load_yaml,
     parse_yaml_text,
     require_versioned_mapping,
@@ -67,18 +63,13 @@ Param3 = Annotated[list[_Param], Field(min_length=3, max_length=3)]
 Name = Annotated[str, Field(pattern=r"^[A-Za-z][A-Za-z0-9_]*$", max_length=64)]
 
 
-class _Strict(BaseModel):
-    # Every number finite (also through the dict API and ``--set``) and within the bounds of murkit.scenario.limits.
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
-
-
 def _positive(values: Sequence[float], what: str, *, allow_zero: bool = False) -> None:
     for v in values:
         if not math.isfinite(v) or (v < 0.0 if allow_zero else v <= 0.0):
             raise ValueError(f"{what} must be {'non-negative' if allow_zero else 'positive'} finite numbers")
 
 
-class PlanarModelFile(_Strict):
+class PlanarModelFile(StrictModel):
     """``vehicles.<name>.model``: the planar model of spec 05 (diagonal M and D)."""
 
     M_diag: Param3
@@ -93,7 +84,7 @@ class PlanarModelFile(_Strict):
         return self
 
 
-class InitialFile(_Strict):
+class InitialFile(StrictModel):
     """``vehicles.<name>.initial``: position (N, E; m), heading (``yaw`` rad or ``yaw_deg``), velocity."""
 
     position: Vec2
@@ -115,7 +106,7 @@ class InitialFile(_Strict):
         return self.yaw if self.yaw is not None else math.radians(self.yaw_deg or 0.0)
 
 
-class WeightsFile(_Strict):
+class WeightsFile(StrictModel):
     """Diagonals of the stage-cost weights P (pose error), W (velocity), R (input)."""
 
     P: Param3
@@ -130,7 +121,7 @@ class WeightsFile(_Strict):
         return self
 
 
-class CameraFile(_Strict):
+class CameraFile(StrictModel):
     """``vehicles.<name>.cameras.<camera>``."""
 
     mounting_angle_deg: Annotated[float, Field(ge=-360.0, le=360.0)]
@@ -138,14 +129,14 @@ class CameraFile(_Strict):
     target: str
 
 
-class DistanceLimitFile(_Strict):
+class DistanceLimitFile(StrictModel):
     """``vehicles.<name>.distance_limits[i]``: stay within ``d_max`` (m) of an object."""
 
     object: str
     d_max: _Length
 
 
-class VehicleFile(_Strict):
+class VehicleFile(StrictModel):
     """``vehicles.<name>``."""
 
     model: PlanarModelFile
@@ -162,7 +153,7 @@ class VehicleFile(_Strict):
         return self
 
 
-class SolverFile(_Strict):
+class SolverFile(StrictModel):
     """``controller.solver``: the local-problem solver and its options (see ``DmpcSettings.solver``).
 
     ``ipopt`` (stage-wise, expanded, primal–dual warm start), ``fatrop`` (stage structure handed over),
@@ -182,7 +173,7 @@ class SolverFile(_Strict):
     options: dict[str, Any] = Field(default_factory=dict)
 
 
-class ControllerFile(_Strict):
+class ControllerFile(StrictModel):
     """``controller``: tuning of the docking MPC (Table P7)."""
 
     dt: SampleTime
@@ -200,7 +191,7 @@ class ControllerFile(_Strict):
     time_budget: SampleTime | None = None
 
 
-class CaptureFile(_Strict):
+class CaptureFile(StrictModel):
     """``capture[i]``: docking detection tolerances of one pair."""
 
     between: Annotated[list[str], Field(min_length=2, max_length=2)]
@@ -209,7 +200,7 @@ class CaptureFile(_Strict):
     speed_tol: Annotated[float, Field(gt=0.0, le=MAX_SPEED)] = 0.05
 
 
-class HoldGainsFile(_Strict):
+class HoldGainsFile(StrictModel):
     """``simulation.bluerov.gains``: the vehicles' own depth and attitude hold."""
 
     k_z: Gain = 100.0
@@ -218,7 +209,7 @@ class HoldGainsFile(_Strict):
     d_att: Gain = 2.0
 
 
-class BlueRovFile(_Strict):
+class BlueRovFile(StrictModel):
     """``simulation.bluerov``: the 6-DOF plant (preset, hold depth, step, inner-loop period, water, gains)."""
 
     preset: Annotated[str, Field(min_length=1)] = "bluerov-tank"
@@ -229,7 +220,7 @@ class BlueRovFile(_Strict):
     gains: HoldGainsFile = Field(default_factory=HoldGainsFile)
 
 
-class SimulationFile(_Strict):
+class SimulationFile(StrictModel):
     """``simulation``: run length and the plant (``planar`` or ``bluerov-6dof``)."""
 
     samples: Annotated[int, Field(ge=1, le=MAX_COUNT)]
@@ -239,7 +230,7 @@ class SimulationFile(_Strict):
     bluerov: BlueRovFile | None = None
 
 
-class DockingScenarioFile(_Strict):
+class DockingScenarioFile(StrictModel):
     """The whole docking scenario file."""
 
     murkit: Literal[1]
@@ -457,7 +448,7 @@ def _to_domain(doc: DockingScenarioFile, file: str | None) -> DockingScenario:
 
 
 def _dotted(loc: Sequence[int | str]) -> str:
-    """``("capture", 0, "between")`` -> ``capture[0].between`` (the style of :mod:`murkit.scenario.yaml_io`)."""
+    """``("capture", 0, "between")`` -> ``capture[0].between`` (the style of :mod:`murkit.formats.yaml_io`)."""
     out = ""
     for part in loc:
         out += f"[{part}]" if isinstance(part, int) else ("." if out else "") + str(part)
@@ -468,7 +459,7 @@ def _schema_error(err: ValidationError, file: str | None) -> ScenarioError:
     """Turn a schema error into a ScenarioError, reporting an unknown key first.
 
     An unknown key is usually a typo that also makes the intended key look missing; without one, the first
-    problem is reported as :func:`murkit.scenario.yaml_io.scenario_error_from_validation` does.
+    problem is reported as :func:`murkit.formats.yaml_io.scenario_error_from_validation` does.
     """
     problems = err.errors(include_url=False)
     unknown = [p for p in problems if p.get("type") == "extra_forbidden"]
@@ -599,7 +590,7 @@ def _check_solver_options(doc: DockingScenarioFile, scenario: DockingScenario, f
         )
     if not _finite_values(options):
         raise ScenarioError("solver options must be finite numbers", file=file, key=key)
-    from murkit.control.local_solvers import probe_solver_options
+    from murkit.docking.local_solvers import probe_solver_options
 
     problem = probe_solver_options(scenario.controller)
     if problem is not None:

@@ -3,7 +3,7 @@
 Unknown keys are errors; numbers follow YAML 1.2 (``1e3`` is a number); every refusal is a
 :class:`~murkit.errors.ScenarioError` naming the file and the dotted key. Initial poses must agree with the
 connections within 1e-6 m and 1e-6 rad, or the file is refused with the mismatch stated. The file is read by
-:func:`murkit.scenario.yaml_io.load_yaml` (no aliases, duplicate keys, NaN/Inf or overflowing numbers), and
+:func:`murkit.formats.yaml_io.load_yaml` (no aliases, duplicate keys, NaN/Inf or overflowing numbers), and
 every number must lie within the plausibility bounds below: a value beyond them is a typo, and refusing it
 keeps every product the simulator forms finite (so the run cannot end in a NaN the file caused).
 """
@@ -18,10 +18,26 @@ from dataclasses import dataclass
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, field_validator
+from pydantic import Discriminator, Field, Tag, ValidationError, field_validator
 
 from murkit.backend import NUMPY
 from murkit.errors import MurkitInputError, ScenarioError
+from murkit.formats.limits import (
+    MAX_DENSITY,
+    MAX_DURATION_S,
+    MAX_GRAVITY,
+    MAX_PARAMETER,
+    MAX_POSITION_M,
+    MAX_STEPS,
+    MAX_WRENCH,
+)
+from murkit.formats.schema import AngleDeg, Duration, Gain, Position, Speed, StrictModel
+from murkit.formats.yaml_io import (
+    MAX_FILE_BYTES,
+    load_yaml,
+    require_versioned_mapping,
+    scenario_error_from_validation,
+)
 from murkit.kinematics.rotations import R_from_quat, quat_conj, quat_from_euler, quat_mult
 from murkit.multibody.morphology import (
     POSE_TOLERANCE_M,
@@ -33,26 +49,6 @@ from murkit.multibody.morphology import (
 from murkit.params.preset import Preset, load_preset, preset_from_dict
 from murkit.params.vehicle import Environment
 from murkit.propulsion.params import pwm_limits
-from murkit.scenario.limits import (
-    MAX_DENSITY,
-    MAX_DURATION_S,
-    MAX_GRAVITY,
-    MAX_PARAMETER,
-    MAX_POSITION_M,
-    MAX_STEPS,
-    MAX_WRENCH,
-    AngleDeg,
-    Duration,
-    Gain,
-    Position,
-    Speed,
-)
-from murkit.scenario.yaml_io import (
-    MAX_FILE_BYTES,
-    load_yaml,
-    require_versioned_mapping,
-    scenario_error_from_validation,
-)
 from murkit.sim.inputs import ModuleInput
 from murkit.sim.simulation import Event, SimOptions
 from murkit.sim.system import ConstraintOptions
@@ -78,11 +74,7 @@ Time = Duration
 DEFAULT_SIZE = (0.4, 0.3, 0.25)
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
-
-
-class EnvironmentSpec(_Strict):
+class EnvironmentSpec(StrictModel):
     """``environment:``: gravity (m/s^2), water density (kg/m^3), constant current in {n} (m/s)."""
 
     g: Annotated[float, Field(gt=0, le=MAX_GRAVITY)] = 9.81
@@ -90,7 +82,7 @@ class EnvironmentSpec(_Strict):
     current: Speed3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
 
 
-class ModuleSpec(_Strict):
+class ModuleSpec(StrictModel):
     """One entry of ``modules:``."""
 
     preset: Annotated[str, Field(min_length=1, max_length=4096)] | None = None
@@ -102,7 +94,7 @@ class ModuleSpec(_Strict):
     velocity: Speed6 = Field(default_factory=lambda: [0.0] * 6)
 
 
-class PwmTableSpec(_Strict):
+class PwmTableSpec(StrictModel):
     """A PWM time table: rows ``[t, pwm_1, ..., pwm_n]`` (s, us)."""
 
     table: Annotated[list[list[float]], Field(min_length=1)]
@@ -113,7 +105,7 @@ def _pwm_kind(v: Any) -> str:
     return "PwmTableSpec" if isinstance(v, dict) else "list[float]"
 
 
-class InputSpec(_Strict):
+class InputSpec(StrictModel):
     """One entry of ``inputs:``: a constant body wrench and/or PWM per thruster."""
 
     wrench: Wrench6 | None = None
@@ -126,7 +118,7 @@ class InputSpec(_Strict):
     ) = None
 
 
-class EventSpec(_Strict):
+class EventSpec(StrictModel):
     """One entry of ``events:``: ``{at: s, connect: [A, B]}`` or ``{at: s, disconnect: [A, B]}``.
 
     A connect may give ``point: [N, E, D]`` (the common point in {n}, m) or ``ports: [A's, B's]`` (the point is
@@ -140,7 +132,7 @@ class EventSpec(_Strict):
     ports: Pair | None = None
 
 
-class SimulationSpec(_Strict):
+class SimulationSpec(StrictModel):
     """``simulation:``."""
 
     duration: Annotated[float, Field(gt=0, le=MAX_DURATION_S)]
@@ -164,7 +156,7 @@ class SimulationSpec(_Strict):
     ] = Field(default_factory=lambda: [1e-3, 1e-3])
 
 
-class ScenarioSpec(_Strict):
+class ScenarioSpec(StrictModel):
     """The whole morphology scenario file."""
 
     murkit: Literal[1]

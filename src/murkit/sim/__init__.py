@@ -1,8 +1,8 @@
 """Simulation of morphologies: integrators, the running simulation, results (spec 02)."""
 
 from murkit.sim.energy import EnergyBalance
-from murkit.sim.faults import Fault
 from murkit.sim.inputs import ModuleInput
+from murkit.sim.numerical_faults import Fault
 from murkit.sim.simulation import Event, SimOptions, Simulation, simulate
 from murkit.sim.trajectory import Trajectory
 

@@ -135,29 +135,6 @@ class CompiledStepper:
     code_size: int = 0
     energy: bool = False
 
-    def multi_step(self, k: int) -> Any:
-        """``(X, wrench, pwm) -> X after k steps`` (CasADi ``mapaccum``, commands held).
-
-        Parameters
-        ----------
-        k : int
-            Number of RK4 steps of :attr:`dt` (>= 1).
-
-        Returns
-        -------
-        casadi.Function
-            ``step<k>``: ``(X (13n), wrench (6n), pwm (n_thr)) -> X_next (13n)``, the state after ``k`` steps
-            with the wrenches (N, N m, in {b}) and PWM commands (us) held; the energy output is dropped.
-        """
-        acc = self.step.mapaccum("step_acc", k, [0], [0])
-        X = ca.MX.sym("X", self.step.size1_in(0))
-        w = ca.MX.sym("w", self.step.size1_in(1))
-        u = ca.MX.sym("u", self.step.size1_in(2))
-        out = acc(X, ca.repmat(w, 1, k), ca.repmat(u, 1, k))
-        if isinstance(out, (list, tuple)):  # with the energy output: the states are the first
-            out = out[0]
-        return ca.Function(f"step{k}", [X, w, u], [out[:, -1]])
-
 
 def _kind_key(system: MorphologySystem, i: int) -> bytes:
     t = system.terms[i]
@@ -446,37 +423,6 @@ def build_stepper(
         code_size=code_size,
         energy=energy,
     )
-
-
-def pack_commands(
-    stepper: CompiledStepper, wrench: np.ndarray, cmds: dict[int, np.ndarray]
-) -> tuple[np.ndarray, np.ndarray]:
-    """Flatten held commands for the compiled functions (neutral 1500 us where a module has no command).
-
-    Parameters
-    ----------
-    stepper : CompiledStepper
-        Gives the thrusters per module (``n_thrusters``), which fix the packing order.
-    wrench : (n, 6) array
-        External body wrench ``[X, Y, Z, K, M, N]`` on each module in its {b}, N and N m (any shape with 6n
-        entries, module after module).
-    cmds : dict of int to array
-        PWM commands per module index (state order), one per thruster, us; modules with thrusters that are
-        missing get 1500 us.
-
-    Returns
-    -------
-    wrench : (6n,) array
-        The wrenches flattened, module after module.
-    pwm : (n_thr,) array
-        The PWM of all thrusters, module after module, us (empty without thrusters).
-    """
-    parts = []
-    for i, k in enumerate(stepper.n_thrusters):
-        if k:
-            parts.append(cmds.get(i, np.full(k, 1500.0)))
-    pwm = np.concatenate(parts) if parts else np.zeros(0)
-    return wrench.reshape(-1), pwm
 
 
 # --- C code generation ------------------------------------------------------------------------------------

@@ -10,7 +10,7 @@ Output samples are buffered as raw states and commands and turned into result ro
 thrusts, constraint forces and residuals vectorised), in memory or streamed to disk (``stream_to``). The
 NumPy reference (``backend="numpy"``) follows the same sequence one step at a time in Python.
 
-After each chunk the run is checked for numerical faults (:mod:`murkit.sim.faults`): the compiled loop stops at
+After each chunk the run is checked for numerical faults (:mod:`murkit.sim.numerical_faults`): the compiled loop stops at
 the first non-finite state, and a weld residual over the bound is located to its step (among the stored states,
 or by re-running the chunk step by step in CasADi's virtual machine when the stored states are projected).
 With ``SimOptions(energy=True)`` the work of the thrusters and external wrenches and the damping dissipation
@@ -30,23 +30,23 @@ import numpy as np
 
 from murkit.backend import NUMPY
 from murkit.errors import ScenarioError
+from murkit.formats.limits import MAX_STEPS
 from murkit.interrupt import deferred_interrupts
 from murkit.kinematics.rotations import R_from_quat, euler_from_quat
 from murkit.multibody.morphology import Connection, Morphology, connection_from_poses
 from murkit.params.vehicle import Environment
 from murkit.propulsion.params import pwm_limits, pwm_range_text
-from murkit.scenario.limits import MAX_STEPS
 from murkit.sim.compiled import CODEGEN_MODES, CompiledStepper, StepRunner, build_stepper
 from murkit.sim.energy import EnergyBalance, module_powers, stored_energy
-from murkit.sim.faults import (
+from murkit.sim.inputs import ModuleInput
+from murkit.sim.integrators import INTEGRATORS, integrate_adaptive, rk4_step
+from murkit.sim.numerical_faults import (
     WRENCH_TERMS,
     Fault,
     locate_residual_fault,
     nonfinite_input_fault,
     nonfinite_state_fault,
 )
-from murkit.sim.inputs import ModuleInput
-from murkit.sim.integrators import INTEGRATORS, integrate_adaptive, rk4_step
 from murkit.sim.recording import SampleBuffer, row_layout, table_rows
 from murkit.sim.system import ConstraintOptions, MorphologySystem, applied_wrenches
 from murkit.sim.trajectory import (
@@ -97,7 +97,7 @@ class SimOptions:
         virtual machine; ``"auto"`` compiles once a run has spent about a second stepping (or the library is
         cached). Results are the same either way.
     residual_bound : (position m, angle rad)
-        The run stops with a numerical fault (:mod:`murkit.sim.faults`) when a weld residual exceeds these
+        The run stops with a numerical fault (:mod:`murkit.sim.numerical_faults`) when a weld residual exceeds these
         after a step (measured before the drift projection); default 1 mm and 1 mrad, far above what a healthy
         run reaches (~1e-12 with projection, ~1e-8 over ten minutes without). ``inf`` disables a bound.
     energy : bool
@@ -200,7 +200,7 @@ class Simulation:
     ----------
     fault : Fault or None
         Why the run stopped, when a step raised :class:`~murkit.errors.SolverError` for a numerical fault
-        (non-finite state or command, weld residual over ``SimOptions.residual_bound``; :mod:`murkit.sim.faults`).
+        (non-finite state or command, weld residual over ``SimOptions.residual_bound``; :mod:`murkit.sim.numerical_faults`).
         The state, time and recorded rows are those of the last good step.
     """
 
@@ -459,7 +459,7 @@ class Simulation:
         ------
         ScenarioError
             For a period that is not a positive finite number of at most
-            :data:`murkit.scenario.limits.MAX_STEPS` steps (a longer one never runs: a mistake, not a controller).
+            :data:`murkit.formats.limits.MAX_STEPS` steps (a longer one never runs: a mistake, not a controller).
         """
         steps = period / self.options.dt if math.isfinite(period) and period > 0 else math.nan
         if not (math.isfinite(steps) and steps <= MAX_STEPS):
@@ -546,10 +546,6 @@ class Simulation:
             if value is not None:
                 cmds[i] = value
         return cmds
-
-    def _held_pwm(self) -> np.ndarray:
-        """Packed PWM of all thrusters (n_thr,): held commands, 1500 us where a module has none."""
-        return self._u_held
 
     def _pwm_rows(self, times: np.ndarray) -> np.ndarray:
         """Packed PWM at each of ``times`` (len(times), n_thr), with the tables evaluated."""

@@ -30,14 +30,14 @@ from typing import Any
 import numpy as np
 
 from murkit.assembly.controller import ControllerConfig
-from murkit.assembly.faults import ThrusterFault
-from murkit.assembly.scenario import control_from_scenario
+from murkit.assembly.thruster_faults import ThrusterFault
 from murkit.backend import NUMPY
 from murkit.errors import MurkitInputError, ScenarioError
+from murkit.formats.yaml_io import load_yaml
 from murkit.kinematics.rotations import euler_from_quat
 from murkit.params.preset import read_yaml
+from murkit.scenario.control_sections import control_from_scenario
 from murkit.scenario.morphology import MorphologyScenario, scenario_from_dict
-from murkit.scenario.yaml_io import load_yaml
 from murkit.sweep.uncertainty import SECTION, SweepSpec, draw_values, parse_uncertainties
 
 

@@ -34,7 +34,7 @@ import numpy as np
 
 from murkit import __version__
 from murkit.assembly.controller import ControllerConfig
-from murkit.assembly.faults import ThrusterFault
+from murkit.assembly.thruster_faults import ThrusterFault
 from murkit.errors import MurkitInputError
 from murkit.interrupt import deferred_interrupts, exit_status
 from murkit.multibody.morphology import Morphology
@@ -150,7 +150,7 @@ def run_sample(job: SampleJob) -> SampleOutcome:
             sim.schedule(ev)
         if job.controller is not None:
             from murkit.assembly.controller import AssemblyController
-            from murkit.assembly.faults import FaultInjector
+            from murkit.assembly.thruster_faults import FaultInjector
 
             injector = FaultInjector(job.faults, job.morphology, rho=job.env.rho) if job.faults else None
             sim.set_controller(

@@ -43,15 +43,16 @@ from dataclasses import dataclass
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import Field, ValidationError
 
 from murkit.backend import NUMPY
 from murkit.errors import ScenarioError
+from murkit.formats.limits import MAX_PARAMETER
+from murkit.formats.schema import StrictModel
+from murkit.formats.yaml_io import scenario_error_from_validation
 from murkit.kinematics.rotations import euler_from_quat
 from murkit.results import MODULE_FIELDS
-from murkit.scenario.limits import MAX_PARAMETER
 from murkit.scenario.morphology import MorphologyScenario
-from murkit.scenario.yaml_io import scenario_error_from_validation
 
 SECTION = "uncertainties"
 """Name of the scenario section this module validates."""
@@ -77,15 +78,11 @@ METRIC_STATS: tuple[str, ...] = ("final", "min", "max", "mean", "absmax")
 _KEY_RE = re.compile(r"^(?:(?P<group>initial|input)\.)?(?P<field>[a-z_]+)(?:\[(?P<index>\d+)\])?$")
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
-
-
 _Value = Annotated[float, Field(ge=-MAX_PARAMETER, le=MAX_PARAMETER)]
 """A distribution's mean or bound (SI, or a fraction when relative), within the plausibility bound of presets."""
 
 
-class ParameterSpec(_Strict):
+class ParameterSpec(StrictModel):
     """One entry of ``uncertainties.parameters`` (see the module docstring)."""
 
     key: Annotated[str, Field(min_length=1)]
@@ -99,7 +96,7 @@ class ParameterSpec(_Strict):
     high: _Value | None = None
 
 
-class UncertaintiesSpec(_Strict):
+class UncertaintiesSpec(StrictModel):
     """The ``uncertainties:`` section (see the module docstring)."""
 
     seed: Annotated[int, Field(ge=0, lt=2**128)]

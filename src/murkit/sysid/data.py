@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from murkit.errors import DataError
-from murkit.scenario.yaml_io import check_regular_file
+from murkit.formats.yaml_io import check_regular_file
 from murkit.sysid.bookkeeping import total_force
 
 MIN_SAMPLES = 20

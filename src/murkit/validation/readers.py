@@ -47,8 +47,8 @@ from typing import Any
 import numpy as np
 
 from murkit.errors import DataError
+from murkit.formats.yaml_io import check_regular_file
 from murkit.kinematics.rotations import euler_from_quat_np
-from murkit.scenario.yaml_io import check_regular_file
 from murkit.validation.align import align_commands_and_poses, check_time
 
 MIN_POINTS: int = 3

@@ -1,0 +1,96 @@
+"""Plants a docking run drives: the planar model by default, any other model through :class:`Plant`.
+
+A plant holds the true state of every vehicle, reports the planar states the controllers measure and
+integrates the applied inputs over one sample. The 6-DOF plant (BlueROVs with thruster allocation and their
+own depth/attitude hold, issue 5 item 8) is :class:`murkit.docking.plant_bluerov.BlueRovPlant`;
+:func:`make_plant` builds the one a scenario's ``simulation.plant`` names.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Protocol
+
+import numpy as np
+
+from murkit.backend import NUMPY
+from murkit.control.discretisation import RK4, ButcherTableau, discrete_step
+from murkit.docking.setup import DockingScenario, VehicleSpec
+from murkit.dynamics.planar import planar_rhs
+from murkit.kinematics.rotations import quat_from_euler
+from murkit.results import MODULE_FIELDS
+
+
+class Plant(Protocol):
+    """The simulated vehicles a docking run drives."""
+
+    def measure(self) -> dict[str, np.ndarray]:
+        """Planar state ``[N, E, ψ, u, v, r]`` (6,) of every vehicle (m, rad, m/s, rad/s; NED, body)."""
+        ...
+
+    def apply(self, u: Mapping[str, np.ndarray], dt: float) -> None:
+        """Hold the inputs ``u`` (3,) per vehicle (N, N, N m, body frame) for ``dt`` seconds and advance."""
+        ...
+
+    def module_states(self) -> dict[str, np.ndarray]:
+        """Full state of every vehicle as the 16 trajectory fields of ``murkit.results.MODULE_FIELDS``."""
+        ...
+
+
+def planar_module_fields(x: np.ndarray) -> np.ndarray:
+    """Trajectory fields (16,) of a planar state ``x`` (6,): z, roll, pitch, w, p, q zero; q from ψ."""
+    q = quat_from_euler(0.0, 0.0, float(x[2]))
+    values = {
+        "x": x[0], "y": x[1], "z": 0.0, "qw": q[0], "qx": q[1], "qy": q[2], "qz": q[3],
+        "roll": 0.0, "pitch": 0.0, "yaw": x[2], "u": x[3], "v": x[4], "w": 0.0, "p": 0.0, "q": 0.0, "r": x[5],
+    }  # fmt: skip
+    return np.array([values[f] for f in MODULE_FIELDS], dtype=float)
+
+
+class PlanarPlant:
+    """Planar 3-DOF vehicles of :func:`murkit.dynamics.planar.planar_rhs`, integrated with RK4 sub-steps.
+
+    Parameters
+    ----------
+    vehicles : sequence of VehicleSpec
+        Models and initial states.
+    substeps : int
+        Runge–Kutta steps per applied sample (>= 1).
+    tableau : ButcherTableau
+        Integration method (RK4 by default).
+    """
+
+    def __init__(
+        self, vehicles: tuple[VehicleSpec, ...], *, substeps: int = 1, tableau: ButcherTableau = RK4
+    ) -> None:
+        self._specs = {v.name: v for v in vehicles}
+        self._x = {v.name: np.array(v.x0, dtype=float) for v in vehicles}
+        self.substeps = substeps
+        self.tableau = tableau
+
+    def measure(self) -> dict[str, np.ndarray]:
+        """Planar states (copies)."""
+        return {n: x.copy() for n, x in self._x.items()}
+
+    def apply(self, u: Mapping[str, np.ndarray], dt: float) -> None:
+        """Integrate every vehicle over ``dt`` with its input held."""
+        for name, spec in self._specs.items():
+
+            def rhs(x: np.ndarray, uu: np.ndarray, s: VehicleSpec = spec) -> np.ndarray:
+                return np.asarray(planar_rhs(NUMPY, x, uu, s.M_diag, s.D_diag))
+
+            F = discrete_step(rhs, dt, self.tableau, self.substeps)
+            self._x[name] = np.asarray(F(self._x[name], np.asarray(u[name], dtype=float)))
+
+    def module_states(self) -> dict[str, np.ndarray]:
+        """Return the 16 trajectory fields per vehicle."""
+        return {n: planar_module_fields(x) for n, x in self._x.items()}
+
+
+def make_plant(scenario: DockingScenario) -> Plant:
+    """The plant a scenario names: ``"planar"`` (default) or ``"bluerov-6dof"``."""
+    if scenario.plant == "bluerov-6dof":
+        from murkit.docking.plant_bluerov import BlueRovPlant
+
+        return BlueRovPlant(scenario.vehicles, scenario.bluerov)
+    return PlanarPlant(scenario.vehicles, substeps=scenario.plant_substeps)
