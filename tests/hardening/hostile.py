@@ -6,11 +6,13 @@ naming the file and the key).
 from __future__ import annotations
 
 import copy
+import functools
 import json
 import math
 import os
 import re
 import resource
+import signal
 import subprocess
 import sys
 from collections import Counter
@@ -31,8 +33,14 @@ TALLY: Counter[str] = Counter()
 
 SUBPROCESS_MEMORY_BYTES = 1 << 30
 """Address-space limit of the CLI subprocesses (1 GiB): a refusal must not need more."""
-SUBPROCESS_TIMEOUT_S = 20.0
-"""Wall-clock limit of one CLI subprocess: a refusal must come well within it."""
+SUBPROCESS_CPU_S = 60
+"""CPU-time limit of one CLI subprocess (RLIMIT_CPU, seconds): a refusal of test_hostile_cli.py needs 1 to 5 s
+of CPU (measured; most of it the interpreter and murkit's imports), and CPU time hardly grows with the load of
+the machine; an endless parse or loop is killed here (SIGXCPU)."""
+SUBPROCESS_HANG_S = 120.0
+"""Wall-clock time after which a CLI subprocess counts as hung (a blocked read spends no CPU time): a hang
+timeout, not a limit on speed. The slowest refusal took 13 s of wall time on two cores at load 4.7 (5 s of
+CPU), its idle time is about 5 s."""
 
 SETTINGS = settings(
     max_examples=25,
@@ -260,35 +268,35 @@ def write(tmp: Path, name: str, content: str | bytes) -> Path:
     return path
 
 
-# --- the CLI in a subprocess, with bounded time and memory --------------------------------------------------
+# --- the CLI in a subprocess, with bounded memory and CPU time, and a hang timeout --------------------------------------------------
 
 
-def _limit_memory() -> None:  # pragma: no cover - runs in the child
+def _limit_resources(cpu_s: int) -> None:  # pragma: no cover - runs in the child
     resource.setrlimit(resource.RLIMIT_AS, (SUBPROCESS_MEMORY_BYTES, SUBPROCESS_MEMORY_BYTES))
+    resource.setrlimit(resource.RLIMIT_CPU, (cpu_s, cpu_s + 5))
 
 
 @dataclass(frozen=True)
 class CliResult:
-    returncode: int | None  # None: killed at the time limit
+    returncode: int | None  # None: still running after the hang timeout (killed as hung)
     stdout: str
     stderr: str
-    wall_s: float
 
 
-def run_cli(args: list[str], cwd: Path, timeout_s: float = SUBPROCESS_TIMEOUT_S) -> CliResult:
-    """``python -m murkit.cli ARGS`` under :data:`SUBPROCESS_MEMORY_BYTES` and a wall-clock limit."""
-    import time
-
+def run_limited(
+    argv: list[str], cwd: Path, *, cpu_s: int = SUBPROCESS_CPU_S, hang_s: float = SUBPROCESS_HANG_S
+) -> CliResult:
+    """``argv`` under :data:`SUBPROCESS_MEMORY_BYTES` of address space and ``cpu_s`` of CPU time (SIGXCPU past
+    it), killed as hung after ``hang_s`` of wall-clock time; one BLAS thread, no stdin."""
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
     env["PYTHONWARNINGS"] = "ignore"
-    t0 = time.monotonic()
     try:
         r = subprocess.run(
-            [sys.executable, "-m", "murkit.cli", *args],
+            argv,
             capture_output=True,
             text=True,
-            timeout=timeout_s,
-            preexec_fn=_limit_memory,
+            timeout=hang_s,
+            preexec_fn=functools.partial(_limit_resources, cpu_s),
             env=env,
             cwd=cwd,
             stdin=subprocess.DEVNULL,
@@ -296,14 +304,20 @@ def run_cli(args: list[str], cwd: Path, timeout_s: float = SUBPROCESS_TIMEOUT_S)
     except subprocess.TimeoutExpired as err:
         out = err.stdout.decode(errors="replace") if isinstance(err.stdout, bytes) else (err.stdout or "")
         errs = err.stderr.decode(errors="replace") if isinstance(err.stderr, bytes) else (err.stderr or "")
-        return CliResult(None, out, errs, time.monotonic() - t0)
-    return CliResult(r.returncode, r.stdout, r.stderr, time.monotonic() - t0)
+        return CliResult(None, out, errs)
+    return CliResult(r.returncode, r.stdout, r.stderr)
+
+
+def run_cli(args: list[str], cwd: Path) -> CliResult:
+    """``python -m murkit.cli ARGS`` under the limits of :func:`run_limited`."""
+    return run_limited([sys.executable, "-m", "murkit.cli", *args], cwd)
 
 
 def check_cli_refusal(area: str, r: CliResult, *, file: str, key: str | None = None) -> None:
-    """The CLI exited 2 within the limits, with one message naming the file (and key) and no traceback."""
+    """The CLI exited 2 within the limits (memory, CPU time, no hang), with one message naming the file (and key) and no traceback."""
     TALLY[f"{area}.tried"] += 1
-    assert r.returncode is not None, f"ran past the time limit ({r.wall_s:.1f} s)"
+    assert r.returncode is not None, f"hung: still running after {SUBPROCESS_HANG_S:.0f} s"
+    assert r.returncode != -signal.SIGXCPU, f"used more than {SUBPROCESS_CPU_S} s of CPU time"
     assert "Traceback" not in r.stderr, r.stderr[-2000:]
     assert r.returncode == 2, f"exit status {r.returncode}: {r.stderr[-1500:]}"
     assert f"file '{file}'" in r.stderr, r.stderr[-1500:]

@@ -1,15 +1,20 @@
 """A sample of hostile inputs through the installed command line in subprocesses, each under a 1 GiB
-address-space limit and a wall-clock limit: exit status 2, one message naming the file (and key), no traceback
-(spec 00, "Command line"). The in-process tests cover the many cases; these catch what only a real process
-shows: tracebacks printed by the interpreter, memory blow-ups (alias bombs, endless files) and hangs.
+address-space limit and a CPU-time limit, killed as hung far above its idle time: exit status 2, one message
+naming the file (and key), no traceback (spec 00, "Command line"). The in-process tests cover the many cases;
+these catch what only a real process shows: tracebacks printed by the interpreter, memory blow-ups (alias bombs,
+endless files), endless loops and hangs. No wall-clock limit is a pass condition, so a busy machine cannot fail
+them; the last test shows that each limit does fail what it is there for.
 
-The subprocesses run concurrently (they are independent) and each test checks one of them.
+The subprocesses run concurrently (they are independent; up to four, at most one per core) and each test checks
+one of them.
 """
 
 from __future__ import annotations
 
 import os
 import random
+import signal
+import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -17,10 +22,11 @@ import pytest
 from hostile import (
     BILLION_LAUGHS,
     EXAMPLES,
-    SUBPROCESS_TIMEOUT_S,
+    SUBPROCESS_HANG_S,
     CliResult,
     check_cli_refusal,
     run_cli,
+    run_limited,
     write,
 )
 
@@ -37,13 +43,10 @@ simulation: {duration: 0.1, dt: 0.01}
 """
 _RUN = "t,A.x,A.y,A.yaw\n" + "".join(f"{0.1 * i:.1f},{0.01 * i},{0.02 * i},0.1\n" for i in range(30))
 _DECAY = "t,roll_deg\n" + "".join(f"{0.1 * i:.1f},{10 * 0.9**i}\n" for i in range(40))
-FIFO_TIMEOUT_S = SUBPROCESS_TIMEOUT_S
-"""Time after which a read of an empty FIFO counts as a hang: the general limit, since a blocked read never ends
-and a start-up of four concurrent CLI processes on two busy cores was measured at 6.7 s (more than 5 s)."""
 
 
-def _cases(tmp: Path) -> dict[str, tuple[list[str], str, str | None, float | None]]:
-    """case id -> (arguments, file the message must name, key it must name, time limit)."""
+def _cases(tmp: Path) -> dict[str, tuple[list[str], str, str | None]]:
+    """case id -> (arguments, file the message must name, key it must name)."""
     rng = random.Random(20240611)
     garbage = bytes(rng.randrange(256) for _ in range(200_000))
     good = write(tmp, "good.csv", _RUN)
@@ -73,29 +76,29 @@ def _cases(tmp: Path) -> dict[str, tuple[list[str], str, str | None, float | Non
     }
     out = str(tmp / "out")
     return {
-        "simulate-billion-laughs": (["simulate", str(files["laughs"]), "--out", out], str(files["laughs"]), None, None),
-        "simulate-deep-nesting": (["simulate", str(files["deep"]), "--out", out], str(files["deep"]), "name", None),
-        "simulate-duplicate-module": (["simulate", str(files["dup"]), "--out", out], str(files["dup"]), "modules.A", None),
+        "simulate-billion-laughs": (["simulate", str(files["laughs"]), "--out", out], str(files["laughs"]), None),
+        "simulate-deep-nesting": (["simulate", str(files["deep"]), "--out", out], str(files["deep"]), "name"),
+        "simulate-duplicate-module": (["simulate", str(files["dup"]), "--out", out], str(files["dup"]), "modules.A"),
         "simulate-overflow": (["simulate", str(files["overflow"]), "--out", out], str(files["overflow"]),
-                              "simulation.duration", None),
+                              "simulation.duration"),
         "simulate-preset-dev-zero": (["simulate", str(files["devzero"]), "--out", out], str(files["devzero"]),
-                                     "modules.A.preset", None),
-        "simulate-binary": (["simulate", str(files["garbage"]), "--out", out], str(files["garbage"]), None, None),
-        "simulate-too-many-values": (["simulate", str(files["many"]), "--out", out], str(files["many"]), None, None),
-        "dock-nan": (["dock", str(files["dock-nan"]), "--out", out], str(files["dock-nan"]), "controller.kappa", None),
-        "dock-billion-laughs": (["dock", str(files["laughs"]), "--out", out], str(files["laughs"]), None, None),
+                                     "modules.A.preset"),
+        "simulate-binary": (["simulate", str(files["garbage"]), "--out", out], str(files["garbage"]), None),
+        "simulate-too-many-values": (["simulate", str(files["many"]), "--out", out], str(files["many"]), None),
+        "dock-nan": (["dock", str(files["dock-nan"]), "--out", out], str(files["dock-nan"]), "controller.kappa"),
+        "dock-billion-laughs": (["dock", str(files["laughs"]), "--out", out], str(files["laughs"]), None),
         "compare-binary": (["compare", str(good), str(files["csv-garbage"]), "--out", out],
-                           str(files["csv-garbage"]), None, None),
+                           str(files["csv-garbage"]), None),
         "compare-huge-field": (["compare", str(good), str(files["csv-bigfield"]), "--out", out],
-                               str(files["csv-bigfield"]), None, None),
-        "compare-dev-zero": (["compare", str(good), "/dev/zero", "--out", out], "/dev/zero", None, None),
-        "compare-fifo": (["compare", str(good), str(fifo), "--out", out], str(fifo), None, FIFO_TIMEOUT_S),
+                               str(files["csv-bigfield"]), None),
+        "compare-dev-zero": (["compare", str(good), "/dev/zero", "--out", out], "/dev/zero", None),
+        "compare-fifo": (["compare", str(good), str(fifo), "--out", out], str(fifo), None),
         "identify-binary": (["identify", "drag", "--axis", "surge", str(files["tow-garbage"]), "--out", out],
-                            str(files["tow-garbage"]), None, None),
+                            str(files["tow-garbage"]), None),
         "identify-preset-dev-zero": (["identify", "free-decay", str(files["decay"]), "--hull", "/dev/zero", "--out",
-                                      out], "/dev/zero", None, None),
+                                      out], "/dev/zero", None),
         "identify-preset-deep": (["identify", "free-decay", str(files["decay"]), "--hull", str(files["deep-preset"]),
-                                  "--out", out], str(files["deep-preset"]), None, None),
+                                  "--out", out], str(files["deep-preset"]), None),
     }  # fmt: skip
 
 
@@ -105,11 +108,10 @@ def results(tmp_path_factory) -> dict[str, tuple[CliResult, str, str | None]]:
     cases = _cases(tmp)
 
     def one(item):
-        name, (args, file, key, limit) = item
-        r = run_cli(args, tmp) if limit is None else run_cli(args, tmp, timeout_s=limit)
-        return name, (r, file, key)
+        name, (args, file, key) = item
+        return name, (run_cli(args, tmp), file, key)
 
-    with ThreadPoolExecutor(max_workers=4) as pool:
+    with ThreadPoolExecutor(max_workers=min(4, os.cpu_count() or 1)) as pool:
         return dict(pool.map(one, cases.items()))
 
 
@@ -122,8 +124,30 @@ CASES = [
 
 
 @pytest.mark.parametrize("case", CASES)
-def test_cli_refuses_within_time_and_memory(results, case):
-    """Exit status 2 and a message naming the file (and key), under 1 GiB and the time limit."""
+def test_cli_refuses_within_cpu_and_memory(results, case):
+    """Exit status 2 and a message naming the file (and key), under 1 GiB and the CPU-time limit, not hung."""
     r, file, key = results[case]
     area = f"{case.split('-')[0]} CLI (subprocess)"
     check_cli_refusal(area, r, file=file, key=key)
+
+
+@pytest.mark.parametrize(
+    ("code", "cpu_s", "hang_s", "failure"),
+    [
+        ("while True: pass", 1, SUBPROCESS_HANG_S, "cpu"),
+        ("bytearray(2 << 30)", 60, SUBPROCESS_HANG_S, "memory"),
+        ("import time; time.sleep(3600)", 60, 2.0, "hang"),
+    ],
+    ids=["endless-loop", "memory-blow-up", "blocked"],
+)
+def test_the_limits_catch_loops_blow_ups_and_hangs(tmp_path, code, cpu_s, hang_s, failure):
+    """The guards of the tests above are not decoration: an endless loop is killed by the CPU-time limit (1 s of
+    CPU, however long that takes on a busy machine), a 2 GiB allocation fails under the address-space limit, a
+    process that sleeps for an hour is reported as hung (here after 2 s, it is never going to finish)."""
+    r = run_limited([sys.executable, "-c", code], tmp_path, cpu_s=cpu_s, hang_s=hang_s)
+    if failure == "cpu":
+        assert r.returncode == -signal.SIGXCPU, (r.returncode, r.stderr[-500:])
+    elif failure == "memory":
+        assert r.returncode == 1 and "MemoryError" in r.stderr, (r.returncode, r.stderr[-500:])
+    else:
+        assert r.returncode is None, (r.returncode, r.stderr[-500:])
