@@ -73,6 +73,7 @@ def test_cone_reaches_past_the_target(circle_result: Path) -> None:
         assert math.isclose(cone_length(data, cam, k), CONE_TARGET_MARGIN * GAP, rel_tol=1e-9)
 
 
+@settings(deadline=None)  # Hypothesis' default 200 ms per example is a wall-clock assertion
 @given(st.integers(1, 20000), st.integers(2, 3000))
 def test_downsample_keeps_ends_and_spreads_evenly(n: int, cap: int) -> None:
     """Exactly min(n, cap) indices, increasing, first and last kept, gaps at most ceil((n-1)/(cap-1))."""
