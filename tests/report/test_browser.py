@@ -3,10 +3,15 @@
 Checks: no console errors, no page errors and no network requests beyond the file itself; the replay canvas is
 not blank; moving the slider redraws a different frame; the replay's own geometry (box corners, active
 connections) agrees with an independent NumPy computation from the CSV.
+
+Without Chromium (or Playwright) the tests skip, saying what to install; under ``MURKIT_REQUIRE_BROWSER=1``
+(set by ``.ci/run``) a missing browser is a failure, so CI cannot pass without running them.
 """
 
 from __future__ import annotations
 
+import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -14,7 +19,7 @@ import time
 from collections.abc import Iterator
 from io import BytesIO
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 import pytest
@@ -28,7 +33,8 @@ pytestmark = pytest.mark.browser
 
 MURKIT = [str(Path(sys.executable).with_name("murkit"))]  # the installed console script
 
-CHROMIUM = Path("/usr/bin/chromium")
+REQUIRE_BROWSER = "MURKIT_REQUIRE_BROWSER"
+"""Environment variable: ``1`` makes a missing browser a failure instead of a skip (``.ci/run`` sets it)."""
 CHROMIUM_FLAGS = [
     "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
     "--disable-background-networking", "--disable-component-update", "--disable-sync",
@@ -38,7 +44,8 @@ FRAME_CHANGE = 0.5  # mean absolute grey-level change between two frames (boxes 
 GEOMETRY_TOL = 2e-4  # m: the page rounds positions to 1e-5 m and quaternions to 1e-6 on 0.3 m half-sizes
 
 
-WAIT_S = 30.0  # upper bound for the page to reach a state; not a timing assertion
+WAIT_S = 120.0
+"""s: hang timeout for the page to reach a state (idle: well under a second); not a timing assertion."""
 
 
 def _wait_until(page: Any, expression: str) -> None:
@@ -53,14 +60,28 @@ def _grey(png: bytes) -> np.ndarray:
     return np.asarray(Image.open(BytesIO(png)).convert("L"), dtype=float)
 
 
+def _missing(reason: str) -> NoReturn:
+    """Skip (a developer's machine without the browser), or fail where CI requires the browser tests."""
+    if os.environ.get(REQUIRE_BROWSER) == "1":
+        pytest.fail(f"{reason} ({REQUIRE_BROWSER}=1: the browser tests are required here)")
+    pytest.skip(reason)
+
+
+def _chromium() -> Path:
+    """Debian's headless Chromium on PATH, or a skip (a failure under ``MURKIT_REQUIRE_BROWSER=1``)."""
+    found = shutil.which("chromium")
+    if found is None:
+        _missing("chromium not found: apt-get install chromium")
+    return Path(found)
+
+
 @pytest.fixture(scope="module")
 def browser_page(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Any, list[str], Path]]:
-    if not CHROMIUM.exists():
-        pytest.fail(
-            f"{CHROMIUM} is missing: install Debian's chromium package (apt-get install -y chromium) to run "
-            "the browser tests of the HTML report"
-        )
-    from playwright.sync_api import sync_playwright
+    chromium = _chromium()
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        _missing("playwright not installed: pip install -e '.[test]'")
 
     folder = write_circle_result(tmp_path_factory.mktemp("browser") / "run")
     result = subprocess.run(
@@ -72,7 +93,7 @@ def browser_page(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Any
     problems: list[str] = []
     with sync_playwright() as pw, tempfile.TemporaryDirectory() as user_data:
         context = pw.chromium.launch_persistent_context(
-            user_data, executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_FLAGS,
+            user_data, executable_path=str(chromium), headless=True, args=CHROMIUM_FLAGS,
             viewport={"width": 1200, "height": 900},
         )  # fmt: skip
         page = context.new_page()
@@ -123,6 +144,9 @@ def test_replay_canvas_is_drawn_and_slider_changes_it(browser_page: tuple[Any, l
 def test_play_button_advances_frames(browser_page: tuple[Any, list[str], Path]) -> None:
     """Play from the start moves the frame forward; Pause stops it."""
     page, problems, _ = browser_page
+    # the slowest speed: the replay lasts 32 s, so it cannot reach its end (and stop by itself, making the second
+    # click a Play) between the frame check and the click, even on a busy machine
+    page.select_option("#replay-speed", "0.25")
     page.evaluate("window.murkitReplay.setFrame(0)")
     page.click("#replay-play")
     _wait_until(page, "window.murkitReplay.frame() > 10")
@@ -149,3 +173,16 @@ def test_replay_geometry_matches_numpy(browser_page: tuple[Any, list[str], Path]
     assert active == {
         T_CONNECT - 0.5: [], T_CONNECT + 0.5: ["A-B"], T_DISCONNECT - 0.5: ["A-B"], T_DISCONNECT + 0.5: [],
     }  # fmt: skip
+
+
+@pytest.mark.parametrize("required", [False, True], ids=["developer", "ci"])
+def test_missing_browser_skips_or_fails(monkeypatch: pytest.MonkeyPatch, required: bool) -> None:
+    """No Chromium on PATH: a skip naming the package to install, or a failure where CI requires the browser."""
+    monkeypatch.setattr(shutil, "which", lambda name: None)
+    if required:
+        monkeypatch.setenv(REQUIRE_BROWSER, "1")
+    else:
+        monkeypatch.delenv(REQUIRE_BROWSER, raising=False)
+    outcome = pytest.fail.Exception if required else pytest.skip.Exception
+    with pytest.raises(outcome, match="chromium not found: apt-get install chromium"):
+        _chromium()
