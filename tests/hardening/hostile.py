@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import pytest
 from hypothesis import HealthCheck, settings
 
 from murkit.errors import MurkitInputError
@@ -49,7 +50,10 @@ SETTINGS = settings(
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
 """Hypothesis settings of every hostile-input test: 25 derandomised examples per property (reproducible runs
-within the suite's time budget), no deadline (a refusal may read a file or start a subprocess)."""
+within the suite's time budget), no deadline (a refusal may read a file or start a subprocess, and a per-example
+time limit is a wall-clock assertion a busy machine fails)."""
+CLI_SETTINGS = settings(SETTINGS, max_examples=10)
+"""The in-process command-line properties: 10 examples each (every one runs ``murkit.cli.main``)."""
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLES = REPO / "examples"
@@ -215,6 +219,42 @@ WRONG_VALUES: dict[str, Any] = {
 mapping fits no list of the formats; a mapping with key ``x`` fits no mapping)."""
 
 
+NON_FINITE_TEXTS = (".nan", ".inf", "-.inf", "1e400", "-1e999")
+"""YAML literals of NaN, the infinities and numbers that overflow to infinity."""
+
+
+def document_paths(base: Any) -> tuple[list[Path_], list[Path_], list[Path_]]:
+    """Every key path of ``base`` (the document itself excluded), the paths of its non-empty mappings and of
+    its numbers: where the property tests mutate."""
+    return [p for p, _ in walk(base) if p], mapping_paths(base), numeric_paths(base)
+
+
+def wrong_kinds(original: Any, *, null_ok: bool = False, also: tuple[str, ...] = ()) -> list[str]:
+    """The kinds of :data:`WRONG_VALUES` a slot holding ``original`` does not take (``null_ok``: ``null`` is
+    valid there; ``also``: further kinds it takes)."""
+    allowed = {category(original), *also} | ({"null"} if null_ok else set())
+    return [k for k in WRONG_VALUES if k not in allowed]
+
+
+def with_wrong_value(base: Any, path: Path_, kind: str) -> Any:
+    """``base`` with the :data:`WRONG_VALUES` entry of ``kind`` at ``path``."""
+    return replaced(base, path, copy.deepcopy(WRONG_VALUES[kind]))
+
+
+def with_unknown_key(base: Any, path: Path_, name: str, value: Any) -> Any:
+    """``base`` with the extra key ``name: value`` in the mapping at ``path``."""
+    doc = copy.deepcopy(base)
+    get(doc, path)[name] = copy.deepcopy(value)
+    return doc
+
+
+def with_duplicate_key(base: Any, path: Path_, key: str, second: Any) -> Any:
+    """``base`` with ``key`` given a second time (value ``second``) in the mapping at ``path``."""
+    node = get(base, path)
+    pairs = Pairs((*node.items(), (key, second)))
+    return replaced(base, path, pairs)
+
+
 # --- checking refusals --------------------------------------------------------------------------------------
 
 
@@ -259,6 +299,34 @@ def expect_refusal(
     raise AssertionError(f"accepted (expected a refusal naming {key!r}): {value!r:.300}")
 
 
+def refuse_file(
+    area: str,
+    load: Callable[[Path], Any],
+    path: Path,
+    *,
+    key: str | None = None,
+    exact: bool = False,
+    other_files: tuple[str | None, ...] = (),
+) -> MurkitInputError:
+    """``load(path)`` must be refused naming ``path`` (and ``key``): :func:`expect_refusal` on a file."""
+    return expect_refusal(area, lambda: load(path), file=path, key=key, exact=exact, other_files=other_files)
+
+
+def refuse_doc(
+    area: str,
+    load: Callable[[Path], Any],
+    work: Path,
+    doc: Any,
+    *,
+    key: str | None = None,
+    exact: bool = False,
+    name: str = "s.yaml",
+) -> MurkitInputError:
+    """``doc`` written to ``work/name`` (:func:`write_doc`) must be refused by ``load`` naming that file (and
+    ``key``)."""
+    return refuse_file(area, load, write_doc(work, doc, name), key=key, exact=exact)
+
+
 def write(tmp: Path, name: str, content: str | bytes) -> Path:
     path = tmp / name
     if isinstance(content, bytes):
@@ -266,6 +334,22 @@ def write(tmp: Path, name: str, content: str | bytes) -> Path:
     else:
         path.write_text(content, encoding="utf-8")
     return path
+
+
+def write_doc(work: Path, doc: Any, name: str = "s.yaml") -> Path:
+    """``doc`` written to ``work/name`` by :func:`emit_document`."""
+    return write(work, name, emit_document(doc))
+
+
+def work_folder(name: str) -> Any:
+    """A module-scoped ``work`` fixture: one temporary folder, named ``name``, for the files a test module
+    writes (assign it: ``work = work_folder("hostile-docking")``)."""
+
+    @pytest.fixture(scope="module")
+    def work(tmp_path_factory: pytest.TempPathFactory) -> Path:
+        return tmp_path_factory.mktemp(name)
+
+    return work
 
 
 # --- the CLI in a subprocess, with bounded memory and CPU time, and a hang timeout --------------------------------------------------
@@ -326,16 +410,19 @@ def check_cli_refusal(area: str, r: CliResult, *, file: str, key: str | None = N
     TALLY[f"{area}.refused"] += 1
 
 
-def expect_main_refusal(area: str, args: list[str], *, file: str, key: str | None = None) -> str:
-    """``murkit.cli.main(ARGS)`` in this process must return 2 with a message naming the file (and key)."""
+def expect_main_refusal(
+    area: str, args: list[str], *, file: str, key: str | None = None, out: Path | None = None
+) -> str:
+    """``murkit.cli.main(ARGS)`` in this process must return 2 with a message naming the file (and key), and
+    create no result folder ``out``."""
     import contextlib
     import io
 
     from murkit.cli import main
 
     TALLY[f"{area}.tried"] += 1
-    err, out = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+    err, printed = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(printed):
         code = main(args)
     text = err.getvalue()
     assert code == 2, f"exit status {code}: {text[-1500:]}"
@@ -343,5 +430,6 @@ def expect_main_refusal(area: str, args: list[str], *, file: str, key: str | Non
     assert f"file '{file}'" in text, text[-1500:]
     if key is not None:
         assert f"key '{key}" in text, text[-1500:]
+    assert out is None or not out.exists(), f"a refused command created its result folder {out}"
     TALLY[f"{area}.refused"] += 1
     return text

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from hostile import SETTINGS, expect_main_refusal, expect_refusal, write
-from hypothesis import given, settings
+from hostile import CLI_SETTINGS, SETTINGS, expect_main_refusal, expect_refusal, work_folder, write
+from hypothesis import given
 from hypothesis import strategies as st
 
 from murkit.sysid.data import read_bollard_runs, read_decay_runs, read_tow_runs
@@ -91,9 +91,7 @@ READERS = [
 IDS = [r.area for r in READERS]
 
 
-@pytest.fixture(scope="module")
-def work(tmp_path_factory) -> Path:
-    return tmp_path_factory.mktemp("hostile-data")
+work = work_folder("hostile-data")
 
 
 @pytest.mark.parametrize("reader", READERS, ids=IDS)
@@ -272,30 +270,29 @@ def test_paths_that_are_not_files(work, reader, kind):
 # --- the command line, in-process ----------------------------------------------------------------------------
 
 
-@settings(SETTINGS, max_examples=10)
+def _with_bad_cell(work: Path, reader: Reader, data, name: str) -> tuple[Path, str]:
+    """``reader``'s table with one cell drawn from :data:`BAD_CELLS`, written to ``work/name``; and its column."""
+    rows = [list(row) for row in reader.rows]
+    c = data.draw(st.integers(0, len(reader.header) - 1))
+    rows[data.draw(st.integers(0, len(rows) - 1))][c] = data.draw(st.sampled_from(BAD_CELLS))
+    return write(work, name, reader.text(rows=rows)), reader.header[c]
+
+
+@CLI_SETTINGS
 @given(data=st.data())
 def test_cli_compare_exit_status_2(work, data):
     """``murkit compare`` returns 2, naming the file and the column, for a defective measured run."""
-    reader = READERS[0]
-    rows = [list(row) for row in reader.rows]
-    c = data.draw(st.integers(0, len(reader.header) - 1))
-    rows[data.draw(st.integers(0, len(rows) - 1))][c] = data.draw(st.sampled_from(BAD_CELLS))
-    good = write(work, "sim.csv", reader.text())
-    bad = write(work, "measured.csv", reader.text(rows=rows))
-    expect_main_refusal("compare CLI", ["compare", str(good), str(bad), "--out", str(work / "cmp")], file=str(bad),
-                        key=reader.header[c])  # fmt: skip
-    assert not (work / "cmp").exists()
+    bad, column = _with_bad_cell(work, READERS[0], data, "measured.csv")
+    good, out = write(work, "sim.csv", READERS[0].text()), work / "cmp"
+    args = ["compare", str(good), str(bad), "--out", str(out)]
+    expect_main_refusal("compare CLI", args, file=str(bad), key=column, out=out)
 
 
-@settings(SETTINGS, max_examples=10)
+@CLI_SETTINGS
 @given(data=st.data())
 def test_cli_identify_exit_status_2(work, data):
     """``murkit identify drag`` returns 2, naming the file and the column, for a defective tow file."""
-    reader = READERS[1]
-    rows = [list(row) for row in reader.rows]
-    c = data.draw(st.integers(0, len(reader.header) - 1))
-    rows[data.draw(st.integers(0, len(rows) - 1))][c] = data.draw(st.sampled_from(BAD_CELLS))
-    bad = write(work, "tow.csv", reader.text(rows=rows))
-    args = ["identify", "drag", "--axis", "surge", str(bad), "--out", str(work / "idf")]
-    expect_main_refusal("identify CLI", args, file=str(bad), key=reader.header[c])
-    assert not (work / "idf").exists()
+    bad, column = _with_bad_cell(work, READERS[1], data, "tow.csv")
+    out = work / "idf"
+    args = ["identify", "drag", "--axis", "surge", str(bad), "--out", str(out)]
+    expect_main_refusal("identify CLI", args, file=str(bad), key=column, out=out)

@@ -16,25 +16,30 @@ from pathlib import Path
 import pytest
 from hostile import (
     BILLION_LAUGHS,
+    CLI_SETTINGS,
     EXAMPLES,
+    NON_FINITE_TEXTS,
     SETTINGS,
     WRONG_VALUES,
-    Pairs,
     Raw,
-    category,
     deleted,
+    document_paths,
     dotted,
-    emit_document,
     expect_main_refusal,
     expect_refusal,
     get,
-    mapping_paths,
-    numeric_paths,
+    refuse_doc,
+    refuse_file,
     replaced,
-    walk,
+    with_duplicate_key,
+    with_unknown_key,
+    with_wrong_value,
+    work_folder,
     write,
+    write_doc,
+    wrong_kinds,
 )
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 from murkit.formats.yaml_io import MAX_DEPTH, load_yaml
@@ -48,8 +53,7 @@ BASE = load_yaml(EXAMPLES / "docking-p7.yaml")
 NONE_OK = {("description",)}
 """Slots whose default is ``null``."""
 
-ALL_PATHS = [p for p, _ in walk(BASE) if p]
-MAPPINGS = mapping_paths(BASE)
+ALL_PATHS, MAPPINGS, NUMERIC = document_paths(BASE)
 
 HUGE_SLOTS = {
     ("vehicles", "v1", "model", "M_diag", 0), ("vehicles", "v1", "model", "D_diag", 0),
@@ -63,21 +67,17 @@ HUGE_SLOTS = {
 }  # fmt: skip
 """One numeric slot of every kind (key name), each checked explicitly for 1e308 (or 10**18 for counts) below; the
 property test draws from all numeric slots."""
-NUMERIC = numeric_paths(BASE)
+
+work = work_folder("hostile-docking")
 
 
-@pytest.fixture(scope="module")
-def work(tmp_path_factory) -> Path:
-    return tmp_path_factory.mktemp("hostile-docking")
-
-
-def _write_doc(work: Path, doc, name: str = "d.yaml") -> Path:
-    return write(work, name, emit_document(doc))
+def _refused(work: Path, doc, key: str | None = None, *, exact: bool = False):
+    return refuse_doc(AREA, load_docking_scenario, work, doc, key=key, exact=exact, name="d.yaml")
 
 
 def test_base_document_is_valid(work):
     """The shipped example, rewritten by the test's YAML writer, loads."""
-    sc = load_docking_scenario(_write_doc(work, BASE))
+    sc = load_docking_scenario(write_doc(work, BASE))
     assert [v.name for v in sc.vehicles] == ["v1", "v2"]
 
 
@@ -85,15 +85,9 @@ def test_base_document_is_valid(work):
 @given(path=st.sampled_from(ALL_PATHS), data=st.data())
 def test_wrong_type_anywhere(work, path, data):
     """A value of another type at any key is refused, naming that key (or the entry that holds it)."""
-    original = get(BASE, path)
-    allowed = {category(original)} | ({"null"} if path in NONE_OK else set())
-    if path[-1] == "options":  # solver options: any mapping of numbers and strings
-        allowed.add("dict")
-    kinds = [k for k in WRONG_VALUES if k not in allowed]
-    kind = data.draw(st.sampled_from(kinds))
-    doc = replaced(BASE, path, copy.deepcopy(WRONG_VALUES[kind]))
-    p = _write_doc(work, doc)
-    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key=dotted(path))
+    also = ("dict",) if path[-1] == "options" else ()  # solver options: any mapping of numbers and strings
+    kind = data.draw(st.sampled_from(wrong_kinds(get(BASE, path), null_ok=path in NONE_OK, also=also)))
+    _refused(work, with_wrong_value(BASE, path, kind), dotted(path))
 
 
 REQUIRED = [
@@ -111,8 +105,7 @@ REQUIRED = [
 @given(path=st.sampled_from(REQUIRED))
 def test_missing_required_key(work, path):
     """Removing a required key is refused, naming it (or the entry that lacks it)."""
-    p = _write_doc(work, deleted(BASE, path))
-    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key=dotted(path))
+    _refused(work, deleted(BASE, path), dotted(path))
 
 
 @SETTINGS
@@ -124,46 +117,37 @@ def test_missing_required_key(work, path):
 def test_unknown_key_at_every_level(work, path, name, value):
     """An unknown key at any level is refused naming it (in ``vehicles``/``objects``/``cameras`` it is a new
     entry whose value is wrong, also refused there)."""
-    doc = copy.deepcopy(BASE)
-    get(doc, path)[name] = copy.deepcopy(value)
-    p = _write_doc(work, doc)
-    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key=dotted((*path, name)))
+    _refused(work, with_unknown_key(BASE, path, name, value), dotted((*path, name)))
 
 
 @SETTINGS
 @given(path=st.sampled_from(MAPPINGS), data=st.data())
 def test_duplicate_key_is_an_error_naming_it(work, path, data):
     """A key given twice (a vehicle defined twice, a weight given twice) is refused naming that key."""
-    node = get(BASE, path) if path else BASE
+    node = get(BASE, path)
     key = data.draw(st.sampled_from(sorted(node, key=str)))
-    pairs = Pairs((*node.items(), (key, node[key])))
-    doc = pairs if not path else replaced(BASE, path, pairs)
-    p = _write_doc(work, doc)
-    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key=dotted((*path, key)), exact=True)
+    _refused(work, with_duplicate_key(BASE, path, key, node[key]), dotted((*path, key)), exact=True)
 
 
 @SETTINGS
-@given(path=st.sampled_from(NUMERIC), text=st.sampled_from([".nan", ".inf", "-.inf", "1e400", "-1e999"]))
+@given(path=st.sampled_from(NUMERIC), text=st.sampled_from(NON_FINITE_TEXTS))
 def test_non_finite_numbers_in_the_file(work, path, text):
     """NaN, infinities and overflowing numbers in the file are refused at their key."""
-    p = _write_doc(work, replaced(BASE, path, Raw(text)))
-    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key=dotted(path), exact=True)
+    _refused(work, replaced(BASE, path, Raw(text)), dotted(path), exact=True)
 
 
 @SETTINGS
 @given(path=st.sampled_from(NUMERIC), value=st.sampled_from([1e308, -1e308, 1e300]))
 def test_huge_numbers_anywhere(work, path, value):
     """Absurd magnitudes are refused at their key, wherever they are (every number has a bound)."""
-    p = _write_doc(work, replaced(BASE, path, value))
-    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key=dotted(path))
+    _refused(work, replaced(BASE, path, value), dotted(path))
 
 
 @pytest.mark.parametrize("path", sorted(HUGE_SLOTS, key=str), ids=dotted)
 def test_huge_numbers_every_kind_of_slot(work, path):
     """1e308 (10**18 for counts) is refused at its key in every kind of slot: the run would overflow or never end."""
     value = 10**18 if isinstance(get(BASE, path), int) else 1e308
-    p = _write_doc(work, replaced(BASE, path, value))
-    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key=dotted(path))
+    _refused(work, replaced(BASE, path, value), dotted(path))
 
 
 @pytest.mark.parametrize(
@@ -195,22 +179,19 @@ def test_inconsistent_references(work, edit, key):
     """References to missing vehicles/objects and contradictory settings are refused at their key."""
     doc = copy.deepcopy(BASE)
     edit(doc)
-    p = _write_doc(work, doc)
-    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key=key)
+    _refused(work, doc, key)
 
 
 def test_capture_pair_given_twice(work):
     """Two capture rules for the same pair contradict each other: refused at the second."""
     doc = copy.deepcopy(BASE)
     doc["capture"].append({"between": ["v2", "v1"], "position_tol": 1.0})
-    p = _write_doc(work, doc)
-    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key="capture[1]")
+    _refused(work, doc, "capture[1]")
 
 
 def test_float_version(work):
     """The format version is the integer 1."""
-    p = _write_doc(work, replaced(BASE, ("murkit",), 1.0))
-    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key="murkit")
+    _refused(work, replaced(BASE, ("murkit",), 1.0), "murkit")
 
 
 @pytest.mark.parametrize("options", [{"no_such_option": 3}, {"print_level": "banana"}, {"tol": -1.0}])
@@ -218,8 +199,7 @@ def test_solver_options_are_validated(work, options):
     """Unknown or ill-typed IPOPT options are bad input: refused at their key before the run."""
     doc = copy.deepcopy(BASE)
     doc["controller"]["solver"]["options"] = options
-    p = _write_doc(work, doc)
-    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p, key="controller.solver.options")
+    _refused(work, doc, "controller.solver.options")
 
 
 # --- NaN and infinities that bypass the file: --set overrides and the dict API --------------------------------
@@ -259,7 +239,7 @@ def test_nan_through_the_dict_api(path, value):
 @pytest.mark.parametrize("override", SET_NON_FINITE)
 def test_nan_through_set_overrides(work, override):
     """``murkit dock --set KEY=.nan`` (or an infinity, or an overflowing number) is refused at KEY, naming the file."""
-    p = _write_doc(work, BASE)
+    p = write_doc(work, BASE, "d.yaml")
     key = override.split("=")[0]
     expect_refusal(AREA, lambda: load_docking_scenario(p, [override]), file=p, key=key)
 
@@ -271,7 +251,7 @@ def test_nan_through_set_overrides(work, override):
 )  # fmt: skip
 def test_malformed_set_overrides(work, override):
     """Malformed ``--set`` items are refused (the file is named where the override applies to it)."""
-    p = _write_doc(work, BASE)
+    p = write_doc(work, BASE, "d.yaml")
     expect_refusal(AREA, lambda: load_docking_scenario(p, [override]), file=None, other_files=(str(p), None))
 
 
@@ -282,30 +262,26 @@ def test_malformed_set_overrides(work, override):
 @given(blob=st.binary(min_size=1, max_size=2000))
 def test_binary_garbage(work, blob):
     """Random bytes never load."""
-    p = write(work, "garbage.yaml", blob)
-    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p)
+    refuse_file(AREA, load_docking_scenario, write(work, "garbage.yaml", blob))
 
 
 @SETTINGS
 @given(depth=st.integers(MAX_DEPTH + 1, 3000), path=st.sampled_from(ALL_PATHS))
 def test_deep_nesting(work, depth, path):
     """Nesting past the limit anywhere is refused without a RecursionError."""
-    p = _write_doc(work, replaced(BASE, path, Raw("[" * depth + "]" * depth)))
-    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p)
+    _refused(work, replaced(BASE, path, Raw("[" * depth + "]" * depth)))
 
 
 def test_billion_laughs(work):
     """Aliases are refused before expansion."""
-    p = write(work, "laughs.yaml", BILLION_LAUGHS)
-    expect_refusal(AREA, lambda: load_docking_scenario(p), file=p)
+    refuse_file(AREA, load_docking_scenario, write(work, "laughs.yaml", BILLION_LAUGHS))
 
 
-@settings(SETTINGS, max_examples=10)
+@CLI_SETTINGS
 @given(path=st.sampled_from(NUMERIC), text=st.sampled_from([".nan", "1e400"]))
 def test_cli_dock_exit_status_2(work, path, text):
     """``murkit dock`` returns 2 with a message naming the file and the key (main() in this process)."""
-    p = _write_doc(work, replaced(BASE, path, Raw(text)), "cli.yaml")
+    p, out = write_doc(work, replaced(BASE, path, Raw(text)), "cli.yaml"), work / "out"
     expect_main_refusal(
-        "dock CLI", ["dock", str(p), "--out", str(work / "out")], file=str(p), key=dotted(path)
+        "dock CLI", ["dock", str(p), "--out", str(out)], file=str(p), key=dotted(path), out=out
     )
-    assert not (work / "out").exists()

@@ -22,21 +22,25 @@ from hostile import (
     BILLION_LAUGHS,
     SETTINGS,
     WRONG_VALUES,
-    Pairs,
     Raw,
-    category,
     deleted,
+    document_paths,
     dotted,
     emit_block,
     emit_document,
     expect_main_refusal,
     expect_refusal,
     get,
-    mapping_paths,
-    numeric_paths,
+    refuse_doc,
+    refuse_file,
     replaced,
-    walk,
+    with_duplicate_key,
+    with_unknown_key,
+    with_wrong_value,
+    work_folder,
     write,
+    write_doc,
+    wrong_kinds,
 )
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -102,23 +106,25 @@ REQUIRED = [
 """Keys without which the scenario format (spec 00) or the preset format (module docstring of
 ``murkit.params.preset``) has no meaning."""
 
-ALL_PATHS = [p for p, _ in walk(BASE) if p]
-NUMERIC = numeric_paths(BASE)
-MAPPINGS = mapping_paths(BASE)
+ALL_PATHS, MAPPINGS, NUMERIC = document_paths(BASE)
+
+work = work_folder("hostile-scenarios")
+_write_doc = write_doc  # the name three tests below were written with (see _refused)
 
 
-@pytest.fixture(scope="module")
-def work(tmp_path_factory) -> Path:
-    return tmp_path_factory.mktemp("hostile-scenarios")
+def _refused(work: Path, doc, key: str | None = None, *, exact: bool = False):
+    """:func:`hostile.refuse_doc` with :func:`load_scenario`.
 
-
-def _write_doc(work: Path, doc, name: str = "s.yaml") -> Path:
-    return write(work, name, emit_document(doc))
+    Three property tests (event sequences, module and scenario names) count only the cases they draw that
+    must be refused, so their counts depend on the examples; Hypothesis derives its derandomised examples
+    from each test's source, so those three keep the source they were written with, and the table's counts
+    stay comparable between runs."""
+    return refuse_doc(AREA, load_scenario, work, doc, key=key, exact=exact)
 
 
 def test_base_document_is_valid(work):
     """The starting document loads (flow and block style alike), so each refusal below is the mutation's."""
-    sc = load_scenario(_write_doc(work, BASE))
+    sc = load_scenario(write_doc(work, BASE))
     assert [m.name for m in sc.morphology.modules] == ["A", "B", "C", "D"]
     sc2 = load_scenario(write(work, "block.yaml", emit_block(BASE)))
     np.testing.assert_array_equal(sc.X0, sc2.X0)
@@ -128,21 +134,15 @@ def test_base_document_is_valid(work):
 @given(path=st.sampled_from(ALL_PATHS), data=st.data())
 def test_wrong_type_anywhere(work, path, data):
     """A value of another type at any key is refused, naming that key (or the entry that holds it)."""
-    original = get(BASE, path)
-    allowed = {category(original)} | ({"null"} if path in NONE_OK else set())
-    kinds = [k for k in WRONG_VALUES if k not in allowed]
-    kind = data.draw(st.sampled_from(kinds))
-    doc = replaced(BASE, path, copy.deepcopy(WRONG_VALUES[kind]))
-    p = _write_doc(work, doc)
-    expect_refusal(AREA, lambda: load_scenario(p), file=p, key=dotted(path))
+    kind = data.draw(st.sampled_from(wrong_kinds(get(BASE, path), null_ok=path in NONE_OK)))
+    _refused(work, with_wrong_value(BASE, path, kind), dotted(path))
 
 
 @SETTINGS
 @given(path=st.sampled_from(REQUIRED))
 def test_missing_required_key(work, path):
     """Removing a required key is refused, naming it (or the entry that lacks it)."""
-    p = _write_doc(work, deleted(BASE, path))
-    expect_refusal(AREA, lambda: load_scenario(p), file=p, key=dotted(path))
+    _refused(work, deleted(BASE, path), dotted(path))
 
 
 _unknown_names = st.text(
@@ -160,10 +160,7 @@ _unknown_names = st.text(
 def test_unknown_key_at_every_level(work, path, name, value):
     """An unknown key at any level (top, section, module, inline preset, connection, event, input) is refused,
     naming it (in ``modules``/``inputs`` it names a module that does not exist, also refused)."""
-    doc = copy.deepcopy(BASE)
-    get(doc, path)[name] = copy.deepcopy(value)
-    p = _write_doc(work, doc)
-    expect_refusal(AREA, lambda: load_scenario(p), file=p, key=dotted((*path, name)))
+    _refused(work, with_unknown_key(BASE, path, name, value), dotted((*path, name)))
 
 
 @SETTINGS
@@ -171,13 +168,10 @@ def test_unknown_key_at_every_level(work, path, name, value):
 def test_duplicate_key_is_an_error_naming_it(work, path, data):
     """A key given twice in one mapping (YAML requires unique keys) is refused naming that very key: a
     duplicated module name must not silently replace the first module."""
-    node = get(BASE, path) if path else BASE
+    node = get(BASE, path)
     key = data.draw(st.sampled_from(sorted(node, key=str)))
     second = data.draw(st.sampled_from([node[key], *WRONG_VALUES.values()]))
-    pairs = Pairs((*node.items(), (key, second)))
-    doc = pairs if not path else replaced(BASE, path, pairs)
-    p = _write_doc(work, doc)
-    expect_refusal(AREA, lambda: load_scenario(p), file=p, key=dotted((*path, key)), exact=True)
+    _refused(work, with_duplicate_key(BASE, path, key, second), dotted((*path, key)), exact=True)
 
 
 @SETTINGS
@@ -189,8 +183,7 @@ def test_duplicate_key_is_an_error_naming_it(work, path, data):
 )
 def test_non_finite_numbers(work, path, text):
     """NaN, infinities and numbers that overflow to infinity are refused at their key, wherever they stand."""
-    p = _write_doc(work, replaced(BASE, path, Raw(text)))
-    expect_refusal(AREA, lambda: load_scenario(p), file=p, key=dotted(path), exact=True)
+    _refused(work, replaced(BASE, path, Raw(text)), dotted(path), exact=True)
 
 
 @SETTINGS
@@ -201,8 +194,7 @@ def test_non_finite_numbers(work, path, text):
 def test_huge_numbers(work, path, value):
     """Finite but absurd magnitudes (1e30 .. 1.8e308) are refused at their key: none is a plausible value of
     any slot, and accepting one would let the run overflow to NaN (a numerical failure, not a bad-input exit)."""
-    p = _write_doc(work, replaced(BASE, path, value))
-    expect_refusal(AREA, lambda: load_scenario(p), file=p, key=dotted(path))
+    _refused(work, replaced(BASE, path, value), dotted(path))
 
 
 _names = st.from_regex(r"\A[A-Za-z][A-Za-z0-9_]{0,8}\Z").filter(lambda n: n not in BASE["modules"])
@@ -225,27 +217,22 @@ def test_references_to_missing_modules(work, missing, where):
     else:
         doc["inputs"][missing] = {"wrench": [0.0] * 6}
         key = f"inputs.{missing}"
-    p = _write_doc(work, doc)
-    expect_refusal(AREA, lambda: load_scenario(p), file=p, key=key)
+    _refused(work, doc, key)
 
 
 def test_removed_module_leaves_dangling_references(work):
     """Deleting module B (still named by the connection) is refused at the connection."""
-    doc = deleted(BASE, ("modules", "B"))
-    p = _write_doc(work, doc)
-    expect_refusal(AREA, lambda: load_scenario(p), file=p, key="connections[0].between")
+    _refused(work, deleted(BASE, ("modules", "B")), "connections[0].between")
 
 
 def test_duplicate_connection_and_unknown_port(work):
     """The same pair welded twice, and a port the preset does not have, are refused at their connection."""
     doc = copy.deepcopy(BASE)
     doc["connections"].append(copy.deepcopy(doc["connections"][0]))
-    p = _write_doc(work, doc)
-    expect_refusal(AREA, lambda: load_scenario(p), file=p, key="connections[1]")
+    _refused(work, doc, "connections[1]")
     doc = copy.deepcopy(BASE)
     doc["connections"][0] = {"between": ["A", "B"], "ports": ["starboard", "port"]}
-    p = _write_doc(work, doc)
-    expect_refusal(AREA, lambda: load_scenario(p), file=p, key="connections[0].ports")
+    _refused(work, doc, "connections[0].ports")
 
 
 _pairs = st.sampled_from([("A", "B"), ("A", "C"), ("B", "C"), ("C", "D"), ("B", "D")])
@@ -292,9 +279,7 @@ def test_event_sequences_against_a_replay(work, events):
 )
 def test_impossible_single_events(work, event, key):
     """Events after the end, before the start, doing two things, nothing, or joining a module to itself."""
-    doc = replaced(BASE, ("events",), [event])
-    p = _write_doc(work, doc)
-    expect_refusal(AREA, lambda: load_scenario(p), file=p, key=key)
+    _refused(work, replaced(BASE, ("events",), [event]), key)
 
 
 # --- mass and inertia ----------------------------------------------------------------------------------------
@@ -321,8 +306,7 @@ def test_non_positive_mass(work, mass, inline):
     else:
         doc = replaced(BASE, ("modules", "A", "overrides", "mass"), mass)
         key = "modules.A.overrides.mass"
-    p = _write_doc(work, doc)
-    expect_refusal(AREA, lambda: load_scenario(p), file=p, key=key)
+    _refused(work, doc, key)
 
 
 @SETTINGS
@@ -341,8 +325,7 @@ def test_inertia_not_positive_definite(work, worst, others, q, inline):
     else:
         doc = replaced(BASE, ("modules", "A", "overrides"), {"inertia": matrix})
         key = "modules.A.overrides.inertia"
-    p = _write_doc(work, doc)
-    expect_refusal(AREA, lambda: load_scenario(p), file=p, key=key)
+    _refused(work, doc, key)
 
 
 @SETTINGS
@@ -350,14 +333,17 @@ def test_inertia_not_positive_definite(work, worst, others, q, inline):
 def test_asymmetric_inertia(work, skew):
     """A non-symmetric inertia matrix is not a tensor: refused."""
     matrix = [[1.0, skew, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
-    p = _write_doc(work, replaced(BASE, ("modules", "A", "overrides"), {"inertia": matrix}))
-    expect_refusal(AREA, lambda: load_scenario(p), file=p, key="modules.A.overrides.inertia")
+    _refused(
+        work,
+        replaced(BASE, ("modules", "A", "overrides"), {"inertia": matrix}),
+        "modules.A.overrides.inertia",
+    )
 
 
 def test_inertia_violating_the_triangle_inequality(work):
     """diag(10, 1, 1) kg m^2 is positive definite but no mass distribution has it (I_x <= I_y + I_z)."""
-    p = _write_doc(work, replaced(BASE, ("modules", "A", "overrides"), {"inertia": [10.0, 1.0, 1.0]}))
-    expect_refusal(AREA, lambda: load_scenario(p), file=p, key="modules.A.overrides.inertia")
+    doc = replaced(BASE, ("modules", "A", "overrides"), {"inertia": [10.0, 1.0, 1.0]})
+    _refused(work, doc, "modules.A.overrides.inertia")
 
 
 @pytest.mark.parametrize(
@@ -373,8 +359,7 @@ def test_inertia_violating_the_triangle_inequality(work):
 )
 def test_bad_overrides(work, override, key):
     """Overrides are validated like the preset's own values and named under ``overrides``."""
-    p = _write_doc(work, replaced(BASE, ("modules", "A", "overrides"), override))
-    expect_refusal(AREA, lambda: load_scenario(p), file=p, key=key)
+    _refused(work, replaced(BASE, ("modules", "A", "overrides"), override), key)
 
 
 # --- text-level attacks ----------------------------------------------------------------------------------------
@@ -388,24 +373,21 @@ def test_bad_overrides(work, override, key):
 )  # fmt: skip
 def test_empty_and_non_mapping_files(work, content):
     """Empty, comment-only, non-mapping, UTF-16, NUL-containing and multi-document files are refused."""
-    p = write(work, "text.yaml", content)
-    expect_refusal(AREA, lambda: load_scenario(p), file=p)
+    refuse_file(AREA, load_scenario, write(work, "text.yaml", content))
 
 
 @SETTINGS
 @given(blob=st.binary(min_size=1, max_size=3000))
 def test_binary_garbage(work, blob):
     """Random bytes never load."""
-    p = write(work, "garbage.yaml", blob)
-    expect_refusal(AREA, lambda: load_scenario(p), file=p)
+    refuse_file(AREA, load_scenario, write(work, "garbage.yaml", blob))
 
 
 @SETTINGS
 @given(text=st.text(max_size=400))
 def test_random_text(work, text):
     """Random text (any Unicode) never loads."""
-    p = write(work, "random.yaml", text)
-    expect_refusal(AREA, lambda: load_scenario(p), file=p)
+    refuse_file(AREA, load_scenario, write(work, "random.yaml", text))
 
 
 _TEXT = emit_document(BASE)
@@ -417,8 +399,7 @@ def test_truncated_or_corrupted_file(work, cut, insert):
     """A valid file cut short (the last line unfinished or missing) or with a stray non-UTF-8 byte is refused."""
     raw = _TEXT.encode()
     content = raw[:cut] if insert is None else raw[:cut] + insert + raw[cut:]
-    p = write(work, "cut.yaml", content)
-    expect_refusal(AREA, lambda: load_scenario(p), file=p)
+    refuse_file(AREA, load_scenario, write(work, "cut.yaml", content))
 
 
 @SETTINGS
@@ -436,20 +417,24 @@ def test_deep_nesting(work, depth, shape, path):
     elif shape == "block-list":
         text = "- " * depth + "1"
         doc = replaced(BASE, ("name",), Raw("x"))
-        p = write(work, "deep.yaml", emit_document(doc) + "deep:\n  " + text + "\n")
-        expect_refusal(AREA, lambda: load_scenario(p), file=p)
+        refuse_file(
+            AREA, load_scenario, write(work, "deep.yaml", emit_document(doc) + "deep:\n  " + text + "\n")
+        )
         return
     else:
         text = "[{a: " * (depth // 2) + "1" + "}]" * (depth // 2)
-    p = _write_doc(work, replaced(BASE, path, Raw(text)))
-    expect_refusal(AREA, lambda: load_scenario(p), file=p)
+    _refused(work, replaced(BASE, path, Raw(text)))
 
 
 @pytest.mark.parametrize("depth", [10**4, 10**5])
 def test_very_deep_nesting(work, depth):
     """10^4 and 10^5 nested lists (the classic parser-recursion attack) are refused at the depth limit."""
-    p = write(work, "deeper.yaml", "murkit: 1\nname: " + "[" * depth + "]" * depth + "\n")
-    err = expect_refusal(AREA, lambda: load_scenario(p), file=p, key="name")
+    err = refuse_file(
+        AREA,
+        load_scenario,
+        write(work, "deeper.yaml", "murkit: 1\nname: " + "[" * depth + "]" * depth + "\n"),
+        key="name",
+    )
     assert "nested deeper" in err.message
 
 
@@ -465,8 +450,7 @@ def test_very_deep_nesting(work, depth):
 )
 def test_anchors_and_aliases(work, text):
     """Anchors and aliases are refused before anything is expanded (no exponential blow-up)."""
-    p = write(work, "laughs.yaml", text)
-    err = expect_refusal(AREA, lambda: load_scenario(p), file=p)
+    err = refuse_file(AREA, load_scenario, write(work, "laughs.yaml", text))
     assert "alias" in err.message or "anchor" in err.message
 
 
@@ -492,31 +476,27 @@ def test_very_long_strings(work, where, data):
             replaced(BASE, path, "z" * data.draw(st.integers(MAX_SCALAR_CHARS + 1, 3 * MAX_SCALAR_CHARS))),
             dotted(path),
         )
-    p = _write_doc(work, doc)
-    expect_refusal(AREA, lambda: load_scenario(p), file=p, key=key)
+    _refused(work, doc, key)
 
 
 def test_key_longer_than_yaml_allows(work):
     """YAML limits implicit keys to 1024 characters: a longer module name is a syntax error (with its line)."""
     doc = copy.deepcopy(BASE)
     doc["modules"]["k" * 1100] = doc["modules"].pop("D")
-    p = _write_doc(work, doc)
-    err = expect_refusal(AREA, lambda: load_scenario(p), file=p)
+    err = _refused(work, doc)
     assert "line" in err.message
 
 
 def test_raw_control_characters(work):
     """Control characters written raw (not as escapes) are refused with their line and column."""
     raw = _TEXT.replace('"hostile"', '"host' + chr(0x7F) + 'ile"')
-    p = write(work, "ctrl.yaml", raw)
-    err = expect_refusal(AREA, lambda: load_scenario(p), file=p)
+    err = refuse_file(AREA, load_scenario, write(work, "ctrl.yaml", raw))
     assert "line 2" in err.message
 
 
 def test_file_over_the_size_limit(work):
     """A file larger than the limit is refused without being parsed."""
-    p = write(work, "big.yaml", _TEXT + "#" * MAX_FILE_BYTES + "\n")
-    expect_refusal(AREA, lambda: load_scenario(p), file=p)
+    refuse_file(AREA, load_scenario, write(work, "big.yaml", _TEXT + "#" * MAX_FILE_BYTES + "\n"))
 
 
 _clean_text = st.text(
@@ -577,8 +557,7 @@ def test_tab_indentation(work, line, mode):
     lines = _BLOCK.splitlines()
     stripped = lines[line].lstrip(" ")
     lines[line] = ("\t" + stripped) if mode == "replace" else ("\t" + lines[line])
-    p = write(work, "tabs.yaml", "\n".join(lines) + "\n")
-    expect_refusal(AREA, lambda: load_scenario(p), file=p)
+    refuse_file(AREA, load_scenario, write(work, "tabs.yaml", "\n".join(lines) + "\n"))
 
 
 @pytest.mark.parametrize(
@@ -588,8 +567,7 @@ def test_tab_indentation(work, line, mode):
 )  # fmt: skip
 def test_tags_and_dates(work, tagged):
     """Explicit non-core tags (code execution, binary, sets, custom) and dates are refused at their key."""
-    p = _write_doc(work, replaced(BASE, ("name",), Raw(tagged)))
-    expect_refusal(AREA, lambda: load_scenario(p), file=p, key="name", exact=True)
+    _refused(work, replaced(BASE, ("name",), Raw(tagged)), "name", exact=True)
 
 
 @pytest.mark.parametrize(
@@ -609,7 +587,7 @@ def test_scenario_path_that_is_not_a_file(work, kind):
             os.mkfifo(p)
     else:
         p = Path("/dev/zero")
-    expect_refusal(AREA, lambda: load_scenario(p), file=p)
+    refuse_file(AREA, load_scenario, p)
 
 
 @pytest.mark.parametrize(
@@ -638,8 +616,7 @@ def test_hostile_preset_files(work, content, key):
             os.mkfifo(preset)
     else:
         preset = write(work, "preset.yaml", content)
-    doc = replaced(BASE, ("modules", "A", "preset"), str(preset))
-    p = _write_doc(work, doc)
+    p = write_doc(work, replaced(BASE, ("modules", "A", "preset"), str(preset)))
     scenario_level = content is None or content in ("/dev/zero", "fifo")
     expect_refusal(
         AREA, lambda: load_scenario(p), file=p if scenario_level else preset, key=key, other_files=()
@@ -653,9 +630,8 @@ def test_hostile_preset_files(work, content, key):
 @given(path=st.sampled_from(NUMERIC), text=st.sampled_from([".nan", "1e400", "1e308"]))
 def test_cli_simulate_exit_status_2(work, path, text):
     """``murkit simulate`` returns 2 with a message naming the file and the key (main() in this process)."""
-    p = _write_doc(work, replaced(BASE, path, Raw(text)), "cli.yaml")
-    expect_main_refusal("simulate CLI", ["simulate", str(p), "--out", str(work / "out")], file=str(p))
-    assert not (work / "out").exists(), "a refused scenario must not create its result folder"
+    p, out = write_doc(work, replaced(BASE, path, Raw(text)), "cli.yaml"), work / "out"
+    expect_main_refusal("simulate CLI", ["simulate", str(p), "--out", str(out)], file=str(p), out=out)
 
 
 def test_scenario_from_dict_refuses_non_finite_values_given_directly():
@@ -673,8 +649,11 @@ def test_load_preset_deep_nesting(work):
     """500 levels of nesting in a preset file are refused naming the file (no RecursionError)."""
     from murkit.params.preset import load_preset
 
-    p = write(work, "deep-preset.yaml", "murkit: 1\nname: " + "[" * 500 + "]" * 500 + "\n")
-    expect_refusal("preset file", lambda: load_preset(p), file=p)
+    refuse_file(
+        "preset file",
+        load_preset,
+        write(work, "deep-preset.yaml", "murkit: 1\nname: " + "[" * 500 + "]" * 500 + "\n"),
+    )
 
 
 def test_load_preset_duplicate_key(work):
@@ -682,7 +661,7 @@ def test_load_preset_duplicate_key(work):
     from murkit.params.preset import load_preset
 
     p = write(work, "dup-preset.yaml", "murkit: 1\nname: a\nname: b\n")
-    expect_refusal("preset file", lambda: load_preset(p), file=p, key="name", exact=True)
+    refuse_file("preset file", load_preset, p, key="name", exact=True)
 
 
 @pytest.mark.parametrize("key", ["mass", "r_b", "linear_damping"])

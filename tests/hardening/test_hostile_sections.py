@@ -33,9 +33,12 @@ from hostile import (
     get,
     mapping_paths,
     numeric_paths,
+    refuse_doc,
     replaced,
     walk,
+    work_folder,
     write,
+    write_doc,
 )
 from hypothesis import given
 from hypothesis import strategies as st
@@ -195,30 +198,29 @@ def _case_id(case) -> str:
     return f"{case[0]}:{dotted(case[1])}"
 
 
-@pytest.fixture(scope="module")
-def work(tmp_path_factory) -> Path:
-    return tmp_path_factory.mktemp("hostile-sections")
+work = work_folder("hostile-sections")
+_write_doc = write_doc  # the name test_deep_nesting_inside_a_section was written with (see _refused)
 
 
-def _write_doc(work: Path, doc, name: str = "s.yaml") -> Path:
-    return write(work, name, emit_document(doc))
+def _refused(work: Path, base: str, doc, key: str, area: str, *, exact: bool = False):
+    """:func:`hostile.refuse_doc` with the loader of ``base``.
 
-
-def _refused(work: Path, base: str, doc, key: str, area: str, *, exact: bool = False, name: str = "s.yaml"):
-    p = _write_doc(work, doc, name)
-    return expect_refusal(area, lambda: _load(base, p), file=p, key=key, exact=exact)
+    The property tests here draw from the three sections at once, so which area a case counts for depends on
+    the examples; Hypothesis derives their (derandomised) examples from each test's source, so those sources
+    stay as they were written and the table's per-area counts stay comparable between runs."""
+    return refuse_doc(area, lambda p: _load(base, p), work, doc, key=key, exact=exact)
 
 
 def test_base_documents_are_valid(work):
     """The starting documents, as written by the test's YAML writer, load with what they say (hand-read):
     thrusters ``1``, ``t5``, ``2`` are 0-based 0, 4, 1; the sweep draws 1+2+1+1+1+1+1 = 8 values."""
-    config, faults = _load("lqr", _write_doc(work, LQR))
+    config, faults = _load("lqr", write_doc(work, LQR))
     assert config is not None and config.kind == "lqr" and len(config.waypoints) == 2
     assert [(f.module, f.thruster, f.kind) for f in faults] == [("v1", 0, "dead"), ("v2", 4, "stuck"),
                                                                  ("v2", 1, "weakened")]  # fmt: skip
-    config, faults = _load("mpc", _write_doc(work, MPC))
+    config, faults = _load("mpc", write_doc(work, MPC))
     assert config is not None and config.kind == "mpc" and config.horizon == 10 and len(faults) == 1
-    plan = _load("sweep", _write_doc(work, SWEEP))
+    plan = _load("sweep", write_doc(work, SWEEP))
     assert len(plan.spec.labels()) == 8
     assert [m.name for m in plan.spec.metrics] == SWEEP["uncertainties"]["metrics"]
 
@@ -611,9 +613,10 @@ SIMULATE_CLI = [
 def test_cli_simulate_exit_status_2(work, tmp_path, path, value, key):
     """``murkit simulate FILE --out DIR`` returns 2 naming the file and key, and creates no result folder."""
     out = tmp_path / "sim-out"
-    p = _write_doc(work, replaced(LQR, path, value), "cli-sim.yaml")
-    expect_main_refusal("simulate CLI", ["simulate", str(p), "--out", str(out)], file=str(p), key=key)
-    assert not out.exists()
+    p = write_doc(work, replaced(LQR, path, value), "cli-sim.yaml")
+    expect_main_refusal(
+        "simulate CLI", ["simulate", str(p), "--out", str(out)], file=str(p), key=key, out=out
+    )
 
 
 _P1 = (*_PAR, 1)
@@ -638,7 +641,6 @@ def test_cli_sweep_refuses_before_the_cluster(work, tmp_path, no_cluster, path, 
     """``murkit sweep FILE --samples 2 --out DIR`` returns 2 naming the file and key, before any Dask cluster
     starts (the fixture fails the test if one does) and without creating the result folder."""
     out = tmp_path / "sweep-out"
-    p = _write_doc(work, replaced(SWEEP, path, value), "cli-sweep.yaml")
+    p = write_doc(work, replaced(SWEEP, path, value), "cli-sweep.yaml")
     args = ["sweep", str(p), "--samples", "2", "--out", str(out)]
-    expect_main_refusal("sweep CLI", args, file=str(p), key=key)
-    assert not out.exists()
+    expect_main_refusal("sweep CLI", args, file=str(p), key=key, out=out)
