@@ -6,11 +6,13 @@ naming the file and the key).
 from __future__ import annotations
 
 import copy
+import functools
 import json
 import math
 import os
 import re
 import resource
+import signal
 import subprocess
 import sys
 from collections import Counter
@@ -19,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import pytest
 from hypothesis import HealthCheck, settings
 
 from murkit.errors import MurkitInputError
@@ -31,8 +34,14 @@ TALLY: Counter[str] = Counter()
 
 SUBPROCESS_MEMORY_BYTES = 1 << 30
 """Address-space limit of the CLI subprocesses (1 GiB): a refusal must not need more."""
-SUBPROCESS_TIMEOUT_S = 20.0
-"""Wall-clock limit of one CLI subprocess: a refusal must come well within it."""
+SUBPROCESS_CPU_S = 60
+"""CPU-time limit of one CLI subprocess (RLIMIT_CPU, seconds): a refusal of test_hostile_cli.py needs 1 to 5 s
+of CPU (measured; most of it the interpreter and murkit's imports), and CPU time hardly grows with the load of
+the machine; an endless parse or loop is killed here (SIGXCPU)."""
+SUBPROCESS_HANG_S = 120.0
+"""Wall-clock time after which a CLI subprocess counts as hung (a blocked read spends no CPU time): a hang
+timeout, not a limit on speed. The slowest refusal took 13 s of wall time on two cores at load 4.7 (5 s of
+CPU), its idle time is about 5 s."""
 
 SETTINGS = settings(
     max_examples=25,
@@ -41,7 +50,10 @@ SETTINGS = settings(
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
 """Hypothesis settings of every hostile-input test: 25 derandomised examples per property (reproducible runs
-within the suite's time budget), no deadline (a refusal may read a file or start a subprocess)."""
+within the suite's time budget), no deadline (a refusal may read a file or start a subprocess, and a per-example
+time limit is a wall-clock assertion a busy machine fails)."""
+CLI_SETTINGS = settings(SETTINGS, max_examples=10)
+"""The in-process command-line properties: 10 examples each (every one runs ``murkit.cli.main``)."""
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLES = REPO / "examples"
@@ -207,6 +219,42 @@ WRONG_VALUES: dict[str, Any] = {
 mapping fits no list of the formats; a mapping with key ``x`` fits no mapping)."""
 
 
+NON_FINITE_TEXTS = (".nan", ".inf", "-.inf", "1e400", "-1e999")
+"""YAML literals of NaN, the infinities and numbers that overflow to infinity."""
+
+
+def document_paths(base: Any) -> tuple[list[Path_], list[Path_], list[Path_]]:
+    """Every key path of ``base`` (the document itself excluded), the paths of its non-empty mappings and of
+    its numbers: where the property tests mutate."""
+    return [p for p, _ in walk(base) if p], mapping_paths(base), numeric_paths(base)
+
+
+def wrong_kinds(original: Any, *, null_ok: bool = False, also: tuple[str, ...] = ()) -> list[str]:
+    """The kinds of :data:`WRONG_VALUES` a slot holding ``original`` does not take (``null_ok``: ``null`` is
+    valid there; ``also``: further kinds it takes)."""
+    allowed = {category(original), *also} | ({"null"} if null_ok else set())
+    return [k for k in WRONG_VALUES if k not in allowed]
+
+
+def with_wrong_value(base: Any, path: Path_, kind: str) -> Any:
+    """``base`` with the :data:`WRONG_VALUES` entry of ``kind`` at ``path``."""
+    return replaced(base, path, copy.deepcopy(WRONG_VALUES[kind]))
+
+
+def with_unknown_key(base: Any, path: Path_, name: str, value: Any) -> Any:
+    """``base`` with the extra key ``name: value`` in the mapping at ``path``."""
+    doc = copy.deepcopy(base)
+    get(doc, path)[name] = copy.deepcopy(value)
+    return doc
+
+
+def with_duplicate_key(base: Any, path: Path_, key: str, second: Any) -> Any:
+    """``base`` with ``key`` given a second time (value ``second``) in the mapping at ``path``."""
+    node = get(base, path)
+    pairs = Pairs((*node.items(), (key, second)))
+    return replaced(base, path, pairs)
+
+
 # --- checking refusals --------------------------------------------------------------------------------------
 
 
@@ -251,6 +299,34 @@ def expect_refusal(
     raise AssertionError(f"accepted (expected a refusal naming {key!r}): {value!r:.300}")
 
 
+def refuse_file(
+    area: str,
+    load: Callable[[Path], Any],
+    path: Path,
+    *,
+    key: str | None = None,
+    exact: bool = False,
+    other_files: tuple[str | None, ...] = (),
+) -> MurkitInputError:
+    """``load(path)`` must be refused naming ``path`` (and ``key``): :func:`expect_refusal` on a file."""
+    return expect_refusal(area, lambda: load(path), file=path, key=key, exact=exact, other_files=other_files)
+
+
+def refuse_doc(
+    area: str,
+    load: Callable[[Path], Any],
+    work: Path,
+    doc: Any,
+    *,
+    key: str | None = None,
+    exact: bool = False,
+    name: str = "s.yaml",
+) -> MurkitInputError:
+    """``doc`` written to ``work/name`` (:func:`write_doc`) must be refused by ``load`` naming that file (and
+    ``key``)."""
+    return refuse_file(area, load, write_doc(work, doc, name), key=key, exact=exact)
+
+
 def write(tmp: Path, name: str, content: str | bytes) -> Path:
     path = tmp / name
     if isinstance(content, bytes):
@@ -260,35 +336,51 @@ def write(tmp: Path, name: str, content: str | bytes) -> Path:
     return path
 
 
-# --- the CLI in a subprocess, with bounded time and memory --------------------------------------------------
+def write_doc(work: Path, doc: Any, name: str = "s.yaml") -> Path:
+    """``doc`` written to ``work/name`` by :func:`emit_document`."""
+    return write(work, name, emit_document(doc))
 
 
-def _limit_memory() -> None:  # pragma: no cover - runs in the child
+def work_folder(name: str) -> Any:
+    """A module-scoped ``work`` fixture: one temporary folder, named ``name``, for the files a test module
+    writes (assign it: ``work = work_folder("hostile-docking")``)."""
+
+    @pytest.fixture(scope="module")
+    def work(tmp_path_factory: pytest.TempPathFactory) -> Path:
+        return tmp_path_factory.mktemp(name)
+
+    return work
+
+
+# --- the CLI in a subprocess, with bounded memory and CPU time, and a hang timeout --------------------------------------------------
+
+
+def _limit_resources(cpu_s: int) -> None:  # pragma: no cover - runs in the child
     resource.setrlimit(resource.RLIMIT_AS, (SUBPROCESS_MEMORY_BYTES, SUBPROCESS_MEMORY_BYTES))
+    resource.setrlimit(resource.RLIMIT_CPU, (cpu_s, cpu_s + 5))
 
 
 @dataclass(frozen=True)
 class CliResult:
-    returncode: int | None  # None: killed at the time limit
+    returncode: int | None  # None: still running after the hang timeout (killed as hung)
     stdout: str
     stderr: str
-    wall_s: float
 
 
-def run_cli(args: list[str], cwd: Path, timeout_s: float = SUBPROCESS_TIMEOUT_S) -> CliResult:
-    """``python -m murkit.cli ARGS`` under :data:`SUBPROCESS_MEMORY_BYTES` and a wall-clock limit."""
-    import time
-
+def run_limited(
+    argv: list[str], cwd: Path, *, cpu_s: int = SUBPROCESS_CPU_S, hang_s: float = SUBPROCESS_HANG_S
+) -> CliResult:
+    """``argv`` under :data:`SUBPROCESS_MEMORY_BYTES` of address space and ``cpu_s`` of CPU time (SIGXCPU past
+    it), killed as hung after ``hang_s`` of wall-clock time; one BLAS thread, no stdin."""
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
     env["PYTHONWARNINGS"] = "ignore"
-    t0 = time.monotonic()
     try:
         r = subprocess.run(
-            [sys.executable, "-m", "murkit.cli", *args],
+            argv,
             capture_output=True,
             text=True,
-            timeout=timeout_s,
-            preexec_fn=_limit_memory,
+            timeout=hang_s,
+            preexec_fn=functools.partial(_limit_resources, cpu_s),
             env=env,
             cwd=cwd,
             stdin=subprocess.DEVNULL,
@@ -296,14 +388,20 @@ def run_cli(args: list[str], cwd: Path, timeout_s: float = SUBPROCESS_TIMEOUT_S)
     except subprocess.TimeoutExpired as err:
         out = err.stdout.decode(errors="replace") if isinstance(err.stdout, bytes) else (err.stdout or "")
         errs = err.stderr.decode(errors="replace") if isinstance(err.stderr, bytes) else (err.stderr or "")
-        return CliResult(None, out, errs, time.monotonic() - t0)
-    return CliResult(r.returncode, r.stdout, r.stderr, time.monotonic() - t0)
+        return CliResult(None, out, errs)
+    return CliResult(r.returncode, r.stdout, r.stderr)
+
+
+def run_cli(args: list[str], cwd: Path) -> CliResult:
+    """``python -m murkit.cli ARGS`` under the limits of :func:`run_limited`."""
+    return run_limited([sys.executable, "-m", "murkit.cli", *args], cwd)
 
 
 def check_cli_refusal(area: str, r: CliResult, *, file: str, key: str | None = None) -> None:
-    """The CLI exited 2 within the limits, with one message naming the file (and key) and no traceback."""
+    """The CLI exited 2 within the limits (memory, CPU time, no hang), with one message naming the file (and key) and no traceback."""
     TALLY[f"{area}.tried"] += 1
-    assert r.returncode is not None, f"ran past the time limit ({r.wall_s:.1f} s)"
+    assert r.returncode is not None, f"hung: still running after {SUBPROCESS_HANG_S:.0f} s"
+    assert r.returncode != -signal.SIGXCPU, f"used more than {SUBPROCESS_CPU_S} s of CPU time"
     assert "Traceback" not in r.stderr, r.stderr[-2000:]
     assert r.returncode == 2, f"exit status {r.returncode}: {r.stderr[-1500:]}"
     assert f"file '{file}'" in r.stderr, r.stderr[-1500:]
@@ -312,16 +410,19 @@ def check_cli_refusal(area: str, r: CliResult, *, file: str, key: str | None = N
     TALLY[f"{area}.refused"] += 1
 
 
-def expect_main_refusal(area: str, args: list[str], *, file: str, key: str | None = None) -> str:
-    """``murkit.cli.main(ARGS)`` in this process must return 2 with a message naming the file (and key)."""
+def expect_main_refusal(
+    area: str, args: list[str], *, file: str, key: str | None = None, out: Path | None = None
+) -> str:
+    """``murkit.cli.main(ARGS)`` in this process must return 2 with a message naming the file (and key), and
+    create no result folder ``out``."""
     import contextlib
     import io
 
     from murkit.cli import main
 
     TALLY[f"{area}.tried"] += 1
-    err, out = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+    err, printed = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(printed):
         code = main(args)
     text = err.getvalue()
     assert code == 2, f"exit status {code}: {text[-1500:]}"
@@ -329,5 +430,6 @@ def expect_main_refusal(area: str, args: list[str], *, file: str, key: str | Non
     assert f"file '{file}'" in text, text[-1500:]
     if key is not None:
         assert f"key '{key}" in text, text[-1500:]
+    assert out is None or not out.exists(), f"a refused command created its result folder {out}"
     TALLY[f"{area}.refused"] += 1
     return text
