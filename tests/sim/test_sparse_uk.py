@@ -11,7 +11,7 @@ import scipy.linalg
 from murkit.dynamics.fossen import state_vector
 from murkit.kinematics.rotations import quat_from_euler
 from murkit.multibody import Module, Morphology, connection_from_poses
-from murkit.multibody.constraints import body_rows, ned_rows
+from murkit.multibody.welds import body_rows, ned_rows
 from murkit.multibody.sparse import (
     SparseFallback,
     constrained_sparse,

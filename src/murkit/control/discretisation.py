@@ -11,85 +11,20 @@ arrays and on CasADi expressions: the same step builds the simulator's plant and
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any
-
-import numpy as np
 
 from murkit.backend import Array
+from murkit.sim.integrators import (
+    EULER,
+    HEUN3,
+    MIDPOINT,
+    RK4,
+    TABLEAUX,
+    ButcherTableau,
+    runge_kutta,
+)
 
 ContinuousRhs = Callable[[Array, Array], Array]
 """``f_c(x, u) -> x_dot``: a continuous-time right-hand side in either backend."""
-
-_TABLEAU_TOL = 1e-12
-"""Tolerance of the consistency checks of a tableau (exact rationals in floating point)."""
-
-
-@dataclass(frozen=True, kw_only=True, slots=True)
-class ButcherTableau:
-    """An explicit Runge–Kutta method (spec 05, "Discretisation").
-
-    Parameters
-    ----------
-    name : str
-        Short name used in files and messages.
-    c : (s,) nodes, ``c_i = Σ_j A_ij`` (row-sum condition).
-    A : (s, s) strictly lower-triangular coefficient matrix (explicit method).
-    b : (s,) weights, ``Σ b_i = 1`` (consistency).
-    order : int
-        Classical order of accuracy, for reference and tests.
-    """
-
-    name: str
-    c: tuple[float, ...]
-    A: tuple[tuple[float, ...], ...]
-    b: tuple[float, ...]
-    order: int
-
-    def __post_init__(self) -> None:
-        s = len(self.b)
-        A = np.asarray(self.A, dtype=float)
-        if s == 0 or len(self.c) != s or A.shape != (s, s):
-            raise ValueError(f"tableau {self.name!r}: c, A, b must have s, s x s and s entries")
-        if np.any(np.triu(A) != 0.0):
-            raise ValueError(f"tableau {self.name!r}: A must be strictly lower triangular (explicit method)")
-        if abs(sum(self.b) - 1.0) > _TABLEAU_TOL:
-            raise ValueError(f"tableau {self.name!r}: weights b must sum to 1")
-        if np.max(np.abs(A.sum(axis=1) - np.asarray(self.c))) > _TABLEAU_TOL:
-            raise ValueError(f"tableau {self.name!r}: nodes c must equal the row sums of A")
-
-    @property
-    def stages(self) -> int:
-        """Number of stages s."""
-        return len(self.b)
-
-
-EULER = ButcherTableau(name="euler", c=(0.0,), A=((0.0,),), b=(1.0,), order=1)
-"""Explicit Euler, ``x_{k+1} = x_k + h f_c(x_k, u_k)``."""
-
-MIDPOINT = ButcherTableau(name="midpoint", c=(0.0, 0.5), A=((0.0, 0.0), (0.5, 0.0)), b=(0.0, 1.0), order=2)
-"""Explicit midpoint rule (order 2)."""
-
-HEUN3 = ButcherTableau(
-    name="heun3",
-    c=(0.0, 1.0 / 3.0, 2.0 / 3.0),
-    A=((0.0, 0.0, 0.0), (1.0 / 3.0, 0.0, 0.0), (0.0, 2.0 / 3.0, 0.0)),
-    b=(0.25, 0.0, 0.75),
-    order=3,
-)
-"""Heun's third-order method."""
-
-RK4 = ButcherTableau(
-    name="rk4",
-    c=(0.0, 0.5, 0.5, 1.0),
-    A=((0.0, 0.0, 0.0, 0.0), (0.5, 0.0, 0.0, 0.0), (0.0, 0.5, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0)),
-    b=(1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0),
-    order=4,
-)
-"""The classical fourth-order Runge–Kutta method (the default, spec 05)."""
-
-TABLEAUX: dict[str, ButcherTableau] = {t.name: t for t in (EULER, MIDPOINT, HEUN3, RK4)}
-"""Shipped tableaux by name (the names scenario files use)."""
 
 
 def euler_step(f: ContinuousRhs, x: Array, u: Array, h: float) -> Array:
@@ -111,7 +46,9 @@ def euler_step(f: ContinuousRhs, x: Array, u: Array, h: float) -> Array:
 
 
 def rk_step(f: ContinuousRhs, x: Array, u: Array, h: float, tableau: ButcherTableau = RK4) -> Array:
-    """One explicit Runge–Kutta step from a Butcher tableau (spec 05, "Discretisation").
+    """One explicit Runge–Kutta step from a Butcher tableau with ``u`` held (spec 05, "Discretisation").
+
+    The autonomous form of :func:`murkit.sim.integrators.runge_kutta` (the one implementation).
 
     Parameters
     ----------
@@ -127,19 +64,7 @@ def rk_step(f: ContinuousRhs, x: Array, u: Array, h: float, tableau: ButcherTabl
     -------
     (n,) state after the step.
     """
-    k: list[Any] = []
-    for i in range(tableau.stages):
-        xi = x
-        for j in range(i):
-            a = tableau.A[i][j]
-            if a != 0.0:
-                xi = xi + (h * a) * k[j]
-        k.append(f(xi, u))
-    out = x
-    for bi, ki in zip(tableau.b, k, strict=True):
-        if bi != 0.0:
-            out = out + (h * bi) * ki
-    return out
+    return runge_kutta(lambda _t, xi: f(xi, u), 0.0, x, h, tableau)
 
 
 def discrete_step(
@@ -171,3 +96,16 @@ def discrete_step(
         return x
 
     return step
+
+
+__all__ = [
+    "EULER",
+    "HEUN3",
+    "MIDPOINT",
+    "RK4",
+    "TABLEAUX",
+    "ButcherTableau",
+    "discrete_step",
+    "euler_step",
+    "rk_step",
+]

@@ -20,6 +20,7 @@ import numpy as np
 from murkit.backend import NUMPY
 from murkit.errors import ScenarioError
 from murkit.kinematics.rotations import R_from_quat, quat_conj, quat_mult
+from murkit.multibody.welds import pose_mismatch
 from murkit.params.port import Port
 from murkit.params.vehicle import ModuleParams
 from murkit.propulsion.params import ThrusterParams
@@ -27,6 +28,16 @@ from murkit.propulsion.params import ThrusterParams
 #: Largest pose mismatch accepted between initial poses and a connection (spec 00): metres and radians.
 POSE_TOLERANCE_M = 1e-6
 POSE_TOLERANCE_RAD = 1e-6
+
+__all__ = [
+    "POSE_TOLERANCE_M",
+    "POSE_TOLERANCE_RAD",
+    "Connection",
+    "Module",
+    "Morphology",
+    "connection_from_poses",
+    "pose_mismatch",
+]
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -98,56 +109,6 @@ def connection_from_poses(
         r_b=R_b.T @ (np.asarray(point_n) - p_b),
         q_rel=np.asarray(quat_mult(NUMPY, quat_conj(NUMPY, q_a), q_b)),
     )
-
-
-def pose_mismatch(
-    conn: Connection, p_a: np.ndarray, q_a: np.ndarray, p_b: np.ndarray, q_b: np.ndarray
-) -> tuple[float, float]:
-    """Position (m) and angle (rad) by which two poses violate a connection.
-
-    The norm of the loop-closure residual ``c1 = p_A + R_A r_A - p_B - R_B r_B`` (spec 02, "The rigid
-    connection between modules A and B") and :func:`relative_angle_error` of the attitudes.
-
-    Parameters
-    ----------
-    conn : Connection
-        The weld (``r_a``, ``r_b`` in the body frames, m; ``q_rel``).
-    p_a, p_b : (3,) arrays
-        Positions of modules a and b in {n}, m.
-    q_a, q_b : (4,) arrays
-        Attitudes of a and b, unit quaternions, scalar first, body->NED.
-
-    Returns
-    -------
-    position : float
-        ``|c1|``, m.
-    angle : float
-        Rotation angle of the relative-attitude error, rad, in ``[0, pi]``.
-    """
-    R_a = np.asarray(R_from_quat(NUMPY, q_a))
-    R_b = np.asarray(R_from_quat(NUMPY, q_b))
-    c1 = p_a + R_a @ conn.r_a - p_b - R_b @ conn.r_b
-    return float(np.linalg.norm(c1)), relative_angle_error(conn.q_rel, q_a, q_b)
-
-
-def relative_angle_error(q_rel: np.ndarray, q_a: np.ndarray, q_b: np.ndarray) -> float:
-    """Rotation angle (rad) of ``q_rel* (x) q_a* (x) q_b``: how far the relative attitude is from ``q_rel``.
-
-    Parameters
-    ----------
-    q_rel : (4,) array
-        The connection's relative attitude ``q_a* (x) q_b`` (unit quaternion, scalar first).
-    q_a, q_b : (4,) arrays
-        Attitudes of modules a and b, unit quaternions, scalar first, body->NED.
-
-    Returns
-    -------
-    float
-        Angle in ``[0, pi]``, rad (sign of the quaternion ignored).
-    """
-    q_ab = quat_mult(NUMPY, quat_conj(NUMPY, q_a), q_b)
-    q_err = np.asarray(quat_mult(NUMPY, quat_conj(NUMPY, q_rel), q_ab))
-    return 2.0 * float(np.arctan2(np.linalg.norm(q_err[1:]), abs(q_err[0])))
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

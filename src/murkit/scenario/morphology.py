@@ -38,14 +38,14 @@ from murkit.formats.yaml_io import (
     require_versioned_mapping,
     scenario_error_from_validation,
 )
-from murkit.kinematics.rotations import R_from_quat, quat_conj, quat_from_euler, quat_mult
+from murkit.kinematics.rotations import quat_conj, quat_from_euler, quat_mult
 from murkit.multibody.morphology import (
     POSE_TOLERANCE_M,
     Connection,
     Module,
     Morphology,
-    pose_mismatch,
 )
+from murkit.multibody.welds import pose_mismatch, weld_points
 from murkit.params.preset import Preset, load_preset, preset_from_dict
 from murkit.params.vehicle import Environment
 from murkit.propulsion.params import pwm_limits
@@ -421,9 +421,7 @@ def _connection(
     )
     dist, _ = pose_mismatch(conn, xa[0:3], xa[3:7], xb[0:3], xb[3:7])
     if dist > POSE_TOLERANCE_M:
-        Ra, Rb = R_from_quat(NUMPY, xa[3:7]), R_from_quat(NUMPY, xb[3:7])
-        pa = xa[0:3] + Ra @ r_a
-        pb = xb[0:3] + Rb @ r_b
+        pa, pb = weld_points(NUMPY, conn, xa, xb)
         raise ScenarioError(
             f"initial poses are inconsistent with the connection: the common point is at "
             f"{np.round(pa, 6).tolist()} m from {a} and at {np.round(pb, 6).tolist()} m from {b} (mismatch "

@@ -1,26 +1,142 @@
-"""Integrators: integration only, no physics (spec 02, "Simulator loop"; spec 05 discretisation is in control).
+"""Integrators: integration only, no physics (spec 02, "Simulator loop"; spec 05, "Discretisation").
 
-``rk4_step`` is the default fixed-step method; ``integrate_adaptive`` wraps SciPy's embedded Runge–Kutta pairs as
+:func:`runge_kutta` is the one explicit Runge–Kutta step (a Butcher tableau; NumPy or CasADi), :func:`rk4_step`
+the simulator's default fixed-step method; ``integrate_adaptive`` wraps SciPy's embedded Runge–Kutta pairs as
 the adaptive reference with ``rtol``/``atol``.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from murkit.backend import Array
 from murkit.errors import SolverError
 
-Rhs = Callable[[float, np.ndarray], np.ndarray]
+Rhs = Callable[[float, Any], Any]
+"""``rhs(t, x) -> x_dot`` in either backend."""
 INTEGRATORS = ("rk4", "adaptive")
 
 
-def rk4_step(rhs: Rhs, t: float, x: np.ndarray, h: float) -> np.ndarray:
-    """One classical Runge–Kutta step of size ``h`` for ``x_dot = rhs(t, x)`` (order 4).
+_TABLEAU_TOL = 1e-12
+"""Tolerance of the consistency checks of a tableau (exact rationals in floating point)."""
 
-    The default fixed-step method of spec 02, "Simulator loop" (step 3).
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class ButcherTableau:
+    """An explicit Runge–Kutta method (spec 05, "Discretisation").
+
+    Parameters
+    ----------
+    name : str
+        Short name used in files and messages.
+    c : (s,) nodes, ``c_i = Σ_j A_ij`` (row-sum condition).
+    A : (s, s) strictly lower-triangular coefficient matrix (explicit method).
+    b : (s,) weights, ``Σ b_i = 1`` (consistency).
+    order : int
+        Classical order of accuracy, for reference and tests.
+    """
+
+    name: str
+    c: tuple[float, ...]
+    A: tuple[tuple[float, ...], ...]
+    b: tuple[float, ...]
+    order: int
+
+    def __post_init__(self) -> None:
+        s = len(self.b)
+        A = np.asarray(self.A, dtype=float)
+        if s == 0 or len(self.c) != s or A.shape != (s, s):
+            raise ValueError(f"tableau {self.name!r}: c, A, b must have s, s x s and s entries")
+        if np.any(np.triu(A) != 0.0):
+            raise ValueError(f"tableau {self.name!r}: A must be strictly lower triangular (explicit method)")
+        if abs(sum(self.b) - 1.0) > _TABLEAU_TOL:
+            raise ValueError(f"tableau {self.name!r}: weights b must sum to 1")
+        if np.max(np.abs(A.sum(axis=1) - np.asarray(self.c))) > _TABLEAU_TOL:
+            raise ValueError(f"tableau {self.name!r}: nodes c must equal the row sums of A")
+
+    @property
+    def stages(self) -> int:
+        """Number of stages s."""
+        return len(self.b)
+
+
+EULER = ButcherTableau(name="euler", c=(0.0,), A=((0.0,),), b=(1.0,), order=1)
+"""Explicit Euler, ``x_{k+1} = x_k + h f_c(x_k, u_k)``."""
+
+MIDPOINT = ButcherTableau(name="midpoint", c=(0.0, 0.5), A=((0.0, 0.0), (0.5, 0.0)), b=(0.0, 1.0), order=2)
+"""Explicit midpoint rule (order 2)."""
+
+HEUN3 = ButcherTableau(
+    name="heun3",
+    c=(0.0, 1.0 / 3.0, 2.0 / 3.0),
+    A=((0.0, 0.0, 0.0), (1.0 / 3.0, 0.0, 0.0), (0.0, 2.0 / 3.0, 0.0)),
+    b=(0.25, 0.0, 0.75),
+    order=3,
+)
+"""Heun's third-order method."""
+
+RK4 = ButcherTableau(
+    name="rk4",
+    c=(0.0, 0.5, 0.5, 1.0),
+    A=((0.0, 0.0, 0.0, 0.0), (0.5, 0.0, 0.0, 0.0), (0.0, 0.5, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0)),
+    b=(1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0),
+    order=4,
+)
+"""The classical fourth-order Runge–Kutta method (the default, spec 05)."""
+
+TABLEAUX: dict[str, ButcherTableau] = {t.name: t for t in (EULER, MIDPOINT, HEUN3, RK4)}
+"""Shipped tableaux by name (the names scenario files use)."""
+
+
+def runge_kutta(rhs: Rhs, t: float, x: Array, h: float, tableau: ButcherTableau) -> Array:
+    """One explicit Runge–Kutta step of ``x_dot = rhs(t, x)`` from a Butcher tableau ``(c, A, b)``.
+
+    ``k_i = rhs(t + c_i h, x + h sum_{j<i} A_ij k_j)``, ``x_next = x + h sum_i b_i k_i`` (spec 05,
+    "Discretisation"). The step only adds and scales what ``rhs`` returns, so the same code integrates NumPy
+    arrays and builds CasADi graphs: this is the one Runge–Kutta implementation of murkit (the simulator's
+    NumPy reference, its compiled step and the MPC's prediction model all call it).
+
+    Parameters
+    ----------
+    rhs : callable
+        ``rhs(t, x) -> x_dot``, same shape as ``x``.
+    t : float
+        Time at the start of the step, s.
+    x : (n,) array or CasADi vector
+        State at ``t``.
+    h : float
+        Step size, s.
+    tableau : ButcherTableau
+        The method.
+
+    Returns
+    -------
+    State at ``t + h`` (a new array; ``x`` is not modified).
+    """
+    k: list[Any] = []
+    for i in range(tableau.stages):
+        xi = x
+        for j in range(i):
+            a = tableau.A[i][j]
+            if a != 0.0:
+                xi = xi + (h * a) * k[j]
+        k.append(rhs(t + tableau.c[i] * h, xi))
+    out = x
+    for bi, ki in zip(tableau.b, k, strict=True):
+        if bi != 0.0:
+            out = out + (h * bi) * ki
+    return out
+
+
+def rk4_step(rhs: Rhs, t: float, x: Array, h: float) -> Array:
+    """One classical Runge–Kutta step of size ``h`` for ``x_dot = rhs(t, x)`` (order 4; :data:`RK4`).
+
+    The default fixed-step method of spec 02, "Simulator loop" (step 3); NumPy arrays or CasADi graphs.
 
     Parameters
     ----------
@@ -38,11 +154,7 @@ def rk4_step(rhs: Rhs, t: float, x: np.ndarray, h: float) -> np.ndarray:
     (n,) array
         State at ``t + h`` (a new array; ``x`` is not modified).
     """
-    k1 = rhs(t, x)
-    k2 = rhs(t + 0.5 * h, x + 0.5 * h * k1)
-    k3 = rhs(t + 0.5 * h, x + 0.5 * h * k2)
-    k4 = rhs(t + h, x + h * k3)
-    return np.asarray(x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4))
+    return runge_kutta(rhs, t, x, h, RK4)
 
 
 def integrate_adaptive(

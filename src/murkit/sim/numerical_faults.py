@@ -218,23 +218,15 @@ def weld_residuals(system: Any, X: np.ndarray) -> list[tuple[tuple[str, str], fl
 
     Returns
     -------
-    list of ``((a, b), |c1| m, angle rad)`` per connection, with ``c1 = p_A + R_A r_A - p_B - R_B r_B`` in {n}
-    and the angle of ``q_A (x) q_rel (x) q_B*`` (spec 02).
+    list of ``((a, b), |c1| m, angle rad)`` per connection (:func:`murkit.multibody.welds.residuals`).
     """
-    from murkit.backend import NUMPY
-    from murkit.kinematics.rotations import R_from_quat, quat_conj, quat_mult
-
-    out = []
-    for c in system.morphology.connections:
-        ia, ib = system.morphology.index(c.a), system.morphology.index(c.b)
-        xa, xb = X[ia], X[ib]
-        Ra = np.asarray(R_from_quat(NUMPY, xa[3:7]))
-        Rb = np.asarray(R_from_quat(NUMPY, xb[3:7]))
-        c1 = xa[0:3] + Ra @ c.r_a - xb[0:3] - Rb @ c.r_b
-        q_err = np.asarray(quat_mult(NUMPY, quat_mult(NUMPY, xa[3:7], c.q_rel), quat_conj(NUMPY, xb[3:7])))
-        angle = 2.0 * float(np.arctan2(np.linalg.norm(q_err[1:4]), abs(q_err[0])))
-        out.append(((c.a, c.b), float(np.linalg.norm(c1)), angle))
-    return out
+    if not system.morphology.connections:
+        return []
+    res = system.welds.residuals(np.asarray(X)[None])[0]
+    return [
+        ((c.a, c.b), float(r[0]), float(r[1]))
+        for c, r in zip(system.morphology.connections, res, strict=True)
+    ]
 
 
 def locate_residual_fault(

@@ -36,10 +36,10 @@ from murkit.kinematics.rotations import R_from_quat, euler_from_quat
 from murkit.multibody.morphology import Connection, Morphology, connection_from_poses
 from murkit.params.vehicle import Environment
 from murkit.propulsion.params import pwm_limits, pwm_range_text
-from murkit.sim.compiled import CODEGEN_MODES, CompiledStepper, StepRunner, build_stepper
-from murkit.sim.energy import EnergyBalance, module_powers, stored_energy
+from murkit.sim.codegen import CODEGEN_MODES, CompiledStepper, StepRunner, build_stepper
+from murkit.sim.energy import EnergyBalance, stored_energy
 from murkit.sim.inputs import ModuleInput
-from murkit.sim.integrators import INTEGRATORS, integrate_adaptive, rk4_step
+from murkit.sim.integrators import INTEGRATORS
 from murkit.sim.numerical_faults import (
     WRENCH_TERMS,
     Fault,
@@ -47,7 +47,9 @@ from murkit.sim.numerical_faults import (
     nonfinite_input_fault,
     nonfinite_state_fault,
 )
+from murkit.sim.numpy_engine import NumpyKernel
 from murkit.sim.recording import SampleBuffer, row_layout, table_rows
+from murkit.sim.stepping import advance_steps
 from murkit.sim.system import ConstraintOptions, MorphologySystem, applied_wrenches
 from murkit.sim.trajectory import (
     RESIDUAL_COLUMNS,
@@ -627,27 +629,31 @@ class Simulation:
         U_all = self._pwm_rows((s0 + np.arange(k + 1)) * dt) if self._tables else self._u_held
         W = self._wrench.reshape(-1)
         runner = self._runner
-        pre: tuple[float, float] | None = None
         if runner is not None:
             out, E = runner.out, runner.energy_out
             done, info = runner.advance(
                 self.X.reshape(-1), W, U_all, k, check_every=check, check_offset=s0, tol=tol
             )
-            bad = info[2] != 0.0
-            if check > 0:
-                pre = (float(info[0]), float(info[1]))  # worst residual before the projections of this chunk
-            if info[3] > 0:  # projections done inside: fold the residuals seen before them into the report
-                self._max_res[:2] = np.maximum(self._max_res[:2], info[:2])
-            over = (
-                check > 0
-                and not bad
-                and runner.stepper.project is None
-                and (info[4] > tol or info[5] > tol)
-                and (s0 + done) % check == 0
-            )
+            projects = runner.stepper.project is not None
         else:
-            out, E = self._out, self._e_out
-            done, bad, over = self._advance_numpy(k, out, E, check, tol)
+            out, E, info = self._out, self._e_out, np.zeros(6)
+            done = advance_steps(
+                self._numpy_kernel(), self.X.reshape(-1), k, out, E, info,
+                check_every=check, check_offset=s0, tol=tol,
+            )  # fmt: skip
+            projects = False
+        bad = info[2] != 0.0
+        # worst residual before the projections of this chunk
+        pre = (float(info[0]), float(info[1])) if check > 0 else None
+        if info[3] > 0:  # projections done inside: fold the residuals seen before them into the report
+            self._max_res[:2] = np.maximum(self._max_res[:2], info[:2])
+        over = (
+            check > 0
+            and not bad
+            and not projects
+            and (info[4] > tol or info[5] > tol)
+            and (s0 + done) % check == 0
+        )
         # a residual over its bound before the first non-finite state is the earlier fault
         located = self._residual_fault(s0, done - 1 if bad else done, out, U_all, pre)
         if located is not None:
@@ -729,54 +735,13 @@ class Simulation:
         self.steps = s0 + done
         self.t = self.steps * self.options.dt
 
-    def _advance_numpy(
-        self, k: int, out: np.ndarray, E_out: np.ndarray, check: int, tol: float
-    ) -> tuple[int, bool, bool]:
-        """The straightforward reference: one RK4 (or adaptive) step at a time in NumPy.
-
-        With energy accounting the powers of :func:`murkit.sim.energy.module_powers` are integrated as extra
-        states of the same step (their increments go to ``E_out``).
-        """
-        dt, n = self.options.dt, self.system.n
-        energy = self.options.energy
-        nx = 13 * n
-        W = self._wrench.copy()
-        x = self.X.reshape(-1).copy()
-        for j in range(k):
-            t = (self.steps + j) * dt
-            cmds = self._commands(t)
-
-            def rhs(_t: float, z: np.ndarray, cmds: dict[int, np.ndarray] = cmds) -> np.ndarray:
-                X = z[:nx].reshape(n, 13)
-                tau, _ = applied_wrenches(self.system, X, W, cmds)
-                Xdot, _ = self.system.rhs(X, tau)
-                if not energy:
-                    return Xdot.reshape(-1)
-                P = module_powers(self.system, X, tau - W, W)
-                return np.concatenate([Xdot.reshape(-1), P.reshape(-1)])
-
-            z = np.concatenate([x, np.zeros(3 * n)]) if energy else x
-            if self.options.integrator == "rk4":
-                z_next = rk4_step(rhs, t, z, dt)
-            else:
-                zs, _ = integrate_adaptive(
-                    rhs, t, z, np.array([t + dt]), rtol=self.options.rtol, atol=self.options.atol
-                )
-                z_next = zs[-1]
-            x_next = z_next[:nx]
-            X = x_next.reshape(n, 13)
-            if not np.all(np.isfinite(X)):
-                out[j] = x_next
-                return j + 1, True, False
-            if energy:
-                E_out[j] = z_next[nx:]
-            if self.options.renormalise:
-                X[:, 3:7] /= np.linalg.norm(X[:, 3:7], axis=1, keepdims=True)
-            out[j] = X.reshape(-1)
-            if check and (self.steps + j + 1) % check == 0 and max(self.system.quick_residual(X)) > tol:
-                return j + 1, False, True
-            x = out[j].copy()
-        return k, False, False
+    def _numpy_kernel(self) -> NumpyKernel:
+        """The reference step of the next chunk (:mod:`murkit.sim.numpy_engine`)."""
+        o = self.options
+        return NumpyKernel(
+            self.system, self._wrench, self._commands, t0=self.steps * o.dt, dt=o.dt,
+            integrator=o.integrator, rtol=o.rtol, atol=o.atol, renormalise=o.renormalise, energy=o.energy,
+        )  # fmt: skip
 
     def energy(self) -> EnergyBalance:
         """The energy balance so far (:mod:`murkit.sim.energy`); needs ``SimOptions(energy=True)``."""
@@ -860,8 +825,8 @@ class Simulation:
             for i, th in thrusts.items():
                 TH[j, self._u_off[i] : self._u_off[i + 1]] = th
         Xm = X.reshape(m, n, 13)
-        eul = np.asarray(euler_from_quat(NUMPY, Xm[..., 3:7].reshape(-1, 4).T)).reshape(3, m, n)
-        return TH, FC, np.moveaxis(eul, 0, -1).reshape(m, 3 * n), self.system.residuals_batch(Xm)
+        eul = np.asarray(euler_from_quat(NUMPY, Xm[..., 3:7])).reshape(m, 3 * n)
+        return TH, FC, eul, self.system.residuals_batch(Xm)
 
     def _flush_samples(self) -> None:
         """Turn the buffered samples into result rows (vectorised) and store or stream them."""

@@ -17,13 +17,6 @@ import scipy.linalg
 from murkit.backend import NUMPY
 from murkit.dynamics.fossen import HydroTerms, nu_dot_unconstrained, pose_rate, terms_from_params
 from murkit.kinematics.rotations import R_from_quat
-from murkit.multibody.constraints import (
-    body_rows,
-    ned_rows,
-    orientation_residual,
-    position_residual,
-    quaternion_residual,
-)
 from murkit.multibody.morphology import Connection, Morphology
 from murkit.multibody.sparse import (
     SpanningForest,
@@ -43,6 +36,20 @@ from murkit.multibody.udwadia_kalaba import (
     solve_pinv,
     velocity_projection,
 )
+from murkit.multibody.welds import (
+    PROJECTION_CONVERGED,
+    Welds,
+    body_rows,
+    dense_solver,
+    ned_rows,
+    orientation_residual,
+    position_error,
+    project_poses,
+    projection_residual,
+    quaternion_residual,
+    tree_solver,
+)
+from murkit.multibody.welds import quick_residual as weld_quick_residual
 from murkit.params.vehicle import Environment
 
 CONSTRAINT_FORMS = ("body", "ned")
@@ -110,6 +117,7 @@ class MorphologySystem:
     Phi_body: np.ndarray = field(init=False)
     forest: SpanningForest = field(init=False)
     tree: TreeElimination | None = field(init=False)
+    welds: Welds = field(init=False)
 
     def __post_init__(self) -> None:
         terms = tuple(terms_from_params(m.params, self.env) for m in self.morphology.modules)
@@ -130,6 +138,7 @@ class MorphologySystem:
         except SparseFallback:
             tree = None
         object.__setattr__(self, "tree", tree)
+        object.__setattr__(self, "welds", Welds.of(self.morphology))
 
     @cached_property
     def full_rank(self) -> bool:
@@ -141,6 +150,16 @@ class MorphologySystem:
         """Dense constant projection ``I - M^-1 Phi^T (Phi M^-1 Phi^T)^+ Phi`` of the body form (6n x 6n)."""
         Phi = self.Phi_body
         return projection_matrix(self.M_inv, Phi) if Phi.shape[0] else np.eye(self.M.shape[0])
+
+    @cached_property
+    def projection_tree(self) -> TreeElimination | None:
+        """Spanning-tree elimination of the pose-projection rows (:func:`murkit.multibody.welds.projection_rows`).
+
+        None without connections or where a loop needs the dense pseudo-inverse.
+        """
+        if self.tree is None or not self.morphology.connections:
+            return None
+        return self.welds.projection_tree(self.forest, [t.M for t in self.terms])
 
     @property
     def n(self) -> int:
@@ -211,7 +230,7 @@ class MorphologySystem:
             b[sl] = rhs
             if self.options.baumgarte is not None:
                 alpha, beta = self.options.baumgarte
-                c_pos = position_residual(c, X[ia], X[ib])
+                c_pos = position_error(NUMPY, c, X[ia], X[ib])
                 c_ang = (
                     orientation_residual(c, X[ia], X[ib])
                     if form == "minimal"
@@ -367,9 +386,7 @@ class MorphologySystem:
     def residuals(self, X: np.ndarray) -> tuple[float, float, float, float]:
         """Worst position (m) and angle (rad) residual over all connections, and their rates (m/s, rad/s).
 
-        Spec 02, "Drift": ``|c1|`` (:func:`~murkit.multibody.constraints.position_residual`), the angle of
-        the attitude error (:func:`~murkit.multibody.constraints.orientation_residual`) and the norms of the
-        minimal NED rows applied to the velocities.
+        Spec 02, "Drift": :func:`murkit.multibody.welds.residuals` of every weld, the largest of each.
 
         Parameters
         ----------
@@ -382,65 +399,45 @@ class MorphologySystem:
         tuple of 4 floats
             Position m, angle rad, position rate m/s, angle rate rad/s (zeros without connections).
         """
-        pos = ang = 0.0
-        pos_rate = ang_rate = 0.0
-        for c in self.morphology.connections:
-            ia, ib = self._pair(c)
-            pos = max(pos, float(np.linalg.norm(position_residual(c, X[ia], X[ib]))))
-            ang = max(ang, float(np.linalg.norm(orientation_residual(c, X[ia], X[ib]))))
-            rows, _ = ned_rows(c, X[ia], X[ib], "minimal")
-            rate = rows @ np.concatenate([X[ia, 7:13], X[ib, 7:13]])
-            pos_rate = max(pos_rate, float(np.linalg.norm(rate[:3])))
-            ang_rate = max(ang_rate, float(np.linalg.norm(rate[3:])))
-        return pos, ang, pos_rate, ang_rate
+        r = self.residuals_batch(np.asarray(X)[None])[0]
+        return float(r[0]), float(r[1]), float(r[2]), float(r[3])
 
     def quick_residual(self, X: np.ndarray) -> tuple[float, float]:
         """Worst position (m) and attitude (largest entry of ``R_A C - R_B``, ~rad) residual, vectorised.
 
-        The cheap projection test of the simulator: the largest absolute component of ``c1`` over all
-        connections and the largest absolute entry of ``R_A C_AB - R_B``.
+        The cheap projection test of the simulator (:func:`murkit.multibody.welds.quick_residual`).
 
         Parameters
         ----------
         X : (n, 13) array
-            Morphology state; row i is module i's ``[p_n (3), q (4, scalar first, body->NED), v_b (3),
-            w_b (3)]``.
+            Morphology state; row i is module i's ``[p_n, q, v_b, w_b]``.
 
         Returns
         -------
         tuple of 2 floats
             Position m (infinity norm), attitude (dimensionless, ~rad); zeros without connections.
         """
-        conns = self.morphology.connections
-        if not conns:
+        if not self.morphology.connections:
             return 0.0, 0.0
-        ia = np.array([self.morphology.index(c.a) for c in conns])
-        ib = np.array([self.morphology.index(c.b) for c in conns])
-        Ra = _rotations(X[ia, 3:7])
-        Rb = _rotations(X[ib, 3:7])
-        r_a = np.array([c.r_a for c in conns])
-        r_b = np.array([c.r_b for c in conns])
-        c1 = X[ia, 0:3] + np.einsum("kij,kj->ki", Ra, r_a) - X[ib, 0:3] - np.einsum("kij,kj->ki", Rb, r_b)
-        C = np.array([c.C_ab for c in conns])
-        dR = np.einsum("kij,kjl->kil", Ra, C) - Rb
+        xa, xb = self.welds.ends(X)
+        c1, dR = weld_quick_residual(NUMPY, self.welds.stacked, xa, xb)
         return float(np.abs(c1).max()), float(np.abs(dR).max())
 
     def project_positions(self, X: np.ndarray, iterations: int = 3) -> np.ndarray:
-        """Post-step projection of poses onto the connections (mass-weighted minimal correction).
+        """Post-step projection of poses onto the connections, then of velocities (spec 02, "Drift").
 
-        Newton steps ``delta = -M^{-1} Phi^T (Phi M^{-1} Phi^T)^+ c`` with ``c = [c1; e_n]`` per connection and the
-        minimal NED rows as the Jacobian of a pose perturbation ``p <- p + R dv``, ``R <- R exp(S(dw))``;
-        followed by the velocity projection. The minimal-norm step is computed by the spanning-tree
-        elimination (O(n), :func:`murkit.multibody.sparse.eliminate` with ``x = 0``, ``b = -c``) when the
-        connections allow it, else densely (spec 02, "Drift").
+        Newton steps of :func:`murkit.multibody.welds.project_poses` (the mass-weighted minimal correction with
+        the constant body-frame Jacobian; the compiled loop runs the same step), solved by the spanning-tree
+        elimination (O(n)) where the connections allow it, else by the dense pseudo-inverse; followed by the
+        velocity projection.
 
         Parameters
         ----------
         X : (n, 13) array
-            Morphology state; row i is module i's ``[p_n (3), q (4, scalar first, body->NED), v_b (3),
-            w_b (3)]``.
+            Morphology state; row i is module i's ``[p_n, q, v_b, w_b]``.
         iterations : int
-            Most Newton steps (fewer when every residual is below 1e-15).
+            Most Newton steps (fewer when every residual is below
+            :data:`murkit.multibody.welds.PROJECTION_CONVERGED`).
 
         Returns
         -------
@@ -449,61 +446,16 @@ class MorphologySystem:
         """
         if not self.morphology.connections:
             return X
-        if self.tree is not None:
-            return self._project_positions_sparse(X, iterations)
+        tree = self.projection_tree
+        solve = tree_solver(tree, self.n) if tree is not None else dense_solver(self.welds, self.M_inv)
         out = X.copy()
         for _ in range(iterations):
-            rows = []
-            res = []
-            for c in self.morphology.connections:
-                ia, ib = self._pair(c)
-                r, _ = ned_rows(c, out[ia], out[ib], "minimal")
-                full = np.zeros((6, 6 * self.n))
-                full[:, 6 * ia : 6 * ia + 6] = r[:, :6]
-                full[:, 6 * ib : 6 * ib + 6] = r[:, 6:]
-                rows.append(full)
-                res.append(
-                    np.concatenate(
-                        [position_residual(c, out[ia], out[ib]), orientation_residual(c, out[ia], out[ib])]
-                    )
-                )
-            Phi = np.vstack(rows)
-            cvec = np.concatenate(res)
-            if np.max(np.abs(cvec)) < 1e-15:
+            xa, xb = self.welds.ends(out)
+            if np.max(np.abs(projection_residual(NUMPY, self.welds.stacked, xa, xb))) < PROJECTION_CONVERGED:
                 break
-            MinvPt = self.M_inv @ Phi.T
-            delta = -MinvPt @ (np.linalg.pinv(Phi @ MinvPt, rcond=1e-10, hermitian=True) @ cvec)
-            for i in range(self.n):
-                d = delta[6 * i : 6 * i + 6]
-                R = R_from_quat(NUMPY, out[i, 3:7])
-                out[i, 0:3] += R @ d[:3]
-                out[i, 3:7] = _rotate_body(out[i, 3:7], d[3:])
-        return self.project_velocities(out)
-
-    def _project_positions_sparse(self, X: np.ndarray, iterations: int) -> np.ndarray:
-        out = X.copy()
-        M = [t.M for t in self.terms]
-        zeros = [np.zeros(6)] * self.n
-        for _ in range(iterations):
-            rows, cvec = [], []
-            for c in self.morphology.connections:
-                ia, ib = self._pair(c)
-                r, _ = ned_rows(c, out[ia], out[ib], "minimal")
-                rows.append((r[:, :6], r[:, 6:]))
-                cvec.append(
-                    -np.concatenate(
-                        [position_residual(c, out[ia], out[ib]), orientation_residual(c, out[ia], out[ib])]
-                    )
-                )
-            if max(np.max(np.abs(v)) for v in cvec) < 1e-15:
-                break
-            te = tree_elimination(self.forest, M, rows, check_loops=False)
-            delta = eliminate(te, zeros, cvec)
-            for i in range(self.n):
-                d = delta[i]
-                R = R_from_quat(NUMPY, out[i, 3:7])
-                out[i, 0:3] += R @ d[:3]
-                out[i, 3:7] = _rotate_body(out[i, 3:7], d[3:])
+            poses = project_poses(NUMPY, self.welds, list(out), solve)
+            for i, (p, q) in enumerate(poses):
+                out[i, 0:3], out[i, 3:7] = p, q
         return self.project_velocities(out)
 
     def residuals_batch(self, Xs: np.ndarray) -> np.ndarray:
@@ -520,92 +472,9 @@ class MorphologySystem:
             Per state: position m, angle rad, position rate m/s, angle rate rad/s (zeros without connections).
         """
         k = Xs.shape[0]
-        conns = self.morphology.connections
-        if not conns or k == 0:
+        if not self.morphology.connections or k == 0:
             return np.zeros((k, 4))
-        ia = np.array([self.morphology.index(c.a) for c in conns])
-        ib = np.array([self.morphology.index(c.b) for c in conns])
-        Xa, Xb = Xs[:, ia], Xs[:, ib]  # (k, m, 13)
-        Ra = _rotations(Xa[..., 3:7].reshape(-1, 4)).reshape(k, len(conns), 3, 3)
-        Rb = _rotations(Xb[..., 3:7].reshape(-1, 4)).reshape(k, len(conns), 3, 3)
-        r_a = np.array([c.r_a for c in conns])
-        r_b = np.array([c.r_b for c in conns])
-        c1 = (
-            Xa[..., 0:3]
-            + np.einsum("kmij,mj->kmi", Ra, r_a)
-            - Xb[..., 0:3]
-            - np.einsum("kmij,mj->kmi", Rb, r_b)
-        )
-        q_rel = np.array([c.q_rel for c in conns])
-        q_err = _quat_mult_batch(_quat_mult_batch(Xa[..., 3:7], q_rel[None]), _quat_conj(Xb[..., 3:7]))
-        vec_norm = np.linalg.norm(q_err[..., 1:], axis=-1)
-        angle = 2.0 * np.arctan2(vec_norm, np.abs(q_err[..., 0]))
-        v_a, w_a, v_b, w_b = Xa[..., 7:10], Xa[..., 10:13], Xb[..., 7:10], Xb[..., 10:13]
-        pos_rate = np.einsum("kmij,kmj->kmi", Ra, v_a + np.cross(w_a, r_a[None])) - np.einsum(
-            "kmij,kmj->kmi", Rb, v_b + np.cross(w_b, r_b[None])
-        )
-        ang_rate = np.einsum("kmij,kmj->kmi", Ra, w_a) - np.einsum("kmij,kmj->kmi", Rb, w_b)
-        return np.stack(
-            [
-                np.linalg.norm(c1, axis=-1).max(axis=1),
-                angle.max(axis=1),
-                np.linalg.norm(pos_rate, axis=-1).max(axis=1),
-                np.linalg.norm(ang_rate, axis=-1).max(axis=1),
-            ],
-            axis=1,
-        )
-
-
-def _quat_mult_batch(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Hamilton products of quaternion arrays (..., 4), scalar first."""
-    w0, x0, y0, z0 = np.moveaxis(p, -1, 0)
-    w1, x1, y1, z1 = np.moveaxis(q, -1, 0)
-    return np.stack(
-        [
-            w0 * w1 - x0 * x1 - y0 * y1 - z0 * z1,
-            w0 * x1 + x0 * w1 + y0 * z1 - z0 * y1,
-            w0 * y1 - x0 * z1 + y0 * w1 + z0 * x1,
-            w0 * z1 + x0 * y1 - y0 * x1 + z0 * w1,
-        ],
-        axis=-1,
-    )
-
-
-def _quat_conj(q: np.ndarray) -> np.ndarray:
-    return np.asarray(q * np.array([1.0, -1.0, -1.0, -1.0]))
-
-
-def _rotations(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices (k, 3, 3) of k quaternions (k, 4), vectorised form of ``R_from_quat``."""
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
-            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
-            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
-        ],
-        axis=1,
-    )
-
-
-def _rotate_body(q: np.ndarray, dtheta: np.ndarray) -> np.ndarray:
-    """``q (x) exp(dtheta / 2)``: rotate a body by a small body-frame rotation vector, renormalised."""
-    angle = float(np.linalg.norm(dtheta))
-    if angle < 1e-300:
-        return q
-    axis = dtheta / angle
-    dq = np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * axis])
-    w0, x0, y0, z0 = q
-    w1, x1, y1, z1 = dq
-    out = np.array(
-        [
-            w0 * w1 - x0 * x1 - y0 * y1 - z0 * z1,
-            w0 * x1 + x0 * w1 + y0 * z1 - z0 * y1,
-            w0 * y1 - x0 * z1 + y0 * w1 + z0 * x1,
-            w0 * z1 + x0 * y1 - y0 * x1 + z0 * w1,
-        ]
-    )
-    return np.asarray(out / np.linalg.norm(out))
+        return np.asarray(self.welds.residuals(Xs).max(axis=1))
 
 
 def applied_wrenches(

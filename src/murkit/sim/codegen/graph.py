@@ -1,0 +1,343 @@
+"""The RK4 step of a morphology as CasADi graphs (spec 02): kinds, stage derivative, welds, outputs.
+
+Built from the same physics functions as the NumPy reference (``ops = CASADI``): per-module Fossen kinetics,
+the thruster chain with inflow, and the Udwadia–Kalaba projection of the constant body-form welds (spec 02,
+"The same weld in body-frame velocities"), computed by the spanning-tree elimination of
+:mod:`murkit.multibody.sparse` in O(number of modules) (the dense projection ``P`` only where a loop is
+inconsistent). The weld residuals and the drift projection are those of :mod:`murkit.multibody.welds`, the
+step the one RK4 of :mod:`murkit.sim.integrators`. Quaternions are renormalised inside the step, as the
+reference does after each step.
+
+Modules with identical parameters and thrusters share one *kind* function (SX, constants baked in) evaluated
+with ``map`` over its modules; the stage derivative and the RK4 step are MX functions calling them. Small
+morphologies are expanded to one flat SX function (fastest); large ones keep the calls so the generated C
+stays small and compiles in seconds.
+"""
+
+from __future__ import annotations
+
+import pickle
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from murkit.backend import CASADI
+from murkit.dynamics.fossen import HydroTerms, damping_force, nu_dot_unconstrained, pose_rate
+from murkit.kinematics.rotations import R_from_quat, euler_from_quat
+from murkit.multibody.sparse import eliminate
+from murkit.multibody.welds import project_poses, tree_solver
+from murkit.multibody.welds import quick_residual as weld_quick_residual
+from murkit.multibody.welds import residuals as weld_residuals
+from murkit.propulsion.geometry import thruster_thrusts, wrench_from_thrusts
+from murkit.sim.integrators import rk4_step
+from murkit.sim.system import MorphologySystem
+
+#: Expand the step into one flat SX function when its estimated size is below this many instructions
+#: (flat code runs fastest; beyond this gcc's compile time of the flat function grows past a few seconds).
+EXPAND_LIMIT = 12_000
+
+#: ``codegen="auto"`` compiles once the time spent stepping in CasADi's virtual machine exceeds the expected
+#: compile time (the ski-rental rule: short runs never pay the compiler, long runs pay at most about twice the
+#: best choice), estimated as this many seconds per instruction of the generated code, and at least
+#: ``AUTO_COMPILE_MIN_S`` (gcc -O1 measured at 0.7 s for 7,000 and 7 s for 71,000 instructions on a shared 2-core machine).
+COMPILE_S_PER_INSTRUCTION = 1.0e-4
+AUTO_COMPILE_MIN_S = 0.5
+
+
+def _casadi_terms(t: HydroTerms) -> HydroTerms:
+    return HydroTerms(
+        M=ca.DM(t.M),
+        M_inv=ca.DM(t.M_inv),
+        D_L=ca.DM(t.D_L),
+        D_Q=ca.DM(t.D_Q),
+        r_b=ca.DM(t.r_b),
+        W=float(t.W),
+        B=float(t.B),
+        v_c_n=ca.DM(t.v_c_n),
+    )
+
+
+def _const(a: np.ndarray) -> Any:
+    """A constant block for symbolic products, without its structural zeros."""
+    return ca.sparsify(ca.DM(np.asarray(a, dtype=float)))
+
+
+@dataclass(frozen=True)
+class CompiledStepper:
+    """CasADi functions of one morphology (rebuilt when connections change).
+
+    Attributes
+    ----------
+    step : casadi.Function
+        ``(X (13n), wrench (6n), pwm (n_thr)) -> X_next (13n)``: one RK4 step of ``dt`` with held commands,
+        quaternions renormalised when ``renormalise``.
+    outputs : casadi.Function
+        ``(X, wrench, pwm) -> (thrusts (n_thr), f_c (6n), euler (3n), residuals (4))`` at a state: thrusts,
+        constraint wrenches, roll-pitch-yaw of each module and the weld residuals of
+        :meth:`MorphologySystem.residuals`.
+    residual : casadi.Function
+        ``X -> [max |c1|_inf (m), max |R_A C_AB - R_B|]`` over all connections (zeros without connections), the
+        measure of :meth:`MorphologySystem.quick_residual` (the projection test).
+    residual_report : casadi.Function
+        ``X -> (4,)``: the residuals of :meth:`MorphologySystem.residuals` (position m, angle rad, rates).
+    project : casadi.Function or None
+        ``X -> X'``: drift projection of poses and velocities onto the welds, None where the dense fallback
+        applies (then the caller projects).
+    dt : float
+    n_thrusters : tuple of int
+    n_modules : int
+    expanded : bool
+        Whether ``step`` is one flat SX function.
+    build_time : float
+        Seconds spent building the graphs.
+    code_size : int
+        Instructions of the scalar code that C generation emits (for the compile-time estimate).
+    energy : bool
+        Whether ``step`` has the second output ``(3n,)``: the work of the thrusters, of the external wrenches
+        and the dissipated energy of each module over the step, J (:mod:`murkit.sim.energy`).
+    """
+
+    step: Any
+    outputs: Any
+    residual: Any
+    residual_report: Any
+    project: Any
+    dt: float
+    n_thrusters: tuple[int, ...]
+    n_modules: int = 0
+    expanded: bool = True
+    build_time: float = 0.0
+    code_size: int = 0
+    energy: bool = False
+
+
+def _kind_key(system: MorphologySystem, i: int) -> bytes:
+    t = system.terms[i]
+    parts = [np.asarray(a, dtype=float).tobytes() for a in (t.M, t.M_inv, t.D_L, t.D_Q, t.r_b, t.W, t.B)]
+    return b"|".join(parts) + pickle.dumps(system.morphology.modules[i].thrusters)
+
+
+def _kind_function(system: MorphologySystem, i: int, energy: bool = False) -> Any:
+    """``(x (13), w (6)[, u (n_thr)]) -> (xdot_free (13) = [pose_dot; nu_dot_u], thrusts[, power (3)])``.
+
+    With ``energy`` the third output holds the powers of :mod:`murkit.sim.energy` (W): thrusters
+    ``tau_thr . nu``, external ``w . nu`` and damping ``nu_r . D(nu_r) nu_r``.
+    """
+    mod = system.morphology.modules[i]
+    terms = _casadi_terms(system.terms[i])
+    x = ca.SX.sym("x", 13)
+    w = ca.SX.sym("w", 6)
+    q, nu = x[3:7], x[7:13]
+    tau = w
+    ins = [x, w]
+    thrusts: Any = ca.SX(0, 1)
+    R = R_from_quat(CASADI, q)
+    v_c_b = R.T @ ca.DM(system.env.current_n)
+    p_thr: Any = ca.SX(0.0)
+    if mod.thrusters:
+        u = ca.SX.sym("u", len(mod.thrusters))
+        ins.append(u)
+        thrusts = thruster_thrusts(CASADI, u, nu, v_c_b, mod.thrusters, system.env.rho)
+        tau_thr = wrench_from_thrusts(CASADI, thrusts, mod.thrusters)
+        tau = tau + tau_thr
+        p_thr = ca.dot(tau_thr, nu)
+    a_u = nu_dot_unconstrained(CASADI, q, nu, tau, terms)
+    pose_dot = pose_rate(CASADI, q, nu, system.gamma)
+    outs = [ca.vertcat(pose_dot, a_u), thrusts]
+    if energy:
+        nu_r = nu - ca.vertcat(v_c_b, ca.DM.zeros(3))
+        p_damp = ca.dot(nu_r, damping_force(CASADI, terms.D_L, terms.D_Q, nu_r))
+        outs.append(ca.vertcat(p_thr, ca.dot(w, nu), p_damp))
+    return ca.Function(f"kind{i}", ins, outs, {"cse": True})
+
+
+def _projection_function(system: MorphologySystem) -> Any:
+    """``a_u (6n) -> a_c (6n)``: the body-form Udwadia–Kalaba projection (tree elimination, else dense P)."""
+    n = system.n
+    a_u = ca.SX.sym("a_u", 6 * n)
+    if not system.morphology.connections:
+        a_c: Any = a_u
+    elif system.tree is not None:
+        blocks = [a_u[6 * i : 6 * i + 6] for i in range(n)]
+        a_c = ca.vertcat(*eliminate(system.tree, blocks, mat=_const))
+    else:
+        a_c = _const(system.P_body) @ a_u
+    return ca.Function("uk_projection", [a_u], [a_c], {"cse": True})
+
+
+def _max(parts: list[Any]) -> Any:
+    """Largest of a list of CasADi scalars (0 for an empty list)."""
+    return ca.mmax(ca.vertcat(ca.SX(0.0), *parts))
+
+
+def _residual_function(system: MorphologySystem) -> Any:
+    """``X -> [max |c1|_inf (m), max |R_A C_AB - R_B|]``: :func:`murkit.multibody.welds.quick_residual`."""
+    X = ca.SX.sym("X", 13 * system.n)
+    pos, att = [], []
+    for c, xa, xb in system.welds.pairs(CASADI, X):
+        c1, dR = weld_quick_residual(CASADI, c, xa, xb)
+        pos.append(ca.mmax(ca.fabs(c1)))
+        att.append(ca.mmax(ca.fabs(ca.vec(dR))))
+    return ca.Function("weld_residual", [X], [ca.vertcat(_max(pos), _max(att))], {"cse": True})
+
+
+def _report_residuals(system: MorphologySystem, X: Any) -> Any:
+    """The largest of each of :func:`murkit.multibody.welds.residuals` over all connections (4,)."""
+    cols: list[list[Any]] = [[], [], [], []]
+    for c, xa, xb in system.welds.pairs(CASADI, X):
+        for col, value in zip(cols, weld_residuals(CASADI, c, xa, xb), strict=True):
+            col.append(value)
+    return ca.vertcat(*[_max(col) for col in cols])
+
+
+def _report_function(system: MorphologySystem) -> Any:
+    """``X -> (euler (3n): roll, pitch, yaw of each module, residuals (4))`` of a recorded sample."""
+    X = ca.SX.sym("X", 13 * system.n)
+    eul = ca.vertcat(*[euler_from_quat(CASADI, X[13 * i + 3 : 13 * i + 7]) for i in range(system.n)])
+    return ca.Function("report", [X], [eul, _report_residuals(system, X)], {"cse": True})
+
+
+def _residual_report_function(system: MorphologySystem) -> Any:
+    """``X -> residuals (4)`` of :meth:`MorphologySystem.residuals` (reported before a projection)."""
+    X = ca.SX.sym("X", 13 * system.n)
+    return ca.Function("weld_report", [X], [_report_residuals(system, X)], {"cse": True})
+
+
+def _project_function(system: MorphologySystem) -> Any | None:
+    """``X -> X'``: one step of :func:`murkit.multibody.welds.project_poses`, then the velocity projection.
+
+    The same step as :meth:`MorphologySystem.project_positions` (spec 02, "Drift"), by the spanning-tree
+    elimination; None when the connections need the dense fallback (the caller projects then).
+    """
+    tree = system.projection_tree
+    if tree is None:
+        return None
+    n = system.n
+    X = ca.SX.sym("X", 13 * n)
+    blocks = [X[13 * i : 13 * i + 13] for i in range(n)]
+    poses = project_poses(CASADI, system.welds, blocks, tree_solver(tree, n, mat=_const))
+    nu = eliminate(system.tree, [b[7:13] for b in blocks], mat=_const)
+    X_new = ca.vertcat(*[ca.vertcat(p, q, v) for (p, q), v in zip(poses, nu, strict=True)])
+    return ca.Function("weld_project", [X], [X_new], {"cse": True})
+
+
+def build_stepper(
+    system: MorphologySystem, dt: float, *, renormalise: bool = True, energy: bool = False
+) -> CompiledStepper:
+    """Build the RK4 step of a morphology with body-form (constant) welds.
+
+    Parameters
+    ----------
+    system : MorphologySystem
+    dt : float
+        Step, s.
+    renormalise : bool
+        Renormalise the quaternions at the end of the step (as :class:`~murkit.sim.Simulation` does).
+    energy : bool
+        Also integrate the powers of :mod:`murkit.sim.energy` over the step with the RK4 weights (a second
+        output of ``step``: the work of the thrusters, of the external wrenches and the dissipated energy of
+        each module during the step, (3n,) J).
+    """
+    start = time.perf_counter()
+    mods = system.morphology.modules
+    n = len(mods)
+    n_thr = tuple(len(m.thrusters) for m in mods)
+    u_off = np.concatenate([[0], np.cumsum(n_thr)]).astype(int)
+    kinds: dict[bytes, list[int]] = {}
+    for i in range(n):
+        kinds.setdefault(_kind_key(system, i), []).append(i)
+    kind_fns = {key: _kind_function(system, idx[0], energy) for key, idx in kinds.items()}
+    proj = _projection_function(system)
+
+    X = ca.MX.sym("X", 13 * n)
+    W = ca.MX.sym("wrench", 6 * n)
+    U = ca.MX.sym("pwm", int(u_off[-1]))
+
+    def stage(Xs: Any) -> tuple[Any, Any, Any, Any]:
+        Xm = ca.reshape(Xs, 13, n)
+        Wm = ca.reshape(W, 6, n)
+        outs, pows, ths, order = [], [], {}, []
+        for key, idx in kinds.items():
+            fn = kind_fns[key]
+            sel = idx if len(idx) < n else slice(None)
+            args = [Xm[:, sel], Wm[:, sel]]
+            k = n_thr[idx[0]]
+            if k:
+                rows = np.concatenate([np.arange(u_off[i], u_off[i] + k) for i in idx]).tolist()
+                args.append(ca.reshape(U[rows], k, len(idx)))
+            res = fn.map(len(idx), "serial")(*args) if len(idx) > 1 else fn(*args)
+            y, th = res[0], res[1]
+            outs.append(y)
+            if energy:
+                pows.append(res[2])
+            order.extend(idx)
+            for j, i in enumerate(idx):
+                if k:
+                    ths[i] = th[:, j]
+        Y = ca.horzcat(*outs)
+        perm = [order.index(i) for i in range(n)]
+        if order != list(range(n)):
+            Y = Y[:, perm]
+        power: Any = ca.MX(0, 1)
+        if energy:
+            P = ca.horzcat(*pows)
+            if order != list(range(n)):
+                P = P[:, perm]
+            power = ca.reshape(P, 3 * n, 1)
+        a_u = ca.reshape(Y[7:13, :], 6 * n, 1)
+        a_c = proj(a_u)
+        xdot = ca.reshape(ca.vertcat(Y[0:7, :], ca.reshape(a_c, 6, n)), 13 * n, 1)
+        thrusts = ca.vertcat(*[ths[i] for i in range(n) if n_thr[i]]) if u_off[-1] else ca.MX(0, 1)
+        return xdot, thrusts, a_c - a_u, power
+
+    xdot0, _, _, power0 = stage(X)
+    xdot_fn = ca.Function("xdot", [X, W, U], [ca.vertcat(xdot0, power0) if energy else xdot0])
+    # one RK4 (murkit.sim.integrators) on [X; work]: the powers are integrated with the same weights
+    Z = ca.vertcat(X, ca.MX.zeros(3 * n)) if energy else X
+    Z_next = rk4_step(lambda _t, z: xdot_fn(z[: 13 * n], W, U), 0.0, Z, dt)
+    X_next = Z_next[: 13 * n]
+    if renormalise:
+        Xn = ca.reshape(X_next, 13, n)
+        q = Xn[3:7, :]
+        norm = ca.sqrt(ca.sum1(q * q))
+        X_next = ca.reshape(ca.vertcat(Xn[0:3, :], q / ca.repmat(norm, 4, 1), Xn[7:13, :]), 13 * n, 1)
+    step_outs = [X_next, Z_next[13 * n :]] if energy else [X_next]
+    step = ca.Function("rk4_step", [X, W, U], step_outs)
+    _, thrusts, da, _ = stage(X)
+    M_blocks = [ca.DM(t.M) for t in system.terms]
+    f_c = ca.vertcat(*[M_blocks[i] @ da[6 * i : 6 * i + 6] for i in range(n)])
+    eul, res = _report_function(system)(X)
+    outputs = ca.Function("outputs", [X, W, U], [thrusts, f_c, eul, res])
+    estimate = 4 * (
+        sum(kind_fns[key].n_instructions() * len(idx) for key, idx in kinds.items()) + proj.n_instructions()
+    )
+    expanded = estimate <= EXPAND_LIMIT
+    residual, report, project = (
+        _residual_function(system),
+        _residual_report_function(system),
+        _project_function(system),
+    )
+    extra = sum(f.n_instructions() for f in (residual, report, project) if f is not None)
+    if expanded:
+        step = step.expand()
+        outputs = outputs.expand()
+        code_size = step.n_instructions() + outputs.n_instructions() + extra
+    else:
+        code_size = sum(f.n_instructions() for f in kind_fns.values()) + 2 * proj.n_instructions() + 2 * extra
+    return CompiledStepper(
+        step=step,
+        outputs=outputs,
+        residual=residual,
+        residual_report=report,
+        project=project,
+        dt=dt,
+        n_thrusters=n_thr,
+        n_modules=n,
+        expanded=expanded,
+        build_time=time.perf_counter() - start,
+        code_size=code_size,
+        energy=energy,
+    )

@@ -1,0 +1,335 @@
+"""Running a compiled morphology: k steps per call, in CasADi's virtual machine or in compiled C.
+
+:class:`StepRunner` integrates up to ``k`` steps per call with per-step command rows, checks the weld
+residuals every ``check_every`` steps and projects (or stops where the caller projects), and stops at a
+non-finite state: in C through ``murkit_advance`` (:mod:`murkit.sim.codegen.driver`), in the virtual machine
+through the one Python loop :func:`murkit.sim.stepping.advance_steps`. With ``codegen="auto"`` it compiles once
+the time spent in the virtual machine exceeds the expected compile time (the ski-rental rule).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import time
+import warnings
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from murkit.errors import SolverError
+from murkit.sim.codegen.binding import CLibrary, ptr
+from murkit.sim.codegen.cache import compile_library, find_compiler
+from murkit.sim.codegen.driver import generate_source
+from murkit.sim.codegen.graph import AUTO_COMPILE_MIN_S, COMPILE_S_PER_INSTRUCTION, CompiledStepper
+from murkit.sim.stepping import advance_steps
+
+CODEGEN_MODES = ("auto", "always", "never")
+
+
+@dataclass
+class StepRunner:
+    """Runs a :class:`CompiledStepper`: k steps per call, in CasADi's virtual machine or compiled C.
+
+    Attributes
+    ----------
+    stepper : CompiledStepper
+    codegen : ``"auto"``, ``"always"`` or ``"never"``
+    mode : ``"vm"`` or ``"c"``
+    compile_time : float
+        Seconds spent generating and compiling C (0 on a cache hit).
+    vm_time : float
+        Seconds spent stepping in the virtual machine.
+    chunk_max : int
+        Most steps per :meth:`advance` call.
+    projections : int
+        Drift projections done inside :meth:`advance` so far.
+    out : (chunk_max, 13n) array
+        States after each step of the last :meth:`advance` call.
+    energy_out : (chunk_max, 3n) array
+        With an energy stepper: the work increments of each step of the last :meth:`advance` call (thrusters,
+        external, dissipated per module, J); zeros otherwise.
+    """
+
+    stepper: CompiledStepper
+    codegen: str = "auto"
+    chunk_max: int = 256
+    mode: str = "vm"
+    compile_time: float = 0.0
+    vm_time: float = 0.0
+    projections: int = 0
+    _lib: CLibrary | None = field(default=None, repr=False)
+    _bufs: dict[str, Any] = field(default_factory=dict, repr=False)
+    _p: dict[str, int] = field(default_factory=dict, repr=False)
+    _failed: bool = False
+    out: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
+    energy_out: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
+
+    def __post_init__(self) -> None:
+        if self.codegen not in CODEGEN_MODES:
+            raise ValueError(f"codegen must be one of {CODEGEN_MODES}")
+        st = self.stepper
+        n, n_u = st.n_modules, sum(st.n_thrusters)
+        chunk_max = self.chunk_max
+        b = self._bufs
+        b["x"], b["w"], b["u"], b["xn"] = (
+            np.zeros(13 * n),
+            np.zeros(6 * n),
+            np.zeros(max(1, n_u)),
+            np.zeros(13 * n),
+        )
+        b["r"], b["info"] = np.zeros(4), np.zeros(6)
+        b["X0"], b["W"], b["U"] = (
+            np.zeros(13 * n),
+            np.zeros((chunk_max, 6 * n)),
+            np.zeros((chunk_max, max(1, n_u))),
+        )
+        self.out = np.zeros((chunk_max, 13 * n))
+        self.energy_out = np.zeros((chunk_max, 3 * n))
+        b["e"] = np.zeros(3 * n)
+        self._p = {key: ptr(b[key]) for key in ("X0", "W", "U", "info")} | {
+            "out": ptr(self.out),
+            "energy": ptr(self.energy_out),
+        }
+        b["th"], b["fc"], b["eul"], b["res4"] = (
+            np.zeros(max(1, n_u)),
+            np.zeros(6 * n),
+            np.zeros(3 * n),
+            np.zeros(4),
+        )
+        keep = []
+
+        def bind(fn: Any, args: list[Any], results: list[Any], name: str) -> None:
+            buf, trigger = fn.buffer()
+            for j, arr in enumerate(args):
+                buf.set_arg(j, memoryview(arr))
+            for j, arr in enumerate(results):
+                buf.set_res(j, memoryview(arr))
+            keep.append(buf)
+            b[name] = trigger
+
+        cmd = [b["x"], b["w"], b["u"][:n_u]]
+        bind(st.step, cmd, [b["xn"], b["e"]] if st.energy else [b["xn"]], "step")
+        bind(st.residual, [b["xn"]], [b["r"]], "resid")
+        bind(st.outputs, cmd, [b["th"][:n_u], b["fc"], b["eul"], b["res4"]], "out")
+        bind(st.residual_report, [b["xn"]], [b["res4"]], "report")
+        if st.project is not None:
+            bind(st.project, [b["x"]], [b["xn"]], "project")
+        b["keep"] = keep
+        if self.codegen == "always":
+            self.compile()
+
+    @property
+    def expected_compile_time(self) -> float:
+        """Estimated seconds to generate and compile C for this morphology (the ``"auto"`` threshold)."""
+        return max(AUTO_COMPILE_MIN_S, COMPILE_S_PER_INSTRUCTION * self.stepper.code_size)
+
+    def compile(self) -> bool:
+        """Generate and compile C (or load it from the cache); False (and a warning) when impossible."""
+        if self._lib is not None:
+            return True
+        if self._failed:
+            return False
+        compiler = find_compiler()
+        if compiler is None:
+            self._failed = True
+            warnings.warn(
+                "no C compiler found: the simulator stays in CasADi's virtual machine", stacklevel=2
+            )
+            return False
+        start = time.perf_counter()
+        try:
+            path, _ = compile_library(generate_source(self.stepper), compiler)
+            self._lib = CLibrary(path)
+        except (OSError, subprocess.SubprocessError) as err:
+            self._failed = True
+            warnings.warn(f"C compilation failed ({err}); staying in the virtual machine", stacklevel=2)
+            return False
+        self.compile_time = time.perf_counter() - start
+        self.mode = "c"
+        return True
+
+    def advance(
+        self,
+        x0: np.ndarray,
+        W: np.ndarray,
+        U: np.ndarray,
+        k: int,
+        *,
+        check_every: int = 0,
+        check_offset: int = 0,
+        tol: float = np.inf,
+    ) -> tuple[int, np.ndarray]:
+        """Integrate up to ``k`` (<= ``chunk_max``) steps from ``x0``, checking and projecting the welds.
+
+        The state after each step is written to the rows of :attr:`out` (projected where a projection was done).
+
+        Parameters
+        ----------
+        x0 : (13n,) state
+        W : (6n,) held wrenches or (k, 6n) one row per step
+        U : (n_thr,) held PWM or (k, n_thr) one row per step, us
+        k : int
+        check_every, check_offset : int
+            Evaluate the weld residual after step ``j`` when ``(check_offset + j + 1) % check_every == 0``
+            (0: never); above ``tol`` project the state (without a projection function, stop there instead).
+        tol : float
+
+        Returns
+        -------
+        steps : int
+            Steps done (< k when stopped for a projection by the caller or at a non-finite state).
+        info : (6,) array
+            Worst position (m) and angle (rad) residual before a projection, non-finite flag, projections done,
+            last quick residual (position, attitude).
+        """
+        if k > self.chunk_max:
+            raise ValueError(f"at most {self.chunk_max} steps per call")
+        if self._lib is None and self.codegen == "auto" and self.vm_time > self.expected_compile_time:
+            self.compile()
+        b = self._bufs
+        info = b["info"]
+        if self._lib is not None:
+            p = self._p
+            b["X0"][:] = x0
+            if W.ndim == 1:
+                b["W"][0] = W
+            else:
+                b["W"][:k] = W[:k]
+            n_u = U.shape[-1]
+            if n_u:
+                if U.ndim == 1:
+                    b["U"][0] = U
+                else:
+                    b["U"][:k] = U[:k]
+            ws = 0 if W.ndim == 1 else W.shape[1]
+            us = 0 if U.ndim == 1 else b["U"].shape[1]
+            done = self._lib.advance(
+                p["X0"], p["W"], ws, p["U"], us, k, check_every, check_offset, tol, p["out"], p["info"],
+                p["energy"],
+            )  # fmt: skip
+            if done < 0:
+                raise SolverError(
+                    "the compiled RK4 step reported a failure (CasADi function returned an error)"
+                )
+            self.projections += int(info[3])
+            return int(done), info
+        start = time.perf_counter()
+        kernel = _VmKernel(self, W, U)
+        done = advance_steps(
+            kernel, x0, k, self.out, self.energy_out if self.stepper.energy else None, info,
+            check_every=check_every, check_offset=check_offset, tol=tol,
+        )  # fmt: skip
+        self.vm_time += time.perf_counter() - start
+        self.projections += int(info[3])
+        return done, info
+
+    def residuals(self, x: np.ndarray) -> np.ndarray:
+        """Weld residuals of one state (4,): position m, angle rad and their rates (``residual_report``).
+
+        Parameters
+        ----------
+        x : (13n,) state
+        """
+        b = self._bufs
+        b["xn"][:] = x
+        b["report"]()
+        return np.array(b["res4"])
+
+    def outputs(self, X: np.ndarray, W: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Recorded quantities at m sample states.
+
+        Parameters
+        ----------
+        X : (m, 13n) states
+        W : (m, 6n) wrenches held at each sample
+        U : (m, n_thr) PWM at each sample, us
+
+        Returns
+        -------
+        thrusts : (m, n_thr) N
+        f_c : (m, 6n) constraint wrenches in {b}
+        euler : (m, 3n) roll, pitch, yaw of each module, rad
+        residuals : (m, 4) weld residuals (position m, angle rad, their rates)
+        """
+        m = X.shape[0]
+        n = self.stepper.n_modules
+        n_u = sum(self.stepper.n_thrusters)
+        TH, FC = np.zeros((m, n_u)), np.zeros((m, 6 * n))
+        EUL, RES = np.zeros((m, 3 * n)), np.zeros((m, 4))
+        if m == 0:
+            return TH, FC, EUL, RES
+        b = self._bufs
+        if self._lib is not None:
+            Xc, Wc = np.ascontiguousarray(X), np.ascontiguousarray(W)
+            Uc = np.ascontiguousarray(U) if n_u else b["u"]
+            flag = self._lib.outputs(
+                ptr(Xc), ptr(Wc), Wc.shape[1], ptr(Uc), n_u, m, ptr(TH) if n_u else ptr(b["th"]), ptr(FC),
+                ptr(EUL), ptr(RES),
+            )  # fmt: skip
+            if flag:
+                raise SolverError(
+                    "the compiled outputs reported a failure (CasADi function returned an error)"
+                )
+            return TH, FC, EUL, RES
+        start = time.perf_counter()
+        for j in range(m):
+            b["x"][:] = X[j]
+            b["w"][:] = W[j]
+            if n_u:
+                b["u"][:n_u] = U[j]
+            b["out"]()
+            TH[j] = b["th"][:n_u]
+            FC[j] = b["fc"]
+            EUL[j] = b["eul"]
+            RES[j] = b["res4"]
+        self.vm_time += time.perf_counter() - start
+        return TH, FC, EUL, RES
+
+
+class _VmKernel:
+    """The :class:`~murkit.sim.stepping.StepKernel` of a runner in CasADi's virtual machine (zero-copy buffers)."""
+
+    def __init__(self, runner: StepRunner, W: np.ndarray, U: np.ndarray) -> None:
+        b = runner._bufs
+        self.b = b
+        self.W, self.U = W, U
+        self.n_u = U.shape[-1] if U.ndim else 0
+        self.energy = runner.stepper.energy
+        self.can_project = "project" in b
+        if W.ndim == 1:
+            b["w"][:] = W
+        if U.ndim == 1 and self.n_u:
+            b["u"][: self.n_u] = U
+
+    def step(self, j: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        b = self.b
+        if self.W.ndim == 2:
+            b["w"][:] = self.W[j]
+        if self.U.ndim == 2 and self.n_u:
+            b["u"][: self.n_u] = self.U[j]
+        b["x"][:] = x
+        b["step"]()
+        return b["xn"], (b["e"] if self.energy else None)
+
+    def quick_residual(self, x: np.ndarray) -> tuple[float, float]:
+        b = self.b
+        if x is not b["xn"]:
+            b["xn"][:] = x
+        b["resid"]()
+        return float(b["r"][0]), float(b["r"][1])
+
+    def report_residual(self, x: np.ndarray) -> tuple[float, float]:
+        b = self.b
+        if x is not b["xn"]:
+            b["xn"][:] = x
+        b["report"]()
+        return float(b["res4"][0]), float(b["res4"][1])
+
+    def project(self, x: np.ndarray) -> np.ndarray | None:
+        if not self.can_project:
+            return None
+        b = self.b
+        b["x"][:] = x
+        b["project"]()
+        return np.asarray(b["xn"])

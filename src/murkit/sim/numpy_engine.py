@@ -1,0 +1,107 @@
+"""The NumPy reference engine: one RK4 (or adaptive) step at a time in NumPy (spec 02, "Simulator loop").
+
+:class:`NumpyKernel` is the :class:`~murkit.sim.stepping.StepKernel` of the straightforward reference: the
+constrained equations of :class:`~murkit.sim.system.MorphologySystem` integrated by the one RK4 of
+:mod:`murkit.sim.integrators` (or the adaptive reference), quaternions renormalised after each step. It does
+not project inside the loop: the loop stops where a projection is due and the simulation projects
+(:meth:`MorphologySystem.project_positions`). With energy accounting the powers of
+:func:`murkit.sim.energy.module_powers` are integrated as extra states of the same step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from murkit.sim.energy import module_powers
+from murkit.sim.integrators import integrate_adaptive, rk4_step
+from murkit.sim.system import MorphologySystem, applied_wrenches
+
+Commands = Callable[[float], dict[int, np.ndarray]]
+"""``commands(t)``: the PWM per module index (us) held at time ``t`` (s)."""
+
+
+class NumpyKernel:
+    """The reference step of one chunk (see the module docstring).
+
+    Parameters
+    ----------
+    system : MorphologySystem
+    wrench : (n, 6) array
+        External body wrenches held over the chunk, N and N m.
+    commands : callable
+        ``commands(t)`` -> PWM per module index, us.
+    t0 : float
+        Time at the start of the chunk, s.
+    dt : float
+        Step, s.
+    integrator : ``"rk4"`` or ``"adaptive"``
+    rtol, atol : float
+        Tolerances of the adaptive integrator.
+    renormalise, energy : bool
+    """
+
+    def __init__(
+        self,
+        system: MorphologySystem,
+        wrench: np.ndarray,
+        commands: Commands,
+        *,
+        t0: float,
+        dt: float,
+        integrator: str = "rk4",
+        rtol: float = 1e-9,
+        atol: float = 1e-11,
+        renormalise: bool = True,
+        energy: bool = False,
+    ) -> None:
+        self.system, self.W, self.commands = system, wrench.copy(), commands
+        self.t0, self.dt = t0, dt
+        self.integrator, self.rtol, self.atol = integrator, rtol, atol
+        self.renormalise, self.energy = renormalise, energy
+
+    def _rhs(self, cmds: dict[int, np.ndarray]) -> Callable[[float, np.ndarray], np.ndarray]:
+        n = self.system.n
+        nx = 13 * n
+
+        def rhs(_t: float, z: np.ndarray) -> np.ndarray:
+            X = z[:nx].reshape(n, 13)
+            tau, _ = applied_wrenches(self.system, X, self.W, cmds)
+            Xdot, _ = self.system.rhs(X, tau)
+            if not self.energy:
+                return Xdot.reshape(-1)
+            P = module_powers(self.system, X, tau - self.W, self.W)
+            return np.concatenate([Xdot.reshape(-1), P.reshape(-1)])
+
+        return rhs
+
+    def step(self, j: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """The state after step ``j`` of the chunk from ``x`` (13n,) and the work increments (3n,) or None."""
+        n, dt = self.system.n, self.dt
+        nx = 13 * n
+        t = self.t0 + j * dt
+        rhs = self._rhs(self.commands(t))
+        z = np.concatenate([x, np.zeros(3 * n)]) if self.energy else np.array(x)
+        if self.integrator == "rk4":
+            z_next = rk4_step(rhs, t, z, dt)
+        else:
+            zs, _ = integrate_adaptive(rhs, t, z, np.array([t + dt]), rtol=self.rtol, atol=self.atol)
+            z_next = zs[-1]
+        X = np.array(z_next[:nx]).reshape(n, 13)
+        if self.renormalise and np.all(np.isfinite(X)):
+            X[:, 3:7] /= np.linalg.norm(X[:, 3:7], axis=1, keepdims=True)
+        return X.reshape(-1), (z_next[nx:] if self.energy else None)
+
+    def quick_residual(self, x: np.ndarray) -> tuple[float, float]:
+        """:meth:`MorphologySystem.quick_residual` of a flat state."""
+        return self.system.quick_residual(x.reshape(self.system.n, 13))
+
+    def report_residual(self, x: np.ndarray) -> tuple[float, float]:
+        """Worst position (m) and angle (rad) residual of a flat state."""
+        r = self.system.residuals_batch(x.reshape(1, self.system.n, 13))[0]
+        return float(r[0]), float(r[1])
+
+    def project(self, x: np.ndarray) -> np.ndarray | None:
+        """None: the simulation projects after the loop stops."""
+        return None
