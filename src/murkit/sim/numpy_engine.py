@@ -14,6 +14,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from murkit.backend import NUMPY
+from murkit.kinematics.rotations import euler_from_quat
 from murkit.sim.energy import module_powers
 from murkit.sim.integrators import integrate_adaptive, rk4_step
 from murkit.sim.system import MorphologySystem, applied_wrenches
@@ -105,3 +107,42 @@ class NumpyKernel:
     def project(self, x: np.ndarray) -> np.ndarray | None:
         """None: the simulation projects after the loop stops."""
         return None
+
+
+def numpy_outputs(
+    system: MorphologySystem, X: np.ndarray, W: np.ndarray, U: np.ndarray, mask: np.ndarray
+) -> tuple[np.ndarray, ...]:
+    """Thrusts, constraint wrenches, Euler angles and residuals at m sample states (the reference's outputs).
+
+    Parameters
+    ----------
+    system : MorphologySystem
+    X : (m, 13n) states
+    W : (m, 6n) wrenches held at each sample, N and N m
+    U : (m, n_thr) PWM at each sample, us
+    mask : (m, n) bool
+        Modules whose PWM is commanded at each sample.
+
+    Returns
+    -------
+    thrusts : (m, n_thr) N
+    f_c : (m, 6n) constraint wrenches in each {b}
+    euler : (m, 3n) roll, pitch, yaw of each module, rad
+    residuals : (m, 4) weld residuals (position m, angle rad, their rates)
+    """
+    n, m = system.n, X.shape[0]
+    n_thr = [len(mod.thrusters) for mod in system.morphology.modules]
+    u_off = np.concatenate([[0], np.cumsum(n_thr)]).astype(int)
+    TH = np.zeros((m, int(u_off[-1])))
+    FC = np.zeros((m, 6 * n))
+    for j in range(m):
+        cmds = {i: U[j, u_off[i] : u_off[i + 1]] for i in range(n) if mask[j, i] and n_thr[i]}
+        Xj = X[j].reshape(n, 13)
+        tau, thrusts = applied_wrenches(system, Xj, W[j].reshape(n, 6), cmds)
+        _, acc = system.rhs(Xj, tau)
+        FC[j] = acc.f_c
+        for i, th in thrusts.items():
+            TH[j, u_off[i] : u_off[i + 1]] = th
+    Xm = X.reshape(m, n, 13)
+    eul = np.asarray(euler_from_quat(NUMPY, Xm[..., 3:7])).reshape(m, 3 * n)
+    return TH, FC, eul, system.residuals_batch(Xm)

@@ -21,8 +21,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -32,14 +31,13 @@ from murkit.backend import NUMPY
 from murkit.errors import ScenarioError
 from murkit.formats.limits import MAX_STEPS
 from murkit.interrupt import deferred_interrupts
-from murkit.kinematics.rotations import R_from_quat, euler_from_quat
+from murkit.kinematics.rotations import R_from_quat
 from murkit.multibody.morphology import Connection, Morphology, connection_from_poses
 from murkit.params.vehicle import Environment
 from murkit.propulsion.params import pwm_limits, pwm_range_text
-from murkit.sim.codegen import CODEGEN_MODES, CompiledStepper, StepRunner, build_stepper
+from murkit.sim.codegen import CompiledStepper, StepRunner, build_stepper
 from murkit.sim.energy import EnergyBalance, stored_energy
 from murkit.sim.inputs import ModuleInput
-from murkit.sim.integrators import INTEGRATORS
 from murkit.sim.numerical_faults import (
     WRENCH_TERMS,
     Fault,
@@ -47,10 +45,12 @@ from murkit.sim.numerical_faults import (
     nonfinite_input_fault,
     nonfinite_state_fault,
 )
-from murkit.sim.numpy_engine import NumpyKernel
-from murkit.sim.recording import SampleBuffer, row_layout, table_rows
+from murkit.sim.numpy_engine import NumpyKernel, numpy_outputs
+from murkit.sim.options import MAX_CHUNK, SAMPLE_BLOCK, Controller, Event, SimOptions
+from murkit.sim.recorder import Recorder
+from murkit.sim.recording import table_rows
 from murkit.sim.stepping import advance_steps
-from murkit.sim.system import ConstraintOptions, MorphologySystem, applied_wrenches
+from murkit.sim.system import ConstraintOptions, MorphologySystem
 from murkit.sim.trajectory import (
     RESIDUAL_COLUMNS,
     StreamWriter,
@@ -59,122 +59,7 @@ from murkit.sim.trajectory import (
     trajectory_columns,
 )
 
-DRIFT_CONTROLS = ("projection", "baumgarte", "none")
-BACKENDS = ("compiled", "numpy")
-
-#: Most steps integrated per call of the compiled code (bounds the state buffer, 13n x this many doubles).
-MAX_CHUNK = 256
-#: Output samples buffered before they are turned into rows (and written, when streaming).
-SAMPLE_BLOCK = 1024
-
-
-@dataclass(frozen=True, kw_only=True, slots=True)
-class SimOptions:
-    """Numerical options.
-
-    Attributes
-    ----------
-    dt : float
-        Fixed step (RK4) or output interval (adaptive), s.
-    integrator : ``"rk4"`` or ``"adaptive"``
-    rtol, atol : float
-        Tolerances of the adaptive reference integrator.
-    drift : ``"projection"`` (default: post-step projection of poses and velocities onto the connections),
-        ``"baumgarte"`` (NED form with gains ``baumgarte``) or ``"none"``
-    baumgarte : (alpha, beta) in 1/s
-    renormalise : bool
-        Renormalise quaternions after each step.
-    constraints : ConstraintOptions
-    output_every : int
-        Record every k-th step.
-    backend : ``"compiled"`` (default: CasADi functions of the whole RK4 step, body-form welds, k steps per
-        call) or ``"numpy"`` (the straightforward reference, one step at a time). The compiled path is used
-        only where it applies (fixed-step RK4, body form, no Baumgarte); otherwise the NumPy path runs.
-    project_every : int
-        Check the residuals every k-th step (drift ``"projection"``).
-    projection_tolerance : float
-        Project when the position residual (m) or attitude residual (rad) exceeds this; 0 = every check.
-    codegen : ``"auto"`` (default), ``"always"`` or ``"never"``
-        Whether the compiled backend generates and compiles C (cached per morphology) or stays in CasADi's
-        virtual machine; ``"auto"`` compiles once a run has spent about a second stepping (or the library is
-        cached). Results are the same either way.
-    residual_bound : (position m, angle rad)
-        The run stops with a numerical fault (:mod:`murkit.sim.numerical_faults`) when a weld residual exceeds these
-        after a step (measured before the drift projection); default 1 mm and 1 mrad, far above what a healthy
-        run reaches (~1e-12 with projection, ~1e-8 over ten minutes without). ``inf`` disables a bound.
-    energy : bool
-        Account for the energy balance (:mod:`murkit.sim.energy`): the work of the thrusters and of the external
-        wrenches and the dissipated energy are integrated inside each step; see :meth:`Simulation.energy`.
-    """
-
-    dt: float = 0.005
-    integrator: str = "rk4"
-    rtol: float = 1e-9
-    atol: float = 1e-11
-    drift: str = "projection"
-    baumgarte: tuple[float, float] = (5.0, 5.0)
-    renormalise: bool = True
-    constraints: ConstraintOptions = field(default_factory=ConstraintOptions)
-    output_every: int = 1
-    backend: str = "compiled"
-    project_every: int = 1
-    projection_tolerance: float = 1e-12
-    codegen: str = "auto"
-    residual_bound: tuple[float, float] = (1e-3, 1e-3)
-    energy: bool = False
-
-    def __post_init__(self) -> None:
-        if not (np.isfinite(self.dt) and self.dt > 0.0):
-            raise ScenarioError(f"'dt' must be a positive number, got {self.dt}", key="simulation.dt")
-        if self.integrator not in INTEGRATORS:
-            raise ScenarioError(f"'integrator' must be one of {INTEGRATORS}", key="simulation.integrator")
-        if self.drift not in DRIFT_CONTROLS:
-            raise ScenarioError(f"'drift' must be one of {DRIFT_CONTROLS}", key="simulation.drift")
-        if self.output_every < 1:
-            raise ScenarioError("'output_every' must be >= 1", key="simulation.output_every")
-        if self.project_every < 1:
-            raise ScenarioError("'project_every' must be >= 1", key="simulation.project_every")
-        if self.backend not in BACKENDS:
-            raise ScenarioError(f"'backend' must be one of {BACKENDS}", key="simulation.backend")
-        if self.codegen not in CODEGEN_MODES:
-            raise ScenarioError(f"'codegen' must be one of {CODEGEN_MODES}", key="simulation.codegen")
-        bound = tuple(self.residual_bound)
-        if len(bound) != 2 or not all(isinstance(b, (int, float)) and b > 0.0 for b in bound):
-            raise ScenarioError(
-                "'residual_bound' must be two positive numbers (position m, angle rad; inf disables)",
-                key="simulation.residual_bound",
-            )
-
-
-Controller = Callable[[float, "Simulation"], None]
-"""A control callback ``controller(t, sim)``; it may call :meth:`Simulation.set_pwm` / ``set_wrench``."""
-
-
-@dataclass(frozen=True, kw_only=True, slots=True)
-class Event:
-    """A connect or disconnect at time ``t`` (s) between modules ``a`` and ``b``.
-
-    For a connect, ``point_n`` is the common point in {n} at that moment (m), or ``None`` for the midpoint
-    between the two CoMs; the connection takes the current relative pose.
-
-    Attributes
-    ----------
-    t : float
-        Simulation time of the event, s; it is applied at the first step boundary no earlier than
-        ``t - dt / 2`` (the nearest boundary; at once when that has passed).
-    kind : str
-        ``"connect"`` or ``"disconnect"`` (checked by :meth:`Simulation.schedule`).
-    a, b : str
-        Names of the two modules.
-    point_n : (3,) array or None
-        Connect only: the common (welding) point in {n}, m; None for the midpoint of the two CoMs.
-    """
-
-    t: float
-    kind: str
-    a: str
-    b: str
-    point_n: np.ndarray | None = None
+__all__ = ["Event", "SimOptions", "Simulation", "rotation", "simulate", "table_rows"]
 
 
 class Simulation:
@@ -276,10 +161,6 @@ class Simulation:
         self._index = {name: i for i, name in enumerate(names)}
         self._u_held = np.full(int(self._u_off[-1]), 1500.0)
         self._mask = np.array([i in self._tables for i in range(len(mods))])
-        self._samples = SampleBuffer(len(mods), int(self._u_off[-1]), SAMPLE_BLOCK)
-        self._layout = row_layout(self._n_thr)
-        self._blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
-        self._max_res = np.zeros(4)
         self._wall = 0.0
         self._out = np.zeros((MAX_CHUNK, 13 * self.system.n))
         self._e_out = np.zeros((MAX_CHUNK, 3 * self.system.n))
@@ -289,16 +170,15 @@ class Simulation:
         self._stepper: CompiledStepper | None = None
         self._runner: StepRunner | None = None
         self._runners: dict[tuple[Any, ...], StepRunner] = {}
-        self._writer: StreamWriter | None = None
+        writer = None
         if stream_to is not None:
-            self._writer = StreamWriter(
-                Path(stream_to),
-                (
-                    trajectory_columns(names, self._n_thr),
-                    list(RESIDUAL_COLUMNS),
-                    constraint_force_columns(names),
-                ),
+            columns = (
+                trajectory_columns(names, self._n_thr),
+                list(RESIDUAL_COLUMNS),
+                constraint_force_columns(names),
             )
+            writer = StreamWriter(Path(stream_to), columns)
+        self._rec = Recorder(len(mods), self._n_thr, SAMPLE_BLOCK, writer)
         self._refresh_stepper()
         # velocities inconsistent with the initial connections are projected (momentum-conserving, spec 02)
         self.X = self.system.project_velocities(self.X)
@@ -344,7 +224,7 @@ class Simulation:
     def max_residuals(self) -> np.ndarray:
         """Worst residuals so far (position m, angle rad, their rates), recorded samples and projections."""
         self._flush_samples()
-        return self._max_res
+        return self._rec.max_res
 
     @property
     def runner(self) -> StepRunner | None:
@@ -610,9 +490,9 @@ class Simulation:
                     k = min(remaining, self._steps_to_next_stop())
                     remaining -= self._advance(k)
             with deferred_interrupts():
-                if self._writer is not None and self._writer.due():
+                if self._rec.writer is not None and self._rec.writer.due():
                     self._flush_samples()
-                    self._writer.flush()
+                    self._rec.writer.flush()
         finally:
             self._wall += time.perf_counter() - start
 
@@ -646,7 +526,7 @@ class Simulation:
         # worst residual before the projections of this chunk
         pre = (float(info[0]), float(info[1])) if check > 0 else None
         if info[3] > 0:  # projections done inside: fold the residuals seen before them into the report
-            self._max_res[:2] = np.maximum(self._max_res[:2], info[:2])
+            self._rec.max_res[:2] = np.maximum(self._rec.max_res[:2], info[:2])
         over = (
             check > 0
             and not bad
@@ -666,7 +546,7 @@ class Simulation:
             self._stop(s0, done - 1, out, U_all, E, fault)
         if over:
             X = out[done - 1].reshape(n, 13)
-            self._max_res = np.maximum(self._max_res, self.system.residuals_batch(X[None])[0])
+            self._rec.max_res = np.maximum(self._rec.max_res, self.system.residuals_batch(X[None])[0])
             X_new = self.system.project_positions(X)
             if o.energy:
                 self._e_projections += sum(stored_energy(self.system, X_new)) - sum(
@@ -785,79 +665,11 @@ class Simulation:
         self._apply_events()
 
     # --- recording ------------------------------------------------------------------------------------------
-    def _sample(self, t: Any, Xs: np.ndarray, U: np.ndarray) -> None:
-        """Buffer output samples: times (m,) in s, flat states (m, 13n) and the PWM at those times."""
-        m = Xs.shape[0]
-        W = self._wrench.reshape(-1)
-        samples = self._samples
-        if m < samples.t.shape[0] - samples.count:  # the usual case: fits, and room is left
-            samples.add(t, Xs, W, U, self._mask)
-            return
-        j = 0
-        while j < m:
-            take = min(m - j, self._samples.free)
-            tj = t if np.ndim(t) == 0 else t[j : j + take]
-            Uj = U if U.ndim == 1 else U[j : j + take]
-            self._samples.add(tj, Xs[j : j + take], W, Uj, self._mask)
-            j += take
-            if self._samples.free == 0:
-                self._flush_samples()
-
-    def _outputs(
-        self, X: np.ndarray, W: np.ndarray, U: np.ndarray, mask: np.ndarray
-    ) -> tuple[np.ndarray, ...]:
-        """Thrusts, constraint wrenches, Euler angles and residuals at sample states (compiled or NumPy)."""
-        if self._runner is not None:
-            return self._runner.outputs(X, W, U)
-        n, m = self.system.n, X.shape[0]
-        TH = np.zeros((m, int(self._u_off[-1])))
-        FC = np.zeros((m, 6 * n))
-        for j in range(m):
-            cmds = {
-                i: U[j, self._u_off[i] : self._u_off[i + 1]]
-                for i in range(n)
-                if mask[j, i] and self._n_thr[i]
-            }
-            Xj = X[j].reshape(n, 13)
-            tau, thrusts = applied_wrenches(self.system, Xj, W[j].reshape(n, 6), cmds)
-            _, acc = self.system.rhs(Xj, tau)
-            FC[j] = acc.f_c
-            for i, th in thrusts.items():
-                TH[j, self._u_off[i] : self._u_off[i + 1]] = th
-        Xm = X.reshape(m, n, 13)
-        eul = np.asarray(euler_from_quat(NUMPY, Xm[..., 3:7])).reshape(m, 3 * n)
-        return TH, FC, eul, self.system.residuals_batch(Xm)
-
-    def _flush_samples(self) -> None:
-        """Turn the buffered samples into result rows (vectorised) and store or stream them."""
-        if self._samples.count == 0:
-            return
-        t, X, W, U, mask = self._samples.take()
-        m, n = t.shape[0], self.system.n
-        TH, FC, EUL, res = self._outputs(X, W, U, mask)
-        layout = self._layout
-        data = np.empty((m, layout["ncols"]))
-        data[:, 0] = t
-        data[:, layout["pose"]] = X.reshape(m, n, 13)[..., 0:7].reshape(m, -1)
-        data[:, layout["euler"]] = EUL
-        data[:, layout["vel"]] = X.reshape(m, n, 13)[..., 7:13].reshape(m, -1)
-        if TH.shape[1]:
-            on = mask[:, layout["thr_module"]]
-            data[:, layout["pwm"]] = np.where(on, U, np.nan)
-            data[:, layout["thrust"]] = np.where(on, TH, np.nan)
-        self._max_res = np.maximum(self._max_res, res.max(axis=0))
-        blocks = (data, np.concatenate([t[:, None], res], axis=1), np.concatenate([t[:, None], FC], axis=1))
-        if self._writer is not None:
-            self._writer.append(blocks)
-        else:
-            self._blocks.append(blocks)
-
     def close(self) -> None:
         """Write the remaining samples and close the streamed files (no-op without ``stream_to``)."""
         with deferred_interrupts():
             self._flush_samples()
-            if self._writer is not None:
-                self._writer.close()
+            self._rec.close()
 
     def trajectory(self, name: str = "run") -> Trajectory:
         """The recorded results so far, as an immutable Trajectory (streamed files are flushed first).
@@ -870,19 +682,27 @@ class Simulation:
         with deferred_interrupts():
             return self._trajectory(name)
 
+    def _sample(self, t: Any, Xs: np.ndarray, U: np.ndarray) -> None:
+        """Buffer output samples: times (m,) in s, flat states (m, 13n) and the PWM at those times."""
+        self._rec.add(t, Xs, self._wrench.reshape(-1), U, self._mask, self._outputs)
+
+    def _outputs(
+        self, X: np.ndarray, W: np.ndarray, U: np.ndarray, mask: np.ndarray
+    ) -> tuple[np.ndarray, ...]:
+        """Thrusts, constraint wrenches, Euler angles and residuals at sample states (compiled or NumPy)."""
+        if self._runner is not None:
+            return self._runner.outputs(X, W, U)
+        return numpy_outputs(self.system, X, W, U, mask)
+
+    def _flush_samples(self) -> None:
+        """Turn the buffered samples into result rows and store or stream them."""
+        self._rec.flush(self._outputs)
+
     def _trajectory(self, name: str) -> Trajectory:
         self._flush_samples()
         mods = self.system.morphology.modules
-        if self._writer is not None:
-            self._writer.flush()
-            data, residuals, forces = self._writer.last
-            rows = self._writer.rows
-            streamed: Path | None = self._writer.folder
-        else:
-            data, residuals, forces = (np.vstack([b[j] for b in self._blocks]) for j in range(3))
-            self._blocks = [(data, residuals, forces)]
-            rows, streamed = data.shape[0], None
-        mr = self._max_res
+        data, residuals, forces, rows, streamed = self._rec.tables()
+        mr = self._rec.max_res
         return Trajectory(
             name=name,
             module_names=tuple(m.name for m in mods),

@@ -36,18 +36,15 @@ from murkit.multibody.udwadia_kalaba import (
     solve_pinv,
     velocity_projection,
 )
+from murkit.multibody.weld_set import Welds, dense_solver, project_poses, tree_solver
 from murkit.multibody.welds import (
     PROJECTION_CONVERGED,
-    Welds,
     body_rows,
-    dense_solver,
     ned_rows,
     orientation_residual,
     position_error,
-    project_poses,
     projection_residual,
     quaternion_residual,
-    tree_solver,
 )
 from murkit.multibody.welds import quick_residual as weld_quick_residual
 from murkit.params.vehicle import Environment

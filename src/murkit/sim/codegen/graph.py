@@ -28,7 +28,7 @@ from murkit.backend import CASADI
 from murkit.dynamics.fossen import HydroTerms, damping_force, nu_dot_unconstrained, pose_rate
 from murkit.kinematics.rotations import R_from_quat, euler_from_quat
 from murkit.multibody.sparse import eliminate
-from murkit.multibody.welds import project_poses, tree_solver
+from murkit.multibody.weld_set import project_poses, tree_solver
 from murkit.multibody.welds import quick_residual as weld_quick_residual
 from murkit.multibody.welds import residuals as weld_residuals
 from murkit.propulsion.geometry import thruster_thrusts, wrench_from_thrusts
