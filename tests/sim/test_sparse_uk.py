@@ -11,7 +11,6 @@ import scipy.linalg
 from murkit.dynamics.fossen import state_vector
 from murkit.kinematics.rotations import quat_from_euler
 from murkit.multibody import Module, Morphology, connection_from_poses
-from murkit.multibody.welds import body_rows, ned_rows
 from murkit.multibody.sparse import (
     SparseFallback,
     constrained_sparse,
@@ -21,6 +20,7 @@ from murkit.multibody.sparse import (
     tree_elimination,
 )
 from murkit.multibody.udwadia_kalaba import inverse_sqrt_spd, solve_pinv
+from murkit.multibody.welds import body_rows, ned_rows
 from murkit.params import ModuleParams
 from murkit.params.vehicle import Environment
 from murkit.sim.system import ConstraintOptions, MorphologySystem

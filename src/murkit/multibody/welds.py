@@ -311,7 +311,7 @@ def quaternion_residual(conn: WeldGeometry, x_a: np.ndarray, x_b: np.ndarray) ->
     -------
     (4,) array (zero when the weld holds; not sign-invariant)
     """
-    return np.asarray(quat_mult(NUMPY, quat_conj(NUMPY, x_a[3:7]), x_b[3:7])) - conn.q_rel
+    return np.asarray(np.asarray(quat_mult(NUMPY, quat_conj(NUMPY, x_a[3:7]), x_b[3:7])) - conn.q_rel)
 
 
 # --- constraint rows ----------------------------------------------------------------------------------------

@@ -34,7 +34,7 @@ from murkit.interrupt import deferred_interrupts
 from murkit.kinematics.rotations import R_from_quat
 from murkit.multibody.morphology import Connection, Morphology, connection_from_poses
 from murkit.params.vehicle import Environment
-from murkit.propulsion.params import pwm_limits, pwm_range_text
+from murkit.propulsion.params import ThrusterParams, pwm_limits, pwm_range_text
 from murkit.sim.codegen import CompiledStepper, StepRunner, build_stepper
 from murkit.sim.energy import EnergyBalance, stored_energy
 from murkit.sim.inputs import ModuleInput
@@ -139,19 +139,7 @@ class Simulation:
             i = morphology.index(name)
             self._wrench[i] = inp.wrench
             if inp.pwm_values is not None:
-                if inp.n_pwm != self._n_thr[i]:
-                    raise ScenarioError(
-                        f"module '{name}' has {self._n_thr[i]} thrusters but {inp.n_pwm} PWM values were given",
-                        key=f"inputs.{name}.pwm",
-                    )
-                lo, hi = self._pwm_range[i]
-                values = np.asarray(inp.pwm_values, dtype=float).reshape(-1, self._n_thr[i])
-                if np.any(values < lo) or np.any(values > hi):
-                    raise ScenarioError(
-                        f"PWM inputs of module '{name}' leave its thrusters' range ({pwm_range_text(mods[i].thrusters)}"
-                        "; the thrust maps hold only there)",
-                        key=f"inputs.{name}.pwm",
-                    )
+                _check_pwm_table(name, inp, mods[i].thrusters)
                 self._tables[i] = inp
         self._events: list[Event] = []
         self.event_log: list[dict[str, Any]] = []
@@ -718,6 +706,24 @@ class Simulation:
             integrator=self.options.integrator,
             streamed_to=streamed,
             rows=rows,
+        )
+
+
+def _check_pwm_table(name: str, inp: ModuleInput, thrusters: tuple[ThrusterParams, ...]) -> None:
+    """Refuse a PWM table with the wrong number of values or leaving the thrusters' range (ScenarioError)."""
+    n_thr = len(thrusters)
+    if inp.n_pwm != n_thr:
+        raise ScenarioError(
+            f"module '{name}' has {n_thr} thrusters but {inp.n_pwm} PWM values were given",
+            key=f"inputs.{name}.pwm",
+        )
+    lo, hi = pwm_limits(thrusters)
+    values = np.asarray(inp.pwm_values, dtype=float).reshape(-1, n_thr)
+    if np.any(values < lo) or np.any(values > hi):
+        raise ScenarioError(
+            f"PWM inputs of module '{name}' leave its thrusters' range ({pwm_range_text(thrusters)}"
+            "; the thrust maps hold only there)",
+            key=f"inputs.{name}.pwm",
         )
 
 

@@ -213,7 +213,7 @@ def _project_function(system: MorphologySystem) -> Any | None:
     elimination; None when the connections need the dense fallback (the caller projects then).
     """
     tree = system.projection_tree
-    if tree is None:
+    if tree is None or system.tree is None:
         return None
     n = system.n
     X = ca.SX.sym("X", 13 * n)
@@ -222,6 +222,67 @@ def _project_function(system: MorphologySystem) -> Any | None:
     nu = eliminate(system.tree, [b[7:13] for b in blocks], mat=_const)
     X_new = ca.vertcat(*[ca.vertcat(p, q, v) for (p, q), v in zip(poses, nu, strict=True)])
     return ca.Function("weld_project", [X], [X_new], {"cse": True})
+
+
+def _stage(
+    Xs: Any,
+    W: Any,
+    U: Any,
+    kinds: dict[bytes, list[int]],
+    kind_fns: dict[bytes, Any],
+    proj: Any,
+    n_thr: tuple[int, ...],
+    energy: bool,
+) -> tuple[Any, Any, Any, Any]:
+    """Stage derivative of the morphology: ``(xdot (13n), thrusts, a_c - a_u (6n), powers (3n or 0))``.
+
+    Each kind function is mapped over its modules; the unconstrained accelerations are projected onto the
+    welds by ``proj`` (the body-form Udwadia–Kalaba projection).
+    """
+    n = len(n_thr)
+    u_off = np.concatenate([[0], np.cumsum(n_thr)]).astype(int)
+    Xm = ca.reshape(Xs, 13, n)
+    Wm = ca.reshape(W, 6, n)
+    outs, pows, ths, order = [], [], {}, []
+    for key, idx in kinds.items():
+        fn = kind_fns[key]
+        sel = idx if len(idx) < n else slice(None)
+        args = [Xm[:, sel], Wm[:, sel]]
+        k = n_thr[idx[0]]
+        if k:
+            rows = np.concatenate([np.arange(u_off[i], u_off[i] + k) for i in idx]).tolist()
+            args.append(ca.reshape(U[rows], k, len(idx)))
+        res = fn.map(len(idx), "serial")(*args) if len(idx) > 1 else fn(*args)
+        y, th = res[0], res[1]
+        outs.append(y)
+        if energy:
+            pows.append(res[2])
+        order.extend(idx)
+        for j, i in enumerate(idx):
+            if k:
+                ths[i] = th[:, j]
+    Y = ca.horzcat(*outs)
+    perm = [order.index(i) for i in range(n)]
+    if order != list(range(n)):
+        Y = Y[:, perm]
+    power: Any = ca.MX(0, 1)
+    if energy:
+        P = ca.horzcat(*pows)
+        if order != list(range(n)):
+            P = P[:, perm]
+        power = ca.reshape(P, 3 * n, 1)
+    a_u = ca.reshape(Y[7:13, :], 6 * n, 1)
+    a_c = proj(a_u)
+    xdot = ca.reshape(ca.vertcat(Y[0:7, :], ca.reshape(a_c, 6, n)), 13 * n, 1)
+    thrusts = ca.vertcat(*[ths[i] for i in range(n) if n_thr[i]]) if u_off[-1] else ca.MX(0, 1)
+    return xdot, thrusts, a_c - a_u, power
+
+
+def _outputs_function(system: MorphologySystem, X: Any, W: Any, U: Any, thrusts: Any, da: Any) -> Any:
+    """``(X, W, U) -> (thrusts, f_c = M (a_c - a_u), euler, residuals)`` of a recorded sample."""
+    f_c = ca.vertcat(*[ca.DM(t.M) @ da[6 * i : 6 * i + 6] for i, t in enumerate(system.terms)])
+    eul, res = _report_function(system)(X)
+    return ca.Function("outputs", [X, W, U], [thrusts, f_c, eul, res])
 
 
 def build_stepper(
@@ -257,41 +318,7 @@ def build_stepper(
     U = ca.MX.sym("pwm", int(u_off[-1]))
 
     def stage(Xs: Any) -> tuple[Any, Any, Any, Any]:
-        Xm = ca.reshape(Xs, 13, n)
-        Wm = ca.reshape(W, 6, n)
-        outs, pows, ths, order = [], [], {}, []
-        for key, idx in kinds.items():
-            fn = kind_fns[key]
-            sel = idx if len(idx) < n else slice(None)
-            args = [Xm[:, sel], Wm[:, sel]]
-            k = n_thr[idx[0]]
-            if k:
-                rows = np.concatenate([np.arange(u_off[i], u_off[i] + k) for i in idx]).tolist()
-                args.append(ca.reshape(U[rows], k, len(idx)))
-            res = fn.map(len(idx), "serial")(*args) if len(idx) > 1 else fn(*args)
-            y, th = res[0], res[1]
-            outs.append(y)
-            if energy:
-                pows.append(res[2])
-            order.extend(idx)
-            for j, i in enumerate(idx):
-                if k:
-                    ths[i] = th[:, j]
-        Y = ca.horzcat(*outs)
-        perm = [order.index(i) for i in range(n)]
-        if order != list(range(n)):
-            Y = Y[:, perm]
-        power: Any = ca.MX(0, 1)
-        if energy:
-            P = ca.horzcat(*pows)
-            if order != list(range(n)):
-                P = P[:, perm]
-            power = ca.reshape(P, 3 * n, 1)
-        a_u = ca.reshape(Y[7:13, :], 6 * n, 1)
-        a_c = proj(a_u)
-        xdot = ca.reshape(ca.vertcat(Y[0:7, :], ca.reshape(a_c, 6, n)), 13 * n, 1)
-        thrusts = ca.vertcat(*[ths[i] for i in range(n) if n_thr[i]]) if u_off[-1] else ca.MX(0, 1)
-        return xdot, thrusts, a_c - a_u, power
+        return _stage(Xs, W, U, kinds, kind_fns, proj, n_thr, energy)
 
     xdot0, _, _, power0 = stage(X)
     xdot_fn = ca.Function("xdot", [X, W, U], [ca.vertcat(xdot0, power0) if energy else xdot0])
@@ -307,10 +334,7 @@ def build_stepper(
     step_outs = [X_next, Z_next[13 * n :]] if energy else [X_next]
     step = ca.Function("rk4_step", [X, W, U], step_outs)
     _, thrusts, da, _ = stage(X)
-    M_blocks = [ca.DM(t.M) for t in system.terms]
-    f_c = ca.vertcat(*[M_blocks[i] @ da[6 * i : 6 * i + 6] for i in range(n)])
-    eul, res = _report_function(system)(X)
-    outputs = ca.Function("outputs", [X, W, U], [thrusts, f_c, eul, res])
+    outputs = _outputs_function(system, X, W, U, thrusts, da)
     estimate = 4 * (
         sum(kind_fns[key].n_instructions() * len(idx) for key, idx in kinds.items()) + proj.n_instructions()
     )
