@@ -25,11 +25,12 @@ import casadi as ca
 import numpy as np
 
 from murkit.assembly.frame import AssemblyFrame
-from murkit.backend import CASADI, Array, Ops
-from murkit.dynamics.fossen import HydroTerms, nu_dot_unconstrained
-from murkit.kinematics.rotations import R_from_euler, T_euler, quat_mult
+from murkit.backend import CASADI
+from murkit.dynamics.fossen import nu_dot_unconstrained
+from murkit.kinematics.rotations import R_from_euler, T_euler, quat_from_zyx, quat_mult
 from murkit.multibody.morphology import Morphology
 from murkit.params.vehicle import Environment
+from murkit.sim.codegen.graph import casadi_terms
 from murkit.sim.system import MorphologySystem
 
 STATE_NAMES = ("x", "y", "z", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", "r")
@@ -41,21 +42,6 @@ EQUILIBRIUM_TOL = 1e-11
 TILT_SCALE = 1e-3
 
 
-def quat_from_euler_ops(ops: Ops, phi: Array, theta: Array, psi: Array) -> Array:
-    """Quaternion (scalar first) of ``Rz(psi) Ry(theta) Rx(phi)`` in either backend (spec 01, zyx)."""
-    cr, sr = ops.cos(0.5 * phi), ops.sin(0.5 * phi)
-    cp, sp = ops.cos(0.5 * theta), ops.sin(0.5 * theta)
-    cy, sy = ops.cos(0.5 * psi), ops.sin(0.5 * psi)
-    return ops.vec(
-        [
-            cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-        ]
-    )
-
-
 def component_system(morphology: Morphology, frame: AssemblyFrame, env: Environment) -> MorphologySystem:
     """The constrained system of one component (its modules and the connections among them)."""
     names = set(frame.names)
@@ -64,19 +50,6 @@ def component_system(morphology: Morphology, frame: AssemblyFrame, env: Environm
         connections=tuple(c for c in morphology.connections if c.a in names and c.b in names),
     )
     return MorphologySystem(morphology=sub, env=env)
-
-
-def _casadi_terms(t: HydroTerms) -> HydroTerms:
-    return HydroTerms(
-        M=ca.DM(t.M),
-        M_inv=ca.DM(t.M_inv),
-        D_L=ca.DM(t.D_L),
-        D_Q=ca.DM(t.D_Q),
-        r_b=ca.DM(t.r_b),
-        W=float(t.W),
-        B=float(t.B),
-        v_c_n=ca.DM(t.v_c_n),
-    )
 
 
 def composite_rhs(system: MorphologySystem, frame: AssemblyFrame) -> Any:
@@ -97,10 +70,10 @@ def composite_rhs(system: MorphologySystem, frame: AssemblyFrame) -> Any:
     z = ca.SX.sym("z", 12)
     tau = ca.SX.sym("tau", 6)
     phi, theta, psi = z[3], z[4], z[5]
-    q_a = quat_from_euler_ops(CASADI, phi, theta, psi)
+    q_a = quat_from_zyx(CASADI, phi, theta, psi)
     nu_a = z[6:12]
     w = ca.DM(frame.G_pinv.T) @ tau
-    terms = [_casadi_terms(t) for t in system.terms]
+    terms = [casadi_terms(t) for t in system.terms]
     parts = []
     for i in range(frame.k):
         q_i = quat_mult(CASADI, q_a, ca.DM(frame.q_rel[i]))

@@ -20,7 +20,9 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
+from murkit.backend import NUMPY
 from murkit.errors import SolverError
+from murkit.kinematics.rotations import T_euler, euler_from_quat
 from murkit.multibody.morphology import Module, Morphology, connection_from_poses
 from murkit.sim import SimOptions, Simulation
 from murkit.sysid.data import DecayRun
@@ -94,14 +96,14 @@ def step_for(t: np.ndarray, dt_max: float) -> float:
     return dt_s * max(1, math.floor(dt_max / dt_s + 1e-9))
 
 
-def _euler_roll_rate(x: np.ndarray) -> tuple[float, float]:
-    """Roll (rad) and its rate (rad/s) of a state row ``[p, q, v, w]`` (ZYX Euler kinematics)."""
-    qw, qx, qy, qz = x[3:7]
-    roll = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
-    sin_pitch = max(-1.0, min(1.0, 2.0 * (qw * qy - qz * qx)))
-    tan_pitch = sin_pitch / max(math.sqrt(1.0 - sin_pitch * sin_pitch), 1e-12)
-    p, q, r = x[10:13]
-    return roll, p + (q * math.sin(roll) + r * math.cos(roll)) * tan_pitch
+def _roll_and_rate(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Roll (rad) and its rate (rad/s) of state rows ``[p, q, v, w]`` (k, 13).
+
+    The zyx Euler roll and the first row of ``T_Theta`` applied to the body rates (spec 01).
+    """
+    eul = np.asarray(euler_from_quat(NUMPY, X[:, 3:7]))
+    T = np.asarray(T_euler(NUMPY, eul[:, 0], eul[:, 1]))
+    return eul[:, 0], np.einsum("kj,kj->k", T[:, 0, :], X[:, 10:13])
 
 
 def simulate_decay(rig: DecayRig, theta: np.ndarray, phi0: float, t: np.ndarray) -> np.ndarray:
@@ -133,12 +135,12 @@ def simulate_decay(rig: DecayRig, theta: np.ndarray, phi0: float, t: np.ndarray)
         env=rig.env,
         options=SimOptions(dt=h, drift="none", output_every=_NEVER, backend="compiled"),
     )
-    roll = np.empty(n_steps + 1)
-    rate = np.empty(n_steps + 1)
-    roll[0], rate[0] = _euler_roll_rate(sim.state("A"))
+    states = np.empty((n_steps + 1, 13))
+    states[0] = sim.state("A")
     for k in range(1, n_steps + 1):
         sim.step(1)
-        roll[k], rate[k] = _euler_roll_rate(sim.state("A"))
+        states[k] = sim.state("A")
+    roll, rate = _roll_and_rate(states)
     roll = np.unwrap(roll)
     roll += 2.0 * math.pi * round((phi0 - roll[0]) / (2.0 * math.pi))
     if n_steps == 0:

@@ -47,7 +47,8 @@ COMPILE_S_PER_INSTRUCTION = 1.0e-4
 AUTO_COMPILE_MIN_S = 0.5
 
 
-def _casadi_terms(t: HydroTerms) -> HydroTerms:
+def casadi_terms(t: HydroTerms) -> HydroTerms:
+    """The hydrodynamic terms of one module as CasADi constants (for graphs of the same physics)."""
     return HydroTerms(
         M=ca.DM(t.M),
         M_inv=ca.DM(t.M_inv),
@@ -127,7 +128,7 @@ def _kind_function(system: MorphologySystem, i: int, energy: bool = False) -> An
     ``tau_thr . nu``, external ``w . nu`` and damping ``nu_r . D(nu_r) nu_r``.
     """
     mod = system.morphology.modules[i]
-    terms = _casadi_terms(system.terms[i])
+    terms = casadi_terms(system.terms[i])
     x = ca.SX.sym("x", 13)
     w = ca.SX.sym("w", 6)
     q, nu = x[3:7], x[7:13]
