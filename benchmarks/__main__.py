@@ -39,7 +39,7 @@ Before issue 7 (table of 2026-12-14, same machine): two BlueROVs 2517 steps/s (1
 steps/s (0.5x), one CasADi call per RK4 step from Python (~40 us of argument conversion per call), a dense
 (6n x 6n) constant projection in the step, and per-step Python work (residual check, recording).
 
-1. **k steps per call in compiled code** (`murkit.sim.compiled.StepRunner`): the step, the weld residual check
+1. **k steps per call in compiled code** (`murkit.sim.codegen.runner.StepRunner`): the step, the weld residual check
    and the drift projection run in a C loop between controller calls and events (up to 256 steps per call);
    Python is paid per chunk (one ctypes call, no CasADi argument conversion) instead of per step.
 2. **C code generation** (`casadi.CodeGenerator` + gcc -O1, cached by the hash of the generated source): the

@@ -4,7 +4,7 @@
 :class:`~murkit.sim.trajectory.Trajectory`. :func:`simulate` runs a whole scenario.
 
 Stepping is done in chunks: between two controller calls or events the steps run inside one call of the
-compiled code (:class:`~murkit.sim.compiled.StepRunner`, which also checks the weld residuals after every
+compiled code (:class:`~murkit.sim.codegen.runner.StepRunner`, which also checks the weld residuals after every
 ``project_every``-th step and stops where a projection is due), so Python is paid per chunk, not per step.
 Output samples are buffered as raw states and commands and turned into result rows in blocks (Euler angles,
 thrusts, constraint forces and residuals vectorised), in memory or streamed to disk (``stream_to``). The
