@@ -1,7 +1,8 @@
 """One vehicle's docking agent as its own OS process, talking over Zenoh (issue 8, items 1-3).
 
 Started by :class:`murkit.docking.agents.coordinator.ProcessDockingController` as
-``python -m murkit.docking.agents.agent_process`` with a pickled :class:`AgentConfig` on its standard input.
+``python -m murkit.docking.agents.agent_process`` with a pickled :class:`AgentConfig` on its standard input (which
+carries the run's secret: every message is sealed and opened with it, :mod:`murkit.docking.agents.auth`).
 It builds its :class:`~murkit.docking.dmpc.DockingAgent`, joins the Zenoh network, waits until its
 publishers reach their subscribers (neighbours and coordinator), announces itself, then serves samples:
 
@@ -38,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from murkit.docking.agents import wire
+from murkit.docking.agents.auth import REASON_BOUNDS, REASON_SCHEMA, MessageAuth, Refused
 from murkit.docking.agents.hold import hold_input
 from murkit.docking.agents.link_faults import LinkEmulator, RoundClock, corrupt_payload
 from murkit.docking.agents.network import NetworkSpec
@@ -66,6 +68,8 @@ class AgentConfig:
         The coordinator's pid (the agent exits when its parent changes).
     idle_timeout_s : float
         Wall-clock time without any message from the coordinator after which the agent gives up, s.
+    secret : bytes
+        The run's secret (HMAC key of every message); it reaches the process only through this pipe.
     """
 
     name: str
@@ -75,6 +79,7 @@ class AgentConfig:
     prefix: str
     parent_pid: int
     idle_timeout_s: float
+    secret: bytes = field(repr=False)
 
 
 class Shutdown(Exception):
@@ -158,6 +163,7 @@ class AgentRuntime:
         self._last_contact = time.monotonic()
         self._hold_pose: np.ndarray | None = None
         self._events: list[dict[str, Any]] = []
+        self._last_state = -1
 
     # -- Zenoh callbacks (Zenoh threads) ----------------------------------------------------------------------
     def _on_link(self, key: str, data: bytes) -> None:
@@ -169,13 +175,35 @@ class AgentRuntime:
             nb.raw.append(data)
             self._cond.notify_all()
 
+    def _refuse(self, relative_key: str, err: Refused) -> None:
+        if self.node is not None:
+            self.node.refusals.add(relative_key, err)
+
     def _on_state(self, key: str, data: bytes) -> None:
-        sample, x = wire.decode_state(data)
+        try:
+            sample, x = wire.decode_state(data)
+        except wire.WireError as err:
+            self._refuse(f"state/{self.name}", Refused(REASON_SCHEMA, str(err)))
+            return
+        if not np.all(np.isfinite(x)) or sample <= self._last_state:
+            why = (
+                f"sample {sample} after {self._last_state}" if np.all(np.isfinite(x)) else "non-finite state"
+            )
+            self._refuse(f"state/{self.name}", Refused(REASON_BOUNDS, why))
+            return
+        self._last_state = sample
         self._last_contact = time.monotonic()
         self._inbox.put(("state", sample, x))
 
     def _on_control(self, key: str, data: bytes) -> None:
-        kind, seq, payload = wire.decode_control(data)
+        try:
+            kind, seq, payload = wire.decode_control(data)
+        except wire.WireError as err:
+            self._refuse("control", Refused(REASON_SCHEMA, str(err)))
+            return
+        if kind not in (wire.CONTROL_START, wire.CONTROL_PING, wire.CONTROL_STOP):
+            self._refuse("control", Refused(REASON_SCHEMA, f"unknown control kind {kind}"))
+            return
         self._last_contact = time.monotonic()
         if kind == wire.CONTROL_PING and self.node is not None:
             self.node.put(wire.encode_control(wire.CONTROL_PING, seq, payload), "pong", self.name)
@@ -197,7 +225,8 @@ class AgentRuntime:
     def run(self) -> None:
         """Join the network, announce readiness, serve samples until stopped."""
         me = self.name
-        self.node = node = ZenohNode(self.cfg.zenoh, self.cfg.prefix)
+        auth = MessageAuth(self.cfg.secret, self.cfg.scenario.vehicle_names(), me)
+        self.node = node = ZenohNode(self.cfg.zenoh, self.cfg.prefix, auth, who=f"agent {me}")
         node.subscribe(self._on_control, "control")
         node.subscribe(self._on_state, "state", me)
         node.subscribe(self._on_link, "link", "*", me)
@@ -429,6 +458,7 @@ class AgentRuntime:
             "received": counts,
             "failure_statuses": list(step.failure_statuses),
             "rejected": step.rejected_messages + sum(c["rejected"] for c in counts.values()),
+            "refused": node.refusals.counts(),
             "t_solve": t_solve,
             "t_wait": t_wait,
             "t_update": t_update,

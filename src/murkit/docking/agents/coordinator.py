@@ -21,21 +21,29 @@ import os
 import pickle
 import queue
 import secrets
+import shutil
 import sys
 import tempfile
 import threading
 import time
 import weakref
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 import numpy as np
 
-from murkit.control.mpc import Fallback
 from murkit.docking.agents import wire
-from murkit.docking.agents.agent_process import AgentConfig, shift_message
+from murkit.docking.agents.agent_process import AgentConfig
+from murkit.docking.agents.auth import (
+    COORDINATOR,
+    REASON_SCHEMA,
+    MessageAuth,
+    Refused,
+    derived_password,
+    new_secret,
+)
 from murkit.docking.agents.network import NetworkSpec, default_network, directed_links
 from murkit.docking.agents.processes import (
     describe_exit,
@@ -46,15 +54,17 @@ from murkit.docking.agents.processes import (
     spawn,
     stop_group,
 )
+from murkit.docking.agents.reports import AgentHandle, check_report, check_status, control_output
 from murkit.docking.agents.zenoh_transport import (
+    TransportError,
     ZenohNode,
     ZenohSettings,
     free_ports,
     mesh_settings,
     router_settings,
+    with_password,
+    write_users_file,
 )
-from murkit.docking.dmpc import AgentMessage
-from murkit.docking.model import dock_pose_np
 from murkit.docking.setup import DockingScenario
 from murkit.docking.transport import ControlOutput
 
@@ -70,29 +80,6 @@ STOP_GRACE_S = 3.0
 
 class AgentStartupError(RuntimeError):
     """The agents did not come up (one exited, or the start-up timeout passed); the message says which."""
-
-
-@dataclass(kw_only=True, slots=True)
-class AgentHandle:
-    """One agent process as the coordinator sees it."""
-
-    name: str
-    proc: Any
-    log_path: Path
-    log_file: IO[bytes]
-    pid: int
-    ready: bool = False
-    columns: list[str] = field(default_factory=list)
-    failed: dict[str, Any] | None = None
-    error: str | None = None
-    last_plan: np.ndarray | None = None
-    last_theta: np.ndarray | None = None
-    last_sample: int = -1
-
-    @property
-    def alive(self) -> bool:
-        """Not failed (as far as the coordinator knows)."""
-        return self.failed is None
 
 
 @dataclass(kw_only=True, slots=True)
@@ -118,14 +105,15 @@ class ProcessDockingController:
         Zenoh router endpoint (``tcp/HOST:PORT``): every process becomes a client of it. Default: a peer mesh
         on loopback.
     log_dir : path, optional
-        Where the agents' logs go (``<name>.log``); a temporary folder by default.
+        Where the agents' logs go (``<name>.log``); by default a temporary folder, removed by :meth:`close`.
     env : mapping, optional
         Environment of the agent processes (the coordinator's by default).
 
     Raises
     ------
     AgentStartupError
-        When an agent does not come up; everything started is stopped first.
+        When the Zenoh session cannot be opened (e.g. no router at ``router``) or an agent does not come up;
+        everything started is stopped first.
     """
 
     label = "distributed"
@@ -153,9 +141,12 @@ class ProcessDockingController:
         self.log_dir = Path(log_dir)
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self._env = dict(env) if env is not None else None
+        self._secret = new_secret()  # to the agents on their standard input only (decision 009)
+        self._auth = MessageAuth(self._secret, self.names, COORDINATOR)
+        self._private = Path(tempfile.mkdtemp(prefix="murkit-zenoh-"))  # mode 0700: the Zenoh user file
         self.agents: dict[str, AgentHandle] = {}
         self.node: ZenohNode | None = None
-        self._reports: queue.Queue[dict[str, Any]] = queue.Queue()
+        self._reports: queue.Queue[tuple[str, dict[str, Any]]] = queue.Queue()
         self._status: queue.Queue[dict[str, Any]] = queue.Queue()
         self._pongs: dict[str, dict[int, float]] = {n: {} for n in self.names}
         self._pong_cond = threading.Condition()
@@ -168,7 +159,9 @@ class ProcessDockingController:
         self._interrupt = threading.Event()
         self._wall_start = 0.0
         self._wall_samples = 0.0
-        self._finalizer = weakref.finalize(self, ProcessDockingController._cleanup, self.agents)
+        self._finalizer = weakref.finalize(
+            self, ProcessDockingController._cleanup, self.agents, self._private
+        )
         try:
             self._start()
         except BaseException:
@@ -176,18 +169,34 @@ class ProcessDockingController:
             raise
 
     # -- start-up ----------------------------------------------------------------------------------------------
-    def _start(self) -> None:
-        prefix = f"murkit/dock/{secrets.token_hex(6)}"
+    def _settings(self) -> tuple[ZenohSettings, list[ZenohSettings]]:
+        """The coordinator's and the agents' Zenoh settings (a peer mesh authenticates with a run password)."""
         n = len(self.names)
         if self.router is not None:
-            coord_settings = router_settings(self.router)
-            agent_settings = [router_settings(self.router) for _ in self.names]
             self.endpoints = [self.router]
-        else:
-            self.endpoints = [f"tcp/127.0.0.1:{p}" for p in free_ports(n + 1)]
-            coord_settings = mesh_settings(self.endpoints, 0)
-            agent_settings = [mesh_settings(self.endpoints, i + 1) for i in range(n)]
-        self.node = node = ZenohNode(coord_settings, prefix)
+            return router_settings(self.router), [router_settings(self.router) for _ in self.names]
+        self.endpoints = [f"tcp/127.0.0.1:{p}" for p in free_ports(n + 1)]
+        password = derived_password(self._secret)
+        users = self._private / "zenoh-users"
+        write_users_file(users, password)
+        mesh = [with_password(mesh_settings(self.endpoints, i), password, str(users)) for i in range(n + 1)]
+        return mesh[0], mesh[1:]
+
+    def _open_node(self, settings: ZenohSettings, prefix: str) -> ZenohNode:
+        try:
+            return ZenohNode(settings, prefix, self._auth, who="murkit dock: coordinator")
+        except TransportError as err:
+            if self.router is None:
+                raise AgentStartupError(f"cannot start the Zenoh peer mesh on loopback: {err}") from None
+            raise AgentStartupError(
+                f"no Zenoh router answers at {self.router} (--router): {err}. Start the router first, or leave "
+                "out --router to run the agents as a peer mesh on this machine"
+            ) from None
+
+    def _start(self) -> None:
+        prefix = f"murkit/dock/{secrets.token_hex(6)}"
+        coord_settings, agent_settings = self._settings()
+        self.node = node = self._open_node(coord_settings, prefix)
         node.subscribe(self._on_report, "report", "*")
         node.subscribe(self._on_status, "status", "*")
         node.subscribe(self._on_pong, "pong", "*")
@@ -198,6 +207,8 @@ class ProcessDockingController:
         for name, settings in zip(self.names, agent_settings, strict=True):
             self._spawn(name, settings, prefix, idle)
         self._wait_ready()
+        # every session is open and matched: the listeners have read the user file
+        shutil.rmtree(self._private, ignore_errors=True)
         node.put(wire.encode_control(wire.CONTROL_START), "control")
         self._measure_round_trip()
         merged: list[str] = []
@@ -215,6 +226,7 @@ class ProcessDockingController:
             prefix=prefix,
             parent_pid=os.getpid(),
             idle_timeout_s=idle,
+            secret=self._secret,
         )
         log_path = self.log_dir / f"{name}.log"
         log_file = open(log_path, "wb")  # kept open for the child's lifetime, closed by close()
@@ -272,13 +284,32 @@ class ProcessDockingController:
                     self.round_trip.setdefault(name, []).append(t - t0)
 
     # -- Zenoh callbacks -----------------------------------------------------------------------------------------
+    def _decode(self, key: str, data: bytes) -> tuple[str, dict[str, Any]] | None:
+        """(vehicle of the key, decoded JSON), or None after counting an authentic but undecodable message."""
+        assert self.node is not None
+        relative = self.node.relative(key)
+        try:
+            return relative.split("/")[-1], wire.decode_json(data)
+        except wire.WireError as err:
+            self.node.refusals.add(relative, Refused(REASON_SCHEMA, str(err)))
+            return None
+
     def _on_report(self, key: str, data: bytes) -> None:
-        with contextlib.suppress(wire.WireError):
-            self._reports.put(wire.decode_json(data))
+        got = self._decode(key, data)
+        if got is not None:
+            self._reports.put(got)
 
     def _on_status(self, key: str, data: bytes) -> None:
-        with contextlib.suppress(wire.WireError):
-            self._status.put(wire.decode_json(data))
+        got = self._decode(key, data)
+        if got is None:
+            return
+        try:
+            check_status(got[1], got[0])
+        except Refused as err:
+            assert self.node is not None
+            self.node.refusals.add(f"status/{got[0]}", err)
+            return
+        self._status.put(got[1])
 
     def _on_pong(self, key: str, data: bytes) -> None:
         t = time.perf_counter()
@@ -341,6 +372,33 @@ class ProcessDockingController:
                 self._fail(a, sample, "crashed", f"{describe_exit(exit_status(a.proc))}{detail}")
 
     # -- one sample --------------------------------------------------------------------------------------------
+    def _take_report(self, name: str, rep: dict[str, Any], sample: int) -> bool:
+        """Whether an (authentic) report of ``name`` is the one of ``sample`` and usable; refusals are counted.
+
+        A refused report is treated as lost: the coordinator goes on waiting for the agent's report.
+        """
+        a = self.agents.get(name)
+        if a is None or rep.get("sample") != sample:
+            return False  # a late report of an earlier sample: already replaced
+        try:
+            check_report(rep, self.scenario, name, sample)
+        except Refused as err:
+            assert self.node is not None
+            self.node.refusals.add(f"report/{name}", err)
+            return False
+        a.refused = dict(rep["refused"])
+        return True
+
+    def refused_messages(self) -> dict[str, dict[str, int]]:
+        """Messages refused so far, per receiving process (the coordinator's own and each agent's last report).
+
+        Keys ``"<key kind>/<reason>"`` (reasons in :mod:`murkit.docking.agents.auth`); a refused message was
+        dropped as if it were lost.
+        """
+        out = {COORDINATOR: self.node.refusals.counts() if self.node is not None else {}}
+        out.update({name: dict(a.refused) for name, a in self.agents.items()})
+        return out
+
     def multiplier_columns(self) -> list[str]:
         """Names of the multiplier summary entries (the agents' own, merged in vehicle order)."""
         return list(self._columns)
@@ -380,9 +438,9 @@ class ProcessDockingController:
             if not waiting:
                 break
             try:
-                rep = self._reports.get(timeout=0.05)
-                if rep.get("sample") == sample and rep.get("name") in self.agents:
-                    reports[str(rep["name"])] = rep
+                name, rep = self._reports.get(timeout=0.05)
+                if self._take_report(name, rep, sample):
+                    reports[name] = rep
                 continue
             except queue.Empty:
                 pass
@@ -398,7 +456,7 @@ class ProcessDockingController:
                             "stuck",
                             f"no report of sample {sample} within {self.network.timing.sample_timeout_s} s",
                         )
-        out = self._control_output(sample, states, reports)
+        out = control_output(self.scenario, self.agents, sample, states, reports)
         wall = time.perf_counter() - t0
         self._wall_samples += wall
         self.log.append(
@@ -412,79 +470,14 @@ class ProcessDockingController:
         )
         return out
 
-    def _control_output(
-        self, sample: int, states: Mapping[str, np.ndarray], reports: dict[str, dict[str, Any]]
-    ) -> ControlOutput:
-        L = self.rounds
-        inputs: dict[str, np.ndarray] = {}
-        fallbacks: dict[str, Fallback] = {}
-        plans: dict[str, np.ndarray] = {}
-        consensus: dict[str, np.ndarray] = {}
-        solve_times: dict[str, np.ndarray] = {}
-        failed_solves: dict[str, int] = {}
-        statuses: dict[str, tuple[str, ...]] = {}
-        rejected: dict[str, int] = {}
-        bits = np.zeros(L, dtype=int)
-        for name, a in self.agents.items():
-            rep = reports.get(name)
-            if rep is not None:
-                inputs[name] = np.asarray(rep["u"], dtype=float)
-                fallbacks[name] = Fallback(rep["fallback"])
-                plans[name] = np.asarray(rep["X"], dtype=float)
-                consensus[name] = np.asarray(rep["theta"], dtype=float)
-                solve_times[name] = np.asarray(rep["solve_times"], dtype=float)
-                failed_solves[name] = int(np.sum(~np.asarray(rep["successes"], dtype=bool)))
-                statuses[name] = tuple(str(s) for s in rep["failure_statuses"])
-                rejected[name] = int(rep["rejected"])
-                per_round = np.asarray(rep["bits_per_round"], dtype=int)
-                bits[: per_round.size] += per_round
-                a.last_plan, a.last_theta, a.last_sample = plans[name], consensus[name], sample
-            else:  # failed agent: thrusters off; its last plan (shifted) stands for it in the records
-                x = np.asarray(states[name], dtype=float)
-                inputs[name] = np.zeros(3)
-                fallbacks[name] = Fallback.ZERO
-                if a.last_plan is not None and a.last_theta is not None:
-                    old = AgentMessage(
-                        sender=name, sample=a.last_sample, round=0, X=a.last_plan, theta=a.last_theta
-                    )
-                    moved = shift_message(old, sample - a.last_sample)
-                    plans[name], consensus[name] = moved.X, moved.theta
-                else:
-                    plans[name] = np.tile(x, (self.horizon + 1, 1))
-                    pose = dock_pose_np(x, self.scenario.vehicle(name).dock_point)
-                    consensus[name] = np.tile(pose, (self.horizon + 1, 1))
-                solve_times[name] = np.full(L, np.nan)
-                failed_solves[name] = 0
-        multipliers: dict[str, float] = {}
-        for name in self.names:
-            rep = reports.get(name)
-            if rep is None:
-                continue
-            for k, v in rep["multipliers"].items():
-                multipliers.setdefault(k, float(v))
-        return ControlOutput(
-            inputs=inputs,
-            fallbacks=fallbacks,
-            plans=plans,
-            consensus=consensus,
-            solve_times=solve_times,
-            failed_solves=failed_solves,
-            bits_per_round=bits,
-            time_solve=max((float(r["t_solve"]) for r in reports.values()), default=0.0),
-            time_exchange=max((float(r["t_wait"]) for r in reports.values()), default=0.0),
-            time_update=max((float(r["t_update"]) for r in reports.values()), default=0.0),
-            multipliers=multipliers,
-            failure_statuses=statuses,
-            rejected_messages=rejected,
-        )
-
     # -- shutdown ----------------------------------------------------------------------------------------------
     @staticmethod
-    def _cleanup(agents: dict[str, AgentHandle]) -> None:
+    def _cleanup(agents: dict[str, AgentHandle], private: Path) -> None:
         for a in agents.values():
             if a.proc.returncode is None:
                 with contextlib.suppress(Exception):
                     kill_group(a.proc)
+        shutil.rmtree(private, ignore_errors=True)
 
     def close(self) -> None:
         """Stop every agent (stop message, SIGTERM, SIGKILL; each reaped) and close the Zenoh session."""
@@ -502,6 +495,9 @@ class ProcessDockingController:
                 a.log_file.close()
         if self.node is not None:
             self.node.close()
+        shutil.rmtree(self._private, ignore_errors=True)
+        if self._tmp is not None:
+            self._tmp.cleanup()
         self._finalizer.detach()
 
     def __enter__(self) -> ProcessDockingController:

@@ -5,7 +5,8 @@ rounds that used a neighbour's shifted old message, holding, lost links, bits se
 divergence of the two ends' multiplier copies) and a ``"distributed"`` section plus an ``"outcome"`` sentence
 in ``summary.json`` (written first by :func:`murkit.docking.results.write_docking_results`): bit rate
 per link against the spec's estimate, round-trip time, rounds completed, lost links, failed agents, time per
-sample.
+sample, and the messages refused by each process (unauthenticated, replayed, from the wrong sender, malformed or
+out of bounds: each dropped as if lost; decision 009).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from murkit.docking.agents.auth import TRAILER_BYTES
 from murkit.docking.agents.coordinator import ProcessDockingController
 from murkit.docking.agents.network import directed_links
 from murkit.docking.capture import check_capture
@@ -97,12 +99,18 @@ def distributed_summary(
         }
         holding[v] = sum(1 for s in controller.log if v in s.reports and s.reports[v]["holding"])
     ts = np.asarray(result.time_sample, dtype=float)
+    refused = controller.refused_messages()
     return {
         "agents": "processes",
         "middleware": {
             "name": "zenoh",
             "mode": "client of a router" if controller.router else "peer mesh on loopback",
             "endpoints": list(controller.endpoints),
+            "authentication": {
+                "messages": "HMAC-SHA256 over key, sender, sequence number and payload; per-run secret",
+                "seal_bytes": TRAILER_BYTES,
+                "sessions": "none (the router's own)" if controller.router else "Zenoh user-password",
+            },
         },
         "network": controller.network.as_dict(),
         "round_trip": controller.round_trip_summary(),
@@ -116,6 +124,8 @@ def distributed_summary(
         "holding_samples": holding,
         "link_events": lost_link_events(controller),
         "failures": list(controller.failures),
+        "refused_messages": refused,
+        "refused_messages_total": sum(n for per in refused.values() for n in per.values()),
         "multiplier_divergence_max": max((s.multiplier_divergence for s in controller.log), default=0.0),
         "time_per_sample": {
             "median_s": float(np.median(ts)) if ts.size else None,

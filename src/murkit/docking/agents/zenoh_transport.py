@@ -7,24 +7,42 @@ run on separate computers. Keys, under ``murkit/dock/<run id>``: ``state/<vehicl
 measured state), ``link/<from>/<to>`` (negotiation messages, one key per directed link), ``report/<vehicle>``
 (agent → coordinator, the sample's result), ``status/<vehicle>`` (ready, errors), ``pong/<vehicle>`` and
 ``control`` (coordinator → all: start, ping, stop).
+
+Every payload is sealed and opened by :mod:`murkit.docking.agents.auth` when the node has a
+:class:`~murkit.docking.agents.auth.MessageAuth`: a message that does not open is dropped (as if lost) and
+counted in :attr:`ZenohNode.refusals`. In the peer mesh every process also authenticates to the others with
+Zenoh's user-password extension (a password derived from the run's secret; the listeners' user file lives in a
+private temporary folder), so a stranger's session is refused before it sees any traffic. Shared memory is
+off: on loopback TCP costs about 0.2 ms per round trip, and Zenoh's ``/dev/shm`` pools (16 MiB per process)
+outlived the run (issue 15, item 13).
 """
 
 from __future__ import annotations
 
 import contextlib
 import json
+import os
 import re
 import socket
 import threading
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import zenoh
 
+from murkit.docking.agents.auth import MessageAuth, RefusalCounter, Refused
+
 ENDPOINT_PATTERN = re.compile(r"^(tcp|udp|tls|quic|ws|unixsock-stream)/\S+$")
 """Accepted Zenoh endpoint syntax (``tcp/HOST:PORT`` and the other Zenoh link protocols)."""
+ZENOH_USER = "murkit"
+"""The Zenoh user name of every process of a peer-mesh run (its password is per run)."""
+_SOURCE_LOCATION = re.compile(r"\s+at\s+\S+\.rs:\d+\.?\s*$")
+
+
+class TransportError(RuntimeError):
+    """A Zenoh session could not be opened (e.g. no router answers at the endpoint); the message says why."""
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -38,11 +56,17 @@ class ZenohSettings:
         Endpoints to listen on (peer mode).
     connect : tuple of str
         Endpoints to connect to (the other peers, or the router).
+    password : str, optional
+        Password of :data:`ZENOH_USER` (Zenoh's user-password authentication); None: no authentication.
+    users_file : str, optional
+        The listener's file of accepted ``user:password`` lines (with ``password``).
     """
 
     mode: str
     listen: tuple[str, ...]
     connect: tuple[str, ...]
+    password: str | None = field(default=None, repr=False)
+    users_file: str | None = None
 
 
 def free_ports(n: int, host: str = "127.0.0.1") -> list[int]:
@@ -67,6 +91,18 @@ def mesh_settings(endpoints: Sequence[str], index: int) -> ZenohSettings:
     )
 
 
+def with_password(settings: ZenohSettings, password: str, users_file: str) -> ZenohSettings:
+    """The settings with Zenoh's user-password authentication (:data:`ZENOH_USER`, ``password``)."""
+    return replace(settings, password=password, users_file=users_file)
+
+
+def write_users_file(path: str | os.PathLike[str], password: str) -> None:
+    """Write the listeners' user file (mode 0600, created anew: an existing file is an error)."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, "w", encoding="utf-8") as f:
+        f.write(f"{ZENOH_USER}:{password}\n")
+
+
 def router_settings(router: str) -> ZenohSettings:
     """A client of the Zenoh router at ``router`` (e.g. ``tcp/192.168.1.10:7447``)."""
     return ZenohSettings(mode="client", listen=(), connect=(router,))
@@ -78,7 +114,13 @@ def make_config(settings: ZenohSettings) -> Any:
     cfg.insert_json5("mode", json.dumps(settings.mode))
     cfg.insert_json5("scouting/multicast/enabled", "false")
     cfg.insert_json5("scouting/gossip/enabled", "false")
+    cfg.insert_json5("transport/shared_memory/enabled", "false")
     cfg.insert_json5("connect/endpoints", json.dumps(list(settings.connect)))
+    if settings.password is not None:
+        cfg.insert_json5("transport/auth/usrpwd/user", json.dumps(ZENOH_USER))
+        cfg.insert_json5("transport/auth/usrpwd/password", json.dumps(settings.password))
+        if settings.users_file is not None:
+            cfg.insert_json5("transport/auth/usrpwd/dictionary_file", json.dumps(settings.users_file))
     if settings.mode == "peer":
         cfg.insert_json5("listen/endpoints", json.dumps(list(settings.listen)))
         # peers may start in any order: keep retrying in the background instead of failing the open
@@ -101,12 +143,30 @@ class ZenohNode:
     settings : ZenohSettings
     prefix : str
         Key prefix of the run (``murkit/dock/<run id>``).
+    auth : MessageAuth, optional
+        Seals every payload put and opens every payload received (unsealed messages when omitted).
+    who : str
+        Name of the process in log lines about refused messages.
+
+    Raises
+    ------
+    TransportError
+        When the session cannot be opened (the message names the endpoints and Zenoh's reason).
     """
 
-    def __init__(self, settings: ZenohSettings, prefix: str) -> None:
+    def __init__(
+        self, settings: ZenohSettings, prefix: str, auth: MessageAuth | None = None, who: str = "zenoh"
+    ) -> None:
         self.settings = settings
         self.prefix = prefix.rstrip("/")
-        self.session: Any = zenoh.open(make_config(settings))
+        self.auth = auth
+        self.refusals = RefusalCounter(who)
+        try:
+            self.session: Any = zenoh.open(make_config(settings))
+        except zenoh.ZError as err:
+            reason = _SOURCE_LOCATION.sub("", str(err)).strip()
+            where = ", ".join(settings.connect) or ", ".join(settings.listen)
+            raise TransportError(f"cannot open a Zenoh {settings.mode} session ({where}): {reason}") from None
         self._publishers: dict[str, Any] = {}
         self._subscribers: list[Any] = []
         self._lock = threading.Lock()
@@ -115,6 +175,10 @@ class ZenohNode:
     def key(self, *parts: str) -> str:
         """Full key expression of a relative key."""
         return "/".join([self.prefix, *parts])
+
+    def relative(self, key: str) -> str:
+        """The relative key of a full key expression of the run."""
+        return key[len(self.prefix) + 1 :] if key.startswith(self.prefix + "/") else key
 
     def publisher(self, *parts: str) -> Any:
         """The (cached) publisher of a relative key."""
@@ -127,18 +191,30 @@ class ZenohNode:
         return pub
 
     def put(self, data: bytes, *parts: str) -> None:
-        """Publish ``data`` on a relative key."""
+        """Publish ``data`` on a relative key (sealed when the node has an ``auth``)."""
         if not self._closed:
+            if self.auth is not None:
+                data = self.auth.seal(self.key(*parts), data)
             self.publisher(*parts).put(data)
 
     def subscribe(self, callback: Callable[[str, bytes], None], *parts: str) -> None:
         """Call ``callback(full key, payload)`` (on a Zenoh thread) for every sample on a relative key.
 
-        A key part may be ``*`` (one chunk of any value).
+        A key part may be ``*`` (one chunk of any value). With an ``auth``, a message that does not open is
+        counted in :attr:`refusals` and dropped before the callback; the callback gets the opened payload.
         """
 
         def on_sample(sample: Any) -> None:
-            callback(str(sample.key_expr), sample.payload.to_bytes())
+            key = str(sample.key_expr)
+            data = sample.payload.to_bytes()
+            if self.auth is not None:
+                relative = self.relative(key)
+                try:
+                    data = self.auth.open(key, data, relative)
+                except Refused as err:
+                    self.refusals.add(relative, err)
+                    return
+            callback(key, data)
 
         self._subscribers.append(self.session.declare_subscriber(self.key(*parts), on_sample))
 
