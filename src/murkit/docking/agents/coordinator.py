@@ -12,6 +12,11 @@ end of its log) and one that does not report a sample within ``sample_timeout_s`
 either way its vehicle gets zero input from then on (its thrusters stop) and the run goes on, so its
 neighbours' reactions (hold, lost link) are recorded. :meth:`ProcessDockingController.close` stops everything
 (stop message, ``SIGTERM``, ``SIGKILL``, reap) and is also called on garbage collection and at interpreter exit.
+
+Trust (decision 009): the coordinator makes the run's secret and hands it to each agent with its configuration
+on standard input; every message is sealed with it (:mod:`murkit.docking.agents.auth`) and every report checked
+(:mod:`murkit.docking.agents.reports`). A message that fails either is dropped as if lost and counted
+(:meth:`ProcessDockingController.refused_messages`).
 """
 
 from __future__ import annotations
