@@ -122,6 +122,23 @@ def test_latency_and_loss_still_dock_and_are_reported(
     )
 
 
+def test_summary_reports_the_refused_messages_and_the_authentication(
+    faulty_cli_run: tuple[subprocess.CompletedProcess[str], Path],
+) -> None:
+    """summary.json's distributed section counts the refused messages of every process (decision 009): none in
+    an honest run, whatever the link faults (a message lost or corrupted by the emulated link is not refused:
+    it was authentic), and states how messages and sessions are authenticated (a 41-byte seal: sender, sequence
+    number, HMAC-SHA256 tag)."""
+    proc, out = faulty_cli_run
+    assert proc.returncode == 0, proc.stderr
+    d = json.loads((out / "summary.json").read_text())["distributed"]
+    assert d["refused_messages"] == {"coordinator": {}, "v1": {}, "v2": {}}
+    assert d["refused_messages_total"] == 0
+    auth = d["middleware"]["authentication"]
+    assert auth["seal_bytes"] == 1 + 8 + 32 and "HMAC-SHA256" in auth["messages"]
+    assert auth["sessions"] == "Zenoh user-password"
+
+
 def test_faulty_run_is_reproducible_from_its_seed(
     faulty_cli_run: tuple[subprocess.CompletedProcess[str], Path], short_p7: DockingScenario
 ) -> None:
