@@ -268,6 +268,8 @@ def _undocumented_parameters() -> dict[str, tuple[str, ...]]:
     out: dict[str, tuple[str, ...]] = {}
     for package in PARAMETER_CHECKED_PACKAGES:
         for qual, obj, is_class in _public_callables(package):
+            if is_class and getattr(obj, "_is_protocol", False):
+                continue  # a typing.Protocol is never constructed: its (*args, **kwargs) are not parameters
             try:
                 params = [
                     p

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -24,6 +26,9 @@ from murkit.multibody.welds import pose_mismatch
 from murkit.params.port import Port
 from murkit.params.vehicle import ModuleParams
 from murkit.propulsion.params import ThrusterParams
+
+if TYPE_CHECKING:
+    from murkit.params.preset import Preset
 
 #: Largest pose mismatch accepted between initial poses and a connection (spec 00): metres and radians.
 POSE_TOLERANCE_M = 1e-6
@@ -60,6 +65,30 @@ class Module:
     thrusters: tuple[ThrusterParams, ...] = ()
     ports: Mapping[str, Port] = field(default_factory=dict)
     size: np.ndarray = field(default_factory=lambda: np.array([0.4, 0.3, 0.25]))
+
+    @classmethod
+    def from_preset(
+        cls, preset: str | Path | Preset, name: str, *, overrides: Mapping[str, Any] | None = None
+    ) -> Module:
+        """A module from a shipped preset's name, a preset file, or a loaded preset.
+
+        Parameters
+        ----------
+        preset : str, Path or Preset
+            A shipped preset's name (``murkit presets``), a preset file, or a loaded preset.
+        name : str
+            The module's name in the morphology.
+        overrides : mapping, optional
+            Values replacing the preset's, as a scenario's ``overrides:`` (name or path only).
+
+        Returns
+        -------
+        Module
+            See :func:`murkit.multibody.assemble.module_from_preset` (errors).
+        """
+        from murkit.multibody.assemble import module_from_preset
+
+        return module_from_preset(preset, name, overrides=overrides)
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
