@@ -1,7 +1,7 @@
 """Reports of result folders: PNG figures (matplotlib), a self-contained HTML report with a 3-D replay, MCAP.
 
 Entry points: :func:`write_report` (``DIR/report.html``), :func:`write_figures` (``DIR/figures/*.png``),
-:func:`export_mcap` (``DIR/run.mcap``) and :func:`load_result` (the validated contents of a folder).
+:func:`write_mcap` (``DIR/run.mcap``, ROS 2 or JSON flavour; :func:`export_mcap` the JSON one) and :func:`load_result` (the validated contents of a folder).
 They are imported on first use, so ``from murkit.report import export_mcap`` does not load plotly or
 matplotlib.
 """
@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from murkit.report.figures import write_figures
     from murkit.report.html import HTML_MAX_SAMPLES, render_report, write_report
-    from murkit.report.mcap_export import export_mcap
+    from murkit.report.mcap_export import export_mcap, write_mcap
     from murkit.report.result_data import ResultData, load_result
 
 _EXPORTS: dict[str, str] = {
@@ -24,6 +24,7 @@ _EXPORTS: dict[str, str] = {
     "load_result": "murkit.report.result_data",
     "render_report": "murkit.report.html",
     "write_figures": "murkit.report.figures",
+    "write_mcap": "murkit.report.mcap_export",
     "write_report": "murkit.report.html",
 }
 
@@ -34,6 +35,7 @@ __all__ = [
     "load_result",
     "render_report",
     "write_figures",
+    "write_mcap",
     "write_report",
 ]
 

@@ -1,6 +1,10 @@
 """MCAP export of a result folder (spec 00, "Result folder": the run as an MCAP file for Foxglove / ROS 2).
 
-All channels are JSON-encoded with JSON Schemas (MCAP schema encoding ``jsonschema``, message encoding
+:func:`write_mcap` writes either flavour: ``"ros2"`` (the default; ``ros2msg`` schemas, CDR messages, ENU
+``world`` and REP 105 frames: :mod:`murkit.report.ros2_export`) or ``"json"`` (below), with message times
+``start + t`` from a settable start time. :func:`export_mcap` is the JSON flavour with times from 0.
+
+In the JSON flavour all channels are JSON-encoded with JSON Schemas (MCAP schema encoding ``jsonschema``, message encoding
 ``json``):
 
 - ``/tf``, schema ``foxglove.FrameTransforms`` (Foxglove's published schema): one message per trajectory
@@ -15,8 +19,8 @@ All channels are JSON-encoded with JSON Schemas (MCAP schema encoding ``jsonsche
   ``limit_lo``, ``limit_hi`` (rad).
 - ``/events`` (``foxglove.Log``, level INFO): one message per summary event, e.g. ``connect A B``.
 
-Message times (log and publish time, and each message's ``timestamp``) are the trajectory times in ns since
-t = 0 of the run. ``summary.json`` is stored as the MCAP metadata record ``murkit.summary`` (values
+Message times (log and publish time, and each message's ``timestamp``) are the trajectory times in ns after
+the start time (0 for :func:`export_mcap`). ``summary.json`` is stored as the MCAP metadata record ``murkit.summary`` (values
 JSON-encoded).
 Every sample is exported (no thinning).
 """
@@ -26,15 +30,17 @@ from __future__ import annotations
 import io
 import json
 import math
+import os
+from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import Writer
 
 from murkit import __version__
-from murkit.errors import DataError
+from murkit.errors import DataError, MurkitInputError
 from murkit.report.result_data import ResultData, load_result
 from murkit.results import atomic_write_bytes
 
@@ -174,12 +180,12 @@ def _stamp(ns: int) -> dict[str, int]:
     return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
 
 
-def _times_ns(t: np.ndarray, file: Path) -> list[int]:
-    if t.size and float(t[0]) < 0.0:
+def _times_ns(t: np.ndarray, file: Path, start_ns: int = 0) -> list[int]:
+    if t.size and start_ns + float(t[0]) * 1e9 < 0.0:
         raise DataError(
             "MCAP times are unsigned: trajectory times must not be negative", file=str(file), key="t"
         )
-    return [round(float(v) * 1e9) for v in t]
+    return [start_ns + round(float(v) * 1e9) for v in t]
 
 
 def _finite_or_none(values: np.ndarray) -> list[float | None]:
@@ -218,8 +224,8 @@ def _add(writer: Writer, channel: int, ns: int, sequence: int, message: dict[str
     writer.add_message(channel, log_time=ns, publish_time=ns, sequence=sequence, data=_encode(message))
 
 
-def _write_trajectory(data: ResultData, writer: Writer, channels: _Channels) -> None:
-    times = _times_ns(data.t, data.folder / "trajectory.csv")
+def _write_trajectory(data: ResultData, writer: Writer, channels: _Channels, start_ns: int) -> None:
+    times = _times_ns(data.t, data.folder / "trajectory.csv", start_ns)
     tf = channels.channel("/tf", FRAME_TRANSFORMS_SCHEMA)
     vel = {m.name: channels.channel(f"/{m.name}/velocity", BODY_VELOCITY_SCHEMA) for m in data.modules}
     att = {m.name: channels.channel(f"/{m.name}/attitude", EULER_SCHEMA) for m in data.modules}
@@ -259,8 +265,10 @@ def _write_trajectory(data: ResultData, writer: Writer, channels: _Channels) -> 
                 _add(writer, thr[m.name], ns, k, message)
 
 
-def _write_bearings(table: dict[str, np.ndarray], file: Path, writer: Writer, channels: _Channels) -> None:
-    times = _times_ns(table["t"], file)
+def _write_bearings(
+    table: dict[str, np.ndarray], file: Path, writer: Writer, channels: _Channels, start_ns: int
+) -> None:
+    times = _times_ns(table["t"], file, start_ns)
     fields = ("bearing", "limit_lo", "limit_hi")
     for cam in sorted({c[: -len(".bearing")] for c in table if c.endswith(".bearing")}):
         channel = channels.channel("/" + "/".join(cam.split(".", 1)) + "/bearing", BEARING_SCHEMA)
@@ -273,9 +281,9 @@ def _write_bearings(table: dict[str, np.ndarray], file: Path, writer: Writer, ch
             _add(writer, channel, ns, k, message)
 
 
-def _write_events(data: ResultData, writer: Writer, channels: _Channels) -> None:
+def _write_events(data: ResultData, writer: Writer, channels: _Channels, start_ns: int) -> None:
     channel = channels.channel("/events", LOG_SCHEMA)
-    times = _times_ns(np.array([e.t for e in data.events]), data.folder / "summary.json")
+    times = _times_ns(np.array([e.t for e in data.events]), data.folder / "summary.json", start_ns)
     for k, (event, ns) in enumerate(zip(data.events, times, strict=True)):
         message = {
             "timestamp": _stamp(ns),
@@ -288,14 +296,14 @@ def _write_events(data: ResultData, writer: Writer, channels: _Channels) -> None
         _add(writer, channel, ns, k, message)
 
 
-def _write(data: ResultData, writer: Writer) -> None:
+def _write(data: ResultData, writer: Writer, start_ns: int) -> None:
     channels = _Channels(writer)
     if data.modules:
-        _write_trajectory(data, writer, channels)
+        _write_trajectory(data, writer, channels, start_ns)
     if data.bearings is not None:
-        _write_bearings(data.bearings, data.folder / "bearings.csv", writer, channels)
+        _write_bearings(data.bearings, data.folder / "bearings.csv", writer, channels, start_ns)
     if data.events:
-        _write_events(data, writer, channels)
+        _write_events(data, writer, channels, start_ns)
     if data.summary:
         writer.add_metadata(
             "murkit.summary", {str(k): json.dumps(v, separators=(",", ":")) for k, v in data.summary.items()}
@@ -324,10 +332,163 @@ def export_mcap(result_dir: str | Path, path: str | Path | None = None) -> Path:
     """
     data = load_result(result_dir)
     out = Path(path) if path is not None else data.folder / "run.mcap"
+    atomic_write_bytes(out, _json_flavour(data, 0))
+    return out
+
+
+def _json_flavour(data: ResultData, start_ns: int) -> bytes:
     buffer = io.BytesIO()
     writer = Writer(buffer)
     writer.start(profile="", library=f"murkit {__version__}")
-    _write(data, writer)
+    _write(data, writer, start_ns)
     writer.finish()  # type: ignore[no-untyped-call]
-    atomic_write_bytes(out, buffer.getvalue())
+    return buffer.getvalue()
+
+
+McapFlavour = Literal["ros2", "json"]
+"""``"ros2"``: ROS 2 messages in CDR; ``"json"``: JSON messages with JSON Schemas."""
+
+MCAP_FLAVOURS: tuple[str, ...] = ("ros2", "json")
+
+
+def parse_start_time(text: str) -> float:
+    """Read a start time as the CLI takes it: ISO 8601 (UTC when no zone is given) or Unix seconds.
+
+    Parameters
+    ----------
+    text : str
+        E.g. ``2025-06-01T10:00:00Z``, ``2025-06-01 10:00:00+02:00`` or ``1748772000``.
+
+    Returns
+    -------
+    float
+        Seconds since the Unix epoch.
+
+    Raises
+    ------
+    MurkitInputError
+        If the text is neither form, or the time lies before 1970 or after 2038 (ROS 2 time is int32 s).
+    """
+    try:
+        seconds = float(text)
+    except ValueError:
+        try:
+            moment = datetime.fromisoformat(text.strip().replace("Z", "+00:00"))
+        except ValueError:
+            raise MurkitInputError(
+                f"start time {text!r} is neither an ISO 8601 date-time (e.g. 2025-06-01T10:00:00Z) "
+                "nor Unix seconds"
+            ) from None
+        if moment.tzinfo is None:
+            moment = moment.replace(tzinfo=UTC)
+        seconds = moment.timestamp()
+    if not 0.0 <= seconds < 2.0**31:
+        raise MurkitInputError(
+            f"start time {text!r} is outside 1970-01-01 .. 2038-01-19 (ROS 2 stamps hold int32 seconds)"
+        )
+    return seconds
+
+
+def default_start_time(data: ResultData) -> float:
+    """When the run started, as well as the folder tells (Unix seconds).
+
+    ``summary.json``'s ``started_at`` (ISO 8601) when present; else the time ``trajectory.csv`` (or
+    ``summary.json``) was last written less the run's ``wall_time``.
+
+    Parameters
+    ----------
+    data : ResultData
+        The loaded folder.
+
+    Returns
+    -------
+    float
+        Seconds since the Unix epoch.
+    """
+    started = data.summary.get("started_at")
+    if isinstance(started, str):
+        try:
+            return parse_start_time(started)
+        except MurkitInputError:
+            pass
+    files = [data.folder / name for name in ("trajectory.csv", "summary.json")]
+    written = max((os.stat(f).st_mtime for f in files if f.exists()), default=0.0)
+    wall = data.summary.get("wall_time")
+    if isinstance(wall, (int, float)) and not isinstance(wall, bool) and math.isfinite(wall) and wall > 0:
+        written -= float(wall)
+    return max(written, 0.0)
+
+
+def seconds_to_ns(seconds: float) -> int:
+    """Unix seconds as integer nanoseconds, exact to the float's own precision (no 2**53 rounding).
+
+    Parameters
+    ----------
+    seconds : float
+        Seconds since the epoch.
+
+    Returns
+    -------
+    int
+        Nanoseconds since the epoch.
+    """
+    whole = math.floor(seconds)
+    return int(whole) * 1_000_000_000 + round((seconds - whole) * 1e9)
+
+
+def write_mcap(
+    result_dir: str | Path,
+    path: str | Path | None = None,
+    *,
+    flavour: McapFlavour = "ros2",
+    start_time: float | datetime | None = None,
+) -> Path:
+    """Write a result folder as an MCAP file, as ROS 2 writes it (default) or as JSON.
+
+    Parameters
+    ----------
+    result_dir : str or Path
+        A murkit result folder.
+    path : str or Path, optional
+        Output file; default ``result_dir/run.mcap`` (replaced if present: murkit's own output).
+    flavour : {"ros2", "json"}
+        ``"ros2"``: ``ros2msg`` schemas and CDR messages (:mod:`murkit.report.ros2_export`), readable by
+        ``ros2 bag``, rosbags and Foxglove; ``"json"``: the JSON-Schema channels of :func:`export_mcap`.
+    start_time : float or datetime, optional
+        Time of ``t = 0``: Unix seconds or an aware datetime (naive means UTC); default
+        :func:`default_start_time`.
+
+    Returns
+    -------
+    Path
+        The file written.
+
+    Raises
+    ------
+    MurkitInputError
+        If the folder is not a readable result folder, the flavour is unknown, or a time falls before 1970.
+    """
+    if flavour not in MCAP_FLAVOURS:
+        raise MurkitInputError(f"unknown MCAP flavour {flavour!r}; choose one of {', '.join(MCAP_FLAVOURS)}")
+    data = load_result(result_dir)
+    if isinstance(start_time, datetime):
+        moment = start_time if start_time.tzinfo is not None else start_time.replace(tzinfo=UTC)
+        start = moment.timestamp()
+    else:
+        start = default_start_time(data) if start_time is None else float(start_time)
+    start_ns = seconds_to_ns(start)
+    if data.t.size and start_ns + float(data.t[0]) * 1e9 < 0.0:
+        raise DataError(
+            "MCAP times are unsigned: the start time plus the first sample time is before 1970",
+            file=str(data.folder / "trajectory.csv"),
+            key="t",
+        )
+    out = Path(path) if path is not None else data.folder / "run.mcap"
+    if flavour == "json":
+        payload = _json_flavour(data, start_ns)
+    else:
+        from murkit.report.ros2_export import write_ros2
+
+        payload = write_ros2(data, start_ns)
+    atomic_write_bytes(out, payload)
     return out

@@ -55,6 +55,9 @@ class ModuleTrack:
         Thruster forces, N (``K`` may be 0); NaN where not given.
     size : (3,) tuple of float
         Box length, width, height, m (display only).
+    pwm_ids, thrust_ids : tuple of int
+        The thruster number ``k`` of each column of ``pwm`` and ``thrust`` as the CSV names it
+        (``pwm<k>``, ``thrust<k>``; 1-based in murkit's own files).
     """
 
     name: str
@@ -65,6 +68,8 @@ class ModuleTrack:
     pwm: np.ndarray
     thrust: np.ndarray
     size: tuple[float, float, float]
+    pwm_ids: tuple[int, ...] = ()
+    thrust_ids: tuple[int, ...] = ()
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -81,12 +86,15 @@ class Event:
         The modules concerned (may be empty for a marker).
     points : tuple of two (3,) tuples or None
         For a ``connect`` event, the common point in each module's body frame (m) when the event gives it.
+    details : tuple of (str, str) pairs
+        The entry's other scalar keys (e.g. ``module``, ``thruster``, ``kind`` of a ``fault``), as text.
     """
 
     t: float
     type: str
     between: tuple[str, ...]
     points: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
+    details: tuple[tuple[str, str], ...] = ()
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -165,6 +173,11 @@ class ResultData:
     control : dict of str to ndarray or None
         ``control.csv`` columns (the assembly controller's log: errors in m and rad, wrenches in N and N m),
         when present.
+    constraint_forces : dict of str to ndarray or None
+        ``constraint_forces.csv`` columns (``<module>.fc_X`` ... ``fc_N``: N and N m in {b}), when present.
+    inputs : dict of str to ndarray or None
+        ``inputs.csv`` columns of a docking run (``<vehicle>.X``, ``.Y``, ``.N``: N, N, N m in {b}), when
+        present.
     """
 
     folder: Path
@@ -180,6 +193,8 @@ class ResultData:
     bands: dict[str, np.ndarray] | None = None
     metrics: dict[str, np.ndarray] | None = None
     control: dict[str, np.ndarray] | None = None
+    constraint_forces: dict[str, np.ndarray] | None = None
+    inputs: dict[str, np.ndarray] | None = None
 
     def module(self, name: str) -> ModuleTrack:
         """Return the track of module ``name`` (KeyError if absent)."""
@@ -257,14 +272,17 @@ def _pair(value: Any, names: tuple[str, ...], file: Path, key: str) -> tuple[str
     return (value[0], value[1])
 
 
-def _indexed_columns(columns: dict[str, np.ndarray], module: str, kind: str) -> np.ndarray:
-    """Columns ``<module>.<kind><k>`` stacked in order of ``k``: (N, K), K possibly 0."""
+def _indexed_columns(
+    columns: dict[str, np.ndarray], module: str, kind: str
+) -> tuple[np.ndarray, tuple[int, ...]]:
+    """Columns ``<module>.<kind><k>`` stacked in order of ``k``: (N, K), K possibly 0, and the ``k``."""
     prefix = f"{module}.{kind}"
     keys = sorted(
         (int(c[len(prefix) :]), c) for c in columns if c.startswith(prefix) and c[len(prefix) :].isdigit()
     )
     n = columns["t"].size
-    return np.column_stack([columns[c] for _, c in keys]) if keys else np.zeros((n, 0))
+    stacked = np.column_stack([columns[c] for _, c in keys]) if keys else np.zeros((n, 0))
+    return stacked, tuple(k for k, _ in keys)
 
 
 def _module_tracks(
@@ -287,6 +305,8 @@ def _module_tracks(
         if np.any(norms < 0.5):
             raise _fail("quaternion is far from unit length", path, f"{name}.qw")
 
+        pwm, pwm_ids = _indexed_columns(columns, name, "pwm")
+        thrust, thrust_ids = _indexed_columns(columns, name, "thrust")
         tracks.append(
             ModuleTrack(
                 name=name,
@@ -294,9 +314,11 @@ def _module_tracks(
                 q_nb=q / norms[:, None],
                 euler=block[:, 7:10],
                 nu=block[:, 10:16],
-                pwm=_indexed_columns(columns, name, "pwm"),
-                thrust=_indexed_columns(columns, name, "thrust"),
+                pwm=pwm,
+                thrust=thrust,
                 size=sizes.get(name, DEFAULT_MODULE_SIZE),
+                pwm_ids=pwm_ids,
+                thrust_ids=thrust_ids,
             )
         )
     return tuple(tracks)
@@ -336,7 +358,14 @@ def _events(summary: dict[str, Any], names: tuple[str, ...], file: Path) -> tupl
             pair = _pair(entry.get("between"), names, file, f"{key}.between")
             between = pair
             points = _connection_points(entry, pair, file, key)
-        events.append(Event(t=t, type=kind, between=between, points=points))
+        details = tuple(
+            (str(k), str(v))
+            for k, v in entry.items()
+            if k not in ("t", "type", "between")
+            and not k.startswith("point_")
+            and isinstance(v, (str, int, float))
+        )
+        events.append(Event(t=t, type=kind, between=between, points=points, details=details))
     events.sort(key=lambda e: e.t)
     return tuple(events)
 
@@ -485,7 +514,10 @@ def load_result(result_dir: str | Path) -> ResultData:
             raise _fail("expected a JSON object at the top level", summary_path)
         summary = loaded
     traj_path = folder / "trajectory.csv"
-    tables = {name: folder / f"{name}.csv" for name in ("bearings", "bands", "metrics", "control")}
+    tables = {
+        name: folder / f"{name}.csv"
+        for name in ("bearings", "bands", "metrics", "control", "constraint_forces", "inputs")
+    }
     read = {name: _read_table(p) for name, p in tables.items() if p.exists()}
     if not traj_path.exists() and "bands" not in read and "metrics" not in read:
         raise MurkitInputError(
@@ -508,7 +540,7 @@ def load_result(result_dir: str | Path) -> ResultData:
     events = _events(summary, names, summary_path)
     kind = summary.get("kind", "result")
     for name, table in read.items():
-        if name in ("bearings", "bands", "control") and "t" not in table:
+        if name in ("bearings", "bands", "control", "constraint_forces", "inputs") and "t" not in table:
             raise _fail("missing the time column", tables[name], "t")
     return ResultData(
         folder=folder,
@@ -524,4 +556,6 @@ def load_result(result_dir: str | Path) -> ResultData:
         bands=read.get("bands"),
         metrics=read.get("metrics"),
         control=read.get("control"),
+        constraint_forces=read.get("constraint_forces"),
+        inputs=read.get("inputs"),
     )
