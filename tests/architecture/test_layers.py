@@ -31,7 +31,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("control",),
     ("assembly", "docking"),
     ("scenario",),
-    ("sysid", "validation", "report"),
+    ("sysid", "validation", "report", "export", "gym"),
     ("sweep",),
     ("demo",),
     ("cli", "__init__"),
