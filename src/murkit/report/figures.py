@@ -148,9 +148,9 @@ def _thrusters(data: ResultData, path: Path) -> Path | None:
     axes = fig.subplots(len(tracks), 2, sharex=True, squeeze=False)
     for row, track in zip(axes, tracks, strict=True):
         for k in range(track.pwm.shape[1]):
-            row[0].plot(data.t, track.pwm[:, k], linewidth=0.8, label=f"pwm{k}")
+            row[0].plot(data.t, track.pwm[:, k], linewidth=0.8, label=f"pwm{track.pwm_ids[k]}")
         for k in range(track.thrust.shape[1]):
-            row[1].plot(data.t, track.thrust[:, k], linewidth=0.8, label=f"thrust{k}")
+            row[1].plot(data.t, track.thrust[:, k], linewidth=0.8, label=f"thrust{track.thrust_ids[k]}")
         row[0].set_ylabel(f"{track.name} PWM [µs]")
         row[1].set_ylabel(f"{track.name} thrust [N]")
         for ax in row:

@@ -34,6 +34,7 @@ from murkit.report.geometry import (
     downsample_indices,
     snapshot_indices,
 )
+from murkit.report.overview import overview_html
 from murkit.report.result_data import ResultData, load_result, percentile_groups
 from murkit.results import atomic_write_text
 
@@ -247,9 +248,10 @@ def _thruster_figure(data: ResultData, idx: np.ndarray) -> go.Figure | None:
     t = data.t[idx]
     for r, track in enumerate(tracks, start=1):
         for c, (values, kind) in enumerate(((track.pwm, "pwm"), (track.thrust, "thrust")), start=1):
+            ids = track.pwm_ids if kind == "pwm" else track.thrust_ids
             for k in range(values.shape[1]):
                 fig.add_trace(
-                    go.Scatter(x=t, y=values[idx, k], mode="lines", name=f"{track.name}.{kind}{k}",
+                    go.Scatter(x=t, y=values[idx, k], mode="lines", name=f"{track.name}.{kind}{ids[k]}",
                                line={"width": 1}), row=r, col=c,
                 )  # fmt: skip
         fig.update_yaxes(title_text=f"{track.name} PWM [µs]", row=r, col=1)
@@ -330,7 +332,6 @@ def _summary_table(summary: dict[str, Any]) -> str:
     for key, value in summary.items():
         if isinstance(value, (dict, list)):
             text = json.dumps(value, separators=(", ", ": "))
-            text = text if len(text) <= 300 else text[:297] + "..."
         else:
             text = str(value)
         rows.append(f'<tr><th>{html.escape(str(key))}</th><td class="value">{html.escape(text)}</td></tr>')
@@ -395,6 +396,29 @@ def _script_safe(text: str) -> str:
     return text.replace("</script", "<\\/script").replace("</SCRIPT", "<\\/SCRIPT")
 
 
+def _replay_html(data: ResultData, idx: np.ndarray, max_samples: int) -> str:
+    """The replay's canvas, controls and legend."""
+    thinning = (
+        f"{idx.size} of {data.t.size} samples shown (cap {max_samples}, evenly spread)"
+        if data.t.size > idx.size
+        else f"all {data.t.size} samples shown"
+    )
+    return (
+        '<canvas id="replay-canvas" width="960" height="540"></canvas>'
+        '<div class="controls"><button id="replay-play" type="button">Play</button>'
+        '<input id="replay-slider" type="range" min="0" max="0" step="1" value="0" aria-label="time">'
+        '<span id="replay-time"></span><label>speed <select id="replay-speed">'
+        + "".join(f'<option value="{s:g}">{s:g}×</option>' for s in (0.25, 0.5, 1, 2, 5, 10, 20, 50, 100))
+        + "</select></label></div>"
+        '<div id="replay-events" title="events"></div><ul id="replay-event-list"></ul>'
+        "<p class='note'>Boxes at each module's pose with body axes (x red, y green, z blue, body z "
+        "down); orange lines are the active rigid connections between the connection points; yellow fans "
+        "are the camera fields of view in the horizontal plane. The data are NED; the replay draws them "
+        "East-North-Up (z flipped, up is up) so the scene is not upside down. Event marks: green "
+        f"connect, red disconnect, blue docked. {thinning}.</p>"
+    )
+
+
 def render_report(data: ResultData, *, max_samples: int = HTML_MAX_SAMPLES) -> str:
     """Render the report of a loaded result folder as one HTML document.
 
@@ -442,36 +466,18 @@ def render_report(data: ResultData, *, max_samples: int = HTML_MAX_SAMPLES) -> s
     data_json = json.dumps(payload, cls=plotly.utils.PlotlyJSONEncoder, separators=(",", ":"))
     data_json = data_json.replace("<", "\\u003c")  # JSON-safe; nothing inside can close the <script>
 
-    thinning = (
-        f"{idx.size} of {data.t.size} samples shown (cap {max_samples}, evenly spread)"
-        if data.t.size > idx.size
-        else f"all {data.t.size} samples shown"
-    )
+    body = [_section("Results", overview_html(data))]
     if data.modules:
-        replay = (
-            '<canvas id="replay-canvas" width="960" height="540"></canvas>'
-            '<div class="controls"><button id="replay-play" type="button">Play</button>'
-            '<input id="replay-slider" type="range" min="0" max="0" step="1" value="0" aria-label="time">'
-            '<span id="replay-time"></span><label>speed <select id="replay-speed">'
-            + "".join(f'<option value="{s:g}">{s:g}×</option>' for s in (0.25, 0.5, 1, 2, 5, 10, 20, 50, 100))
-            + "</select></label></div>"
-            '<div id="replay-events" title="events"></div><ul id="replay-event-list"></ul>'
-            "<p class='note'>Boxes at each module's pose with body axes (x red, y green, z blue, body z "
-            "down); orange lines are the active rigid connections between the connection points; yellow fans "
-            "are the camera fields of view in the horizontal plane. The data are NED; the replay draws them "
-            "East-North-Up (z flipped, up is up) so the scene is not upside down. Event marks: green "
-            f"connect, red disconnect, blue docked. {thinning}.</p>"
-        )
-    else:
-        replay = "<p class='note'>This folder holds no trajectory.csv: nothing to replay.</p>"
-    body = [
-        _section("Summary", _summary_table(data.summary)),
-        _section("3-D replay", replay),
-    ]
+        body.append(_section("3-D replay", _replay_html(data, idx, max_samples)))
     for fid, title, _ in shown:
         body.append(_section(title, f'<div id="{fid}" class="plot"></div>'))
     if data.metrics is not None:
         body.append(_section("Sweep metric statistics", _metrics_table(data)))
+    body.append(
+        "<section><details id='full-summary'><summary>Full summary (summary.json)</summary>"
+        + _summary_table(data.summary)
+        + "</details></section>"
+    )
     generated = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     title = _title(data)
     modules = f"modules {html.escape(', '.join(data.module_names))}, " if data.modules else ""
