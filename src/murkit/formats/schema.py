@@ -3,12 +3,14 @@
 One :class:`StrictModel` (unknown keys refused, no type coercion, every number finite, validated models frozen)
 is the base of the scenario, docking, network, controller and sweep schemas; the field types carry the
 plausibility bounds of :mod:`murkit.formats.limits`. Field errors are mapped to file keys by
-:func:`murkit.formats.yaml_io.scenario_error_from_validation`.
+:func:`murkit.formats.yaml_io.scenario_error_from_validation`. A schema's defaults are read from the dataclass
+it becomes with :func:`dataclass_defaults`, so the file format and the API cannot drift apart.
 """
 
 from __future__ import annotations
 
-from typing import Annotated
+import dataclasses
+from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -26,6 +28,33 @@ class StrictModel(BaseModel):
     """Base of murkit's file schemas: unknown keys and coerced types refused, numbers finite, values frozen."""
 
     model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
+
+
+def dataclass_defaults(cls: type[Any]) -> dict[str, Any]:
+    """The defaults of a dataclass's fields, by name (a ``default_factory`` is called once).
+
+    Parameters
+    ----------
+    cls : dataclass type
+        The domain object a file section becomes (e.g. ``SimOptions``).
+
+    Returns
+    -------
+    dict of str to object
+        Every field that has a default; fields without one are left out.
+
+    Raises
+    ------
+    TypeError
+        ``cls`` is not a dataclass.
+    """
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        if f.default is not dataclasses.MISSING:
+            out[f.name] = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            out[f.name] = f.default_factory()
+    return out
 
 
 # Field types of the schemas (pydantic), one per kind of quantity:

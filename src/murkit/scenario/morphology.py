@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import Discriminator, Field, Tag, ValidationError, field_validator
+from pydantic import Discriminator, Field, Tag, ValidationError, field_validator, model_validator
 
 from murkit.backend import NUMPY
 from murkit.errors import MurkitInputError, ScenarioError
@@ -31,7 +31,7 @@ from murkit.formats.limits import (
     MAX_STEPS,
     MAX_WRENCH,
 )
-from murkit.formats.schema import AngleDeg, Duration, Gain, Position, Speed, StrictModel
+from murkit.formats.schema import AngleDeg, Duration, Gain, Position, Speed, StrictModel, dataclass_defaults
 from murkit.formats.yaml_io import (
     MAX_FILE_BYTES,
     load_yaml,
@@ -72,14 +72,20 @@ Pair = Annotated[list[Annotated[str, Field(max_length=64)]], Field(min_length=2,
 Time = Duration
 
 DEFAULT_SIZE = (0.4, 0.3, 0.25)
+_POINT = "point_"
+"""Prefix of a connection's point keys (``point_<module>``); no module name is empty, so no point key is it."""
+
+
+_ENV = dataclass_defaults(Environment)
+"""The environment's defaults (``environment:`` keys left out take these)."""
 
 
 class EnvironmentSpec(StrictModel):
     """``environment:``: gravity (m/s^2), water density (kg/m^3), constant current in {n} (m/s)."""
 
-    g: Annotated[float, Field(gt=0, le=MAX_GRAVITY)] = 9.81
-    rho: Annotated[float, Field(gt=0, le=MAX_DENSITY)] = 1000.0
-    current: Speed3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+    g: Annotated[float, Field(gt=0, le=MAX_GRAVITY)] = _ENV["g"]
+    rho: Annotated[float, Field(gt=0, le=MAX_DENSITY)] = _ENV["rho"]
+    current: Speed3 = Field(default_factory=lambda: [float(c) for c in _ENV["current_n"]])
 
 
 class ModuleSpec(StrictModel):
@@ -132,28 +138,75 @@ class EventSpec(StrictModel):
     ports: Pair | None = None
 
 
+_SIM = dataclass_defaults(SimOptions)
+"""The simulator's option defaults: the file format's defaults of ``simulation:`` are these, not copies."""
+_FORM = dataclass_defaults(ConstraintOptions)
+"""The defaults of how connections are imposed (``constraint_form``, ``orientation``, ``uk_method``)."""
+
+
 class SimulationSpec(StrictModel):
-    """``simulation:``."""
+    """``simulation:``: the run length and :class:`~murkit.sim.simulation.SimOptions` (defaults from it)."""
 
     duration: Annotated[float, Field(gt=0, le=MAX_DURATION_S)]
-    dt: Annotated[float, Field(gt=0, le=MAX_DURATION_S)] = 0.005
-    integrator: Literal["rk4", "adaptive"] = "rk4"
-    rtol: Annotated[float, Field(gt=0, le=1.0)] = 1e-9
-    atol: Annotated[float, Field(gt=0, le=1.0)] = 1e-11
-    drift: Literal["projection", "baumgarte", "none"] = "projection"
+    dt: Annotated[float, Field(gt=0, le=MAX_DURATION_S)] = _SIM["dt"]
+    integrator: Literal["rk4", "adaptive"] = _SIM["integrator"]
+    rtol: Annotated[float, Field(gt=0, le=1.0)] = _SIM["rtol"]
+    atol: Annotated[float, Field(gt=0, le=1.0)] = _SIM["atol"]
+    drift: Literal["projection", "baumgarte", "none"] = _SIM["drift"]
     baumgarte: Annotated[list[Gain], Field(min_length=2, max_length=2)] = Field(
-        default_factory=lambda: [5.0, 5.0]
+        default_factory=lambda: list(_SIM["baumgarte"])
     )
-    constraint_form: Literal["body", "ned"] = "body"
-    orientation: Literal["minimal", "quaternion"] = "minimal"
-    uk_method: Literal["auto", "cholesky", "pinv"] = "auto"
-    output_every: Annotated[int, Field(ge=1, le=MAX_STEPS)] = 1
-    project_every: Annotated[int, Field(ge=1, le=MAX_STEPS)] = 1
-    backend: Literal["compiled", "numpy"] = "compiled"
-    codegen: Literal["auto", "always", "never"] = "auto"
+    constraint_form: Literal["body", "ned"] = _FORM["form"]
+    orientation: Literal["minimal", "quaternion"] = _FORM["orientation"]
+    uk_method: Literal["auto", "cholesky", "pinv"] = _FORM["method"]
+    output_every: Annotated[int, Field(ge=1, le=MAX_STEPS)] = _SIM["output_every"]
+    project_every: Annotated[int, Field(ge=1, le=MAX_STEPS)] = _SIM["project_every"]
+    backend: Literal["compiled", "numpy"] = _SIM["backend"]
+    codegen: Literal["auto", "always", "never"] = _SIM["codegen"]
     residual_bound: Annotated[
         list[Annotated[float, Field(gt=0, le=MAX_POSITION_M)]], Field(min_length=2, max_length=2)
-    ] = Field(default_factory=lambda: [1e-3, 1e-3])
+    ] = Field(default_factory=lambda: list(_SIM["residual_bound"]))
+
+    def options(self) -> SimOptions:
+        """The :class:`~murkit.sim.simulation.SimOptions` these keys give (the others at their defaults)."""
+        return SimOptions(
+            dt=self.dt,
+            integrator=self.integrator,
+            rtol=self.rtol,
+            atol=self.atol,
+            drift=self.drift,
+            baumgarte=(self.baumgarte[0], self.baumgarte[1]),
+            constraints=ConstraintOptions(
+                form=self.constraint_form, orientation=self.orientation, method=self.uk_method
+            ),
+            output_every=self.output_every,
+            project_every=self.project_every,
+            backend=self.backend,
+            codegen=self.codegen,
+            residual_bound=(self.residual_bound[0], self.residual_bound[1]),
+        )
+
+
+class ConnectionSpec(StrictModel):
+    """One entry of ``connections:``: ``between: [A, B]`` and ``ports: [A's, B's]`` or ``point_A``, ``point_B``.
+
+    The point keys are named after the modules they belong to, so they are collected into :attr:`points`
+    (keyed as written, e.g. ``point_A``) before validation; which names are allowed is checked against
+    ``between`` by the loader. Every other key is refused as unknown.
+    """
+
+    between: Pair
+    ports: Pair | None = None
+    points: dict[str, Vec3] = Field(default_factory=dict, alias="point_")  # = _POINT
+
+    @model_validator(mode="before")
+    @classmethod
+    def _collect_points(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data  # refused by the schema as not a mapping
+        points = {k: v for k, v in data.items() if isinstance(k, str) and k.startswith(_POINT)}
+        rest = {k: v for k, v in data.items() if k not in points}
+        return {**rest, _POINT: points}
 
 
 class ScenarioSpec(StrictModel):
@@ -163,7 +216,7 @@ class ScenarioSpec(StrictModel):
     name: Annotated[str, Field(min_length=1, max_length=100)]
     environment: EnvironmentSpec = Field(default_factory=EnvironmentSpec)
     modules: dict[str, ModuleSpec] = Field(min_length=1)
-    connections: list[dict[str, Any]] = Field(default_factory=list)
+    connections: list[ConnectionSpec] = Field(default_factory=list)
     events: list[EventSpec] = Field(default_factory=list)
     inputs: dict[str, InputSpec] = Field(default_factory=dict)
     simulation: SimulationSpec
@@ -342,79 +395,79 @@ def _pose(name: str, spec: ModuleSpec, file: str | None) -> np.ndarray:
     return np.concatenate([spec.position, q, spec.velocity])
 
 
-def _point(v: Any, module: str, file: str | None, key: str) -> np.ndarray:
-    """A connection point: 3 finite numbers within :data:`MAX_POSITION_M`, m."""
-    if not (
-        isinstance(v, list)
-        and len(v) == 3
-        and all(isinstance(e, int | float) and not isinstance(e, bool) for e in v)
-    ):
-        raise ScenarioError(
-            f"must be 3 numbers (the common point in {module}'s body frame, m), got {_short(v)}",
-            file=file,
-            key=key,
-        )
-    arr = np.asarray(v, dtype=float)
-    if not np.all(np.isfinite(arr)):
-        raise ScenarioError("contains NaN or Inf", file=file, key=key)
-    if float(np.abs(arr).max()) > MAX_POSITION_M:
-        raise ScenarioError(f"entries must lie within +-{MAX_POSITION_M:g} m", file=file, key=key)
-    return arr
-
-
 def _short(v: Any) -> str:
     text = repr(v)
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def _connection(
-    i: int, raw: dict[str, Any], modules: Mapping[str, Module], X: Mapping[str, np.ndarray], file: str | None
-) -> Connection:
-    key = f"connections[{i}]"
-    between = raw.get("between")
-    if not isinstance(between, list) or len(between) != 2 or not all(isinstance(b, str) for b in between):
-        raise ScenarioError("'between' must be a list of two module names", file=file, key=f"{key}.between")
-    a, b = between
+def _ends(i: int, spec: ConnectionSpec, modules: Mapping[str, Module], file: str | None) -> tuple[str, str]:
+    """The two modules a connection joins: both known, not the same."""
+    a, b = spec.between
     for m in (a, b):
         if m not in modules:
             raise ScenarioError(
-                f"unknown module '{m}' (modules: {', '.join(modules)})", file=file, key=f"{key}.between"
+                f"unknown module '{m}' (modules: {', '.join(modules)})",
+                file=file,
+                key=f"connections[{i}].between",
             )
     if a == b:
-        raise ScenarioError(f"connects module '{a}' to itself", file=file, key=f"{key}.between")
-    allowed = {"between", "ports", f"point_{a}", f"point_{b}"}
-    for k in raw:
+        raise ScenarioError(f"connects module '{a}' to itself", file=file, key=f"connections[{i}].between")
+    return a, b
+
+
+def _port_points(
+    key: str, spec: ConnectionSpec, ends: tuple[str, str], modules: Mapping[str, Module], file: str | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The common point in each module's body frame from ``ports: [A's, B's]``, m."""
+    assert spec.ports is not None
+    points = []
+    for mod_name, port in zip(ends, spec.ports, strict=True):
+        mod = modules[mod_name]
+        if port not in mod.ports:
+            known = ", ".join(mod.ports) or "none"
+            raise ScenarioError(
+                f"module '{mod_name}' has no port '{port}' (its ports: {known})",
+                file=file,
+                key=f"{key}.ports",
+            )
+        points.append(np.asarray(mod.ports[port].position, dtype=float))
+    return points[0], points[1]
+
+
+def _connection_points(
+    i: int, spec: ConnectionSpec, ends: tuple[str, str], modules: Mapping[str, Module], file: str | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The common point in the body frames of both ends (from their ports or the two ``point_`` keys), m."""
+    key = f"connections[{i}]"
+    a, b = ends
+    allowed = (f"{_POINT}{a}", f"{_POINT}{b}")
+    for k in spec.points:
         if k not in allowed:
             raise ScenarioError(
-                f"unknown key '{k}' (allowed: between, ports, point_{a}, point_{b})",
+                f"unknown key '{k}' (allowed: between, ports, {', '.join(allowed)})",
                 file=file,
                 key=f"{key}.{k}",
             )
-    if "ports" in raw:
-        if f"point_{a}" in raw or f"point_{b}" in raw:
+    if spec.ports is not None:
+        if spec.points:
             raise ScenarioError("give either 'ports' or the two points, not both", file=file, key=key)
-        ports = raw["ports"]
-        if not isinstance(ports, list) or len(ports) != 2 or not all(isinstance(p, str) for p in ports):
+        return _port_points(key, spec, ends, modules, file)
+    for m, k in zip(ends, allowed, strict=True):
+        if k not in spec.points:
             raise ScenarioError(
-                "'ports' must be two port names [port of A, port of B]", file=file, key=f"{key}.ports"
+                f"required key is missing: the common point in {m}'s body frame (3 numbers, m), or 'ports'",
+                file=file,
+                key=f"{key}.{k}",
             )
-        points = []
-        for mod_name, port in zip((a, b), ports, strict=True):
-            mod = modules[mod_name]
-            if port not in mod.ports:
-                known = ", ".join(mod.ports) or "none"
-                raise ScenarioError(
-                    f"module '{mod_name}' has no port '{port}' (its ports: {known})",
-                    file=file,
-                    key=f"{key}.ports",
-                )
-            points.append(np.asarray(mod.ports[port].position, dtype=float))
-        r_a, r_b = points
-    else:
-        pts = []
-        for m in (a, b):
-            pts.append(_point(raw.get(f"point_{m}"), m, file, f"{key}.point_{m}"))
-        r_a, r_b = pts
+    return np.asarray(spec.points[allowed[0]], dtype=float), np.asarray(spec.points[allowed[1]], dtype=float)
+
+
+def _connection(
+    i: int, spec: ConnectionSpec, modules: Mapping[str, Module], X: Mapping[str, np.ndarray], file: str | None
+) -> Connection:
+    key = f"connections[{i}]"
+    a, b = _ends(i, spec, modules, file)
+    r_a, r_b = _connection_points(i, spec, (a, b), modules, file)
     xa, xb = X[a], X[b]
     conn = Connection(
         a=a, b=b, r_a=r_a, r_b=r_b, q_rel=np.asarray(quat_mult(NUMPY, quat_conj(NUMPY, xa[3:7]), xb[3:7]))
@@ -540,7 +593,7 @@ def _events(spec: ScenarioSpec, modules: Mapping[str, Module], file: str | None)
 
 def _check_event_sequence(events: list[Event], spec: ScenarioSpec, file: str | None) -> None:
     """Replay the events on the connection set: no connect of a connected pair, no disconnect of a free one."""
-    active = {frozenset(c["between"]) for c in spec.connections if isinstance(c.get("between"), list)}
+    active = {frozenset(c.between) for c in spec.connections}
     for i, ev in sorted(enumerate(events), key=lambda p: p[1].t):
         pair = frozenset((ev.a, ev.b))
         if ev.kind == "connect":
@@ -590,25 +643,12 @@ def scenario_from_dict(data: Any, *, file: str | None = None) -> MorphologyScena
     for name, mspec in spec.modules.items():
         modules[name], presets[name] = _module(name, mspec, file)
         X[name] = _pose(name, mspec, file)
-    connections = tuple(_connection(i, raw, modules, X, file) for i, raw in enumerate(spec.connections))
+    connections = tuple(_connection(i, c, modules, X, file) for i, c in enumerate(spec.connections))
     try:
         morphology = Morphology(modules=tuple(modules.values()), connections=connections)
     except ScenarioError as err:
         raise ScenarioError(err.message, file=file, key=err.key) from None
-    options = SimOptions(
-        dt=s.dt,
-        integrator=s.integrator,
-        rtol=s.rtol,
-        atol=s.atol,
-        drift=s.drift,
-        baumgarte=(s.baumgarte[0], s.baumgarte[1]),
-        constraints=ConstraintOptions(form=s.constraint_form, orientation=s.orientation, method=s.uk_method),
-        output_every=s.output_every,
-        project_every=s.project_every,
-        backend=s.backend,
-        codegen=s.codegen,
-        residual_bound=(s.residual_bound[0], s.residual_bound[1]),
-    )
+    options = s.options()
     env = Environment(
         g=spec.environment.g, rho=spec.environment.rho, current_n=np.asarray(spec.environment.current)
     )
