@@ -16,7 +16,8 @@ import pytest
 
 from murkit.formats.schema import dataclass_defaults
 from murkit.params.vehicle import Environment
-from murkit.scenario.morphology import SimulationSpec, load_scenario
+from murkit.scenario.morphology import load_scenario
+from murkit.scenario.morphology_schema import SimulationSpec
 from murkit.sim.simulation import SimOptions
 from murkit.sim.system import ConstraintOptions
 

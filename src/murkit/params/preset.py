@@ -101,23 +101,24 @@ positions are in the file's body frame (shifted by ``r_g`` like the file's own).
 from __future__ import annotations
 
 import dataclasses
-import math
-import reprlib
 import types
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
 
 from murkit.errors import ParameterError, ScenarioError
-from murkit.formats.limits import MAX_PARAMETER
 from murkit.formats.yaml_io import MAX_FILE_BYTES, decode_utf8, parse_yaml_text, read_regular_file
+from murkit.params import preset_fields as pf
 from murkit.params.port import Port
-from murkit.params.vehicle import DOF_NAMES, ModuleParams
-from murkit.propulsion.params import PropellerMap, StaticPwmMap, ThrusterParams
+from murkit.params.preset_fields import STATUSES as STATUSES
+from murkit.params.preset_fields import THRUSTER_MODELS as THRUSTER_MODELS
+from murkit.params.preset_fields import Provenance as Provenance
+from murkit.params.vehicle import ModuleParams
+from murkit.propulsion.params import ThrusterParams
 
 FORMAT_VERSION = 1
 """Value of the ``murkit:`` key of preset files."""
@@ -133,15 +134,10 @@ SHIPPED_PRESETS: tuple[str, ...] = (
 )
 """Names of the presets murkit ships (spec 06, 07), in the order of the spec. A contract: keep them."""
 
-STATUSES: tuple[str, ...] = ("measured", "derived", "assumed")
 WATERS: tuple[str, ...] = ("fresh", "salt", "unknown")
 SIGN_CONVENTIONS: tuple[str, ...] = ("positive-magnitudes", "fossen-negative")
 INERTIA_REFERENCES: tuple[str, ...] = ("com", "origin")
 HYDRO_KEYS: tuple[str, ...] = ("added_mass", "linear_damping", "quadratic_damping")
-THRUSTER_MODELS: dict[str, type[PropellerMap] | type[StaticPwmMap]] = {
-    "t200": PropellerMap,
-    "pwm-static": StaticPwmMap,
-}
 
 _REQUIRED = (
     "name",
@@ -170,27 +166,8 @@ _OPTIONAL = (
 )
 PRESET_KEYS: tuple[str, ...] = _REQUIRED + _OPTIONAL
 """Every top-level key a preset file may have."""
+_T = TypeVar("_T")
 _NOT_OVERRIDABLE = ("murkit", "sign_convention", "inertia_triangle_waiver")
-_TAG_KEYS = ("status", "rule", "source")
-_OVERRIDE_SOURCE = "override"
-
-
-class Provenance(NamedTuple):
-    """Where one value comes from.
-
-    Attributes
-    ----------
-    status : str
-        ``measured``, ``derived`` or ``assumed``.
-    rule : str or None
-        The rule a derived value was computed by (None otherwise).
-    source : str
-        Citation or explanation, as text.
-    """
-
-    status: str
-    rule: str | None
-    source: str
 
 
 class PresetSummary(NamedTuple):
@@ -249,290 +226,154 @@ class Preset:
     source_file: str | None
 
 
-# --- reading helpers ----------------------------------------------------------------------------------------
-
-
 @dataclass(frozen=True)
-class _Where:
-    """File, key prefix and provenance defaults of one group of keys (the file's, or the overrides')."""
+class _Keys:
+    """A preset's keys after the overrides: each value with the group (file or overrides) it came from."""
 
-    file: str | None
-    prefix: str = ""
-    override: bool = False
+    values: Mapping[str, tuple[Any, pf.Where]]
+    data: Mapping[str, Any]
+    """The file's own keys (``sign_convention`` and the waiver are read from the file only)."""
+    file: pf.Where
+    """The file's group (overrides have their own)."""
 
-    def err(self, key: str, message: str) -> ParameterError:
-        return ParameterError(message, file=self.file, key=self.prefix + key)
+    def __contains__(self, key: object) -> bool:
+        return key in self.values
+
+    def where(self, key: str | None) -> pf.Where:
+        """The group ``key`` came from."""
+        assert key is not None
+        return self.values[key][1]
+
+    def read(self, key: str, reader: Callable[..., _T], *args: Any) -> _T:
+        """``reader(where, key, value, *args)`` on the value of ``key``."""
+        value, where = self.values[key]
+        return reader(where, key, value, *args)
 
 
-_SHORT = reprlib.Repr()
-"""A bounded repr for messages (a value may be a large aliased structure)."""
-_SHORT.maxlevel, _SHORT.maxlist, _SHORT.maxdict, _SHORT.maxstring, _SHORT.maxother = 2, 4, 4, 36, 36
-
-
-def _describe(x: Any) -> str:
-    text = _SHORT.repr(x)
-    return f"{type(x).__name__} {text if len(text) < 40 else text[:37] + '...'}"
-
-
-def _number(w: _Where, key: str, x: Any) -> float:
-    if isinstance(x, bool) or not isinstance(x, int | float):
-        raise w.err(key, f"must be a number, got {_describe(x)}")
-    if isinstance(x, float) and not math.isfinite(x):
-        raise w.err(key, "must be finite, got NaN or Inf")
-    if abs(x) > MAX_PARAMETER:
-        shown = f"{x:.3g}" if isinstance(x, float) or abs(x) < 10**300 else "over 1e300"  # huge int: no float
-        raise w.err(
-            key, f"magnitude {shown} is beyond the plausible {MAX_PARAMETER:g} for a preset value (SI units)"
+def _merge(
+    data: Any, overrides: Mapping[str, Any] | None, fw: pf.Where, ow: pf.Where, require_version: bool
+) -> _Keys:
+    """The file's keys (known keys, its format version) replaced by the overrides (overridable keys only)."""
+    data = pf.mapping(fw, "", data, PRESET_KEYS)
+    if require_version and "murkit" not in data:
+        raise fw.err("murkit", f"missing required key: preset files start with 'murkit: {FORMAT_VERSION}'")
+    if "murkit" in data and (isinstance(data["murkit"], bool) or data["murkit"] != FORMAT_VERSION):
+        raise fw.err(
+            "murkit", f"unsupported format version {data['murkit']!r} (this murkit reads {FORMAT_VERSION})"
         )
-    return float(x)
+    overrides = dict(overrides or {})
+    for k in overrides:
+        if k not in PRESET_KEYS:
+            raise ow.err(str(k), f"unknown preset key (allowed: {', '.join(PRESET_KEYS)})")
+        if k in _NOT_OVERRIDABLE:
+            raise ow.err(str(k), "cannot be overridden")
+    merged: dict[str, tuple[Any, pf.Where]] = {k: (v, fw) for k, v in data.items()}
+    merged.update({k: (v, ow) for k, v in overrides.items()})
+    for k in _REQUIRED:
+        if k not in merged:
+            raise fw.err(k, "missing required key")
+    return _Keys(merged, data, fw)
 
 
-def _string(w: _Where, key: str, x: Any) -> str:
-    if not isinstance(x, str) or not x.strip():
-        raise w.err(key, f"must be a non-empty string, got {_describe(x)}")
-    return x
+def _text_keys(keys: _Keys) -> dict[str, Any]:
+    """The descriptive keys: name, description, configuration, water, sources (at least one), notes."""
+    text: dict[str, Any] = {k: keys.read(k, pf.string) for k in ("name", "description", "configuration")}
+    text["water"] = keys.read("water", pf.choice, WATERS)
+    raw_sources, sw = keys.values["sources"]
+    if not isinstance(raw_sources, list) or not raw_sources:
+        raise sw.err("sources", "must be a non-empty list of citations (text)")
+    text["sources"] = tuple(pf.string(sw, f"sources[{i}]", s) for i, s in enumerate(raw_sources))
+    text["notes"] = keys.read("notes", pf.string) if "notes" in keys else ""
+    return text
 
 
-def _choice(w: _Where, key: str, x: Any, choices: Sequence[str]) -> str:
-    if x not in choices:
-        raise w.err(key, f"must be one of {', '.join(choices)}; got {x!r}")
-    return str(x)
+def _rigid_body(keys: _Keys, provenance: dict[str, Provenance]) -> tuple[float, np.ndarray]:
+    """Mass (positive, kg) and inertia (3 diagonal entries or a 3x3 matrix, kg m^2), tagged."""
+    mass, provenance["mass"] = keys.read("mass", pf.tagged_scalar)
+    if mass <= 0.0:
+        raise keys.where("mass").err("mass.value", f"must be positive, got {mass}")
+    raw_inertia, iw = keys.values["inertia"]
+    im = pf.mapping(iw, "inertia", pf.bare(iw, raw_inertia), ("value", *pf.TAG_KEYS), ("value",))
+    provenance["inertia"] = pf.provenance(iw, "inertia", im)
+    value = im["value"]
+    if isinstance(value, list) and value and all(isinstance(row, list) for row in value):
+        if len(value) != 3:
+            raise iw.err("inertia.value", f"a matrix must have 3 rows, got {len(value)}")
+        return mass, np.array([pf.vector(iw, f"inertia.value[{i}]", row, 3) for i, row in enumerate(value)])
+    return mass, np.diag(pf.vector(iw, "inertia.value", value, 3))
 
 
-def _vector(w: _Where, key: str, x: Any, n: int) -> np.ndarray:
-    if not isinstance(x, list | tuple | np.ndarray):
-        raise w.err(key, f"must be a list of {n} numbers, got {_describe(x)}")
-    if len(x) != n:
-        raise w.err(key, f"must have {n} entries, got {len(x)}")
-    return np.array([_number(w, f"{key}[{i}]", v) for i, v in enumerate(x)])
+def _hydrodynamics(keys: _Keys, convention: str, provenance: dict[str, Provenance]) -> dict[str, np.ndarray]:
+    """The hydrodynamic 6-vectors as positive magnitudes; the file's must share the declared sign convention."""
+    hydro: dict[str, np.ndarray] = {}
+    for k in HYDRO_KEYS:
+        hydro[k], provs = keys.read(k, pf.tagged_six)
+        provenance.update(provs)
+    fw = keys.file
+    pf.refuse_mixed_file_signs(fw, {k: v for k, v in hydro.items() if keys.where(k) is fw}, convention)
+    for k in HYDRO_KEYS:
+        w = keys.where(k)
+        hydro[k] = pf.check_signs(w, k, hydro[k], convention if w is fw else SIGN_CONVENTIONS[0])
+    return hydro
 
 
-def _mapping(
-    w: _Where, key: str, x: Any, allowed: Sequence[str], required: Sequence[str] = ()
-) -> dict[str, Any]:
-    if not isinstance(x, dict):
-        raise w.err(key, f"must be a mapping, got {_describe(x)}")
-    for k in x:
-        if k not in allowed:
-            raise w.err(f"{key}.{k}" if key else str(k), f"unknown key (allowed: {', '.join(allowed)})")
-    for k in required:
-        if k not in x:
-            raise w.err(f"{key}.{k}" if key else k, "missing required key")
-    return x
+def _geometry(
+    keys: _Keys, provenance: dict[str, Provenance]
+) -> tuple[np.ndarray, float | None, np.ndarray, np.ndarray | None]:
+    """Centre of buoyancy (m), buoyancy (volume m^3, or None: neutral), CoM offset r_g (m), hull box (m)."""
+    r_b, provenance["r_b"] = keys.read("r_b", pf.tagged_vector, 3)
+    volume, provenance["buoyancy"] = keys.read("buoyancy", pf.buoyancy)
+    r_g = np.zeros(3)
+    if "r_g" in keys:
+        r_g, provenance["r_g"] = keys.read("r_g", pf.tagged_vector, 3)
+    size = None
+    if "size" in keys:
+        size, provenance["size"] = keys.read("size", pf.tagged_vector, 3)
+        if np.any(size <= 0.0):
+            raise keys.where("size").err("size.value", f"entries must be positive, got {size.tolist()}")
+    return r_b, volume, r_g, size
 
 
-def _provenance(
-    w: _Where, key: str, tags: Mapping[str, Any], defaults: Provenance | None = None
-) -> Provenance:
-    """Provenance from a mapping's ``status``/``rule``/``source``, falling back on the group's defaults."""
-    status = tags.get("status", defaults.status if defaults else None)
-    rule = tags.get("rule", defaults.rule if defaults and "status" not in tags else None)
-    source = tags.get("source", defaults.source if defaults else None)
-    if w.override:
-        status = status if status is not None else "assumed"
-        source = source if source is not None else _OVERRIDE_SOURCE
-    if status is None:
-        raise w.err(f"{key}.status", f"missing: every value needs a status ({', '.join(STATUSES)})")
-    if status not in STATUSES:
-        raise w.err(f"{key}.status", f"unknown status {status!r} (allowed: {', '.join(STATUSES)})")
-    if status == "derived":
-        if rule is None:
-            raise w.err(f"{key}.rule", "a derived value must name the rule it was derived by")
-        rule = _string(w, f"{key}.rule", rule)
-    elif rule is not None:
-        raise w.err(f"{key}.rule", f"'rule' is only for derived values (status here: {status})")
-    if source is None:
-        raise w.err(f"{key}.source", "missing: every value needs a source (text)")
-    return Provenance(str(status), rule, _string(w, f"{key}.source", source))
-
-
-def _bare(w: _Where, x: Any, container_key: str = "value") -> Any:
-    """Wrap a bare override value (no tags) so it parses like a tagged one."""
-    if w.override and not (isinstance(x, dict) and (container_key in x or "status" in x)):
-        return {container_key: x}
-    return x
-
-
-def _tagged_scalar(w: _Where, key: str, x: Any) -> tuple[float, Provenance]:
-    m = _mapping(w, key, _bare(w, x), ("value", *_TAG_KEYS), ("value",))
-    return _number(w, f"{key}.value", m["value"]), _provenance(w, key, m)
-
-
-def _tagged_vector(w: _Where, key: str, x: Any, n: int) -> tuple[np.ndarray, Provenance]:
-    m = _mapping(w, key, _bare(w, x), ("value", *_TAG_KEYS), ("value",))
-    return _vector(w, f"{key}.value", m["value"], n), _provenance(w, key, m)
-
-
-def _tagged_six(w: _Where, key: str, x: Any) -> tuple[np.ndarray, dict[str, Provenance]]:
-    """Read a 6-vector, as ``{value: [6], tags}`` or per axis ``{surge: ..., ..., yaw: ..., tags}``."""
-    x = _bare(w, x)
-    if isinstance(x, dict) and "value" in x:
-        values, prov = _tagged_vector(w, key, x, 6)
-        return values, {f"{key}.{axis}": prov for axis in DOF_NAMES}
-    m = _mapping(w, key, x, ("value", *DOF_NAMES, *_TAG_KEYS), DOF_NAMES)
-    group = {k: m[k] for k in _TAG_KEYS if k in m}
-    defaults = Provenance(group.get("status"), group.get("rule"), group.get("source"))  # type: ignore[arg-type]
-    values = np.zeros(6)
-    provs: dict[str, Provenance] = {}
-    for i, axis in enumerate(DOF_NAMES):
-        entry = m[axis]
-        ak = f"{key}.{axis}"
-        if isinstance(entry, dict):
-            entry = _mapping(w, ak, entry, ("value", *_TAG_KEYS), ("value",))
-            values[i] = _number(w, f"{ak}.value", entry["value"])
-            provs[ak] = _provenance(w, ak, entry, defaults)
-        else:
-            values[i] = _number(w, ak, entry)
-            provs[ak] = _provenance(w, ak, {}, defaults)
-    return values, provs
-
-
-def _check_signs(w: _Where, key: str, values: np.ndarray, convention: str) -> np.ndarray:
-    """Convert one hydrodynamic 6-vector to positive magnitudes, refusing entries of the wrong sign."""
-    wrong = values > 0.0 if convention == "fossen-negative" else values < 0.0
-    if np.any(wrong):
-        axes = ", ".join(a for a, bad in zip(DOF_NAMES, wrong, strict=True) if bad)
-        if convention == "fossen-negative":
-            raise w.err(
-                key,
-                f"mixed signs: positive entries ({axes}) under 'sign_convention: fossen-negative'; write "
-                "every hydrodynamic coefficient of the file as the source's negative derivative, or all as "
-                "positive magnitudes with 'sign_convention: positive-magnitudes'",
-            )
-        if w.override:
-            raise w.err(
-                key, f"negative entries ({axes}): override coefficients are positive magnitudes (spec 06)"
-            )
-        raise w.err(
-            key,
-            f"negative entries ({axes}): murkit stores hydrodynamic coefficients as positive magnitudes "
-            "(spec 06); if the source writes Fossen-style negative derivatives, write all of them so and set "
-            "'sign_convention: fossen-negative' (mixed signs are refused)",
-        )
-    return -values if convention == "fossen-negative" else values
-
-
-def _refuse_mixed_file_signs(w: _Where, hydro: Mapping[str, np.ndarray], convention: str) -> None:
-    """Refuse a file whose hydrodynamic coefficients mix signs (checked before per-key conversion)."""
-    if convention != "positive-magnitudes":
-        return
-    positive = [k for k, v in hydro.items() if np.any(v > 0.0)]
-    negative = [k for k, v in hydro.items() if np.any(v < 0.0)]
-    if positive and negative:
-        raise w.err(
-            negative[0],
-            f"mixed signs: '{negative[0]}' has negative entries while '{positive[0]}' has positive ones; a "
-            "file writes all hydrodynamic coefficients either as positive magnitudes (the default) or all as "
-            "Fossen-style negative derivatives ('sign_convention: fossen-negative')",
-        )
-
-
-def _buoyancy(w: _Where, key: str, x: Any) -> tuple[float | None, Provenance]:
-    m = _mapping(w, key, x, ("volume", "neutral", *_TAG_KEYS))
-    if ("volume" in m) == ("neutral" in m):
-        raise w.err(key, "give exactly one of 'volume' (m^3) or 'neutral: true'")
-    prov = _provenance(w, key, m)
-    if "neutral" in m:
-        if m["neutral"] is not True:
-            raise w.err(f"{key}.neutral", f"must be true (or give 'volume'), got {_describe(m['neutral'])}")
-        return None, prov
-    volume = _number(w, f"{key}.volume", m["volume"])
-    if volume <= 0.0:
-        raise w.err(f"{key}.volume", f"must be positive, got {volume}")
-    return volume, prov
-
-
-def _thruster_model(w: _Where, key: str, x: Any) -> tuple[PropellerMap | StaticPwmMap, dict[str, Any]]:
-    if not isinstance(x, dict):
-        raise w.err(key, f"must be a mapping with 'type' ({', '.join(THRUSTER_MODELS)}), got {_describe(x)}")
-    kind = _choice(w, f"{key}.type", x.get("type"), tuple(THRUSTER_MODELS))
-    cls = THRUSTER_MODELS[kind]
-    fields = tuple(f.name for f in dataclasses.fields(cls))
-    _mapping(w, key, x, ("type", *fields, *_TAG_KEYS))
-    kwargs = {k: _number(w, f"{key}.{k}", v) for k, v in x.items() if k in fields}
-    try:
-        model = cls(**kwargs)
-    except ParameterError as err:
-        raise err.with_context(file=w.file, key_prefix=w.prefix + key) from None
-    return model, {k: x[k] for k in _TAG_KEYS if k in x}
-
-
-def _thrusters(w: _Where, key: str, x: Any) -> tuple[tuple[ThrusterParams, ...], dict[str, Provenance]]:
-    x = _bare(w, x, "items")
-    group_keys = ("items", "model", "pwm_min_us", "pwm_max_us", *_TAG_KEYS)
-    m = _mapping(w, key, x, group_keys, ("items", "model") if not w.override else ("items",))
-    group = _provenance(w, key, m)
-    items = m["items"]
-    if not isinstance(items, list) or not items:
-        raise w.err(f"{key}.items", "must be a non-empty list of thrusters")
-    default_model: tuple[PropellerMap | StaticPwmMap, dict[str, Any]] | None = None
-    if "model" in m:
-        default_model = _thruster_model(w, f"{key}.model", m["model"])
-    out: list[ThrusterParams] = []
-    provs: dict[str, Provenance] = {}
-    item_keys = ("name", "position", "direction", "model", "pwm_min_us", "pwm_max_us", *_TAG_KEYS)
-    for i, raw in enumerate(items):
-        ik = f"{key}.items[{i}]"
-        item = _mapping(w, ik, raw, item_keys, ("name", "position", "direction"))
-        name = _string(w, f"{ik}.name", item["name"])
-        if any(t.name == name for t in out):
-            raise w.err(f"{ik}.name", f"duplicate thruster name {name!r}")
-        if "model" in item:
-            model, model_tags = _thruster_model(w, f"{ik}.model", item["model"])
-        elif default_model is not None:
-            model, model_tags = default_model
-        else:
-            raise w.err(f"{ik}.model", "missing: give 'model' here or for all thrusters")
-        pwm = {
-            k: _number(w, f"{ik}.{k}", item.get(k, m.get(k)))
-            for k in ("pwm_min_us", "pwm_max_us")
-            if k in item or k in m
-        }
-        try:
-            thruster = ThrusterParams(
-                name=name,
-                position=_vector(w, f"{ik}.position", item["position"], 3),
-                direction=_vector(w, f"{ik}.direction", item["direction"], 3),
-                model=model,
-                **pwm,
-            )
-        except ParameterError as err:
-            raise err.with_context(file=w.file, key_prefix=w.prefix + ik) from None
-        out.append(thruster)
-        provs[f"thrusters.{name}"] = _provenance(w, ik, item, group)
-        provs[f"thrusters.{name}.model"] = _provenance(w, f"{ik}.model", model_tags, group)
-    return tuple(out), provs
-
-
-def _ports(w: _Where, key: str, x: Any) -> tuple[dict[str, Port], dict[str, Provenance]]:
-    if w.override and isinstance(x, dict) and not set(x) <= {"items", *_TAG_KEYS}:
-        x = {"items": x}
-    m = _mapping(w, key, x, ("items", *_TAG_KEYS), ("items",))
-    group = _provenance(w, key, m)
-    items = m["items"]
-    if not isinstance(items, dict) or not items:
-        raise w.err(f"{key}.items", "must be a non-empty mapping of port name to {position, normal}")
+def _equipment(
+    keys: _Keys, provenance: dict[str, Provenance]
+) -> tuple[tuple[ThrusterParams, ...], dict[str, Port]]:
+    """Thrusters and docking ports (none when the keys are absent), in the file's body frame."""
+    thrusters: tuple[ThrusterParams, ...] = ()
+    if "thrusters" in keys:
+        thrusters, provs = keys.read("thrusters", pf.thrusters)
+        provenance.update(provs)
     ports: dict[str, Port] = {}
-    provs: dict[str, Provenance] = {}
-    for name, raw in items.items():
-        pk = f"{key}.items.{name}"
-        item = _mapping(w, pk, raw, ("position", "normal", *_TAG_KEYS), ("position", "normal"))
-        normal = _vector(w, f"{pk}.normal", item["normal"], 3)
-        length = float(np.linalg.norm(normal))
-        if length < 1e-9:
-            raise w.err(f"{pk}.normal", "must not be the zero vector")
-        name = _string(w, pk, name)
-        ports[name] = Port(
-            name=name, position=_vector(w, f"{pk}.position", item["position"], 3), normal=normal / length
+    if "ports" in keys:
+        ports, port_provs = keys.read("ports", pf.ports)
+        provenance.update(port_provs)
+    return thrusters, ports
+
+
+def _module_params(
+    keys: _Keys,
+    mass: float,
+    inertia: np.ndarray,
+    hydro: Mapping[str, np.ndarray],
+    r_b: np.ndarray,
+    volume: float | None,
+    *,
+    rigid: bool,
+) -> ModuleParams:
+    """The ModuleParams (about the CoM); its own refusals are named at the key of the group they come from."""
+    try:
+        return ModuleParams(
+            mass=mass,
+            inertia=inertia,
+            added_mass=hydro["added_mass"],
+            linear_damping=hydro["linear_damping"],
+            quadratic_damping=hydro["quadratic_damping"],
+            r_b=r_b,
+            volume=volume,
+            rigid_body_inertia=rigid,
         )
-        provs[f"ports.{name}"] = _provenance(w, pk, item, group)
-    return ports, provs
-
-
-def _frozen(arr: np.ndarray) -> np.ndarray:
-    arr = np.array(arr, dtype=float)
-    arr.setflags(write=False)
-    return arr
+    except ParameterError as err:
+        where = keys.where(err.key) if err.key in keys else keys.file
+        raise err.with_context(file=where.file, key_prefix=where.prefix.rstrip(".") or None) from None
 
 
 # --- building a preset --------------------------------------------------------------------------------------
@@ -570,128 +411,41 @@ def preset_from_dict(
     ParameterError
         Naming the file, the key and what is wrong.
     """
-    fw = _Where(source_file)
-    ow = _Where(overrides_file or source_file, prefix="overrides.", override=True)
-    data = _mapping(fw, "", data, PRESET_KEYS)
-    if require_version and "murkit" not in data:
-        raise fw.err("murkit", f"missing required key: preset files start with 'murkit: {FORMAT_VERSION}'")
-    if "murkit" in data and (isinstance(data["murkit"], bool) or data["murkit"] != FORMAT_VERSION):
-        raise fw.err(
-            "murkit", f"unsupported format version {data['murkit']!r} (this murkit reads {FORMAT_VERSION})"
-        )
-    overrides = dict(overrides or {})
-    for k in overrides:
-        if k not in PRESET_KEYS:
-            raise ow.err(str(k), f"unknown preset key (allowed: {', '.join(PRESET_KEYS)})")
-        if k in _NOT_OVERRIDABLE:
-            raise ow.err(str(k), "cannot be overridden")
-    merged: dict[str, tuple[Any, _Where]] = {k: (v, fw) for k, v in data.items()}
-    merged.update({k: (v, ow) for k, v in overrides.items()})
-    for k in _REQUIRED:
-        if k not in merged:
-            raise fw.err(k, "missing required key")
-
-    def get(k: str) -> tuple[Any, _Where]:
-        return merged[k]
-
-    name = _string(get("name")[1], "name", get("name")[0])
-    text = {k: _string(get(k)[1], k, get(k)[0]) for k in ("description", "configuration")}
-    water = _choice(get("water")[1], "water", get("water")[0], WATERS)
-    raw_sources, sw = get("sources")
-    if not isinstance(raw_sources, list) or not raw_sources:
-        raise sw.err("sources", "must be a non-empty list of citations (text)")
-    sources = tuple(_string(sw, f"sources[{i}]", s) for i, s in enumerate(raw_sources))
-    notes = _string(get("notes")[1], "notes", get("notes")[0]) if "notes" in merged else ""
-    convention = _choice(
-        fw, "sign_convention", data.get("sign_convention", SIGN_CONVENTIONS[0]), SIGN_CONVENTIONS
+    fw = pf.Where(source_file)
+    ow = pf.Where(overrides_file or source_file, prefix="overrides.", override=True)
+    keys = _merge(data, overrides, fw, ow, require_version)
+    text = _text_keys(keys)
+    convention = pf.choice(
+        fw, "sign_convention", keys.data.get("sign_convention", SIGN_CONVENTIONS[0]), SIGN_CONVENTIONS
     )
     waiver = None
-    if "inertia_triangle_waiver" in data:
-        waiver = _string(fw, "inertia_triangle_waiver", data["inertia_triangle_waiver"])
-    inertia_about = "com"
-    if "inertia_about" in merged:
-        inertia_about = _choice(
-            get("inertia_about")[1], "inertia_about", get("inertia_about")[0], INERTIA_REFERENCES
-        )
-
+    if "inertia_triangle_waiver" in keys.data:
+        waiver = pf.string(fw, "inertia_triangle_waiver", keys.data["inertia_triangle_waiver"])
+    inertia_about = (
+        keys.read("inertia_about", pf.choice, INERTIA_REFERENCES) if "inertia_about" in keys else "com"
+    )
     provenance: dict[str, Provenance] = {}
-    mass, provenance["mass"] = _tagged_scalar(get("mass")[1], "mass", get("mass")[0])
-    if mass <= 0.0:
-        raise get("mass")[1].err("mass.value", f"must be positive, got {mass}")
-    raw_inertia, iw = get("inertia")
-    im = _mapping(iw, "inertia", _bare(iw, raw_inertia), ("value", *_TAG_KEYS), ("value",))
-    provenance["inertia"] = _provenance(iw, "inertia", im)
-    value = im["value"]
-    if isinstance(value, list) and value and all(isinstance(row, list) for row in value):
-        if len(value) != 3:
-            raise iw.err("inertia.value", f"a matrix must have 3 rows, got {len(value)}")
-        inertia = np.array([_vector(iw, f"inertia.value[{i}]", row, 3) for i, row in enumerate(value)])
-    else:
-        inertia = np.diag(_vector(iw, "inertia.value", value, 3))
-
-    hydro: dict[str, np.ndarray] = {}
-    for k in HYDRO_KEYS:
-        hydro[k], provs = _tagged_six(get(k)[1], k, get(k)[0])
-        provenance.update(provs)
-    _refuse_mixed_file_signs(fw, {k: v for k, v in hydro.items() if get(k)[1] is fw}, convention)
-    for k in HYDRO_KEYS:
-        w = get(k)[1]
-        hydro[k] = _check_signs(w, k, hydro[k], convention if w is fw else SIGN_CONVENTIONS[0])
-
-    r_b, provenance["r_b"] = _tagged_vector(get("r_b")[1], "r_b", get("r_b")[0], 3)
-    volume, provenance["buoyancy"] = _buoyancy(get("buoyancy")[1], "buoyancy", get("buoyancy")[0])
-    r_g = np.zeros(3)
-    if "r_g" in merged:
-        r_g, provenance["r_g"] = _tagged_vector(get("r_g")[1], "r_g", get("r_g")[0], 3)
-    size = None
-    if "size" in merged:
-        size, provenance["size"] = _tagged_vector(get("size")[1], "size", get("size")[0], 3)
-        if np.any(size <= 0.0):
-            raise get("size")[1].err("size.value", f"entries must be positive, got {size.tolist()}")
-    thrusters: tuple[ThrusterParams, ...] = ()
-    if "thrusters" in merged:
-        thrusters, provs = _thrusters(get("thrusters")[1], "thrusters", get("thrusters")[0])
-        provenance.update(provs)
-    ports: dict[str, Port] = {}
-    if "ports" in merged:
-        ports, provs = _ports(get("ports")[1], "ports", get("ports")[0])
-        provenance.update(provs)
+    mass, inertia = _rigid_body(keys, provenance)
+    hydro = _hydrodynamics(keys, convention, provenance)
+    r_b, volume, r_g, size = _geometry(keys, provenance)
+    thrusters, ports = _equipment(keys, provenance)
 
     # Move the body origin to the CoM (module docstring, "Body origin").
     if inertia_about == "origin":
         inertia = inertia - mass * (float(r_g @ r_g) * np.eye(3) - np.outer(r_g, r_g))
-    thrusters = tuple(dataclasses.replace(t, position=t.position - r_g) for t in thrusters)
-    ports = {
-        n: dataclasses.replace(p, position=_frozen(p.position - r_g), normal=_frozen(p.normal))
-        for n, p in ports.items()
-    }
-
-    try:
-        params = ModuleParams(
-            mass=mass,
-            inertia=inertia,
-            added_mass=hydro["added_mass"],
-            linear_damping=hydro["linear_damping"],
-            quadratic_damping=hydro["quadratic_damping"],
-            r_b=r_b - r_g,
-            volume=volume,
-            rigid_body_inertia=waiver is None,
-        )
-    except ParameterError as err:
-        where = get(err.key)[1] if err.key in merged else fw
-        raise err.with_context(file=where.file, key_prefix=where.prefix.rstrip(".") or None) from None
+    params = _module_params(keys, mass, inertia, hydro, r_b - r_g, volume, rigid=waiver is None)
     return Preset(
-        name=name,
-        description=text["description"],
-        configuration=text["configuration"],
-        water=water,
-        sources=sources,
-        notes=notes,
+        **text,
         params=params,
-        thrusters=thrusters,
-        ports=types.MappingProxyType(ports),
-        size=None if size is None else _frozen(size),
-        r_g=_frozen(r_g),
+        thrusters=tuple(dataclasses.replace(t, position=t.position - r_g) for t in thrusters),
+        ports=types.MappingProxyType(
+            {
+                n: dataclasses.replace(p, position=pf.frozen(p.position - r_g), normal=pf.frozen(p.normal))
+                for n, p in ports.items()
+            }
+        ),
+        size=None if size is None else pf.frozen(size),
+        r_g=pf.frozen(r_g),
         provenance=types.MappingProxyType(provenance),
         source_file=source_file,
     )

@@ -41,7 +41,7 @@ from murkit.assembly.reference import Waypoint
 from murkit.assembly.thruster_faults import DetectionOptions, ThrusterFault
 from murkit.errors import MurkitInputError, ScenarioError
 from murkit.formats.limits import MAX_ANGLE_DEG, MAX_DURATION_S, MAX_PARAMETER, MAX_SPEED
-from murkit.formats.schema import AngleDeg, Duration, Position, SampleTime, StrictModel
+from murkit.formats.schema import AngleDeg, Duration, Position, SampleTime, StrictModel, dataclass_defaults
 from murkit.formats.yaml_io import scenario_error_from_validation
 from murkit.scenario.morphology import MorphologyScenario
 
@@ -49,65 +49,93 @@ Vec3 = Annotated[list[Position], Field(min_length=3, max_length=3)]
 Positive = Annotated[float, Field(gt=0, le=MAX_PARAMETER)]
 """A positive setting (speeds, scales, thresholds, weights, rate limits), within the plausibility bound."""
 
+_CONFIG = dataclass_defaults(ControllerConfig)
+"""The controller's defaults: the keys of ``controller:`` left out take these (degrees converted)."""
+_GAINS = dataclass_defaults(Gains)
+_DETECTION = dataclass_defaults(DetectionOptions)
+YAW_RATE_DEG = 10.0
+"""Default heading rate of the file format, deg/s (docs/scenario-reference.md). It is the documented contract of
+scenario files and differs from the API's ``ControllerConfig.yaw_rate`` (0.2 rad/s, 11.5 deg/s)."""
+
 
 class WaypointSpec(StrictModel):
     """A waypoint or setpoint: position of the combined CoM in {n} (m), heading (deg), hold time (s)."""
 
     position: Vec3
     yaw_deg: AngleDeg | None = None
-    hold: Duration = 0.0
+    hold: Duration = dataclass_defaults(Waypoint)["hold"]
 
 
 class GainsSpec(StrictModel):
-    """Bryson scales (acceptable errors) of the LQR weights."""
+    """Bryson scales (acceptable errors) of the LQR weights; defaults those of :class:`~murkit.assembly.lqr.Gains`."""
 
-    position: Positive = 0.1
-    attitude_deg: Positive = float(np.degrees(0.1))
-    velocity: Positive = 0.2
-    rate_deg: Positive = float(np.degrees(0.3))
-    integral_time: Positive = 4.0
-    effort: Annotated[float, Field(gt=0, le=1)] = 0.3
+    position: Positive = _GAINS["position"]
+    attitude_deg: Positive = float(np.degrees(_GAINS["attitude"]))
+    velocity: Positive = _GAINS["velocity"]
+    rate_deg: Positive = float(np.degrees(_GAINS["rate"]))
+    integral_time: Positive = _GAINS["integral_time"]
+    effort: Annotated[float, Field(gt=0, le=1)] = _GAINS["effort"]
+
+    def gains(self) -> Gains:
+        """The :class:`~murkit.assembly.lqr.Gains` these scales give (angles in rad)."""
+        return Gains(
+            position=self.position,
+            attitude=float(np.radians(self.attitude_deg)),
+            velocity=self.velocity,
+            rate=float(np.radians(self.rate_deg)),
+            integral_time=self.integral_time,
+            effort=self.effort,
+        )
 
 
 class AllocationSpec(StrictModel):
     """``allocation:``: method, QP rate limit (N/s) and per-thruster preference weights per module."""
 
-    method: Literal["qp", "pinv"] = "qp"
-    rate_limit: Positive | None = None
+    method: Literal["qp", "pinv"] = _CONFIG["allocator"]
+    rate_limit: Positive | None = _CONFIG["rate_limit"]
     weights: dict[str, list[Positive]] | None = None
 
 
 class MpcSpec(StrictModel):
     """``mpc:``: prediction horizon in controller periods."""
 
-    horizon: Annotated[int, Field(ge=1, le=200)] = 15
+    horizon: Annotated[int, Field(ge=1, le=200)] = _CONFIG["horizon"]
 
 
 class DetectionSpec(StrictModel):
-    """``detection:``: residual test settings."""
+    """``detection:``: residual test settings; defaults those of the controller and its DetectionOptions."""
 
-    enabled: bool = True
-    threshold: Positive = 0.5
-    explained: Annotated[float, Field(gt=0, le=1)] = 0.8
-    confirm: Duration = 0.2
-    filter_time: Duration = 0.1
+    enabled: bool = _CONFIG["detect"]
+    threshold: Positive = _DETECTION["threshold"]
+    explained: Annotated[float, Field(gt=0, le=1)] = _DETECTION["explained"]
+    confirm: Duration = _DETECTION["confirm"]
+    filter_time: Duration = _DETECTION["filter_time"]
+
+    def options(self) -> DetectionOptions:
+        """The :class:`~murkit.assembly.thruster_faults.DetectionOptions` of these settings."""
+        return DetectionOptions(
+            threshold=self.threshold,
+            explained=self.explained,
+            confirm=self.confirm,
+            filter_time=self.filter_time,
+        )
 
 
 class ControllerSpec(StrictModel):
     """The ``controller:`` section."""
 
     type: Literal["lqr", "mpc"]
-    period: SampleTime = 0.05
-    reference: str | None = None
+    period: SampleTime = _CONFIG["period"]
+    reference: str | None = _CONFIG["reference"]
     setpoint: WaypointSpec | None = None
     waypoints: list[WaypointSpec] | None = None
-    speed: Annotated[float, Field(gt=0, le=MAX_SPEED)] = 0.2
-    yaw_rate_deg: Annotated[float, Field(gt=0, le=MAX_ANGLE_DEG)] = 10.0
-    gains: Any = "auto"  # "auto" or a GainsSpec mapping, validated in controller_from_section
+    speed: Annotated[float, Field(gt=0, le=MAX_SPEED)] = _CONFIG["speed"]
+    yaw_rate_deg: Annotated[float, Field(gt=0, le=MAX_ANGLE_DEG)] = YAW_RATE_DEG
+    gains: Any = "auto"  # "auto" or a GainsSpec mapping, validated by _gains
     allocation: AllocationSpec = Field(default_factory=AllocationSpec)
     mpc: MpcSpec | None = None
     detection: DetectionSpec = Field(default_factory=DetectionSpec)
-    blend_time: Annotated[float, Field(gt=0, le=MAX_DURATION_S)] = 3.0
+    blend_time: Annotated[float, Field(gt=0, le=MAX_DURATION_S)] = _CONFIG["blend_time"]
 
 
 class FaultSpec(StrictModel):
@@ -115,7 +143,7 @@ class FaultSpec(StrictModel):
 
     at: Annotated[float, Field(ge=0)]
     module: str
-    thruster: Any  # 1-based index or thruster name, validated in faults_from_section
+    thruster: Any  # 1-based index or thruster name, validated by _fault_thruster
     kind: Literal["dead", "stuck", "weakened"]
     value: float | None = None
 
@@ -127,39 +155,42 @@ def _validate(model: type[BaseModel], raw: Any, file: str | None, prefix: str) -
         raise scenario_error_from_validation(err, file=file).with_context(key_prefix=prefix) from None
 
 
-def controller_from_section(raw: Any, scenario: MorphologyScenario) -> ControllerConfig:
-    """Validate a raw ``controller:`` section against the scenario and build the ControllerConfig."""
-    file = scenario.file
-    if not isinstance(raw, dict):
-        raise ScenarioError(
-            "'controller' must be a mapping (type, setpoint or waypoints, ...)", file=file, key="controller"
-        )
-    spec: ControllerSpec = _validate(ControllerSpec, raw, file, "controller")
-    names = scenario.morphology.names
-    if not any(m.thrusters for m in scenario.morphology.modules):
+def _check_reference(spec: ControllerSpec, scenario: MorphologyScenario) -> None:
+    """Some module has thrusters, and the reference module (when named) is one of them."""
+    file, morphology = scenario.file, scenario.morphology
+    if not any(m.thrusters for m in morphology.modules):
         raise ScenarioError(
             "no module has thrusters: the controller would have nothing to drive (the run would be open loop)",
             file=file,
             key="controller",
         )
-    if spec.reference is not None:
-        if spec.reference not in names:
-            raise ScenarioError(
-                f"unknown module '{spec.reference}' (modules: {', '.join(names)})",
-                file=file,
-                key="controller.reference",
-            )
-        if not scenario.morphology.module(spec.reference).thrusters:
-            raise ScenarioError(
-                f"module '{spec.reference}' has no thrusters", file=file, key="controller.reference"
-            )
+    if spec.reference is None:
+        return
+    if spec.reference not in morphology.names:
+        raise ScenarioError(
+            f"unknown module '{spec.reference}' (modules: {', '.join(morphology.names)})",
+            file=file,
+            key="controller.reference",
+        )
+    if not morphology.module(spec.reference).thrusters:
+        raise ScenarioError(
+            f"module '{spec.reference}' has no thrusters", file=file, key="controller.reference"
+        )
+
+
+def _check_path(spec: ControllerSpec, file: str | None) -> None:
+    """At most one of setpoint and waypoints, waypoints not empty, MPC settings only for ``type: mpc``."""
     if spec.setpoint is not None and spec.waypoints is not None:
         raise ScenarioError("give either 'setpoint' or 'waypoints', not both", file=file, key="controller")
     if spec.waypoints is not None and not spec.waypoints:
         raise ScenarioError("'waypoints' needs at least one waypoint", file=file, key="controller.waypoints")
     if spec.mpc is not None and spec.type != "mpc":
         raise ScenarioError("'mpc' settings need 'type: mpc'", file=file, key="controller.mpc")
-    dt = scenario.options.dt
+
+
+def _check_schedule(spec: ControllerSpec, scenario: MorphologyScenario) -> None:
+    """The period is a whole number of steps, and no PWM input competes with the controller's commands."""
+    file, dt = scenario.file, scenario.options.dt
     if spec.period < dt:
         raise ScenarioError(
             f"'period' ({spec.period} s) is shorter than the step dt ({dt} s)",
@@ -182,7 +213,11 @@ def controller_from_section(raw: Any, scenario: MorphologyScenario) -> Controlle
                 file=file,
                 key=f"inputs.{name}.pwm",
             )
-    alloc = spec.allocation
+
+
+def _allocation_weights(alloc: AllocationSpec, scenario: MorphologyScenario) -> dict[str, list[float]]:
+    """The QP's preference weights per module: QP only, known modules, one weight per thruster."""
+    file = scenario.file
     if alloc.method != "qp":
         for option in ("rate_limit", "weights"):
             if getattr(alloc, option) is not None:
@@ -192,9 +227,9 @@ def controller_from_section(raw: Any, scenario: MorphologyScenario) -> Controlle
                     key=f"controller.allocation.{option}",
                 )
     weights: dict[str, list[float]] = {}
-    for name, values in (spec.allocation.weights or {}).items():
+    for name, values in (alloc.weights or {}).items():
         key = f"controller.allocation.weights.{name}"
-        if name not in names:
+        if name not in scenario.morphology.names:
             raise ScenarioError(f"unknown module '{name}'", file=file, key=key)
         n = len(scenario.morphology.module(name).thrusters)
         if len(values) != n:
@@ -202,8 +237,27 @@ def controller_from_section(raw: Any, scenario: MorphologyScenario) -> Controlle
                 f"module '{name}' has {n} thrusters but {len(values)} weights were given", file=file, key=key
             )
         weights[name] = list(values)
+    return weights
+
+
+def _gains(value: Any, file: str | None) -> Gains:
+    """The LQR's Bryson scales: ``auto`` (the defaults) or a mapping of :class:`GainsSpec` keys."""
+    if value == "auto":
+        return GainsSpec().gains()
+    if isinstance(value, dict):
+        spec: GainsSpec = _validate(GainsSpec, value, file, "controller.gains")
+        return spec.gains()
+    raise ScenarioError(
+        f"'gains' must be 'auto' or a mapping of Bryson scales (got {value!r})",
+        file=file,
+        key="controller.gains",
+    )
+
+
+def _waypoints(spec: ControllerSpec) -> tuple[Waypoint, ...]:
+    """The path: the setpoint as a one-waypoint path, the waypoints, or none (hold station); yaw in rad."""
     wps = [spec.setpoint] if spec.setpoint is not None else list(spec.waypoints or [])
-    waypoints = tuple(
+    return tuple(
         Waypoint(
             position=np.asarray(w.position, dtype=float),
             yaw=None if w.yaw_deg is None else float(np.radians(w.yaw_deg)),
@@ -211,45 +265,69 @@ def controller_from_section(raw: Any, scenario: MorphologyScenario) -> Controlle
         )
         for w in wps
     )
-    if spec.gains == "auto":
-        g = GainsSpec()
-    elif isinstance(spec.gains, dict):
-        g = _validate(GainsSpec, spec.gains, file, "controller.gains")
-    else:
+
+
+def controller_from_section(raw: Any, scenario: MorphologyScenario) -> ControllerConfig:
+    """Validate a raw ``controller:`` section against the scenario and build the ControllerConfig."""
+    file = scenario.file
+    if not isinstance(raw, dict):
         raise ScenarioError(
-            f"'gains' must be 'auto' or a mapping of Bryson scales (got {spec.gains!r})",
-            file=file,
-            key="controller.gains",
+            "'controller' must be a mapping (type, setpoint or waypoints, ...)", file=file, key="controller"
         )
-    d = spec.detection
+    spec: ControllerSpec = _validate(ControllerSpec, raw, file, "controller")
+    _check_reference(spec, scenario)
+    _check_path(spec, file)
+    _check_schedule(spec, scenario)
+    weights = _allocation_weights(spec.allocation, scenario)
+    gains = _gains(spec.gains, file)
     try:
         return ControllerConfig(
             kind=spec.type,
             period=spec.period,
             reference=spec.reference,
-            waypoints=waypoints,
+            waypoints=_waypoints(spec),
             speed=spec.speed,
             yaw_rate=float(np.radians(spec.yaw_rate_deg)),
-            gains=Gains(
-                position=g.position,
-                attitude=float(np.radians(g.attitude_deg)),
-                velocity=g.velocity,
-                rate=float(np.radians(g.rate_deg)),
-                integral_time=g.integral_time,
-                effort=g.effort,
-            ),
+            gains=gains,
             allocator=spec.allocation.method,
             rate_limit=spec.allocation.rate_limit,
             weights=weights,
-            horizon=spec.mpc.horizon if spec.mpc is not None else 15,
-            detect=d.enabled,
-            detection=DetectionOptions(
-                threshold=d.threshold, explained=d.explained, confirm=d.confirm, filter_time=d.filter_time
-            ),
+            horizon=(spec.mpc or MpcSpec()).horizon,
+            detect=spec.detection.enabled,
+            detection=spec.detection.options(),
             blend_time=spec.blend_time,
         )
     except MurkitInputError as err:
         raise ScenarioError(err.message, file=file, key=err.key or "controller") from None
+
+
+def _fault_thruster(key: str, spec: FaultSpec, scenario: MorphologyScenario) -> int:
+    """The 0-based index of a fault's thruster, given as a 1-based index or a thruster name."""
+    file = scenario.file
+    thrusters = scenario.morphology.module(spec.module).thrusters
+    if isinstance(spec.thruster, bool) or not isinstance(spec.thruster, (int, str)):
+        raise ScenarioError(
+            f"'thruster' must be a 1-based index or a thruster name (got {spec.thruster!r})",
+            file=file,
+            key=f"{key}.thruster",
+        )
+    if isinstance(spec.thruster, str):
+        labels = [th.name for th in thrusters]
+        if spec.thruster not in labels:
+            raise ScenarioError(
+                f"module '{spec.module}' has no thruster '{spec.thruster}' (its thrusters: "
+                f"{', '.join(labels) or 'none'})",
+                file=file,
+                key=f"{key}.thruster",
+            )
+        return labels.index(spec.thruster)
+    if not 1 <= spec.thruster <= len(thrusters):
+        raise ScenarioError(
+            f"module '{spec.module}' has {len(thrusters)} thrusters; no thruster {spec.thruster} (1-based)",
+            file=file,
+            key=f"{key}.thruster",
+        )
+    return int(spec.thruster) - 1
 
 
 def faults_from_section(raw: Any, scenario: MorphologyScenario) -> tuple[ThrusterFault, ...]:
@@ -261,42 +339,17 @@ def faults_from_section(raw: Any, scenario: MorphologyScenario) -> tuple[Thruste
         )
     out = []
     seen: dict[tuple[str, int, float], int] = {}
+    names = scenario.morphology.names
     for i, entry in enumerate(raw):
         key = f"faults[{i}]"
         spec: FaultSpec = _validate(FaultSpec, entry, file, key)
-        names = scenario.morphology.names
         if spec.module not in names:
             raise ScenarioError(
                 f"unknown module '{spec.module}' (modules: {', '.join(names)})",
                 file=file,
                 key=f"{key}.module",
             )
-        thrusters = scenario.morphology.module(spec.module).thrusters
-        if isinstance(spec.thruster, bool) or not isinstance(spec.thruster, (int, str)):
-            raise ScenarioError(
-                f"'thruster' must be a 1-based index or a thruster name (got {spec.thruster!r})",
-                file=file,
-                key=f"{key}.thruster",
-            )
-        if isinstance(spec.thruster, str):
-            labels = [th.name for th in thrusters]
-            if spec.thruster not in labels:
-                raise ScenarioError(
-                    f"module '{spec.module}' has no thruster '{spec.thruster}' (its thrusters: "
-                    f"{', '.join(labels) or 'none'})",
-                    file=file,
-                    key=f"{key}.thruster",
-                )
-            index = labels.index(spec.thruster)
-        else:
-            if not 1 <= spec.thruster <= len(thrusters):
-                raise ScenarioError(
-                    f"module '{spec.module}' has {len(thrusters)} thrusters; no thruster "
-                    f"{spec.thruster} (1-based)",
-                    file=file,
-                    key=f"{key}.thruster",
-                )
-            index = spec.thruster - 1
+        index = _fault_thruster(key, spec, scenario)
         if spec.at > scenario.duration:
             raise ScenarioError(
                 f"fault at {spec.at} s is after the end of the run ({scenario.duration} s)",

@@ -1,4 +1,4 @@
-"""Docking scenario files: schema, validation and loading (spec 00, "Scenario files"; spec 05; Table P7).
+"""Docking scenario files: validation and loading (spec 00, "Scenario files"; spec 05; Table P7).
 
 A docking scenario names its vehicles (planar models, initial states, cameras with their targets, distance
 limits), fixed objects, the communication links, the controller tuning, the capture tolerances and the run
@@ -6,7 +6,8 @@ length. Every key is validated strictly (unknown keys and wrong types are errors
 every problem becomes a :class:`murkit.errors.ScenarioError` naming the file and the dotted key. Angles in the
 file are in degrees where the key says ``_deg``; the loaded
 :class:`~murkit.docking.setup.DockingScenario` is SI (rad) throughout. Example:
-``examples/docking-p7.yaml``.
+``examples/docking-p7.yaml``. The schema of each section is in :mod:`murkit.scenario.docking_schema`; this
+module checks across keys and builds the domain objects.
 """
 
 from __future__ import annotations
@@ -16,10 +17,10 @@ import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Any
 
 import numpy as np
-from pydantic import Field, ValidationError, model_validator
+from pydantic import ValidationError
 
 from murkit.control.discretisation import TABLEAUX
 from murkit.docking.setup import (
@@ -32,220 +33,25 @@ from murkit.docking.setup import (
     HoldGains,
     VehicleSpec,
 )
-from murkit.errors import ScenarioError
+from murkit.errors import MurkitInputError, ScenarioError
 from murkit.formats.limits import (
-    MAX_ANGLE_DEG,
-    MAX_COUNT,
-    MAX_DENSITY,
     MAX_DURATION_S,
-    MAX_GAIN,
-    MAX_HORIZON,
-    MAX_PARAMETER,
-    MAX_POSITION_M,
-    MAX_SPEED,
 )
-from murkit.formats.schema import AngleDeg, Gain, Position, SampleTime, Speed, StrictModel
 from murkit.formats.yaml_io import (
     load_yaml,
     parse_yaml_text,
     require_versioned_mapping,
     scenario_error_from_validation,
 )
+from murkit.params.preset import load_preset
+from murkit.scenario.docking_schema import BlueRovFile, ControllerFile, DockingScenarioFile, VehicleFile
 
 FORMAT_VERSION = 1
 """The scenario format version this loader reads (the ``murkit:`` key)."""
 
-_Param = Annotated[float, Field(le=MAX_PARAMETER)]
-_Length = Annotated[float, Field(gt=0.0, le=MAX_POSITION_M)]
-Vec2 = Annotated[list[Position], Field(min_length=2, max_length=2)]
-Speed3 = Annotated[list[Speed], Field(min_length=3, max_length=3)]
-Param3 = Annotated[list[_Param], Field(min_length=3, max_length=3)]
-Name = Annotated[str, Field(pattern=r"^[A-Za-z][A-Za-z0-9_]*$", max_length=64)]
 
-
-def _positive(values: Sequence[float], what: str, *, allow_zero: bool = False) -> None:
-    for v in values:
-        if not math.isfinite(v) or (v < 0.0 if allow_zero else v <= 0.0):
-            raise ValueError(f"{what} must be {'non-negative' if allow_zero else 'positive'} finite numbers")
-
-
-class PlanarModelFile(StrictModel):
-    """``vehicles.<name>.model``: the planar model of spec 05 (diagonal M and D)."""
-
-    M_diag: Param3
-    D_diag: Param3
-    u_max: Param3
-
-    @model_validator(mode="after")
-    def _check(self) -> PlanarModelFile:
-        _positive(self.M_diag, "M_diag")
-        _positive(self.D_diag, "D_diag", allow_zero=True)
-        _positive(self.u_max, "u_max")
-        return self
-
-
-class InitialFile(StrictModel):
-    """``vehicles.<name>.initial``: position (N, E; m), heading (``yaw`` rad or ``yaw_deg``), velocity."""
-
-    position: Vec2
-    yaw: Annotated[float, Field(ge=-math.radians(MAX_ANGLE_DEG), le=math.radians(MAX_ANGLE_DEG))] | None = (
-        None
-    )
-    yaw_deg: AngleDeg | None = None
-    velocity: Speed3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
-
-    @model_validator(mode="after")
-    def _check(self) -> InitialFile:
-        if (self.yaw is None) == (self.yaw_deg is None):
-            raise ValueError("give exactly one of 'yaw' (rad) or 'yaw_deg'")
-        return self
-
-    @property
-    def yaw_rad(self) -> float:
-        """Initial heading, rad."""
-        return self.yaw if self.yaw is not None else math.radians(self.yaw_deg or 0.0)
-
-
-class WeightsFile(StrictModel):
-    """Diagonals of the stage-cost weights P (pose error), W (velocity), R (input)."""
-
-    P: Param3
-    W: Param3
-    R: Param3
-
-    @model_validator(mode="after")
-    def _check(self) -> WeightsFile:
-        _positive(self.P, "P", allow_zero=True)
-        _positive(self.W, "W", allow_zero=True)
-        _positive(self.R, "R")
-        return self
-
-
-class CameraFile(StrictModel):
-    """``vehicles.<name>.cameras.<camera>``."""
-
-    mounting_angle_deg: Annotated[float, Field(ge=-360.0, le=360.0)]
-    half_angle_deg: Annotated[float, Field(gt=0.0, lt=90.0)]
-    target: str
-
-
-class DistanceLimitFile(StrictModel):
-    """``vehicles.<name>.distance_limits[i]``: stay within ``d_max`` (m) of an object."""
-
-    object: str
-    d_max: _Length
-
-
-class VehicleFile(StrictModel):
-    """``vehicles.<name>``."""
-
-    model: PlanarModelFile
-    initial: InitialFile
-    weights: WeightsFile | None = None
-    cameras: dict[Name, CameraFile] = Field(default_factory=dict)
-    distance_limits: list[DistanceLimitFile] = Field(default_factory=list)
-    dock_point: Vec2 = Field(default_factory=lambda: [0.0, 0.0])
-    size: Param3 = Field(default_factory=lambda: [0.46, 0.34, 0.25])
-
-    @model_validator(mode="after")
-    def _check(self) -> VehicleFile:
-        _positive(self.size, "size")
-        return self
-
-
-class SolverFile(StrictModel):
-    """``controller.solver``: the local-problem solver and its options (see ``DmpcSettings.solver``).
-
-    ``ipopt`` (stage-wise, expanded, primal–dual warm start), ``fatrop`` (stage structure handed over),
-    ``sqp`` (``sqpmethod`` + HPIPM; ``max_iter`` is the SQP iterations per round, 1 = real-time iteration)
-    or ``ipopt-opti-faithful`` (the source's configuration: Opti, IPOPT defaults, warm start from the
-    previous sample only; ``expand``, ``warm_start``, ``max_iter`` and ``options`` do not apply to it).
-    ``final_max_iter`` (``sqp`` only): SQP iterations of each sample's final round, whose plan is applied.
-    ``options``: passed to the solver (IPOPT or fatrop sub-options, ``sqpmethod`` options such as ``qpsol``
-    and ``qpsol_options``); CasADi refuses unknown ones when the controller is built.
-    """
-
-    name: Literal["ipopt", "fatrop", "sqp", "ipopt-opti-faithful"] = "ipopt"
-    expand: bool = True
-    warm_start: bool = True
-    max_iter: Annotated[int, Field(ge=1, le=MAX_COUNT)] = 200
-    final_max_iter: Annotated[int, Field(ge=1, le=MAX_COUNT)] | None = None
-    options: dict[str, Any] = Field(default_factory=dict)
-
-
-class ControllerFile(StrictModel):
-    """``controller``: tuning of the docking MPC (Table P7)."""
-
-    dt: SampleTime
-    horizon: Annotated[int, Field(ge=1, le=MAX_HORIZON)]
-    rounds: Annotated[int, Field(ge=1, le=MAX_HORIZON)]
-    kappa: Annotated[float, Field(gt=0.0, le=MAX_GAIN)]
-    gamma: Annotated[float, Field(gt=0.0, le=MAX_GAIN)]
-    weights: WeightsFile
-    discretisation: Literal["euler", "midpoint", "heun3", "rk4"] = "rk4"
-    cone_margin_deg: Annotated[float, Field(ge=0.0, lt=90.0)] = 0.0
-    shift_multipliers: bool = True
-    solver: SolverFile = Field(default_factory=SolverFile)
-    multiplier_update: Literal["subgradient", "nesterov"] = "subgradient"
-    consensus: Literal["closed-form", "states"] = "closed-form"
-    time_budget: SampleTime | None = None
-
-
-class CaptureFile(StrictModel):
-    """``capture[i]``: docking detection tolerances of one pair."""
-
-    between: Annotated[list[str], Field(min_length=2, max_length=2)]
-    position_tol: _Length = 0.05
-    heading_tol_deg: Annotated[float, Field(gt=0.0, le=180.0)] = 5.0
-    speed_tol: Annotated[float, Field(gt=0.0, le=MAX_SPEED)] = 0.05
-
-
-class HoldGainsFile(StrictModel):
-    """``simulation.bluerov.gains``: the vehicles' own depth and attitude hold."""
-
-    k_z: Gain = 100.0
-    d_z: Gain = 100.0
-    k_att: Gain = 4.0
-    d_att: Gain = 2.0
-
-
-class BlueRovFile(StrictModel):
-    """``simulation.bluerov``: the 6-DOF plant (preset, hold depth, step, inner-loop period, water, gains)."""
-
-    preset: Annotated[str, Field(min_length=1)] = "bluerov-tank"
-    depth: Position = 1.0
-    dt: SampleTime = 0.005
-    hold_period: SampleTime = 0.01
-    rho: Annotated[float, Field(gt=0.0, le=MAX_DENSITY)] = 1000.0
-    gains: HoldGainsFile = Field(default_factory=HoldGainsFile)
-
-
-class SimulationFile(StrictModel):
-    """``simulation``: run length and the plant (``planar`` or ``bluerov-6dof``)."""
-
-    samples: Annotated[int, Field(ge=1, le=MAX_COUNT)]
-    plant_substeps: Annotated[int, Field(ge=1, le=MAX_HORIZON)] = 1
-    stop_at_capture: bool = False
-    plant: Literal["planar", "bluerov-6dof"] = "planar"
-    bluerov: BlueRovFile | None = None
-
-
-class DockingScenarioFile(StrictModel):
-    """The whole docking scenario file."""
-
-    murkit: Literal[1]
-    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$", max_length=100)]
-    description: str | None = None
-    vehicles: Annotated[dict[Name, VehicleFile], Field(min_length=1)]
-    objects: dict[Name, Vec2] = Field(default_factory=dict)
-    links: list[Annotated[list[str], Field(min_length=2, max_length=2)]] = Field(default_factory=list)
-    controller: ControllerFile
-    capture: list[CaptureFile] = Field(default_factory=list)
-    simulation: SimulationFile
-
-
-def _cross_check(doc: DockingScenarioFile, file: str | None) -> None:
-    """Check across keys, each error naming the offending key."""
+def _check_links(doc: DockingScenarioFile, file: str | None) -> set[frozenset[str]]:
+    """Objects and vehicles named apart; each link joins two different known vehicles, once. Returns the links."""
     vehicles = set(doc.vehicles)
     for name in doc.objects:
         if name in vehicles:
@@ -262,12 +68,17 @@ def _cross_check(doc: DockingScenarioFile, file: str | None) -> None:
         if frozenset((a, b)) in linked:
             raise ScenarioError(f"link {a}-{b} is given twice", file=file, key=f"links[{i}]")
         linked.add(frozenset((a, b)))
+    return linked
+
+
+def _check_targets(doc: DockingScenarioFile, linked: set[frozenset[str]], file: str | None) -> None:
+    """Cameras target another vehicle over a link, or an object; distance limits name known objects."""
     for vname, veh in doc.vehicles.items():
         for cname, cam in veh.cameras.items():
             key = f"vehicles.{vname}.cameras.{cname}.target"
             if cam.target == vname:
                 raise ScenarioError("a camera cannot target its own vehicle", file=file, key=key)
-            if cam.target in vehicles:
+            if cam.target in doc.vehicles:
                 if frozenset((vname, cam.target)) not in linked:
                     raise ScenarioError(
                         f"target vehicle {cam.target!r} must be linked to {vname!r} (add it to 'links'): the "
@@ -286,10 +97,14 @@ def _cross_check(doc: DockingScenarioFile, file: str | None) -> None:
                     file=file,
                     key=f"vehicles.{vname}.distance_limits[{i}].object",
                 )
+
+
+def _check_capture(doc: DockingScenarioFile, file: str | None) -> None:
+    """Each capture rule names two different known vehicles, and no pair has two rules."""
     captured: dict[frozenset[str], int] = {}
     for i, cap in enumerate(doc.capture):
         for j, end in enumerate(cap.between):
-            if end not in vehicles:
+            if end not in doc.vehicles:
                 raise ScenarioError(f"unknown vehicle {end!r}", file=file, key=f"capture[{i}].between[{j}]")
         if cap.between[0] == cap.between[1]:
             raise ScenarioError(
@@ -304,20 +119,29 @@ def _cross_check(doc: DockingScenarioFile, file: str | None) -> None:
                 key=f"capture[{i}]",
             )
         captured[pair] = i
-    run_time = doc.simulation.samples * doc.controller.dt
+
+
+def _check_controller(doc: DockingScenarioFile, file: str | None) -> None:
+    """The run within the duration bound; ``final_max_iter`` for the SQP solver only."""
+    c = doc.controller
+    run_time = doc.simulation.samples * c.dt
     if run_time > MAX_DURATION_S:
         raise ScenarioError(
-            f"the run would last {run_time:.3g} s ({doc.simulation.samples} samples of {doc.controller.dt:g} s; at "
+            f"the run would last {run_time:.3g} s ({doc.simulation.samples} samples of {c.dt:g} s; at "
             f"most {MAX_DURATION_S:.0e} s)",
             file=file,
             key="simulation.samples",
         )
-    if doc.controller.solver.final_max_iter is not None and doc.controller.solver.name != "sqp":
+    if c.solver.final_max_iter is not None and c.solver.name != "sqp":
         raise ScenarioError(
             "'final_max_iter' applies to the 'sqp' solver only",
             file=file,
             key="controller.solver.final_max_iter",
         )
+
+
+def _check_plant(doc: DockingScenarioFile, file: str | None) -> None:
+    """``bluerov`` settings only for the 6-DOF plant, its step dividing the sample time, its preset driven."""
     sim = doc.simulation
     if sim.bluerov is not None:
         if sim.plant != "bluerov-6dof":
@@ -331,52 +155,53 @@ def _cross_check(doc: DockingScenarioFile, file: str | None) -> None:
                 file=file,
                 key="simulation.bluerov.dt",
             )
-    if sim.plant == "bluerov-6dof":
-        from murkit.errors import MurkitInputError
-        from murkit.params.preset import load_preset
+    if sim.plant != "bluerov-6dof":
+        return
+    preset = (sim.bluerov or BlueRovFile()).preset
+    try:
+        found = load_preset(preset)
+    except MurkitInputError as err:
+        raise ScenarioError(f"preset {preset!r}: {err}", file=file, key="simulation.bluerov.preset") from None
+    if not found.thrusters:
+        raise ScenarioError(
+            f"preset {preset!r} has no thrusters to allocate to", file=file, key="simulation.bluerov.preset"
+        )
 
-        preset = sim.bluerov.preset if sim.bluerov is not None else "bluerov-tank"
-        try:
-            found = load_preset(preset)
-        except MurkitInputError as err:
-            raise ScenarioError(
-                f"preset {preset!r}: {err}", file=file, key="simulation.bluerov.preset"
-            ) from None
-        if not found.thrusters:
-            raise ScenarioError(
-                f"preset {preset!r} has no thrusters to allocate to",
-                file=file,
-                key="simulation.bluerov.preset",
-            )
-    margin = doc.controller.cone_margin_deg
+
+def _check_cone_margin(doc: DockingScenarioFile, file: str | None) -> None:
+    """The cone margin leaves something of every camera's half-angle."""
+    c = doc.controller
     for vname, veh in doc.vehicles.items():
         for cname, cam in veh.cameras.items():
-            if margin >= cam.half_angle_deg:
+            if c.cone_margin_deg >= cam.half_angle_deg:
                 raise ScenarioError(
-                    f"cone margin {margin} deg leaves nothing of the {cam.half_angle_deg} deg half-angle of "
-                    f"{vname}.{cname}",
+                    f"cone margin {c.cone_margin_deg} deg leaves nothing of the {cam.half_angle_deg} deg "
+                    f"half-angle of {vname}.{cname}",
                     file=file,
                     key="controller.cone_margin_deg",
                 )
 
 
+def _cross_check(doc: DockingScenarioFile, file: str | None) -> None:
+    """Check across keys, each error naming the offending key (in the order the file's sections come)."""
+    linked = _check_links(doc, file)
+    _check_targets(doc, linked, file)
+    _check_capture(doc, file)
+    _check_controller(doc, file)
+    _check_plant(doc, file)
+    _check_cone_margin(doc, file)
+
+
 def _bluerov_options(b: BlueRovFile | None) -> BlueRovPlantOptions:
+    """The 6-DOF plant's options: the file's ``simulation.bluerov`` keys are the dataclasses' fields by name."""
     if b is None:
         return BlueRovPlantOptions()
-    return BlueRovPlantOptions(
-        preset=b.preset,
-        depth=b.depth,
-        dt=b.dt,
-        hold_period=b.hold_period,
-        rho=b.rho,
-        gains=HoldGains(k_z=b.gains.k_z, d_z=b.gains.d_z, k_att=b.gains.k_att, d_att=b.gains.d_att),
-    )
+    return BlueRovPlantOptions(**b.model_dump(exclude={"gains"}), gains=HoldGains(**b.gains.model_dump()))
 
 
-def _to_domain(doc: DockingScenarioFile, file: str | None) -> DockingScenario:
-    c = doc.controller
-    solver_options: dict[str, Any] = {"max_iter": c.solver.max_iter, **c.solver.options}
-    settings = DmpcSettings(
+def _settings(c: ControllerFile) -> DmpcSettings:
+    """The docking MPC's settings from ``controller:`` (angles in rad, the tableau by name)."""
+    return DmpcSettings(
         dt=c.dt,
         horizon=c.horizon,
         rounds=c.rounds,
@@ -388,47 +213,48 @@ def _to_domain(doc: DockingScenarioFile, file: str | None) -> DockingScenario:
         solver=c.solver.name,
         expand=c.solver.expand,
         warm_start=c.solver.warm_start,
-        solver_options=solver_options,
+        solver_options={"max_iter": c.solver.max_iter, **c.solver.options},
         multiplier_update=c.multiplier_update,
         consensus=c.consensus,
         final_max_iter=c.solver.final_max_iter,
         time_budget=c.time_budget,
     )
-    vehicles = []
-    for name, v in doc.vehicles.items():
-        w = v.weights or c.weights
-        vehicles.append(
-            VehicleSpec(
-                name=name,
-                M_diag=np.array(v.model.M_diag),
-                D_diag=np.array(v.model.D_diag),
-                u_max=np.array(v.model.u_max),
-                x0=np.array([*v.initial.position, v.initial.yaw_rad, *v.initial.velocity]),
-                P=np.array(w.P),
-                W=np.array(w.W),
-                R=np.array(w.R),
-                cameras=tuple(
-                    CameraSpec(
-                        name=cn,
-                        mounting_angle=math.radians(cam.mounting_angle_deg),
-                        half_angle=math.radians(cam.half_angle_deg),
-                        target=cam.target,
-                    )
-                    for cn, cam in v.cameras.items()
-                ),
-                distance_limits=tuple(
-                    DistanceLimit(target=d.object, d_max=d.d_max) for d in v.distance_limits
-                ),
-                dock_point=np.array(v.dock_point),
-                size=np.array(v.size),
+
+
+def _vehicle(name: str, v: VehicleFile, c: ControllerFile) -> VehicleSpec:
+    """One vehicle: planar model, initial state ``[N, E, yaw, u, v, r]``, weights (its own or the controller's)."""
+    w = v.weights or c.weights
+    return VehicleSpec(
+        name=name,
+        M_diag=np.array(v.model.M_diag),
+        D_diag=np.array(v.model.D_diag),
+        u_max=np.array(v.model.u_max),
+        x0=np.array([*v.initial.position, v.initial.yaw_rad, *v.initial.velocity]),
+        P=np.array(w.P),
+        W=np.array(w.W),
+        R=np.array(w.R),
+        cameras=tuple(
+            CameraSpec(
+                name=cn,
+                mounting_angle=math.radians(cam.mounting_angle_deg),
+                half_angle=math.radians(cam.half_angle_deg),
+                target=cam.target,
             )
-        )
+            for cn, cam in v.cameras.items()
+        ),
+        distance_limits=tuple(DistanceLimit(target=d.object, d_max=d.d_max) for d in v.distance_limits),
+        dock_point=np.array(v.dock_point),
+        size=np.array(v.size),
+    )
+
+
+def _to_domain(doc: DockingScenarioFile, file: str | None) -> DockingScenario:
     return DockingScenario(
         name=doc.name,
-        vehicles=tuple(vehicles),
+        vehicles=tuple(_vehicle(name, v, doc.controller) for name, v in doc.vehicles.items()),
         objects={k: np.array(p) for k, p in doc.objects.items()},
         links=tuple((a, b) for a, b in doc.links),
-        controller=settings,
+        controller=_settings(doc.controller),
         capture=tuple(
             CaptureSpec(
                 between=(cap.between[0], cap.between[1]),

@@ -1,37 +1,32 @@
-"""Morphology scenario files (spec 00, "Scenario files") for ``murkit simulate``: strict schema and loading.
+"""Morphology scenario files (spec 00, "Scenario files") for ``murkit simulate``: loading and cross-checks.
 
 Unknown keys are errors; numbers follow YAML 1.2 (``1e3`` is a number); every refusal is a
 :class:`~murkit.errors.ScenarioError` naming the file and the dotted key. Initial poses must agree with the
 connections within 1e-6 m and 1e-6 rad, or the file is refused with the mismatch stated. The file is read by
 :func:`murkit.formats.yaml_io.load_yaml` (no aliases, duplicate keys, NaN/Inf or overflowing numbers), and
-every number must lie within the plausibility bounds below: a value beyond them is a typo, and refusing it
-keeps every product the simulator forms finite (so the run cannot end in a NaN the file caused).
+every number must lie within the plausibility bounds of the schema (:mod:`murkit.scenario.morphology_schema`):
+a value beyond them is a typo, and refusing it keeps every product the simulator forms finite (so the run
+cannot end in a NaN the file caused).
 """
 
 from __future__ import annotations
 
 import os
-import re
 import stat
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Annotated, Any, Literal
+from typing import Any
 
 import numpy as np
-from pydantic import Discriminator, Field, Tag, ValidationError, field_validator, model_validator
+from pydantic import ValidationError
 
 from murkit.backend import NUMPY
 from murkit.errors import MurkitInputError, ScenarioError
 from murkit.formats.limits import (
-    MAX_DENSITY,
     MAX_DURATION_S,
-    MAX_GRAVITY,
     MAX_PARAMETER,
-    MAX_POSITION_M,
     MAX_STEPS,
-    MAX_WRENCH,
 )
-from murkit.formats.schema import AngleDeg, Duration, Gain, Position, Speed, StrictModel, dataclass_defaults
 from murkit.formats.yaml_io import (
     MAX_FILE_BYTES,
     load_yaml,
@@ -49,190 +44,21 @@ from murkit.multibody.morphology import (
 from murkit.params.preset import Preset, load_preset, preset_from_dict
 from murkit.params.vehicle import Environment
 from murkit.propulsion.params import pwm_limits
+from murkit.scenario.morphology_schema import (
+    DEFAULT_SIZE,
+    MODULE_NAME,
+    POINT_PREFIX,
+    ConnectionSpec,
+    InputSpec,
+    ModuleSpec,
+    PwmTableSpec,
+    ScenarioSpec,
+)
 from murkit.sim.inputs import ModuleInput
 from murkit.sim.simulation import Event, SimOptions
-from murkit.sim.system import ConstraintOptions
 
 FORMAT_VERSION = 1
 """The scenario format version this loader reads (the ``murkit:`` key)."""
-
-MODULE_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_-]{0,63}$")
-"""Module names: letters, digits, ``_`` and ``-``, at most 64 characters (they become ``<name>.<field>``
-columns and file names, so no dots, spaces or separators)."""
-
-_Wrench = Annotated[float, Field(ge=-MAX_WRENCH, le=MAX_WRENCH)]
-_QuatEntry = Annotated[float, Field(ge=-1.5, le=1.5)]
-Vec3 = Annotated[list[Position], Field(min_length=3, max_length=3)]
-Vec4 = Annotated[list[_QuatEntry], Field(min_length=4, max_length=4)]
-Speed3 = Annotated[list[Speed], Field(min_length=3, max_length=3)]
-Speed6 = Annotated[list[Speed], Field(min_length=6, max_length=6)]
-Wrench6 = Annotated[list[_Wrench], Field(min_length=6, max_length=6)]
-Angle3 = Annotated[list[AngleDeg], Field(min_length=3, max_length=3)]
-Pair = Annotated[list[Annotated[str, Field(max_length=64)]], Field(min_length=2, max_length=2)]
-Time = Duration
-
-DEFAULT_SIZE = (0.4, 0.3, 0.25)
-_POINT = "point_"
-"""Prefix of a connection's point keys (``point_<module>``); no module name is empty, so no point key is it."""
-
-
-_ENV = dataclass_defaults(Environment)
-"""The environment's defaults (``environment:`` keys left out take these)."""
-
-
-class EnvironmentSpec(StrictModel):
-    """``environment:``: gravity (m/s^2), water density (kg/m^3), constant current in {n} (m/s)."""
-
-    g: Annotated[float, Field(gt=0, le=MAX_GRAVITY)] = _ENV["g"]
-    rho: Annotated[float, Field(gt=0, le=MAX_DENSITY)] = _ENV["rho"]
-    current: Speed3 = Field(default_factory=lambda: [float(c) for c in _ENV["current_n"]])
-
-
-class ModuleSpec(StrictModel):
-    """One entry of ``modules:``."""
-
-    preset: Annotated[str, Field(min_length=1, max_length=4096)] | None = None
-    params: dict[str, Any] | None = None
-    overrides: dict[str, Any] | None = None
-    position: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
-    quaternion: Vec4 | None = None
-    euler_deg: Angle3 | None = None
-    velocity: Speed6 = Field(default_factory=lambda: [0.0] * 6)
-
-
-class PwmTableSpec(StrictModel):
-    """A PWM time table: rows ``[t, pwm_1, ..., pwm_n]`` (s, us)."""
-
-    table: Annotated[list[list[float]], Field(min_length=1)]
-    interpolation: Literal["hold", "linear"] = "hold"
-
-
-def _pwm_kind(v: Any) -> str:
-    return "PwmTableSpec" if isinstance(v, dict) else "list[float]"
-
-
-class InputSpec(StrictModel):
-    """One entry of ``inputs:``: a constant body wrench and/or PWM per thruster."""
-
-    wrench: Wrench6 | None = None
-    pwm: (
-        Annotated[
-            Annotated[list[float], Tag("list[float]")] | Annotated[PwmTableSpec, Tag("PwmTableSpec")],
-            Discriminator(_pwm_kind),
-        ]
-        | None
-    ) = None
-
-
-class EventSpec(StrictModel):
-    """One entry of ``events:``: ``{at: s, connect: [A, B]}`` or ``{at: s, disconnect: [A, B]}``.
-
-    A connect may give ``point: [N, E, D]`` (the common point in {n}, m) or ``ports: [A's, B's]`` (the point is
-    A's port); default the midpoint of the two CoMs.
-    """
-
-    at: Time
-    connect: Pair | None = None
-    disconnect: Pair | None = None
-    point: Vec3 | None = None
-    ports: Pair | None = None
-
-
-_SIM = dataclass_defaults(SimOptions)
-"""The simulator's option defaults: the file format's defaults of ``simulation:`` are these, not copies."""
-_FORM = dataclass_defaults(ConstraintOptions)
-"""The defaults of how connections are imposed (``constraint_form``, ``orientation``, ``uk_method``)."""
-
-
-class SimulationSpec(StrictModel):
-    """``simulation:``: the run length and :class:`~murkit.sim.simulation.SimOptions` (defaults from it)."""
-
-    duration: Annotated[float, Field(gt=0, le=MAX_DURATION_S)]
-    dt: Annotated[float, Field(gt=0, le=MAX_DURATION_S)] = _SIM["dt"]
-    integrator: Literal["rk4", "adaptive"] = _SIM["integrator"]
-    rtol: Annotated[float, Field(gt=0, le=1.0)] = _SIM["rtol"]
-    atol: Annotated[float, Field(gt=0, le=1.0)] = _SIM["atol"]
-    drift: Literal["projection", "baumgarte", "none"] = _SIM["drift"]
-    baumgarte: Annotated[list[Gain], Field(min_length=2, max_length=2)] = Field(
-        default_factory=lambda: list(_SIM["baumgarte"])
-    )
-    constraint_form: Literal["body", "ned"] = _FORM["form"]
-    orientation: Literal["minimal", "quaternion"] = _FORM["orientation"]
-    uk_method: Literal["auto", "cholesky", "pinv"] = _FORM["method"]
-    output_every: Annotated[int, Field(ge=1, le=MAX_STEPS)] = _SIM["output_every"]
-    project_every: Annotated[int, Field(ge=1, le=MAX_STEPS)] = _SIM["project_every"]
-    backend: Literal["compiled", "numpy"] = _SIM["backend"]
-    codegen: Literal["auto", "always", "never"] = _SIM["codegen"]
-    residual_bound: Annotated[
-        list[Annotated[float, Field(gt=0, le=MAX_POSITION_M)]], Field(min_length=2, max_length=2)
-    ] = Field(default_factory=lambda: list(_SIM["residual_bound"]))
-
-    def options(self) -> SimOptions:
-        """The :class:`~murkit.sim.simulation.SimOptions` these keys give (the others at their defaults)."""
-        return SimOptions(
-            dt=self.dt,
-            integrator=self.integrator,
-            rtol=self.rtol,
-            atol=self.atol,
-            drift=self.drift,
-            baumgarte=(self.baumgarte[0], self.baumgarte[1]),
-            constraints=ConstraintOptions(
-                form=self.constraint_form, orientation=self.orientation, method=self.uk_method
-            ),
-            output_every=self.output_every,
-            project_every=self.project_every,
-            backend=self.backend,
-            codegen=self.codegen,
-            residual_bound=(self.residual_bound[0], self.residual_bound[1]),
-        )
-
-
-class ConnectionSpec(StrictModel):
-    """One entry of ``connections:``: ``between: [A, B]`` and ``ports: [A's, B's]`` or ``point_A``, ``point_B``.
-
-    The point keys are named after the modules they belong to, so they are collected into :attr:`points`
-    (keyed as written, e.g. ``point_A``) before validation; which names are allowed is checked against
-    ``between`` by the loader. Every other key is refused as unknown.
-    """
-
-    between: Pair
-    ports: Pair | None = None
-    points: dict[str, Vec3] = Field(default_factory=dict, alias="point_")  # = _POINT
-
-    @model_validator(mode="before")
-    @classmethod
-    def _collect_points(cls, data: Any) -> Any:
-        if not isinstance(data, dict):
-            return data  # refused by the schema as not a mapping
-        points = {k: v for k, v in data.items() if isinstance(k, str) and k.startswith(_POINT)}
-        rest = {k: v for k, v in data.items() if k not in points}
-        return {**rest, _POINT: points}
-
-
-class ScenarioSpec(StrictModel):
-    """The whole morphology scenario file."""
-
-    murkit: Literal[1]
-    name: Annotated[str, Field(min_length=1, max_length=100)]
-    environment: EnvironmentSpec = Field(default_factory=EnvironmentSpec)
-    modules: dict[str, ModuleSpec] = Field(min_length=1)
-    connections: list[ConnectionSpec] = Field(default_factory=list)
-    events: list[EventSpec] = Field(default_factory=list)
-    inputs: dict[str, InputSpec] = Field(default_factory=dict)
-    simulation: SimulationSpec
-    # Sections validated by the feature that owns them (strictly, with file and key in every error):
-    uncertainties: dict[str, Any] | list[Any] | None = None  # Monte-Carlo sweeps (murkit.sweep)
-    controller: dict[str, Any] | None = None  # closed-loop control of the morphology (murkit.assembly)
-    faults: list[Any] | None = None  # thruster fault events (murkit.assembly)
-
-    @field_validator("name")
-    @classmethod
-    def _safe_name(cls, v: str) -> str:
-        if any(c in v for c in "/\\") or v in (".", ".."):
-            raise ValueError("name must not contain path separators (it names the result folder)")
-        if not v.isprintable() or v != v.strip():
-            raise ValueError("name must be printable text without leading or trailing spaces")
-        return v
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -440,7 +266,7 @@ def _connection_points(
     """The common point in the body frames of both ends (from their ports or the two ``point_`` keys), m."""
     key = f"connections[{i}]"
     a, b = ends
-    allowed = (f"{_POINT}{a}", f"{_POINT}{b}")
+    allowed = (f"{POINT_PREFIX}{a}", f"{POINT_PREFIX}{b}")
     for k in spec.points:
         if k not in allowed:
             raise ScenarioError(
@@ -487,7 +313,67 @@ def _connection(
     return conn
 
 
+def _pwm_table(key: str, table: PwmTableSpec, n_thr: int, file: str | None) -> tuple[np.ndarray, np.ndarray]:
+    """Times (s) and PWM rows (us) of a PWM table: one column per thruster, times within the run bound."""
+    rows = table.table
+    if not rows or any(len(r) != n_thr + 1 for r in rows):
+        raise ScenarioError(
+            f"each table row must be [t, pwm_1 .. pwm_{n_thr}] ({n_thr + 1} numbers)",
+            file=file,
+            key=f"{key}.pwm.table",
+        )
+    arr = np.asarray(rows, dtype=float)
+    times = arr[:, 0]
+    if np.any(times < 0.0) or np.any(times > MAX_DURATION_S):
+        raise ScenarioError(
+            f"table times (first column) must lie in [0, {MAX_DURATION_S:g}] s",
+            file=file,
+            key=f"{key}.pwm.table",
+        )
+    return times, arr[:, 1:]
+
+
+def _check_pwm_range(key: str, values: np.ndarray, table: bool, module: Module, file: str | None) -> None:
+    """Refuse a PWM command outside its thruster's ``pwm_min_us .. pwm_max_us`` (where its thrust map holds)."""
+    thr = module.thrusters
+    lo, hi = pwm_limits(thr)
+    bad = np.argwhere((values < lo) | (values > hi))
+    if bad.size:
+        r, k = (int(v) for v in bad[0])
+        raise ScenarioError(
+            f"PWM {values[r, k]:g} us is outside thruster {thr[k].name}'s range {thr[k].pwm_min_us:g}.."
+            f"{thr[k].pwm_max_us:g} us (its preset's pwm_min_us, pwm_max_us; the thrust map holds only there)",
+            file=file,
+            key=f"{key}.pwm.table[{r}][{k + 1}]" if table else f"{key}.pwm[{k}]",
+        )
+
+
+def _pwm_input(key: str, inp: InputSpec, module: Module, file: str | None) -> dict[str, Any]:
+    """The PWM fields of a module's :class:`~murkit.sim.inputs.ModuleInput` (none without a ``pwm`` key)."""
+    if inp.pwm is None:
+        return {}
+    n_thr = len(module.thrusters)
+    if n_thr == 0:
+        raise ScenarioError(
+            f"module '{module.name}' has no thrusters; use 'wrench'", file=file, key=f"{key}.pwm"
+        )
+    if isinstance(inp.pwm, PwmTableSpec):
+        times, values = _pwm_table(key, inp.pwm, n_thr, file)
+        _check_pwm_range(key, values, True, module, file)
+        return {"pwm_times": times, "pwm_values": values, "interpolation": inp.pwm.interpolation}
+    if len(inp.pwm) != n_thr:
+        raise ScenarioError(
+            f"module '{module.name}' has {n_thr} thrusters but {len(inp.pwm)} PWM values were given",
+            file=file,
+            key=f"{key}.pwm",
+        )
+    values = np.asarray([inp.pwm], dtype=float)
+    _check_pwm_range(key, values, False, module, file)
+    return {"pwm_values": values}
+
+
 def _inputs(spec: ScenarioSpec, modules: Mapping[str, Module], file: str | None) -> dict[str, ModuleInput]:
+    """Each module's inputs; the keys left out take :class:`~murkit.sim.inputs.ModuleInput`'s defaults."""
     out: dict[str, ModuleInput] = {}
     for name, inp in spec.inputs.items():
         key = f"inputs.{name}"
@@ -495,58 +381,11 @@ def _inputs(spec: ScenarioSpec, modules: Mapping[str, Module], file: str | None)
             raise ScenarioError(
                 f"inputs for unknown module '{name}' (modules: {', '.join(modules)})", file=file, key=key
             )
-        n_thr = len(modules[name].thrusters)
-        times = values = None
-        interp = "hold"
-        if inp.pwm is not None:
-            if n_thr == 0:
-                raise ScenarioError(
-                    f"module '{name}' has no thrusters; use 'wrench'", file=file, key=f"{key}.pwm"
-                )
-            if isinstance(inp.pwm, PwmTableSpec):
-                rows = inp.pwm.table
-                if not rows or any(len(r) != n_thr + 1 for r in rows):
-                    raise ScenarioError(
-                        f"each table row must be [t, pwm_1 .. pwm_{n_thr}] ({n_thr + 1} numbers)",
-                        file=file,
-                        key=f"{key}.pwm.table",
-                    )
-                arr = np.asarray(rows, dtype=float)
-                times, values, interp = arr[:, 0], arr[:, 1:], inp.pwm.interpolation
-                if np.any(times < 0.0) or np.any(times > MAX_DURATION_S):
-                    raise ScenarioError(
-                        f"table times (first column) must lie in [0, {MAX_DURATION_S:g}] s",
-                        file=file,
-                        key=f"{key}.pwm.table",
-                    )
-            else:
-                if len(inp.pwm) != n_thr:
-                    raise ScenarioError(
-                        f"module '{name}' has {n_thr} thrusters but {len(inp.pwm)} PWM values were given",
-                        file=file,
-                        key=f"{key}.pwm",
-                    )
-                values = np.asarray([inp.pwm], dtype=float)
-            thr = modules[name].thrusters
-            lo, hi = pwm_limits(thr)
-            bad = np.argwhere((values < lo) | (values > hi))
-            if bad.size:
-                r, k = (int(v) for v in bad[0])
-                where = f"{key}.pwm.table[{r}][{k + 1}]" if times is not None else f"{key}.pwm[{k}]"
-                raise ScenarioError(
-                    f"PWM {values[r, k]:g} us is outside thruster {thr[k].name}'s range {thr[k].pwm_min_us:g}.."
-                    f"{thr[k].pwm_max_us:g} us (its preset's pwm_min_us, pwm_max_us; the thrust map holds only "
-                    "there)",
-                    file=file,
-                    key=where,
-                )
+        fields = _pwm_input(key, inp, modules[name], file)
+        if inp.wrench is not None:
+            fields["wrench"] = np.asarray(inp.wrench)
         try:
-            out[name] = ModuleInput(
-                wrench=np.asarray(inp.wrench if inp.wrench is not None else [0.0] * 6),
-                pwm_times=times,
-                pwm_values=values,
-                interpolation=interp,
-            )
+            out[name] = ModuleInput(**fields)
         except MurkitInputError as err:
             raise ScenarioError(err.message, file=file, key=f"{key}.{err.key}") from None
     return out
