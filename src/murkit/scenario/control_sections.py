@@ -241,9 +241,10 @@ def _allocation_weights(alloc: AllocationSpec, scenario: MorphologyScenario) -> 
 
 
 def _gains(value: Any, file: str | None) -> Gains:
-    """The LQR's Bryson scales: ``auto`` (the defaults) or a mapping of :class:`GainsSpec` keys."""
+    """The LQR's Bryson scales: ``auto`` (:class:`~murkit.assembly.lqr.Gains`' defaults) or a mapping of
+    :class:`GainsSpec` keys (the keys left out at the same defaults, through degrees)."""
     if value == "auto":
-        return GainsSpec().gains()
+        return Gains()
     if isinstance(value, dict):
         spec: GainsSpec = _validate(GainsSpec, value, file, "controller.gains")
         return spec.gains()

@@ -75,6 +75,8 @@ INPUT_KEYS: dict[str, int] = {"wrench": 6, "pwm": -1}
 METRIC_STATS: tuple[str, ...] = ("final", "min", "max", "mean", "absmax")
 """End-metric statistics of a signal over the run (``mean`` is the time average, trapezoidal)."""
 
+_KEY_TABLES: dict[str, dict[str, int]] = {"preset": PRESET_KEYS, "initial": INITIAL_KEYS, "input": INPUT_KEYS}
+"""The uncertain keys of each group and their lengths."""
 _KEY_RE = re.compile(r"^(?:(?P<group>initial|input)\.)?(?P<field>[a-z_]+)(?:\[(?P<index>\d+)\])?$")
 
 
@@ -335,31 +337,34 @@ def _nominal(
     return float(pwm[index])
 
 
-def _parameter(
-    j: int,
-    spec: ParameterSpec,
-    scenario: MorphologyScenario,
-    raw: Mapping[str, Any],
-    file: str | None,
-) -> UncertainParameter:
-    where = f"{SECTION}.parameters[{j}]"
+def _parse_key(where: str, spec: ParameterSpec, file: str | None) -> tuple[str, str, int | None]:
+    """``(group, field, index)`` of an uncertain key such as ``linear_damping[0]`` or ``initial.velocity[2]``."""
     match = _KEY_RE.match(spec.key)
     allowed = f"{', '.join(PRESET_KEYS)}, initial.{{{', '.join(INITIAL_KEYS)}}}[i], input.{{{', '.join(INPUT_KEYS)}}}[i]"
     if match is None:
         raise _err(f"cannot read key '{spec.key}' (allowed: {allowed})", file, f"{where}.key")
     group = match["group"] or "preset"
-    field = match["field"]
-    table = {"preset": PRESET_KEYS, "initial": INITIAL_KEYS, "input": INPUT_KEYS}[group]
-    if field not in table:
+    if match["field"] not in _KEY_TABLES[group]:
         raise _err(f"unknown uncertain key '{spec.key}' (allowed: {allowed})", file, f"{where}.key")
-    index = None if match["index"] is None else int(match["index"])
+    return group, match["field"], None if match["index"] is None else int(match["index"])
+
+
+def _check_modules(
+    where: str,
+    spec: ParameterSpec,
+    key: tuple[str, str, int | None],
+    scenario: MorphologyScenario,
+    file: str | None,
+) -> None:
+    """The listed modules exist, once each, and the index fits the key's length for each of them."""
+    group, field, index = key
     names = scenario.morphology.names
     for i, m in enumerate(spec.modules):
         if m not in names:
             raise _err(f"unknown module '{m}' (modules: {', '.join(names)})", file, f"{where}.modules[{i}]")
         if m in spec.modules[:i]:
             raise _err(f"module '{m}' is listed twice", file, f"{where}.modules[{i}]")
-    length = table[field]
+    length = _KEY_TABLES[group][field]
     for m in spec.modules:
         n = len(scenario.morphology.modules[scenario.morphology.index(m)].thrusters) if length < 0 else length
         if length < 0 and n == 0:
@@ -376,6 +381,17 @@ def _parameter(
                 file,
                 f"{where}.key",
             )
+
+
+def _check_variable(
+    where: str,
+    spec: ParameterSpec,
+    key: tuple[str, str, int | None],
+    scenario: MorphologyScenario,
+    file: str | None,
+) -> None:
+    """Initial poses vary only for modules free at t = 0; PWM uncertainty is absolute."""
+    group, field, _ = key
     if group == "initial" and field in ("position", "euler_deg"):
         connected = _connected_at_start(scenario)
         for i, m in enumerate(spec.modules):
@@ -389,7 +405,10 @@ def _parameter(
                 )
     if group == "input" and field == "pwm" and spec.relative:
         raise _err("PWM uncertainty must be absolute (us): set 'relative: false'", file, f"{where}.relative")
-    # distribution fields
+
+
+def _check_distribution(where: str, spec: ParameterSpec, file: str | None) -> None:
+    """A normal distribution takes mean and std (> 0); a uniform one low < high; neither the other's keys."""
     if spec.distribution == "normal":
         for name in ("low", "high"):
             if getattr(spec, name) is not None:
@@ -397,17 +416,32 @@ def _parameter(
                            f"{where}.{name}")  # fmt: skip
         if spec.std is None:
             raise _err("a normal distribution needs 'std' (> 0)", file, f"{where}.std")
-    else:
-        for name in ("mean", "std"):
-            if getattr(spec, name) is not None:
-                raise _err(f"'{name}' is for a normal distribution; a uniform one takes low and high", file,
-                           f"{where}.{name}")  # fmt: skip
-        for name in ("low", "high"):
-            if getattr(spec, name) is None:
-                raise _err(f"a uniform distribution needs '{name}'", file, f"{where}.{name}")
-        assert spec.low is not None and spec.high is not None
-        if not spec.low < spec.high:
-            raise _err(f"'low' ({spec.low}) must be less than 'high' ({spec.high})", file, f"{where}.high")
+        return
+    for name in ("mean", "std"):
+        if getattr(spec, name) is not None:
+            raise _err(f"'{name}' is for a normal distribution; a uniform one takes low and high", file,
+                       f"{where}.{name}")  # fmt: skip
+    for name in ("low", "high"):
+        if getattr(spec, name) is None:
+            raise _err(f"a uniform distribution needs '{name}'", file, f"{where}.{name}")
+    assert spec.low is not None and spec.high is not None
+    if not spec.low < spec.high:
+        raise _err(f"'low' ({spec.low}) must be less than 'high' ({spec.high})", file, f"{where}.high")
+
+
+def _parameter(
+    j: int,
+    spec: ParameterSpec,
+    scenario: MorphologyScenario,
+    raw: Mapping[str, Any],
+    file: str | None,
+) -> UncertainParameter:
+    where = f"{SECTION}.parameters[{j}]"
+    key = _parse_key(where, spec, file)
+    _check_modules(where, spec, key, scenario, file)
+    _check_variable(where, spec, key, scenario, file)
+    _check_distribution(where, spec, file)
+    group, field, index = key
     nominal = tuple(
         _nominal(scenario, raw, group, field, index, m, file, f"{where}.key") for m in spec.modules
     )
