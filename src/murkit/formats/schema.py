@@ -3,7 +3,7 @@
 One :class:`StrictModel` (unknown keys refused, no type coercion, every number finite, validated models frozen)
 is the base of the scenario, docking, network, controller and sweep schemas; the field types carry the
 plausibility bounds of :mod:`murkit.formats.limits`. Field errors are mapped to file keys by
-:func:`murkit.formats.yaml_io.scenario_error_from_validation`. A schema's defaults are read from the dataclass
+:func:`murkit.formats.schema_errors.scenario_error_from_validation`. A schema's defaults are read from the dataclass
 it becomes with :func:`dataclass_defaults`, so the file format and the API cannot drift apart.
 """
 

@@ -1,4 +1,4 @@
-"""Reading scenario YAML safely and turning schema errors into clear messages (spec 00, "Scenario files").
+"""Reading scenario YAML safely (spec 00, "Scenario files"); schema errors are mapped by :mod:`.schema_errors`.
 
 Scenario files are hand-written, so anything unusual is refused with a :class:`~murkit.errors.ScenarioError`
 naming the file, the line and, where there is one, the dotted key (``modules.A.position[0]``):
@@ -27,10 +27,8 @@ import math
 import os
 import re
 import stat
-from collections.abc import Sequence
 from typing import Any
 
-from pydantic import ValidationError
 from ruamel.yaml import YAML
 from ruamel.yaml.composer import Composer
 from ruamel.yaml.error import MarkedYAMLError, YAMLError
@@ -38,6 +36,8 @@ from ruamel.yaml.events import AliasEvent, ScalarEvent
 from ruamel.yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
 from murkit.errors import MurkitInputError, ScenarioError
+from murkit.formats.schema_errors import join_key
+from murkit.formats.schema_errors import scenario_error_from_validation as scenario_error_from_validation
 
 MAX_FILE_BYTES = 1_000_000
 """Largest scenario file accepted, bytes (hand-written files are a few kB; a long PWM table fits easily)."""
@@ -123,9 +123,9 @@ class _GuardedComposer(Composer):  # type: ignore[misc]
     def compose_node(self, parent: Any, index: Any) -> Any:
         path = self.paths[-1]
         if isinstance(index, int):
-            path = _join(path, index)
+            path = join_key(path, index)
         elif isinstance(index, ScalarNode):
-            path = _join(path, str(index.value))
+            path = join_key(path, str(index.value))
         event = self.parser.peek_event()
         key = path or None
         anchor = getattr(event, "anchor", None)
@@ -167,12 +167,6 @@ def _yaml(aliases: bool = False) -> YAML:
     yaml.version = (1, 2)
     yaml.Composer = _AliasComposer if aliases else _GuardedComposer
     return yaml
-
-
-def _join(path: str, part: int | str) -> str:
-    if isinstance(part, int):
-        return f"{path}[{part}]"
-    return f"{path}.{part}" if path else part
 
 
 def _float_value(text: str) -> float:
@@ -243,7 +237,7 @@ def _check_tree(root: Node) -> None:
                     path or None,
                 )
         elif isinstance(node, SequenceNode):
-            stack.extend((item, _join(path, i)) for i, item in enumerate(node.value))
+            stack.extend((item, join_key(path, i)) for i, item in enumerate(node.value))
         elif isinstance(node, MappingNode):
             seen: dict[tuple[str, str], Any] = {}
             for key_node, value_node in node.value:
@@ -262,7 +256,7 @@ def _check_tree(root: Node) -> None:
                     )
                 if key_tag == _CORE + "null":
                     raise _Refusal("a key is empty (null)", key_node.start_mark, path or None)
-                stack.append((key_node, _join(path, key_node.value)))
+                stack.append((key_node, join_key(path, key_node.value)))
                 ident = (key_tag, key_node.value)
                 if ident in seen:
                     first = seen[ident]
@@ -270,10 +264,10 @@ def _check_tree(root: Node) -> None:
                         f"duplicate key '{key_node.value}' (first given at line {first.line + 1}); keys of a "
                         "mapping must be unique",
                         key_node.start_mark,
-                        _join(path, key_node.value),
+                        join_key(path, key_node.value),
                     )
                 seen[ident] = key_node.start_mark
-                stack.append((value_node, _join(path, key_node.value)))
+                stack.append((value_node, join_key(path, key_node.value)))
 
 
 def _where(mark: Any) -> str:
@@ -490,84 +484,6 @@ def load_yaml(path: str | os.PathLike[str]) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise ScenarioError("the top level must be a mapping of keys (murkit, name, ...)", file=file)
     return data
-
-
-def _dotted(loc: tuple[int | str, ...]) -> str:
-    out = ""
-    for part in loc:
-        out = _join(out, part)
-    return out
-
-
-def _key_from_loc(loc: Sequence[int | str], data: Any) -> tuple[str, bool]:
-    """Dotted key of a pydantic error location, following the document (drops union tags such as ``list[float]``).
-
-    Returns the key and whether the error is about a mapping key itself (pydantic's ``[key]``).
-    """
-    out = ""
-    node = data
-    about_key = False
-    for i, part in enumerate(loc):
-        if part == "[key]":
-            about_key = True
-            break
-        if isinstance(node, dict) and part in node:
-            out = f"{out}.{part}" if out else str(part)
-            node = node[part]
-        elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
-            out = _join(out, part)
-            node = node[part]
-        elif i == len(loc) - 1 and isinstance(node, dict) and isinstance(part, str):
-            out = _join(out, part)  # a missing key
-            node = None
-        # otherwise a union member's tag (or a path below a wrong-typed value): not part of the file's key
-    return out, about_key
-
-
-def scenario_error_from_validation(
-    err: ValidationError, *, file: str | None, data: Any = None
-) -> ScenarioError:
-    """The first schema error as a :class:`ScenarioError` naming the dotted key (and how many more there are).
-
-    Parameters
-    ----------
-    err : pydantic.ValidationError
-    file : str or None
-        Named in the message.
-    data : object, optional
-        The validated document; when given, the key is found by following the error's location through it
-        (so union member tags and pydantic's internal names never appear in the key).
-
-    Returns
-    -------
-    ScenarioError
-    """
-    errors = err.errors(include_url=False)
-    first = errors[0]
-    kind = first["type"]
-    if data is not None:
-        key, about_key = _key_from_loc(first["loc"], data)
-    else:
-        loc = tuple(
-            p
-            for p in first["loc"]
-            if not (isinstance(p, str) and p.startswith(("function-", "list[", "union[", "dict[")))
-        )
-        about_key = "[key]" in loc
-        key = _dotted(tuple(p for p in loc if p != "[key]"))
-    if kind == "extra_forbidden":
-        msg = "unknown key (not part of the scenario format)"
-    elif kind == "missing":
-        msg = "required key is missing"
-    else:
-        msg = first["msg"].removeprefix("Value error, ")
-        if "input" in first:
-            shown = repr(first["input"])
-            msg += f" (got {shown[:60]}{'...' if len(shown) > 60 else ''})"
-    if about_key:
-        msg = f"this key (a name) is invalid: {msg}"
-    more = f" ({len(errors) - 1} more problem(s) in the file)" if len(errors) > 1 else ""
-    return ScenarioError(msg + more, file=file, key=key or None)
 
 
 def require_versioned_mapping(data: Any, *, file: str | None, version: int, document: str) -> dict[str, Any]:

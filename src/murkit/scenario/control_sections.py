@@ -42,7 +42,7 @@ from murkit.assembly.thruster_faults import DetectionOptions, ThrusterFault
 from murkit.errors import MurkitInputError, ScenarioError
 from murkit.formats.limits import MAX_ANGLE_DEG, MAX_DURATION_S, MAX_PARAMETER, MAX_SPEED
 from murkit.formats.schema import AngleDeg, Duration, Position, SampleTime, StrictModel, dataclass_defaults
-from murkit.formats.yaml_io import scenario_error_from_validation
+from murkit.formats.schema_errors import scenario_error_from_validation
 from murkit.scenario.morphology import MorphologyScenario
 
 Vec3 = Annotated[list[Position], Field(min_length=3, max_length=3)]
@@ -241,8 +241,7 @@ def _allocation_weights(alloc: AllocationSpec, scenario: MorphologyScenario) -> 
 
 
 def _gains(value: Any, file: str | None) -> Gains:
-    """The LQR's Bryson scales: ``auto`` (:class:`~murkit.assembly.lqr.Gains`' defaults) or a mapping of
-    :class:`GainsSpec` keys (the keys left out at the same defaults, through degrees)."""
+    """The LQR's Bryson scales: ``auto`` (Gains' own defaults) or a mapping of :class:`GainsSpec` keys."""
     if value == "auto":
         return Gains()
     if isinstance(value, dict):

@@ -37,11 +37,11 @@ from murkit.errors import MurkitInputError, ScenarioError
 from murkit.formats.limits import (
     MAX_DURATION_S,
 )
+from murkit.formats.schema_errors import dotted_key, scenario_error_from_validation
 from murkit.formats.yaml_io import (
     load_yaml,
     parse_yaml_text,
     require_versioned_mapping,
-    scenario_error_from_validation,
 )
 from murkit.params.preset import load_preset
 from murkit.scenario.docking_schema import BlueRovFile, ControllerFile, DockingScenarioFile, VehicleFile
@@ -273,19 +273,11 @@ def _to_domain(doc: DockingScenarioFile, file: str | None) -> DockingScenario:
     )
 
 
-def _dotted(loc: Sequence[int | str]) -> str:
-    """``("capture", 0, "between")`` -> ``capture[0].between`` (the style of :mod:`murkit.formats.yaml_io`)."""
-    out = ""
-    for part in loc:
-        out += f"[{part}]" if isinstance(part, int) else ("." if out else "") + str(part)
-    return out
-
-
 def _schema_error(err: ValidationError, file: str | None) -> ScenarioError:
     """Turn a schema error into a ScenarioError, reporting an unknown key first.
 
     An unknown key is usually a typo that also makes the intended key look missing; without one, the first
-    problem is reported as :func:`murkit.formats.yaml_io.scenario_error_from_validation` does.
+    problem is reported as :func:`murkit.formats.schema_errors.scenario_error_from_validation` does.
     """
     problems = err.errors(include_url=False)
     unknown = [p for p in problems if p.get("type") == "extra_forbidden"]
@@ -294,7 +286,7 @@ def _schema_error(err: ValidationError, file: str | None) -> ScenarioError:
         return ScenarioError(
             "unknown key (not part of the docking scenario format; check the spelling)" + more,
             file=file,
-            key=_dotted(unknown[0]["loc"]),
+            key=dotted_key(unknown[0]["loc"]),
         )
     return scenario_error_from_validation(err, file=file)
 

@@ -2,7 +2,7 @@
 
 Every model is a :class:`~murkit.formats.schema.StrictModel` (unknown keys refused, no coercion, numbers finite
 and within the plausibility bounds of :mod:`murkit.formats.limits`); its errors are mapped to file keys by
-:func:`murkit.formats.yaml_io.scenario_error_from_validation`. Defaults are read from the dataclasses the sections
+:func:`murkit.formats.schema_errors.scenario_error_from_validation`. Defaults are read from the dataclasses the sections
 become (``SimOptions``, ``ConstraintOptions``, ``Environment``, ``ModuleInput``), so they cannot drift apart.
 Checks that need more than one section (module names in connections, events and inputs, PWM ranges, poses)
 are the loader's, :mod:`murkit.scenario.morphology`.

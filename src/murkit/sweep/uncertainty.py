@@ -49,7 +49,7 @@ from murkit.backend import NUMPY
 from murkit.errors import ScenarioError
 from murkit.formats.limits import MAX_PARAMETER
 from murkit.formats.schema import StrictModel
-from murkit.formats.yaml_io import scenario_error_from_validation
+from murkit.formats.schema_errors import scenario_error_from_validation
 from murkit.kinematics.rotations import euler_from_quat
 from murkit.results import MODULE_FIELDS
 from murkit.scenario.morphology import MorphologyScenario
