@@ -1,37 +1,32 @@
-"""Morphology scenario files (spec 00, "Scenario files") for ``murkit simulate``: strict schema and loading.
+"""Morphology scenario files (spec 00, "Scenario files") for ``murkit simulate``: loading and cross-checks.
 
 Unknown keys are errors; numbers follow YAML 1.2 (``1e3`` is a number); every refusal is a
 :class:`~murkit.errors.ScenarioError` naming the file and the dotted key. Initial poses must agree with the
 connections within 1e-6 m and 1e-6 rad, or the file is refused with the mismatch stated. The file is read by
 :func:`murkit.formats.yaml_io.load_yaml` (no aliases, duplicate keys, NaN/Inf or overflowing numbers), and
-every number must lie within the plausibility bounds below: a value beyond them is a typo, and refusing it
-keeps every product the simulator forms finite (so the run cannot end in a NaN the file caused).
+every number must lie within the plausibility bounds of the schema (:mod:`murkit.scenario.morphology_schema`):
+a value beyond them is a typo, and refusing it keeps every product the simulator forms finite (so the run
+cannot end in a NaN the file caused).
 """
 
 from __future__ import annotations
 
 import os
-import re
 import stat
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Annotated, Any, Literal
+from typing import Any
 
 import numpy as np
-from pydantic import Discriminator, Field, Tag, ValidationError, field_validator
+from pydantic import ValidationError
 
 from murkit.backend import NUMPY
 from murkit.errors import MurkitInputError, ScenarioError
 from murkit.formats.limits import (
-    MAX_DENSITY,
     MAX_DURATION_S,
-    MAX_GRAVITY,
     MAX_PARAMETER,
-    MAX_POSITION_M,
     MAX_STEPS,
-    MAX_WRENCH,
 )
-from murkit.formats.schema import AngleDeg, Duration, Gain, Position, Speed, StrictModel
 from murkit.formats.yaml_io import (
     MAX_FILE_BYTES,
     load_yaml,
@@ -49,137 +44,21 @@ from murkit.multibody.welds import pose_mismatch, weld_points
 from murkit.params.preset import Preset, load_preset, preset_from_dict
 from murkit.params.vehicle import Environment
 from murkit.propulsion.params import pwm_limits
+from murkit.scenario.morphology_schema import (
+    DEFAULT_SIZE,
+    MODULE_NAME,
+    POINT_PREFIX,
+    ConnectionSpec,
+    InputSpec,
+    ModuleSpec,
+    PwmTableSpec,
+    ScenarioSpec,
+)
 from murkit.sim.inputs import ModuleInput
 from murkit.sim.simulation import Event, SimOptions
-from murkit.sim.system import ConstraintOptions
 
 FORMAT_VERSION = 1
 """The scenario format version this loader reads (the ``murkit:`` key)."""
-
-MODULE_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_-]{0,63}$")
-"""Module names: letters, digits, ``_`` and ``-``, at most 64 characters (they become ``<name>.<field>``
-columns and file names, so no dots, spaces or separators)."""
-
-_Wrench = Annotated[float, Field(ge=-MAX_WRENCH, le=MAX_WRENCH)]
-_QuatEntry = Annotated[float, Field(ge=-1.5, le=1.5)]
-Vec3 = Annotated[list[Position], Field(min_length=3, max_length=3)]
-Vec4 = Annotated[list[_QuatEntry], Field(min_length=4, max_length=4)]
-Speed3 = Annotated[list[Speed], Field(min_length=3, max_length=3)]
-Speed6 = Annotated[list[Speed], Field(min_length=6, max_length=6)]
-Wrench6 = Annotated[list[_Wrench], Field(min_length=6, max_length=6)]
-Angle3 = Annotated[list[AngleDeg], Field(min_length=3, max_length=3)]
-Pair = Annotated[list[Annotated[str, Field(max_length=64)]], Field(min_length=2, max_length=2)]
-Time = Duration
-
-DEFAULT_SIZE = (0.4, 0.3, 0.25)
-
-
-class EnvironmentSpec(StrictModel):
-    """``environment:``: gravity (m/s^2), water density (kg/m^3), constant current in {n} (m/s)."""
-
-    g: Annotated[float, Field(gt=0, le=MAX_GRAVITY)] = 9.81
-    rho: Annotated[float, Field(gt=0, le=MAX_DENSITY)] = 1000.0
-    current: Speed3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
-
-
-class ModuleSpec(StrictModel):
-    """One entry of ``modules:``."""
-
-    preset: Annotated[str, Field(min_length=1, max_length=4096)] | None = None
-    params: dict[str, Any] | None = None
-    overrides: dict[str, Any] | None = None
-    position: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
-    quaternion: Vec4 | None = None
-    euler_deg: Angle3 | None = None
-    velocity: Speed6 = Field(default_factory=lambda: [0.0] * 6)
-
-
-class PwmTableSpec(StrictModel):
-    """A PWM time table: rows ``[t, pwm_1, ..., pwm_n]`` (s, us)."""
-
-    table: Annotated[list[list[float]], Field(min_length=1)]
-    interpolation: Literal["hold", "linear"] = "hold"
-
-
-def _pwm_kind(v: Any) -> str:
-    return "PwmTableSpec" if isinstance(v, dict) else "list[float]"
-
-
-class InputSpec(StrictModel):
-    """One entry of ``inputs:``: a constant body wrench and/or PWM per thruster."""
-
-    wrench: Wrench6 | None = None
-    pwm: (
-        Annotated[
-            Annotated[list[float], Tag("list[float]")] | Annotated[PwmTableSpec, Tag("PwmTableSpec")],
-            Discriminator(_pwm_kind),
-        ]
-        | None
-    ) = None
-
-
-class EventSpec(StrictModel):
-    """One entry of ``events:``: ``{at: s, connect: [A, B]}`` or ``{at: s, disconnect: [A, B]}``.
-
-    A connect may give ``point: [N, E, D]`` (the common point in {n}, m) or ``ports: [A's, B's]`` (the point is
-    A's port); default the midpoint of the two CoMs.
-    """
-
-    at: Time
-    connect: Pair | None = None
-    disconnect: Pair | None = None
-    point: Vec3 | None = None
-    ports: Pair | None = None
-
-
-class SimulationSpec(StrictModel):
-    """``simulation:``."""
-
-    duration: Annotated[float, Field(gt=0, le=MAX_DURATION_S)]
-    dt: Annotated[float, Field(gt=0, le=MAX_DURATION_S)] = 0.005
-    integrator: Literal["rk4", "adaptive"] = "rk4"
-    rtol: Annotated[float, Field(gt=0, le=1.0)] = 1e-9
-    atol: Annotated[float, Field(gt=0, le=1.0)] = 1e-11
-    drift: Literal["projection", "baumgarte", "none"] = "projection"
-    baumgarte: Annotated[list[Gain], Field(min_length=2, max_length=2)] = Field(
-        default_factory=lambda: [5.0, 5.0]
-    )
-    constraint_form: Literal["body", "ned"] = "body"
-    orientation: Literal["minimal", "quaternion"] = "minimal"
-    uk_method: Literal["auto", "cholesky", "pinv"] = "auto"
-    output_every: Annotated[int, Field(ge=1, le=MAX_STEPS)] = 1
-    project_every: Annotated[int, Field(ge=1, le=MAX_STEPS)] = 1
-    backend: Literal["compiled", "numpy"] = "compiled"
-    codegen: Literal["auto", "always", "never"] = "auto"
-    residual_bound: Annotated[
-        list[Annotated[float, Field(gt=0, le=MAX_POSITION_M)]], Field(min_length=2, max_length=2)
-    ] = Field(default_factory=lambda: [1e-3, 1e-3])
-
-
-class ScenarioSpec(StrictModel):
-    """The whole morphology scenario file."""
-
-    murkit: Literal[1]
-    name: Annotated[str, Field(min_length=1, max_length=100)]
-    environment: EnvironmentSpec = Field(default_factory=EnvironmentSpec)
-    modules: dict[str, ModuleSpec] = Field(min_length=1)
-    connections: list[dict[str, Any]] = Field(default_factory=list)
-    events: list[EventSpec] = Field(default_factory=list)
-    inputs: dict[str, InputSpec] = Field(default_factory=dict)
-    simulation: SimulationSpec
-    # Sections validated by the feature that owns them (strictly, with file and key in every error):
-    uncertainties: dict[str, Any] | list[Any] | None = None  # Monte-Carlo sweeps (murkit.sweep)
-    controller: dict[str, Any] | None = None  # closed-loop control of the morphology (murkit.assembly)
-    faults: list[Any] | None = None  # thruster fault events (murkit.assembly)
-
-    @field_validator("name")
-    @classmethod
-    def _safe_name(cls, v: str) -> str:
-        if any(c in v for c in "/\\") or v in (".", ".."):
-            raise ValueError("name must not contain path separators (it names the result folder)")
-        if not v.isprintable() or v != v.strip():
-            raise ValueError("name must be printable text without leading or trailing spaces")
-        return v
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -342,79 +221,79 @@ def _pose(name: str, spec: ModuleSpec, file: str | None) -> np.ndarray:
     return np.concatenate([spec.position, q, spec.velocity])
 
 
-def _point(v: Any, module: str, file: str | None, key: str) -> np.ndarray:
-    """A connection point: 3 finite numbers within :data:`MAX_POSITION_M`, m."""
-    if not (
-        isinstance(v, list)
-        and len(v) == 3
-        and all(isinstance(e, int | float) and not isinstance(e, bool) for e in v)
-    ):
-        raise ScenarioError(
-            f"must be 3 numbers (the common point in {module}'s body frame, m), got {_short(v)}",
-            file=file,
-            key=key,
-        )
-    arr = np.asarray(v, dtype=float)
-    if not np.all(np.isfinite(arr)):
-        raise ScenarioError("contains NaN or Inf", file=file, key=key)
-    if float(np.abs(arr).max()) > MAX_POSITION_M:
-        raise ScenarioError(f"entries must lie within +-{MAX_POSITION_M:g} m", file=file, key=key)
-    return arr
-
-
 def _short(v: Any) -> str:
     text = repr(v)
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def _connection(
-    i: int, raw: dict[str, Any], modules: Mapping[str, Module], X: Mapping[str, np.ndarray], file: str | None
-) -> Connection:
-    key = f"connections[{i}]"
-    between = raw.get("between")
-    if not isinstance(between, list) or len(between) != 2 or not all(isinstance(b, str) for b in between):
-        raise ScenarioError("'between' must be a list of two module names", file=file, key=f"{key}.between")
-    a, b = between
+def _ends(i: int, spec: ConnectionSpec, modules: Mapping[str, Module], file: str | None) -> tuple[str, str]:
+    """The two modules a connection joins: both known, not the same."""
+    a, b = spec.between
     for m in (a, b):
         if m not in modules:
             raise ScenarioError(
-                f"unknown module '{m}' (modules: {', '.join(modules)})", file=file, key=f"{key}.between"
+                f"unknown module '{m}' (modules: {', '.join(modules)})",
+                file=file,
+                key=f"connections[{i}].between",
             )
     if a == b:
-        raise ScenarioError(f"connects module '{a}' to itself", file=file, key=f"{key}.between")
-    allowed = {"between", "ports", f"point_{a}", f"point_{b}"}
-    for k in raw:
+        raise ScenarioError(f"connects module '{a}' to itself", file=file, key=f"connections[{i}].between")
+    return a, b
+
+
+def _port_points(
+    key: str, spec: ConnectionSpec, ends: tuple[str, str], modules: Mapping[str, Module], file: str | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The common point in each module's body frame from ``ports: [A's, B's]``, m."""
+    assert spec.ports is not None
+    points = []
+    for mod_name, port in zip(ends, spec.ports, strict=True):
+        mod = modules[mod_name]
+        if port not in mod.ports:
+            known = ", ".join(mod.ports) or "none"
+            raise ScenarioError(
+                f"module '{mod_name}' has no port '{port}' (its ports: {known})",
+                file=file,
+                key=f"{key}.ports",
+            )
+        points.append(np.asarray(mod.ports[port].position, dtype=float))
+    return points[0], points[1]
+
+
+def _connection_points(
+    i: int, spec: ConnectionSpec, ends: tuple[str, str], modules: Mapping[str, Module], file: str | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The common point in the body frames of both ends (from their ports or the two ``point_`` keys), m."""
+    key = f"connections[{i}]"
+    a, b = ends
+    allowed = (f"{POINT_PREFIX}{a}", f"{POINT_PREFIX}{b}")
+    for k in spec.points:
         if k not in allowed:
             raise ScenarioError(
-                f"unknown key '{k}' (allowed: between, ports, point_{a}, point_{b})",
+                f"unknown key '{k}' (allowed: between, ports, {', '.join(allowed)})",
                 file=file,
                 key=f"{key}.{k}",
             )
-    if "ports" in raw:
-        if f"point_{a}" in raw or f"point_{b}" in raw:
+    if spec.ports is not None:
+        if spec.points:
             raise ScenarioError("give either 'ports' or the two points, not both", file=file, key=key)
-        ports = raw["ports"]
-        if not isinstance(ports, list) or len(ports) != 2 or not all(isinstance(p, str) for p in ports):
+        return _port_points(key, spec, ends, modules, file)
+    for m, k in zip(ends, allowed, strict=True):
+        if k not in spec.points:
             raise ScenarioError(
-                "'ports' must be two port names [port of A, port of B]", file=file, key=f"{key}.ports"
+                f"required key is missing: the common point in {m}'s body frame (3 numbers, m), or 'ports'",
+                file=file,
+                key=f"{key}.{k}",
             )
-        points = []
-        for mod_name, port in zip((a, b), ports, strict=True):
-            mod = modules[mod_name]
-            if port not in mod.ports:
-                known = ", ".join(mod.ports) or "none"
-                raise ScenarioError(
-                    f"module '{mod_name}' has no port '{port}' (its ports: {known})",
-                    file=file,
-                    key=f"{key}.ports",
-                )
-            points.append(np.asarray(mod.ports[port].position, dtype=float))
-        r_a, r_b = points
-    else:
-        pts = []
-        for m in (a, b):
-            pts.append(_point(raw.get(f"point_{m}"), m, file, f"{key}.point_{m}"))
-        r_a, r_b = pts
+    return np.asarray(spec.points[allowed[0]], dtype=float), np.asarray(spec.points[allowed[1]], dtype=float)
+
+
+def _connection(
+    i: int, spec: ConnectionSpec, modules: Mapping[str, Module], X: Mapping[str, np.ndarray], file: str | None
+) -> Connection:
+    key = f"connections[{i}]"
+    a, b = _ends(i, spec, modules, file)
+    r_a, r_b = _connection_points(i, spec, (a, b), modules, file)
     xa, xb = X[a], X[b]
     conn = Connection(
         a=a, b=b, r_a=r_a, r_b=r_b, q_rel=np.asarray(quat_mult(NUMPY, quat_conj(NUMPY, xa[3:7]), xb[3:7]))
@@ -432,7 +311,67 @@ def _connection(
     return conn
 
 
+def _pwm_table(key: str, table: PwmTableSpec, n_thr: int, file: str | None) -> tuple[np.ndarray, np.ndarray]:
+    """Times (s) and PWM rows (us) of a PWM table: one column per thruster, times within the run bound."""
+    rows = table.table
+    if not rows or any(len(r) != n_thr + 1 for r in rows):
+        raise ScenarioError(
+            f"each table row must be [t, pwm_1 .. pwm_{n_thr}] ({n_thr + 1} numbers)",
+            file=file,
+            key=f"{key}.pwm.table",
+        )
+    arr = np.asarray(rows, dtype=float)
+    times = arr[:, 0]
+    if np.any(times < 0.0) or np.any(times > MAX_DURATION_S):
+        raise ScenarioError(
+            f"table times (first column) must lie in [0, {MAX_DURATION_S:g}] s",
+            file=file,
+            key=f"{key}.pwm.table",
+        )
+    return times, arr[:, 1:]
+
+
+def _check_pwm_range(key: str, values: np.ndarray, table: bool, module: Module, file: str | None) -> None:
+    """Refuse a PWM command outside its thruster's ``pwm_min_us .. pwm_max_us`` (where its thrust map holds)."""
+    thr = module.thrusters
+    lo, hi = pwm_limits(thr)
+    bad = np.argwhere((values < lo) | (values > hi))
+    if bad.size:
+        r, k = (int(v) for v in bad[0])
+        raise ScenarioError(
+            f"PWM {values[r, k]:g} us is outside thruster {thr[k].name}'s range {thr[k].pwm_min_us:g}.."
+            f"{thr[k].pwm_max_us:g} us (its preset's pwm_min_us, pwm_max_us; the thrust map holds only there)",
+            file=file,
+            key=f"{key}.pwm.table[{r}][{k + 1}]" if table else f"{key}.pwm[{k}]",
+        )
+
+
+def _pwm_input(key: str, inp: InputSpec, module: Module, file: str | None) -> dict[str, Any]:
+    """The PWM fields of a module's :class:`~murkit.sim.inputs.ModuleInput` (none without a ``pwm`` key)."""
+    if inp.pwm is None:
+        return {}
+    n_thr = len(module.thrusters)
+    if n_thr == 0:
+        raise ScenarioError(
+            f"module '{module.name}' has no thrusters; use 'wrench'", file=file, key=f"{key}.pwm"
+        )
+    if isinstance(inp.pwm, PwmTableSpec):
+        times, values = _pwm_table(key, inp.pwm, n_thr, file)
+        _check_pwm_range(key, values, True, module, file)
+        return {"pwm_times": times, "pwm_values": values, "interpolation": inp.pwm.interpolation}
+    if len(inp.pwm) != n_thr:
+        raise ScenarioError(
+            f"module '{module.name}' has {n_thr} thrusters but {len(inp.pwm)} PWM values were given",
+            file=file,
+            key=f"{key}.pwm",
+        )
+    values = np.asarray([inp.pwm], dtype=float)
+    _check_pwm_range(key, values, False, module, file)
+    return {"pwm_values": values}
+
+
 def _inputs(spec: ScenarioSpec, modules: Mapping[str, Module], file: str | None) -> dict[str, ModuleInput]:
+    """Each module's inputs; the keys left out take :class:`~murkit.sim.inputs.ModuleInput`'s defaults."""
     out: dict[str, ModuleInput] = {}
     for name, inp in spec.inputs.items():
         key = f"inputs.{name}"
@@ -440,58 +379,11 @@ def _inputs(spec: ScenarioSpec, modules: Mapping[str, Module], file: str | None)
             raise ScenarioError(
                 f"inputs for unknown module '{name}' (modules: {', '.join(modules)})", file=file, key=key
             )
-        n_thr = len(modules[name].thrusters)
-        times = values = None
-        interp = "hold"
-        if inp.pwm is not None:
-            if n_thr == 0:
-                raise ScenarioError(
-                    f"module '{name}' has no thrusters; use 'wrench'", file=file, key=f"{key}.pwm"
-                )
-            if isinstance(inp.pwm, PwmTableSpec):
-                rows = inp.pwm.table
-                if not rows or any(len(r) != n_thr + 1 for r in rows):
-                    raise ScenarioError(
-                        f"each table row must be [t, pwm_1 .. pwm_{n_thr}] ({n_thr + 1} numbers)",
-                        file=file,
-                        key=f"{key}.pwm.table",
-                    )
-                arr = np.asarray(rows, dtype=float)
-                times, values, interp = arr[:, 0], arr[:, 1:], inp.pwm.interpolation
-                if np.any(times < 0.0) or np.any(times > MAX_DURATION_S):
-                    raise ScenarioError(
-                        f"table times (first column) must lie in [0, {MAX_DURATION_S:g}] s",
-                        file=file,
-                        key=f"{key}.pwm.table",
-                    )
-            else:
-                if len(inp.pwm) != n_thr:
-                    raise ScenarioError(
-                        f"module '{name}' has {n_thr} thrusters but {len(inp.pwm)} PWM values were given",
-                        file=file,
-                        key=f"{key}.pwm",
-                    )
-                values = np.asarray([inp.pwm], dtype=float)
-            thr = modules[name].thrusters
-            lo, hi = pwm_limits(thr)
-            bad = np.argwhere((values < lo) | (values > hi))
-            if bad.size:
-                r, k = (int(v) for v in bad[0])
-                where = f"{key}.pwm.table[{r}][{k + 1}]" if times is not None else f"{key}.pwm[{k}]"
-                raise ScenarioError(
-                    f"PWM {values[r, k]:g} us is outside thruster {thr[k].name}'s range {thr[k].pwm_min_us:g}.."
-                    f"{thr[k].pwm_max_us:g} us (its preset's pwm_min_us, pwm_max_us; the thrust map holds only "
-                    "there)",
-                    file=file,
-                    key=where,
-                )
+        fields = _pwm_input(key, inp, modules[name], file)
+        if inp.wrench is not None:
+            fields["wrench"] = np.asarray(inp.wrench)
         try:
-            out[name] = ModuleInput(
-                wrench=np.asarray(inp.wrench if inp.wrench is not None else [0.0] * 6),
-                pwm_times=times,
-                pwm_values=values,
-                interpolation=interp,
-            )
+            out[name] = ModuleInput(**fields)
         except MurkitInputError as err:
             raise ScenarioError(err.message, file=file, key=f"{key}.{err.key}") from None
     return out
@@ -538,7 +430,7 @@ def _events(spec: ScenarioSpec, modules: Mapping[str, Module], file: str | None)
 
 def _check_event_sequence(events: list[Event], spec: ScenarioSpec, file: str | None) -> None:
     """Replay the events on the connection set: no connect of a connected pair, no disconnect of a free one."""
-    active = {frozenset(c["between"]) for c in spec.connections if isinstance(c.get("between"), list)}
+    active = {frozenset(c.between) for c in spec.connections}
     for i, ev in sorted(enumerate(events), key=lambda p: p[1].t):
         pair = frozenset((ev.a, ev.b))
         if ev.kind == "connect":
@@ -588,25 +480,12 @@ def scenario_from_dict(data: Any, *, file: str | None = None) -> MorphologyScena
     for name, mspec in spec.modules.items():
         modules[name], presets[name] = _module(name, mspec, file)
         X[name] = _pose(name, mspec, file)
-    connections = tuple(_connection(i, raw, modules, X, file) for i, raw in enumerate(spec.connections))
+    connections = tuple(_connection(i, c, modules, X, file) for i, c in enumerate(spec.connections))
     try:
         morphology = Morphology(modules=tuple(modules.values()), connections=connections)
     except ScenarioError as err:
         raise ScenarioError(err.message, file=file, key=err.key) from None
-    options = SimOptions(
-        dt=s.dt,
-        integrator=s.integrator,
-        rtol=s.rtol,
-        atol=s.atol,
-        drift=s.drift,
-        baumgarte=(s.baumgarte[0], s.baumgarte[1]),
-        constraints=ConstraintOptions(form=s.constraint_form, orientation=s.orientation, method=s.uk_method),
-        output_every=s.output_every,
-        project_every=s.project_every,
-        backend=s.backend,
-        codegen=s.codegen,
-        residual_bound=(s.residual_bound[0], s.residual_bound[1]),
-    )
+    options = s.options()
     env = Environment(
         g=spec.environment.g, rho=spec.environment.rho, current_n=np.asarray(spec.environment.current)
     )
