@@ -203,14 +203,7 @@ def load_tree(source: str | os.PathLike[str]) -> ModelTree:
         scenario = load_scenario(path)
         return tree_of(scenario.name, scenario.morphology, scenario.env)
     preset = load_preset(str(source))
-    size = preset.size if preset.size is not None else np.array([0.4, 0.3, 0.25])
-    module = Module(
-        name=_safe(preset.name),
-        params=preset.params,
-        thrusters=preset.thrusters,
-        ports=preset.ports,
-        size=size,
-    )
+    module = Module.from_preset(preset, _safe(preset.name))
     return tree_of(preset.name, Morphology(modules=(module,)), Environment())
 
 

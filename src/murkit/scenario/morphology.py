@@ -45,7 +45,6 @@ from murkit.params.preset import Preset, load_preset, preset_from_dict
 from murkit.params.vehicle import Environment
 from murkit.propulsion.params import pwm_limits
 from murkit.scenario.morphology_schema import (
-    DEFAULT_SIZE,
     MODULE_NAME,
     POINT_PREFIX,
     ConnectionSpec,
@@ -191,13 +190,7 @@ def _module(name: str, spec: ModuleSpec, file: str | None) -> tuple[Module, Pres
     except MurkitInputError as err:
         where_file, where_key = _module_key(name, spec, err, file)
         raise ScenarioError(err.message, file=where_file, key=where_key or None) from None
-    size = np.asarray(preset.size if preset.size is not None else DEFAULT_SIZE, dtype=float)
-    return (
-        Module(
-            name=name, params=preset.params, thrusters=preset.thrusters, ports=dict(preset.ports), size=size
-        ),
-        preset,
-    )
+    return Module.from_preset(preset, name), preset
 
 
 def _pose(name: str, spec: ModuleSpec, file: str | None) -> np.ndarray:

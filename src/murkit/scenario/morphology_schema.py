@@ -44,7 +44,6 @@ Angle3 = Annotated[list[AngleDeg], Field(min_length=3, max_length=3)]
 Pair = Annotated[list[Annotated[str, Field(max_length=64)]], Field(min_length=2, max_length=2)]
 Time = Duration
 
-DEFAULT_SIZE = (0.4, 0.3, 0.25)
 POINT_PREFIX = "point_"
 """Prefix of a connection's point keys (``point_<module>``); no module name is empty, so no point key is it."""
 
