@@ -17,6 +17,14 @@ from murkit.propulsion.geometry import (
     wrench_from_thrusts,
 )
 from murkit.propulsion.params import PropellerMap, StaticPwmMap, ThrusterParams
+from murkit.propulsion.power_law import (
+    PowerLaw,
+    PowerLawMap,
+    power_law_current,
+    power_law_electrical_power,
+    power_law_thrust,
+    voltage_note,
+)
 from murkit.propulsion.thrust import (
     RAD_S_PER_RPM,
     ThrustModel,
@@ -34,6 +42,7 @@ from murkit.propulsion.thrust import (
     static_pwm_thrust,
     thrust,
     thrust_coefficients,
+    thrust_map_table,
 )
 
 __all__ = [
@@ -41,6 +50,8 @@ __all__ = [
     "Allocation",
     "DcMotorParams",
     "LinesOfAction",
+    "PowerLaw",
+    "PowerLawMap",
     "PropellerMap",
     "StaticPwmMap",
     "ThrustModel",
@@ -58,6 +69,9 @@ __all__ = [
     "inflow_speeds",
     "lines_of_action",
     "motor_rhs",
+    "power_law_current",
+    "power_law_electrical_power",
+    "power_law_thrust",
     "propeller_thrust",
     "propeller_torque",
     "pwm_from_thrust",
@@ -73,7 +87,9 @@ __all__ = [
     "thrust_coefficients",
     "thrust_lag_rhs",
     "thrust_limits",
+    "thrust_map_table",
     "thruster_thrusts",
     "thruster_wrench",
+    "voltage_note",
     "wrench_from_thrusts",
 ]

@@ -19,6 +19,7 @@ import numpy as np
 from murkit.backend import Array, Ops
 from murkit.errors import ParameterError
 from murkit.propulsion.params import PropellerMap, StaticPwmMap, ThrusterParams
+from murkit.propulsion.power_law import PowerLawMap
 from murkit.propulsion.thrust import thrust
 
 #: Horizontal thrusters of the BlueROV2 (standard and Heavy): positions in {b} relative to the body origin, m.
@@ -316,7 +317,7 @@ def thruster_wrench(
 def _layout(
     positions: Sequence[Sequence[float]],
     directions: Sequence[Sequence[float]],
-    model: PropellerMap | StaticPwmMap | None,
+    model: PropellerMap | StaticPwmMap | PowerLawMap | None,
     pwm_min_us: float,
     pwm_max_us: float,
 ) -> tuple[ThrusterParams, ...]:
@@ -335,7 +336,7 @@ def _layout(
 
 
 def heavy_layout(
-    model: PropellerMap | StaticPwmMap | None = None,
+    model: PropellerMap | StaticPwmMap | PowerLawMap | None = None,
     *,
     pwm_min_us: float = 1100.0,
     pwm_max_us: float = 1900.0,
@@ -369,7 +370,7 @@ def heavy_layout(
 
 
 def standard_layout(
-    model: PropellerMap | StaticPwmMap | None = None,
+    model: PropellerMap | StaticPwmMap | PowerLawMap | None = None,
     *,
     pwm_min_us: float = 1100.0,
     pwm_max_us: float = 1900.0,

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from murkit.errors import ParameterError
+from murkit.propulsion.power_law import PowerLawMap
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -107,7 +108,7 @@ class ThrusterParams:
     direction : (3,) array
         Unit thrust axis ``t_j`` in {b}: positive thrust pushes the body along it. A negative entry pattern
         encodes propeller handedness; it is kept as given (normalised to unit length).
-    model : PropellerMap or StaticPwmMap
+    model : PropellerMap, StaticPwmMap or PowerLawMap
         How PWM becomes thrust.
     pwm_min_us, pwm_max_us : float
         Saturation of the command, us.
@@ -116,7 +117,7 @@ class ThrusterParams:
     name: str
     position: np.ndarray
     direction: np.ndarray
-    model: PropellerMap | StaticPwmMap = field(default_factory=PropellerMap)
+    model: PropellerMap | StaticPwmMap | PowerLawMap = field(default_factory=PropellerMap)
     pwm_min_us: float = 1100.0
     pwm_max_us: float = 1900.0
 

@@ -29,12 +29,20 @@ import numpy as np
 
 from murkit.backend import NUMPY, Array, Ops
 from murkit.propulsion.params import PropellerMap, StaticPwmMap
+from murkit.propulsion.power_law import (
+    PowerLawMap,
+    power_law_thrust,
+    pwm_from_power_law_thrust,
+    voltage_note,
+)
 
 RAD_S_PER_RPM = 2.0 * math.pi / 60.0
 """Conversion factor: one revolution per minute in rad/s."""
 
-ThrustModel = PropellerMap | StaticPwmMap
-"""Either thrust model of :mod:`murkit.propulsion.params`."""
+ThrustModel = PropellerMap | StaticPwmMap | PowerLawMap
+"""A thrust model: :mod:`murkit.propulsion.params` (the source's laws) or :mod:`murkit.propulsion.power_law`."""
+TABLE_PWM_US: tuple[float, float, float] = (1100.0, 1900.0, 4.0)
+"""First, last and step PWM of :func:`thrust_map_table`, us (the grid of the manufacturer's tables)."""
 
 
 def rad_s_from_rpm(rpm: Array) -> Array:
@@ -69,7 +77,7 @@ def rpm_from_rad_s(omega: Array) -> Array:
     return omega / RAD_S_PER_RPM
 
 
-def in_dead_zone(ops: Ops, pwm_us: Array, model: ThrustModel) -> Array:
+def in_dead_zone(ops: Ops, pwm_us: Array, model: PropellerMap | StaticPwmMap) -> Array:
     """Whether a PWM lies in the closed dead zone ``|PWM - neutral| <= dead_zone_us`` (spec 03, P6).
 
     Parameters
@@ -87,7 +95,7 @@ def in_dead_zone(ops: Ops, pwm_us: Array, model: ThrustModel) -> Array:
     return ops.fabs(pwm_us - model.neutral_us) <= model.dead_zone_us
 
 
-def dead_zone(ops: Ops, pwm_us: Array, model: ThrustModel) -> Array:
+def dead_zone(ops: Ops, pwm_us: Array, model: PropellerMap | StaticPwmMap) -> Array:
     """PWM offset ``dPWM = PWM - neutral`` outside the dead zone, exactly zero inside it (spec 03, P6).
 
     Parameters
@@ -284,12 +292,17 @@ def static_pwm_thrust(ops: Ops, pwm_us: Array, model: StaticPwmMap) -> Array:
     return reverse_asymmetry(ops, tau, d, model.reverse_ratio)
 
 
-def thrust(ops: Ops, pwm_us: Array, u_a: Array, model: ThrustModel, rho: float) -> Array:
+def thrust(
+    ops: Ops, pwm_us: Array, u_a: Array, model: ThrustModel, rho: float, voltage_V: float | None = None
+) -> Array:
     """Compute the static thrust of one thruster model from PWM and axial inflow (spec 03, whole chain).
 
     :class:`PropellerMap`: PWM -> RPM (:func:`rpm_from_pwm`) -> rad/s -> :func:`propeller_thrust` with thrust
     loss from ``u_a``. :class:`StaticPwmMap`: :func:`static_pwm_thrust` (``u_a`` and ``rho`` unused: the map
-    was fitted at bollard pull in the tank's water). Both are exactly zero in the dead zone.
+    was fitted at bollard pull in the tank's water). :class:`PowerLawMap`:
+    :func:`murkit.propulsion.power_law.power_law_thrust` at the supply voltage (``u_a``, ``rho`` unused; the
+    other two models have no voltage dependence and ignore ``voltage_V``). All are exactly zero in the dead
+    zone.
 
     Parameters
     ----------
@@ -302,6 +315,8 @@ def thrust(ops: Ops, pwm_us: Array, u_a: Array, model: ThrustModel, rho: float) 
         Thrust model.
     rho : float
         Water density, kg/m^3.
+    voltage_V : float, optional
+        Supply voltage, V (:class:`PowerLawMap` only; default its nominal voltage).
 
     Returns
     -------
@@ -312,18 +327,28 @@ def thrust(ops: Ops, pwm_us: Array, u_a: Array, model: ThrustModel, rho: float) 
         return propeller_thrust(ops, shaft_speed_from_pwm(ops, pwm_us, model), u_a, model, rho)
     if isinstance(model, StaticPwmMap):
         return static_pwm_thrust(ops, pwm_us, model)
+    if isinstance(model, PowerLawMap):
+        return power_law_thrust(ops, pwm_us, model, voltage_V)
     raise TypeError(f"unknown thrust model {type(model).__name__}")
 
 
-def _edge_pwm(model: ThrustModel, sign: np.ndarray) -> np.ndarray:
+def _edge_pwm(model: ThrustModel, sign: np.ndarray, voltage_V: float | None = None) -> np.ndarray:
     """First representable PWM outside the closed dead zone on the side of ``sign`` (+1 or -1), us."""
-    hi = np.nextafter(model.neutral_us + model.dead_zone_us, np.inf)
-    lo = np.nextafter(model.neutral_us - model.dead_zone_us, -np.inf)
+    if isinstance(model, PowerLawMap):
+        dv = model.clamped_voltage(voltage_V) - model.nominal_voltage_V
+        up = max(model.law("forward").at(dv)[1], 0.0)
+        down = max(model.law("reverse").at(dv)[1], 0.0)
+    else:
+        up = down = model.dead_zone_us
+    hi = np.nextafter(model.neutral_us + up, np.inf)
+    lo = np.nextafter(model.neutral_us - down, -np.inf)
     edge: np.ndarray = np.asarray(np.where(sign > 0.0, hi, lo), dtype=float)
     return edge
 
 
-def dead_zone_edge_thrust(model: ThrustModel, rho: float) -> tuple[float, float]:
+def dead_zone_edge_thrust(
+    model: ThrustModel, rho: float, voltage_V: float | None = None
+) -> tuple[float, float]:
     """Smallest nonzero thrusts of a model: the thrust just outside each side of the dead zone (NumPy).
 
     Thrusts strictly between these and zero cannot be produced (the map jumps at the dead-zone edge; T200 with
@@ -335,18 +360,20 @@ def dead_zone_edge_thrust(model: ThrustModel, rho: float) -> tuple[float, float]
         Thrust model.
     rho : float
         Water density, kg/m^3.
+    voltage_V : float, optional
+        Supply voltage, V (:class:`PowerLawMap` only).
 
     Returns
     -------
     reverse, forward : float
         Edge thrust below (<= 0) and above (>= 0) the dead zone at zero inflow, N.
     """
-    edges = _edge_pwm(model, np.array([-1.0, 1.0]))
-    values = thrust(NUMPY, edges, np.zeros(2), model, rho)
+    edges = _edge_pwm(model, np.array([-1.0, 1.0]), voltage_V)
+    values = thrust(NUMPY, edges, np.zeros(2), model, rho, voltage_V)
     return float(values[0]), float(values[1])
 
 
-def pwm_from_thrust(tau: Array, model: ThrustModel, rho: float) -> np.ndarray:
+def pwm_from_thrust(tau: Array, model: ThrustModel, rho: float, voltage_V: float | None = None) -> np.ndarray:
     """Invert the static map at zero inflow: the PWM that produces a thrust (NumPy; spec 03, allocation).
 
     Exact inverse of :func:`thrust` with ``u_a = 0`` outside the dead zone (closed-form: the quadratic of the
@@ -364,12 +391,17 @@ def pwm_from_thrust(tau: Array, model: ThrustModel, rho: float) -> np.ndarray:
         Thrust model.
     rho : float
         Water density, kg/m^3 (used by :class:`PropellerMap` only).
+    voltage_V : float, optional
+        Supply voltage, V (:class:`PowerLawMap` only: its own inverse,
+        :func:`murkit.propulsion.power_law.pwm_from_power_law_thrust`).
 
     Returns
     -------
     (n,) or 0-d array
         PWM, us.
     """
+    if isinstance(model, PowerLawMap):
+        return pwm_from_power_law_thrust(np.asarray(tau, dtype=float), model, voltage_V)
     tau_arr = np.asarray(tau, dtype=float)
     sign = np.sign(tau_arr)
     ratio = np.where(tau_arr < 0.0, model.reverse_ratio, 1.0)
@@ -389,3 +421,34 @@ def pwm_from_thrust(tau: Array, model: ThrustModel, rho: float) -> np.ndarray:
     pwm = np.where(sign > 0.0, np.maximum(pwm, edge), np.minimum(pwm, edge))
     result: np.ndarray = np.where(sign == 0.0, model.neutral_us, pwm)
     return result
+
+
+def thrust_map_table(
+    model: ThrustModel, *, voltage_V: float | None = None, rho: float = 1000.0
+) -> tuple[np.ndarray, np.ndarray, str | None]:
+    """Tabulate a thrust map at bollard pull: ``pwm_us -> thrust_N`` for 1100..1900 us in 4 us steps.
+
+    The grid of the manufacturer's tables (:data:`TABLE_PWM_US`), at zero inflow.
+
+    Parameters
+    ----------
+    model : ThrustModel
+    voltage_V : float, optional
+        Supply voltage, V (a :class:`PowerLawMap` is evaluated there, clamped to its fitted range; the other
+        models have no voltage dependence).
+    rho : float
+        Water density, kg/m^3 (:class:`PropellerMap` only).
+
+    Returns
+    -------
+    pwm_us : (201,) array
+        PWM, us.
+    thrust_N : (201,) array
+        Thrust, N.
+    note : str or None
+        :func:`murkit.propulsion.power_law.voltage_note`: why the table is not at ``voltage_V`` as asked.
+    """
+    first, last, step = TABLE_PWM_US
+    pwm = first + step * np.arange(round((last - first) / step) + 1)
+    values = np.asarray(thrust(NUMPY, pwm, np.zeros(pwm.size), model, rho, voltage_V), dtype=float)
+    return pwm, values, voltage_note(model, voltage_V)

@@ -419,3 +419,110 @@ def read_decay_runs(path: str | os.PathLike[str]) -> list[DecayRun]:
             roll0 = float(values[0])
         out.append(DecayRun(label=label, file=file, t=t, roll=roll_all[rows], roll0=roll0))
     return out
+
+
+KGF_TO_N = 9.80665
+"""One kilogram-force in newtons (standard gravity; manufacturers' tables give thrust in kgf)."""
+STEADY_POINT_COLUMNS: tuple[str, ...] = ("pwm_us", "thrust", "thrust_kgf", "rpm", "voltage_V", "current_A")
+"""Columns of a steady-point table (:func:`read_steady_points`)."""
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class SteadyPoints:
+    """A steady-point thruster table: one row per steady operating point (e.g. a manufacturer's table).
+
+    Attributes
+    ----------
+    file : str
+        Source file.
+    pwm_us : (n,) array
+        Command, us.
+    thrust : (n,) array
+        Steady thrust, N (signed: negative in reverse; converted from ``thrust_kgf`` where given so).
+    thrust_column : str
+        ``"thrust"`` or ``"thrust_kgf"`` (for messages).
+    rpm : (n,) array or None
+        Shaft speed, rev/min (magnitude or signed).
+    voltage_V : (n,) array or None
+        Supply voltage, V.
+    current_A : (n,) array or None
+        Current drawn, A.
+    lines : (n,) int array
+        File line of each row.
+    """
+
+    file: str
+    pwm_us: np.ndarray
+    thrust: np.ndarray
+    thrust_column: str
+    rpm: np.ndarray | None
+    voltage_V: np.ndarray | None
+    current_A: np.ndarray | None
+    lines: np.ndarray
+
+
+def is_steady_point_table(path: str | os.PathLike[str]) -> bool:
+    """Whether a thruster CSV file is a steady-point table (no ``t`` column) rather than a time series."""
+    _, rows = _rows(path)
+    return bool(rows) and "t" not in [h.strip() for h in rows[0][1]]
+
+
+def read_steady_points(path: str | os.PathLike[str]) -> SteadyPoints:
+    """Read a steady-point thruster table.
+
+    Columns: ``pwm_us`` (us), and ``thrust`` (N) or ``thrust_kgf`` (kilogram-force, converted with
+    :data:`KGF_TO_N`), signed (negative in reverse); optional ``rpm`` (rev/min), ``voltage_V`` (V, > 0),
+    ``current_A`` (A, >= 0). One row per steady point; the order does not matter.
+
+    Parameters
+    ----------
+    path : path-like
+
+    Returns
+    -------
+    SteadyPoints
+
+    Raises
+    ------
+    DataError
+        Besides the common defects (module docstring): both or neither thrust column, a PWM outside
+        500..2500 us (not microseconds?), a voltage that is not positive, a negative current, fewer than 4 rows.
+    """
+    file, rows = _rows(path)
+    header = [h.strip() for h in rows[0][1]] if rows else []
+    has_n, has_kgf = "thrust" in header, "thrust_kgf" in header
+    if has_n == has_kgf:
+        raise DataError(
+            "give the thrust as exactly one of 'thrust' (N) or 'thrust_kgf' (kilogram-force)"
+            + (" (both are present)" if has_n else f" (header has: {', '.join(header)})"),
+            file=file,
+            key="thrust_kgf" if has_kgf else "thrust",
+        )
+    column = "thrust" if has_n else "thrust_kgf"
+    table = _table(file, rows, ["pwm_us", column], ["rpm", "voltage_V", "current_A"])
+    c = table.columns
+    if table.lines.size < 4:
+        raise DataError(
+            f"{table.lines.size} rows; a thruster table needs at least 4", file=file, key="pwm_us"
+        )
+    checks = (
+        ("pwm_us", 500.0, 2500.0, "a PWM in microseconds (500..2500)"),
+        ("voltage_V", 1e-9, np.inf, "a positive voltage"),
+        ("current_A", 0.0, np.inf, "a current >= 0"),
+    )
+    for name, lo, hi, what in checks:
+        ok = (c[name] >= lo) & (c[name] <= hi) if name in c else None
+        if ok is not None and not np.all(ok):
+            bad = int(np.flatnonzero(~ok)[0])
+            raise DataError(f"{c[name][bad]:g} at line {table.lines[bad]} is not {what}", file=file, key=name)
+    scale = 1.0 if has_n else KGF_TO_N
+    return SteadyPoints(
+        file=file,
+        pwm_us=c["pwm_us"],
+        thrust=c[column] * scale,
+        thrust_column=column,
+        rpm=c.get("rpm"),
+        voltage_V=c.get("voltage_V"),
+        current_A=c.get("current_A"),
+        lines=table.lines,
+    )

@@ -21,3 +21,5 @@ TRANSLATIONAL_AXES: tuple[str, ...] = ("surge", "sway", "heave")
 """Axes whose drag is a force (N) against a speed (m/s); the towing bracket's drag applies."""
 ROTATIONAL_AXES: tuple[str, ...] = ("roll", "pitch", "yaw")
 """Axes whose drag is a torque (N m) against a rate (rad/s); a rotating rig, no bracket by default."""
+DEFAULT_R2_FLOOR = 0.9
+"""Smallest ``R^2`` a fit may have before it is refused as not physical (issue 16)."""
