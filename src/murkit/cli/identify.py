@@ -32,6 +32,7 @@ from murkit.sysid.defaults import (
     DEFAULT_MEAN_WINDOW_S,
     DEFAULT_MIN_DURATION_S,
     DEFAULT_OUTLIER_ALPHA,
+    DEFAULT_R2_FLOOR,
     DEFAULT_SETTLE_S,
     ROTATIONAL_AXES,
     TRANSLATIONAL_AXES,
@@ -109,6 +110,27 @@ def register(sub: Any) -> None:
         default=None,
         help=f"preset the identified model goes into (default {DEFAULT_THRUSTER_BASE_TOW} with tows, "
         f"{DEFAULT_THRUSTER_BASE_BOLLARD} with bollard pull only)",
+    )
+    thr.add_argument(
+        "--voltage", type=float, help="supply voltage of steady-point tables without a voltage_V column, V"
+    )
+    thr.add_argument(
+        "--nominal-voltage",
+        type=float,
+        help="voltage the power-law map is centred on, V (default the median of the voltages present)",
+    )
+    thr.add_argument(
+        "--law",
+        choices=("power-law", "source"),
+        default="power-law",
+        help="thrust law written to the preset from steady-point tables (default power-law; 'source': the "
+        "static PWM map of spec 03)",
+    )
+    thr.add_argument(
+        "--min-r2",
+        type=float,
+        default=DEFAULT_R2_FLOOR,
+        help=f"R^2 floor of the fits (default {DEFAULT_R2_FLOOR})",
     )
     _common_arguments(thr)
     thr.set_defaults(func=run)
@@ -301,7 +323,9 @@ def run(args: argparse.Namespace) -> int:
         return _run_drag(args)
     if args.kind == "thruster":
         return _run_thruster(args)
-    return _run_free_decay(args)
+    from murkit.cli.identify_decay import run_free_decay
+
+    return run_free_decay(args)
 
 
 def _run_drag(args: argparse.Namespace) -> int:
@@ -432,6 +456,17 @@ def _run_thruster(args: argparse.Namespace) -> int:
     from murkit.sysid.preset_writer import load_base, preset_text, thruster_preset
 
     groups = _split_items(args.data, ("bollard", "tow"), "bollard", "kind")
+    from murkit.sysid.data import is_steady_point_table
+
+    tables = [p for p in groups.get("bollard", []) if Path(p).is_file() and is_steady_point_table(p)]
+    if tables:
+        from murkit.cli.identify_points import run_points
+
+        if len(tables) != sum(len(v) for v in groups.values()):
+            raise MurkitInputError(
+                "steady-point tables (no 't' column) cannot be mixed with time series or tows", key="DATA"
+            )
+        return run_points(args, tables, _outlier_alpha(args), _write)
     steady = _steady(args)
     alpha = _outlier_alpha(args)
     _positive("--rho", args.rho)
@@ -463,7 +498,7 @@ def _run_thruster(args: argparse.Namespace) -> int:
         )
         base_name = args.base_preset or (DEFAULT_THRUSTER_BASE_TOW if tows else DEFAULT_THRUSTER_BASE_BOLLARD)
         base, _ = load_base(base_name)
-        reverse = base.thrusters[0].model.reverse_ratio if base.thrusters else 1.0
+        reverse = float(getattr(base.thrusters[0].model, "reverse_ratio", 1.0)) if base.thrusters else 1.0
         model = serialize.thruster_model_entry(result, all_files, reverse)
     except ValueError as err:
         raise _fail(err, all_files) from None
@@ -514,113 +549,5 @@ def _run_thruster(args: argparse.Namespace) -> int:
             f"K_T = {k.params[0]:.5g} [{k.ci_low[0]:.5g}, {k.ci_high[0]:.5g}] + "
             f"({k.params[1]:.5g} [{k.ci_low[1]:.5g}, {k.ci_high[1]:.5g}]) J\n"
         )
-    sys.stdout.write(f"results in {out}\n")
-    return 0
-
-
-def _decay_rig(args: argparse.Namespace) -> Any:
-    from murkit.sysid.decay_rig import load_rig
-
-    _positive("--rod-length", args.rod_length)
-    _positive("--dt", args.dt)
-    if not math.isfinite(args.mount_deg):
-        raise MurkitInputError("--mount-deg must be a number", key="--mount-deg")
-    axes = tuple(a.strip() for a in args.damping_axes.split(",") if a.strip())
-    try:
-        return load_rig(
-            args.hull,
-            rod_length=args.rod_length,
-            mount_roll=math.radians(args.mount_deg),
-            damping_axes=axes,
-            dt=args.dt,
-        )
-    except MurkitInputError as err:
-        if err.key in ("rod_length", "mount_roll", "damping_axes", "dt"):
-            option = {"mount_roll": "--mount-deg"}.get(err.key, "--" + err.key.replace("_", "-"))
-            raise MurkitInputError(err.message, key=option) from None
-        raise
-
-
-def _run_free_decay(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from murkit.sysid.data import read_decay_runs
-
-    for item in args.data:
-        if "=" in item and not Path(item).exists():
-            raise MurkitInputError(f"'{item}': free-decay DATA are plain file paths", key="DATA")
-    runs = [r for path in args.data for r in read_decay_runs(path)]
-    if not 1 <= args.fit_run <= len(runs):
-        raise MurkitInputError(
-            f"--fit-run {args.fit_run}: the data hold runs 1..{len(runs)}", key="--fit-run"
-        )
-    theta0 = None
-    if args.theta0 is not None:
-        theta0 = np.asarray(args.theta0, dtype=float)
-        if not np.all(np.isfinite(theta0)) or theta0[2] < 0.0 or theta0[3] < 0.0:
-            raise MurkitInputError("--theta0 must be finite, with damping >= 0", key="--theta0")
-    rig = _decay_rig(args)
-
-    from murkit.errors import SolverError
-    from murkit.params.preset import load_preset
-    from murkit.sysid import plots, serialize
-    from murkit.sysid.decay_simulation import fit_warnings, identify_rig
-    from murkit.sysid.preset_writer import free_decay_preset, preset_text
-
-    try:
-        result, records, start = identify_rig(rig, runs, fit_index=args.fit_run - 1, theta0=theta0)
-    except ValueError as err:
-        raise _fail(err, args.data) from None
-    except SolverError as err:
-        raise DataError(
-            f"the simulation of the rig failed during the fit ({err}); try another start with --theta0 "
-            f"(data: {', '.join(args.data)})"
-        ) from None
-    name = args.name or f"{rig.hull_name}-identified"
-    r_b, r_b_source, coefficients = serialize.free_decay_coefficients(result, rig, args.data)
-    preset = free_decay_preset(
-        args.hull,
-        r_b,
-        r_b_source,
-        coefficients,
-        name=name,
-        description=f"{load_preset(args.hull).description} CoB and translational damping re-identified by "
-        "murkit identify free-decay.",
-        source_line=f"murkit identify free-decay on {', '.join(args.data)}",
-    )
-    doc = serialize.free_decay_json(result, rig=rig, theta0=start, runs=runs)
-    doc["preset"] = "preset.yaml"
-    doc["warnings"] = fit_warnings(result, rig, runs)
-    blobs = {"free_decay.png": plots.free_decay_figure(result, records)}
-    summary = {
-        "kind": "identify",
-        "command": "free-decay",
-        "files": list(args.data),
-        "outputs": ["free_decay_fit.json", "preset.yaml", *blobs],
-        "base_preset": rig.hull_name,
-        "preset_name": name,
-    }
-    header = [f"murkit preset written by 'murkit identify free-decay' (base preset: {rig.hull_name})"]
-    out = _write(
-        args.out,
-        args.force,
-        {"preset.yaml": preset_text(preset, header)},
-        blobs,
-        {"free_decay_fit.json": doc, "summary.json": summary},
-    )
-    fit = result.fit
-    units = ("m", "m", "kg/m", "kg/s")
-    for k, pname in enumerate(fit.names):
-        sys.stdout.write(
-            f"{pname} = {fit.params[k]:.5g} [{fit.ci_low[k]:.5g}, {fit.ci_high[k]:.5g}] {units[k]}\n"
-        )
-    sys.stdout.write(
-        f"equilibrium roll {math.degrees(result.equilibrium_angle):.3f} deg; fitted run {result.fit_run}: "
-        f"RMS {math.degrees(math.sqrt(result.mse_fit_run)):.3g} deg\n"
-    )
-    for label, mse in result.mse_other_runs.items():
-        sys.stdout.write(f"  {label}: MSE {mse:.3g} rad^2 (RMS {math.degrees(math.sqrt(mse)):.3g} deg)\n")
-    for warning in doc["warnings"]:
-        sys.stderr.write(f"murkit identify: warning: {warning}\n")
     sys.stdout.write(f"results in {out}\n")
     return 0

@@ -287,7 +287,12 @@ def thruster_model_entry(
         }
     sm = result.static_maps
     if sm is None:
-        raise ValueError("no thrust model could be fitted (no bollard pull and no usable tows)")
+        skipped = [r for r in (*result.bollard_records, *result.tow_records) if not r.used]
+        why = ""
+        if skipped:
+            first = next((r for r in skipped if "plateau" in r.reason), skipped[0])
+            why = f": {len(skipped)} steps skipped, e.g. '{first.label}': {first.reason}"
+        raise ValueError(f"no thrust model could be fitted (no usable bollard steps and no usable tows){why}")
     if sm.better == "pwm" or sm.quadratic_rpm is None or result.rpm_fit is None:
         kl, kq = (float(v) for v in sm.pwm.params)
         return {

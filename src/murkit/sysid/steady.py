@@ -26,6 +26,7 @@ mean before taking plateaus; this module does the same and finds the plateau aut
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -46,6 +47,8 @@ DEFAULT_SPIKE_SIGMA = 6.0
 """Hampel threshold in robust standard deviations."""
 MAD_TO_SIGMA = 1.4826
 """Median absolute deviation to standard deviation for Gaussian noise."""
+MIN_ADMISSIBLE_S = 0.05
+"""A plateau at least this long (after trimming) is named with the ``--min-duration-s`` that admits it, s."""
 HAMPEL_KERNEL = 5
 """Running-median length of the despiking rule, samples."""
 
@@ -310,9 +313,15 @@ def find_steady_segment(
     seg = seg[(seg >= bounds[0]) & (seg < bounds[1])]
     if seg.size < 2 or t[seg[-1]] - t[seg[0]] < min_duration_s - 0.5 / fs:
         duration = max(0.0, t1 - t0)
+        admit = math.floor(duration * 100.0) / 100.0
+        hint = (
+            f" (option --min-duration-s {admit:g} admits it; a higher --cutoff-hz trims less)"
+            if admit >= MIN_ADMISSIBLE_S
+            else " (a higher --cutoff-hz trims less)"
+        )
         raise NoSteadySegmentError(
             f"the longest plateau lasts {duration:.3g} s after trimming {guard:.3g} s at each end; "
-            f"need {min_duration_s:.3g} s"
+            f"need {min_duration_s:.3g} s{hint}"
         )
     start, stop = int(seg[0]), int(seg[-1]) + 1
     keep = ~is_spike[start:stop]

@@ -380,6 +380,7 @@ def bollard_dataset(
     fs: float = 20.0,
     thrust_sigma: float = 0.3,
     static_map: tuple[float, float] = P2_STATIC_MAP,
+    step_s: float = BOLLARD_STEP_S,
 ) -> dict[str, np.ndarray]:
     """Bollard pull of a hull-mounted thruster, PWM staircase (module docstring).
 
@@ -397,6 +398,8 @@ def bollard_dataset(
         Thrust noise, N.
     static_map : (K_L, K_Q)
         The PWM map's coefficients.
+    step_s : float
+        How long each PWM level is held, s.
 
     Returns
     -------
@@ -404,7 +407,7 @@ def bollard_dataset(
     """
     rng = np.random.default_rng(SEEDS["bollard"] if seed is None else seed)
     levels = [float(p) for p in range(1100, 1901, 50) if abs(p - 1500) > 25]
-    t, pwm = _staircase(levels, BOLLARD_STEP_S, fs)
+    t, pwm = _staircase(levels, step_s, fs)
     rpm_target = rpm_of_pwm(pwm)
     if thrust_model == "pwm":
         d = pwm - 1500.0

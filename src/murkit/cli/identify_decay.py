@@ -1,0 +1,127 @@
+"""``murkit identify free-decay``: CoB offset and damping from free-decay roll records (spec 03, step 6).
+
+Fits ``theta = [r_b,y, r_b,z, D_|v|v, D_v]`` of the two hulls of the free-decay rig
+(:mod:`murkit.sysid.decay_rig`: a hull preset twice, on a rod, hull B rolled about x) by least squares on
+murkit's morphology simulator, from the pendulum-equation guess unless ``--theta0`` is given. Split from
+:mod:`murkit.cli.identify` (which builds the parser) to keep each file small.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from murkit.cli.identify import _fail, _positive, _write
+from murkit.errors import DataError, MurkitInputError
+
+
+def _decay_rig(args: argparse.Namespace) -> Any:
+    from murkit.sysid.decay_rig import load_rig
+
+    _positive("--rod-length", args.rod_length)
+    _positive("--dt", args.dt)
+    if not math.isfinite(args.mount_deg):
+        raise MurkitInputError("--mount-deg must be a number", key="--mount-deg")
+    axes = tuple(a.strip() for a in args.damping_axes.split(",") if a.strip())
+    try:
+        return load_rig(
+            args.hull,
+            rod_length=args.rod_length,
+            mount_roll=math.radians(args.mount_deg),
+            damping_axes=axes,
+            dt=args.dt,
+        )
+    except MurkitInputError as err:
+        if err.key in ("rod_length", "mount_roll", "damping_axes", "dt"):
+            option = {"mount_roll": "--mount-deg"}.get(err.key, "--" + err.key.replace("_", "-"))
+            raise MurkitInputError(err.message, key=option) from None
+        raise
+
+
+def run_free_decay(args: argparse.Namespace) -> int:
+    """Run ``murkit identify free-decay``; returns the exit status."""
+    import numpy as np
+
+    from murkit.sysid.data import read_decay_runs
+
+    for item in args.data:
+        if "=" in item and not Path(item).exists():
+            raise MurkitInputError(f"'{item}': free-decay DATA are plain file paths", key="DATA")
+    runs = [r for path in args.data for r in read_decay_runs(path)]
+    if not 1 <= args.fit_run <= len(runs):
+        raise MurkitInputError(
+            f"--fit-run {args.fit_run}: the data hold runs 1..{len(runs)}", key="--fit-run"
+        )
+    theta0 = None
+    if args.theta0 is not None:
+        theta0 = np.asarray(args.theta0, dtype=float)
+        if not np.all(np.isfinite(theta0)) or theta0[2] < 0.0 or theta0[3] < 0.0:
+            raise MurkitInputError("--theta0 must be finite, with damping >= 0", key="--theta0")
+    rig = _decay_rig(args)
+
+    from murkit.errors import SolverError
+    from murkit.params.preset import load_preset
+    from murkit.sysid import plots, serialize
+    from murkit.sysid.decay_simulation import fit_warnings, identify_rig
+    from murkit.sysid.preset_writer import free_decay_preset, preset_text
+
+    try:
+        result, records, start = identify_rig(rig, runs, fit_index=args.fit_run - 1, theta0=theta0)
+    except ValueError as err:
+        raise _fail(err, args.data) from None
+    except SolverError as err:
+        raise DataError(
+            f"the simulation of the rig failed during the fit ({err}); try another start with --theta0 "
+            f"(data: {', '.join(args.data)})"
+        ) from None
+    name = args.name or f"{rig.hull_name}-identified"
+    r_b, r_b_source, coefficients = serialize.free_decay_coefficients(result, rig, args.data)
+    preset = free_decay_preset(
+        args.hull,
+        r_b,
+        r_b_source,
+        coefficients,
+        name=name,
+        description=f"{load_preset(args.hull).description} CoB and translational damping re-identified by "
+        "murkit identify free-decay.",
+        source_line=f"murkit identify free-decay on {', '.join(args.data)}",
+    )
+    doc = serialize.free_decay_json(result, rig=rig, theta0=start, runs=runs)
+    doc["preset"] = "preset.yaml"
+    doc["warnings"] = fit_warnings(result, rig, runs)
+    blobs = {"free_decay.png": plots.free_decay_figure(result, records)}
+    summary = {
+        "kind": "identify",
+        "command": "free-decay",
+        "files": list(args.data),
+        "outputs": ["free_decay_fit.json", "preset.yaml", *blobs],
+        "base_preset": rig.hull_name,
+        "preset_name": name,
+    }
+    header = [f"murkit preset written by 'murkit identify free-decay' (base preset: {rig.hull_name})"]
+    out = _write(
+        args.out,
+        args.force,
+        {"preset.yaml": preset_text(preset, header)},
+        blobs,
+        {"free_decay_fit.json": doc, "summary.json": summary},
+    )
+    fit = result.fit
+    units = ("m", "m", "kg/m", "kg/s")
+    for k, pname in enumerate(fit.names):
+        sys.stdout.write(
+            f"{pname} = {fit.params[k]:.5g} [{fit.ci_low[k]:.5g}, {fit.ci_high[k]:.5g}] {units[k]}\n"
+        )
+    sys.stdout.write(
+        f"equilibrium roll {math.degrees(result.equilibrium_angle):.3f} deg; fitted run {result.fit_run}: "
+        f"RMS {math.degrees(math.sqrt(result.mse_fit_run)):.3g} deg\n"
+    )
+    for label, mse in result.mse_other_runs.items():
+        sys.stdout.write(f"  {label}: MSE {mse:.3g} rad^2 (RMS {math.degrees(math.sqrt(mse)):.3g} deg)\n")
+    for warning in doc["warnings"]:
+        sys.stderr.write(f"murkit identify: warning: {warning}\n")
+    sys.stdout.write(f"results in {out}\n")
+    return 0
