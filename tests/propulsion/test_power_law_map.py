@@ -49,7 +49,9 @@ def test_zero_at_neutral_and_inside_the_edges_sign_by_direction() -> None:
     assert np.all(tau[[4, 6]] > 0.0) and np.all(tau[[5, 7]] < 0.0)
     # the gain is the thrust 100 us beyond the edge at the nominal voltage
     assert thrust(NUMPY, np.array([1500.0 + 16.0 + 100.0]), np.zeros(1), MAP, 1000.0)[0] == pytest.approx(7.0)
-    assert thrust(NUMPY, np.array([1500.0 - 18.0 - 100.0]), np.zeros(1), MAP, 1000.0)[0] == pytest.approx(-5.5)
+    assert thrust(NUMPY, np.array([1500.0 - 18.0 - 100.0]), np.zeros(1), MAP, 1000.0)[0] == pytest.approx(
+        -5.5
+    )
 
 
 def test_numpy_and_casadi_agree() -> None:
