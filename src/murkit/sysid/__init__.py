@@ -17,7 +17,9 @@ The chain, one module per step:
   fit's starting point; :mod:`murkit.sysid.decay_simulation`: the rig on murkit's morphology simulator and
   the fit.
 - :mod:`murkit.sysid.extrapolate`: ratio rules for unmeasured axes (spec 01).
-- :mod:`murkit.sysid.pipeline`: the steps chained for the ``murkit identify`` command.
+- :mod:`murkit.sysid.pipeline`: the steps chained for the ``murkit identify`` command (the drag chain in
+  :mod:`murkit.sysid.drag_pipeline`, the thruster chain in :mod:`murkit.sysid.thruster_pipeline`, their
+  steady-segment settings and records in :mod:`murkit.sysid.segments`).
 - :mod:`murkit.sysid.preset_writer`: identified coefficients as a preset file.
 - :mod:`murkit.sysid.synthetic`: seeded synthetic data sets (``python -m murkit.sysid.synthetic``).
 """
