@@ -60,7 +60,14 @@ def register(sub: Any) -> None:
         description=__doc__.split("\n\n")[0],
     )
     kinds = parser.add_subparsers(dest="kind", metavar="KIND")
+    _add_drag(kinds)
+    _add_thruster(kinds)
+    _add_free_decay(kinds)
+    parser.set_defaults(func=_no_kind)
 
+
+def _add_drag(kinds: Any) -> None:
+    """The ``drag`` kind's parser."""
     drag = kinds.add_parser("drag", help="drag law c1|u|u + c2 u per axis from towing-tank runs")
     drag.add_argument("data", nargs="+", metavar="DATA", help="AXIS=FILE.csv or FILE.csv (with --axis)")
     drag.add_argument("--axis", choices=AXES, help="axis of DATA items given without AXIS=")
@@ -76,9 +83,18 @@ def register(sub: Any) -> None:
         default=DEFAULT_DRAG_BASE,
         help=f"preset (name or .yaml) the identified coefficients go into (default {DEFAULT_DRAG_BASE})",
     )
+    drag.add_argument(
+        "--min-r2",
+        type=float,
+        default=DEFAULT_R2_FLOOR,
+        help=f"R^2 floor of the drag fits (default {DEFAULT_R2_FLOOR})",
+    )
     _common_arguments(drag)
     drag.set_defaults(func=run)
 
+
+def _add_thruster(kinds: Any) -> None:
+    """The ``thruster`` kind's parser."""
     thr = kinds.add_parser("thruster", help="PWM->RPM map, static maps, K_T(J) and thrust loss")
     thr.add_argument("data", nargs="+", metavar="DATA", help="bollard=FILE.csv and/or tow=FILE.csv")
     thr.add_argument(
@@ -135,6 +151,9 @@ def register(sub: Any) -> None:
     _common_arguments(thr)
     thr.set_defaults(func=run)
 
+
+def _add_free_decay(kinds: Any) -> None:
+    """The ``free-decay`` kind's parser."""
     fd = kinds.add_parser(
         "free-decay",
         help="CoB offset and damping from free-decay roll records (simulation-based least squares)",
@@ -192,7 +211,6 @@ def register(sub: Any) -> None:
     add_out_arguments(fd)
     fd.add_argument("--name", help="name of the written preset (default: '<hull>-identified')")
     fd.set_defaults(func=run)
-    parser.set_defaults(func=_no_kind)
 
 
 def _common_arguments(p: argparse.ArgumentParser) -> None:
@@ -328,16 +346,8 @@ def run(args: argparse.Namespace) -> int:
     return run_free_decay(args)
 
 
-def _run_drag(args: argparse.Namespace) -> int:
-    from murkit.sysid import plots, serialize
-    from murkit.sysid.data import read_tow_runs
-    from murkit.sysid.extrapolate import extrapolate_unmeasured
-    from murkit.sysid.pipeline import DragAxisResult, identify_drag
-    from murkit.sysid.preset_writer import drag_preset, load_base, preset_text
-
-    groups = _split_items(args.data, AXES, args.axis, "axis")
-    steady = _steady(args)
-    alpha = _outlier_alpha(args)
+def _drag_excludes(args: argparse.Namespace, groups: dict[str, list[str]]) -> dict[str, list[float]]:
+    """``--exclude-speed [AXIS=]U`` items by axis."""
     excludes: dict[str, list[float]] = {}
     for item in args.exclude_speed:
         key, sep, value = item.rpartition("=")
@@ -353,6 +363,23 @@ def _run_drag(args: argparse.Namespace) -> int:
             raise MurkitInputError(
                 f"--exclude-speed '{item}': '{value}' is not a number", key="--exclude-speed"
             ) from None
+    return excludes
+
+
+def _run_drag(args: argparse.Namespace) -> int:
+    from murkit.sysid import plots, serialize
+    from murkit.sysid.data import read_tow_runs
+    from murkit.sysid.drag_checks import DragFitError
+    from murkit.sysid.extrapolate import extrapolate_unmeasured
+    from murkit.sysid.pipeline import DragAxisResult, identify_drag
+    from murkit.sysid.preset_writer import drag_preset, load_base, preset_text
+
+    groups = _split_items(args.data, AXES, args.axis, "axis")
+    steady = _steady(args)
+    alpha = _outlier_alpha(args)
+    if not (math.isfinite(args.min_r2) and args.min_r2 < 1.0):
+        raise MurkitInputError("--min-r2 must be a number below 1", key="--min-r2")
+    excludes = _drag_excludes(args, groups)
     results: list[DragAxisResult] = []
     for axis in AXES:
         if axis not in groups:
@@ -366,7 +393,12 @@ def _run_drag(args: argparse.Namespace) -> int:
                 steady=steady,
                 exclude_speeds=excludes.get(axis, ()),
                 outlier_alpha=alpha,
+                r2_floor=args.min_r2,
             )
+        except DragFitError as err:
+            raise DataError(
+                str(err), file=", ".join(err.files or groups[axis]), key=", ".join(err.columns) or None
+            ) from None
         except ValueError as err:
             raise _fail(err, groups[axis]) from None
         results.append(res)

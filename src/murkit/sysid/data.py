@@ -219,6 +219,8 @@ class TowRun:
         Thruster command, us.
     rpm : (n,) array or None
         Shaft speed, rev/min.
+    force_columns : tuple of str
+        The file's columns the force was made from (for messages; empty when not read from a file).
     """
 
     label: str
@@ -228,6 +230,7 @@ class TowRun:
     force: np.ndarray
     pwm_us: np.ndarray | None = None
     rpm: np.ndarray | None = None
+    force_columns: tuple[str, ...] = ()
 
 
 def read_tow_runs(path: str | os.PathLike[str], *, require_pwm: bool = False) -> list[TowRun]:
@@ -278,6 +281,7 @@ def read_tow_runs(path: str | os.PathLike[str], *, require_pwm: bool = False) ->
                 force=force[rows],
                 pwm_us=c["pwm_us"][rows] if "pwm_us" in c else None,
                 rpm=c["rpm"][rows] if "rpm" in c else None,
+                force_columns=tuple(force_cols[:3]),
             )
         )
     return runs

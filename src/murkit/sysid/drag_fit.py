@@ -80,6 +80,7 @@ def fit_drag(
     exclude: Sequence[int] = (),
     outlier_alpha: float | None = DEFAULT_OUTLIER_ALPHA,
     confidence: float = DEFAULT_CONFIDENCE,
+    pure_error: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> DragFit:
     """Fit ``f_D(u) = c1 |u| u + c2 u`` with ``c >= 0`` (module docstring).
 
@@ -97,6 +98,9 @@ def fit_drag(
         Level of the outlier rule (``None``: off).
     confidence : float
         Interval level (0.95).
+    pure_error : ((n,) array, (n,) int array), optional
+        Per point, the scatter of the runs fused into it and its degrees of freedom
+        (:func:`murkit.sysid.lsq.fit_least_squares`).
 
     Returns
     -------
@@ -120,5 +124,6 @@ def fit_drag(
         exclude=exclude,
         outlier_alpha=outlier_alpha,
         confidence=confidence,
+        pure_error=pure_error,
     )
     return DragFit(fit=fit)
