@@ -287,6 +287,12 @@ def _refuse(
             f"c2 = {c.params[1]:.4g}, R^2 = {c.r2:.4f}; convert the file to SI units (murkit reads N, N m, "
             "m/s, rad/s)"
         )
+        if mistake.quantity == "force" and (bracket.quadratic or bracket.linear):
+            detail += (
+                f"; if they are in {'N m' if axis_kind(res.axis) == 'rotational' else 'N'}, the bracket drag "
+                f"subtracted, {bracket.quadratic:g} |u| u + {bracket.linear:g} u, exceeds them (--bracket, "
+                "--no-bracket)"
+            )
         message = refusal_message(res.axis, problems, mistake.cause, detail)
         raise DragFitError(message, files=files, columns=cols)
     detail = (
