@@ -1,0 +1,189 @@
+"""Coverage of ``murkit identify drag``'s 95 % intervals with repeated runs (issue 16 item 5), many trials.
+
+``python -m benchmarks.coverage [--quick]`` prints the table; :func:`run` gives it as benchmark metrics. The
+data are made here with NumPy from a known law ``F = d_q u|u| + d_l u`` (``d_q = 35 kg/m``, ``d_l = 8 kg/s``,
+speeds 0.2 ... 0.8 m/s in 5 steps), independently of murkit's generator:
+
+* **points**: each run reduced to its steady mean ``F (1 + e) + w`` (``e ~ N(0, noise)`` the run-to-run
+  scatter, ``w ~ N(0, 0.03 N)`` the run's own noise) and a variance estimate with 40 degrees of freedom;
+* **time series**: each run a 12 s, 20 Hz record (carriage ramp, 8.5 s at speed), force
+  ``F(u(t)) (1 + e) + bracket drag + N(0, 0.3 N)`` white noise, speed with 0.5 mm/s noise, through the whole
+  chain (steady segment, bracket subtraction, fusion, fit);
+* **additive**: as *points* but the run-to-run scatter a constant ``noise * F(0.8 m/s)`` instead of
+  proportional to the drag (the model murkit assumes is proportional: this measures what a wrong scatter model
+  costs).
+
+For each the share of trials whose interval contains the truth, per coefficient, now and with the method of
+murkit before issue 16 (per-speed PDG scale factor, :func:`murkit.sysid.fusion.fuse_runs`, the fit's scale
+from the fused points alone) on the same data; and the share of fits that dropped a point (all are good) at
+the outlier rule's level 0.01. The target of a coverage is the lower end of the central 99.9 % range of
+Binomial(trials, 0.95) (the note gives both ends).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Sequence
+from functools import partial
+
+import numpy as np
+from scipy import stats
+
+from benchmarks.common import Metric
+from murkit.sysid.data import TowRun
+from murkit.sysid.drag_fit import DragFit, fit_drag
+from murkit.sysid.drag_pipeline import default_bracket, drag_run_records, fit_drag_runs
+from murkit.sysid.fusion import RunPoint, fuse_runs
+
+SPEEDS = (0.2, 0.35, 0.5, 0.65, 0.8)
+TRUTH = np.array([35.0, 8.0])
+SD_WITHIN = 0.03
+WHITE_N = 0.3
+FS_HZ = 20.0
+BAND = 0.999
+CONFIGS = [(n, noise) for n in (2, 3) for noise in (0.01, 0.03, 0.05)]
+
+
+def drag(u: np.ndarray | float) -> np.ndarray:
+    """The true law, N."""
+    u = np.asarray(u, dtype=float)
+    return np.asarray(TRUTH[0] * np.abs(u) * u + TRUTH[1] * u)
+
+
+def points(rng: np.random.Generator, n_runs: int, noise: float, additive: bool = False) -> list[RunPoint]:
+    """Run points (module docstring)."""
+    out = []
+    for u in SPEEDS:
+        F = float(drag(u))
+        for i in range(n_runs):
+            scatter = noise * float(drag(SPEEDS[-1])) if additive else noise * F
+            mean = F + rng.normal(0.0, scatter) + rng.normal(0.0, SD_WITHIN)
+            var = SD_WITHIN**2 * rng.chisquare(40) / 40
+            out.append(RunPoint(label=f"{u:g}#{i}", speed=u, mean=mean, variance=float(var)))
+    return out
+
+
+def time_series(rng: np.random.Generator, n_runs: int, noise: float) -> list[TowRun]:
+    """Towing runs as time series (module docstring)."""
+    t = np.arange(0.0, 12.0, 1.0 / FS_HZ)
+    br = default_bracket("surge")
+    out = []
+    for u0 in SPEEDS:
+        shape = np.minimum(np.clip((t - 1.0) / 1.5, 0.0, 1.0), np.clip((11.5 - t) / 1.0, 0.0, 1.0))
+        u = u0 * shape
+        for i in range(n_runs):
+            f = drag(u) * (1.0 + rng.normal(0.0, noise)) + br.quadratic * np.abs(u) * u + br.linear * u
+            out.append(
+                TowRun(
+                    label=f"{u0:g}#{i}",
+                    file="numpy",
+                    t=t,
+                    speed=u + rng.normal(0.0, 5e-4, t.size),
+                    force=f + rng.normal(0.0, WHITE_N, t.size),
+                )
+            )
+    return out
+
+
+def old_fit(pts: Sequence[RunPoint]) -> DragFit:
+    """The fit as murkit made it before issue 16 (per-speed scale factor, no pure error)."""
+    fused = fuse_runs(pts)
+    return fit_drag(
+        np.array([p.speed for p in fused]),
+        np.array([p.mean for p in fused]),
+        variances=np.array([p.variance for p in fused]),
+    )
+
+
+def new_fit(pts: Sequence[RunPoint]) -> DragFit:
+    """The fit of :func:`murkit.sysid.drag_pipeline.fit_drag_runs`."""
+    return fit_drag_runs(pts, axis="surge")[1]
+
+
+def _series_points(rng: np.random.Generator, n_runs: int, noise: float) -> list[RunPoint]:
+    """Time series (module docstring) through steady segments and bracket subtraction to run points."""
+    recs = drag_run_records(time_series(rng, n_runs, noise), bracket=default_bracket("surge"))
+    return [
+        RunPoint(label=r.label, speed=float(r.speed), mean=float(r.value), variance=float(r.variance))
+        for r in recs
+        if r.used and r.speed is not None and r.value is not None and r.variance is not None
+    ]
+
+
+def study(
+    make: Callable[[np.random.Generator], list[RunPoint]], trials: int, seed: int
+) -> dict[str, np.ndarray]:
+    """Coverage per coefficient and share of fits dropping a point, new and old, over ``trials`` data sets."""
+    rng = np.random.default_rng(seed)
+    cover = {"new": np.zeros(2), "old": np.zeros(2)}
+    dropped = {"new": 0.0, "old": 0.0}
+    for _ in range(trials):
+        pts = make(rng)
+        for name, fit in (("new", new_fit(pts)), ("old", old_fit(pts))):
+            cover[name] += (fit.fit.ci_low <= TRUTH) & (TRUTH <= fit.fit.ci_high)
+            dropped[name] += bool(fit.fit.exclusions)
+    return {
+        "cover_new": cover["new"] / trials,
+        "cover_old": cover["old"] / trials,
+        "drop_new": np.array(dropped["new"] / trials),
+        "drop_old": np.array(dropped["old"] / trials),
+    }
+
+
+def _metrics(kind: str, n_runs: int, noise: float, trials: int, res: dict[str, np.ndarray]) -> list[Metric]:
+    lo, hi = (x / trials for x in stats.binom.interval(BAND, trials, 0.95))
+    drop_hi = float(stats.binom.ppf(BAND, trials, 0.01)) / trials
+    tag = f"{kind}, {n_runs} runs/speed, {100 * noise:g} % scatter"
+    out = []
+    for k, name in enumerate(("d_q", "d_l")):
+        out.append(
+            Metric(
+                name=f"{tag}: coverage of {name}",
+                value=float(res["cover_new"][k]),
+                baseline=float(res["cover_old"][k]),
+                target=(">=", lo),
+                note=f"{trials} trials; 99.9 % band [{lo:.3f}, {hi:.3f}]; baseline: before issue 16",
+            )
+        )
+    out.append(
+        Metric(
+            name=f"{tag}: fits dropping a good point",
+            value=float(res["drop_new"]),
+            baseline=float(res["drop_old"]),
+            target=("<=", drop_hi),
+            note=f"outlier rule at 0.01; {trials} trials",
+        )
+    )
+    return out
+
+
+def run(quick: bool) -> list[Metric]:
+    """The coverage table (module docstring): thousands of trials, a few hundred with ``quick``."""
+    n_pts, n_ts = (200, 20) if quick else (2000, 200)
+    metrics: list[Metric] = []
+    for i, (n_runs, noise) in enumerate(CONFIGS):
+        res = study(partial(points, n_runs=n_runs, noise=noise), n_pts, 16_000 + i)
+        metrics += _metrics("points", n_runs, noise, n_pts, res)
+    for i, (n_runs, noise) in enumerate(CONFIGS):
+        res = study(partial(_series_points, n_runs=n_runs, noise=noise), n_ts, 16_100 + i)
+        metrics += _metrics("time series", n_runs, noise, n_ts, res)
+    for i, n_runs in enumerate((2, 3)):
+        res = study(partial(points, n_runs=n_runs, noise=0.03, additive=True), n_pts, 16_200 + i)
+        metrics += _metrics("additive", n_runs, 0.03, n_pts, res)
+    return metrics
+
+
+def main(argv: Sequence[str]) -> int:
+    """Print the table as Markdown."""
+    rows = ["| metric | now | before | target | met | note |", "| --- | --- | --- | --- | --- | --- |"]
+    for m in run("--quick" in argv):
+        target = "-" if m.target is None else f"{m.target[0]} {m.target[1]:.3f}"
+        rows.append(
+            f"| {m.name} | {m.value:.4f} | {m.baseline:.4f} | {target} | {'yes' if m.met else 'no'} | {m.note} |"
+        )
+    sys.stdout.write("\n".join(rows) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))
