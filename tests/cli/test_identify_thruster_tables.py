@@ -17,7 +17,10 @@ from pathlib import Path
 
 import pytest
 
+from murkit.backend import NUMPY
 from murkit.params.preset import load_preset
+from murkit.propulsion.power_law import PowerLawMap
+from murkit.propulsion.thrust import thrust
 from murkit.sysid import synthetic as S
 
 TABLE = Path(S.__file__).parent / "data" / "t200_bluerobotics_2019.csv"
@@ -43,8 +46,13 @@ def test_published_table_identified_and_preset_loadable(tmp_path: Path) -> None:
     assert set(pl["rms_fraction_of_peak"]) == {"10", "12", "16", "18", "20"}
     assert max(pl["rms_fraction_of_peak"].values()) < RMS_TARGET
     preset = load_preset(out / "preset.yaml")
+    model = preset.thrusters[0].model
+    assert isinstance(model, PowerLawMap)  # the preset carries the fitted per-direction, voltage-aware law
     ratio_16v = pl["reverse_ratio"]["16"]["data"]
-    assert abs(preset.thrusters[0].model.reverse_ratio / ratio_16v - 1.0) < RATIO_TARGET
+    peak_reverse, peak_forward = (
+        abs(float(thrust(NUMPY, pwm, 0.0, model, 1000.0, voltage_V=16.0))) for pwm in (1100.0, 1900.0)
+    )
+    assert abs(peak_reverse / peak_forward / ratio_16v - 1.0) < RATIO_TARGET
     assert (out / "thrust_map.png").read_bytes().startswith(b"\x89PNG")
 
 

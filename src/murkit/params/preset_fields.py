@@ -23,12 +23,14 @@ from murkit.formats.limits import MAX_PARAMETER
 from murkit.params.port import Port
 from murkit.params.vehicle import DOF_NAMES
 from murkit.propulsion.params import PropellerMap, StaticPwmMap, ThrusterParams
+from murkit.propulsion.power_law import PowerLawMap
 
 STATUSES: tuple[str, ...] = ("measured", "derived", "assumed")
 """Provenance statuses: stated by the source, computed by a named rule, or murkit's working assumption."""
-THRUSTER_MODELS: dict[str, type[PropellerMap] | type[StaticPwmMap]] = {
+THRUSTER_MODELS: dict[str, type[PropellerMap] | type[StaticPwmMap] | type[PowerLawMap]] = {
     "t200": PropellerMap,
     "pwm-static": StaticPwmMap,
+    "power-law": PowerLawMap,
 }
 """Thrust-map models by their ``type:`` name; their fields are the keys of ``model:``."""
 TAG_KEYS = ("status", "rule", "source")
@@ -252,7 +254,9 @@ def buoyancy(w: Where, key: str, x: Any) -> tuple[float | None, Provenance]:
     return volume, prov
 
 
-def thruster_model(w: Where, key: str, x: Any) -> tuple[PropellerMap | StaticPwmMap, dict[str, Any]]:
+def thruster_model(
+    w: Where, key: str, x: Any
+) -> tuple[PropellerMap | StaticPwmMap | PowerLawMap, dict[str, Any]]:
     """A thrust-map model ``{type, <fields of its dataclass>}`` and the provenance tags written on it."""
     if not isinstance(x, dict):
         raise w.err(key, f"must be a mapping with 'type' ({', '.join(THRUSTER_MODELS)}), got {describe(x)}")
@@ -277,7 +281,7 @@ def thrusters(w: Where, key: str, x: Any) -> tuple[tuple[ThrusterParams, ...], d
     items = m["items"]
     if not isinstance(items, list) or not items:
         raise w.err(f"{key}.items", "must be a non-empty list of thrusters")
-    default_model: tuple[PropellerMap | StaticPwmMap, dict[str, Any]] | None = None
+    default_model: tuple[PropellerMap | StaticPwmMap | PowerLawMap, dict[str, Any]] | None = None
     if "model" in m:
         default_model = thruster_model(w, f"{key}.model", m["model"])
     out: list[ThrusterParams] = []
