@@ -41,7 +41,7 @@ from murkit.interrupt import deferred_interrupts
 from murkit.kinematics.rotations import R_from_quat, euler_from_quat, quat_from_euler
 from murkit.multibody.morphology import Module, Morphology
 from murkit.params.preset import Preset, load_preset
-from murkit.results import MODULE_FIELDS, write_csv, write_json
+from murkit.results import MODULE_FIELDS, RunFolder, write_csv, write_json
 from murkit.scenario.docking import docking_scenario_from_dict
 from murkit.sim.simulation import SimOptions, Simulation
 from murkit.sim.trajectory import Trajectory
@@ -208,7 +208,12 @@ class _Progress:
 
 
 def run_demo(
-    out_dir: Path, *, progress: Any = None, log: Any = print, docking_samples: int | None = None
+    out_dir: Path,
+    *,
+    progress: Any = None,
+    log: Any = print,
+    docking_samples: int | None = None,
+    folder: RunFolder | None = None,
 ) -> DemoResult:
     """Run the whole demo into an existing, empty result folder and write every file (see module docstring).
 
@@ -218,13 +223,18 @@ def run_demo(
 
     Parameters
     ----------
-    out_dir : folder prepared with :func:`murkit.results.prepare_out_dir`
+    out_dir : an existing, empty folder (see :class:`murkit.results.RunFolder`)
     progress : optional callable ``progress(phase, fraction)`` for a progress bar
     log : where phase messages go (``print`` by default)
     docking_samples : cap on the docking phase's samples (default: the scenario's 800, stopping at capture)
+    folder : RunFolder, optional
+        The folder held by the caller (``murkit demo``): its ``"running"`` summary carries the run id.
     """
     start = time.perf_counter()
-    write_json(out_dir / "summary.json", {"kind": "demo", "name": "demo", "status": "running"})
+    if folder is not None:
+        folder.write_running("demo")
+    else:
+        write_json(out_dir / "summary.json", {"kind": "demo", "name": "demo", "status": "running"})
     spec = {**DEMO_DOCKING, "simulation": dict(DEMO_DOCKING["simulation"])}
     if docking_samples is not None:
         spec["simulation"]["samples"] = int(docking_samples)

@@ -1,21 +1,27 @@
 """The ``murkit`` command line: a thin layer over the API (spec 00, "Command line").
 
 Each command lives in its own module of this package and exposes ``register(subparsers)``. Bad input
-(:class:`murkit.errors.MurkitInputError`) exits with status 2 and a one-paragraph message; ``--debug`` shows the
-traceback.
+(:class:`murkit.errors.MurkitInputError`) exits with status 2 and a one-paragraph message; results that cannot
+be written (a full disk, a read-only file system, a parent that is a file) exit with status 74
+(:data:`murkit.results.WRITE_FAILURE_STATUS`) and a paragraph naming the path and the cause; ``--debug`` shows
+the traceback. Messages are printed as plain text: control characters read from a user's file are shown
+escaped, never sent to the terminal, and NumPy scalars as plain numbers.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import signal
 import sys
 import traceback
 from collections.abc import Sequence
+from pathlib import Path
 
 from murkit import __version__
 from murkit.errors import MurkitInputError
+from murkit.results import WRITE_FAILURE_STATUS, ResultWriteError
 
 COMMANDS: tuple[str, ...] = ("demo", "simulate", "dock", "identify", "compare", "sweep", "report", "presets")
 """Subcommands, each implemented in ``murkit.cli.<name>``."""
@@ -26,6 +32,25 @@ class _Parser(argparse.ArgumentParser):
         self.print_usage(sys.stderr)
         sys.stderr.write(f"murkit: error: {message}\n")
         raise SystemExit(2)
+
+
+_NUMPY_SCALAR = re.compile(r"\bnp\.(?:float|int|uint|bool_?)\d*\(([^()]*)\)")
+_CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f]")
+
+
+def plain_message(text: str) -> str:
+    """A message as it may reach the terminal: NumPy scalar reprs as plain numbers, control bytes escaped.
+
+    Parameters
+    ----------
+    text : the message (it may quote a cell of a user's file)
+    """
+    text = _NUMPY_SCALAR.sub(r"\1", text)
+    return _CONTROL.sub(lambda m: repr(m.group())[1:-1], text)
+
+
+def _error(command: str, message: str) -> None:
+    sys.stderr.write(f"murkit {command}: error: {plain_message(message)}\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -52,8 +77,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MurkitInputError as err:
         if args.debug:
             traceback.print_exc()
-        sys.stderr.write(f"murkit {args.command}: error: {err}\n")
+        _error(args.command, str(err))
         return 2
+    except ResultWriteError as err:
+        if args.debug:
+            traceback.print_exc()
+        _error(args.command, err.message)
+        return WRITE_FAILURE_STATUS
     except KeyboardInterrupt as err:  # outside the commands' own handling (loading, building, cluster start)
         from murkit.interrupt import exit_status
 
@@ -64,6 +94,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         # the reader of our output went away (e.g. `| head`): not an error of the run
         sys.stderr.close()
         return 0
+    except OSError as err:  # a write outside a result folder's own handling (e.g. a figure after the run)
+        if args.debug:
+            traceback.print_exc()
+        from murkit.results import write_error
+
+        _error(args.command, write_error(err, Path("."), doing="read or write a file").message)
+        return WRITE_FAILURE_STATUS
     return status
 
 

@@ -3,13 +3,14 @@
 Prints a table (DTW mean warped distance, Pearson R, MSE, peak-to-peak per signal) and writes
 ``comparison.json`` and one overlay figure per signal into the output folder (default: ``comparison`` next to
 ``SIM.csv``). Everything is read and computed before the folder is created, so nothing is written on failure.
+The folder is a :class:`murkit.results.RunFolder` (marked as murkit's; ``--force`` clears only murkit's files,
+never SIM.csv or MEASURED.csv).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
-import shutil
 import sys
 from pathlib import Path
 from typing import Any
@@ -17,8 +18,8 @@ from typing import Any
 from murkit.cli.common import add_out_arguments
 from murkit.errors import MurkitInputError
 
-OUTPUT_MARKER: str = "comparison.json"
-"""File that identifies a folder written by ``murkit compare`` (cleared by ``--force``)."""
+OUTPUT_FILE: str = "comparison.json"
+"""The scores, in the output folder."""
 
 
 def register(sub: Any) -> None:
@@ -76,26 +77,17 @@ def _markers(items: list[list[str]]) -> dict[str, tuple[float, float, float]]:
     return out
 
 
-def _check_out(out: Path, force: bool) -> None:
-    if out.exists() and not out.is_dir():
-        raise MurkitInputError(f"output path '{out}' exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()) and not force:
-        raise MurkitInputError(
-            f"output folder '{out}' already exists and is not empty; choose another --out or pass --force"
-        )
-
-
 def run(args: argparse.Namespace) -> int:
     """Run ``murkit compare``; returns the exit status (bad input raises ``MurkitInputError``)."""
     # imported here: filterpy, dtaidistance and matplotlib would slow down every other murkit command
-    from murkit.results import atomic_write_bytes, prepare_out_dir, write_json
+    from murkit.results import RunFolder, atomic_write_bytes, check_out_dir, write_json
     from murkit.validation.compare import compare_runs, format_table
     from murkit.validation.kalman import HEADING_NOISE, POSITION_NOISE, KinematicNoise
     from murkit.validation.plots import figure_name, overlay_png
     from murkit.validation.readers import read_run_csv
 
     out = Path(args.out) if args.out else Path(args.sim).parent / "comparison"
-    _check_out(out, args.force)
+    check_out_dir(out, force=args.force)
     sim = read_run_csv(args.sim)
     measured = read_run_csv(args.measured)
     shift = float(sim["t"][0] - measured["t"][0]) if args.align_start else 0.0
@@ -127,12 +119,12 @@ def run(args: argparse.Namespace) -> int:
         **comparison.to_dict(),
         "figures": list(figures),
     }
-    if args.force and out.is_dir() and (out / OUTPUT_MARKER).exists():
-        shutil.rmtree(out)  # our own earlier output; prepare_out_dir only recognises simulation folders
-    folder = prepare_out_dir(out, force=args.force)
-    for name, png in figures.items():
-        atomic_write_bytes(folder / name, png)
-    write_json(folder / OUTPUT_MARKER, document)
+    inputs = [args.sim, args.measured]
+    with RunFolder.create(out, command="compare", force=args.force, inputs=inputs) as folder:
+        for name, png in figures.items():
+            atomic_write_bytes(folder.path / name, png)
+        write_json(folder.path / OUTPUT_FILE, document)
+        folder.finish("completed", 0, summary=False)
     sys.stdout.write(format_table(comparison) + "\n")
-    sys.stdout.write(f"wrote {folder / OUTPUT_MARKER} and {len(figures)} figure(s)\n")
+    sys.stdout.write(f"wrote {folder.path / OUTPUT_FILE} and {len(figures)} figure(s)\n")
     return 0

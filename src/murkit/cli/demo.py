@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from murkit.cli.common import add_out_arguments
-from murkit.results import prepare_out_dir
+from murkit.results import RunFolder
 
 
 def register(sub: Any) -> None:
@@ -52,6 +52,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    with RunFolder.create(args.out or _default_out(), command="demo", force=args.force) as folder:
+        code = _demo(args, folder)
+        folder.finish(None, code)
+        return code
+
+
+def _demo(args: argparse.Namespace, folder: RunFolder) -> int:
     from tqdm import tqdm
 
     from murkit.demo import run_demo
@@ -59,7 +66,7 @@ def _run(args: argparse.Namespace) -> int:
     from murkit.report.figures import write_figures
     from murkit.report.html import write_report
 
-    out = prepare_out_dir(args.out or _default_out(), force=args.force)
+    out = folder.path
     bar = tqdm(total=100, desc="murkit demo", unit="%", disable=not sys.stderr.isatty(), leave=False)
     state = {"last": 0}
 
@@ -76,7 +83,9 @@ def _run(args: argparse.Namespace) -> int:
 
     log("murkit demo: two BlueROVs rendezvous and dock, fly as one morphology, and undock")
     try:
-        result = run_demo(out, progress=progress, log=log, docking_samples=args.docking_samples)
+        result = run_demo(
+            out, progress=progress, log=log, docking_samples=args.docking_samples, folder=folder
+        )
     except SolverError as err:
         sys.stderr.write(textwrap.fill(f"murkit demo: failed: {err}", width=110) + "\n")
         print(f"  partial results in {out}/")

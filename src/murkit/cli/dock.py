@@ -12,8 +12,11 @@ Exit status: 0 when the run finished, 1 when an agent process failed (results st
 the agent), 2 for bad input, 128 + the signal when interrupted (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP with
 ``--agents processes``): a sample in progress is finished (in-process) or abandoned (processes: the agents are
 stopped), and the samples done so far are written with ``"status": "interrupted"`` and ``"t_reached"`` in
-``summary.json`` (no figures). While the run is under way ``summary.json`` says ``"running"``, so a folder of a
-run killed with SIGKILL is recognisable.
+``summary.json`` (no figures); 74 when the results cannot be written (full disk, read-only file system; the
+summary says ``"failed"`` where it can). While the run is under way ``summary.json`` says ``"running"`` and
+the rows of ``trajectory.csv``, ``bearings.csv`` and ``inputs.csv`` are appended sample by sample, so a folder
+of a run killed with SIGKILL is recognisable and keeps the samples done. The folder is a
+:class:`murkit.results.RunFolder` (marked, locked for the run, ``--force`` clears only murkit's files).
 """
 
 from __future__ import annotations
@@ -76,7 +79,7 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Load, run and write; bad input raises :class:`murkit.errors.MurkitInputError` (exit status 2)."""
     from murkit.errors import MurkitInputError
-    from murkit.results import prepare_out_dir
+    from murkit.results import RunFolder
     from murkit.scenario.docking import load_docking_scenario
 
     overrides = list(args.overrides)
@@ -105,38 +108,36 @@ def run(args: argparse.Namespace) -> int:
             )
         network = load_network(args.network, scenario) if args.network else default_network(scenario)
     out_path = Path(args.out) if args.out else Path("results") / f"{scenario.name}-dock"
-    out = prepare_out_dir(out_path, force=args.force)
+    inputs = [p for p in (args.scenario, args.network) if p is not None]
+    with RunFolder.create(out_path, command="dock", force=args.force, inputs=inputs) as folder:
+        folder.write_running(scenario.name)
+        if processes:
+            assert network is not None
+            code = _run_processes(scenario, network, args, folder)
+        else:
+            from murkit.interrupt import signal_handlers
 
-    _write_status(scenario, out, "running")
-    if processes:
-        assert network is not None
-        return _run_processes(scenario, network, args, out)
-    from murkit.interrupt import signal_handlers
-
-    with signal_handlers():
-        return _run_inprocess(scenario, args, out)
-
-
-def _write_status(scenario: Any, out: Path, status: str, **extra: Any) -> None:
-    """A bare ``summary.json`` with the run's status (``running`` until the run's own summary replaces it)."""
-    from murkit.results import write_json
-
-    write_json(out / "summary.json", {"kind": "dock", "name": scenario.name, "status": status, **extra})
+            with signal_handlers():
+                code = _run_inprocess(scenario, args, folder)
+        folder.finish(None, code)
+        return code
 
 
-def _write_interrupted_before_start(scenario: Any, out: Path) -> None:
-    _write_status(scenario, out, "interrupted", t_reached=0.0)
+def _write_interrupted_before_start(folder: Any) -> None:
+    folder.write_status("interrupted", t_reached=0.0)
     sys.stderr.write("murkit dock: interrupted before the first sample; no samples to write\n")
 
 
-def _run_inprocess(scenario: Any, args: argparse.Namespace, out: Path) -> int:
+def _run_inprocess(scenario: Any, args: argparse.Namespace, folder: Any) -> int:
     """Agents in this process: each sample runs whole (a signal is acted on between samples)."""
-    from murkit.docking.results import write_docking_results
+    from murkit.docking.results import DockingStream, write_docking_results
     from murkit.docking.run import DockingRun
     from murkit.interrupt import deferred_interrupts, exit_status
 
+    out = folder.path
     run: DockingRun | None = None
     stopped: BaseException | None = None
+    stream = DockingStream(out, scenario)
     try:
         controller = None
         if args.centralised:
@@ -152,13 +153,15 @@ def _run_inprocess(scenario: Any, args: argparse.Namespace, out: Path) -> int:
         with progress(scenario.samples, desc=f"dock {scenario.name}", unit="sample") as bar:
             while not run.done:
                 with deferred_interrupts():
-                    run.step()
+                    stream.append(run, run.step())
                 bar.update(1)
     except KeyboardInterrupt as err:
         stopped = err
+    finally:
+        stream.close()
     if run is None or run.index == 0:
         assert stopped is not None
-        _write_interrupted_before_start(scenario, out)
+        _write_interrupted_before_start(folder)
         return exit_status(stopped)
     with deferred_interrupts():  # a second signal does not cut the result files
         result = run.result()
@@ -191,14 +194,15 @@ def _maybe_mcap(args: argparse.Namespace, out: Path) -> None:
         export_mcap(out, out / "run.mcap")
 
 
-def _run_processes(scenario: Any, network: Any, args: argparse.Namespace, out: Path) -> int:
+def _run_processes(scenario: Any, network: Any, args: argparse.Namespace, folder: Any) -> int:
     """``--agents processes``: agents as OS processes over Zenoh, stopped cleanly whatever happens."""
     from murkit.docking.agents.coordinator import PING_BYTES, AgentStartupError, ProcessDockingController
     from murkit.docking.agents.processes import install_shutdown_signals, restore_signals
     from murkit.docking.agents.results import write_distributed_results
-    from murkit.docking.results import write_docking_results
+    from murkit.docking.results import DockingStream, write_docking_results
     from murkit.docking.run import DockingRun
 
+    out = folder.path
     controller: ProcessDockingController | None = None
     received: list[int] = []
 
@@ -220,7 +224,7 @@ def _run_processes(scenario: Any, network: Any, args: argparse.Namespace, out: P
                 scenario, network, router=args.router, log_dir=out / "agents"
             )
         except AgentStartupError as err:
-            _write_status(scenario, out, "failed", message=str(err))
+            folder.write_status("failed", message=str(err))
             sys.stderr.write(f"murkit dock: error: {err}\n")
             return 1
         rtt = controller.round_trip_summary()
@@ -232,16 +236,19 @@ def _run_processes(scenario: Any, network: Any, args: argparse.Namespace, out: P
         )
         sys.stderr.flush()
         run = DockingRun(scenario, controller=controller)
+        stream = DockingStream(out, scenario)
         try:
             with progress(scenario.samples, desc=f"dock {scenario.name}", unit="sample") as bar:
                 while not run.done and not controller.interrupted:
-                    run.step()
+                    stream.append(run, run.step())
                     bar.update(1)
             interrupted = controller.interrupted
         except KeyboardInterrupt:
             interrupted = True
+        finally:
+            stream.close()
         if run.index == 0:
-            _write_interrupted_before_start(scenario, out)
+            _write_interrupted_before_start(folder)
             return interrupted_status()
         result = run.result()
         write_docking_results(

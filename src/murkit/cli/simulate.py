@@ -14,8 +14,13 @@ Ending a run early keeps a consistent result folder (complete rows up to the tim
 * Ctrl-C (SIGINT) or SIGTERM: ``"status": "interrupted"`` with ``"t_reached"``; exit status 130 / 143.
 * A numerical fault (a non-finite state or command, a weld residual over its bound): ``"status": "failed"``
   with the diagnostic in ``"message"`` and ``"fault"``; exit status 1 and the diagnostic on stderr.
+* Results that cannot be written (a full disk, a read-only file system): ``"status": "failed"`` where the
+  summary can still be written, one paragraph naming the path and the cause, exit status 74.
 * ``kill -9``: ``summary.json`` still says ``"running"``; a streamed file may end in a partial row, which
   :func:`murkit.results.read_csv` drops.
+
+The folder is a :class:`murkit.results.RunFolder`: marked as murkit's, locked while the run goes on (a second
+run on it is refused), and cleared by ``--force`` of murkit's own files only (the scenario file stays).
 """
 
 from __future__ import annotations
@@ -32,7 +37,7 @@ import numpy as np
 from murkit.cli.common import add_out_arguments, progress
 from murkit.errors import SolverError
 from murkit.interrupt import Interrupted, deferred_interrupts, exit_status, signal_handlers
-from murkit.results import prepare_out_dir, write_json
+from murkit.results import RunFolder, align_rows
 
 
 def register(sub: Any) -> None:
@@ -64,14 +69,27 @@ def signal_name(err: BaseException) -> str:
 def _run(args: argparse.Namespace) -> int:
     from murkit.scenario.control_sections import control_from_scenario
     from murkit.scenario.morphology import load_scenario
-    from murkit.sim.output import write_run
-    from murkit.sim.simulation import Simulation
 
     scenario = load_scenario(args.scenario)
     config, faults = control_from_scenario(scenario)
-    out = prepare_out_dir(args.out or Path("results") / scenario.name, force=args.force)
-    write_json(out / "summary.json", {"kind": "simulate", "name": scenario.name, "status": "running",
-                                      "scenario_file": str(Path(args.scenario).resolve())})  # fmt: skip
+    out = args.out or Path("results") / scenario.name
+    with RunFolder.create(out, command="simulate", force=args.force, inputs=[args.scenario]) as folder:
+        folder.write_running(scenario.name, scenario_file=str(Path(args.scenario).resolve()))
+        try:
+            return _simulate(args, scenario, config, faults, folder)
+        except OSError:  # a streamed file could not be written (full disk): cut the tables to the same row
+            from murkit.sim.trajectory import RESULT_FILES
+
+            align_rows([folder.path / name for name in RESULT_FILES])
+            raise
+
+
+def _simulate(args: argparse.Namespace, scenario: Any, config: Any, faults: Any, folder: RunFolder) -> int:
+    """The run in its folder: simulate, write the results, record the status."""
+    from murkit.sim.output import write_run
+    from murkit.sim.simulation import Simulation
+
+    out = folder.path
     options = dataclasses.replace(scenario.options, energy=True)
     sim = Simulation(
         scenario.morphology,
@@ -122,6 +140,7 @@ def _run(args: argparse.Namespace) -> int:
         write_run(out, traj, scenario.morphology, status=status, message=message, extra=extra)
     if status != "interrupted":  # after Ctrl-C, leave quickly: the data are on disk
         _extras(out, args)
+    folder.finish(status, code, message)
     print(
         f"murkit simulate: {scenario.name}: {status} at t = {sim.t:.6g} s; {traj.steps} steps of {traj.dt:g} s "
         f"in {traj.wall_time:.2f} s wall"

@@ -5,15 +5,20 @@ The scenario's ``uncertainties:`` section declares what varies and the seed (see
 worker process per core, or ``--workers K``) or on the scheduler at ``--scheduler ADDRESS``. Each sample is
 written to ``samples/`` as it finishes; ``--resume`` continues a folder (same scenario and seed), running only
 the samples it lacks. Then ``bands.csv``, ``metrics.csv``, ``summary.json``, figures and ``report.html``.
+The local cluster speaks TLS with credentials made for the run (no other local process can connect) and
+serves no dashboard unless ``--dashboard`` is given. ``--resume`` never drops samples: ``--samples`` below the
+folder's count is refused.
 
 Exit status: 0 when every sample finished (some may have failed numerically; the summary lists them), 1 when
 samples were lost to the cluster or none finished ok, 2 on bad input, 128 + the signal when interrupted (130
-Ctrl-C, 143 SIGTERM; the samples finished so far are kept and ``summary.json`` says ``"interrupted"``).
+Ctrl-C, 143 SIGTERM; the samples finished so far are kept and ``summary.json`` says ``"interrupted"``), 74 when
+the results cannot be written.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from pathlib import Path
 from typing import Any
@@ -37,6 +42,9 @@ def register(sub: Any) -> None:
     add_out_arguments(parser)
     parser.add_argument("--resume", action="store_true", help="continue the sweep folder given by --out")
     parser.add_argument("--no-report", action="store_true", help="skip the figures and report.html")
+    parser.add_argument(
+        "--dashboard", action="store_true", help="serve the local cluster's Dask dashboard on 127.0.0.1"
+    )
     parser.set_defaults(func=run)
 
 
@@ -60,29 +68,66 @@ def _check_arguments(args: argparse.Namespace) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the command; returns the exit status (see the module docstring)."""
-    from murkit.sweep.aggregate import aggregate
+    from murkit.results import RunFolder, check_out_dir
     from murkit.sweep.plan import load_sweep
-    from murkit.sweep.runner import resume_folder, run_sweep, start_folder, sweep_client
+    from murkit.sweep.runner import resume_folder
 
     _check_arguments(args)
     plan = load_sweep(args.scenario)
     out = Path(args.out) if args.out else Path("results") / f"{plan.name}-sweep"
-    if args.resume:
-        out, n_samples = resume_folder(out, plan, args.samples)
+    folder: RunFolder | None = None
+    if args.resume:  # hold the folder, then check it: a refused resume leaves it as it was
+        folder = RunFolder.resume(out, command="sweep")
+        try:
+            out, n_samples = resume_folder(out, plan, args.samples)
+        except BaseException:
+            folder.close()
+            raise
     else:
         n_samples = int(args.samples)
-        if out.exists() and (not out.is_dir() or any(out.iterdir())) and not args.force:
-            start_folder(out, plan, n_samples)  # refuses (nothing touched) before any cluster starts
-    from murkit.interrupt import deferred_interrupts, signal_handlers
+        check_out_dir(out, force=args.force)  # refuses (nothing touched) before any cluster starts
+    with contextlib.ExitStack() as stack:
+        if folder is not None:
+            stack.enter_context(folder)
+        folder, result, where = _run_on_cluster(args, plan, out, n_samples, folder, stack)
+        code = _aggregate_and_report(args, plan, folder.path, n_samples, result, where)
+        folder.finish(None, code)
+        return code
 
-    with signal_handlers(), sweep_client(args.scheduler, args.workers) as (client, where):
-        if not args.resume:
-            out = start_folder(out, plan, n_samples, force=args.force)
+
+def _run_on_cluster(
+    args: argparse.Namespace, plan: Any, out: Path, n_samples: int, folder: Any, stack: contextlib.ExitStack
+) -> tuple[Any, Any, str]:
+    """Start (or resume) the folder once the cluster is up and run the samples it lacks."""
+    from murkit.interrupt import signal_handlers
+    from murkit.results import RunFolder
+    from murkit.sweep.runner import run_sweep, start_folder, sweep_client
+
+    client_args = (args.scheduler, args.workers)
+    with signal_handlers(), sweep_client(*client_args, dashboard=args.dashboard) as (client, where):
+        if folder is None:
+            inputs = [args.scenario]
+            folder = stack.enter_context(
+                RunFolder.create(out, command="sweep", force=args.force, inputs=inputs)
+            )
+            start_folder(out, plan, n_samples, folder=folder)
+        else:
+            folder.write_running(plan.name)
         bar = progress(n_samples, f"sweep {plan.name}", unit="sample")
         try:
-            result = run_sweep(plan, out, n_samples, client, progress=bar)
+            result = run_sweep(plan, folder.path, n_samples, client, progress=bar)
         finally:
             bar.close()
+    return folder, result, where
+
+
+def _aggregate_and_report(
+    args: argparse.Namespace, plan: Any, out: Path, n_samples: int, result: Any, where: str
+) -> int:
+    """Aggregate, draw, print; returns the exit status."""
+    from murkit.interrupt import deferred_interrupts
+    from murkit.sweep.aggregate import aggregate
+
     with deferred_interrupts():  # the aggregate files are not cut by a second signal
         summary = aggregate(out, plan, n_samples, run=result, extra={"scheduler": where})
     if summary["samples_done"] and not args.no_report and result.status != "interrupted":

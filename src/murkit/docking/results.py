@@ -5,6 +5,10 @@ Files: ``trajectory.csv`` (spec 00 columns; planar vehicles fill N, E, yaw, u, v
 ``multipliers.csv`` (multiplier summaries and consensus gap per sample), ``solver.csv`` (solve time per
 vehicle and round, failed solves, fallbacks, bits per round, time split), ``summary.json`` and the two figures
 ``trajectories.png`` and ``bearings.png``.
+
+While the run goes on, :class:`DockingStream` appends every sample's rows of ``trajectory.csv``,
+``bearings.csv`` and ``inputs.csv`` (whole rows, the three files at the same sample), so a run killed with
+SIGKILL keeps the samples it finished; :func:`write_docking_results` then replaces them with the full tables.
 """
 
 from __future__ import annotations
@@ -16,8 +20,69 @@ from typing import Any
 
 import numpy as np
 
-from murkit.docking.run import DockingResult
-from murkit.results import module_columns, write_csv, write_json
+from murkit.docking.run import DockingResult, DockingRun, DockingSample
+from murkit.docking.setup import DockingScenario
+from murkit.results import RowStream, module_columns, write_csv, write_json
+
+STREAMED_FILES = ("trajectory.csv", "bearings.csv", "inputs.csv")
+"""Tables of a docking run appended sample by sample while it runs."""
+
+
+def _bearing_columns(sc: DockingScenario) -> list[str]:
+    cols = ["t"]
+    for v, cam in sc.cameras():
+        key = f"{v.name}.{cam.name}"
+        cols += [f"{key}.bearing", f"{key}.limit_lo", f"{key}.limit_hi"]
+    return cols
+
+
+def _input_columns(sc: DockingScenario) -> list[str]:
+    return ["t"] + [f"{v}.{f}" for v in sc.vehicle_names() for f in ("X", "Y", "N")]
+
+
+class DockingStream:
+    """Appends each sample's rows to ``trajectory.csv``, ``bearings.csv`` and ``inputs.csv`` as the run goes.
+
+    Parameters
+    ----------
+    out : the result folder (the three files must not exist yet)
+    scenario : DockingScenario
+    """
+
+    def __init__(self, out: str | os.PathLike[str], scenario: DockingScenario) -> None:
+        self.scenario = scenario
+        folder = Path(out)
+        names = scenario.vehicle_names()
+        headers = (
+            ["t"] + [c for v in names for c in module_columns(v)],
+            _bearing_columns(scenario),
+            _input_columns(scenario),
+        )
+        self._streams: list[RowStream] = []
+        try:
+            for name, cols in zip(STREAMED_FILES, headers, strict=True):
+                self._streams.append(RowStream(folder / name, cols))
+        except BaseException:
+            self.close()
+            raise
+
+    def append(self, run: DockingRun, sample: DockingSample) -> None:
+        """Write the rows of the sample just run (``run.step()``'s result)."""
+        sc = self.scenario
+        names = sc.vehicle_names()
+        modules = run.last_module_states
+        traj = [sample.t, *(x for v in names for x in modules[v])]
+        bear: list[float] = [sample.t]
+        for v, cam in sc.cameras():
+            bear += [sample.bearings[f"{v.name}.{cam.name}"], -cam.half_angle, cam.half_angle]
+        inputs = [sample.t, *(x for v in names for x in sample.inputs[v])]
+        for stream, row in zip(self._streams, (traj, bear, inputs), strict=True):
+            stream.append(np.asarray(row, dtype=float).reshape(1, -1))
+
+    def close(self) -> None:
+        """Close the files (they stay until :func:`write_docking_results` replaces them)."""
+        for stream in self._streams:
+            stream.close()
 
 
 def _quantiles(a: np.ndarray) -> dict[str, float]:
@@ -197,16 +262,14 @@ def write_docking_results(
     cols = ["t"] + [c for v in names for c in module_columns(v)]
     write_csv(out / "trajectory.csv", cols, np.column_stack([t] + [result.module_states[v] for v in names]))
 
-    bcols = ["t"]
     bdata = [t]
     for v, cam in sc.cameras():
         key = f"{v.name}.{cam.name}"
-        bcols += [f"{key}.bearing", f"{key}.limit_lo", f"{key}.limit_hi"]
         bdata += [result.bearings[key], np.full(t.size, -cam.half_angle), np.full(t.size, cam.half_angle)]
-    write_csv(out / "bearings.csv", bcols, np.column_stack(bdata))
+    write_csv(out / "bearings.csv", _bearing_columns(sc), np.column_stack(bdata))
 
-    icols = ["t"] + [f"{v}.{f}" for v in names for f in ("X", "Y", "N")]
-    write_csv(out / "inputs.csv", icols, np.column_stack([t[:n]] + [result.inputs[v] for v in names]))
+    inputs = np.column_stack([t[:n]] + [result.inputs[v] for v in names])
+    write_csv(out / "inputs.csv", _input_columns(sc), inputs)
 
     gaps = [
         np.max(np.abs(result.consensus[a] - result.consensus[b]), axis=1) if n else np.zeros(0)

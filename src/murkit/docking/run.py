@@ -246,6 +246,11 @@ class DockingRun:
         """The scenario's samples are used up (or every pair docked and the scenario stops at capture)."""
         return self.index >= self.scenario.samples or (self.scenario.stop_at_capture and self.captured)
 
+    @property
+    def last_module_states(self) -> dict[str, np.ndarray]:
+        """Trajectory fields (``MODULE_FIELDS``) of every vehicle at the start of the last sample run."""
+        return dict(self._log.modules[-1])
+
     def step(self) -> DockingSample:
         """Run one sample: measure, negotiate, apply for δt. Never raises for a failed solve."""
         t0 = time.perf_counter()

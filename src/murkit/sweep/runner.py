@@ -21,11 +21,9 @@ from __future__ import annotations
 import contextlib
 import importlib
 import json
-import logging
-import os
 import time
 import uuid
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -39,9 +37,10 @@ from murkit.errors import MurkitInputError
 from murkit.interrupt import deferred_interrupts, exit_status
 from murkit.multibody.morphology import Morphology
 from murkit.params.vehicle import Environment
-from murkit.results import prepare_out_dir, read_csv, write_csv, write_json
+from murkit.results import RunFolder, prepare_out_dir, read_csv, write_csv, write_json
 from murkit.sim.inputs import ModuleInput
 from murkit.sim.simulation import Event, SimOptions
+from murkit.sweep.cluster import sweep_client as sweep_client  # re-exported (murkit.sweep, the CLI)
 from murkit.sweep.plan import SweepPlan, sample_scenario
 from murkit.sweep.uncertainty import Metric, draw_values
 
@@ -273,14 +272,30 @@ def manifest(plan: SweepPlan, n_samples: int) -> dict[str, Any]:
     }
 
 
-def start_folder(out: Path, plan: SweepPlan, n_samples: int, *, force: bool = False) -> Path:
-    """Create a new sweep folder (refusing to clobber; see :func:`murkit.results.prepare_out_dir`)."""
-    folder = prepare_out_dir(out, force=force)
-    (folder / SAMPLES_DIR).mkdir()
-    write_json(folder / MANIFEST, manifest(plan, n_samples))
-    # a summary from the start marks the folder as murkit's (so --force may replace a crashed sweep)
-    write_json(folder / "summary.json", {"kind": "sweep", "name": plan.name, "status": "running"})
-    return folder
+def start_folder(
+    out: Path, plan: SweepPlan, n_samples: int, *, force: bool = False, folder: RunFolder | None = None
+) -> Path:
+    """Start a new sweep folder: ``samples/``, ``sweep.json`` and a ``"running"`` summary.
+
+    Parameters
+    ----------
+    out : the folder
+    plan : SweepPlan
+    n_samples : int
+    force : bool
+        Replace a murkit result folder (see :class:`murkit.results.RunFolder`).
+    folder : RunFolder, optional
+        The folder already made and held by the caller (``murkit sweep``); without it a marked folder is made
+        here (refusing to clobber; :func:`murkit.results.prepare_out_dir`).
+    """
+    path = folder.path if folder is not None else prepare_out_dir(out, force=force, command="sweep")
+    (path / SAMPLES_DIR).mkdir()
+    write_json(path / MANIFEST, manifest(plan, n_samples))
+    if folder is not None:
+        folder.write_running(plan.name)
+    else:
+        write_json(path / "summary.json", {"kind": "sweep", "name": plan.name, "status": "running"})
+    return path
 
 
 def resume_folder(out: Path, plan: SweepPlan, n_samples: int | None) -> tuple[Path, int]:
@@ -296,7 +311,8 @@ def resume_folder(out: Path, plan: SweepPlan, n_samples: int | None) -> tuple[Pa
     Raises
     ------
     MurkitInputError
-        No sweep folder there, or it was started from another scenario or seed.
+        No sweep folder there, it was started from another scenario or seed, or ``n_samples`` is fewer than
+        the folder's (a resume never drops samples: give no ``--samples`` or at least the folder's count).
     """
     path = Path(out) / MANIFEST
     try:
@@ -323,9 +339,17 @@ def resume_folder(out: Path, plan: SweepPlan, n_samples: int | None) -> tuple[Pa
             "changed since); resume with the same scenario, or start a new folder",
             file=plan.file,
         )
-    samples = int(recorded.get("samples", 0)) if n_samples is None else n_samples
+    before = int(recorded.get("samples", 0))
+    samples = before if n_samples is None else n_samples
     if samples < 1:
         raise MurkitInputError("the sweep record has no sample count; give --samples", file=str(path))
+    if samples < before:
+        raise MurkitInputError(
+            f"the folder holds a sweep of {before} samples; resuming it with --samples {samples} would drop "
+            f"{before - samples} of them: resume without --samples (to reach {before}) or with at least "
+            f"{before}",
+            key="--samples",
+        )
     (Path(out) / SAMPLES_DIR).mkdir(exist_ok=True)
     write_json(path, manifest(plan, samples))
     return Path(out), samples
@@ -515,74 +539,6 @@ def run_sweep(plan: SweepPlan, out: Path, n_samples: int, client: Any, *, progre
         lost_messages=tuple(lost_messages),
         signal=signum,
     )
-
-
-@contextlib.contextmanager
-def sweep_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[tuple[Any, str]]:
-    """A Dask client on an existing scheduler, or on a new LocalCluster bound to 127.0.0.1.
-
-    Parameters
-    ----------
-    scheduler : str, optional
-        Address of a running scheduler (``tcp://host:port``). Without it a ``LocalCluster`` is started: worker
-        processes with one thread each, ``workers`` of them (default: one per core), bound to 127.0.0.1, no
-        dashboard; it is closed on exit.
-    workers : int, optional
-        Workers of the local cluster (not allowed with ``scheduler``).
-
-    Yields
-    ------
-    (client, description)
-        The connected client and a description (``"local, 2 workers"`` or the address).
-
-    Raises
-    ------
-    MurkitInputError
-        The scheduler cannot be reached or has no workers, or ``workers`` is given with ``scheduler``.
-    """
-    dd = _distributed()
-    if scheduler is not None:
-        if workers is not None:
-            raise MurkitInputError(
-                "--workers sets the size of the local cluster; it cannot be used with --scheduler"
-            )
-        try:
-            client = dd.Client(scheduler, timeout="10s")
-        except (OSError, TimeoutError, ValueError) as err:
-            raise MurkitInputError(
-                f"cannot connect to the Dask scheduler at '{scheduler}': {err}", key="--scheduler"
-            ) from None
-        try:
-            try:
-                client.wait_for_workers(1, timeout=30)
-            except (TimeoutError, OSError) as err:
-                raise MurkitInputError(
-                    f"the Dask scheduler at '{scheduler}' has no workers ({err})", key="--scheduler"
-                ) from None
-            yield client, scheduler
-        finally:
-            client.close()
-        return
-    n = workers if workers is not None else (os.cpu_count() or 1)
-    if n < 1:
-        raise MurkitInputError(f"--workers must be at least 1, got {n}", key="--workers")
-    cluster = dd.LocalCluster(
-        n_workers=n,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        silence_logs=logging.ERROR,
-        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-    )
-    try:
-        client = dd.Client(cluster)
-        try:
-            yield client, f"local, {n} worker{'s' if n != 1 else ''}"
-        finally:
-            client.close()
-    finally:
-        cluster.close()
 
 
 def read_sample_table(out: Path, k: int) -> dict[str, np.ndarray] | None:

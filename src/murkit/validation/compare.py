@@ -269,6 +269,26 @@ def signal_values(columns: Mapping[str, np.ndarray], signal: str, *, file: str |
     raise DataError("no such column in this run", file=file, key=signal)
 
 
+def _overlap_grid(
+    t_sim: np.ndarray, t_meas: np.ndarray, step: float, sim_file: str | None, measured_file: str | None
+) -> np.ndarray:
+    """The common grid of both runs; when they do not overlap, the error names both files and their spans."""
+    try:
+        return common_grid([t_sim, t_meas], step)
+    except DataError as err:
+        if err.key != "t":
+            raise
+        spans = "; ".join(
+            f"{label} {name or 'run'}: t from {float(t[0]):.6g} to {float(t[-1]):.6g} s"
+            for label, name, t in (("simulated", sim_file, t_sim), ("measured", measured_file, t_meas))
+        )
+        raise DataError(
+            f"{err.message} ({spans}); check the time columns or shift the measured run (--align-start)",
+            file=measured_file,
+            key="t",
+        ) from None
+
+
 def compare_runs(
     sim: Mapping[str, np.ndarray],
     measured: Mapping[str, np.ndarray],
@@ -356,7 +376,7 @@ def compare_runs(
     series_meas = {n: signal_values(meas_cols, n, file=measured_file) for n in names}
     # the median step, rounded to 12 digits so that 0.01 read from a file is not 0.009999999999999787
     step = float(f"{max(median_step(t_sim), median_step(t_meas)):.12g}") if dt is None else float(dt)
-    grid = common_grid([t_sim, t_meas], step)
+    grid = _overlap_grid(t_sim, t_meas, step, sim_file, measured_file)
     if grid.size < MIN_GRID_POINTS:
         raise DataError(
             f"the runs overlap for only {grid.size} grid points (need {MIN_GRID_POINTS}); check the time "
@@ -367,7 +387,7 @@ def compare_runs(
     eps = None
     if window_s is not None:
         if not (np.isfinite(window_s) and window_s >= 0.0):
-            raise DataError(f"the DTW window must be >= 0 s, got {window_s!r}", key="window")
+            raise DataError(f"the DTW window must be >= 0 s, got {float(window_s):g} s", key="window")
         eps = round(window_s / step)
     results = []
     for n in names:

@@ -1,4 +1,4 @@
-"""Result folders (spec 00, "Result folder"): creation without clobbering, atomic writes, CSV and JSON files.
+"""The files of a result folder (spec 00, "Result folder"): atomic writes, CSV and JSON files.
 
 Every writer writes to a temporary file in the same folder and renames it into place, so an interrupted run
 never leaves a half-written file behind. Files streamed while a run goes on (``trajectory.csv`` of a long
@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import shutil
 import tempfile
 import warnings
 from collections.abc import Iterable, Iterator, Mapping, Sequence
@@ -20,46 +19,10 @@ from typing import Any
 
 import numpy as np
 
-from murkit.errors import MurkitInputError
-
 MODULE_FIELDS: tuple[str, ...] = (
     "x", "y", "z", "qw", "qx", "qy", "qz", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", "r",
 )  # fmt: skip
 """Per-module trajectory columns, in file order (SI units, rad)."""
-
-
-def prepare_out_dir(path: str | os.PathLike[str], *, force: bool = False) -> Path:
-    """Create a result folder, refusing to reuse a non-empty one unless ``force`` is set.
-
-    Parameters
-    ----------
-    path : folder to create
-    force : bool
-        Replace the folder's previous murkit results. Even then, only a folder that looks like a murkit result
-        folder (it holds a ``summary.json`` or ``trajectory.csv``) or is empty is cleared.
-
-    Raises
-    ------
-    MurkitInputError
-        If the folder exists, is not empty and ``force`` is not set (nothing is touched).
-    """
-    out = Path(path)
-    if out.exists() and not out.is_dir():
-        raise MurkitInputError(f"output path '{out}' exists and is not a folder")
-    if out.exists() and any(out.iterdir()):
-        if not force:
-            raise MurkitInputError(
-                f"output folder '{out}' already exists and is not empty; choose another --out or pass --force "
-                "to replace its results"
-            )
-        if not ((out / "summary.json").exists() or (out / "trajectory.csv").exists()):
-            raise MurkitInputError(
-                f"output folder '{out}' does not look like a murkit result folder; refusing to clear it even "
-                "with --force"
-            )
-        shutil.rmtree(out)
-    out.mkdir(parents=True, exist_ok=True)
-    return out
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
@@ -121,10 +84,55 @@ def write_csv(path: str | os.PathLike[str], columns: Sequence[str], rows: np.nda
     rows = np.atleast_2d(np.asarray(rows, dtype=float))
     if rows.size and rows.shape[1] != len(columns):
         raise ValueError(f"{len(columns)} columns but rows have {rows.shape[1]} entries")
-    lines = [",".join(columns)]
-    for row in rows:
-        lines.append(",".join("" if not math.isfinite(v) else f"{v:.10g}" for v in row))
-    atomic_write_text(path, "\n".join(lines) + "\n")
+    atomic_write_text(path, ",".join(columns) + "\n" + format_rows(rows))
+
+
+def format_rows(rows: np.ndarray) -> str:
+    """CSV lines of a numeric block as :func:`write_csv` writes them (``%.10g``, NaN as empty).
+
+    Each line ends in a newline.
+
+    Parameters
+    ----------
+    rows : (k, columns) array
+    """
+    return "".join(",".join("" if not math.isfinite(v) else f"{v:.10g}" for v in row) + "\n" for row in rows)
+
+
+class RowStream:
+    """A CSV file of a running command, appended whole rows at a time (so ``kill -9`` keeps the rows done).
+
+    Each :meth:`append` is one unbuffered ``write`` of complete lines (repeated until every byte is out), so
+    the file ends with a complete row except after a kill in the middle of a write (:func:`read_csv` drops
+    such a row). The final, atomic :func:`write_csv` of the same file replaces it.
+
+    Parameters
+    ----------
+    path : the file (must not exist)
+    columns : header
+    """
+
+    def __init__(self, path: str | os.PathLike[str], columns: Sequence[str]) -> None:
+        self.path = Path(path)
+        self.width = len(columns)
+        self._fh = open(self.path, "xb", buffering=0)
+        self._write(",".join(columns) + "\n")
+
+    def _write(self, text: str) -> None:
+        data = memoryview(text.encode())
+        while data:
+            data = data[self._fh.write(data) or 0 :]
+
+    def append(self, rows: np.ndarray) -> None:
+        """Append rows (each of ``len(columns)`` values)."""
+        rows = np.atleast_2d(np.asarray(rows, dtype=float))
+        if rows.size and rows.shape[1] != self.width:
+            raise ValueError(f"{self.width} columns but rows have {rows.shape[1]} entries")
+        self._write(format_rows(rows))
+
+    def close(self) -> None:
+        """Close the file."""
+        self._fh.close()
 
 
 def _complete_lines(fh: Iterable[str]) -> Iterator[str]:
@@ -177,3 +185,43 @@ def trim_partial_line(path: str | os.PathLike[str]) -> int:
             pos = start
         fh.truncate(0)
         return size
+
+
+def _line_ends(path: Path) -> list[int]:
+    """Byte offsets just past every newline of a file (read in blocks)."""
+    ends: list[int] = []
+    offset = 0
+    with open(path, "rb") as fh:
+        while block := fh.read(1 << 20):
+            start = 0
+            while (k := block.find(b"\n", start)) >= 0:
+                ends.append(offset + k + 1)
+                start = k + 1
+            offset += len(block)
+    return ends
+
+
+def align_rows(paths: Sequence[str | os.PathLike[str]]) -> int:
+    """Cut streamed tables to the same number of complete rows (after a write failed part-way).
+
+    A full disk can stop the streamed files of one run at different rows, one of them in the middle of a row.
+    Every file is cut (``truncate``, which needs no space) after its header and the first ``k`` complete rows,
+    ``k`` being the fewest complete rows of any of them, so the tables end at the same sample again.
+
+    Parameters
+    ----------
+    paths : the streamed files of one run (missing files are skipped)
+
+    Returns
+    -------
+    int
+        The rows kept in each file.
+    """
+    files = [Path(p) for p in paths if Path(p).is_file()]
+    ends = {p: _line_ends(p) for p in files}
+    rows = min((max(len(e) - 1, 0) for e in ends.values()), default=0)
+    for path, e in ends.items():
+        keep = e[rows] if len(e) > rows else (e[-1] if e else 0)
+        if path.stat().st_size != keep:
+            os.truncate(path, keep)
+    return rows

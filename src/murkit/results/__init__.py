@@ -1,0 +1,57 @@
+"""Result folders (spec 00, "Result folder"): their life and their files.
+
+:mod:`murkit.results.folder` holds the life of a folder, :mod:`murkit.results.files` the files.
+
+Every command that writes results makes a :class:`RunFolder`: a folder marked as murkit's, locked for the life
+of the run, with its status in ``summary.json``; its files are written atomically or streamed in whole rows.
+"""
+
+from __future__ import annotations
+
+from murkit.results.files import (
+    MODULE_FIELDS,
+    RowStream,
+    align_rows,
+    atomic_write_bytes,
+    atomic_write_text,
+    format_rows,
+    module_columns,
+    read_csv,
+    trim_partial_line,
+    write_csv,
+    write_json,
+)
+from murkit.results.folder import (
+    LOCK_NAME,
+    MARKER_NAME,
+    WRITE_FAILURE_STATUS,
+    ResultWriteError,
+    RunFolder,
+    check_out_dir,
+    prepare_out_dir,
+    read_marker,
+    write_error,
+)
+
+__all__ = [
+    "LOCK_NAME",
+    "MARKER_NAME",
+    "MODULE_FIELDS",
+    "WRITE_FAILURE_STATUS",
+    "ResultWriteError",
+    "RowStream",
+    "RunFolder",
+    "align_rows",
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "check_out_dir",
+    "format_rows",
+    "module_columns",
+    "prepare_out_dir",
+    "read_csv",
+    "read_marker",
+    "trim_partial_line",
+    "write_csv",
+    "write_error",
+    "write_json",
+]
