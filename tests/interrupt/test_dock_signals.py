@@ -77,3 +77,35 @@ def test_signal_during_a_docking_run_keeps_the_samples_done(tmp_path: Path, sig:
         np.testing.assert_allclose(t, 0.05 * np.arange(rows), atol=1e-12)
     assert not list(out.glob("*.png"))  # no figures for a cut run
     assert not list(out.glob(".*.tmp"))  # atomic writes leave no temporary files
+
+
+#: Samples to wait for before the SIGKILL (each is appended as it finishes).
+KILL_AFTER_SAMPLES = 3
+
+
+def test_sigkill_keeps_the_samples_done(tmp_path: Path) -> None:
+    """``kill -9`` (no handler runs) a few samples into Table P7: trajectory.csv, bearings.csv and inputs.csv
+    already hold one complete row per finished sample on the 0.05 s clock (a row cut by the kill is dropped by
+    read_csv), at most one sample apart, and the summary still says ``"running"``."""
+    proc, out = _start(tmp_path)
+    deadline = time.monotonic() + START_TIMEOUT_S
+    try:
+        while time.monotonic() < deadline:
+            path = out / "inputs.csv"
+            if path.exists() and path.read_bytes().count(b"\n") > KILL_AFTER_SAMPLES:
+                break
+            assert proc.poll() is None, proc.communicate()
+            time.sleep(0.05)
+    finally:
+        proc.kill()
+        proc.communicate(timeout=EXIT_TIMEOUT_S)
+    assert proc.returncode == -signal.SIGKILL
+    assert json.loads((out / "summary.json").read_text())["status"] == "running"
+    counts = {}
+    for name in ("trajectory.csv", "bearings.csv", "inputs.csv"):
+        t = read_csv(out / name)["t"]
+        counts[name] = t.size
+        np.testing.assert_allclose(t, 0.05 * np.arange(t.size), atol=1e-12)
+    assert min(counts.values()) >= KILL_AFTER_SAMPLES and max(counts.values()) - min(counts.values()) <= 1, (
+        counts
+    )
