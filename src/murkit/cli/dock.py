@@ -194,12 +194,41 @@ def _maybe_mcap(args: argparse.Namespace, out: Path) -> None:
         export_mcap(out, out / "run.mcap")
 
 
+def _print_ready(scenario: Any, controller: Any, ping_bytes: int) -> None:
+    """One line on stderr: the agent processes and the measured Zenoh round trip."""
+    rtt = controller.round_trip_summary()
+    pids = ", ".join(f"{n} pid {controller.pid(n)}" for n in scenario.vehicle_names())
+    med = max((r["median_s"] for r in rtt.values()), default=float("nan"))
+    sys.stderr.write(
+        f"murkit dock: {len(scenario.vehicles)} agent processes ready ({pids}); Zenoh round trip "
+        f"{med * 1e3:.2f} ms (median, {ping_bytes} bytes)\n"
+    )
+    sys.stderr.flush()
+
+
+def _step_agents(scenario: Any, run: Any, controller: Any, out: Path) -> bool:
+    """Run the samples with the agents, streaming each one's rows; returns whether the run was interrupted."""
+    from murkit.docking.results import DockingStream
+
+    stream = DockingStream(out, scenario)
+    try:
+        with progress(scenario.samples, desc=f"dock {scenario.name}", unit="sample") as bar:
+            while not run.done and not controller.interrupted:
+                stream.append(run, run.step())
+                bar.update(1)
+        return bool(controller.interrupted)
+    except KeyboardInterrupt:
+        return True
+    finally:
+        stream.close()
+
+
 def _run_processes(scenario: Any, network: Any, args: argparse.Namespace, folder: Any) -> int:
     """``--agents processes``: agents as OS processes over Zenoh, stopped cleanly whatever happens."""
     from murkit.docking.agents.coordinator import PING_BYTES, AgentStartupError, ProcessDockingController
     from murkit.docking.agents.processes import install_shutdown_signals, restore_signals
     from murkit.docking.agents.results import write_distributed_results
-    from murkit.docking.results import DockingStream, write_docking_results
+    from murkit.docking.results import write_docking_results
     from murkit.docking.run import DockingRun
 
     out = folder.path
@@ -227,26 +256,9 @@ def _run_processes(scenario: Any, network: Any, args: argparse.Namespace, folder
             folder.write_status("failed", message=str(err))
             sys.stderr.write(f"murkit dock: error: {err}\n")
             return 1
-        rtt = controller.round_trip_summary()
-        pids = ", ".join(f"{n} pid {controller.pid(n)}" for n in scenario.vehicle_names())
-        med = max((r["median_s"] for r in rtt.values()), default=float("nan"))
-        sys.stderr.write(
-            f"murkit dock: {len(scenario.vehicles)} agent processes ready ({pids}); Zenoh round trip "
-            f"{med * 1e3:.2f} ms (median, {PING_BYTES} bytes)\n"
-        )
-        sys.stderr.flush()
+        _print_ready(scenario, controller, PING_BYTES)
         run = DockingRun(scenario, controller=controller)
-        stream = DockingStream(out, scenario)
-        try:
-            with progress(scenario.samples, desc=f"dock {scenario.name}", unit="sample") as bar:
-                while not run.done and not controller.interrupted:
-                    stream.append(run, run.step())
-                    bar.update(1)
-            interrupted = controller.interrupted
-        except KeyboardInterrupt:
-            interrupted = True
-        finally:
-            stream.close()
+        interrupted = _step_agents(scenario, run, controller, out)
         if run.index == 0:
             _write_interrupted_before_start(folder)
             return interrupted_status()

@@ -269,6 +269,36 @@ def signal_values(columns: Mapping[str, np.ndarray], signal: str, *, file: str |
     raise DataError("no such column in this run", file=file, key=signal)
 
 
+def _score(
+    n: str,
+    sim: tuple[np.ndarray, np.ndarray, str | None],
+    measured: tuple[np.ndarray, np.ndarray, str | None],
+    grid: np.ndarray,
+    eps: int | None,
+) -> SignalComparison:
+    """Scores of one signal on the common grid; ``sim`` and ``measured`` are (time, values, file name)."""
+    (t_sim, v_sim, sim_file), (t_meas, v_meas, measured_file) = sim, measured
+    angle = _split(n)[1] in ANGLE_FIELDS
+    a = resample_linear(t_sim, v_sim, grid, angle=angle)
+    b = resample_linear(t_meas, v_meas, grid, angle=angle)
+    if angle:
+        b = b - 2.0 * np.pi * np.round((b[0] - a[0]) / (2.0 * np.pi))
+    for label, s, file in (("simulated", a, sim_file), ("measured", b, measured_file)):
+        if not np.all(np.isfinite(s)):
+            raise DataError(f"the {label} signal is NaN on part of the common grid", file=file, key=n)
+    return SignalComparison(
+        signal=n,
+        unit=column_unit(n),
+        dtw=dtw(a, b, window=eps),
+        pearson=pearson(a, b),
+        mse=mse(a, b),
+        peak_to_peak_sim=peak_to_peak(grid, a),
+        peak_to_peak_measured=peak_to_peak(grid, b),
+        sim=a,
+        measured=b,
+    )
+
+
 def _overlap_grid(
     t_sim: np.ndarray, t_meas: np.ndarray, step: float, sim_file: str | None, measured_file: str | None
 ) -> np.ndarray:
@@ -389,29 +419,10 @@ def compare_runs(
         if not (np.isfinite(window_s) and window_s >= 0.0):
             raise DataError(f"the DTW window must be >= 0 s, got {float(window_s):g} s", key="window")
         eps = round(window_s / step)
-    results = []
-    for n in names:
-        angle = _split(n)[1] in ANGLE_FIELDS
-        a = resample_linear(t_sim, series_sim[n], grid, angle=angle)
-        b = resample_linear(t_meas, series_meas[n], grid, angle=angle)
-        if angle:
-            b = b - 2.0 * np.pi * np.round((b[0] - a[0]) / (2.0 * np.pi))
-        for label, s, file in (("simulated", a, sim_file), ("measured", b, measured_file)):
-            if not np.all(np.isfinite(s)):
-                raise DataError(f"the {label} signal is NaN on part of the common grid", file=file, key=n)
-        results.append(
-            SignalComparison(
-                signal=n,
-                unit=column_unit(n),
-                dtw=dtw(a, b, window=eps),
-                pearson=pearson(a, b),
-                mse=mse(a, b),
-                peak_to_peak_sim=peak_to_peak(grid, a),
-                peak_to_peak_measured=peak_to_peak(grid, b),
-                sim=a,
-                measured=b,
-            )
-        )
+    results = [
+        _score(n, (t_sim, series_sim[n], sim_file), (t_meas, series_meas[n], measured_file), grid, eps)
+        for n in names
+    ]
     return Comparison(
         t=grid,
         dt=step,
