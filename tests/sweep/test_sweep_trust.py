@@ -2,14 +2,17 @@
 
 - ``--resume --samples 10`` on a 40-sample folder is refused (exit 2, the folder's record untouched) instead of
   silently rewriting the sweep to 10 samples; ``--resume`` without ``--samples`` keeps 40.
-- The local Dask cluster of ``murkit sweep`` speaks TLS with credentials made for the run: a local client
-  without them, or with credentials of its own, is refused by the real scheduler, while the sweep's own client
-  runs tasks; its HTTP server serves no dashboard or JSON pages.
+- The local Dask cluster of ``murkit sweep`` speaks TLS with credentials made for the run: another local
+  process with a client without them, or with credentials of its own, is refused by the real scheduler (so
+  it cannot ``client.run`` code in the workers), while the sweep's own client runs tasks; its HTTP server
+  serves no dashboard or JSON pages.
 """
 
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 import urllib.error
 import urllib.request
 from pathlib import Path
@@ -22,6 +25,24 @@ from murkit.sweep import plan_from_dict, resume_folder, start_folder
 
 #: Connection attempts of the refused clients (s); far above a local TLS handshake.
 CONNECT_TIMEOUT = "10s"
+#: Hang guard of the intruder process, s.
+INTRUDER_TIMEOUT_S = 180.0
+
+#: A local process that tries to use the sweep's scheduler: prints "refused" or what it managed to run.
+INTRUDER = """\
+import sys
+from distributed import Client
+from distributed.security import Security
+
+kwargs = {"security": Security.temporary()} if sys.argv[2] == "own-ca" else {}
+try:
+    client = Client(sys.argv[1], timeout=sys.argv[3], **kwargs)
+except Exception as err:
+    print("refused", type(err).__name__)
+    sys.exit(0)
+print("connected; ran", client.run(lambda: 42))
+sys.exit(1)
+"""
 
 
 def test_resume_with_fewer_samples_is_refused_and_the_record_kept(tmp_path: Path) -> None:
@@ -53,21 +74,28 @@ def _http_status(url: str) -> int | None:
 
 
 def test_local_cluster_refuses_clients_without_its_credentials() -> None:
-    """The sweep's local cluster: the scheduler address is ``tls://127.0.0.1``; a client with no credentials
-    and one with credentials of its own (another certificate authority) are both refused; the sweep's client
-    runs a task; no dashboard page, JSON or Prometheus route is served."""
-    dd = pytest.importorskip("dask.distributed")
-    security = pytest.importorskip("distributed.security")
+    """The sweep's local cluster: the scheduler address is ``tls://127.0.0.1``; an intruder process with no
+    credentials and one with credentials of its own (another certificate authority) are both refused; the
+    sweep's client runs a task; no dashboard page, JSON or Prometheus route is served."""
+    pytest.importorskip("distributed.security")
     from murkit.sweep.runner import sweep_client
 
     with sweep_client(workers=1) as (client, where):
         address = client.scheduler.address
         assert address.startswith("tls://127.0.0.1:"), address
         assert client.submit(pow, 2, 10).result() == 1024
-        for intruder in ({}, {"security": security.Security.temporary()}):
-            with pytest.raises((OSError, TimeoutError, TypeError)):
-                stranger = dd.Client(address, timeout=CONNECT_TIMEOUT, **intruder)
-                stranger.close()  # pragma: no cover - only reached if the scheduler let it in
+        for credentials in ("none", "own-ca"):
+            intruder = subprocess.run(
+                [sys.executable, "-c", INTRUDER, address, credentials, CONNECT_TIMEOUT],
+                capture_output=True,
+                text=True,
+                timeout=INTRUDER_TIMEOUT_S,
+            )
+            assert intruder.returncode == 0 and intruder.stdout.startswith("refused"), (
+                credentials,
+                intruder.stdout,
+                intruder.stderr[-2000:],
+            )
         port = client.scheduler_info()["services"].get("dashboard")
         if port is not None:
             for page in ("status", "info/main/workers.html", "json/identity.json", "metrics"):
