@@ -9,7 +9,9 @@ so compile times are cold. Sections (modules of this package with ``run(quick) -
 * ``scaling`` (:mod:`benchmarks.scaling`): chains of 2 to 64 BlueROVs and a ring, item 2;
 * ``memory``  (:mod:`benchmarks.memory`): one hour of a 16-module chain streamed to disk, item 4;
 * ``docking`` (``benchmarks/docking_speed.py``, item 3): run when that module exists (written separately);
-  it must define ``run(quick: bool) -> list[benchmarks.common.Metric]``.
+  it must define ``run(quick: bool) -> list[benchmarks.common.Metric]``;
+* ``coverage`` (:mod:`benchmarks.coverage`): coverage of the drag fit's 95 % intervals over thousands of
+  independently generated runs (issue 16).
 
 ``--results benchmarks/RESULTS.md`` also rewrites that file with the table and the machine.
 """
@@ -68,6 +70,7 @@ SECTIONS = {
     "scaling": "benchmarks.scaling",
     "memory": "benchmarks.memory",
     "docking": "benchmarks.docking_speed",
+    "coverage": "benchmarks.coverage",
 }
 
 
