@@ -2,7 +2,8 @@
 
 :func:`runge_kutta` is the one explicit Runge–Kutta step (a Butcher tableau; NumPy or CasADi), :func:`rk4_step`
 the simulator's default fixed-step method; ``integrate_adaptive`` wraps SciPy's embedded Runge–Kutta pairs as
-the adaptive reference with ``rtol``/``atol``.
+the adaptive reference with ``rtol``/``atol``. :func:`renormalise_quaternions` is the post-step projection of
+the integrated attitudes back onto the unit sphere, written once for both engines.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from typing import Any
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from murkit.backend import Array
+from murkit.backend import Array, Ops
 from murkit.errors import SolverError
 
 Rhs = Callable[[float, Any], Any]
@@ -209,3 +210,31 @@ def integrate_adaptive(
             f"adaptive integrator failed at t = {sol.t[-1] if sol.t.size else t0:.6g} s: {sol.message}"
         )
     return np.asarray(sol.y.T), int(sol.nfev)
+
+
+def renormalise_quaternions(ops: Ops, x: Array, n: int) -> Array:
+    """A flat morphology state with each module's quaternion divided by its norm (spec 01, renormalisation).
+
+    The post-step projection onto unit quaternions of both engines: the NumPy reference applies it after each
+    step, the compiled step ends with it (``ops = CASADI``), so the two run the same formula
+    ``q / sqrt(q . q)``.
+
+    Parameters
+    ----------
+    ops : backend
+    x : (13n,) array or CasADi column
+        Stacked states ``[p_n (3), q (4, scalar first), v_b (3), w_b (3)]`` of ``n`` modules.
+    n : int
+        Number of modules.
+
+    Returns
+    -------
+    (13n,) array or CasADi column
+        ``x`` with unit quaternions (a new value; ``x`` is not modified).
+    """
+    parts: list[Array] = []
+    for i in range(n):
+        b = 13 * i
+        q = x[b + 3 : b + 7]
+        parts += [x[b : b + 3], q / ops.sqrt(ops.dot(q, q)), x[b + 7 : b + 13]]
+    return ops.vec(parts)

@@ -17,7 +17,7 @@ import numpy as np
 from murkit.backend import NUMPY
 from murkit.kinematics.rotations import euler_from_quat
 from murkit.sim.energy import module_powers
-from murkit.sim.integrators import integrate_adaptive, rk4_step
+from murkit.sim.integrators import integrate_adaptive, renormalise_quaternions, rk4_step
 from murkit.sim.system import MorphologySystem, applied_wrenches
 
 Commands = Callable[[float], dict[int, np.ndarray]]
@@ -90,10 +90,10 @@ class NumpyKernel:
         else:
             zs, _ = integrate_adaptive(rhs, t, z, np.array([t + dt]), rtol=self.rtol, atol=self.atol)
             z_next = zs[-1]
-        X = np.array(z_next[:nx]).reshape(n, 13)
-        if self.renormalise and np.all(np.isfinite(X)):
-            X[:, 3:7] /= np.linalg.norm(X[:, 3:7], axis=1, keepdims=True)
-        return X.reshape(-1), (z_next[nx:] if self.energy else None)
+        x_next = np.array(z_next[:nx])
+        if self.renormalise and np.all(np.isfinite(x_next)):
+            x_next = renormalise_quaternions(NUMPY, x_next, n)
+        return x_next, (z_next[nx:] if self.energy else None)
 
     def quick_residual(self, x: np.ndarray) -> tuple[float, float]:
         """:meth:`MorphologySystem.quick_residual` of a flat state."""

@@ -38,6 +38,7 @@ from murkit.propulsion.params import ThrusterParams, pwm_limits, pwm_range_text
 from murkit.sim.codegen import CompiledStepper, StepRunner, build_stepper
 from murkit.sim.energy import EnergyBalance, stored_energy
 from murkit.sim.inputs import ModuleInput
+from murkit.sim.integrators import renormalise_quaternions
 from murkit.sim.numerical_faults import (
     WRENCH_TERMS,
     Fault,
@@ -117,9 +118,7 @@ class Simulation:
             raise ScenarioError(
                 f"initial state must be {self.system.n} finite rows of 13 entries", key="modules"
             )
-        for i in range(X0.shape[0]):
-            X0[i, 3:7] /= np.linalg.norm(X0[i, 3:7])
-        self.X = X0
+        self.X = renormalise_quaternions(NUMPY, X0.reshape(-1), self.system.n).reshape(-1, 13)
         self.t = 0.0
         self.steps = 0
         names = morphology.names

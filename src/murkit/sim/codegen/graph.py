@@ -32,7 +32,7 @@ from murkit.multibody.weld_set import project_poses, tree_solver
 from murkit.multibody.welds import quick_residual as weld_quick_residual
 from murkit.multibody.welds import residuals as weld_residuals
 from murkit.propulsion.geometry import thruster_thrusts, wrench_from_thrusts
-from murkit.sim.integrators import rk4_step
+from murkit.sim.integrators import renormalise_quaternions, rk4_step
 from murkit.sim.system import MorphologySystem
 
 #: Expand the step into one flat SX function when its estimated size is below this many instructions
@@ -328,10 +328,7 @@ def build_stepper(
     Z_next = rk4_step(lambda _t, z: xdot_fn(z[: 13 * n], W, U), 0.0, Z, dt)
     X_next = Z_next[: 13 * n]
     if renormalise:
-        Xn = ca.reshape(X_next, 13, n)
-        q = Xn[3:7, :]
-        norm = ca.sqrt(ca.sum1(q * q))
-        X_next = ca.reshape(ca.vertcat(Xn[0:3, :], q / ca.repmat(norm, 4, 1), Xn[7:13, :]), 13 * n, 1)
+        X_next = renormalise_quaternions(CASADI, X_next, n)
     step_outs = [X_next, Z_next[13 * n :]] if energy else [X_next]
     step = ca.Function("rk4_step", [X, W, U], step_outs)
     _, thrusts, da, _ = stage(X)
