@@ -22,7 +22,6 @@ from murkit.multibody.sparse import (
     SpanningForest,
     SparseFallback,
     TreeElimination,
-    constrained_sparse,
     eliminate,
     spanning_forest,
     tree_elimination,
@@ -32,22 +31,13 @@ from murkit.multibody.udwadia_kalaba import (
     inverse_sqrt_spd,
     is_full_row_rank,
     projection_matrix,
-    solve_cholesky,
-    solve_pinv,
     velocity_projection,
 )
 from murkit.multibody.weld_set import Welds, dense_solver, project_poses, tree_solver
-from murkit.multibody.welds import (
-    PROJECTION_CONVERGED,
-    body_rows,
-    ned_rows,
-    orientation_residual,
-    position_error,
-    projection_residual,
-    quaternion_residual,
-)
+from murkit.multibody.welds import PROJECTION_CONVERGED, body_rows, projection_residual
 from murkit.multibody.welds import quick_residual as weld_quick_residual
 from murkit.params.vehicle import Environment
+from murkit.sim.constraint_methods import BodyForm, ConstraintForm, NedForm, UkSolver, choose_solver
 
 CONSTRAINT_FORMS = ("body", "ned")
 UK_METHOD_NAMES = ("auto", "cholesky", "pinv", "sparse")
@@ -115,6 +105,8 @@ class MorphologySystem:
     forest: SpanningForest = field(init=False)
     tree: TreeElimination | None = field(init=False)
     welds: Welds = field(init=False)
+    ned_form: NedForm = field(init=False)
+    constraint_form: ConstraintForm = field(init=False)
 
     def __post_init__(self) -> None:
         terms = tuple(terms_from_params(m.params, self.env) for m in self.morphology.modules)
@@ -136,11 +128,24 @@ class MorphologySystem:
             tree = None
         object.__setattr__(self, "tree", tree)
         object.__setattr__(self, "welds", Welds.of(self.morphology))
+        o = self.options
+        conns = self.morphology.connections
+        ned = NedForm.of(conns, pairs, self.n, o.orientation, o.baumgarte)
+        object.__setattr__(self, "ned_form", ned)
+        object.__setattr__(self, "constraint_form", BodyForm(Phi) if o.form == "body" else ned)
 
     @cached_property
     def full_rank(self) -> bool:
         """Whether the body-form rows are linearly independent (False for loops)."""
         return is_full_row_rank(self.Phi_body)
+
+    @cached_property
+    def uk_solver(self) -> UkSolver:
+        """The Udwadia–Kalaba solve of :attr:`options` (:func:`murkit.sim.constraint_methods.choose_solver`).
+
+        Chosen once, on first use (it may need the O(n^3) :attr:`P_body` or :attr:`full_rank`).
+        """
+        return choose_solver(self)
 
     @cached_property
     def P_body(self) -> np.ndarray:
@@ -212,30 +217,7 @@ class MorphologySystem:
         b : (m,) array
             Right-hand side.
         """
-        form = self.options.orientation
-        per = 6 if form == "minimal" else 7
-        conns = self.morphology.connections
-        Phi = np.zeros((per * len(conns), 6 * self.n))
-        b = np.zeros(per * len(conns))
-        nu = X[:, 7:13].reshape(-1)
-        for k, c in enumerate(conns):
-            ia, ib = self._pair(c)
-            rows, rhs = ned_rows(c, X[ia], X[ib], form)
-            sl = slice(per * k, per * k + per)
-            Phi[sl, 6 * ia : 6 * ia + 6] = rows[:, :6]
-            Phi[sl, 6 * ib : 6 * ib + 6] = rows[:, 6:]
-            b[sl] = rhs
-            if self.options.baumgarte is not None:
-                alpha, beta = self.options.baumgarte
-                c_pos = position_error(NUMPY, c, X[ia], X[ib])
-                c_ang = (
-                    orientation_residual(c, X[ia], X[ib])
-                    if form == "minimal"
-                    else quaternion_residual(c, X[ia], X[ib])
-                )
-                c_dot = Phi[sl] @ nu
-                b[sl] -= 2.0 * alpha * c_dot + beta**2 * np.concatenate([c_pos, c_ang])
-        return Phi, b
+        return self.ned_form.rows(X)
 
     def unconstrained(self, X: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Stacked unconstrained accelerations (6n,) from applied wrenches ``tau`` (n, 6).
@@ -267,7 +249,8 @@ class MorphologySystem:
     def constrained(self, X: np.ndarray, nu_dot_u: np.ndarray) -> ConstrainedAcceleration:
         """Udwadia–Kalaba accelerations and constraint forces at state X.
 
-        Spec 02, "Why Udwadia–Kalaba in quasi-velocities", by the form and method of :attr:`options`.
+        Spec 02, "Why Udwadia–Kalaba in quasi-velocities", by the solver chosen once from :attr:`options`
+        (:attr:`uk_solver`, :mod:`murkit.sim.constraint_methods`).
 
         Parameters
         ----------
@@ -284,46 +267,7 @@ class MorphologySystem:
         """
         if not self.morphology.connections:
             return ConstrainedAcceleration(nu_dot=nu_dot_u, f_c=np.zeros_like(nu_dot_u))
-        method = self.options.method
-        if method == "sparse":
-            sparse = self._constrained_sparse(X, nu_dot_u)
-            if sparse is not None:
-                return sparse
-            method = "auto"
-        if self.options.form == "body" and self.options.baumgarte is None and method == "auto":
-            nu_dot = self.P_body @ nu_dot_u
-            return ConstrainedAcceleration(nu_dot=nu_dot, f_c=self.M @ (nu_dot - nu_dot_u))
-        if self.options.form == "body":
-            Phi, b = self.Phi_body, np.zeros(self.Phi_body.shape[0])
-            full = self.full_rank
-        else:
-            Phi, b = self.ned_constraints(X)
-            full = self.full_rank and self.options.orientation == "minimal"
-        if method == "cholesky" or (method == "auto" and full):
-            return solve_cholesky(nu_dot_u, self.M_inv, Phi, b)
-        return solve_pinv(nu_dot_u, self.M, self.M_inv_sqrt, Phi, b)
-
-    def _constrained_sparse(self, X: np.ndarray, nu_dot_u: np.ndarray) -> ConstrainedAcceleration | None:
-        """The sparse solve of :meth:`constrained`, or None where it does not apply (dense fallback)."""
-        if self.options.form == "body":
-            if self.tree is None:
-                return None
-            a_u = [nu_dot_u[6 * i : 6 * i + 6] for i in range(self.n)]
-            nu_dot = np.concatenate(eliminate(self.tree, a_u))
-            return ConstrainedAcceleration(nu_dot=nu_dot, f_c=self.M @ (nu_dot - nu_dot_u))
-        if self.options.orientation != "minimal":
-            return None
-        Phi, b = self.ned_constraints(X)
-        rows = []
-        for k, c in enumerate(self.morphology.connections):
-            ia, ib = self._pair(c)
-            rows.append(
-                (Phi[6 * k : 6 * k + 6, 6 * ia : 6 * ia + 6], Phi[6 * k : 6 * k + 6, 6 * ib : 6 * ib + 6])
-            )
-        try:
-            return constrained_sparse(self.forest, [t.M for t in self.terms], rows, nu_dot_u, b)
-        except SparseFallback:
-            return None
+        return self.uk_solver.solve(X, nu_dot_u)
 
     def rhs(self, X: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, ConstrainedAcceleration]:
         """State derivative (n, 13) and the UK solve at state X under wrenches ``tau`` (n, 6).
