@@ -59,7 +59,9 @@ def test_ned_cholesky_equals_pinv_and_baumgarte_only_moves_the_right_hand_side()
     X = X.copy()
     X[:, 7:13] = np.random.default_rng(3).normal(size=(2, 6))
     a_u = np.arange(12.0)
-    assert np.allclose(chol.constrained(X, a_u).nu_dot, pinv.constrained(X, a_u).nu_dot, atol=SOLVE_ATOL, rtol=0)
+    assert np.allclose(
+        chol.constrained(X, a_u).nu_dot, pinv.constrained(X, a_u).nu_dot, atol=SOLVE_ATOL, rtol=0
+    )
     plain, _ = system(form="ned")
     stab, _ = system(form="ned", baumgarte=(5.0, 5.0))
     X[1, 0] += 1e-3  # a 1 mm gap: Baumgarte pulls it closed
