@@ -14,7 +14,7 @@ from murkit.kinematics.rotations import R_from_quat, quat_from_euler
 from murkit.multibody import Module, Morphology, connection_from_poses
 from murkit.params.preset import load_preset
 from murkit.sim import Event, ModuleInput, SimOptions, Simulation
-from murkit.sim.simulation import table_rows
+from murkit.sim.inputs import table_rows
 
 #: Trajectory agreement demanded by issue 7 (the two paths differ only by floating-point association).
 TRAJECTORY_ATOL = 1e-9

@@ -10,8 +10,8 @@ from murkit.multibody import Module, Morphology, connection_from_poses
 from murkit.params.preset import load_preset
 from murkit.results import read_csv
 from murkit.sim import SimOptions, Simulation
-from murkit.sim import trajectory as trajectory_module
-from murkit.sim.trajectory import RESULT_FILES
+from murkit.sim import recorder as recorder_module
+from murkit.sim.rows import RESULT_FILES
 
 #: write_csv keeps 10 significant digits: relative agreement of a re-read value.
 CSV_RTOL = 1e-9
@@ -44,12 +44,12 @@ def test_streamed_files_hold_complete_rows_equal_to_the_in_memory_run(tmp_path, 
     """While running (rows written every few samples) every line of the three files is complete; at the end
     the files equal the in-memory trajectory written by Trajectory.write (write_csv), empty cells included;
     the streamed Trajectory keeps only its last row and writes nothing over its own files."""
-    real = trajectory_module.StreamWriter.__init__
+    real = recorder_module.StreamWriter.__init__
 
     def eager(self, folder, headers, flush_every=1.0, max_pending=4 << 20):
         real(self, folder, headers, flush_every=0.0, max_pending=max_pending)  # write on every block
 
-    monkeypatch.setattr(trajectory_module.StreamWriter, "__init__", eager)
+    monkeypatch.setattr(recorder_module.StreamWriter, "__init__", eager)
     monkeypatch.setattr("murkit.sim.simulation.SAMPLE_BLOCK", 7)  # many small blocks
     out = tmp_path / "run"
     streamed = make(out)

@@ -92,3 +92,25 @@ class ModuleInput:
         if i < 0:
             return np.full(self.pwm_values.shape[1], 1500.0)
         return np.asarray(self.pwm_values[i])
+
+
+def table_rows(inp: ModuleInput, times: np.ndarray) -> np.ndarray:
+    """PWM of a command table at many times (len(times), n_pwm), us: :meth:`ModuleInput.pwm_at` vectorised.
+
+    Parameters
+    ----------
+    inp : ModuleInput with a PWM table
+    times : (m,) times, s
+    """
+    vals = inp.pwm_values
+    assert vals is not None
+    times = np.asarray(times, dtype=float)
+    if inp.pwm_times is None or vals.shape[0] == 1:
+        return np.tile(vals[0], (times.shape[0], 1))
+    ts = inp.pwm_times
+    if inp.interpolation == "linear":
+        return np.stack([np.interp(times, ts, vals[:, j]) for j in range(vals.shape[1])], axis=1)
+    idx = np.searchsorted(ts, times, side="right") - 1
+    out = vals[np.maximum(idx, 0)].copy()
+    out[idx < 0] = 1500.0
+    return out

@@ -1,26 +1,80 @@
-"""Recording a run: output samples buffered as raw states, turned into result rows in blocks (spec 00).
+"""The buffer and stream of a run's result rows (spec 00, "Result folder").
 
-:class:`Recorder` holds the samples of a :class:`~murkit.sim.simulation.Simulation` until a block is full,
-then asks the engine for the derived quantities (thrusts, constraint wrenches, Euler angles, residuals; one
-vectorised or compiled call per block), assembles the rows of ``trajectory.csv``, ``residuals.csv`` and
-``constraint_forces.csv`` and keeps them in memory or streams them (:class:`~murkit.sim.trajectory.StreamWriter`).
+:class:`SampleBuffer` holds raw output samples (times, states, commands) of a
+:class:`~murkit.sim.simulation.Simulation`; :class:`Recorder` turns a full block of them into result rows
+(asking the engine for the derived quantities: thrusts, constraint wrenches, Euler angles, residuals, one
+vectorised or compiled call per block; columns of :class:`~murkit.sim.rows.RowLayout`) and keeps them in
+memory or streams them with :class:`StreamWriter`, which appends complete CSV lines formatted as
+:func:`murkit.results.write_csv` formats them.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from murkit.sim.recording import SampleBuffer, row_layout
-from murkit.sim.trajectory import StreamWriter
+from murkit.errors import ScenarioError
+from murkit.sim.rows import RESULT_FILES, RowLayout
 
 Outputs = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, ...]]
 """``outputs(X, W, U, mask) -> (thrusts, f_c, euler, residuals)`` at m sample states (the engine's)."""
 
 Tables = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+class SampleBuffer:
+    """Raw output samples (time, states, commands) waiting to become result rows (preallocated).
+
+    Parameters
+    ----------
+    n : number of modules
+    n_u : number of thrusters in all
+    capacity : samples held
+    """
+
+    def __init__(self, n: int, n_u: int, capacity: int) -> None:
+        self.t = np.zeros(capacity)
+        self.X = np.zeros((capacity, 13 * n))
+        self.W = np.zeros((capacity, 6 * n))
+        self.U = np.zeros((capacity, n_u))
+        self.mask = np.zeros((capacity, n), dtype=bool)
+        self.count = 0
+
+    @property
+    def free(self) -> int:
+        """Samples that still fit."""
+        return self.t.shape[0] - self.count
+
+    def add(self, t: Any, X: np.ndarray, W: np.ndarray, U: np.ndarray, mask: np.ndarray) -> None:
+        """Append ``m <= free`` samples.
+
+        Parameters
+        ----------
+        t : (m,) times, s (or one time)
+        X : (m, 13n) states
+        W : (6n,) or (m, 6n) wrenches
+        U : (n_thr,) or (m, n_thr) PWM, us
+        mask : (n,) or (m, n) whether each module's PWM/thrust columns are filled
+        """
+        c = self.count
+        m = X.shape[0]
+        e = c + m
+        self.t[c:e] = t
+        self.X[c:e] = X
+        self.W[c:e] = W
+        self.U[c:e] = U
+        self.mask[c:e] = mask
+        self.count = e
+
+    def take(self) -> tuple[np.ndarray, ...]:
+        """The buffered samples (copies), emptying the buffer."""
+        c = self.count
+        self.count = 0
+        return tuple(a[:c].copy() for a in (self.t, self.X, self.W, self.U, self.mask))
 
 
 class Recorder:
@@ -47,7 +101,7 @@ class Recorder:
         self, n_modules: int, n_thrusters: tuple[int, ...], block: int, writer: StreamWriter | None
     ) -> None:
         self.samples = SampleBuffer(n_modules, int(sum(n_thrusters)), block)
-        self.layout = row_layout(n_thrusters)
+        self.layout = RowLayout.of(n_thrusters)
         self.blocks: list[Tables] = []
         self.max_res = np.zeros(4)
         self.writer = writer
@@ -98,15 +152,15 @@ class Recorder:
         m, n = t.shape[0], self.n
         TH, FC, EUL, res = outputs(X, W, U, mask)
         layout = self.layout
-        data = np.empty((m, layout["ncols"]))
+        data = np.empty((m, layout.ncols))
         data[:, 0] = t
-        data[:, layout["pose"]] = X.reshape(m, n, 13)[..., 0:7].reshape(m, -1)
-        data[:, layout["euler"]] = EUL
-        data[:, layout["vel"]] = X.reshape(m, n, 13)[..., 7:13].reshape(m, -1)
+        data[:, layout.pose] = X.reshape(m, n, 13)[..., 0:7].reshape(m, -1)
+        data[:, layout.euler] = EUL
+        data[:, layout.vel] = X.reshape(m, n, 13)[..., 7:13].reshape(m, -1)
         if TH.shape[1]:
-            on = mask[:, layout["thr_module"]]
-            data[:, layout["pwm"]] = np.where(on, U, np.nan)
-            data[:, layout["thrust"]] = np.where(on, TH, np.nan)
+            on = mask[:, layout.thr_module]
+            data[:, layout.pwm] = np.where(on, U, np.nan)
+            data[:, layout.thrust] = np.where(on, TH, np.nan)
         self.max_res = np.maximum(self.max_res, res.max(axis=0))
         blocks = (data, np.concatenate([t[:, None], res], axis=1), np.concatenate([t[:, None], FC], axis=1))
         if self.writer is not None:
@@ -131,3 +185,108 @@ class Recorder:
         """Close the streamed files (no-op in memory)."""
         if self.writer is not None:
             self.writer.close()
+
+
+def format_csv_block(rows: np.ndarray) -> str:
+    """CSV lines of a block of rows, formatted as :func:`murkit.results.write_csv` formats them.
+
+    Parameters
+    ----------
+    rows : (k, columns) array
+        Values; written with ``%.10g``, non-finite values as empty cells.
+    """
+    if rows.shape[0] == 0:
+        return ""
+    line = ",".join(["%.10g"] * rows.shape[1])
+    text = "\n".join(line % tuple(r) for r in rows.tolist()) + "\n"
+    return text.replace("-inf", "").replace("inf", "").replace("nan", "")
+
+
+class StreamWriter:
+    """Appends complete rows to the result files of a running simulation (long runs in bounded memory).
+
+    Rows are formatted as :func:`murkit.results.write_csv` formats them and kept until ``flush_every`` seconds
+    have passed (or ``max_pending`` bytes are waiting); then each file gets them in one unbuffered ``write``
+    (repeated until every byte is written), so the files on disk end with a complete row at all times, except
+    after a ``kill -9`` in the middle of a write: :func:`murkit.results.read_csv` drops such a partial last
+    line. The simulation writes inside :func:`murkit.interrupt.deferred_interrupts`, so a handled SIGINT /
+    SIGTERM never cuts a block: the three files then hold the same rows.
+
+    Parameters
+    ----------
+    folder : Path
+        Result folder (created if missing); the files must not exist yet.
+    headers : three lists of column names (trajectory, residuals, constraint forces)
+    flush_every : float
+        Seconds of wall time between writes.
+    max_pending : int
+        Bytes of formatted rows held before a write regardless of time.
+    """
+
+    def __init__(
+        self,
+        folder: Path,
+        headers: Sequence[Sequence[str]],
+        flush_every: float = 1.0,
+        max_pending: int = 4 << 20,
+    ) -> None:
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.flush_every = flush_every
+        self.max_pending = max_pending
+        self.rows = 0
+        self._handles: list[Any] = []
+        for name, cols in zip(RESULT_FILES, headers, strict=True):
+            try:
+                fh = open(self.folder / name, "xb", buffering=0)
+            except FileExistsError:
+                self.close()
+                raise ScenarioError(f"'{self.folder / name}' exists: refusing to stream over it") from None
+            fh.write((",".join(cols) + "\n").encode())
+            self._handles.append(fh)
+        self._pending: list[list[str]] = [[] for _ in RESULT_FILES]
+        self._pending_bytes = 0
+        self._last_flush = time.perf_counter()
+        self.last: list[np.ndarray] = [np.zeros((0, len(h))) for h in headers]
+
+    def append(self, blocks: Sequence[np.ndarray]) -> None:
+        """Add one block of rows per file (equal row counts).
+
+        Parameters
+        ----------
+        blocks : sequence of three (k, columns) arrays
+            Rows for ``trajectory.csv``, ``residuals.csv`` and ``constraint_forces.csv`` (in
+            :data:`RESULT_FILES` order), each with the columns of its header; written when a flush is due.
+        """
+        if blocks[0].shape[0] == 0:
+            return
+        for pending, block in zip(self._pending, blocks, strict=True):
+            text = format_csv_block(block)
+            pending.append(text)
+            self._pending_bytes += len(text)
+        self.last = [np.array(b[-1:]) for b in blocks]
+        self.rows += blocks[0].shape[0]
+        if self._pending_bytes >= self.max_pending or self.due():
+            self.flush()
+
+    def due(self) -> bool:
+        """Whether ``flush_every`` seconds have passed since the last write."""
+        return time.perf_counter() - self._last_flush >= self.flush_every
+
+    def flush(self) -> None:
+        """Write the pending rows (whole lines, one write per file)."""
+        for fh, pending in zip(self._handles, self._pending, strict=True):
+            if pending and not fh.closed:
+                data = memoryview("".join(pending).encode())
+                while data:  # an unbuffered write may be partial: finish the lines
+                    data = data[fh.write(data) :]
+            pending.clear()
+        self._pending_bytes = 0
+        self._last_flush = time.perf_counter()
+
+    def close(self) -> None:
+        """Write the pending rows and close the files."""
+        if hasattr(self, "_pending"):
+            self.flush()
+        for fh in self._handles:
+            fh.close()

@@ -37,7 +37,7 @@ from murkit.params.vehicle import Environment
 from murkit.propulsion.params import ThrusterParams, pwm_limits, pwm_range_text
 from murkit.sim.codegen import CompiledStepper, StepRunner, build_stepper
 from murkit.sim.energy import EnergyBalance, stored_energy
-from murkit.sim.inputs import ModuleInput
+from murkit.sim.inputs import ModuleInput, table_rows
 from murkit.sim.integrators import renormalise_quaternions
 from murkit.sim.numerical_faults import (
     WRENCH_TERMS,
@@ -48,19 +48,13 @@ from murkit.sim.numerical_faults import (
 )
 from murkit.sim.numpy_engine import NumpyKernel, numpy_outputs
 from murkit.sim.options import MAX_CHUNK, SAMPLE_BLOCK, Controller, Event, SimOptions
-from murkit.sim.recorder import Recorder
-from murkit.sim.recording import table_rows
+from murkit.sim.recorder import Recorder, StreamWriter
+from murkit.sim.rows import result_headers
 from murkit.sim.stepping import advance_steps
 from murkit.sim.system import ConstraintOptions, MorphologySystem
-from murkit.sim.trajectory import (
-    RESIDUAL_COLUMNS,
-    StreamWriter,
-    Trajectory,
-    constraint_force_columns,
-    trajectory_columns,
-)
+from murkit.sim.trajectory import Trajectory
 
-__all__ = ["Event", "SimOptions", "Simulation", "rotation", "simulate", "table_rows"]
+__all__ = ["Event", "SimOptions", "Simulation", "rotation", "simulate"]
 
 
 class Simulation:
@@ -159,12 +153,7 @@ class Simulation:
         self._runners: dict[tuple[Any, ...], StepRunner] = {}
         writer = None
         if stream_to is not None:
-            columns = (
-                trajectory_columns(names, self._n_thr),
-                list(RESIDUAL_COLUMNS),
-                constraint_force_columns(names),
-            )
-            writer = StreamWriter(Path(stream_to), columns)
+            writer = StreamWriter(Path(stream_to), result_headers(names, self._n_thr))
         self._rec = Recorder(len(mods), self._n_thr, SAMPLE_BLOCK, writer)
         self._refresh_stepper()
         # velocities inconsistent with the initial connections are projected (momentum-conserving, spec 02)
