@@ -160,3 +160,70 @@ class EnergyBalance:
                 for i, name in enumerate(self.module_names)
             },
         }
+
+
+class EnergyAccount:
+    """The energy bookkeeping of a running simulation (``SimOptions(energy=True)``; module docstring).
+
+    Parameters
+    ----------
+    system : MorphologySystem
+    X : (n, 13) array
+        The state at t = 0 (after the initial velocity projection): its stored energy is the initial one.
+
+    Attributes
+    ----------
+    initial : float
+        Stored energy at t = 0, J.
+    work : (n, 3) array
+        Per module the thruster work, the external work and the dissipated energy so far, J.
+    projections : float
+        Energy change of the projections done outside the integration step, J.
+    """
+
+    def __init__(self, system: MorphologySystem, X: np.ndarray) -> None:
+        self.initial = sum(stored_energy(system, X))
+        self.work = np.zeros((system.n, 3))
+        self.projections = 0.0
+
+    def add_work(self, increments: np.ndarray) -> None:
+        """Add the work increments of some steps.
+
+        Parameters
+        ----------
+        increments : (k, 3n) array
+            One row per step: thrusters, external, dissipated of each module, J.
+        """
+        self.work += increments.sum(axis=0).reshape(self.work.shape)
+
+    def add_projection(self, before: float, after: float) -> None:
+        """Count a projection that changed the stored energy from ``before`` to ``after`` (J)."""
+        self.projections += after - before
+
+    def balance(self, system: MorphologySystem, X: np.ndarray, t: float) -> EnergyBalance:
+        """The :class:`EnergyBalance` at the state ``X`` (n, 13) and time ``t`` (s).
+
+        Parameters
+        ----------
+        system : MorphologySystem
+            The current system (its module names label the balance).
+        X : (n, 13) array
+        t : float
+        """
+        kin, pot = stored_energy(system, X)
+        return EnergyBalance(
+            module_names=tuple(system.morphology.names),
+            initial=float(self.initial),
+            kinetic=kin,
+            potential=pot,
+            thruster_work=self.work[:, 0].copy(),
+            external_work=self.work[:, 1].copy(),
+            dissipated=self.work[:, 2].copy(),
+            projections=float(self.projections),
+            t=t,
+        )
+
+
+def stored_total(system: MorphologySystem, X: np.ndarray) -> float:
+    """Kinetic plus potential energy of all modules at the state ``X`` (n, 13), J (:func:`stored_energy`)."""
+    return float(sum(stored_energy(system, X)))

@@ -1,16 +1,20 @@
 """Inputs of a simulation: constant body wrenches and PWM commands per thruster (constant or a time table).
 
 Commands are held values; the simulator turns PWM into thrust through the propulsion chain at every
-integrator stage (thrust depends on the inflow, hence on the velocity).
+integrator stage (thrust depends on the inflow, hence on the velocity). :class:`ModuleInput` is what drives
+one module, :class:`HeldInputs` what a running simulation holds for all of them (tables evaluated in blocks by
+:func:`table_rows`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from murkit.errors import ScenarioError
+from murkit.propulsion.params import ThrusterParams, pwm_limits, pwm_range_text
 
 INTERPOLATIONS = ("hold", "linear")
 
@@ -114,3 +118,118 @@ def table_rows(inp: ModuleInput, times: np.ndarray) -> np.ndarray:
     out = vals[np.maximum(idx, 0)].copy()
     out[idx < 0] = 1500.0
     return out
+
+
+def check_pwm_table(name: str, inp: ModuleInput, thrusters: tuple[ThrusterParams, ...]) -> None:
+    """Refuse a PWM table with the wrong number of values or leaving the thrusters' range.
+
+    Parameters
+    ----------
+    name : str
+        Module name (for the message and the key ``inputs.<name>.pwm``).
+    inp : ModuleInput
+        Its input, with a PWM table.
+    thrusters : tuple of ThrusterParams
+        The module's thrusters.
+
+    Raises
+    ------
+    ScenarioError
+        For a wrong number of values or a value outside ``[pwm_min_us, pwm_max_us]`` of a thruster.
+    """
+    n_thr = len(thrusters)
+    if inp.n_pwm != n_thr:
+        raise ScenarioError(
+            f"module '{name}' has {n_thr} thrusters but {inp.n_pwm} PWM values were given",
+            key=f"inputs.{name}.pwm",
+        )
+    lo, hi = pwm_limits(thrusters)
+    values = np.asarray(inp.pwm_values, dtype=float).reshape(-1, n_thr)
+    if np.any(values < lo) or np.any(values > hi):
+        raise ScenarioError(
+            f"PWM inputs of module '{name}' leave its thrusters' range ({pwm_range_text(thrusters)}"
+            "; the thrust maps hold only there)",
+            key=f"inputs.{name}.pwm",
+        )
+
+
+class HeldInputs:
+    """What a running simulation holds on its modules: external wrenches and PWM (held values or tables).
+
+    Parameters
+    ----------
+    thrusters : sequence of tuples of ThrusterParams
+        The thrusters of each module, in state order.
+
+    Attributes
+    ----------
+    wrench : (n, 6) array
+        External body wrench on each module in its {b}, N and N m.
+    u_held : (n_thr,) array
+        The held PWM of all thrusters, us (1500, neutral, where none is commanded).
+    mask : (n,) bool array
+        Modules whose PWM is commanded (held or by a table).
+    tables : dict of int to ModuleInput
+        Modules driven by a PWM table.
+    u_off : (n + 1,) int array
+        Offsets of each module's thrusters in the packed PWM.
+    """
+
+    def __init__(self, thrusters: Sequence[tuple[ThrusterParams, ...]]) -> None:
+        n = len(thrusters)
+        self.thrusters = tuple(thrusters)
+        self.n_thr = tuple(len(t) for t in thrusters)
+        self.u_off = np.concatenate([[0], np.cumsum(self.n_thr)]).astype(int)
+        self.pwm_range = tuple(pwm_limits(t) for t in thrusters)
+        self.wrench = np.zeros((n, 6))
+        self.pwm: dict[int, np.ndarray] = {}
+        self.tables: dict[int, ModuleInput] = {}
+        self.u_held = np.full(int(self.u_off[-1]), 1500.0)
+        self.mask = np.zeros(n, dtype=bool)
+
+    def use(self, i: int, name: str, inp: ModuleInput) -> None:
+        """Take module ``i``'s :class:`ModuleInput` (its wrench and PWM table, checked by :func:`check_pwm_table`)."""
+        self.wrench[i] = inp.wrench
+        if inp.pwm_values is not None:
+            check_pwm_table(name, inp, self.thrusters[i])
+            self.tables[i] = inp
+            self.mask[i] = True
+
+    def hold_pwm(self, i: int, cmd: np.ndarray) -> int:
+        """Hold PWM on module ``i`` from now on (replacing a table), clamped to its range; returns the clamped count.
+
+        Parameters
+        ----------
+        i : int
+            Module index.
+        cmd : (n_thrusters,) array
+            Finite PWM per thruster of the module, us.
+        """
+        lo, hi = self.pwm_range[i]
+        clamped = np.clip(cmd, lo, hi)
+        count = int(np.count_nonzero(clamped != cmd))
+        self.tables.pop(i, None)
+        self.pwm[i] = clamped
+        self.u_held[self.u_off[i] : self.u_off[i + 1]] = clamped
+        self.mask[i] = True
+        return count
+
+    def commands(self, t: float) -> dict[int, np.ndarray]:
+        """The PWM per module index at time ``t`` (s), us (tables evaluated)."""
+        cmds = dict(self.pwm)
+        for i, table in self.tables.items():
+            value = table.pwm_at(t)
+            if value is not None:
+                cmds[i] = value
+        return cmds
+
+    def pwm_rows(self, times: np.ndarray) -> np.ndarray:
+        """Packed PWM at each of ``times`` (len(times), n_thr), us, with the tables evaluated."""
+        U = np.tile(self.u_held, (times.shape[0], 1))
+        for i, table in self.tables.items():
+            U[:, self.u_off[i] : self.u_off[i + 1]] = table_rows(table, times)
+        return U
+
+    def chunk_pwm(self, s0: int, k: int, dt: float) -> np.ndarray:
+        """The PWM of a chunk of ``k`` steps after ``s0``: the held (n_thr,) or, with tables, (k + 1, n_thr)."""
+        return self.pwm_rows((s0 + np.arange(k + 1)) * dt) if self.tables else self.u_held

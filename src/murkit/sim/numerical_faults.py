@@ -9,7 +9,8 @@ diagnostic naming the time, the module and the term.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -289,3 +290,61 @@ def locate_residual_fault(
     which, value, bnd, other = ("position", pos, bp, ang) if pos / bp >= ang / ba else ("angle", ang, ba, pos)
     fault = residual_fault((a, b), which, value, bnd, other, step=s0 + j + 1, dt=dt, projected=projected)
     return j, fault
+
+
+def chunk_residual_fault(
+    system: Any,
+    x_start: np.ndarray,
+    states: np.ndarray,
+    W: np.ndarray,
+    U: np.ndarray,
+    *,
+    last_residuals: Callable[[np.ndarray], np.ndarray],
+    step_fn: Any,
+    pre: tuple[float, float] | None,
+    bound: tuple[float, float],
+    s0: int,
+    dt: float,
+    projected: bool,
+) -> tuple[int, Fault] | None:
+    """The first step of a chunk whose weld residual exceeds ``bound`` (index in the chunk), or None.
+
+    Checked on the chunk's last state and, where the compiled loop projected, on the worst residual it saw
+    before its projections (``pre``); only then are the steps located (:func:`locate_residual_fault`): among
+    the stored states, or, when the stored states are projected, by re-running the chunk's steps one by one
+    with ``step_fn`` (CasADi's virtual machine, the same function as the compiled C) and measuring before
+    projecting.
+
+    Parameters
+    ----------
+    system : MorphologySystem
+    x_start : (13n,) state at the start of the chunk
+    states : (m, 13n) the states kept after each step of the chunk
+    W : (6n,) held wrenches
+    U : (n_thr,) held or (m + 1, n_thr) per-step PWM, us
+    last_residuals : callable
+        The engine's (4,) residuals of one flat state.
+    step_fn : casadi.Function or None
+        The compiled step (None on the NumPy path).
+    pre : (position m, angle rad) or None
+        The worst residual the loop saw before its projections (None without checks).
+    bound : (position m, angle rad)
+        ``SimOptions.residual_bound``.
+    s0 : steps done before the chunk
+    dt : step, s
+    projected : whether drift projection is on
+
+    Returns
+    -------
+    (j, Fault) or None
+    """
+    bp, ba = bound
+    m = states.shape[0]
+    if not system.morphology.connections or m <= 0 or (math.isinf(bp) and math.isinf(ba)):
+        return None
+    last = last_residuals(states[m - 1])
+    pre_bad = pre is not None and (pre[0] > bp or pre[1] > ba)
+    if not (last[0] > bp or last[1] > ba or pre_bad):
+        return None
+    fn = step_fn if pre_bad else None
+    return locate_residual_fault(system, x_start, states, fn, W, U, bound, s0=s0, dt=dt, projected=projected)

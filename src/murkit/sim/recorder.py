@@ -19,6 +19,7 @@ import numpy as np
 
 from murkit.errors import ScenarioError
 from murkit.sim.rows import RESULT_FILES, RowLayout
+from murkit.sim.trajectory import Trajectory
 
 Outputs = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, ...]]
 """``outputs(X, W, U, mask) -> (thrusts, f_c, euler, residuals)`` at m sample states (the engine's)."""
@@ -106,6 +107,7 @@ class Recorder:
         self.max_res = np.zeros(4)
         self.writer = writer
         self.n = n_modules
+        self.n_thrusters = tuple(n_thrusters)
 
     def add(
         self, t: Any, Xs: np.ndarray, W: np.ndarray, U: np.ndarray, mask: np.ndarray, outputs: Outputs
@@ -180,6 +182,54 @@ class Recorder:
         data, residuals, forces = (np.vstack([b[j] for b in self.blocks]) for j in range(3))
         self.blocks = [(data, residuals, forces)]
         return data, residuals, forces, data.shape[0], None
+
+    def trajectory(
+        self,
+        name: str,
+        module_names: tuple[str, ...],
+        *,
+        events: tuple[dict[str, Any], ...],
+        wall_time: float,
+        steps: int,
+        dt: float,
+        integrator: str,
+    ) -> Trajectory:
+        """The rows so far as an immutable :class:`~murkit.sim.trajectory.Trajectory` (flush first).
+
+        Parameters
+        ----------
+        name : str
+            Run name.
+        module_names : tuple of str
+            Module names in state order.
+        events : tuple of dict
+            The connect/disconnect events as they happened.
+        wall_time : float
+            Seconds spent stepping.
+        steps : int
+            Steps done.
+        dt : float
+            Step, s.
+        integrator : str
+        """
+        data, residuals, forces, rows, streamed = self.tables()
+        mr = self.max_res
+        return Trajectory(
+            name=name,
+            module_names=module_names,
+            thruster_counts=self.n_thrusters,
+            data=data,
+            residuals=residuals,
+            constraint_forces=forces,
+            events=events,
+            max_residuals=(float(mr[0]), float(mr[1]), float(mr[2]), float(mr[3])),
+            wall_time=wall_time,
+            steps=steps,
+            dt=dt,
+            integrator=integrator,
+            streamed_to=streamed,
+            rows=rows,
+        )
 
     def close(self) -> None:
         """Close the streamed files (no-op in memory)."""

@@ -1,20 +1,16 @@
 """A running simulation of a morphology: step it, connect and disconnect, drive it (spec 02, "Simulator loop").
 
-:class:`Simulation` is the one stateful object (it lives over time); its results are an immutable
-:class:`~murkit.sim.trajectory.Trajectory`. :func:`simulate` runs a whole scenario.
+:class:`Simulation` is the one stateful object (it lives over time): the run itself, its inputs
+(:class:`~murkit.sim.inputs.HeldInputs`), events, controller schedule and the hand-off of its samples to the
+recorder (:mod:`murkit.sim.recorder`); its results are an immutable :class:`~murkit.sim.trajectory.Trajectory`.
+:func:`simulate` runs a whole scenario.
 
-Stepping is done in chunks: between two controller calls or events the steps run inside one call of the
-compiled code (:class:`~murkit.sim.codegen.runner.StepRunner`, which also checks the weld residuals after every
-``project_every``-th step and stops where a projection is due), so Python is paid per chunk, not per step.
-Output samples are buffered as raw states and commands and turned into result rows in blocks (Euler angles,
-thrusts, constraint forces and residuals vectorised), in memory or streamed to disk (``stream_to``). The
-NumPy reference (``backend="numpy"``) follows the same sequence one step at a time in Python.
-
-After each chunk the run is checked for numerical faults (:mod:`murkit.sim.numerical_faults`): the compiled loop stops at
-the first non-finite state, and a weld residual over the bound is located to its step (among the stored states,
-or by re-running the chunk step by step in CasADi's virtual machine when the stored states are projected).
-With ``SimOptions(energy=True)`` the work of the thrusters and external wrenches and the damping dissipation
-are integrated inside each step (:mod:`murkit.sim.energy`).
+Stepping is done in chunks (:mod:`murkit.sim.chunks`): between two controller calls or events the steps run
+inside one call of an engine (the compiled :class:`~murkit.sim.codegen.runner.StepRunner`, which also checks the
+weld residuals after every ``project_every``-th step and projects, or the NumPy reference with
+``backend="numpy"``, which stops where a projection is due), so Python is paid per chunk, not per step.
+After each chunk the run is checked for numerical faults (:mod:`murkit.sim.numerical_faults`); with
+``SimOptions(energy=True)`` the energy balance is kept (:mod:`murkit.sim.energy`).
 """
 
 from __future__ import annotations
@@ -34,23 +30,21 @@ from murkit.interrupt import deferred_interrupts
 from murkit.kinematics.rotations import R_from_quat
 from murkit.multibody.morphology import Connection, Morphology, connection_from_poses
 from murkit.params.vehicle import Environment
-from murkit.propulsion.params import ThrusterParams, pwm_limits, pwm_range_text
-from murkit.sim.codegen import CompiledStepper, StepRunner, build_stepper
-from murkit.sim.energy import EnergyBalance, stored_energy
-from murkit.sim.inputs import ModuleInput, table_rows
+from murkit.sim.chunks import ChunkEngine, Engines, chunk_samples, steps_to_next_stop
+from murkit.sim.codegen import StepRunner
+from murkit.sim.energy import EnergyAccount, EnergyBalance, stored_total
+from murkit.sim.inputs import HeldInputs, ModuleInput
 from murkit.sim.integrators import renormalise_quaternions
 from murkit.sim.numerical_faults import (
     WRENCH_TERMS,
     Fault,
-    locate_residual_fault,
+    chunk_residual_fault,
     nonfinite_input_fault,
     nonfinite_state_fault,
 )
-from murkit.sim.numpy_engine import NumpyKernel, numpy_outputs
-from murkit.sim.options import MAX_CHUNK, SAMPLE_BLOCK, Controller, Event, SimOptions
+from murkit.sim.options import SAMPLE_BLOCK, Controller, Event, SimOptions
 from murkit.sim.recorder import Recorder, StreamWriter
 from murkit.sim.rows import result_headers
-from murkit.sim.stepping import advance_steps
 from murkit.sim.system import ConstraintOptions, MorphologySystem
 from murkit.sim.trajectory import Trajectory
 
@@ -120,70 +114,33 @@ class Simulation:
         for key in inputs:
             if key not in names:
                 raise ScenarioError(f"inputs for unknown module '{key}'", key=f"inputs.{key}")
-        mods = morphology.modules
-        self._n_thr = tuple(len(m.thrusters) for m in mods)
-        self._u_off = np.concatenate([[0], np.cumsum(self._n_thr)]).astype(int)
-        self._wrench = np.zeros((self.system.n, 6))
-        self._pwm: dict[int, np.ndarray] = {}
-        self._tables: dict[int, ModuleInput] = {}
-        self._pwm_range = tuple(pwm_limits(m.thrusters) for m in mods)
-        self._pwm_saturated = dict.fromkeys(names, 0)
+        self._inputs = HeldInputs([m.thrusters for m in morphology.modules])
         for name, inp in inputs.items():
-            i = morphology.index(name)
-            self._wrench[i] = inp.wrench
-            if inp.pwm_values is not None:
-                _check_pwm_table(name, inp, mods[i].thrusters)
-                self._tables[i] = inp
+            self._inputs.use(morphology.index(name), name, inp)
+        self._n_thr = self._inputs.n_thr
+        self._pwm_saturated = dict.fromkeys(names, 0)
         self._events: list[Event] = []
         self.event_log: list[dict[str, Any]] = []
         self._controller: Controller | None = None
         self._controller_period = 0
         self._names = tuple(names)
         self._index = {name: i for i, name in enumerate(names)}
-        self._u_held = np.full(int(self._u_off[-1]), 1500.0)
-        self._mask = np.array([i in self._tables for i in range(len(mods))])
         self._wall = 0.0
-        self._out = np.zeros((MAX_CHUNK, 13 * self.system.n))
-        self._e_out = np.zeros((MAX_CHUNK, 3 * self.system.n))
-        self._work = np.zeros((self.system.n, 3))
-        self._e_projections = 0.0
         self.fault: Fault | None = None
-        self._stepper: CompiledStepper | None = None
-        self._runner: StepRunner | None = None
-        self._runners: dict[tuple[Any, ...], StepRunner] = {}
+        self._engines = Engines(self.options, self._inputs.commands)
+        self._engine: ChunkEngine = self._engines.engine(self.system)
         writer = None
         if stream_to is not None:
             writer = StreamWriter(Path(stream_to), result_headers(names, self._n_thr))
-        self._rec = Recorder(len(mods), self._n_thr, SAMPLE_BLOCK, writer)
-        self._refresh_stepper()
+        self._rec = Recorder(len(names), self._n_thr, SAMPLE_BLOCK, writer)
         # velocities inconsistent with the initial connections are projected (momentum-conserving, spec 02)
         self.X = self.system.project_velocities(self.X)
-        self._e0 = sum(stored_energy(self.system, self.X))
-        self._sample(0.0, self.X.reshape(1, -1), self._pwm_rows(np.zeros(1)))
+        self._energy = EnergyAccount(self.system, self.X) if self.options.energy else None
+        self._sample(0.0, self.X.reshape(1, -1), self._inputs.pwm_rows(np.zeros(1)))
 
-    def _use_compiled(self) -> bool:
-        o = self.options
-        return (
-            o.backend == "compiled"
-            and o.integrator == "rk4"
-            and self.system.options.form == "body"
-            and self.system.options.baumgarte is None
-        )
-
-    def _refresh_stepper(self) -> None:
-        if not self._use_compiled():
-            self._stepper, self._runner = None, None
-            return
-        # runners are kept per connection set, so a morphology that recurs (dock, undock, dock) is built once
-        key = tuple((c.a, c.b, c.r_a.tobytes(), c.r_b.tobytes(), c.q_rel.tobytes()) for c in self.connections)
-        runner = self._runners.get(key)
-        if runner is None:
-            stepper = build_stepper(
-                self.system, self.options.dt, renormalise=self.options.renormalise, energy=self.options.energy
-            )
-            runner = StepRunner(stepper, codegen=self.options.codegen)
-            self._runners[key] = runner
-        self._runner, self._stepper = runner, runner.stepper
+    def _refresh_engine(self) -> None:
+        """The chunk engine of the current connection set (:class:`~murkit.sim.chunks.Engines`)."""
+        self._engine = self._engines.engine(self.system)
 
     # --- driving -------------------------------------------------------------------------------------------
     @property
@@ -205,7 +162,7 @@ class Simulation:
     @property
     def runner(self) -> StepRunner | None:
         """The compiled runner of the current connection set (None on the NumPy path)."""
-        return self._runner
+        return self._engine.runner
 
     def _module(self, name: str) -> int:
         i = self._index.get(name)
@@ -253,7 +210,7 @@ class Simulation:
         if not np.isfinite(w).all():
             bad = [WRENCH_TERMS[j] for j in np.flatnonzero(~np.isfinite(w))]
             self._input_fault(name, bad, "wrench")
-        self._wrench[i] = w
+        self._inputs.wrench[i] = w
 
     def _input_fault(self, name: str, terms: Sequence[str], what: str) -> None:
         fault = nonfinite_input_fault(name, terms, what, t=self.t, step=self.steps)
@@ -291,14 +248,7 @@ class Simulation:
             raise ScenarioError(f"module '{name}' needs {self._n_thr[i]} PWM values")
         if not np.isfinite(cmd).all():
             self._input_fault(name, [f"pwm{j + 1}" for j in np.flatnonzero(~np.isfinite(cmd))], "PWM command")
-        lo, hi = self._pwm_range[i]
-        clamped = np.clip(cmd, lo, hi)
-        self._pwm_saturated[name] += int(np.count_nonzero(clamped != cmd))
-        cmd = clamped
-        self._tables.pop(i, None)
-        self._pwm[i] = cmd
-        self._u_held[self._u_off[i] : self._u_off[i + 1]] = cmd
-        self._mask[i] = True
+        self._pwm_saturated[name] += self._inputs.hold_pwm(i, cmd)
 
     def set_controller(self, controller: Controller, period: float) -> None:
         """Call ``controller(t, sim)`` every ``period`` s (rounded to whole steps); commands are held between.
@@ -363,12 +313,12 @@ class Simulation:
             a, b, self.X[ia, 0:3], self.X[ia, 3:7], self.X[ib, 0:3], self.X[ib, 3:7], point_n
         )
         self._flush_samples()
-        e_before = sum(stored_energy(self.system, self.X)) if self.options.energy else 0.0
+        e_before = stored_total(self.system, self.X) if self._energy is not None else 0.0
         self.system = self.system.with_connections((*self.connections, conn))
         self.X = self.system.project_velocities(self.X)
-        if self.options.energy:
-            self._e_projections += sum(stored_energy(self.system, self.X)) - e_before
-        self._refresh_stepper()
+        if self._energy is not None:
+            self._energy.add_projection(e_before, stored_total(self.system, self.X))
+        self._refresh_engine()
         self.event_log.append(
             {"t": self.t, "type": "connect", "between": [a, b], "point_n": np.asarray(point_n)}
         )
@@ -393,24 +343,8 @@ class Simulation:
             raise ScenarioError(f"no connection between '{a}' and '{b}' to break", key="events")
         self._flush_samples()
         self.system = self.system.with_connections(kept)
-        self._refresh_stepper()
+        self._refresh_engine()
         self.event_log.append({"t": self.t, "type": "disconnect", "between": [a, b]})
-
-    # --- commands -------------------------------------------------------------------------------------------
-    def _commands(self, t: float) -> dict[int, np.ndarray]:
-        cmds = dict(self._pwm)
-        for i, table in self._tables.items():
-            value = table.pwm_at(t)
-            if value is not None:
-                cmds[i] = value
-        return cmds
-
-    def _pwm_rows(self, times: np.ndarray) -> np.ndarray:
-        """Packed PWM at each of ``times`` (len(times), n_thr), with the tables evaluated."""
-        U = np.tile(self._u_held, (times.shape[0], 1))
-        for i, table in self._tables.items():
-            U[:, self._u_off[i] : self._u_off[i + 1]] = table_rows(table, times)
-        return U
 
     # --- stepping -------------------------------------------------------------------------------------------
     def _apply_events(self) -> None:
@@ -422,17 +356,10 @@ class Simulation:
                 self.disconnect(ev.a, ev.b)
 
     def _steps_to_next_stop(self) -> int:
-        """Steps that may run before a controller call or an event is due."""
-        k = MAX_CHUNK
-        if self._controller is not None:
-            k = min(k, self._controller_period - self.steps % self._controller_period)
-        if self._events:
-            dt, t_ev = self.options.dt, self._events[0].t
-            s = max(self.steps + 1, math.ceil((t_ev - 0.5 * dt) / dt) - 1)
-            while not t_ev <= s * dt + 0.5 * dt:
-                s += 1
-            k = min(k, s - self.steps)
-        return max(1, k)
+        """Steps that may run before a controller call or an event is due (:func:`~murkit.sim.chunks.steps_to_next_stop`)."""
+        period = self._controller_period if self._controller is not None else None
+        t_event = self._events[0].t if self._events else None
+        return steps_to_next_stop(self.steps, self.options.dt, period, t_event)
 
     def step(self, n_steps: int = 1) -> None:
         """Advance ``n_steps`` fixed steps of ``dt`` (events, controller, integration, drift control, output).
@@ -482,22 +409,10 @@ class Simulation:
         o = self.options
         check = o.project_every if o.drift == "projection" and self.connections else 0
         tol = o.projection_tolerance
-        U_all = self._pwm_rows((s0 + np.arange(k + 1)) * dt) if self._tables else self._u_held
-        W = self._wrench.reshape(-1)
-        runner = self._runner
-        if runner is not None:
-            out, E = runner.out, runner.energy_out
-            done, info = runner.advance(
-                self.X.reshape(-1), W, U_all, k, check_every=check, check_offset=s0, tol=tol
-            )
-            projects = runner.stepper.project is not None
-        else:
-            out, E, info = self._out, self._e_out, np.zeros(6)
-            done = advance_steps(
-                self._numpy_kernel(), self.X.reshape(-1), k, out, E, info,
-                check_every=check, check_offset=s0, tol=tol,
-            )  # fmt: skip
-            projects = False
+        U_all = self._inputs.chunk_pwm(s0, k, dt)
+        W = self._inputs.wrench.reshape(-1)
+        chunk = self._engine.advance(self.X.reshape(-1), W, U_all, k, s0=s0, check_every=check, tol=tol)
+        done, out, info = chunk.done, chunk.out, chunk.info
         bad = info[2] != 0.0
         # worst residual before the projections of this chunk
         pre = (float(info[0]), float(info[1])) if check > 0 else None
@@ -506,31 +421,37 @@ class Simulation:
         over = (
             check > 0
             and not bad
-            and not projects
+            and not self._engine.projects
             and (info[4] > tol or info[5] > tol)
             and (s0 + done) % check == 0
         )
         # a residual over its bound before the first non-finite state is the earlier fault
-        located = self._residual_fault(s0, done - 1 if bad else done, out, U_all, pre)
+        kept = done - 1 if bad else done
+        located = chunk_residual_fault(
+            self.system, self.X.reshape(-1), out[:kept], W, U_all,
+            last_residuals=self._engine.residuals, step_fn=self._engine.step_fn, pre=pre,
+            bound=o.residual_bound, s0=s0, dt=dt, projected=o.drift == "projection",
+        )  # fmt: skip
         if located is not None:
-            self._stop(s0, located[0], out, U_all, E, located[1])
+            self._stop(s0, located[0], out, U_all, chunk.work, located[1])
         if bad:
             X_good = out[done - 2] if done > 1 else self.X.reshape(-1)
             fault = nonfinite_state_fault(
                 self.names, out[done - 1].reshape(n, 13), X_good.reshape(n, 13), step=s0 + done, dt=dt
             )
-            self._stop(s0, done - 1, out, U_all, E, fault)
+            self._stop(s0, done - 1, out, U_all, chunk.work, fault)
         if over:
-            X = out[done - 1].reshape(n, 13)
-            self._rec.max_res = np.maximum(self._rec.max_res, self.system.residuals_batch(X[None])[0])
-            X_new = self.system.project_positions(X)
-            if o.energy:
-                self._e_projections += sum(stored_energy(self.system, X_new)) - sum(
-                    stored_energy(self.system, X)
-                )
-            out[done - 1] = X_new.reshape(-1)
-        self._finish(s0, done, out, U_all, E)
+            out[done - 1] = self._project(out[done - 1].reshape(n, 13)).reshape(-1)
+        self._finish(s0, done, out, U_all, chunk.work)
         return done
+
+    def _project(self, X: np.ndarray) -> np.ndarray:
+        """The drift projection the NumPy engine leaves to the caller (residuals recorded, energy counted)."""
+        self._rec.max_res = np.maximum(self._rec.max_res, self.system.residuals_batch(X[None])[0])
+        X_new = self.system.project_positions(X)
+        if self._energy is not None:
+            self._energy.add_projection(stored_total(self.system, X), stored_total(self.system, X_new))
+        return X_new
 
     def _stop(
         self, s0: int, keep: int, out: np.ndarray, U_all: np.ndarray, E: np.ndarray, fault: Fault
@@ -540,81 +461,24 @@ class Simulation:
         self.fault = fault
         raise fault.error()
 
-    def _residual_fault(
-        self, s0: int, done: int, out: np.ndarray, U_all: np.ndarray, pre: tuple[float, float] | None
-    ) -> tuple[int, Fault] | None:
-        """The first step of a chunk whose weld residual exceeds ``residual_bound`` (index in the chunk), or None.
-
-        Checked on the chunk's last state and, where the compiled loop projected, on the worst residual it saw
-        before its projections (``pre``); only then are the steps located: among the stored states, or, when the
-        stored states are projected, by re-running the chunk's steps one by one in CasADi's virtual machine
-        from the stored states (the same function as the compiled C) and measuring before projecting.
-        """
-        bp, ba = self.options.residual_bound
-        if not self.connections or done <= 0 or (math.isinf(bp) and math.isinf(ba)):
-            return None
-        n, sys_ = self.system.n, self.system
-        runner = self._runner
-        last = (
-            runner.residuals(out[done - 1])
-            if runner
-            else sys_.residuals_batch(out[done - 1].reshape(1, n, 13))[0]
-        )
-        pre_bad = pre is not None and (pre[0] > bp or pre[1] > ba)
-        if not (last[0] > bp or last[1] > ba or pre_bad):
-            return None
-        step_fn = self._runner.stepper.step if pre_bad and self._runner is not None else None
-        return locate_residual_fault(
-            sys_, self.X.reshape(-1), out[:done], step_fn, self._wrench.reshape(-1), U_all,
-            (bp, ba), s0=s0, dt=self.options.dt, projected=self.options.drift == "projection",
-        )  # fmt: skip
-
     def _finish(self, s0: int, done: int, out: np.ndarray, U_all: np.ndarray, E: np.ndarray) -> None:
         """Take the state after ``done`` steps, add their work increments and buffer their output samples."""
         if done <= 0:
             return
-        every = self.options.output_every
-        j0 = (every - (s0 + 1) % every) % every
-        if j0 < done:
-            Xs = out[j0:done:every]
-            m = Xs.shape[0]
-            t = (
-                (s0 + 1 + j0 + every * np.arange(m)) * self.options.dt
-                if m > 1
-                else (s0 + 1 + j0) * self.options.dt
-            )
-            U = U_all[j0 + 1 : done + 1 : every] if U_all.ndim == 2 else U_all
-            self._sample(t, Xs, U)
-        if self.options.energy:
-            self._work += E[:done].sum(axis=0).reshape(self.system.n, 3)
+        samples = chunk_samples(s0, done, self.options.output_every, self.options.dt, out, U_all)
+        if samples is not None:
+            self._sample(*samples)
+        if self._energy is not None:
+            self._energy.add_work(E[:done])
         self.X = out[done - 1].reshape(self.system.n, 13).copy()
         self.steps = s0 + done
         self.t = self.steps * self.options.dt
 
-    def _numpy_kernel(self) -> NumpyKernel:
-        """The reference step of the next chunk (:mod:`murkit.sim.numpy_engine`)."""
-        o = self.options
-        return NumpyKernel(
-            self.system, self._wrench, self._commands, t0=self.steps * o.dt, dt=o.dt,
-            integrator=o.integrator, rtol=o.rtol, atol=o.atol, renormalise=o.renormalise, energy=o.energy,
-        )  # fmt: skip
-
     def energy(self) -> EnergyBalance:
         """The energy balance so far (:mod:`murkit.sim.energy`); needs ``SimOptions(energy=True)``."""
-        if not self.options.energy:
+        if self._energy is None:
             raise ValueError("energy accounting is off: run with SimOptions(energy=True)")
-        kin, pot = stored_energy(self.system, self.X)
-        return EnergyBalance(
-            module_names=self.names,
-            initial=float(self._e0),
-            kinetic=kin,
-            potential=pot,
-            thruster_work=self._work[:, 0].copy(),
-            external_work=self._work[:, 1].copy(),
-            dissipated=self._work[:, 2].copy(),
-            projections=float(self._e_projections),
-            t=self.t,
-        )
+        return self._energy.balance(self.system, self.X, self.t)
 
     def run_until(self, t_end: float, progress: Any = None) -> None:
         """Step until ``t_end`` (s); ``progress`` is an optional tqdm-like bar updated in simulated seconds.
@@ -660,59 +524,19 @@ class Simulation:
 
     def _sample(self, t: Any, Xs: np.ndarray, U: np.ndarray) -> None:
         """Buffer output samples: times (m,) in s, flat states (m, 13n) and the PWM at those times."""
-        self._rec.add(t, Xs, self._wrench.reshape(-1), U, self._mask, self._outputs)
-
-    def _outputs(
-        self, X: np.ndarray, W: np.ndarray, U: np.ndarray, mask: np.ndarray
-    ) -> tuple[np.ndarray, ...]:
-        """Thrusts, constraint wrenches, Euler angles and residuals at sample states (compiled or NumPy)."""
-        if self._runner is not None:
-            return self._runner.outputs(X, W, U)
-        return numpy_outputs(self.system, X, W, U, mask)
+        self._rec.add(t, Xs, self._inputs.wrench.reshape(-1), U, self._inputs.mask, self._engine.outputs)
 
     def _flush_samples(self) -> None:
         """Turn the buffered samples into result rows and store or stream them."""
-        self._rec.flush(self._outputs)
+        self._rec.flush(self._engine.outputs)
 
     def _trajectory(self, name: str) -> Trajectory:
         self._flush_samples()
-        mods = self.system.morphology.modules
-        data, residuals, forces, rows, streamed = self._rec.tables()
-        mr = self._rec.max_res
-        return Trajectory(
-            name=name,
-            module_names=tuple(m.name for m in mods),
-            thruster_counts=tuple(len(m.thrusters) for m in mods),
-            data=data,
-            residuals=residuals,
-            constraint_forces=forces,
-            events=tuple(self.event_log),
-            max_residuals=(float(mr[0]), float(mr[1]), float(mr[2]), float(mr[3])),
-            wall_time=self._wall,
-            steps=self.steps,
-            dt=self.options.dt,
-            integrator=self.options.integrator,
-            streamed_to=streamed,
-            rows=rows,
-        )
-
-
-def _check_pwm_table(name: str, inp: ModuleInput, thrusters: tuple[ThrusterParams, ...]) -> None:
-    """Refuse a PWM table with the wrong number of values or leaving the thrusters' range (ScenarioError)."""
-    n_thr = len(thrusters)
-    if inp.n_pwm != n_thr:
-        raise ScenarioError(
-            f"module '{name}' has {n_thr} thrusters but {inp.n_pwm} PWM values were given",
-            key=f"inputs.{name}.pwm",
-        )
-    lo, hi = pwm_limits(thrusters)
-    values = np.asarray(inp.pwm_values, dtype=float).reshape(-1, n_thr)
-    if np.any(values < lo) or np.any(values > hi):
-        raise ScenarioError(
-            f"PWM inputs of module '{name}' leave its thrusters' range ({pwm_range_text(thrusters)}"
-            "; the thrust maps hold only there)",
-            key=f"inputs.{name}.pwm",
-        )
+        o = self.options
+        return self._rec.trajectory(
+            name, self.names, events=tuple(self.event_log), wall_time=self._wall, steps=self.steps, dt=o.dt,
+            integrator=o.integrator,
+        )  # fmt: skip
 
 
 def rotation(q: np.ndarray) -> np.ndarray:
