@@ -13,8 +13,7 @@ recurs (dock, undock, dock) is built once. :func:`chunk_samples` selects the rec
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
@@ -86,9 +85,8 @@ def chunk_samples(
     return t, Xs, U
 
 
-@dataclass(frozen=True, slots=True)
-class Chunk:
-    """What one engine call did.
+class Chunk(NamedTuple):
+    """What one engine call did (a named tuple: made once per chunk, on the controller's hot path).
 
     Attributes
     ----------

@@ -229,7 +229,3 @@ class HeldInputs:
         for i, table in self.tables.items():
             U[:, self.u_off[i] : self.u_off[i + 1]] = table_rows(table, times)
         return U
-
-    def chunk_pwm(self, s0: int, k: int, dt: float) -> np.ndarray:
-        """The PWM of a chunk of ``k`` steps after ``s0``: the held (n_thr,) or, with tables, (k + 1, n_thr)."""
-        return self.pwm_rows((s0 + np.arange(k + 1)) * dt) if self.tables else self.u_held

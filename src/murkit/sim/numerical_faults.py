@@ -295,7 +295,8 @@ def locate_residual_fault(
 def chunk_residual_fault(
     system: Any,
     x_start: np.ndarray,
-    states: np.ndarray,
+    out: np.ndarray,
+    m: int,
     W: np.ndarray,
     U: np.ndarray,
     *,
@@ -319,7 +320,9 @@ def chunk_residual_fault(
     ----------
     system : MorphologySystem
     x_start : (13n,) state at the start of the chunk
-    states : (m, 13n) the states kept after each step of the chunk
+    out : (>= m, 13n) the states after each step of the chunk
+    m : int
+        Steps of the chunk to check (the first ``m`` rows of ``out``).
     W : (6n,) held wrenches
     U : (n_thr,) held or (m + 1, n_thr) per-step PWM, us
     last_residuals : callable
@@ -339,12 +342,11 @@ def chunk_residual_fault(
     (j, Fault) or None
     """
     bp, ba = bound
-    m = states.shape[0]
     if not system.morphology.connections or m <= 0 or (math.isinf(bp) and math.isinf(ba)):
         return None
-    last = last_residuals(states[m - 1])
+    last = last_residuals(out[m - 1])
     pre_bad = pre is not None and (pre[0] > bp or pre[1] > ba)
     if not (last[0] > bp or last[1] > ba or pre_bad):
         return None
     fn = step_fn if pre_bad else None
-    return locate_residual_fault(system, x_start, states, fn, W, U, bound, s0=s0, dt=dt, projected=projected)
+    return locate_residual_fault(system, x_start, out[:m], fn, W, U, bound, s0=s0, dt=dt, projected=projected)

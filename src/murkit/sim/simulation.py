@@ -355,12 +355,6 @@ class Simulation:
             else:
                 self.disconnect(ev.a, ev.b)
 
-    def _steps_to_next_stop(self) -> int:
-        """Steps that may run before a controller call or an event is due (:func:`~murkit.sim.chunks.steps_to_next_stop`)."""
-        period = self._controller_period if self._controller is not None else None
-        t_event = self._events[0].t if self._events else None
-        return steps_to_next_stop(self.steps, self.options.dt, period, t_event)
-
     def step(self, n_steps: int = 1) -> None:
         """Advance ``n_steps`` fixed steps of ``dt`` (events, controller, integration, drift control, output).
 
@@ -390,7 +384,10 @@ class Simulation:
                     ):
                         last_control = self.steps
                         self._controller(self.t, self)
-                    k = min(remaining, self._steps_to_next_stop())
+                    # steps until the next controller call or event is due (murkit.sim.chunks)
+                    every = self._controller_period if self._controller is not None else None
+                    t_event = self._events[0].t if self._events else None
+                    k = min(remaining, steps_to_next_stop(self.steps, self.options.dt, every, t_event))
                     remaining -= self._advance(k)
             with deferred_interrupts():
                 if self._rec.writer is not None and self._rec.writer.due():
@@ -409,7 +406,8 @@ class Simulation:
         o = self.options
         check = o.project_every if o.drift == "projection" and self.connections else 0
         tol = o.projection_tolerance
-        U_all = self._inputs.chunk_pwm(s0, k, dt)
+        held = self._inputs
+        U_all = held.pwm_rows((s0 + np.arange(k + 1)) * dt) if held.tables else held.u_held
         W = self._inputs.wrench.reshape(-1)
         chunk = self._engine.advance(self.X.reshape(-1), W, U_all, k, s0=s0, check_every=check, tol=tol)
         done, out, info = chunk.done, chunk.out, chunk.info
@@ -427,11 +425,13 @@ class Simulation:
         )
         # a residual over its bound before the first non-finite state is the earlier fault
         kept = done - 1 if bad else done
-        located = chunk_residual_fault(
-            self.system, self.X.reshape(-1), out[:kept], W, U_all,
-            last_residuals=self._engine.residuals, step_fn=self._engine.step_fn, pre=pre,
-            bound=o.residual_bound, s0=s0, dt=dt, projected=o.drift == "projection",
-        )  # fmt: skip
+        located = None
+        if self.connections:  # nothing to measure without welds
+            located = chunk_residual_fault(
+                self.system, self.X.reshape(-1), out, kept, W, U_all,
+                last_residuals=self._engine.residuals, step_fn=self._engine.step_fn, pre=pre,
+                bound=o.residual_bound, s0=s0, dt=dt, projected=o.drift == "projection",
+            )  # fmt: skip
         if located is not None:
             self._stop(s0, located[0], out, U_all, chunk.work, located[1])
         if bad:
