@@ -240,12 +240,18 @@ _event = st.tuples(st.integers(0, 10).map(lambda k: k * 0.01), st.booleans(), _p
 
 
 def _replay(events) -> int | None:
-    """Independent replay (spec 00 events): index of the first contradictory event in time order, or None."""
+    """Independent replay (spec 00 events): index of the first contradictory event in time order, or None.
+
+    Contradictory: connecting a connected pair, disconnecting a free one, or a second event of one pair at the
+    time of its previous one (issue 15 item 6: which applies first would be undefined).
+    """
     connected = {frozenset(("A", "B"))}
-    for i, (_t, connect, pair) in sorted(enumerate(events), key=lambda e: e[1][0]):
+    last: dict[frozenset[str], float] = {}
+    for i, (t, connect, pair) in sorted(enumerate(events), key=lambda e: e[1][0]):
         p = frozenset(pair)
-        if connect == (p in connected):
+        if connect == (p in connected) or last.get(p) == t:
             return i
+        last[p] = t
         (connected.add if connect else connected.discard)(p)
     return None
 

@@ -78,7 +78,7 @@ def _run(args: argparse.Namespace) -> int:
         try:
             return _simulate(args, scenario, config, faults, folder)
         except OSError:  # a streamed file could not be written (full disk): cut the tables to the same row
-            from murkit.sim.trajectory import RESULT_FILES
+            from murkit.sim.rows import RESULT_FILES
 
             align_rows([folder.path / name for name in RESULT_FILES])
             raise

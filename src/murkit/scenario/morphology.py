@@ -421,11 +421,45 @@ def _events(spec: ScenarioSpec, modules: Mapping[str, Module], file: str | None)
     return tuple(events)
 
 
+#: Relative slack when asking whether a run is a whole number of fixed steps (decimal dt such as 0.01 is not
+#: exact in binary: 1.0 / 0.01 = 100.00000000000001).
+WHOLE_STEPS_RTOL = 1e-9
+
+
+def _check_whole_steps(duration: float, dt: float, integrator: str, file: str | None) -> None:
+    """A fixed-step run must be a whole number of steps: otherwise it would end early or late, not at ``duration``."""
+    if integrator != "rk4":
+        return  # the adaptive integrator ends exactly at the duration whatever its first step
+    steps = duration / dt
+    if abs(steps - round(steps)) <= WHOLE_STEPS_RTOL * max(1.0, steps):
+        return
+    n = max(1, round(steps))
+    raise ScenarioError(
+        f"the run of {duration:g} s is not a whole number of steps of dt = {dt:g} s ({steps:.6g} steps): "
+        f"choose dt = {duration / n:.6g} s ({n} steps) or duration = {n * dt:.6g} s",
+        file=file,
+        key="simulation.dt",
+    )
+
+
 def _check_event_sequence(events: list[Event], spec: ScenarioSpec, file: str | None) -> None:
-    """Replay the events on the connection set: no connect of a connected pair, no disconnect of a free one."""
+    """Replay the events on the connection set, refusing what cannot be replayed.
+
+    No connect of a connected pair, no disconnect of a free one, and no two events of one pair at the same time
+    (which of them applies first would be undefined).
+    """
     active = {frozenset(c.between) for c in spec.connections}
+    last_time: dict[frozenset[str], tuple[float, int]] = {}
     for i, ev in sorted(enumerate(events), key=lambda p: p[1].t):
         pair = frozenset((ev.a, ev.b))
+        if pair in last_time and last_time[pair][0] == ev.t:
+            raise ScenarioError(
+                f"events[{last_time[pair][1]}] and events[{i}] both change '{ev.a}'-'{ev.b}' at {ev.t} s: which "
+                "applies first is undefined; give them different times",
+                file=file,
+                key=f"events[{i}]",
+            )
+        last_time[pair] = (ev.t, i)
         if ev.kind == "connect":
             if pair in active:
                 raise ScenarioError(
@@ -460,6 +494,7 @@ def scenario_from_dict(data: Any, *, file: str | None = None) -> MorphologyScena
         raise ScenarioError(
             f"dt ({s.dt} s) is longer than the run ({s.duration} s)", file=file, key="simulation.dt"
         )
+    _check_whole_steps(s.duration, s.dt, s.integrator, file)
     if s.duration / s.dt > MAX_STEPS:
         raise ScenarioError(
             f"the run would take {s.duration / s.dt:.3g} steps of {s.dt:g} s (at most {MAX_STEPS:.0e}); "

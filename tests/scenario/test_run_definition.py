@@ -1,0 +1,65 @@
+"""A scenario must say one run: whole fixed steps, and one order for the events of a pair (issue 15, item 6).
+
+Measured before: ``dt: 0.3`` with ``duration: 1.0`` ran 3 steps, ended at 0.9 s and wrote ``duration: 0.9`` into
+the summary, exit 0; a connect and a disconnect of one pair at the same time were both accepted (the pair
+stopped dead). Both are now refused at their key before anything runs.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+
+from murkit.errors import ScenarioError
+from murkit.scenario.morphology import scenario_from_dict
+
+
+def _doc(**simulation: Any) -> dict[str, Any]:
+    return {
+        "murkit": 1,
+        "name": "run-definition",
+        "modules": {"a": {"preset": "test-module", "position": [0, 0, 0]},
+                    "b": {"preset": "test-module", "position": [0, 1, 0]}},
+        "simulation": {"duration": 1.0, "dt": 0.01, **simulation},
+    }  # fmt: skip
+
+
+def test_duration_not_a_whole_number_of_steps_is_refused_with_both_remedies() -> None:
+    with pytest.raises(ScenarioError) as err:
+        scenario_from_dict(_doc(dt=0.3))
+    assert err.value.key == "simulation.dt"
+    assert "0.333333" in str(err.value) and "0.9 s" in str(err.value)
+
+
+@pytest.mark.parametrize(("duration", "dt"), [(1.0, 0.01), (12.0, 0.005), (0.3, 0.1), (40.0, 0.05)])
+def test_decimal_steps_that_divide_the_run_are_accepted(duration: float, dt: float) -> None:
+    # 0.3 / 0.1 = 2.9999999999999996 in binary: a whole number of steps all the same
+    scenario = scenario_from_dict(_doc(duration=duration, dt=dt))
+    assert scenario.duration == duration
+
+
+def test_adaptive_integrator_needs_no_whole_steps() -> None:
+    scenario = scenario_from_dict(_doc(dt=0.3, integrator="adaptive"))
+    assert scenario.duration == 1.0
+
+
+def test_connect_and_disconnect_of_one_pair_at_one_time_is_refused() -> None:
+    doc = _doc()
+    doc["events"] = [
+        {"at": 0.5, "connect": ["a", "b"], "point": [0, 0.5, 0]},
+        {"at": 0.5, "disconnect": ["a", "b"]},
+    ]
+    with pytest.raises(ScenarioError) as err:
+        scenario_from_dict(doc)
+    assert err.value.key == "events[1]"
+    assert "undefined" in str(err.value)
+
+
+def test_events_of_one_pair_at_different_times_are_accepted() -> None:
+    doc = _doc()
+    doc["events"] = [
+        {"at": 0.5, "connect": ["a", "b"], "point": [0, 0.5, 0]},
+        {"at": 0.51, "disconnect": ["a", "b"]},
+    ]
+    assert len(scenario_from_dict(doc).events) == 2
