@@ -126,15 +126,84 @@ class ChunkEngine(Protocol):
         check_every: int,
         tol: float,
     ) -> Chunk:
-        """Up to ``k`` steps from the flat state ``x`` under wrenches ``W`` (6n,) and PWM ``U_all``."""
+        """Up to ``k`` steps from the flat state ``x`` under wrenches ``W`` (6n,) and PWM ``U_all``.
+
+        Parameters
+        ----------
+        x : (13n,) array
+            Flat morphology state at the start of the chunk: entries ``13 i : 13 i + 13`` are module i's
+            ``[p_n (m), q (scalar first, body->NED), v_b (m/s), w_b (rad/s)]``.
+        W : (6n,) array
+            External body wrenches held over the chunk: entries ``6 i : 6 i + 6`` are module i's
+            ``[X, Y, Z, K, M, N]`` in its {b}, N and N m.
+        U_all : (n_thr,) or (k + 1, n_thr) array
+            Packed PWM of all thrusters (modules in state order, :attr:`murkit.sim.inputs.HeldInputs.u_off`),
+            us: one row held over the chunk, or one row per step boundary where row j is the command at
+            ``t = (s0 + j) dt``, held over step j (the last row goes with the state after the last step).
+        k : int
+            Most steps to run (1 to :data:`~murkit.sim.options.MAX_CHUNK`).
+        s0 : int
+            Steps of the run done before the chunk: the chunk starts at ``t = s0 dt``, and the residual checks
+            keep the run's phase across chunks.
+        check_every : int
+            Measure the weld residual after step j of the chunk when ``(s0 + j + 1) % check_every == 0``
+            (``SimOptions.project_every``); 0 never (no welds, or drift control other than ``"projection"``).
+        tol : float
+            Projection threshold (``SimOptions.projection_tolerance``): the state is projected, or the chunk
+            stops for the caller to project, when the quick position residual (m) or attitude residual
+            (largest entry of ``R_A C - R_B``, ~rad) exceeds it.
+
+        Returns
+        -------
+        Chunk
+            Steps done, the states after them, their work increments and the residual :attr:`Chunk.info`.
+        """
 
     def outputs(
         self, X: np.ndarray, W: np.ndarray, U: np.ndarray, mask: np.ndarray
     ) -> tuple[np.ndarray, ...]:
-        """Thrusts, constraint wrenches, Euler angles and residuals at m sample states."""
+        """Thrusts, constraint wrenches, Euler angles and residuals at m sample states.
+
+        Parameters
+        ----------
+        X : (m, 13n) array
+            Sample states, one flat morphology state per row (module i's ``[p_n, q, v_b, w_b]`` at entries
+            ``13 i : 13 i + 13``).
+        W : (m, 6n) array
+            External body wrenches held at each sample, module i's ``[X, Y, Z, K, M, N]`` in its {b} at
+            entries ``6 i : 6 i + 6``, N and N m.
+        U : (m, n_thr) array
+            Packed PWM of all thrusters at each sample, us.
+        mask : (m, n) bool array
+            Modules whose PWM is commanded at each sample (the recorder writes NaN PWM and thrust for the
+            others).
+
+        Returns
+        -------
+        thrusts : (m, n_thr) array
+            Thrust of each thruster, N.
+        f_c : (m, 6n) array
+            Constraint wrench on each module in its {b}, N and N m.
+        euler : (m, 3n) array
+            Roll, pitch, yaw of each module, rad.
+        residuals : (m, 4) array
+            Weld residuals: position m, angle rad, position rate m/s, angle rate rad/s.
+        """
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
-        """The (4,) weld residuals of one flat state."""
+        """The (4,) weld residuals of one flat state.
+
+        Parameters
+        ----------
+        x : (13n,) array
+            Flat morphology state (module i's ``[p_n, q, v_b, w_b]`` at entries ``13 i : 13 i + 13``).
+
+        Returns
+        -------
+        (4,) array
+            Worst weld residual over the connections: position m, angle rad, position rate m/s, angle rate
+            rad/s (zeros without connections).
+        """
 
 
 class CompiledChunks:
@@ -162,7 +231,38 @@ class CompiledChunks:
         check_every: int,
         tol: float,
     ) -> Chunk:
-        """See :class:`ChunkEngine`."""
+        """Up to ``k`` steps in one call of the compiled loop (:meth:`StepRunner.advance`, projecting inside).
+
+        Parameters
+        ----------
+        x : (13n,) array
+            Flat morphology state at the start of the chunk: entries ``13 i : 13 i + 13`` are module i's
+            ``[p_n (m), q (scalar first, body->NED), v_b (m/s), w_b (rad/s)]``.
+        W : (6n,) array
+            External body wrenches held over the chunk: entries ``6 i : 6 i + 6`` are module i's
+            ``[X, Y, Z, K, M, N]`` in its {b}, N and N m.
+        U_all : (n_thr,) or (k + 1, n_thr) array
+            Packed PWM of all thrusters (modules in state order, :attr:`murkit.sim.inputs.HeldInputs.u_off`),
+            us: one row held over the chunk, or one row per step boundary where row j is the command at
+            ``t = (s0 + j) dt``, held over step j (the last row goes with the state after the last step).
+        k : int
+            Most steps to run (1 to :data:`~murkit.sim.options.MAX_CHUNK`).
+        s0 : int
+            Steps of the run done before the chunk: the chunk starts at ``t = s0 dt``, and the residual checks
+            keep the run's phase across chunks.
+        check_every : int
+            Measure the weld residual after step j of the chunk when ``(s0 + j + 1) % check_every == 0``
+            (``SimOptions.project_every``); 0 never (no welds, or drift control other than ``"projection"``).
+        tol : float
+            Projection threshold (``SimOptions.projection_tolerance``): the state is projected, or the chunk
+            stops for the caller to project, when the quick position residual (m) or attitude residual
+            (largest entry of ``R_A C - R_B``, ~rad) exceeds it.
+
+        Returns
+        -------
+        Chunk
+            Steps done, the states after them, their work increments and the residual :attr:`Chunk.info`.
+        """
         r = self._runner
         done, info = r.advance(x, W, U_all, k, check_every=check_every, check_offset=s0, tol=tol)
         return Chunk(done, r.out, r.energy_out, info)
@@ -170,11 +270,49 @@ class CompiledChunks:
     def outputs(
         self, X: np.ndarray, W: np.ndarray, U: np.ndarray, mask: np.ndarray
     ) -> tuple[np.ndarray, ...]:
-        """See :class:`ChunkEngine` (``mask`` is applied by the recorder)."""
+        """The recorded quantities of m samples from the compiled outputs (:meth:`StepRunner.outputs`).
+
+        Parameters
+        ----------
+        X : (m, 13n) array
+            Sample states, one flat morphology state per row (module i's ``[p_n, q, v_b, w_b]`` at entries
+            ``13 i : 13 i + 13``).
+        W : (m, 6n) array
+            External body wrenches held at each sample, module i's ``[X, Y, Z, K, M, N]`` in its {b} at
+            entries ``6 i : 6 i + 6``, N and N m.
+        U : (m, n_thr) array
+            Packed PWM of all thrusters at each sample, us.
+        mask : (m, n) bool array
+            Modules whose PWM is commanded at each sample (the recorder writes NaN PWM and thrust for the
+            others). Unused here: the compiled outputs give the thrust of every thruster from ``U``.
+
+        Returns
+        -------
+        thrusts : (m, n_thr) array
+            Thrust of each thruster, N.
+        f_c : (m, 6n) array
+            Constraint wrench on each module in its {b}, N and N m.
+        euler : (m, 3n) array
+            Roll, pitch, yaw of each module, rad.
+        residuals : (m, 4) array
+            Weld residuals: position m, angle rad, position rate m/s, angle rate rad/s.
+        """
         return self._runner.outputs(X, W, U)
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
-        """See :class:`ChunkEngine`."""
+        """The weld residuals of one state from the compiled report (:meth:`StepRunner.residuals`).
+
+        Parameters
+        ----------
+        x : (13n,) array
+            Flat morphology state (module i's ``[p_n, q, v_b, w_b]`` at entries ``13 i : 13 i + 13``).
+
+        Returns
+        -------
+        (4,) array
+            Worst weld residual over the connections: position m, angle rad, position rate m/s, angle rate
+            rad/s (zeros without connections).
+        """
         return self._runner.residuals(x)
 
 
@@ -209,7 +347,39 @@ class NumpyChunks:
         check_every: int,
         tol: float,
     ) -> Chunk:
-        """See :class:`ChunkEngine` (``U_all`` is evaluated step by step from ``commands``)."""
+        """Up to ``k`` reference steps (:func:`~murkit.sim.stepping.advance_steps`); the caller projects.
+
+        Parameters
+        ----------
+        x : (13n,) array
+            Flat morphology state at the start of the chunk: entries ``13 i : 13 i + 13`` are module i's
+            ``[p_n (m), q (scalar first, body->NED), v_b (m/s), w_b (rad/s)]``.
+        W : (6n,) array
+            External body wrenches held over the chunk: entries ``6 i : 6 i + 6`` are module i's
+            ``[X, Y, Z, K, M, N]`` in its {b}, N and N m.
+        U_all : (n_thr,) or (k + 1, n_thr) array
+            Packed PWM of all thrusters (modules in state order, :attr:`murkit.sim.inputs.HeldInputs.u_off`),
+            us: one row held over the chunk, or one row per step boundary where row j is the command at
+            ``t = (s0 + j) dt``, held over step j (the last row goes with the state after the last step).
+            Unused here: the reference evaluates ``commands`` at the start of each step instead.
+        k : int
+            Most steps to run (1 to :data:`~murkit.sim.options.MAX_CHUNK`).
+        s0 : int
+            Steps of the run done before the chunk: the chunk starts at ``t = s0 dt``, and the residual checks
+            keep the run's phase across chunks.
+        check_every : int
+            Measure the weld residual after step j of the chunk when ``(s0 + j + 1) % check_every == 0``
+            (``SimOptions.project_every``); 0 never (no welds, or drift control other than ``"projection"``).
+        tol : float
+            Projection threshold (``SimOptions.projection_tolerance``): the state is projected, or the chunk
+            stops for the caller to project, when the quick position residual (m) or attitude residual
+            (largest entry of ``R_A C - R_B``, ~rad) exceeds it.
+
+        Returns
+        -------
+        Chunk
+            Steps done, the states after them, their work increments and the residual :attr:`Chunk.info`.
+        """
         o, n = self.options, self.system.n
         kernel = NumpyKernel(
             self.system, W.reshape(n, 6), self.commands, t0=s0 * o.dt, dt=o.dt,
@@ -224,17 +394,69 @@ class NumpyChunks:
     def outputs(
         self, X: np.ndarray, W: np.ndarray, U: np.ndarray, mask: np.ndarray
     ) -> tuple[np.ndarray, ...]:
-        """See :class:`ChunkEngine`."""
+        """The recorded quantities of m samples (:func:`~murkit.sim.numpy_engine.numpy_outputs`).
+
+        Parameters
+        ----------
+        X : (m, 13n) array
+            Sample states, one flat morphology state per row (module i's ``[p_n, q, v_b, w_b]`` at entries
+            ``13 i : 13 i + 13``).
+        W : (m, 6n) array
+            External body wrenches held at each sample, module i's ``[X, Y, Z, K, M, N]`` in its {b} at
+            entries ``6 i : 6 i + 6``, N and N m.
+        U : (m, n_thr) array
+            Packed PWM of all thrusters at each sample, us.
+        mask : (m, n) bool array
+            Modules whose PWM is commanded at each sample (the recorder writes NaN PWM and thrust for the
+            others).
+
+        Returns
+        -------
+        thrusts : (m, n_thr) array
+            Thrust of each thruster, N (zero on the modules ``mask`` leaves out).
+        f_c : (m, 6n) array
+            Constraint wrench on each module in its {b}, N and N m.
+        euler : (m, 3n) array
+            Roll, pitch, yaw of each module, rad.
+        residuals : (m, 4) array
+            Weld residuals: position m, angle rad, position rate m/s, angle rate rad/s.
+        """
         return numpy_outputs(self.system, X, W, U, mask)
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
-        """See :class:`ChunkEngine`."""
+        """The weld residuals of one state (:meth:`MorphologySystem.residuals_batch`).
+
+        Parameters
+        ----------
+        x : (13n,) array
+            Flat morphology state (module i's ``[p_n, q, v_b, w_b]`` at entries ``13 i : 13 i + 13``).
+
+        Returns
+        -------
+        (4,) array
+            Worst weld residual over the connections: position m, angle rad, position rate m/s, angle rate
+            rad/s (zeros without connections).
+        """
         n = self.system.n
         return np.asarray(self.system.residuals_batch(x.reshape(1, n, 13))[0])
 
 
 def uses_compiled(options: SimOptions, system: MorphologySystem) -> bool:
-    """Whether the compiled engine applies: backend ``"compiled"``, fixed-step RK4, body form, no Baumgarte."""
+    """Whether the compiled engine applies: backend ``"compiled"``, fixed-step RK4, body form, no Baumgarte.
+
+    Parameters
+    ----------
+    options : SimOptions
+        The run's options: the compiled engine needs ``backend="compiled"`` and ``integrator="rk4"``.
+    system : MorphologySystem
+        The system of the current connection set: the compiled engine needs its constraint options to use
+        the body-form rows (``form="body"``) without Baumgarte gains.
+
+    Returns
+    -------
+    bool
+        True where :class:`CompiledChunks` runs the chunks, False where :class:`NumpyChunks` does.
+    """
     return (
         options.backend == "compiled"
         and options.integrator == "rk4"

@@ -46,14 +46,45 @@ class ConstraintForm(Protocol):
     """False where the rows are redundant by construction (7 quaternion rows per 6-DOF weld)."""
 
     def rows(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(Phi, b)`` at the (n, 13) state ``X``."""
+        """``(Phi, b)`` at the (n, 13) state ``X``.
+
+        Parameters
+        ----------
+        X : (n, 13) array
+            Morphology state; row i is module i's ``[p_n (m), q (scalar first, body->NED), v_b (m/s),
+            w_b (rad/s)]``.
+
+        Returns
+        -------
+        Phi : (m, 6n) array
+            The stacked weld rows acting on the stacked accelerations ``nu_dot`` (module after module, each in
+            its {b}).
+        b : (m,) array
+            Right-hand side of ``Phi nu_dot = b``, in the units of ``Phi nu_dot``.
+        """
 
 
 class UkSolver(Protocol):
     """An Udwadia–Kalaba solve: constrained accelerations and constraint wrenches (spec 02)."""
 
     def solve(self, X: np.ndarray, nu_dot_u: np.ndarray) -> ConstrainedAcceleration:
-        """``nu_dot`` (6n,) and ``f_c`` (6n,) at the (n, 13) state ``X`` from the unconstrained ``nu_dot_u``."""
+        """``nu_dot`` (6n,) and ``f_c`` (6n,) at the (n, 13) state ``X`` from the unconstrained ``nu_dot_u``.
+
+        Parameters
+        ----------
+        X : (n, 13) array
+            Morphology state; row i is module i's ``[p_n (m), q (scalar first, body->NED), v_b (m/s),
+            w_b (rad/s)]``.
+        nu_dot_u : (6n,) array
+            Unconstrained accelerations ``M_i^-1 (tau_i - C_i nu_i - D_i nu_i - g_i)``, module after module
+            ``[v_dot, w_dot]`` in each module's {b}, m/s^2 and rad/s^2.
+
+        Returns
+        -------
+        ConstrainedAcceleration
+            Constrained accelerations ``nu_dot`` (6n,), m/s^2 and rad/s^2, and constraint wrenches
+            ``f_c = M (nu_dot - nu_dot_u)`` (6n,), N and N m, both in each module's {b}.
+        """
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,6 +95,10 @@ class BodyForm:
     ----------
     Phi : (6m, 6n) array
         The stacked rows of the m welds.
+    may_be_full_rank : bool
+        True: the six minimal rows per weld are linearly independent unless the welds close a loop (which
+        :attr:`MorphologySystem.full_rank <murkit.sim.system.MorphologySystem.full_rank>` decides), so where
+        ``"auto"`` picks a dense solve of these rows it may pick Cholesky over the pseudo-inverse.
     """
 
     Phi: np.ndarray
@@ -126,6 +161,13 @@ class NedForm:
         Number of modules.
     orientation : ``"minimal"`` (6 rows per weld) or ``"quaternion"`` (7 rows)
     baumgarte : Baumgarte or None
+        Stabilisation subtracted from each weld's right-hand side, or None for the plain rows.
+    per : int
+        Rows per weld: 6 for ``"minimal"``, 7 for ``"quaternion"``.
+    may_be_full_rank : bool
+        True for the minimal rows (independent unless the welds close a loop); False for the quaternion rows,
+        7 rows for the 6 DOF of a weld, redundant by construction (the ``"auto"`` dense solve then uses the
+        pseudo-inverse).
     """
 
     connections: tuple[Connection, ...]
@@ -183,54 +225,162 @@ class NedForm:
 
 @dataclass(frozen=True, slots=True)
 class ConstantProjection:
-    """``nu_dot = P nu_dot_u`` with the constant body-form projection ``P`` (the default reference solve)."""
+    """``nu_dot = P nu_dot_u`` with the constant body-form projection ``P`` (the default reference solve).
+
+    Parameters
+    ----------
+    P : (6n, 6n) array
+        The M-orthogonal projection ``I - M^-1 Phi^T (Phi M^-1 Phi^T)^+ Phi`` onto the accelerations the
+        body-form welds allow (:attr:`MorphologySystem.P_body <murkit.sim.system.MorphologySystem.P_body>`),
+        dimensionless (acts on the stacked ``[v_dot, w_dot]`` of each module in its {b}).
+    M : (6n, 6n) array
+        Block-diagonal mass matrix of the modules, ``M_RB + M_A`` of each, kg and kg m^2; gives
+        ``f_c = M (nu_dot - nu_dot_u)``.
+    """
 
     P: np.ndarray
     M: np.ndarray
 
     def solve(self, X: np.ndarray, nu_dot_u: np.ndarray) -> ConstrainedAcceleration:
-        """See :class:`UkSolver` (``X`` unused)."""
+        """The projected accelerations and their constraint wrenches (:class:`UkSolver`).
+
+        Parameters
+        ----------
+        X : (n, 13) array
+            Morphology state; row i is module i's ``[p_n (m), q (scalar first, body->NED), v_b (m/s),
+            w_b (rad/s)]``. Unused: the body rows are constant.
+        nu_dot_u : (6n,) array
+            Unconstrained accelerations ``M_i^-1 (tau_i - C_i nu_i - D_i nu_i - g_i)``, module after module
+            ``[v_dot, w_dot]`` in each module's {b}, m/s^2 and rad/s^2.
+
+        Returns
+        -------
+        ConstrainedAcceleration
+            Constrained accelerations ``nu_dot`` (6n,), m/s^2 and rad/s^2, and constraint wrenches
+            ``f_c = M (nu_dot - nu_dot_u)`` (6n,), N and N m, both in each module's {b}.
+        """
         nu_dot = self.P @ nu_dot_u
         return ConstrainedAcceleration(nu_dot=nu_dot, f_c=self.M @ (nu_dot - nu_dot_u))
 
 
 @dataclass(frozen=True, slots=True)
 class CholeskySolve:
-    """:func:`~murkit.multibody.udwadia_kalaba.solve_cholesky` of a form's rows (independent rows)."""
+    """:func:`~murkit.multibody.udwadia_kalaba.solve_cholesky` of a form's rows (independent rows).
+
+    Parameters
+    ----------
+    form : ConstraintForm
+        The weld rows solved at each state; they must be linearly independent (``Phi M^-1 Phi^T`` positive
+        definite).
+    M_inv : (6n, 6n) array
+        Block-diagonal inverse of the modules' mass matrices ``M_RB + M_A``, 1/kg and 1/(kg m^2).
+    """
 
     form: ConstraintForm
     M_inv: np.ndarray
 
     def solve(self, X: np.ndarray, nu_dot_u: np.ndarray) -> ConstrainedAcceleration:
-        """See :class:`UkSolver`."""
+        """The Cholesky solve of the form's rows at ``X`` (:class:`UkSolver`).
+
+        Parameters
+        ----------
+        X : (n, 13) array
+            Morphology state; row i is module i's ``[p_n (m), q (scalar first, body->NED), v_b (m/s),
+            w_b (rad/s)]``. The form's rows are taken there.
+        nu_dot_u : (6n,) array
+            Unconstrained accelerations ``M_i^-1 (tau_i - C_i nu_i - D_i nu_i - g_i)``, module after module
+            ``[v_dot, w_dot]`` in each module's {b}, m/s^2 and rad/s^2.
+
+        Returns
+        -------
+        ConstrainedAcceleration
+            Constrained accelerations ``nu_dot`` (6n,), m/s^2 and rad/s^2, and constraint wrenches
+            ``f_c = M (nu_dot - nu_dot_u)`` (6n,), N and N m, both in each module's {b}.
+        """
         Phi, b = self.form.rows(X)
         return solve_cholesky(nu_dot_u, self.M_inv, Phi, b)
 
 
 @dataclass(frozen=True, slots=True)
 class PinvSolve:
-    """:func:`~murkit.multibody.udwadia_kalaba.solve_pinv` of a form's rows (redundant rows allowed)."""
+    """:func:`~murkit.multibody.udwadia_kalaba.solve_pinv` of a form's rows (redundant rows allowed).
+
+    Parameters
+    ----------
+    form : ConstraintForm
+        The weld rows solved at each state (redundant or dependent rows allowed: loops, quaternion rows).
+    M : (6n, 6n) array
+        Block-diagonal mass matrix of the modules, ``M_RB + M_A`` of each, kg and kg m^2.
+    M_inv_sqrt : (6n, 6n) array
+        Block-diagonal inverse symmetric square root ``M_i^-1/2`` of each module's mass matrix, 1/sqrt(kg)
+        and 1/(sqrt(kg) m).
+    """
 
     form: ConstraintForm
     M: np.ndarray
     M_inv_sqrt: np.ndarray
 
     def solve(self, X: np.ndarray, nu_dot_u: np.ndarray) -> ConstrainedAcceleration:
-        """See :class:`UkSolver`."""
+        """The pseudo-inverse solve of the form's rows at ``X`` (:class:`UkSolver`).
+
+        Parameters
+        ----------
+        X : (n, 13) array
+            Morphology state; row i is module i's ``[p_n (m), q (scalar first, body->NED), v_b (m/s),
+            w_b (rad/s)]``. The form's rows are taken there.
+        nu_dot_u : (6n,) array
+            Unconstrained accelerations ``M_i^-1 (tau_i - C_i nu_i - D_i nu_i - g_i)``, module after module
+            ``[v_dot, w_dot]`` in each module's {b}, m/s^2 and rad/s^2.
+
+        Returns
+        -------
+        ConstrainedAcceleration
+            Constrained accelerations ``nu_dot`` (6n,), m/s^2 and rad/s^2, and constraint wrenches
+            ``f_c = M (nu_dot - nu_dot_u)`` (6n,), N and N m, both in each module's {b}.
+        """
         Phi, b = self.form.rows(X)
         return solve_pinv(nu_dot_u, self.M, self.M_inv_sqrt, Phi, b)
 
 
 @dataclass(frozen=True, slots=True)
 class TreeSolve:
-    """Spanning-tree elimination of the constant body rows (:func:`murkit.multibody.sparse.eliminate`)."""
+    """Spanning-tree elimination of the constant body rows (:func:`murkit.multibody.sparse.eliminate`).
+
+    Parameters
+    ----------
+    tree : TreeElimination
+        The elimination of the body-form rows with the modules' mass matrices
+        (:attr:`MorphologySystem.tree <murkit.sim.system.MorphologySystem.tree>`; it exists only where every
+        loop is consistent with the spanning tree).
+    M : (6n, 6n) array
+        Block-diagonal mass matrix of the modules, ``M_RB + M_A`` of each, kg and kg m^2; gives
+        ``f_c = M (nu_dot - nu_dot_u)``.
+    n : int
+        Number of modules (``nu_dot_u`` is split into n blocks of 6).
+    """
 
     tree: TreeElimination
     M: np.ndarray
     n: int
 
     def solve(self, X: np.ndarray, nu_dot_u: np.ndarray) -> ConstrainedAcceleration:
-        """See :class:`UkSolver` (``X`` unused)."""
+        """The eliminated accelerations and their constraint wrenches (:class:`UkSolver`).
+
+        Parameters
+        ----------
+        X : (n, 13) array
+            Morphology state; row i is module i's ``[p_n (m), q (scalar first, body->NED), v_b (m/s),
+            w_b (rad/s)]``. Unused: the body rows are constant.
+        nu_dot_u : (6n,) array
+            Unconstrained accelerations ``M_i^-1 (tau_i - C_i nu_i - D_i nu_i - g_i)``, module after module
+            ``[v_dot, w_dot]`` in each module's {b}, m/s^2 and rad/s^2.
+
+        Returns
+        -------
+        ConstrainedAcceleration
+            Constrained accelerations ``nu_dot`` (6n,), m/s^2 and rad/s^2, and constraint wrenches
+            ``f_c = M (nu_dot - nu_dot_u)`` (6n,), N and N m, both in each module's {b}.
+        """
         a_u = [nu_dot_u[6 * i : 6 * i + 6] for i in range(self.n)]
         nu_dot = np.concatenate(eliminate(self.tree, a_u))
         return ConstrainedAcceleration(nu_dot=nu_dot, f_c=self.M @ (nu_dot - nu_dot_u))
@@ -242,6 +392,17 @@ class SparseNedSolve:
 
     Where a loop is inconsistent with the tree at a state (:class:`~murkit.multibody.sparse.SparseFallback`),
     ``fallback`` solves instead.
+
+    Parameters
+    ----------
+    form : NedForm
+        The NED rows, minimal orientation (6 rows per weld: the elimination needs square 6 x 6 blocks).
+    forest : SpanningForest
+        Spanning forest of the connection graph, its pairs in the order of ``form.pairs``.
+    masses : tuple of (6, 6) arrays
+        Mass matrix ``M_RB + M_A`` of each module in state order, kg and kg m^2.
+    fallback : UkSolver
+        The dense solve (of the same rows) used at the states where the tree elimination does not apply.
     """
 
     form: NedForm
@@ -250,7 +411,23 @@ class SparseNedSolve:
     fallback: UkSolver
 
     def solve(self, X: np.ndarray, nu_dot_u: np.ndarray) -> ConstrainedAcceleration:
-        """See :class:`UkSolver`."""
+        """The tree-eliminated solve of the NED rows at ``X``, else ``fallback`` (:class:`UkSolver`).
+
+        Parameters
+        ----------
+        X : (n, 13) array
+            Morphology state; row i is module i's ``[p_n (m), q (scalar first, body->NED), v_b (m/s),
+            w_b (rad/s)]``. The NED rows depend on it.
+        nu_dot_u : (6n,) array
+            Unconstrained accelerations ``M_i^-1 (tau_i - C_i nu_i - D_i nu_i - g_i)``, module after module
+            ``[v_dot, w_dot]`` in each module's {b}, m/s^2 and rad/s^2.
+
+        Returns
+        -------
+        ConstrainedAcceleration
+            Constrained accelerations ``nu_dot`` (6n,), m/s^2 and rad/s^2, and constraint wrenches
+            ``f_c = M (nu_dot - nu_dot_u)`` (6n,), N and N m, both in each module's {b}.
+        """
         Phi, b = self.form.rows(X)
         rows = [
             (Phi[6 * k : 6 * k + 6, 6 * ia : 6 * ia + 6], Phi[6 * k : 6 * k + 6, 6 * ib : 6 * ib + 6])

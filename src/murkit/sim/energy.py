@@ -197,7 +197,16 @@ class EnergyAccount:
         self.work += increments.sum(axis=0).reshape(self.work.shape)
 
     def add_projection(self, before: float, after: float) -> None:
-        """Count a projection that changed the stored energy from ``before`` to ``after`` (J)."""
+        """Count a projection that changed the stored energy from ``before`` to ``after`` (J).
+
+        Parameters
+        ----------
+        before : float
+            Stored energy (kinetic plus potential, :func:`stored_total`) of the state just before the
+            projection (a connect's velocity projection or a drift projection done in Python), J.
+        after : float
+            Stored energy of the projected state, J; ``after - before`` is added to :attr:`projections`.
+        """
         self.projections += after - before
 
     def balance(self, system: MorphologySystem, X: np.ndarray, t: float) -> EnergyBalance:
@@ -225,5 +234,21 @@ class EnergyAccount:
 
 
 def stored_total(system: MorphologySystem, X: np.ndarray) -> float:
-    """Kinetic plus potential energy of all modules at the state ``X`` (n, 13), J (:func:`stored_energy`)."""
+    """Kinetic plus potential energy of all modules at the state ``X`` (n, 13), J (:func:`stored_energy`).
+
+    Parameters
+    ----------
+    system : MorphologySystem
+        The morphology whose module terms (mass matrix ``M_RB + M_A``, weight, buoyancy, centre of
+        buoyancy) give each module's energy.
+    X : (n, 13) array
+        Morphology state; row i is module i's ``[p_n (m), q (scalar first, body->NED), v_b (m/s),
+        w_b (rad/s)]``.
+
+    Returns
+    -------
+    float
+        ``sum_i 1/2 nu_i^T M_i nu_i + U_i(p_i, q_i)``, J (each potential is zero with its CoM and CoB at
+        ``z = 0``).
+    """
     return float(sum(stored_energy(system, X)))

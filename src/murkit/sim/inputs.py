@@ -188,7 +188,23 @@ class HeldInputs:
         self.mask = np.zeros(n, dtype=bool)
 
     def use(self, i: int, name: str, inp: ModuleInput) -> None:
-        """Take module ``i``'s :class:`ModuleInput` (its wrench and PWM table, checked by :func:`check_pwm_table`)."""
+        """Take module ``i``'s :class:`ModuleInput` (its wrench and PWM table, checked by :func:`check_pwm_table`).
+
+        Parameters
+        ----------
+        i : int
+            Index of the module in state order.
+        name : str
+            Its name, for the error message and the key ``inputs.<name>.pwm``.
+        inp : ModuleInput
+            Its input: the constant body wrench (in its {b}, N and N m) replaces the held one; a PWM table,
+            if any, drives the module from now on.
+
+        Raises
+        ------
+        ScenarioError
+            For a PWM table with the wrong number of values or leaving the thrusters' range.
+        """
         self.wrench[i] = inp.wrench
         if inp.pwm_values is not None:
             check_pwm_table(name, inp, self.thrusters[i])
@@ -215,7 +231,19 @@ class HeldInputs:
         return count
 
     def commands(self, t: float) -> dict[int, np.ndarray]:
-        """The PWM per module index at time ``t`` (s), us (tables evaluated)."""
+        """The PWM per module index at time ``t`` (s), us (tables evaluated).
+
+        Parameters
+        ----------
+        t : float
+            Simulation time, s.
+
+        Returns
+        -------
+        dict of int to (n_thrusters,) array
+            PWM of each commanded module's thrusters, us: the held values, or its table at ``t``
+            (:meth:`ModuleInput.pwm_at`). Modules without commands are absent.
+        """
         cmds = dict(self.pwm)
         for i, table in self.tables.items():
             value = table.pwm_at(t)
@@ -224,7 +252,19 @@ class HeldInputs:
         return cmds
 
     def pwm_rows(self, times: np.ndarray) -> np.ndarray:
-        """Packed PWM at each of ``times`` (len(times), n_thr), us, with the tables evaluated."""
+        """Packed PWM at each of ``times`` (len(times), n_thr), us, with the tables evaluated.
+
+        Parameters
+        ----------
+        times : (m,) array
+            Simulation times, s.
+
+        Returns
+        -------
+        (m, n_thr) array
+            PWM of all thrusters (module i's at columns ``u_off[i] : u_off[i + 1]``), us: the held values
+            (1500, neutral, where none is commanded), the table rows of the modules driven by a table.
+        """
         U = np.tile(self.u_held, (times.shape[0], 1))
         for i, table in self.tables.items():
             U[:, self.u_off[i] : self.u_off[i + 1]] = table_rows(table, times)

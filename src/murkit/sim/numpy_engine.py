@@ -79,7 +79,25 @@ class NumpyKernel:
         return rhs
 
     def step(self, j: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-        """The state after step ``j`` of the chunk from ``x`` (13n,) and the work increments (3n,) or None."""
+        """The state after step ``j`` of the chunk from ``x`` (13n,) and the work increments (3n,) or None.
+
+        Parameters
+        ----------
+        j : int
+            Index of the step in the chunk (0 for the first): the step starts at ``t0 + j dt``, s, where
+            ``commands`` is evaluated and held over the step (the wrench is held over the whole chunk).
+        x : (13n,) array
+            Flat morphology state: entries ``13 i : 13 i + 13`` are module i's ``[p_n (m), q (scalar first,
+            body->NED), v_b (m/s), w_b (rad/s)]`` at the start of the step.
+
+        Returns
+        -------
+        x_next : (13n,) array
+            The state after the step (quaternions renormalised with ``renormalise``; possibly non-finite).
+        work : (3n,) array or None
+            The step's work increments per module (thrusters, external, dissipated; J) with energy
+            accounting, else None.
+        """
         n, dt = self.system.n, self.dt
         nx = 13 * n
         t = self.t0 + j * dt
@@ -96,16 +114,55 @@ class NumpyKernel:
         return x_next, (z_next[nx:] if self.energy else None)
 
     def quick_residual(self, x: np.ndarray) -> tuple[float, float]:
-        """:meth:`MorphologySystem.quick_residual` of a flat state."""
+        """:meth:`MorphologySystem.quick_residual` of a flat state.
+
+        Parameters
+        ----------
+        x : (13n,) array
+            Flat morphology state: entries ``13 i : 13 i + 13`` are module i's ``[p_n (m), q (scalar first,
+            body->NED), v_b (m/s), w_b (rad/s)]``.
+
+        Returns
+        -------
+        tuple of 2 floats
+            Largest position residual of the welds (m, infinity norm) and largest entry of ``R_A C - R_B``
+            (dimensionless, ~rad), compared with the projection tolerance.
+        """
         return self.system.quick_residual(x.reshape(self.system.n, 13))
 
     def report_residual(self, x: np.ndarray) -> tuple[float, float]:
-        """Worst position (m) and angle (rad) residual of a flat state."""
+        """Worst position (m) and angle (rad) residual of a flat state.
+
+        Parameters
+        ----------
+        x : (13n,) array
+            Flat morphology state: entries ``13 i : 13 i + 13`` are module i's ``[p_n (m), q (scalar first,
+            body->NED), v_b (m/s), w_b (rad/s)]``.
+
+        Returns
+        -------
+        tuple of 2 floats
+            Worst position residual (m) and angle residual (rad) over the welds (entries 0 and 1 of the
+            ``info`` of :func:`~murkit.sim.stepping.advance_steps`, measured before a projection).
+        """
         r = self.system.residuals_batch(x.reshape(1, self.system.n, 13))[0]
         return float(r[0]), float(r[1])
 
     def project(self, x: np.ndarray) -> np.ndarray | None:
-        """None: the simulation projects after the loop stops."""
+        """None: the simulation projects after the loop stops.
+
+        Parameters
+        ----------
+        x : (13n,) array
+            Flat morphology state: entries ``13 i : 13 i + 13`` are module i's ``[p_n (m), q (scalar first,
+            body->NED), v_b (m/s), w_b (rad/s)]``, whose quick residual exceeded the tolerance.
+
+        Returns
+        -------
+        None
+            Always: the reference does not project inside the loop (the simulation projects with
+            :meth:`MorphologySystem.project_positions`).
+        """
         return None
 
 

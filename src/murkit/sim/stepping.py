@@ -29,16 +29,73 @@ class StepKernel(Protocol):
     """One engine's step, residual measures and projection, as :func:`advance_steps` uses them."""
 
     def step(self, j: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-        """The state after step ``j`` of the chunk from ``x`` (13n,), and the work increments (3n,) or None."""
+        """The state after step ``j`` of the chunk from ``x`` (13n,), and the work increments (3n,) or None.
+
+        Parameters
+        ----------
+        j : int
+            Index of the step in the chunk (0 for the first): the step starts ``j dt`` after the chunk, and
+            takes row j of the wrenches and PWM where they are given per step.
+        x : (13n,) array
+            Flat morphology state: entries ``13 i : 13 i + 13`` are module i's ``[p_n (m), q (scalar first,
+            body->NED), v_b (m/s), w_b (rad/s)]`` at the start of the step.
+
+        Returns
+        -------
+        x_next : (13n,) array
+            The state after the step.
+        work : (3n,) array or None
+            The step's work increments per module (thrusters, external, dissipated; J) with energy
+            accounting, else None.
+        """
 
     def quick_residual(self, x: np.ndarray) -> tuple[float, float]:
-        """The projection test: largest position residual (m) and attitude residual of a state."""
+        """The projection test: largest position residual (m) and attitude residual of a state.
+
+        Parameters
+        ----------
+        x : (13n,) array
+            Flat morphology state: entries ``13 i : 13 i + 13`` are module i's ``[p_n (m), q (scalar first,
+            body->NED), v_b (m/s), w_b (rad/s)]``.
+
+        Returns
+        -------
+        tuple of 2 floats
+            Largest position residual of the welds (m, infinity norm) and largest entry of ``R_A C - R_B``
+            (dimensionless, ~rad), compared with the projection tolerance.
+        """
 
     def report_residual(self, x: np.ndarray) -> tuple[float, float]:
-        """The reported worst position (m) and angle (rad) residual of a state."""
+        """The reported worst position (m) and angle (rad) residual of a state.
+
+        Parameters
+        ----------
+        x : (13n,) array
+            Flat morphology state: entries ``13 i : 13 i + 13`` are module i's ``[p_n (m), q (scalar first,
+            body->NED), v_b (m/s), w_b (rad/s)]``.
+
+        Returns
+        -------
+        tuple of 2 floats
+            Worst position residual (m) and angle residual (rad) over the welds (entries 0 and 1 of the
+            ``info`` of :func:`~murkit.sim.stepping.advance_steps`, measured before a projection).
+        """
 
     def project(self, x: np.ndarray) -> np.ndarray | None:
-        """The state projected onto the welds, or None where the caller projects."""
+        """The state projected onto the welds, or None where the caller projects.
+
+        Parameters
+        ----------
+        x : (13n,) array
+            Flat morphology state: entries ``13 i : 13 i + 13`` are module i's ``[p_n (m), q (scalar first,
+            body->NED), v_b (m/s), w_b (rad/s)]``, whose quick residual exceeded the tolerance.
+
+        Returns
+        -------
+        (13n,) array or None
+            The state with poses and velocities projected onto the welds; None where this kernel cannot
+            project (:func:`advance_steps` then stops after this step for the caller to project).
+        """
 
 
 def advance_steps(
