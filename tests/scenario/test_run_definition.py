@@ -63,3 +63,30 @@ def test_events_of_one_pair_at_different_times_are_accepted() -> None:
         {"at": 0.51, "disconnect": ["a", "b"]},
     ]
     assert len(scenario_from_dict(doc).events) == 2
+
+
+def _ring(**simulation: Any) -> dict[str, Any]:
+    doc = _doc(**simulation)
+    doc["modules"] = {
+        m: {"preset": "test-module", "position": pos}
+        for m, pos in (("a", [0, 0, 0]), ("b", [1, 0, 0]), ("c", [1, 1, 0]), ("d", [0, 1, 0]))
+    }
+    doc["connections"] = [
+        {"between": ["a", "b"], "point_a": [0.5, 0, 0], "point_b": [-0.5, 0, 0]},
+        {"between": ["b", "c"], "point_b": [0, 0.5, 0], "point_c": [0, -0.5, 0]},
+        {"between": ["c", "d"], "point_c": [-0.5, 0, 0], "point_d": [0.5, 0, 0]},
+        {"between": ["d", "a"], "point_d": [0, -0.5, 0], "point_a": [0, 0.5, 0]},
+    ]  # fmt: skip
+    return doc
+
+
+def test_ned_cholesky_on_a_ring_is_refused_at_load() -> None:
+    """Before: a SolverError traceback at the first step with the summary left "running" (issue 15 item 6)."""
+    with pytest.raises(ScenarioError) as err:
+        scenario_from_dict(_ring(constraint_form="ned", uk_method="cholesky"))
+    assert err.value.key == "simulation.uk_method" and "loop" in str(err.value)
+
+
+@pytest.mark.parametrize(("form", "method"), [("ned", "pinv"), ("ned", "auto"), ("body", "cholesky")])
+def test_ring_with_a_method_that_handles_loops_loads(form: str, method: str) -> None:
+    assert len(scenario_from_dict(_ring(constraint_form=form, uk_method=method)).morphology.connections) == 4

@@ -442,6 +442,24 @@ def _check_whole_steps(duration: float, dt: float, integrator: str, file: str | 
     )
 
 
+def _check_cholesky_on_loops(morphology: Morphology, form: str, method: str, file: str | None) -> None:
+    """The NED form with a Cholesky solve cannot impose a loop of welds: refuse it at the key that chose it.
+
+    A loop's rows are redundant, so ``Phi M^-1 Phi^T`` is singular and the solve would fail at the first step
+    (spec 02, "Why Udwadia–Kalaba"); the body form, or ``uk_method: pinv``/``auto``, handles loops.
+    """
+    if form != "ned" or method != "cholesky":
+        return
+    loops = len(morphology.connections) - (len(morphology.modules) - len(morphology.components()))
+    if loops > 0:
+        raise ScenarioError(
+            f"the connections form {loops} closed loop(s), whose constraint rows are redundant: a Cholesky "
+            "solve of the NED form cannot impose them; use uk_method: pinv (or auto), or constraint_form: body",
+            file=file,
+            key="simulation.uk_method",
+        )
+
+
 def _check_event_sequence(events: list[Event], spec: ScenarioSpec, file: str | None) -> None:
     """Replay the events on the connection set, refusing what cannot be replayed.
 
@@ -513,6 +531,7 @@ def scenario_from_dict(data: Any, *, file: str | None = None) -> MorphologyScena
         morphology = Morphology(modules=tuple(modules.values()), connections=connections)
     except ScenarioError as err:
         raise ScenarioError(err.message, file=file, key=err.key) from None
+    _check_cholesky_on_loops(morphology, s.constraint_form, s.uk_method, file)
     options = s.options()
     env = Environment(
         g=spec.environment.g, rho=spec.environment.rho, current_n=np.asarray(spec.environment.current)
