@@ -4,7 +4,8 @@
 it compares ``sim.connections`` (and the set of failed thrusters) with what it was built for; on a change it
 rebuilds, for every connected component with thrusters, the frame (:mod:`~murkit.assembly.frame`), the
 layout and actuation report (:mod:`~murkit.assembly.allocation`), the hover linearisation
-(:mod:`~murkit.assembly.linearise`) and the gain (:mod:`~murkit.assembly.lqr`), all from the current poses.
+(:mod:`~murkit.assembly.linearise`) and the gain (:mod:`~murkit.assembly.lqr`), all from the current poses
+(:func:`~murkit.assembly.design.design_assembly`).
 
 Per assembly and call: the error ``dz = [R_z(psi)^T (p - p_ref), phi - phi_eq, theta - theta_eq,
 wrap(psi - psi_ref), nu - nu_ref]`` (position error in the heading frame: the dynamics do not depend on
@@ -29,7 +30,7 @@ without it, with the same transfer), and a stuck thruster's estimated thrust is 
 
 from __future__ import annotations
 
-from collections.abc import Collection, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -40,13 +41,13 @@ from murkit.assembly.allocation import (
     AssemblyAllocation,
     AssemblyLayout,
     QpAllocator,
-    actuation_report,
     allocate_pinv,
-    assembly_layout,
 )
+from murkit.assembly.design import AssemblyDesign as AssemblyDesign  # re-exported (tests, callers)
+from murkit.assembly.design import design_assembly as design_assembly
 from murkit.assembly.frame import AssemblyFrame, assembly_frame, components_with_thrusters
-from murkit.assembly.linearise import LinearModel, linearise_hover
-from murkit.assembly.lqr import Gains, LqrDesign, basis_capacity, design_lqr
+from murkit.assembly.linearise import LinearModel
+from murkit.assembly.lqr import Gains, LqrDesign
 from murkit.assembly.mpc import AssemblyMpc
 from murkit.assembly.reference import ReferencePath, Waypoint, hold_path, waypoint_path, wrap_angle
 from murkit.assembly.thruster_faults import Detection, DetectionOptions, FaultDetector, FaultInjector
@@ -193,75 +194,6 @@ class AssemblyUnit:
         xi_h[0] = c * self.xi[0] + s * self.xi[1]
         xi_h[1] = -s * self.xi[0] + c * self.xi[1]
         return xi_h[list(self.design.channels)]
-
-
-@dataclass(frozen=True, kw_only=True)
-class AssemblyDesign:
-    """Everything built for one assembly from the current poses (see :func:`design_assembly`).
-
-    Attributes
-    ----------
-    frame : AssemblyFrame
-    layout : AssemblyLayout
-    report : ActuationReport
-    model : LinearModel
-        Hover linearisation in still water.
-    design : LqrDesign
-    """
-
-    frame: AssemblyFrame
-    layout: AssemblyLayout
-    report: ActuationReport
-    model: LinearModel
-    design: LqrDesign
-
-    def __iter__(self) -> Any:
-        """Unpack as ``frame, layout, report, model, design``."""
-        return iter((self.frame, self.layout, self.report, self.model, self.design))
-
-
-def design_assembly(
-    morphology: Morphology,
-    X: np.ndarray,
-    names: Sequence[str],
-    *,
-    env: Environment,
-    gains: Gains | None = None,
-    period: float = 0.05,
-    reference: str | None = None,
-    excluded: Collection[tuple[str, int]] = (),
-) -> AssemblyDesign:
-    """Frame, layout, actuation report, hover linearisation and LQR of one assembly (the controller's path).
-
-    Parameters
-    ----------
-    morphology : Morphology
-    X : (n, 13) array
-        Current morphology state (the assembly's geometry is read from it).
-    names : sequence of str
-        The assembly's modules (one connected component).
-    env : Environment
-        Water and gravity; the model uses still water (the current is not known to the controller).
-    gains : Gains, optional
-    period : float
-        Controller period, s.
-    reference : str, optional
-        Module whose axes the assembly frame takes.
-    excluded : collection of (module, 0-based index)
-        Failed thrusters to leave out.
-
-    Raises
-    ------
-    ScenarioError
-        If the assembly cannot be stabilised by its thrusters.
-    """
-    frame = assembly_frame(morphology, X, names, reference=reference)
-    layout = assembly_layout(frame, morphology, rho=env.rho, excluded=excluded)
-    report = actuation_report(layout)
-    model = linearise_hover(morphology, frame, Environment(g=env.g, rho=env.rho), report.actuated)
-    cap = basis_capacity(layout, report.actuated)
-    design = design_lqr(model, report.actuated, cap, gains=gains, period=period)
-    return AssemblyDesign(frame=frame, layout=layout, report=report, model=model, design=design)
 
 
 def _rz(yaw: float) -> np.ndarray:
