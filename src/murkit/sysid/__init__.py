@@ -22,4 +22,5 @@ The chain, one module per step:
   steady-segment settings and records in :mod:`murkit.sysid.segments`).
 - :mod:`murkit.sysid.preset_writer`: identified coefficients as a preset file.
 - :mod:`murkit.sysid.synthetic`: seeded synthetic data sets (``python -m murkit.sysid.synthetic``).
+- :mod:`murkit.sysid.profiles`: the time profiles of those data sets (raised-cosine ramps, PWM staircases).
 """

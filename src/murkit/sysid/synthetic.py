@@ -59,6 +59,7 @@ from murkit.results import atomic_write_text
 from murkit.sysid.bookkeeping import NO_BRACKET, BracketDrag
 from murkit.sysid.decay_rig import DecayRig, load_rig
 from murkit.sysid.decay_simulation import simulate_decay
+from murkit.sysid.profiles import bump, raised_cosine, smooth_levels, staircase
 
 # --- truth (spec 06 tables P2, P4, P6; spec 07 item 1) ------------------------------------------------------
 P4_DRAG: dict[str, tuple[float, float]] = {
@@ -163,20 +164,6 @@ class TowNoise:
     rpm: float = 15.0
 
 
-def _raised_cosine(t: np.ndarray, t0: float, duration: float) -> tuple[np.ndarray, np.ndarray]:
-    """Smooth step 0 -> 1 over ``[t0, t0 + duration]`` and its time derivative."""
-    s = np.clip((t - t0) / duration, 0.0, 1.0)
-    value = 0.5 * (1.0 - np.cos(np.pi * s))
-    rate = np.where((s > 0.0) & (s < 1.0), 0.5 * np.pi / duration * np.sin(np.pi * s), 0.0)
-    return value, rate
-
-
-def _bump(t: np.ndarray, t0: float, duration: float) -> np.ndarray:
-    """Raised-cosine bump, 1 at ``t0`` falling to 0 at ``t0 + duration`` (0 outside)."""
-    s = (t - t0) / duration
-    return np.where((s >= 0.0) & (s <= 1.0), 0.5 * (1.0 + np.cos(np.pi * s)), 0.0)
-
-
 def tow_run(
     *,
     speed: float,
@@ -229,8 +216,8 @@ def tow_run(
     t_dec0 = t_reach + hold
     duration = t_dec0 + dec_s + 0.5
     t = np.arange(0.0, duration, 1.0 / fs)
-    up, up_rate = _raised_cosine(t, t_acc0, acc_s)
-    down, down_rate = _raised_cosine(t, t_dec0, dec_s)
+    up, up_rate = raised_cosine(t, t_acc0, acc_s)
+    down, down_rate = raised_cosine(t, t_dec0, dec_s)
     u = speed * (up - down)
     u_dot = speed * (up_rate - down_rate)
     c1, c2 = drag
@@ -243,7 +230,7 @@ def tow_run(
         phase = rng.uniform(0.0, 2.0 * np.pi)
         fluct = noise.fluctuation * steady * np.sin(2.0 * np.pi * 0.6 * t + phase) * (u / speed) ** 2
     f = (c1 * np.abs(u) * u + c2 * u) * scatter + inertia * u_dot + fluct
-    f = f + 0.15 * steady * _bump(t, t_reach, 1.0)
+    f = f + 0.15 * steady * bump(t, t_reach, 1.0)
     if not rotational:
         f = f + bracket.force(u)
     u_log = u + (noise.speed * rng.standard_normal(t.size) if noise is not None and rng is not None else 0.0)
@@ -350,28 +337,6 @@ def rpm_of_pwm(pwm_us: np.ndarray) -> np.ndarray:
     return np.asarray(np.where(x > 0.0, np.sign(pwm - 1500.0) * mag, 0.0))
 
 
-def _staircase(
-    levels: Sequence[float], step_s: float, fs: float, lead_s: float = 1.0
-) -> tuple[np.ndarray, ...]:
-    """Time and logged PWM (piecewise constant, 1500 us during the lead) of a PWM staircase."""
-    total = lead_s + step_s * len(levels)
-    t = np.arange(0.0, total, 1.0 / fs)
-    pwm = np.full(t.size, 1500.0)
-    for k, level in enumerate(levels):
-        pwm[t >= lead_s + k * step_s - 1e-9] = level
-    return t, pwm
-
-
-def _smooth_levels(t: np.ndarray, pwm: np.ndarray, values: np.ndarray, ramp_s: float) -> np.ndarray:
-    """Return the per-sample ``values`` (constant with ``pwm``) with raised-cosine transitions."""
-    out = np.full(t.size, values[0])
-    change = np.flatnonzero(np.diff(pwm) != 0.0) + 1
-    for i in change:
-        step, _ = _raised_cosine(t, t[i], ramp_s)
-        out = out + (values[i] - values[i - 1]) * step
-    return out
-
-
 def bollard_dataset(
     *,
     seed: int | None = None,
@@ -407,7 +372,7 @@ def bollard_dataset(
     """
     rng = np.random.default_rng(SEEDS["bollard"] if seed is None else seed)
     levels = [float(p) for p in range(1100, 1901, 50) if abs(p - 1500) > 25]
-    t, pwm = _staircase(levels, step_s, fs)
+    t, pwm = staircase(levels, step_s, fs)
     rpm_target = rpm_of_pwm(pwm)
     if thrust_model == "pwm":
         d = pwm - 1500.0
@@ -418,8 +383,8 @@ def bollard_dataset(
         tau_target = BOLLARD_KT0 * RHO_FRESH * P6_DIAMETER**4 * np.abs(n) * n
     else:
         raise ValueError(f"thrust_model must be 'pwm' or 'kt', got {thrust_model!r}")
-    rpm = _smooth_levels(t, pwm, rpm_target, 0.3)
-    thrust = _smooth_levels(t, pwm, tau_target, 0.3)
+    rpm = smooth_levels(t, pwm, rpm_target, 0.3)
+    thrust = smooth_levels(t, pwm, tau_target, 0.3)
     if noise is not None:
         rpm = rpm + noise.rpm * rng.standard_normal(t.size)
         thrust = thrust + thrust_sigma * rng.standard_normal(t.size)
@@ -469,16 +434,16 @@ def thruster_tow_dataset(
     for speed in speeds:
         t_acc0, acc_s, step_s = 1.0, 1.5, 4.0
         lead = t_acc0 + acc_s + 1.5
-        t, pwm = _staircase(levels, step_s, fs, lead_s=lead)
+        t, pwm = staircase(levels, step_s, fs, lead_s=lead)
         t = np.concatenate([t, t[-1] + np.arange(1, round(2.0 * fs) + 1) / fs])
         pwm = np.concatenate([pwm, np.full(t.size - pwm.size, 1500.0)])
-        up, up_rate = _raised_cosine(t, t_acc0, acc_s)
-        down, down_rate = _raised_cosine(t, t[-1] - 1.6, 1.5)
+        up, up_rate = raised_cosine(t, t_acc0, acc_s)
+        down, down_rate = raised_cosine(t, t[-1] - 1.6, 1.5)
         u = speed * (up - down)
         u_dot = speed * (up_rate - down_rate)
         tau_levels = TOW_THRUSTERS * TOW_AXIS_COS * thrust_per_thruster(pwm, speed * TOW_AXIS_COS)
-        tau = _smooth_levels(t, pwm, tau_levels, 0.3)
-        rpm = _smooth_levels(t, pwm, rpm_of_pwm(pwm), 0.3)
+        tau = smooth_levels(t, pwm, tau_levels, 0.3)
+        rpm = smooth_levels(t, pwm, rpm_of_pwm(pwm), 0.3)
         f = c1 * np.abs(u) * u + c2 * u + P4_INERTIA["surge"] * u_dot + bracket.force(u) - tau
         phi = math.radians(PHI_DEG)
         f_m3 = 5.0 + 0.2 * np.abs(f)
