@@ -239,15 +239,38 @@ def tow_run(
             noise.torque * rng.standard_normal(t.size) if noise is not None and rng is not None else 0.0
         )
         return {"t": t, "speed": u_log, "f_total": total}
-    phi = math.radians(phi_deg)
+    cols = _rig_sensors(f, phi_deg, noise, rng)
+    return {"t": t, "speed": u_log, **cols, "phi_deg": np.full(t.size, phi_deg)}
+
+
+def _rig_sensors(
+    f: np.ndarray, phi_deg: float, noise: TowNoise | None, rng: np.random.Generator | None
+) -> dict[str, np.ndarray]:
+    """The axial force split over the translational rig's sensors, with their noise (module docstring).
+
+    Parameters
+    ----------
+    f : (n,) array
+        Force along the tow axis, N (drag positive).
+    phi_deg : float
+        Wire angle of the strain gauge, deg.
+    noise : TowNoise or None
+        Sensor noise; None (or no ``rng``): exact readings.
+    rng : numpy Generator or None
+        Random source; draws the load cells' then the strain gauge's noise.
+
+    Returns
+    -------
+    dict with ``f_m1, f_m2, f_m3`` (n,) arrays, N
+    """
     f_m3 = 5.0 + 0.2 * np.abs(f)
-    pair = f + f_m3 * math.cos(phi)
+    pair = f + f_m3 * math.cos(math.radians(phi_deg))
     cols = {"f_m1": 0.55 * pair, "f_m2": 0.45 * pair, "f_m3": f_m3}
     if noise is not None and rng is not None:
-        cols["f_m1"] = cols["f_m1"] + noise.load_cell * rng.standard_normal(t.size)
-        cols["f_m2"] = cols["f_m2"] + noise.load_cell * rng.standard_normal(t.size)
-        cols["f_m3"] = cols["f_m3"] + noise.strain_gauge * rng.standard_normal(t.size)
-    return {"t": t, "speed": u_log, **cols, "phi_deg": np.full(t.size, phi_deg)}
+        cols["f_m1"] = cols["f_m1"] + noise.load_cell * rng.standard_normal(f.size)
+        cols["f_m2"] = cols["f_m2"] + noise.load_cell * rng.standard_normal(f.size)
+        cols["f_m3"] = cols["f_m3"] + noise.strain_gauge * rng.standard_normal(f.size)
+    return cols
 
 
 def _stack(runs: Sequence[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
@@ -445,15 +468,9 @@ def thruster_tow_dataset(
         tau = smooth_levels(t, pwm, tau_levels, 0.3)
         rpm = smooth_levels(t, pwm, rpm_of_pwm(pwm), 0.3)
         f = c1 * np.abs(u) * u + c2 * u + P4_INERTIA["surge"] * u_dot + bracket.force(u) - tau
-        phi = math.radians(PHI_DEG)
-        f_m3 = 5.0 + 0.2 * np.abs(f)
-        pair = f + f_m3 * math.cos(phi)
-        cols = {"f_m1": 0.55 * pair, "f_m2": 0.45 * pair, "f_m3": f_m3}
+        cols = _rig_sensors(f, PHI_DEG, noise, rng)
         u_log = u.copy()
         if noise is not None:
-            cols["f_m1"] = cols["f_m1"] + noise.load_cell * rng.standard_normal(t.size)
-            cols["f_m2"] = cols["f_m2"] + noise.load_cell * rng.standard_normal(t.size)
-            cols["f_m3"] = cols["f_m3"] + noise.strain_gauge * rng.standard_normal(t.size)
             u_log = u_log + noise.speed * rng.standard_normal(t.size)
             rpm = rpm + noise.rpm * rng.standard_normal(t.size)
         runs.append(
