@@ -26,6 +26,7 @@ from murkit import __version__
 from murkit.results import write_csv, write_json
 from murkit.sweep.plan import SweepPlan
 from murkit.sweep.runner import SweepRun, finished_samples, read_sample_table
+from murkit.sweep.uncertainty import UncertainParameter
 
 PERCENTILES: tuple[int, ...] = (5, 25, 50, 75, 95)
 """Percentiles written to ``bands.csv``."""
@@ -125,33 +126,8 @@ def aggregate(
     failed = sorted(k for k, r in records.items() if r["status"] == "failed")
     spec = plan.spec
     if ok:
-        tables = {k: read_sample_table(out, k) for k in ok}
-        grid = time_grid(plan)
-        columns = ["t"]
-        blocks = [grid[None, :]]
-        for signal in spec.bands:
-            series = [
-                (table["t"], table[signal])
-                for table in tables.values()
-                if table is not None and signal in table
-            ]
-            blocks.append(percentile_bands(grid, series, unwrap=_unwrap(signal)))
-            columns.extend(f"{signal}.p{p:02d}" for p in PERCENTILES)
-        write_csv(out / "bands.csv", columns, np.vstack(blocks).T)
-        metric_names = [m.name for m in spec.metrics]
-        labels = list(spec.labels())
-        rows = []
-        for k in ok:
-            r = records[k]
-            m, d = r.get("metrics") or {}, r.get("draws") or {}
-            rows.append(
-                [float(k)] + [_num(m.get(n)) for n in metric_names] + [_num(d.get(label)) for label in labels]
-            )
-        write_csv(
-            out / "metrics.csv",
-            ["sample", *metric_names, *(f"draw.{label}" for label in labels)],
-            np.asarray(rows, dtype=float).reshape(len(rows), 1 + len(metric_names) + len(labels)),
-        )
+        _write_bands(out, plan, ok)
+        _write_metrics(out, plan, records, ok)
     missing = n_samples - len(ok) - len(failed)
     if run is not None and run.status == "interrupted":
         status = "interrupted"
@@ -171,22 +147,7 @@ def aggregate(
         "samples_missing": missing,
         "seed": spec.seed,
         "seeding": SEEDING,
-        "parameters": [
-            {
-                "key": p.key,
-                "modules": list(p.modules),
-                "nominal": list(p.nominal),
-                "distribution": p.distribution,
-                "relative": p.relative,
-                "shared": p.shared,
-                **(
-                    {"mean": p.mean, "std": p.std}
-                    if p.distribution == "normal"
-                    else {"low": p.low, "high": p.high}
-                ),
-            }
-            for p in spec.parameters
-        ],
+        "parameters": [_parameter_summary(p) for p in spec.parameters],
         "bands": list(spec.bands),
         "percentiles": list(PERCENTILES),
         "metrics": [m.name for m in spec.metrics],
@@ -210,24 +171,115 @@ def aggregate(
         walls = [float(records[k].get("wall_time", 0.0)) for k in ok]
         summary["sample_wall_time"] = {"mean": float(np.mean(walls)), "max": float(np.max(walls))}
     if run is not None:
-        summary["run"] = {
-            "status": run.status,
-            "finished_before": run.finished_before,
-            "done": run.done,
-            "failed": run.failed,
-            "lost": run.lost,
-            "wall_time": run.wall_time,
-            "workers": run.workers,
-            "throughput_samples_per_min": run.throughput_per_min,
-        }
-        if run.lost_messages:
-            summary["run"]["lost_messages"] = list(run.lost_messages)
+        summary["run"] = _run_summary(run)
         summary["throughput_samples_per_min"] = run.throughput_per_min
         summary["wall_time"] = run.wall_time
     if extra:
         summary.update(extra)
     write_json(out / "summary.json", summary)
     return summary
+
+
+def _write_bands(out: Path, plan: SweepPlan, ok: Sequence[int]) -> None:
+    """Write ``bands.csv``: the percentile bands of every band signal over the samples that finished ok.
+
+    Parameters
+    ----------
+    out : Path
+        The sweep folder.
+    plan : SweepPlan
+    ok : sequence of int
+        Samples that finished ok, ascending.
+    """
+    tables = {k: read_sample_table(out, k) for k in ok}
+    grid = time_grid(plan)
+    columns = ["t"]
+    blocks = [grid[None, :]]
+    for signal in plan.spec.bands:
+        series = [
+            (table["t"], table[signal]) for table in tables.values() if table is not None and signal in table
+        ]
+        blocks.append(percentile_bands(grid, series, unwrap=_unwrap(signal)))
+        columns.extend(f"{signal}.p{p:02d}" for p in PERCENTILES)
+    write_csv(out / "bands.csv", columns, np.vstack(blocks).T)
+
+
+def _write_metrics(out: Path, plan: SweepPlan, records: dict[int, dict[str, Any]], ok: Sequence[int]) -> None:
+    """Write ``metrics.csv``: per sample that finished ok, its end metrics and drawn values.
+
+    Parameters
+    ----------
+    out : Path
+        The sweep folder.
+    plan : SweepPlan
+    records : dict of int to dict
+        The samples' JSON records (:func:`murkit.sweep.runner.finished_samples`).
+    ok : sequence of int
+        Samples that finished ok, ascending.
+    """
+    spec = plan.spec
+    metric_names = [m.name for m in spec.metrics]
+    labels = list(spec.labels())
+    rows = []
+    for k in ok:
+        r = records[k]
+        m, d = r.get("metrics") or {}, r.get("draws") or {}
+        rows.append(
+            [float(k)] + [_num(m.get(n)) for n in metric_names] + [_num(d.get(label)) for label in labels]
+        )
+    write_csv(
+        out / "metrics.csv",
+        ["sample", *metric_names, *(f"draw.{label}" for label in labels)],
+        np.asarray(rows, dtype=float).reshape(len(rows), 1 + len(metric_names) + len(labels)),
+    )
+
+
+def _parameter_summary(p: UncertainParameter) -> dict[str, Any]:
+    """One uncertain parameter as ``summary.json`` lists it (its distribution's own two numbers).
+
+    Parameters
+    ----------
+    p : UncertainParameter
+
+    Returns
+    -------
+    dict
+    """
+    return {
+        "key": p.key,
+        "modules": list(p.modules),
+        "nominal": list(p.nominal),
+        "distribution": p.distribution,
+        "relative": p.relative,
+        "shared": p.shared,
+        **({"mean": p.mean, "std": p.std} if p.distribution == "normal" else {"low": p.low, "high": p.high}),
+    }
+
+
+def _run_summary(run: SweepRun) -> dict[str, Any]:
+    """The ``run`` entry of ``summary.json``: what the invocation that just ended did.
+
+    Parameters
+    ----------
+    run : SweepRun
+
+    Returns
+    -------
+    dict
+    """
+    entry: dict[str, Any] = {
+        "status": run.status,
+        "finished_before": run.finished_before,
+        "done": run.done,
+        "failed": run.failed,
+        "lost": run.lost,
+        "wall_time": run.wall_time,
+        "workers": run.workers,
+        "throughput_samples_per_min": run.throughput_per_min,
+    }
+    if run.lost_messages:
+        entry["lost_messages"] = list(run.lost_messages)
+    return entry
 
 
 def _num(value: Any) -> float:
