@@ -436,6 +436,47 @@ def _distributed() -> Any:
     return importlib.import_module("dask.distributed")
 
 
+def _finished_result(future: Any, k: int) -> tuple[Any, str | None]:
+    """What a finished task of sample ``k`` holds: its result, or None and why it could not be read.
+
+    Parameters
+    ----------
+    future : dask.distributed.Future
+        A future whose status is ``"finished"``.
+    k : int
+        Its sample.
+
+    Returns
+    -------
+    result, message : object or None, str or None
+        ``future.result()`` and None, or None and ``"sample k: <error>"``.
+    """
+    try:
+        return future.result(), None
+    except Exception as err:  # pragma: no cover - a finished future holds its result
+        return None, f"sample {k}: {type(err).__name__}: {err}"
+
+
+def _lost_reason(future: Any) -> str:
+    """Why a task that did not finish was lost: its exception as ``"<type>: <message>"``.
+
+    Parameters
+    ----------
+    future : dask.distributed.Future
+        A completed future whose status is not ``"finished"``.
+
+    Returns
+    -------
+    str
+        The future's exception, or the error raised while asking for it.
+    """
+    try:
+        exc = future.exception()
+        return f"{type(exc).__name__}: {exc}"
+    except Exception as err:
+        return f"{type(err).__name__}: {err}"
+
+
 def run_sweep(plan: SweepPlan, out: Path, n_samples: int, client: Any, *, progress: Any = None) -> SweepRun:
     """Run the samples of ``range(n_samples)`` that the folder does not hold yet, writing each as it finishes.
 
@@ -500,22 +541,16 @@ def run_sweep(plan: SweepPlan, out: Path, n_samples: int, client: Any, *, progre
         for future in completed:
             k, values = pending.pop(future)
             if future.status == "finished":
-                try:
-                    outcome = future.result()
-                except Exception as err:  # pragma: no cover - a finished future holds its result
-                    outcome = None
-                    lost_messages.append(f"sample {k}: {type(err).__name__}: {err}")
+                outcome, message = _finished_result(future, k)
+                if message is not None:
+                    lost_messages.append(message)
                 if isinstance(outcome, SampleOutcome):
                     finish(outcome, values)
                 else:
                     lost += 1
             else:
                 lost += 1
-                try:
-                    exc = future.exception()
-                    reason = f"{type(exc).__name__}: {exc}"
-                except Exception as err:
-                    reason = f"{type(err).__name__}: {err}"
+                reason = _lost_reason(future)
                 if len(lost_messages) < 5:
                     lost_messages.append(f"sample {k} lost ({future.status}): {reason}")
             future.release()
