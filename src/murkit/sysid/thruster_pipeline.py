@@ -311,6 +311,64 @@ class ThrusterResult:
     notes: tuple[str, ...] = field(default_factory=tuple)
 
 
+def _fit_rpm(
+    b_recs: Sequence[SegmentRecord], t_recs: Sequence[SegmentRecord], outlier_alpha: float | None
+) -> RpmMapFit | None:
+    """The PWM -> RPM map from every used step with RPM, bollard and tow alike (the ESC holds RPM).
+
+    Parameters
+    ----------
+    b_recs, t_recs : sequence of SegmentRecord
+        Bollard and tow steps.
+    outlier_alpha : float or None
+        Outlier rule of the fit.
+
+    Returns
+    -------
+    RpmMapFit or None
+        None with fewer than 4 such steps outside the dead zone.
+    """
+    rpm_pwm, rpm_val, rpm_var = [], [], []
+    for r in (*b_recs, *t_recs):
+        if r.used and r.rpm is not None and r.pwm_us is not None:
+            rpm_pwm.append(r.pwm_us)
+            rpm_val.append(r.rpm)
+            rpm_var.append(r.rpm_variance)
+    if rpm_pwm and int(np.sum(pwm_offset(np.array(rpm_pwm)) > 0.0)) >= 4:
+        return fit_rpm_map(
+            np.array(rpm_pwm), np.array(rpm_val), variances=np.array(rpm_var), outlier_alpha=outlier_alpha
+        )
+    return None
+
+
+def _fit_static(b_recs: Sequence[SegmentRecord], rho: float, diameter: float) -> StaticMapComparison | None:
+    """The two static maps from the used bollard steps (the RPM one only when every step logged RPM).
+
+    Parameters
+    ----------
+    b_recs : sequence of SegmentRecord
+        Bollard steps.
+    rho : float
+        Water density, kg/m^3.
+    diameter : float
+        Propeller diameter, m.
+
+    Returns
+    -------
+    StaticMapComparison or None
+        None without a used bollard step.
+    """
+    used_b = [r for r in b_recs if r.used]
+    if not used_b:
+        return None
+    pwm = np.array([r.pwm_us for r in used_b], dtype=float)
+    thrust = np.array([r.value for r in used_b], dtype=float)
+    rpm = np.array([r.rpm for r in used_b], dtype=float) if all(r.rpm is not None for r in used_b) else None
+    return fit_static_maps(
+        pwm, thrust, rpm, rho=rho, diameter=diameter, variances=np.array([r.variance for r in used_b])
+    )
+
+
 def identify_thruster(
     bollard_runs: Sequence[BollardRun],
     tow_runs: Sequence[TowRun],
@@ -369,31 +427,10 @@ def identify_thruster(
     b_recs = bollard_step_records(bollard_runs, steady=steady)
     t_recs = tow_step_records(tow_runs, steady=steady)
 
-    rpm_pwm, rpm_val, rpm_var = [], [], []
-    for r in (*b_recs, *t_recs):
-        if r.used and r.rpm is not None and r.pwm_us is not None:
-            rpm_pwm.append(r.pwm_us)
-            rpm_val.append(r.rpm)
-            rpm_var.append(r.rpm_variance)
-    rpm_fit = None
-    if rpm_pwm and int(np.sum(pwm_offset(np.array(rpm_pwm)) > 0.0)) >= 4:
-        rpm_fit = fit_rpm_map(
-            np.array(rpm_pwm), np.array(rpm_val), variances=np.array(rpm_var), outlier_alpha=outlier_alpha
-        )
-    else:
+    rpm_fit = _fit_rpm(b_recs, t_recs, outlier_alpha)
+    if rpm_fit is None:
         notes.append("PWM -> RPM map not fitted: fewer than 4 steps with RPM outside the dead zone")
-
-    static = None
-    used_b = [r for r in b_recs if r.used]
-    if used_b:
-        pwm = np.array([r.pwm_us for r in used_b], dtype=float)
-        thrust = np.array([r.value for r in used_b], dtype=float)
-        rpm = (
-            np.array([r.rpm for r in used_b], dtype=float) if all(r.rpm is not None for r in used_b) else None
-        )
-        static = fit_static_maps(
-            pwm, thrust, rpm, rho=rho, diameter=diameter, variances=np.array([r.variance for r in used_b])
-        )
+    static = _fit_static(b_recs, rho, diameter)
 
     kt_points: list[KtPoint] = []
     kt_fit = None
