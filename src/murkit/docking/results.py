@@ -132,6 +132,62 @@ def timing_summary(result: DockingResult) -> dict[str, Any]:
     }
 
 
+def _bearing_summary(
+    result: DockingResult, cones: dict[str, float], cones_after: dict[str, float]
+) -> dict[str, Any]:
+    """The ``bearings`` entry of ``summary.json``: per camera, its bearing range, limit and cone violations.
+
+    Parameters
+    ----------
+    result : DockingResult
+    cones, cones_after : dict of camera key to float
+        Largest cone violations over the run and after docking (``result.cone_violation``), rad.
+
+    Returns
+    -------
+    dict of ``"vehicle.camera"`` to dict
+        ``min`` and ``max`` of the finite bearings (None when there are none), rad.
+    """
+    bearings: dict[str, Any] = {}
+    for v, cam in result.scenario.cameras():
+        key = f"{v.name}.{cam.name}"
+        b = result.bearings[key]
+        finite = b[np.isfinite(b)]
+        bearings[key] = {
+            "min": float(np.min(finite)) if finite.size else None,
+            "max": float(np.max(finite)) if finite.size else None,
+            "limit": cam.half_angle,
+            "max_violation": cones[key],
+            "max_violation_after_docking": cones_after[key],
+        }
+    return bearings
+
+
+def _distance_summary(result: DockingResult, dist_viol: dict[str, float]) -> dict[str, Any]:
+    """The ``distance_to_object`` entry of ``summary.json``: per distance limit, the largest distance.
+
+    Parameters
+    ----------
+    result : DockingResult
+    dist_viol : dict of ``"vehicle.target"`` to float
+        Largest violation of each limit (``result.distance_violation``), m.
+
+    Returns
+    -------
+    dict of ``"vehicle.target"`` to dict
+    """
+    distances: dict[str, Any] = {}
+    for v in result.scenario.vehicles:
+        for lim in v.distance_limits:
+            key = f"{v.name}.{lim.target}"
+            distances[key] = {
+                "max": float(np.max(result.distances[key])),
+                "d_max": lim.d_max,
+                "max_violation": dist_viol[key],
+            }
+    return distances
+
+
 def docking_summary(result: DockingResult, *, status: str = "completed") -> dict[str, Any]:
     """Build the ``summary.json`` document of a docking run (spec 00 keys plus the report keys).
 
@@ -146,27 +202,8 @@ def docking_summary(result: DockingResult, *, status: str = "completed") -> dict
     cones = result.cone_violation()
     cones_after = result.cone_violation(after_docking=True)
     dist_viol = result.distance_violation()
-    bearings: dict[str, Any] = {}
-    for v, cam in sc.cameras():
-        key = f"{v.name}.{cam.name}"
-        b = result.bearings[key]
-        finite = b[np.isfinite(b)]
-        bearings[key] = {
-            "min": float(np.min(finite)) if finite.size else None,
-            "max": float(np.max(finite)) if finite.size else None,
-            "limit": cam.half_angle,
-            "max_violation": cones[key],
-            "max_violation_after_docking": cones_after[key],
-        }
-    distances: dict[str, Any] = {}
-    for v in sc.vehicles:
-        for lim in v.distance_limits:
-            key = f"{v.name}.{lim.target}"
-            distances[key] = {
-                "max": float(np.max(result.distances[key])),
-                "d_max": lim.d_max,
-                "max_violation": dist_viol[key],
-            }
+    bearings = _bearing_summary(result, cones, cones_after)
+    distances = _distance_summary(result, dist_viol)
     fallbacks = {v: int(np.count_nonzero(result.fallbacks[v])) for v in sc.vehicle_names()}
     failed = {v: int(np.sum(result.failed_solves[v])) for v in sc.vehicle_names()}
     rejected = {v: int(np.sum(result.rejected_messages.get(v, 0))) for v in sc.vehicle_names()}
