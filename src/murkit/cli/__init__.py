@@ -1,6 +1,9 @@
 """The ``murkit`` command line: a thin layer over the API (spec 00, "Command line").
 
-Each command lives in its own module of this package and exposes ``register(subparsers)``. Bad input
+Each command lives in its own module of this package and exposes ``register(subparsers)``, which only declares
+arguments: the numerical stack (NumPy, CasADi, matplotlib, Dask, Zenoh, :mod:`murkit.sim`) is imported by the
+function that runs the command, so ``murkit --version`` and ``murkit --help`` start fast. The global options
+(``--debug``, ``--version``) are accepted before or after the subcommand. Bad input
 (:class:`murkit.errors.MurkitInputError`) exits with status 2 and a one-paragraph message; results that cannot
 be written (a full disk, a read-only file system, a parent that is a file) exit with status 74
 (:data:`murkit.results.WRITE_FAILURE_STATUS`) and a paragraph naming the path and the cause; ``--debug`` shows
@@ -18,13 +21,29 @@ import sys
 import traceback
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from murkit import __version__
-from murkit.errors import MurkitInputError
-from murkit.results import WRITE_FAILURE_STATUS, ResultWriteError
 
-COMMANDS: tuple[str, ...] = ("demo", "simulate", "dock", "identify", "compare", "sweep", "report", "presets")
+COMMANDS: tuple[str, ...] = (
+    "demo",
+    "simulate",
+    "dock",
+    "identify",
+    "compare",
+    "sweep",
+    "report",
+    "presets",
+    "export",
+)
 """Subcommands, each implemented in ``murkit.cli.<name>``."""
+
+DESCRIPTION = (
+    "Toolkit for modular underwater robots: simulate morphologies of docked vehicles, run docking under "
+    "distributed MPC, identify drag and thruster maps from tank data, compare runs, sweep uncertainties, "
+    "and export reports, MCAP recordings and URDF/SDF models. 'murkit COMMAND --help' describes a command."
+)
+"""What ``murkit --help`` says first."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -32,6 +51,33 @@ class _Parser(argparse.ArgumentParser):
         self.print_usage(sys.stderr)
         sys.stderr.write(f"murkit: error: {message}\n")
         raise SystemExit(2)
+
+
+def add_global_options(parser: argparse.ArgumentParser, *, top: bool) -> None:
+    """Add ``--version`` and ``--debug`` to the top-level parser or to a (sub)command's parser.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+    top : bool
+        The top-level parser: ``--debug`` defaults to False there. A subcommand's ``--debug`` leaves the
+        attribute unset unless given, so ``murkit --debug simulate x.yaml`` keeps it set.
+    """
+    parser.add_argument("--version", action="version", version=f"murkit {__version__}")
+    parser.add_argument(
+        "--debug",
+        action="store_true",
+        default=False if top else argparse.SUPPRESS,
+        help="show tracebacks for errors",
+    )
+
+
+class _SubParser(_Parser):
+    """A subcommand's parser (and a kind's below it): the global options are accepted there too."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        add_global_options(self, top=False)
 
 
 _NUMPY_SCALAR = re.compile(r"\bnp\.(?:float|int|uint|bool_?)\d*\(([^()]*)\)")
@@ -55,10 +101,9 @@ def _error(command: str, message: str) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser with every subcommand."""
-    parser = _Parser(prog="murkit", description="Toolkit for modular underwater robots.")
-    parser.add_argument("--version", action="version", version=f"murkit {__version__}")
-    parser.add_argument("--debug", action="store_true", help="show tracebacks for errors")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    parser = _Parser(prog="murkit", description=DESCRIPTION)
+    add_global_options(parser, top=True)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_SubParser)
     for name in COMMANDS:
         module = importlib.import_module(f"murkit.cli.{name}")
         module.register(sub)
@@ -72,6 +117,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
+    from murkit.errors import MurkitInputError
+    from murkit.results import WRITE_FAILURE_STATUS, ResultWriteError
+
     try:
         status: int = args.func(args)
     except MurkitInputError as err:

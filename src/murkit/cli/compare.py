@@ -28,7 +28,7 @@ def register(sub: Any) -> None:
         "compare",
         help="score a simulated run against a measured one (DTW, Pearson R, MSE)",
         description=(
-            "Score a simulated run against a measured one (spec 04): DTW mean warped distance, Pearson R, "
+            "Score a simulated run against a measured one: DTW mean warped distance, Pearson R, "
             "MSE and peak-to-peak per signal, as a table, comparison.json and overlay figures. Measured "
             "velocities "
             "missing from MEASURED.csv are estimated from its x, y, yaw columns (RTS smoother)."

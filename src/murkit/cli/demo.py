@@ -6,18 +6,27 @@ import argparse
 import sys
 import textwrap
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from murkit.cli.common import add_out_arguments
-from murkit.results import RunFolder
+from murkit.cli.common import add_mcap_arguments, add_out_arguments, mcap_options
+
+if TYPE_CHECKING:
+    from murkit.results import RunFolder
+
+DESCRIPTION = (
+    "The embedded demo: two BlueROVs rendezvous and dock under distributed MPC, the docked pair is flown as "
+    "one vehicle, and they undock. Writes a result folder (a new murkit-demo folder unless --out is given) "
+    "with the trajectories, figures and report.html."
+)
+"""What ``murkit demo --help`` says."""
 
 
 def register(sub: Any) -> None:
     """Add the ``demo`` subcommand."""
     parser = sub.add_parser("demo", help="the embedded demo: dock two BlueROVs, fly the pair, undock",
-                            description=__doc__)  # fmt: skip
+                            description=DESCRIPTION)  # fmt: skip
     add_out_arguments(parser, default=None)
-    parser.add_argument("--mcap", action="store_true", help="also write run.mcap")
+    add_mcap_arguments(parser)
     parser.add_argument(
         "--docking-samples", type=int, default=None, help="cap the docking phase at N samples (quick looks)"
     )
@@ -52,6 +61,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from murkit.results import RunFolder
+
+    args.mcap_options = mcap_options(args)
     with RunFolder.create(args.out or _default_out(), command="demo", force=args.force) as folder:
         code = _demo(args, folder)
         folder.finish(None, code)
@@ -95,9 +107,9 @@ def _demo(args: argparse.Namespace, folder: RunFolder) -> int:
     figures = write_figures(out)
     report = write_report(out)
     if args.mcap:
-        from murkit.report.mcap_export import export_mcap
+        from murkit.cli.common import write_mcap_file
 
-        export_mcap(out, out / "run.mcap")
+        write_mcap_file(out, out / "run.mcap", args.mcap_options)
     print(
         f"murkit demo: done in {result.wall_time:.0f} s wall; docking {f'at t = {result.t_capture:.2f} s' if result.captured else 'not captured'}"
     )

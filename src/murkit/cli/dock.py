@@ -26,7 +26,22 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from murkit.cli.common import add_out_arguments, progress
+from murkit.cli.common import add_mcap_arguments, add_out_arguments, mcap_options, progress
+
+DESCRIPTION = """\
+Run a rendezvous-and-docking scenario under distributed model predictive control and write a result folder
+(trajectory.csv, bearings.csv, inputs.csv, multipliers.csv, solver.csv, summary.json, figures).
+
+With --agents processes every vehicle's agent runs in its own process and negotiates over Zenoh; --network
+sets link faults, timeouts and the message encoding, --router joins a Zenoh router instead of the default
+peer mesh on this machine.
+
+Exit status: 0 when the run finished, 1 when an agent process failed (the results are still written), 2 for
+bad input (a router that does not answer included), 130 / 143 when interrupted (the samples done so far are
+written), 74 when the results cannot be written.
+
+A morphology scenario (with 'modules:') is run with 'murkit simulate' instead."""
+"""What ``murkit dock --help`` says."""
 
 
 def register(sub: Any) -> None:
@@ -34,8 +49,8 @@ def register(sub: Any) -> None:
     parser = sub.add_parser(
         "dock",
         help="run a rendezvous-and-docking scenario (distributed MPC)",
-        description="Run a rendezvous-and-docking scenario under the distributed MPC of spec 05 and write a "
-        "result folder (trajectory.csv, bearings.csv, multipliers.csv, solver.csv, summary.json, figures).",
+        description=DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("scenario", metavar="SCENARIO.yaml", help="docking scenario file")
     add_out_arguments(parser)
@@ -72,15 +87,15 @@ def register(sub: Any) -> None:
         "mesh on 127.0.0.1)",
     )
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    parser.add_argument("--mcap", action="store_true", help="also write run.mcap (Foxglove / ROS 2 tools)")
+    add_mcap_arguments(parser)
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Load, run and write; bad input raises :class:`murkit.errors.MurkitInputError` (exit status 2)."""
+    from murkit.cli.file_kind import load_docking
     from murkit.errors import MurkitInputError
     from murkit.results import RunFolder
-    from murkit.scenario.docking import load_docking_scenario
 
     overrides = list(args.overrides)
     if args.samples is not None:
@@ -95,7 +110,8 @@ def run(args: argparse.Namespace) -> int:
         raise MurkitInputError(
             "--centralised runs one controller; it cannot use --agents processes", key="--agents"
         )
-    scenario = load_docking_scenario(args.scenario, overrides)
+    args.mcap_options = mcap_options(args)
+    scenario = load_docking(args.scenario, overrides)
     network = None
     if processes:
         from murkit.docking.agents.network import default_network, load_network
@@ -189,9 +205,20 @@ def _run_inprocess(scenario: Any, args: argparse.Namespace, folder: Any) -> int:
 
 def _maybe_mcap(args: argparse.Namespace, out: Path) -> None:
     if getattr(args, "mcap", False):
-        from murkit.report.mcap_export import export_mcap
+        from murkit.cli.common import write_mcap_file
 
-        export_mcap(out, out / "run.mcap")
+        write_mcap_file(out, out / "run.mcap", args.mcap_options)
+
+
+def _startup_status(err: BaseException, router: str | None) -> int:
+    """Exit status of agents that did not start: 2 when the router the user named does not answer, else 1.
+
+    The coordinator raises its start-up error from the transport's (``raise ... from None`` keeps it as the
+    context): with ``--router`` given, that is the address the user wrote, i.e. bad input.
+    """
+    from murkit.docking.agents.zenoh_transport import TransportError
+
+    return 2 if router is not None and isinstance(err.__context__, TransportError) else 1
 
 
 def _print_ready(scenario: Any, controller: Any, ping_bytes: int) -> None:
@@ -255,7 +282,7 @@ def _run_processes(scenario: Any, network: Any, args: argparse.Namespace, folder
         except AgentStartupError as err:
             folder.write_status("failed", message=str(err))
             sys.stderr.write(f"murkit dock: error: {err}\n")
-            return 1
+            return _startup_status(err, args.router)
         _print_ready(scenario, controller, PING_BYTES)
         run = DockingRun(scenario, controller=controller)
         interrupted = _step_agents(scenario, run, controller, out)

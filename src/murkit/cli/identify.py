@@ -50,6 +50,13 @@ DEFAULT_DECAY_ROD_M = 0.596
 DEFAULT_DECAY_MOUNT_DEG = 90.0
 DEFAULT_DECAY_DT = 0.1
 DEFAULT_DECAY_AXES = "surge,sway,heave"
+DESCRIPTION = (
+    "Identify a vehicle's parameters from tank tests: drag laws from towing runs (drag), PWM-to-thrust maps "
+    "from bollard and towed runs (thruster), or buoyancy and drag of two hulls from free-decay runs "
+    "(free-decay). Writes the fitted values with their 95 % intervals, a preset file the simulator loads, "
+    "figures and summary.json into --out DIR; nothing is written when the fit fails."
+)
+"""What ``murkit identify --help`` says."""
 
 
 def register(sub: Any) -> None:
@@ -57,7 +64,7 @@ def register(sub: Any) -> None:
     parser = sub.add_parser(
         "identify",
         help="identify drag, thruster maps or free-decay parameters from tank data",
-        description=__doc__.split("\n\n")[0],
+        description=DESCRIPTION,
     )
     kinds = parser.add_subparsers(dest="kind", metavar="KIND")
     _add_drag(kinds)
@@ -140,7 +147,7 @@ def _add_thruster(kinds: Any) -> None:
         choices=("power-law", "source"),
         default="power-law",
         help="thrust law written to the preset from steady-point tables (default power-law; 'source': the "
-        "static PWM map of spec 03)",
+        "source's static PWM map, odd in PWM about the dead zone)",
     )
     thr.add_argument(
         "--min-r2",
@@ -316,7 +323,7 @@ def _write(
 ) -> Path:
     from murkit.results import atomic_write_bytes, atomic_write_text, prepare_out_dir, write_json
 
-    out = prepare_out_dir(out_dir, force=force)
+    out = prepare_out_dir(out_dir, force=force, command="identify")
     for name, text in texts.items():
         atomic_write_text(out / name, text)
     for name, blob in blobs.items():

@@ -1,9 +1,10 @@
-"""``murkit presets [NAME | FILE]``: the shipped vehicle presets and where their numbers come from (spec 07).
+"""``murkit presets [NAME | FILE] [--thrust-map]``: the shipped vehicle presets and their sources (spec 07).
 
 Without an argument it lists every shipped preset (name, description, configuration, water, sources). With a
 preset name, or the path of a preset file (e.g. a copy of ``TEMPLATE.yaml``), it shows that preset in full:
 each value in murkit's conventions (SI, body origin at the CoM, positive magnitudes) with its status
 (measured / derived / assumed), rule and source. An unknown name exits with status 2 and lists the names.
+With ``--thrust-map`` it prints the preset's thrust maps instead (:mod:`murkit.cli.thrust_map`).
 """
 
 from __future__ import annotations
@@ -11,12 +12,12 @@ from __future__ import annotations
 import argparse
 import sys
 import textwrap
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
+from murkit.cli.thrust_map import add_thrust_map_arguments, run_thrust_map, wants_thrust_map
 
-from murkit.params.preset import SHIPPED_PRESETS, Preset, Provenance, load_preset, template_path
-from murkit.params.vehicle import DOF_NAMES
+if TYPE_CHECKING:
+    from murkit.params.preset import Preset, Provenance
 
 _WIDTH = 110
 _UNITS = {
@@ -38,10 +39,13 @@ def register(sub: Any) -> None:
         ),
     )
     parser.add_argument("name", nargs="?", metavar="NAME", help="preset name or preset file to show in full")
+    add_thrust_map_arguments(parser)
     parser.set_defaults(func=run)
 
 
 def _fmt(x: Any) -> str:
+    import numpy as np
+
     arr = np.asarray(x, dtype=float)
     if arr.ndim == 0:
         return f"{float(arr):.6g}"
@@ -64,6 +68,8 @@ def _entry(label: str, value: str, prov: Provenance | None) -> list[str]:
 
 def format_list() -> str:
     """Text of ``murkit presets``: one block per shipped preset."""
+    from murkit.params.preset import SHIPPED_PRESETS, load_preset, template_path
+
     blocks = []
     for name in SHIPPED_PRESETS:
         p = load_preset(name)
@@ -80,6 +86,10 @@ def format_list() -> str:
 
 def format_preset(p: Preset) -> str:
     """Text of ``murkit presets NAME``: every value of one preset with its provenance."""
+    import numpy as np
+
+    from murkit.params.vehicle import DOF_NAMES
+
     prov = p.provenance
     par = p.params
     out = [f"{p.name}", _wrap(p.description, "    "), ""]
@@ -147,6 +157,10 @@ def format_preset(p: Preset) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """List the shipped presets, or show one (errors propagate as ParameterError: exit status 2)."""
+    from murkit.params.preset import load_preset
+
+    if wants_thrust_map(args):
+        return run_thrust_map(args)
     if args.name is None:
         sys.stdout.write(format_list())
     else:

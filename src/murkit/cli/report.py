@@ -6,6 +6,8 @@ import argparse
 import sys
 from typing import Any
 
+from murkit.cli.common import add_mcap_arguments, mcap_options
+
 
 def register(sub: Any) -> None:
     """Add the ``report`` subcommand."""
@@ -16,17 +18,17 @@ def register(sub: Any) -> None:
         "from a murkit result folder (simulate, dock, demo or sweep).",
     )
     parser.add_argument("dir", metavar="DIR", help="result folder (trajectory.csv, summary.json, ...)")
-    parser.add_argument(
-        "--mcap", action="store_true", help="also write DIR/run.mcap (Foxglove / ROS 2 tools)"
-    )
+    add_mcap_arguments(parser, where="DIR/run.mcap")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Write the report files and print where they are."""
-    from murkit.report import export_mcap, write_figures, write_report
+    from murkit.cli.common import write_mcap_file
+    from murkit.report import write_figures, write_report
 
+    options = mcap_options(args)
     html_path = write_report(args.dir)
     size_mb = html_path.stat().st_size / 1e6
     print(f"report:  {html_path} ({size_mb:.1f} MB, self-contained)")
@@ -34,6 +36,6 @@ def run(args: argparse.Namespace) -> int:
         figures = write_figures(args.dir)
         print(f"figures: {len(figures)} PNG files in {figures[0].parent}" if figures else "figures: none")
     if args.mcap:
-        print(f"mcap:    {export_mcap(args.dir)}")
+        print(f"mcap:    {write_mcap_file(args.dir, None, options)} ({options['flavour']})")
     sys.stdout.flush()
     return 0

@@ -1,4 +1,6 @@
-"""``murkit simulate SCENARIO.yaml [--out DIR]``: simulate a morphology scenario (spec 00).
+"""``murkit simulate SCENARIO.yaml``: simulate a morphology scenario.
+
+The developer's notes on the command follow; ``murkit simulate --help`` shows :data:`DESCRIPTION`.
 
 When the scenario has a ``controller:`` section (and optionally ``faults:``), the morphology is flown by
 :class:`murkit.assembly.controller.AssemblyController` with the fault layer between its commands and the
@@ -30,29 +32,45 @@ import dataclasses
 import sys
 import textwrap
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
+from murkit.cli.common import add_mcap_arguments, add_out_arguments, mcap_options, progress
 
-from murkit.cli.common import add_out_arguments, progress
-from murkit.errors import SolverError
-from murkit.interrupt import Interrupted, deferred_interrupts, exit_status, signal_handlers
-from murkit.results import RunFolder, align_rows
+if TYPE_CHECKING:
+    from murkit.results import RunFolder
+
+DESCRIPTION = """\
+Simulate a morphology scenario (modules, their connections, inputs, events, and optionally a controller and
+thruster faults) and write a result folder: trajectory.csv, residuals.csv, constraint_forces.csv,
+summary.json and PNG figures (plus control.csv when the scenario has a controller).
+
+The rows are written while the run goes on, and summary.json says "running" until the end. Ending early
+keeps a consistent folder:
+  Ctrl-C or SIGTERM     "interrupted" with the time reached; exit status 130 / 143
+  a numerical fault     "failed" with the diagnostic; exit status 1
+  a disk that is full   "failed" where the summary can still be written; exit status 74
+Bad input (a wrong or unknown key, a file that cannot be read) exits with status 2 before anything is
+written. An existing folder is refused unless --force, which clears murkit's own files only.
+
+A docking scenario (with 'vehicles:') is run with 'murkit dock' instead."""
+"""What ``murkit simulate --help`` says."""
 
 
 def register(sub: Any) -> None:
     """Add the ``simulate`` subcommand."""
-    parser = sub.add_parser("simulate", help="simulate a morphology scenario", description=__doc__,
+    parser = sub.add_parser("simulate", help="simulate a morphology scenario", description=DESCRIPTION,
                             formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
-    parser.add_argument("scenario", help="scenario file (YAML, spec 00)")
+    parser.add_argument("scenario", metavar="SCENARIO.yaml", help="morphology scenario file")
     add_out_arguments(parser)
-    parser.add_argument("--mcap", action="store_true", help="also write run.mcap (Foxglove / ROS 2 tools)")
+    add_mcap_arguments(parser)
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the command; returns the exit status (0 ok, 1 numerical failure, 2 bad input, 130/143 interrupted)."""
+    from murkit.interrupt import Interrupted, exit_status, signal_handlers
+
     try:
         with signal_handlers():
             return _run(args)
@@ -63,14 +81,18 @@ def run(args: argparse.Namespace) -> int:
 
 def signal_name(err: BaseException) -> str:
     """``"SIGINT"`` / ``"SIGTERM"`` of an interruption."""
+    from murkit.interrupt import Interrupted
+
     return str(err.args[0]) if isinstance(err, Interrupted) and err.args else "SIGINT"
 
 
 def _run(args: argparse.Namespace) -> int:
+    from murkit.cli.file_kind import load_morphology_scenario
+    from murkit.results import RunFolder, align_rows
     from murkit.scenario.control_sections import control_from_scenario
-    from murkit.scenario.morphology import load_scenario
 
-    scenario = load_scenario(args.scenario)
+    args.mcap_options = mcap_options(args)
+    scenario = load_morphology_scenario(args.scenario)
     config, faults = control_from_scenario(scenario)
     out = args.out or Path("results") / scenario.name
     with RunFolder.create(out, command="simulate", force=args.force, inputs=[args.scenario]) as folder:
@@ -86,6 +108,10 @@ def _run(args: argparse.Namespace) -> int:
 
 def _simulate(args: argparse.Namespace, scenario: Any, config: Any, faults: Any, folder: RunFolder) -> int:
     """The run in its folder: simulate, write the results, record the status."""
+    import numpy as np
+
+    from murkit.errors import SolverError
+    from murkit.interrupt import deferred_interrupts, exit_status
     from murkit.sim.output import write_run
     from murkit.sim.simulation import Simulation
 
@@ -168,9 +194,9 @@ def _extras(out: Path, args: argparse.Namespace) -> None:
 
             write_figures(out)
         if args.mcap:
-            from murkit.report.mcap_export import export_mcap
+            from murkit.cli.common import write_mcap_file
 
-            export_mcap(out, out / "run.mcap")
+            write_mcap_file(out, out / "run.mcap", args.mcap_options)
     except (OSError, ValueError, RuntimeError) as err:
         sys.stderr.write(f"murkit simulate: figures/MCAP not written ({type(err).__name__}: {err})\n")
 

@@ -28,14 +28,32 @@ from murkit.errors import MurkitInputError
 
 MAX_SAMPLES = 1_000_000
 """Largest ``--samples`` accepted."""
+DESCRIPTION = """\
+Monte-Carlo over the uncertainties a morphology scenario declares in its 'uncertainties:' section (what
+varies, how, and the seed). The samples run one per task on a local Dask cluster bound to 127.0.0.1 (one
+worker process per core, or --workers K) or on the scheduler at --scheduler ADDRESS. Each sample is written
+to samples/ as it finishes; --resume continues a folder (same scenario and seed), running only the samples it
+lacks, and never drops samples (--samples below the folder's count is refused). Then bands.csv, metrics.csv,
+summary.json, figures and report.html. The local cluster speaks TLS with credentials made for the run (no
+other local process can connect) and serves no dashboard unless --dashboard is given.
+
+Exit status: 0 when every sample finished (numerical failures are listed in the summary), 1 when samples were
+lost to the cluster or none finished, 2 on bad input, 130 / 143 when interrupted (the samples finished so far
+are kept), 74 when the results cannot be written."""
+"""What ``murkit sweep --help`` says."""
 
 
 def register(sub: Any) -> None:
     """Add the ``sweep`` subcommand."""
     parser = sub.add_parser(
-        "sweep", help="Monte-Carlo over the scenario's declared uncertainties on Dask", description=__doc__
+        "sweep",
+        help="Monte-Carlo over the scenario's declared uncertainties on Dask",
+        description=DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("scenario", help="scenario file (YAML, spec 00) with an 'uncertainties:' section")
+    parser.add_argument(
+        "scenario", metavar="SCENARIO.yaml", help="morphology scenario file with an 'uncertainties:' section"
+    )
     parser.add_argument("--samples", type=int, help="number of samples (with --resume: default the folder's)")
     parser.add_argument("--scheduler", help="address of a running Dask scheduler (default: a local cluster)")
     parser.add_argument("--workers", type=int, help="workers of the local cluster (default: one per core)")
