@@ -1,5 +1,7 @@
-"""`murkit dock --mcap` writes the run as MCAP: one /tf message per trajectory row whose translations are the
-trajectory's positions (read back with the mcap reader, an independent decoder of the file)."""
+"""`murkit dock --mcap --mcap-flavour json` writes the run as MCAP: one /tf message per trajectory row whose
+translations are the trajectory's positions (read back with the mcap reader, an independent decoder of the
+file). The JSON flavour is asked for by name since ROS 2 messages became the default (tests/cli/
+test_mcap_options.py reads those)."""
 
 import json
 import subprocess
@@ -19,7 +21,7 @@ def test_dock_writes_mcap_matching_the_trajectory(tmp_path):
     murkit = Path(sys.executable).with_name("murkit")
     r = subprocess.run(
         [str(murkit), "dock", str(EXAMPLES / "docking-p7.yaml"), "--samples", "3", "--out", str(out),
-         "--no-figures", "--mcap"],
+         "--no-figures", "--mcap", "--mcap-flavour", "json"],
         capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
