@@ -211,13 +211,13 @@ def _murkit(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
 
 def test_dead_router_is_a_clear_error(tmp_path: Path) -> None:
     """``--router`` to an address where nothing listens: one sentence naming the address and what to do, exit
-    status 1, summary.json "failed"; on main a zenoh.ZError traceback."""
+    status 2 (the address is the user's input), summary.json "failed"; on main a zenoh.ZError traceback."""
     dead = f"tcp/127.0.0.1:{free_ports(1)[0]}"
     args = ["dock", str(P7), "--agents", "processes", "--no-figures", "--router", dead]
     for ov in SHORT_P7:
         args += ["--set", ov]
     proc = _murkit(*args, "--out", str(tmp_path / "res"), cwd=tmp_path)
-    assert proc.returncode == 1
+    assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and "ZError" not in proc.stderr and ".rs:" not in proc.stderr
     assert f"no Zenoh router answers at {dead} (--router)" in proc.stderr
     assert json.loads((tmp_path / "res" / "summary.json").read_text())["status"] == "failed"
