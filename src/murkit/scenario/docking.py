@@ -373,8 +373,37 @@ def docking_scenario_from_dict(data: Any, *, file: str | None = None) -> Docking
         scenario = _to_domain(doc, file)
     except ValueError as err:  # remaining physical checks of the domain objects
         raise ScenarioError(str(err), file=file) from None
+    _check_initial_cones(scenario, file)
     _check_solver_options(doc, scenario, file)
     return scenario
+
+
+def _check_initial_cones(scenario: DockingScenario, file: str | None) -> None:
+    """Refuse initial poses that put a camera's target outside its cone (issue 18, item 5).
+
+    See :func:`murkit.docking.cones.initial_cone_violations`; the first violation is reported at the camera's
+    key, naming the vehicle, the camera, the target, its bearing and the limit.
+    """
+    from murkit.docking.cones import initial_cone_violations
+
+    found = initial_cone_violations(scenario)
+    if not found:
+        return
+    c = found[0]
+    margin = math.degrees(scenario.controller.cone_margin)
+    where = (
+        "at the camera's own position (no bearing)"
+        if math.isnan(c.bearing)
+        else f"at bearing {math.degrees(c.bearing):+.1f} deg from the camera axis"
+    )
+    more = f" ({len(found) - 1} more camera(s) likewise)" if len(found) > 1 else ""
+    raise ScenarioError(
+        f"at the initial poses, {c.vehicle}'s camera {c.camera!r} does not see its target {c.target!r}: it is "
+        f"{where}, beyond the limit of +/-{math.degrees(c.limit):.1f} deg (half-angle less cone_margin_deg "
+        f"{margin:g}); change the initial position or yaw of {c.vehicle} or {c.target}{more}",
+        file=file,
+        key=f"vehicles.{c.vehicle}.cameras.{c.camera}",
+    )
 
 
 def _finite_values(value: Any) -> bool:
