@@ -41,7 +41,12 @@ controller:
   weights: {P: [15, 15, 15], W: [10, 10, 10], R: [10, 10, 10]}
   discretisation: rk4
   cone_margin_deg: 0  # safety margin inside the field of view (the source used none)
-  solver: {name: ipopt, expand: true, warm_start: true, max_iter: 200}
+  # The real-time configuration (the default): one SQP iteration per round on the closed-form local problem,
+  # the final round converged, Nesterov's multiplier updates. The source's own configuration, for reproduction:
+  #   --set controller.solver.name=ipopt-opti-faithful --set controller.consensus=states
+  #   --set controller.multiplier_update=subgradient
+  solver: {name: sqp, expand: true, warm_start: true, max_iter: 1}
+  multiplier_update: nesterov
 
 capture:
   - {between: [v1, v2], position_tol: 0.05, heading_tol_deg: 5, speed_tol: 0.05}

@@ -17,7 +17,7 @@ from murkit.docking.run import run_docking
 from murkit.dynamics.fossen import state_vector
 from murkit.kinematics.rotations import quat_from_euler
 from murkit.params.preset import load_preset
-from murkit.scenario.docking import load_docking_scenario
+from murkit.scenario.docking import CONFIGURATIONS, load_docking_scenario
 
 P7 = "examples/docking-p7.yaml"
 
@@ -111,7 +111,7 @@ def test_6dof_bluerovs_dock_under_the_planar_controller() -> None:
     ]
     for v in ("v1", "v2"):
         ov += [f"vehicles.{v}.model.M_diag={M.tolist()}", f"vehicles.{v}.model.D_diag={D.tolist()}"]
-    sc = load_docking_scenario(P7, ov)
+    sc = load_docking_scenario(P7, [*CONFIGURATIONS["ipopt"], *ov])  # the configuration it was written for
     result = run_docking(sc)
     assert result.docked, result.docked_at
     assert np.max(result.distances["v1.O_A"]) <= 3.0 + D_MAX_TOL

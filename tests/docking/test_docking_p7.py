@@ -15,9 +15,13 @@ from murkit.docking.dmpc import FLOAT_BITS, AgentMessage
 from murkit.docking.results import docking_summary
 from murkit.docking.run import DockingResult, DockingRun, consensus_point, run_docking
 from murkit.docking.transport import DistributedDockingController
-from murkit.scenario.docking import load_docking_scenario
+from murkit.scenario.docking import CONFIGURATIONS, load_docking_scenario
 
 P7 = "examples/docking-p7.yaml"
+
+IPOPT = list(CONFIGURATIONS["ipopt"])
+"""The configuration these tests were written for (the default before issue 17 made the real-time one the
+default): IPOPT on the stage-wise problem, 200 iterations, sub-gradient multiplier updates."""
 
 D_MAX_TOL = 1e-6
 """m: d_max is a hard local constraint of v1's problem; IPOPT satisfies it to ~1e-8 at the prediction's first
@@ -43,7 +47,8 @@ def constrained() -> DockingResult:
     the cones and the distance limit to become active within 120 samples (6 s; with Table P7's R = 10 the
     vehicles close only ~0.4 m in 40 s), and 3 negotiation rounds instead of 15 (5x fewer solves)."""
     sc = load_docking_scenario(
-        P7, ["controller.weights.R=[0.01, 0.01, 0.01]", "controller.rounds=3", "simulation.samples=120"]
+        P7,
+        [*IPOPT, "controller.weights.R=[0.01, 0.01, 0.01]", "controller.rounds=3", "simulation.samples=120"],
     )
     return run_docking(sc)
 
@@ -110,7 +115,7 @@ def test_consensus_gap_contracts_at_the_dual_ascent_rate() -> None:
     """Table P7 as given, first sample, L = 15 rounds. At stage 0 the states are the measurements, so θ_i,0 =
     η_i,0 ∓ µ_0 / (2P) in closed form and the gap contracts by exactly 1 - γ (1/(2P_1) + 1/(2P_2)) = 13/15
     per round (derived by hand from the local Lagrangians of spec 05)."""
-    sc = load_docking_scenario(P7)
+    sc = load_docking_scenario(P7, IPOPT)
     ctl = DistributedDockingController(sc)
     for name, agent in ctl.agents.items():
         agent.begin_sample(np.array(sc.vehicle(name).x0), 0)
@@ -139,7 +144,7 @@ def test_dmpc_and_centralised_meet_at_similar_points() -> None:
         "controller.rounds=3",
         "simulation.samples=140",
     ]
-    sc = load_docking_scenario(P7, ov)
+    sc = load_docking_scenario(P7, [*IPOPT, *ov])
     dist = run_docking(sc)
     cent = run_docking(sc, controller=CentralisedDockingController(sc))
     for r in (dist, cent):
@@ -153,7 +158,9 @@ def test_infeasible_problem_falls_back_and_is_counted() -> None:
     close 1.1 m in one step). Horizon 5, 2 rounds (short, so the shifted plan runs out within the test). v1
     applies its last plan shifted, then zero thrust; v2 keeps negotiating; nothing raises; the summary counts
     every fallback sample."""
-    sc = load_docking_scenario(P7, ["controller.horizon=5", "controller.rounds=2", "simulation.samples=9"])
+    sc = load_docking_scenario(
+        P7, [*IPOPT, "controller.horizon=5", "controller.rounds=2", "simulation.samples=9"]
+    )
     ctl = DistributedDockingController(sc)
     run = DockingRun(sc, controller=ctl)
     good = [run.step() for _ in range(2)]

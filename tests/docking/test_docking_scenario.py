@@ -9,7 +9,12 @@ import pytest
 
 from murkit.errors import ScenarioError
 from murkit.formats.yaml_io import load_yaml
-from murkit.scenario.docking import apply_overrides, docking_scenario_from_dict, load_docking_scenario
+from murkit.scenario.docking import (
+    CONFIGURATIONS,
+    apply_overrides,
+    docking_scenario_from_dict,
+    load_docking_scenario,
+)
 
 P7 = Path("examples/docking-p7.yaml")
 
@@ -98,19 +103,25 @@ def test_yaml12_numbers_are_numbers(tmp_path: Path) -> None:
             "simulation.bluerov.preset",
         ),
         (
-            lambda d: d["controller"]["solver"].update(options={"no_such_option": 3}),
+            lambda d: d["controller"]["solver"].update(name="ipopt", options={"no_such_option": 3}),
             "controller.solver.options",
         ),
-        (lambda d: d["controller"]["solver"].update(options={"tol": -1.0}), "controller.solver.options"),
         (
-            lambda d: d["controller"]["solver"].update(options={"tol": float("nan")}),
+            lambda d: d["controller"]["solver"].update(name="ipopt", options={"tol": -1.0}),
+            "controller.solver.options",
+        ),
+        (
+            lambda d: d["controller"]["solver"].update(name="ipopt", options={"tol": float("nan")}),
             "controller.solver.options",
         ),
         (
             lambda d: d["controller"]["solver"].update(name="ipopt-opti-faithful", options={"tol": 1e-6}),
             "controller.solver.options",
         ),
-        (lambda d: d["controller"]["solver"].update(final_max_iter=3), "controller.solver.final_max_iter"),
+        (
+            lambda d: d["controller"]["solver"].update(name="ipopt", final_max_iter=3),
+            "controller.solver.final_max_iter",
+        ),
     ],
     ids=[
         "unknown key",
@@ -172,11 +183,35 @@ def test_overrides_are_typed_and_validated() -> None:
         apply_overrides({"a": 1}, ["novalue"])
 
 
+def test_default_configuration_is_the_real_time_one() -> None:
+    """The shipped P7 file and a file without solver keys both run the real-time configuration (issue 17,
+    item 4): SQP, one iteration per round, the final round converged in at most 20, closed-form consensus,
+    Nesterov updates; naming IPOPT without ``max_iter`` gives it its own 200 iterations, not the SQP's one."""
+    for sc in (load_docking_scenario(P7), load_docking_scenario(P7, CONFIGURATIONS["real-time"])):
+        c = sc.controller
+        assert (c.solver, c.solver_options["max_iter"], c.final_max_iter) == ("sqp", 1, 20)
+        assert (c.multiplier_update, c.consensus) == ("nesterov", "closed-form")
+    data = _data()
+    del data["controller"]["solver"]
+    assert docking_scenario_from_dict(data).controller.solver == "sqp"
+    data["controller"]["solver"] = {"name": "ipopt"}
+    c = docking_scenario_from_dict(data).controller
+    assert (c.solver_options["max_iter"], c.final_max_iter) == (200, None)
+    faithful = load_docking_scenario(P7, CONFIGURATIONS["source-faithful"]).controller
+    assert (faithful.solver, faithful.consensus, faithful.multiplier_update) == (
+        "ipopt-opti-faithful",
+        "states",
+        "subgradient",
+    )
+
+
 def test_solver_and_plant_keys_reach_the_settings() -> None:
     """The issue-7 keys (solver name, multiplier update, consensus form, time budget) and the 6-DOF plant keys
     arrive in the domain objects as written (time budget in s, depth in m); the defaults are documented ones:
-    IPOPT stage-wise, sub-gradient updates, closed-form consensus, no time budget, planar plant."""
-    sc = load_docking_scenario(P7)
+    IPOPT stage-wise, sub-gradient updates, closed-form consensus, no time budget, planar plant (the IPOPT
+    configuration named, the one this test was written for; the real-time default is checked in
+    ``test_default_configuration_is_the_real_time_one``)."""
+    sc = load_docking_scenario(P7, CONFIGURATIONS["ipopt"])
     c = sc.controller
     assert (c.solver, c.multiplier_update, c.consensus, c.time_budget) == (
         "ipopt",

@@ -12,7 +12,11 @@ import pytest
 
 from murkit.docking.dmpc import DockingAgent
 from murkit.docking.transport import DistributedDockingController
-from murkit.scenario.docking import load_docking_scenario
+from murkit.scenario.docking import CONFIGURATIONS, load_docking_scenario
+
+IPOPT = list(CONFIGURATIONS["ipopt"])
+"""The configuration these tests were written for (the default before issue 17 made the real-time one the
+default): IPOPT on the stage-wise problem, 200 iterations, sub-gradient multiplier updates."""
 
 P7 = "examples/docking-p7.yaml"
 
@@ -34,6 +38,7 @@ def _agent(solver: str, consensus: str, extra: list[str]) -> DockingAgent:
     sc = load_docking_scenario(
         P7,
         [
+            *IPOPT,
             "controller.weights.R=[0.01, 0.01, 0.01]",
             "controller.horizon=10",
             f"controller.solver.name={solver}",
@@ -83,7 +88,13 @@ def test_closed_form_theta_is_the_stationary_point(reference) -> None:
 
 def _stage0_gaps(update: str, rounds: int) -> np.ndarray:
     sc = load_docking_scenario(
-        P7, ["controller.horizon=10", "controller.solver.name=sqp", f"controller.multiplier_update={update}"]
+        P7,
+        [
+            *IPOPT,
+            "controller.horizon=10",
+            "controller.solver.name=sqp",
+            f"controller.multiplier_update={update}",
+        ],
     )
     ctl = DistributedDockingController(sc)
     for name, agent in ctl.agents.items():
@@ -119,6 +130,7 @@ def test_time_budget_stops_the_negotiation_and_keeps_the_copies_equal() -> None:
     sc = load_docking_scenario(
         P7,
         [
+            *IPOPT,
             "controller.horizon=5",
             "controller.solver.name=sqp",
             "controller.time_budget=1e-9",
@@ -167,6 +179,7 @@ def _closed_loop(config: list[str]):
     sc = load_docking_scenario(
         P7,
         [
+            *IPOPT,
             "vehicles.v1.initial.position=[3.4, 3.0]",
             "controller.weights.R=[0.01, 0.01, 0.01]",
             "controller.horizon=10",

@@ -22,11 +22,12 @@ from murkit.docking.results import docking_summary, write_docking_results
 from murkit.docking.run import FALLBACK_CODES, run_docking
 from murkit.docking.transport import DistributedDockingController, InProcessTransport
 from murkit.results import read_csv
-from murkit.scenario.docking import load_docking_scenario
+from murkit.scenario.docking import CONFIGURATIONS, load_docking_scenario
 
 P7 = "examples/docking-p7.yaml"
-SHORT = ["controller.horizon=5", "controller.rounds=2", "simulation.samples=8"]
-"""Table P7 shortened for the test budget: horizon 5 instead of 30, 2 rounds instead of 15, 8 samples (0.4 s)."""
+SHORT = [*CONFIGURATIONS["ipopt"], "controller.horizon=5", "controller.rounds=2", "simulation.samples=8"]
+"""Table P7 shortened for the test budget: horizon 5 instead of 30, 2 rounds instead of 15, 8 samples (0.4 s);
+the IPOPT configuration these tests were written for (the default before issue 17)."""
 
 
 def test_diverging_solves_fall_back_to_zero_thrust_and_report_the_status() -> None:

@@ -198,6 +198,7 @@ def test_float_version(work):
 def test_solver_options_are_validated(work, options):
     """Unknown or ill-typed IPOPT options are bad input: refused at their key before the run."""
     doc = copy.deepcopy(BASE)
+    doc["controller"]["solver"].update(name="ipopt", max_iter=200)  # the configuration it was written for
     doc["controller"]["solver"]["options"] = options
     _refused(work, doc, "controller.solver.options")
 

@@ -161,6 +161,13 @@ MULTIPLIER_UPDATES = ("subgradient", "nesterov")
 """Multiplier update schemes of the negotiation rounds."""
 CONSENSUS_FORMS = ("states", "closed-form")
 """How the local problem carries the consensus sequence θ."""
+DEFAULT_MAX_ITER = {"sqp": 1, "ipopt": 200, "fatrop": 200, "ipopt-opti-faithful": 200}
+"""Iterations per round when a scenario does not give ``max_iter``: one SQP iteration (the real-time iteration
+of the default configuration), 200 for the interior-point solvers (unused by the source-faithful one, which runs
+IPOPT's defaults)."""
+DEFAULT_FINAL_MAX_ITER = 20
+"""SQP iterations of a sample's final round by default (``"sqp"`` only): usually 1 is enough, the limit bounds
+the rare sample in which many constraints change activity."""
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -187,7 +194,9 @@ class DmpcSettings:
         Shift the multiplier sequences one stage at each new sample (aligned with the receding horizon)
         instead of keeping them as they are.
     solver : str
-        Local-problem solver, one of :data:`SOLVERS`: ``"ipopt"`` (stage-wise layout, expanded, primal–dual
+        Local-problem solver, one of :data:`SOLVERS` (default ``"sqp"`` with ``max_iter`` 1, ``final_max_iter``
+        20, closed-form consensus and Nesterov updates: the real-time configuration, issue 17):
+        ``"ipopt"`` (stage-wise layout, expanded, primal–dual
         warm start from the previous round), ``"fatrop"`` (the same layout handed to fatrop with its stage
         structure), ``"sqp"`` (CasADi ``sqpmethod`` with the HPIPM QP solver on the stage structure,
         primal–dual warm start; with ``max_iter: 1`` a real-time iteration per round) and ``"ipopt-opti-faithful"`` (the source's
@@ -210,7 +219,7 @@ class DmpcSettings:
     final_max_iter : int or None
         ``"sqp"`` only: SQP iterations of the final round of a sample (the round whose plan is applied), so a
         real-time-iteration scheme (``max_iter: 1``) applies a converged plan that meets its hard constraints.
-        None: as every other round.
+        None: as every other round. Ignored by the other solvers.
     time_budget : float or None
         Real-time guard of the in-process coordinator, s per sample: no new negotiation round starts when the
         time used so far plus the slowest round of the sample would exceed it (measured by the
@@ -225,13 +234,13 @@ class DmpcSettings:
     tableau: ButcherTableau = RK4
     cone_margin: float = 0.0
     shift_multipliers: bool = True
-    solver: str = "ipopt"
+    solver: str = "sqp"
     expand: bool = True
     warm_start: bool = True
-    solver_options: Mapping[str, Any] = field(default_factory=lambda: {"max_iter": 200})
-    multiplier_update: str = "subgradient"
+    solver_options: Mapping[str, Any] = field(default_factory=lambda: {"max_iter": DEFAULT_MAX_ITER["sqp"]})
+    multiplier_update: str = "nesterov"
     consensus: str = "closed-form"
-    final_max_iter: int | None = None
+    final_max_iter: int | None = DEFAULT_FINAL_MAX_ITER
     time_budget: float | None = None
 
     def __post_init__(self) -> None:

@@ -24,6 +24,8 @@ from pydantic import ValidationError
 
 from murkit.control.discretisation import TABLEAUX
 from murkit.docking.setup import (
+    DEFAULT_FINAL_MAX_ITER,
+    DEFAULT_MAX_ITER,
     BlueRovPlantOptions,
     CameraSpec,
     CaptureSpec,
@@ -48,6 +50,36 @@ from murkit.scenario.docking_schema import BlueRovFile, ControllerFile, DockingS
 
 FORMAT_VERSION = 1
 """The scenario format version this loader reads (the ``murkit:`` key)."""
+
+CONFIGURATIONS: dict[str, tuple[str, ...]] = {
+    "real-time": (
+        "controller.solver.name=sqp",
+        "controller.solver.max_iter=1",
+        f"controller.solver.final_max_iter={DEFAULT_FINAL_MAX_ITER}",
+        "controller.consensus=closed-form",
+        "controller.multiplier_update=nesterov",
+    ),
+    "ipopt": (
+        "controller.solver.name=ipopt",
+        "controller.solver.max_iter=200",
+        "controller.solver.final_max_iter=",
+        "controller.multiplier_update=subgradient",
+    ),
+    "source-faithful": (
+        "controller.solver.name=ipopt-opti-faithful",
+        "controller.solver.final_max_iter=",
+        "controller.consensus=states",
+        "controller.multiplier_update=subgradient",
+    ),
+}
+"""Named solver configurations of the docking controller as ``--set`` overrides (issue 17, item 4).
+
+``real-time`` is the default (what a file without these keys gets): θ in closed form, one SQP iteration per
+round, the final round converged, Nesterov's multiplier updates. ``ipopt`` is the former default: IPOPT on the
+stage-wise problem, expanded, warm-started, to convergence every round, sub-gradient updates. ``source-faithful``
+is the source's: CasADi Opti, IPOPT defaults, θ as decision variables, sub-gradient updates (issue 7's
+baseline). ``murkit dock FILE --set ...`` takes them one by one; :func:`load_docking_scenario` takes the tuple as
+overrides."""
 
 
 def _check_links(doc: DockingScenarioFile, file: str | None) -> set[frozenset[str]]:
@@ -200,7 +232,16 @@ def _bluerov_options(b: BlueRovFile | None) -> BlueRovPlantOptions:
 
 
 def _settings(c: ControllerFile) -> DmpcSettings:
-    """The docking MPC's settings from ``controller:`` (angles in rad, the tableau by name)."""
+    """The docking MPC's settings from ``controller:`` (angles in rad, the tableau by name).
+
+    ``max_iter`` and ``final_max_iter`` left out take the solver's defaults (``DEFAULT_MAX_ITER``,
+    ``DEFAULT_FINAL_MAX_ITER`` for ``sqp``).
+    """
+    given = c.solver.model_fields_set
+    max_iter = c.solver.max_iter if "max_iter" in given else DEFAULT_MAX_ITER[c.solver.name]
+    final = c.solver.final_max_iter
+    if final is None and c.solver.name == "sqp" and "final_max_iter" not in given:
+        final = DEFAULT_FINAL_MAX_ITER
     return DmpcSettings(
         dt=c.dt,
         horizon=c.horizon,
@@ -213,10 +254,10 @@ def _settings(c: ControllerFile) -> DmpcSettings:
         solver=c.solver.name,
         expand=c.solver.expand,
         warm_start=c.solver.warm_start,
-        solver_options={"max_iter": c.solver.max_iter, **c.solver.options},
+        solver_options={"max_iter": max_iter, **c.solver.options},
         multiplier_update=c.multiplier_update,
         consensus=c.consensus,
-        final_max_iter=c.solver.final_max_iter,
+        final_max_iter=final,
         time_budget=c.time_budget,
     )
 

@@ -136,10 +136,13 @@ class SolverFile(StrictModel):
     """``controller.solver``: the local-problem solver and its options (see ``DmpcSettings.solver``).
 
     ``ipopt`` (stage-wise, expanded, primal–dual warm start), ``fatrop`` (stage structure handed over),
-    ``sqp`` (``sqpmethod`` + HPIPM; ``max_iter`` is the SQP iterations per round, 1 = real-time iteration)
-    or ``ipopt-opti-faithful`` (the source's configuration: Opti, IPOPT defaults, warm start from the
-    previous sample only; ``expand``, ``warm_start``, ``max_iter`` and ``options`` do not apply to it).
-    ``final_max_iter`` (``sqp`` only): SQP iterations of each sample's final round, whose plan is applied.
+    ``sqp`` (the default: ``sqpmethod`` + a QP solver on the stage structure; ``max_iter`` is the SQP
+    iterations per round, 1 = real-time iteration) or ``ipopt-opti-faithful`` (the source's configuration:
+    Opti, IPOPT defaults, warm start from the previous sample only; ``expand``, ``warm_start``, ``max_iter``
+    and ``options`` do not apply to it). ``max_iter`` left out: the solver's entry of
+    :data:`~murkit.docking.setup.DEFAULT_MAX_ITER` (1 for ``sqp``, 200 for IPOPT and fatrop).
+    ``final_max_iter`` (``sqp`` only): SQP iterations of each sample's final round, whose plan is applied;
+    left out: :data:`~murkit.docking.setup.DEFAULT_FINAL_MAX_ITER` for ``sqp``.
     ``options``: passed to the solver (IPOPT or fatrop sub-options, ``sqpmethod`` options such as ``qpsol``
     and ``qpsol_options``); CasADi refuses unknown ones when the controller is built.
     """
@@ -148,7 +151,7 @@ class SolverFile(StrictModel):
     expand: bool = _DMPC["expand"]
     warm_start: bool = _DMPC["warm_start"]
     max_iter: Annotated[int, Field(ge=1, le=MAX_COUNT)] = _DMPC["solver_options"]["max_iter"]
-    final_max_iter: Annotated[int, Field(ge=1, le=MAX_COUNT)] | None = _DMPC["final_max_iter"]
+    final_max_iter: Annotated[int, Field(ge=1, le=MAX_COUNT)] | None = None
     options: dict[str, Any] = Field(default_factory=dict)
 
 

@@ -6,11 +6,13 @@ import re
 from pathlib import Path
 
 from murkit.docking.agents.processes import pid_running, wait_pid_gone
+from murkit.scenario.docking import CONFIGURATIONS
 
 P7 = Path(__file__).resolve().parents[3] / "examples" / "docking-p7.yaml"
 AGENT_MODULE = "murkit.docking.agents.agent_process"
 
 SHORT_P7 = [
+    *CONFIGURATIONS["ipopt"],
     "controller.weights.R=[0.01, 0.01, 0.01]",
     "controller.weights.P=[150, 150, 150]",
     "controller.rounds=3",
@@ -22,7 +24,8 @@ SHORT_P7 = [
 Table P7 but at a tenth of the separation (0.58 m instead of 5.83 m), so every camera still sees its target at
 t = 0; input weight R = 0.01 and pose weight P = 150 (instead of 10 and 15) so the vehicles close at full thrust
 and dock within the run (in-process: at t = 2.3 s, sample 46 of 60); 3 negotiation rounds instead of 15 and
-horizon 15 instead of 30 (local solves about 4x cheaper)."""
+horizon 15 instead of 30 (local solves about 4x cheaper); the IPOPT configuration these tests were written for
+(the default before issue 17)."""
 
 ORPHAN_WAIT_S = 10.0
 """s: how long a stopped agent may take to disappear (it gets SIGTERM, then SIGKILL after 3 s grace)."""
