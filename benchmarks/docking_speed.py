@@ -1,4 +1,4 @@
-"""Docking controller in real time (issue 7, item 3): the fast configuration against the source-faithful one.
+"""Docking controller in real time (issue 7, item 3; issue 17, item 4): the default against the source-faithful one.
 
 Scenario (stated, because Table P7 as given never docks): ``examples/docking-p7.yaml`` with the input weight
 ``R = diag(0.01, 0.01, 0.01)`` instead of P7's ``diag(10, 10, 10)``, for both configurations (with R = 10 the
@@ -11,14 +11,15 @@ the capture (``simulation.stop_at_capture``) or after 800 samples; ``quick`` run
 * **Source-faithful** (:data:`FAITHFUL`): CasADi Opti, IPOPT with its defaults (MX graph, not expanded, no
   dual warm start), every round started from the previous sample's solution, θ as decision variables,
   projected sub-gradient updates, L = 15.
-* **Fast** (:data:`FAST`): the same scenario and the same L = 15 rounds; the local problem reduced in closed
-  form, a real-time-iteration SQP with a structure-exploiting QP solver, a converged final round, Nesterov's
-  multiplier updates.
+* **Default** (:data:`FAST`, the real-time configuration ``murkit dock`` runs without overrides): the same
+  scenario and the same L = 15 rounds; the local problem reduced in closed form, a real-time-iteration SQP
+  with a sparse active-set QP solver, a converged final round, Nesterov's multiplier updates.
 
 Metric: the time each vehicle spends computing per sample, all L rounds included (its local solves and
 multiplier updates, :attr:`murkit.docking.dmpc.AgentStep.compute_cpu_time`), as CPU time of the
-process (the harness pins it to one core; wall-clock figures are in the notes); median and 95th percentile over
-both vehicles' samples. Closed-loop results: docking time, worst cone violation up to docking (bearing beyond
+process (the harness pins it to one core; wall-clock figures are in the notes); median, 95th and 99th
+percentile over both vehicles' samples, the machine's load average during the runs in the note (CPU time
+still grows on a loaded machine: shared caches and cores). Closed-loop results: docking time, worst cone violation up to docking (bearing beyond
 the half-angle), worst excess of the distance to O_A over d_max. "At least as good" allows the solver-tolerance
 noise of :data:`CONE_TOL` and :data:`DISTANCE_TOL`.
 
@@ -29,6 +30,7 @@ it inside the harness (``run``); ``rows(quick)`` returns plain dictionaries.
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -37,26 +39,24 @@ from typing import Any
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+from murkit.scenario.docking import CONFIGURATIONS  # noqa: E402
+
 SCENARIO = ROOT / "examples" / "docking-p7.yaml"
 
 COMMON = ["controller.weights.R=[0.01, 0.01, 0.01]", "simulation.stop_at_capture=true"]
 """Overrides of both configurations: the stated scenario change (R) and stopping at capture."""
 
-FAITHFUL = ["controller.solver.name=ipopt-opti-faithful", "controller.consensus=states"]
+FAITHFUL = list(CONFIGURATIONS["source-faithful"])
 """The source-faithful configuration (Opti, IPOPT defaults, warm start from the previous sample only)."""
 
-FAST = [
-    "controller.solver.name=sqp",
-    "controller.solver.max_iter=1",
-    "controller.solver.final_max_iter=20",
-    "controller.consensus=closed-form",
-    "controller.multiplier_update=nesterov",
-]
-"""The fast configuration: θ eliminated in closed form (the exact 6-state reduction of the local problem), one
-SQP iteration per round (real-time iteration: ``sqpmethod`` with HPIPM on the stage structure, expanded SX,
-one packed call per solve, primal–dual warm start from the previous round and the shifted previous sample), the
-final round's SQP converged (at most 20 iterations, usually 1) so the applied plan meets the hard constraints,
-Nesterov-accelerated multiplier updates with gradient restart; L = 15 rounds as Table P7."""
+FAST = list(CONFIGURATIONS["real-time"])
+"""The default (real-time) configuration, named so that the benchmark measures it whatever the file sets: θ
+eliminated in closed form (the exact 6-state reduction of the local problem), one SQP iteration per round
+(real-time iteration: ``sqpmethod`` with the sparse active-set QP solver on expanded SX, one packed call per
+solve, primal–dual warm start from the previous round and the shifted previous sample), the final round's SQP
+converged (at most 20 iterations, usually 1) so the applied plan meets the hard constraints, Nesterov-accelerated
+multiplier updates with gradient restart; L = 15 rounds as Table P7."""
 
 QUICK_SAMPLES = 30
 """Samples of the quick run (1.5 s of the scenario)."""
@@ -70,11 +70,14 @@ CONE_TOL = math.radians(0.01)
 DISTANCE_TOL = 1e-6
 """m: distance violations closer than this count as equal (IPOPT's interior-point tolerance ~1e-8 m)."""
 
-MEDIAN_TARGET = 0.050
-"""s: median per vehicle and sample (δt, issue 7)."""
+MEDIAN_TARGET = 0.015
+"""s: median per vehicle and sample (issue 17, item 4)."""
 
 P95_TARGET = 0.100
 """s: 95th percentile per vehicle and sample (issue 7)."""
+
+P99_TARGET = 0.050
+"""s: 99th percentile per vehicle and sample: within the sample time δt (issue 17, item 4)."""
 
 SPEEDUP_TARGET = 6.0
 """Median speed-up over the source-faithful configuration (issue 7)."""
@@ -92,6 +95,7 @@ def measure(overrides: list[str], samples: int) -> dict[str, Any]:
     from murkit.docking.run import run_docking
     from murkit.scenario.docking import load_docking_scenario
 
+    load0 = os.getloadavg()[0]
     sc = load_docking_scenario(SCENARIO, [*COMMON, f"simulation.samples={samples}", *overrides])
     t0 = time.perf_counter()
     r = run_docking(sc)
@@ -105,6 +109,7 @@ def measure(overrides: list[str], samples: int) -> dict[str, Any]:
         "samples": int(r.t.size - 1),
         "failed": int(sum(np.sum(r.failed_solves[v]) for v in names)),
         "run_wall": time.perf_counter() - t0,
+        "load": 0.5 * (load0 + os.getloadavg()[0]),
     }
 
 
@@ -119,6 +124,7 @@ def rows(quick: bool) -> list[dict[str, Any]]:
     fast = measure(FAST, samples)
     med_f, med_b = float(np.median(fast["cpu"])), float(np.median(base["cpu"]))
     p95_f, p95_b = float(np.percentile(fast["cpu"], 95)), float(np.percentile(base["cpu"], 95))
+    p99_f, p99_b = float(np.percentile(fast["cpu"], 99)), float(np.percentile(base["cpu"], 99))
     wall = (
         f"wall clock: fast median {1e3 * np.median(fast['wall']):.1f} ms, p95 "
         f"{1e3 * np.percentile(fast['wall'], 95):.1f} ms; faithful median {1e3 * np.median(base['wall']):.0f} ms"
@@ -146,6 +152,17 @@ def rows(quick: bool) -> list[dict[str, Any]]:
             "threshold": ("<=", 1e3 * P95_TARGET),
             "met": p95_f <= P95_TARGET,
             "note": "95th percentile over both vehicles' samples",
+        },
+        {
+            "metric": "docking P7 (R=0.01): p99 compute per vehicle and sample, ms",
+            "value": 1e3 * p99_f,
+            "baseline": 1e3 * p99_b,
+            "ratio": p99_f / p99_b,
+            "target": f"<= {1e3 * P99_TARGET:.0f}",
+            "threshold": ("<=", 1e3 * P99_TARGET),
+            "met": p99_f <= P99_TARGET,
+            "note": f"99th percentile; load average during the runs {fast['load']:.1f} / {base['load']:.1f} "
+            f"(default / faithful) on {os.cpu_count()} cores",
         },
         {
             "metric": "docking P7 (R=0.01): speed-up of the median over source-faithful",
@@ -226,5 +243,4 @@ def _print(table: list[dict[str, Any]]) -> None:
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(ROOT / "src"))
     _print(rows("--quick" in sys.argv[1:]))

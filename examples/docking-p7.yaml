@@ -1,7 +1,17 @@
 # Rendezvous and docking of two planar vehicles under the distributed MPC (spec 05; Table P7 of spec 06).
 # v1 inspects the fixed object O_A (keeps it in its front camera and stays within 3 m of it) while it
 # rendezvous with v2; v1's port camera watches v2 and v2's starboard camera watches v1.
-# Run:  murkit dock examples/docking-p7.yaml --out results/p7
+#
+# What each run shows, and how long it takes (800 samples = 40 s simulated; real-time configuration below):
+#   murkit dock examples/docking-p7.yaml --out results/p7
+#     Table P7 as given (R = 10): the vehicles creep, 5.83 m -> 5.40 m in 40 s, and do NOT dock. The input
+#     weight, not a bug: over the 1.5 s horizon the receding-horizon gain is 0.06 N/m, a 513 s time constant
+#     (docs/theory/docking.md, "Why Table P7's R = 10 does not dock"). About 1 min of compute on an idle
+#     2-core machine, 6 min measured at load 5.
+#   murkit dock examples/docking-p7.yaml --out results/p7-docks --set "controller.weights.R=[0.01, 0.01, 0.01]"
+#     The behaviour the source describes: full thrust, cones and d_max active, docked at about t = 21 s.
+#   Add the source's own solver configuration (below) to reproduce its timing: about 1.1 s per sample, so
+#   about 15 min for the 800 samples.
 murkit: 1
 name: docking-p7
 description: Table P7 of spec 06, the source's docking scenario.
@@ -35,16 +45,19 @@ controller:
   rounds: 15          # L negotiation rounds per sample
   kappa: 30           # LOS multiplier step
   gamma: 2            # consensus multiplier step
-  # Table P7's weights. With R = 10 the input cost dominates the rendezvous pull P (eta - theta): the vehicles
-  # close only about 0.4 m in 40 s (not docked). With --set "controller.weights.R=[0.01, 0.01, 0.01]" they
-  # move at nearly full thrust, the cones and d_max become active, and they dock at about t = 21 s.
+  # Table P7's weights. With R = 10 the input cost outweighs what the 1.5 s horizon gains from moving: the
+  # vehicles close only about 0.4 m in 40 s (not docked; no reading of the cost docks in 40 s, not even an
+  # input normalised by u_max or an infinite horizon). R = 0.01 (or below about 0.1) docks, at about t = 21 s.
   weights: {P: [15, 15, 15], W: [10, 10, 10], R: [10, 10, 10]}
   discretisation: rk4
   cone_margin_deg: 0  # safety margin inside the field of view (the source used none)
   # The real-time configuration (the default): one SQP iteration per round on the closed-form local problem,
-  # the final round converged, Nesterov's multiplier updates. The source's own configuration, for reproduction:
+  # the final round converged (final_max_iter 20), Nesterov's multiplier updates. The source's own
+  # configuration, for reproduction:
   #   --set controller.solver.name=ipopt-opti-faithful --set controller.consensus=states
   #   --set controller.multiplier_update=subgradient
+  # (IPOPT on the stage-wise problem, the former default: controller.solver.name=ipopt, with max_iter=200 and
+  # multiplier_update=subgradient; murkit.scenario.docking.CONFIGURATIONS names all three.)
   solver: {name: sqp, expand: true, warm_start: true, max_iter: 1}
   multiplier_update: nesterov
 
