@@ -13,7 +13,7 @@ the capture (``simulation.stop_at_capture``) or after 800 samples; ``quick`` run
   projected sub-gradient updates, L = 15.
 * **Default** (:data:`FAST`, the real-time configuration ``murkit dock`` runs without overrides): the same
   scenario and the same L = 15 rounds; the local problem reduced in closed form, a real-time-iteration SQP
-  with a sparse active-set QP solver, a converged final round, Nesterov's multiplier updates.
+  with HPIPM on the stage structure, a converged final round, Nesterov's multiplier updates.
 
 Metric: the time each vehicle spends computing per sample, all L rounds included (its local solves and
 multiplier updates, :attr:`murkit.docking.dmpc.AgentStep.compute_cpu_time`), as CPU time of the
@@ -53,9 +53,9 @@ FAITHFUL = list(CONFIGURATIONS["source-faithful"])
 FAST = list(CONFIGURATIONS["real-time"])
 """The default (real-time) configuration, named so that the benchmark measures it whatever the file sets: θ
 eliminated in closed form (the exact 6-state reduction of the local problem), one SQP iteration per round
-(real-time iteration: ``sqpmethod`` with the sparse active-set QP solver on expanded SX, one packed call per
+(real-time iteration: ``sqpmethod`` with HPIPM on the stage structure, expanded SX, one packed call per
 solve, primal–dual warm start from the previous round and the shifted previous sample), the final round's SQP
-converged (at most 20 iterations, usually 1) so the applied plan meets the hard constraints, Nesterov-accelerated
+converged (at most 4 iterations, usually 1) so the applied plan meets the hard constraints, Nesterov-accelerated
 multiplier updates with gradient restart; L = 15 rounds as Table P7."""
 
 QUICK_SAMPLES = 30

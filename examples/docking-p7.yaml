@@ -52,7 +52,7 @@ controller:
   discretisation: rk4
   cone_margin_deg: 0  # safety margin inside the field of view (the source used none)
   # The real-time configuration (the default): one SQP iteration per round on the closed-form local problem,
-  # the final round converged (final_max_iter 20), Nesterov's multiplier updates. The source's own
+  # the final round converged (final_max_iter 4), Nesterov's multiplier updates. The source's own
   # configuration, for reproduction:
   #   --set controller.solver.name=ipopt-opti-faithful --set controller.consensus=states
   #   --set controller.multiplier_update=subgradient

@@ -185,11 +185,11 @@ def test_overrides_are_typed_and_validated() -> None:
 
 def test_default_configuration_is_the_real_time_one() -> None:
     """The shipped P7 file and a file without solver keys both run the real-time configuration (issue 17,
-    item 4): SQP, one iteration per round, the final round converged in at most 20, closed-form consensus,
+    item 4): SQP, one iteration per round, the final round converged in at most 4, closed-form consensus,
     Nesterov updates; naming IPOPT without ``max_iter`` gives it its own 200 iterations, not the SQP's one."""
     for sc in (load_docking_scenario(P7), load_docking_scenario(P7, CONFIGURATIONS["real-time"])):
         c = sc.controller
-        assert (c.solver, c.solver_options["max_iter"], c.final_max_iter) == ("sqp", 1, 20)
+        assert (c.solver, c.solver_options["max_iter"], c.final_max_iter) == ("sqp", 1, 4)
         assert (c.multiplier_update, c.consensus) == ("nesterov", "closed-form")
     data = _data()
     del data["controller"]["solver"]

@@ -165,9 +165,12 @@ DEFAULT_MAX_ITER = {"sqp": 1, "ipopt": 200, "fatrop": 200, "ipopt-opti-faithful"
 """Iterations per round when a scenario does not give ``max_iter``: one SQP iteration (the real-time iteration
 of the default configuration), 200 for the interior-point solvers (unused by the source-faithful one, which runs
 IPOPT's defaults)."""
-DEFAULT_FINAL_MAX_ITER = 20
-"""SQP iterations of a sample's final round by default (``"sqp"`` only): usually 1 is enough, the limit bounds
-the rare sample in which many constraints change activity."""
+DEFAULT_FINAL_MAX_ITER = 4
+"""SQP iterations of a sample's final round by default (``"sqp"`` only). Measured on P7 with R = 0.01 (440
+samples, through the capture): 4 and 20 give the same closed loop (docked at 21.0 s, worst negotiated cone
+overshoot 0.1145° in both, d_max held to 1e-15 m, no failed solves), while 4 cuts v2's 99th percentile of
+compute per sample from 272 ms to 162 ms and its maximum from 289 ms to 185 ms (same machine, load 4-5 on 2
+cores): the long final rounds are the samples in which many constraints change activity."""
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
