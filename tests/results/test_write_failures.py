@@ -116,12 +116,12 @@ def test_a_full_disk_injected_at_the_writer(
     """The stream writer's write fails with ENOSPC (injected; every machine): ``murkit simulate`` returns 74
     with one paragraph naming the folder and the cause, and the summary says ``"failed"``."""
     from murkit.cli import main
-    from murkit.sim import trajectory
+    from murkit.sim import recorder
 
     def full(self: object) -> None:
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(trajectory.StreamWriter, "flush", full)
+    monkeypatch.setattr(recorder.StreamWriter, "flush", full)
     out = tmp_path / "run"
     code = main(["simulate", str(scenario), "--out", str(out), "--no-figures"])
     err = capsys.readouterr().err
