@@ -347,7 +347,9 @@ def run(args: argparse.Namespace) -> int:
     if args.kind == "drag":
         return _run_drag(args)
     if args.kind == "thruster":
-        return _run_thruster(args)
+        from murkit.cli.identify_thruster import run_thruster
+
+        return run_thruster(args)
     from murkit.cli.identify_decay import run_free_decay
 
     return run_free_decay(args)
@@ -449,144 +451,6 @@ def _run_drag(args: argparse.Namespace) -> int:
             f"{res.axis}: {q} = {fit.params[0]:.5g} [{fit.ci_low[0]:.5g}, {fit.ci_high[0]:.5g}], "
             f"{lin} = {fit.params[1]:.5g} [{fit.ci_low[1]:.5g}, {fit.ci_high[1]:.5g}] "
             f"({int(fit.included.sum())} points, {len(fit.exclusions)} excluded)\n"
-        )
-    sys.stdout.write(f"results in {out}\n")
-    return 0
-
-
-def _hull(args: argparse.Namespace) -> Any:
-    import json
-
-    import numpy as np
-
-    from murkit.sysid.pipeline import HullDrag
-
-    if args.hull_coefficients is not None:
-        c1, c2 = args.hull_coefficients
-        if not (math.isfinite(c1) and math.isfinite(c2) and c1 >= 0.0 and c2 >= 0.0):
-            raise MurkitInputError("--hull-coefficients must be two numbers >= 0", key="--hull-coefficients")
-        return (c1, c2)
-    if args.hull_drag is None:
-        return None
-    path = args.hull_drag
-    try:
-        doc = json.loads(Path(path).read_text(encoding="utf-8"))
-        block = doc["axes"][args.hull_axis]
-        params = block["parameters"]
-        coefficients = np.array([float(params["quadratic"]["value"]), float(params["linear"]["value"])])
-        cov = np.array(block["covariance"], dtype=float).reshape(2, 2)
-        if not (np.all(np.isfinite(coefficients)) and np.all(np.isfinite(cov))):
-            raise ValueError("non-finite values")
-        return HullDrag(coefficients=coefficients, cov=cov)
-    except FileNotFoundError:
-        raise DataError("file not found", file=path) from None
-    except (ValueError, KeyError, TypeError):
-        raise DataError(
-            f"not a drag_fit.json with axis '{args.hull_axis}' (expected axes.{args.hull_axis}.parameters)",
-            file=path,
-            key=f"axes.{args.hull_axis}",
-        ) from None
-
-
-def _run_thruster(args: argparse.Namespace) -> int:
-    from murkit.sysid import plots, serialize
-    from murkit.sysid.data import read_bollard_runs, read_tow_runs
-    from murkit.sysid.pipeline import identify_thruster
-    from murkit.sysid.preset_writer import load_base, preset_text, thruster_preset
-
-    groups = _split_items(args.data, ("bollard", "tow"), "bollard", "kind")
-    from murkit.sysid.data import is_steady_point_table
-
-    tables = [p for p in groups.get("bollard", []) if Path(p).is_file() and is_steady_point_table(p)]
-    if tables:
-        from murkit.cli.identify_points import run_points
-
-        if len(tables) != sum(len(v) for v in groups.values()):
-            raise MurkitInputError(
-                "steady-point tables (no 't' column) cannot be mixed with time series or tows", key="DATA"
-            )
-        return run_points(args, tables, _outlier_alpha(args), _write)
-    steady = _steady(args)
-    alpha = _outlier_alpha(args)
-    _positive("--rho", args.rho)
-    _positive("--diameter", args.diameter)
-    if args.thrusters < 1:
-        raise MurkitInputError("--thrusters must be >= 1", key="--thrusters")
-    if not 0.0 <= args.thruster_angle_deg < 90.0:
-        raise MurkitInputError("--thruster-angle-deg must be in [0, 90)", key="--thruster-angle-deg")
-    bollard = [r for p in groups.get("bollard", []) for r in read_bollard_runs(p)]
-    tows = [r for p in groups.get("tow", []) for r in read_tow_runs(p, require_pwm=True)]
-    hull = _hull(args)
-    all_files = [p for paths in groups.values() for p in paths]
-    if tows and hull is None:
-        raise MurkitInputError(
-            "tow data need the hull drag: give --hull-drag DRAG_FIT.json or --hull-coefficients C1 C2"
-        )
-    try:
-        result = identify_thruster(
-            bollard,
-            tows,
-            hull=hull,
-            bracket=_bracket(args, "surge"),
-            rho=args.rho,
-            diameter=args.diameter,
-            thruster_count=args.thrusters,
-            axis_cos=math.cos(math.radians(args.thruster_angle_deg)),
-            steady=steady,
-            outlier_alpha=alpha,
-        )
-        base_name = args.base_preset or (DEFAULT_THRUSTER_BASE_TOW if tows else DEFAULT_THRUSTER_BASE_BOLLARD)
-        base, _ = load_base(base_name)
-        reverse = float(getattr(base.thrusters[0].model, "reverse_ratio", 1.0)) if base.thrusters else 1.0
-        model = serialize.thruster_model_entry(result, all_files, reverse)
-    except ValueError as err:
-        raise _fail(err, all_files) from None
-    name = args.name or f"{base.name}-identified"
-    preset = thruster_preset(
-        base_name,
-        model,
-        name=name,
-        description=f"{base.description} Thruster model identified by murkit identify thruster.",
-        source_line=f"murkit identify thruster on {', '.join(all_files)}",
-    )
-    doc = serialize.thruster_json(result)
-    doc["preset"] = "preset.yaml"
-    doc["preset_model"] = model
-    blobs: dict[str, bytes] = {}
-    if result.rpm_fit is not None:
-        blobs["rpm_map.png"] = plots.rpm_figure(result)
-    if result.static_maps is not None:
-        blobs["static_maps.png"] = plots.static_maps_figure(result)
-    if result.kt_fit is not None:
-        blobs["kt_fit.png"] = plots.kt_figure(result)
-    if result.loss_map is not None:
-        blobs["thrust_loss.png"] = plots.thrust_loss_figure(result)
-    summary = {
-        "kind": "identify",
-        "command": "thruster",
-        "files": all_files,
-        "outputs": ["thruster_fit.json", "preset.yaml", *blobs],
-        "base_preset": base.name,
-        "preset_name": name,
-    }
-    header = [f"murkit preset written by 'murkit identify thruster' (base preset: {base.name})"]
-    out = _write(
-        args.out,
-        args.force,
-        {"preset.yaml": preset_text(preset, header)},
-        blobs,
-        {"thruster_fit.json": doc, "summary.json": summary},
-    )
-    if result.static_maps is not None:
-        sm = result.static_maps
-        sys.stdout.write(
-            f"static maps: R^2 pwm = {sm.r2_pwm:.4f}, quadratic-rpm = {sm.r2_quadratic_rpm:.4f}\n"
-        )
-    if result.kt_fit is not None:
-        k = result.kt_fit.fit
-        sys.stdout.write(
-            f"K_T = {k.params[0]:.5g} [{k.ci_low[0]:.5g}, {k.ci_high[0]:.5g}] + "
-            f"({k.params[1]:.5g} [{k.ci_low[1]:.5g}, {k.ci_high[1]:.5g}]) J\n"
         )
     sys.stdout.write(f"results in {out}\n")
     return 0

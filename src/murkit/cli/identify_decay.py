@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -41,10 +42,24 @@ def _decay_rig(args: argparse.Namespace) -> Any:
         raise
 
 
-def run_free_decay(args: argparse.Namespace) -> int:
-    """Run ``murkit identify free-decay``; returns the exit status."""
-    import numpy as np
+def _decay_runs(args: argparse.Namespace) -> list[Any]:
+    """Read every run of the ``DATA`` files, in order, and check ``--fit-run`` against them.
 
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The ``identify free-decay`` arguments.
+
+    Returns
+    -------
+    list of DecayRun
+        The runs of all files, in order.
+
+    Raises
+    ------
+    MurkitInputError
+        When a ``DATA`` item is written ``KEY=PATH`` or ``--fit-run`` is not one of the runs.
+    """
     from murkit.sysid.data import read_decay_runs
 
     for item in args.data:
@@ -55,11 +70,70 @@ def run_free_decay(args: argparse.Namespace) -> int:
         raise MurkitInputError(
             f"--fit-run {args.fit_run}: the data hold runs 1..{len(runs)}", key="--fit-run"
         )
-    theta0 = None
-    if args.theta0 is not None:
-        theta0 = np.asarray(args.theta0, dtype=float)
-        if not np.all(np.isfinite(theta0)) or theta0[2] < 0.0 or theta0[3] < 0.0:
-            raise MurkitInputError("--theta0 must be finite, with damping >= 0", key="--theta0")
+    return runs
+
+
+def _theta0(args: argparse.Namespace) -> Any:
+    """The start of the fit from ``--theta0``, or None for the pendulum-equation guess.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The ``identify free-decay`` arguments.
+
+    Returns
+    -------
+    numpy.ndarray or None
+        ``[r_b,y, r_b,z, D_|v|v, D_v]`` (m, m, kg/m, kg/s), shape (4,); None when not given.
+
+    Raises
+    ------
+    MurkitInputError
+        When a value is not finite or a damping is negative.
+    """
+    import numpy as np
+
+    if args.theta0 is None:
+        return None
+    theta0 = np.asarray(args.theta0, dtype=float)
+    if not np.all(np.isfinite(theta0)) or theta0[2] < 0.0 or theta0[3] < 0.0:
+        raise MurkitInputError("--theta0 must be finite, with damping >= 0", key="--theta0")
+    return theta0
+
+
+def _print_decay_summary(result: Any, warnings: Sequence[str], out: Path) -> None:
+    """Write the fitted parameters with their intervals and the run errors to stdout, warnings to stderr.
+
+    Parameters
+    ----------
+    result : FreeDecayFit
+        The fit.
+    warnings : sequence of str
+        The fit's warnings.
+    out : Path
+        The result folder written.
+    """
+    fit = result.fit
+    units = ("m", "m", "kg/m", "kg/s")
+    for k, pname in enumerate(fit.names):
+        sys.stdout.write(
+            f"{pname} = {fit.params[k]:.5g} [{fit.ci_low[k]:.5g}, {fit.ci_high[k]:.5g}] {units[k]}\n"
+        )
+    sys.stdout.write(
+        f"equilibrium roll {math.degrees(result.equilibrium_angle):.3f} deg; fitted run {result.fit_run}: "
+        f"RMS {math.degrees(math.sqrt(result.mse_fit_run)):.3g} deg\n"
+    )
+    for label, mse in result.mse_other_runs.items():
+        sys.stdout.write(f"  {label}: MSE {mse:.3g} rad^2 (RMS {math.degrees(math.sqrt(mse)):.3g} deg)\n")
+    for warning in warnings:
+        sys.stderr.write(f"murkit identify: warning: {warning}\n")
+    sys.stdout.write(f"results in {out}\n")
+
+
+def run_free_decay(args: argparse.Namespace) -> int:
+    """Run ``murkit identify free-decay``; returns the exit status."""
+    runs = _decay_runs(args)
+    theta0 = _theta0(args)
     rig = _decay_rig(args)
 
     from murkit.errors import SolverError
@@ -109,19 +183,5 @@ def run_free_decay(args: argparse.Namespace) -> int:
         blobs,
         {"free_decay_fit.json": doc, "summary.json": summary},
     )
-    fit = result.fit
-    units = ("m", "m", "kg/m", "kg/s")
-    for k, pname in enumerate(fit.names):
-        sys.stdout.write(
-            f"{pname} = {fit.params[k]:.5g} [{fit.ci_low[k]:.5g}, {fit.ci_high[k]:.5g}] {units[k]}\n"
-        )
-    sys.stdout.write(
-        f"equilibrium roll {math.degrees(result.equilibrium_angle):.3f} deg; fitted run {result.fit_run}: "
-        f"RMS {math.degrees(math.sqrt(result.mse_fit_run)):.3g} deg\n"
-    )
-    for label, mse in result.mse_other_runs.items():
-        sys.stdout.write(f"  {label}: MSE {mse:.3g} rad^2 (RMS {math.degrees(math.sqrt(mse)):.3g} deg)\n")
-    for warning in doc["warnings"]:
-        sys.stderr.write(f"murkit identify: warning: {warning}\n")
-    sys.stdout.write(f"results in {out}\n")
+    _print_decay_summary(result, doc["warnings"], out)
     return 0

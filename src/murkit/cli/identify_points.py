@@ -12,6 +12,7 @@ import argparse
 import math
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 from murkit.errors import DataError, MurkitInputError
@@ -43,6 +44,31 @@ def _preset_model(result: Any, law: str) -> tuple[dict[str, Any], str | None]:
         "map; the power-law model is in thruster_fit.json (power_law.model)"
     )
     return source_law_entry(result), note
+
+
+def _print_points_summary(result: Any, warnings: Sequence[str], out: Path) -> None:
+    """Write the per-voltage fit quality to stdout, the notes and warnings to stderr.
+
+    Parameters
+    ----------
+    result : ThrusterPointsResult
+        The fits.
+    warnings : sequence of str
+        The warnings written to ``thruster_fit.json``.
+    out : Path
+        The result folder written.
+    """
+    pl = result.power_law
+    for v in pl.voltages:
+        data_ratio = pl.reverse_ratio_data.get(v)
+        shown = "" if data_ratio is None else f" (table {data_ratio:.3f})"
+        sys.stdout.write(
+            f"{v:g} V: RMS {100.0 * pl.rms_fraction[v]:.2f} % of peak thrust, reverse/forward "
+            f"{pl.reverse_ratio_fit[v]:.3f}{shown}\n"
+        )
+    for line in (*result.notes, *warnings):
+        sys.stderr.write(f"murkit identify: note: {line}\n")
+    sys.stdout.write(f"results in {out}\n")
 
 
 def run_points(
@@ -116,15 +142,5 @@ def run_points(
         args.out, args.force, {"preset.yaml": preset_text(preset, header)}, blobs,
         {"thruster_fit.json": doc, "summary.json": summary},
     )  # fmt: skip
-    pl = result.power_law
-    for v in pl.voltages:
-        data_ratio = pl.reverse_ratio_data.get(v)
-        shown = "" if data_ratio is None else f" (table {data_ratio:.3f})"
-        sys.stdout.write(
-            f"{v:g} V: RMS {100.0 * pl.rms_fraction[v]:.2f} % of peak thrust, reverse/forward "
-            f"{pl.reverse_ratio_fit[v]:.3f}{shown}\n"
-        )
-    for line in (*result.notes, *doc["warnings"]):
-        sys.stderr.write(f"murkit identify: note: {line}\n")
-    sys.stdout.write(f"results in {out}\n")
+    _print_points_summary(result, doc["warnings"], out)
     return 0
