@@ -67,7 +67,17 @@ ran to their iteration limit); the primal tolerance stays 1e-6, so the hard cons
 
 QPSOL_DEFAULTS: dict[str, dict[str, Any]] = {
     "qrqp": {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False},
-    "hpipm": {"error_on_fail": False, "hpipm": {"mode": "speed", "iter_max": 50}},
+    "hpipm": {
+        "error_on_fail": False,
+        "hpipm": {
+            "mode": "speed",
+            "iter_max": 20,
+            "res_g_max": 1e-3,
+            "res_b_max": 1e-6,
+            "res_d_max": 1e-6,
+            "res_m_max": 1e-6,
+        },
+    },
     "osqp": {
         "error_on_fail": False,
         "warm_start_primal": True,
@@ -76,7 +86,13 @@ QPSOL_DEFAULTS: dict[str, dict[str, Any]] = {
     },
 }
 """Options of the QP solvers the ``"sqp"`` solver may use (``qpsol`` in ``solver_options``), silent; a failed
-QP is reported through the SQP method's status, not raised."""
+QP is reported through the SQP method's status, not raised. HPIPM's stationarity residual ``res_g_max`` is
+1e-3, as the SQP's ``tol_du`` and for the same reason (cost gradients of order 1 to 1e3: at its default the
+interior-point QP ran to its iteration limit), its feasibility and complementarity residuals 1e-6, and at most
+20 iterations. Measured on P7 with R = 0.01 (440 samples through the capture, both runs side by side): against
+HPIPM's defaults with 50 iterations, the median compute per vehicle and sample fell by about 12 % with the
+tolerances and v2's 99th percentile from 89 ms to 53 ms with the 20 iterations, for the same closed loop (docked
+at 21.0 s, cone overshoot equal to 2e-5°, d_max held to 2e-10 m)."""
 
 LocalItem = tuple[str, Any]
 """``("cone", CameraSpec)`` or ``("distance", DistanceLimit)``: a purely local constraint."""
