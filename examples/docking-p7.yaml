@@ -6,8 +6,8 @@
 #   murkit dock examples/docking-p7.yaml --out results/p7
 #     Table P7 as given (R = 10): the vehicles creep, 5.83 m -> 5.40 m in 40 s, and do NOT dock. The input
 #     weight, not a bug: over the 1.5 s horizon the receding-horizon gain is 0.06 N/m, a 513 s time constant
-#     (docs/theory/docking.md, "Why Table P7's R = 10 does not dock"). About 1 min of compute on an idle
-#     2-core machine, 6 min measured at load 5.
+#     (docs/theory/docking.md, "Why Table P7's R = 10 does not dock"). 2-6 min on a shared 2-core
+#     machine at load 3-5 (measured), about 1 min idle (estimated).
 #   murkit dock examples/docking-p7.yaml --out results/p7-docks --set "controller.weights.R=[0.01, 0.01, 0.01]"
 #     The behaviour the source describes: full thrust, cones and d_max active, docked at about t = 21 s.
 #   Add the source's own solver configuration (below) to reproduce its timing: about 1.1 s per sample, so
