@@ -202,53 +202,84 @@ def build_local_problem(
     local : list
         ``("cone", camera)`` / ``("distance", limit)`` entries in global-parameter order.
     """
-    s = scenario.controller
-    F = planar_step(vehicle, s.dt, s.tableau)
     local = local_items(scenario, vehicle)
-    n_param, n_path = _sizes(local)
-    dp = vehicle.dock_point
-
     if consensus == "closed-form":
         if not closed_form_applies(vehicle):
             raise ValueError(f"{vehicle.name}: closed-form consensus needs every P entry positive")
-        inv4P = ca.DM(0.25 / np.asarray(vehicle.P))
-
-        def state_cost(x: Any, pk: Any) -> Any:
-            c_theta = pk[2:5]
-            return (
-                quadratic(x[3:6], vehicle.W)
-                + ca.dot(pk[0:2], x[0:2])
-                + ca.dot(c_theta, dock_pose(x, dp))
-                - ca.dot(c_theta, inv4P * c_theta)
-            )
-
-        def stage_cost(x: Any, u: Any, pk: Any, p: Any) -> Any:
-            return state_cost(x, pk) + quadratic(u, vehicle.R)
-
-        def terminal_cost(x: Any, pk: Any, p: Any) -> Any:
-            return state_cost(x, pk)
-
-        def path(x: Any, pk: Any, p: Any) -> Any:
-            return _local_rows(local, x, p, s.cone_margin)
-
-        ocp = OcpDefinition(
-            nx=NX,
-            nu=NU,
-            horizon=s.horizon,
-            step=F,
-            stage_cost=stage_cost,
-            terminal_cost=terminal_cost,
-            u_lo=-np.asarray(vehicle.u_max),
-            u_hi=np.asarray(vehicle.u_max),
-            n_stage_param=N_STAGE_PARAM,
-            n_param=n_param,
-            path_constraint=path if n_path else None,
-            n_path=n_path,
-            name=f"dmpc_{vehicle.name}",
-        )
-        return ocp, local
+        return _closed_form_problem(scenario, vehicle, local), local
     if consensus != "states":
         raise ValueError(f"unknown consensus form {consensus!r}")
+    return _states_problem(scenario, vehicle, local), local
+
+
+def _closed_form_problem(
+    scenario: DockingScenario, vehicle: VehicleSpec, local: list[LocalItem]
+) -> OcpDefinition:
+    """The local problem with θ eliminated in closed form: state x (6), input u (3) (module docstring).
+
+    Parameters
+    ----------
+    scenario : DockingScenario
+    vehicle : VehicleSpec
+        Every entry of its P positive.
+    local : list
+        The vehicle's local constraint items (:func:`local_items`).
+    """
+    s = scenario.controller
+    F = planar_step(vehicle, s.dt, s.tableau)
+    n_param, n_path = _sizes(local)
+    dp = vehicle.dock_point
+    inv4P = ca.DM(0.25 / np.asarray(vehicle.P))
+
+    def state_cost(x: Any, pk: Any) -> Any:
+        c_theta = pk[2:5]
+        return (
+            quadratic(x[3:6], vehicle.W)
+            + ca.dot(pk[0:2], x[0:2])
+            + ca.dot(c_theta, dock_pose(x, dp))
+            - ca.dot(c_theta, inv4P * c_theta)
+        )
+
+    def stage_cost(x: Any, u: Any, pk: Any, p: Any) -> Any:
+        return state_cost(x, pk) + quadratic(u, vehicle.R)
+
+    def terminal_cost(x: Any, pk: Any, p: Any) -> Any:
+        return state_cost(x, pk)
+
+    def path(x: Any, pk: Any, p: Any) -> Any:
+        return _local_rows(local, x, p, s.cone_margin)
+
+    return OcpDefinition(
+        nx=NX,
+        nu=NU,
+        horizon=s.horizon,
+        step=F,
+        stage_cost=stage_cost,
+        terminal_cost=terminal_cost,
+        u_lo=-np.asarray(vehicle.u_max),
+        u_hi=np.asarray(vehicle.u_max),
+        n_stage_param=N_STAGE_PARAM,
+        n_param=n_param,
+        path_constraint=path if n_path else None,
+        n_path=n_path,
+        name=f"dmpc_{vehicle.name}",
+    )
+
+
+def _states_problem(scenario: DockingScenario, vehicle: VehicleSpec, local: list[LocalItem]) -> OcpDefinition:
+    """The local problem with θ carried as states: state ``[x (6), θ (3)]``, input ``[u (3), w (3)]``.
+
+    Parameters
+    ----------
+    scenario : DockingScenario
+    vehicle : VehicleSpec
+    local : list
+        The vehicle's local constraint items (:func:`local_items`).
+    """
+    s = scenario.controller
+    F = planar_step(vehicle, s.dt, s.tableau)
+    n_param, n_path = _sizes(local)
+    dp = vehicle.dock_point
 
     def step(z: Any, a: Any) -> Any:
         return ca.vertcat(F(z[0:NX], a[0:NU]), z[NX : NX + NTHETA] + a[NU : NU + NTHETA])
@@ -273,7 +304,7 @@ def build_local_problem(
         return _local_rows(local, z[0:NX], p, s.cone_margin)
 
     inf = np.full(NTHETA, np.inf)
-    ocp = OcpDefinition(
+    return OcpDefinition(
         nx=NX + NTHETA,
         nu=NU + NTHETA,
         horizon=s.horizon,
@@ -289,7 +320,6 @@ def build_local_problem(
         fixed_initial=tuple(range(NX)),
         name=f"dmpc_{vehicle.name}",
     )
-    return ocp, local
 
 
 def make_mpc(ocp: OcpDefinition, settings: DmpcSettings) -> MPC:
