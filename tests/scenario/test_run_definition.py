@@ -34,8 +34,12 @@ def test_duration_not_a_whole_number_of_steps_is_refused_with_both_remedies() ->
 
 @pytest.mark.parametrize(("duration", "dt"), [(1.0, 0.01), (12.0, 0.005), (0.3, 0.1), (40.0, 0.05)])
 def test_decimal_steps_that_divide_the_run_are_accepted(duration: float, dt: float) -> None:
-    # 0.3 / 0.1 = 2.9999999999999996 in binary: a whole number of steps all the same
-    scenario = scenario_from_dict(_doc(duration=duration, dt=dt))
+    # 0.3 / 0.1 = 2.9999999999999996 in binary: a whole number of steps all the same. Sphere hulls: RK4 is
+    # stable on them up to dt = 0.83 s (test-module's fast mode needs dt <= 0.025 s, see test_rk4_stability).
+    doc = _doc(duration=duration, dt=dt)
+    for m in doc["modules"].values():
+        m["preset"] = "sphere-hull"
+    scenario = scenario_from_dict(doc)
     assert scenario.duration == duration
 
 

@@ -3,6 +3,8 @@ metrics, the common time grid, and a sample that fails numerically."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from sweep_cases import surge_doc
@@ -74,15 +76,21 @@ def test_time_grid_is_the_recorded_output_times() -> None:
 def test_a_numerically_failing_sample_is_a_result_not_a_crash() -> None:
     """X_u = 1e6 kg/s on a 22.5 kg (with added mass) module at dt = 0.01 s: the surge eigenvalue gives
     |lambda dt| = 444, far outside RK4's stability interval (|lambda dt| <= 2.785), so the state blows up.
-    run_sample returns status "failed" with the simulator's SolverError message and the rows recorded before."""
+    run_sample returns status "failed" with the simulator's SolverError message and the rows recorded before.
+    (A scenario file with that damping is refused at load since issue 15 item 5, so the drawn sample's module
+    gets it here, as a drawn parameter would.)"""
     doc = surge_doc(duration=5.0, dt=0.01, output_every=1)
-    doc["modules"]["A"]["overrides"] = {"linear_damping": [1e6, 5, 5, 0.001, 0.001, 0.001]}
     plan = plan_from_dict(doc, file="s.yaml")
     _, scenario = sample_scenario(plan, 0)
+    module = scenario.morphology.modules[0]
+    params = dataclasses.replace(module.params, linear_damping=np.array([1e6, 5, 5, 0.001, 0.001, 0.001]))
+    morphology = dataclasses.replace(
+        scenario.morphology, modules=(dataclasses.replace(module, params=params),)
+    )
     job = SampleJob(
         index=0,
         name="surge",
-        morphology=scenario.morphology,
+        morphology=morphology,
         X0=scenario.X0,
         env=scenario.env,
         inputs=dict(scenario.inputs),

@@ -55,6 +55,7 @@ from murkit.scenario.morphology_schema import (
 )
 from murkit.sim.inputs import ModuleInput
 from murkit.sim.simulation import Event, SimOptions
+from murkit.sim.stability import max_stable_dt, rest_modes
 
 FORMAT_VERSION = 1
 """The scenario format version this loader reads (the ``murkit:`` key)."""
@@ -460,6 +461,36 @@ def _check_cholesky_on_loops(morphology: Morphology, form: str, method: str, fil
         )
 
 
+def _check_rk4_stability(
+    spec: ScenarioSpec, morphology: Morphology, env: Environment, file: str | None
+) -> None:
+    """Refuse a fixed step beyond RK4's stability for a module that is free for the whole run.
+
+    A welded module's own fast modes are not modes of the assembly it belongs to, so only modules that no
+    connection or event welds are checked (:mod:`murkit.sim.stability`).
+    """
+    s = spec.simulation
+    if s.integrator != "rk4":
+        return
+    welded = {m for c in spec.connections for m in c.between}
+    welded |= {m for ev in spec.events for m in (ev.connect or ())}
+    for module in morphology.modules:
+        if module.name in welded:
+            continue
+        modes = rest_modes(module.params, env)
+        dt_max = max_stable_dt(modes)
+        if s.dt > dt_max:
+            fastest = float(np.max(np.abs(modes)))
+            raise ScenarioError(
+                f"dt = {s.dt:g} s is beyond RK4's stability for module '{module.name}': its fastest mode at rest "
+                f"(|lambda| = {fastest:.3g} 1/s, from M^-1 D and the restoring stiffness) needs dt <= "
+                f"{dt_max:.3g} s; with a larger step round-off grows every step and the run runs away. Choose "
+                "a smaller dt or integrator: adaptive",
+                file=file,
+                key="simulation.dt",
+            )
+
+
 def _check_event_sequence(events: list[Event], spec: ScenarioSpec, file: str | None) -> None:
     """Replay the events on the connection set, refusing what cannot be replayed.
 
@@ -532,10 +563,11 @@ def scenario_from_dict(data: Any, *, file: str | None = None) -> MorphologyScena
     except ScenarioError as err:
         raise ScenarioError(err.message, file=file, key=err.key) from None
     _check_cholesky_on_loops(morphology, s.constraint_form, s.uk_method, file)
-    options = s.options()
     env = Environment(
         g=spec.environment.g, rho=spec.environment.rho, current_n=np.asarray(spec.environment.current)
     )
+    _check_rk4_stability(spec, morphology, env, file)
+    options = s.options()
     return MorphologyScenario(
         name=spec.name,
         file=file,
