@@ -284,11 +284,7 @@ def _morphology_phases(state: _Progress, progress: Any, log: Any) -> None:
     assert docking is not None
     preset = load_preset("bluerov-tank")
     offsets = state.offsets = _port_offsets(preset)
-    state.modules = modules = tuple(
-        Module(name=v, params=preset.params, thrusters=preset.thrusters, ports=dict(preset.ports),
-               size=np.asarray(preset.size, dtype=float))
-        for v in ("v1", "v2")
-    )  # fmt: skip
+    state.modules = modules = tuple(Module.from_preset(preset, v) for v in ("v1", "v2"))
     X0 = _initial_6dof(docking, offsets)
     sim = Simulation(Morphology(modules=modules), X0, options=SimOptions(dt=DT, output_every=4))
     ports_n = [

@@ -16,7 +16,7 @@ import numpy as np
 
 from murkit.backend import NUMPY
 from murkit.errors import ScenarioError
-from murkit.kinematics.rotations import R_from_quat, quat_mult
+from murkit.kinematics.rotations import R_from_quat, quat_conj, quat_mult
 from murkit.multibody.morphology import (
     POSE_TOLERANCE_M,
     POSE_TOLERANCE_RAD,
@@ -168,16 +168,13 @@ def _pose_component(morphology: Morphology, X: np.ndarray, posed: set[str]) -> N
                 continue
             grew = True
             ia, ib = morphology.index(c.a), morphology.index(c.b)
+            # pose the free end from the posed one: q_b = q_a (x) q_rel, p_a + R_a r_a = p_b + R_b r_b
             if c.a in posed:
-                q_b = np.asarray(quat_mult(NUMPY, X[ia, 3:7], c.q_rel))
-                R_a, R_b = R_from_quat(NUMPY, X[ia, 3:7]), R_from_quat(NUMPY, q_b)
-                X[ib, 0:3] = X[ia, 0:3] + np.asarray(R_a) @ c.r_a - np.asarray(R_b) @ c.r_b
-                X[ib, 3:7] = q_b
-                posed.add(c.b)
+                src, dst, r_src, r_dst, q_rel, name = ia, ib, c.r_a, c.r_b, c.q_rel, c.b
             else:
-                q_conj = c.q_rel * np.array([1.0, -1.0, -1.0, -1.0])
-                q_a = np.asarray(quat_mult(NUMPY, X[ib, 3:7], q_conj))
-                R_a, R_b = R_from_quat(NUMPY, q_a), R_from_quat(NUMPY, X[ib, 3:7])
-                X[ia, 0:3] = X[ib, 0:3] + np.asarray(R_b) @ c.r_b - np.asarray(R_a) @ c.r_a
-                X[ia, 3:7] = q_a
-                posed.add(c.a)
+                src, dst, r_src, r_dst, q_rel, name = ib, ia, c.r_b, c.r_a, quat_conj(NUMPY, c.q_rel), c.a
+            q_dst = np.asarray(quat_mult(NUMPY, X[src, 3:7], q_rel))
+            R_src, R_dst = np.asarray(R_from_quat(NUMPY, X[src, 3:7])), np.asarray(R_from_quat(NUMPY, q_dst))
+            X[dst, 0:3] = X[src, 0:3] + R_src @ r_src - R_dst @ r_dst
+            X[dst, 3:7] = q_dst
+            posed.add(name)
