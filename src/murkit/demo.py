@@ -135,10 +135,22 @@ def _com_fields(module_states: np.ndarray, r_port_b: np.ndarray) -> np.ndarray:
     return out
 
 
-def _initial_6dof(docking: DockingResult, offsets: dict[str, np.ndarray]) -> np.ndarray:
+def _initial_6dof(docking: DockingResult, offsets: dict[str, np.ndarray]) -> tuple[np.ndarray, float]:
+    """The pair's 6-DOF states at the end of the docking phase, and how far v2 was moved to dock (m).
+
+    Captured, each vehicle starts where the planar plant left it (ports within the capture tolerance). Not
+    captured (a docking phase capped by ``--docking-samples``), v2 is placed at the docked pose beside v1 (its
+    port on v1's, the same heading and port velocity), since a weld needs contact (``murkit.sim.weld_reach``);
+    the distance it was moved is returned and reported.
+    """
+    final = {v: docking.states[v][-1] for v in ("v1", "v2")}
+    moved = 0.0
+    if not docking.docked:
+        moved = float(np.hypot(*(final["v2"][0:2] - final["v1"][0:2])))
+        final["v2"] = final["v1"]
     rows = []
     for v in ("v1", "v2"):
-        N, E, psi, u, vv, r = docking.states[v][-1]
+        N, E, psi, u, vv, r = final[v]
         q = quat_from_euler(0.0, 0.0, float(psi))
         R = np.asarray(R_from_quat(NUMPY, q))
         p_com = np.array([N, E, 0.0]) - R @ offsets[v]
@@ -146,7 +158,7 @@ def _initial_6dof(docking: DockingResult, offsets: dict[str, np.ndarray]) -> np.
         w = np.array([0.0, 0.0, r])
         v_com = v_port - np.cross(w, offsets[v])
         rows.append(state_vector(p_com, q, np.concatenate([v_com, w])))
-    return np.array(rows)
+    return np.array(rows), moved
 
 
 def _pair_controller(sim: Simulation) -> AssemblyController:
@@ -197,6 +209,7 @@ class _Progress:
     sim: Simulation | None = None
     controller: AssemblyController | None = None
     t_capture: float = 0.0
+    moved_to_dock: float = 0.0
     phase_log: list[dict[str, Any]] = field(default_factory=list)
 
     @property
@@ -273,7 +286,7 @@ def _docking_phase(state: _Progress, progress: Any, log: Any) -> None:
     state.docking = docking = run.result()
     state.t_capture = float(docking.t[-1])
     log(
-        f"  {'captured' if docking.docked else 'NOT captured (connecting at the closest approach)'} at t = "
+        f"  {'captured' if docking.docked else 'NOT captured (docking phase capped)'} at t = "
         f"{state.t_capture:.2f} s after {docking.t.size - 1} samples"
     )
 
@@ -285,7 +298,12 @@ def _morphology_phases(state: _Progress, progress: Any, log: Any) -> None:
     preset = load_preset("bluerov-tank")
     offsets = state.offsets = _port_offsets(preset)
     state.modules = modules = tuple(Module.from_preset(preset, v) for v in ("v1", "v2"))
-    X0 = _initial_6dof(docking, offsets)
+    X0, state.moved_to_dock = _initial_6dof(docking, offsets)
+    if not docking.docked:
+        log(
+            f"  quick look: v2 placed at the docked pose beside v1 (moved {state.moved_to_dock:.2f} m) so that the "
+            "later phases can be shown; a run to capture needs the full docking phase"
+        )
     sim = Simulation(Morphology(modules=modules), X0, options=SimOptions(dt=DT, output_every=4))
     ports_n = [
         X0[i, 0:3] + np.asarray(R_from_quat(NUMPY, X0[i, 3:7])) @ offsets[v]
@@ -391,6 +409,7 @@ def _write_results(
         "phases": phase_log,
         "docked": captured,
         "docking_time": t_capture if captured else None,
+        "moved_to_dock_m": None if captured or state.sim is None else state.moved_to_dock,
         "max_constraint_residuals": traj.summary()["max_constraint_residuals"] if traj is not None else None,
         "docking": {k: dock_summary.get(k) for k in ("docking_time", "bearings", "bit_rate", "fallbacks", "max_distance")
                     if k in dock_summary},

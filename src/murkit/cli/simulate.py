@@ -110,7 +110,7 @@ def _simulate(args: argparse.Namespace, scenario: Any, config: Any, faults: Any,
     """The run in its folder: simulate, write the results, record the status."""
     import numpy as np
 
-    from murkit.errors import SolverError
+    from murkit.errors import ScenarioError, SolverError
     from murkit.interrupt import deferred_interrupts, exit_status
     from murkit.sim.output import write_run
     from murkit.sim.simulation import Simulation
@@ -142,6 +142,8 @@ def _simulate(args: argparse.Namespace, scenario: Any, config: Any, faults: Any,
     except KeyboardInterrupt as err:
         status, code = "interrupted", exit_status(err)
         message = f"interrupted by {signal_name(err)} at t = {sim.t:.6g} s; the rows up to there are kept"
+    except ScenarioError as err:  # a scenario event that cannot be carried out (a weld out of reach)
+        status, message, code = "failed", str(err), 2
     except (SolverError, ArithmeticError, np.linalg.LinAlgError) as err:  # numerical failures of the run
         text = (
             str(err) if isinstance(err, SolverError) else f"{type(err).__name__} at t = {sim.t:.6g} s: {err}"

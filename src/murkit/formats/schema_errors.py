@@ -164,7 +164,12 @@ def _typo(errors: list[Any], model: type[BaseModel] | None) -> tuple[Any, str] |
 
 
 def scenario_error_from_validation(
-    err: ValidationError, *, file: str | None, data: Any = None, model: type[BaseModel] | None = None
+    err: ValidationError,
+    *,
+    file: str | None,
+    data: Any = None,
+    model: type[BaseModel] | None = None,
+    document: str = "scenario",
 ) -> ScenarioError:
     """The first schema error as a :class:`ScenarioError` naming the dotted key (and how many more there are).
 
@@ -179,6 +184,8 @@ def scenario_error_from_validation(
     model : pydantic model class, optional
         The schema validated against (default: the strict schema named by the error's title), for "did you
         mean": an unknown key that is a typo of a known one is reported first, with the known key.
+    document : str
+        What the file is, for an unknown key without a close known one ("not part of the <document> format").
 
     Returns
     -------
@@ -199,7 +206,7 @@ def scenario_error_from_validation(
         about_key = "[key]" in loc
         key = dotted_key(tuple(p for p in loc if p != "[key]"))
     if kind == "extra_forbidden":
-        msg = "unknown key (not part of the scenario format)"
+        msg = f"unknown key (not part of the {document} format)"
         if typo is not None:
             msg = f"unknown key: did you mean '{typo[1]}'?"
     elif kind == "missing":

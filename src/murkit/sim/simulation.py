@@ -45,8 +45,10 @@ from murkit.sim.numerical_faults import (
 from murkit.sim.options import SAMPLE_BLOCK, Controller, Event, SimOptions
 from murkit.sim.recorder import Recorder, StreamWriter
 from murkit.sim.rows import result_headers
+from murkit.sim.runaway import energy_runaway, state_runaway
 from murkit.sim.system import ConstraintOptions, MorphologySystem
 from murkit.sim.trajectory import Trajectory
+from murkit.sim.weld_reach import check_weld_reach
 
 __all__ = ["Event", "SimOptions", "Simulation", "rotation", "simulate"]
 
@@ -136,6 +138,8 @@ class Simulation:
         # velocities inconsistent with the initial connections are projected (momentum-conserving, spec 02)
         self.X = self.system.project_velocities(self.X)
         self._energy = EnergyAccount(self.system, self.X) if self.options.energy else None
+        self._sizes = np.array([np.asarray(m.size, dtype=float) for m in morphology.modules])
+        self._in_current = any(np.any(t.v_c_n != 0.0) for t in self.system.terms)
         self._sample(0.0, self.X.reshape(1, -1), self._inputs.pwm_rows(np.zeros(1)))
 
     def _refresh_engine(self) -> None:
@@ -309,6 +313,9 @@ class Simulation:
         ia, ib = self.system.morphology.index(a), self.system.morphology.index(b)
         if point_n is None:
             point_n = 0.5 * (self.X[ia, 0:3] + self.X[ib, 0:3])
+        check_weld_reach(
+            a, b, self.X[ia, 0:3], self.X[ib, 0:3], self._sizes[ia], self._sizes[ib], point_n, t=self.t
+        )
         conn = connection_from_poses(
             a, b, self.X[ia, 0:3], self.X[ia, 3:7], self.X[ib, 0:3], self.X[ib, 3:7], point_n
         )
@@ -443,7 +450,19 @@ class Simulation:
         if over:
             out[done - 1] = self._project(out[done - 1].reshape(n, 13)).reshape(-1)
         self._finish(s0, done, out, U_all, chunk.work)
+        self._check_runaway()
         return done
+
+    def _check_runaway(self) -> None:
+        """Stop as failed when the state or the energy balance has left physics (:mod:`murkit.sim.runaway`)."""
+        dt = self.options.dt
+        fault = state_runaway(self.names, self.X, self._sizes, t=self.t, step=self.steps, dt=dt)
+        if fault is None and self._energy is not None and not self._in_current:
+            balance = self._energy.balance(self.system, self.X, self.t)
+            fault = energy_runaway(balance, step=self.steps, dt=dt)
+        if fault is not None:
+            self.fault = fault
+            raise fault.error()
 
     def _project(self, X: np.ndarray) -> np.ndarray:
         """The drift projection the NumPy engine leaves to the caller (residuals recorded, energy counted)."""

@@ -56,6 +56,8 @@ links:
     [
         ("murkit: 1\ndefaults: {latency: 0.1}\n", "defaults.latency", "unknown key"),
         ("murkit: 1\nlinks:\n  - {between: [v1, v2], lossy: 0.1}\n", "links[0].lossy", "unknown key"),
+        ("murkit: 1\ndefaults: {latncy_s: 0.1}\n", "defaults.latncy_s", "did you mean 'latency_s'?"),
+        ("murkit: 1\ndefaults: {xyz: 0.1}\n", "defaults.xyz", "not part of the network file format"),
         ("murkit: 1\ndefaults: {loss: 1.5}\n", "defaults.loss", "less than or equal to 1"),
         ("murkit: 1\ndefaults: {latency_s: '0.1'}\n", "defaults.latency_s", "valid number"),
         ("murkit: 1\ndefaults: {latency_s: -0.1}\n", "defaults.latency_s", "greater than or equal"),

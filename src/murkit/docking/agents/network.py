@@ -346,7 +346,9 @@ def network_from_dict(data: Any, scenario: DockingScenario, *, file: str | None 
     try:
         doc = NetworkFile.model_validate(data)
     except ValidationError as err:
-        raise _schema_error(err, file) from None
+        raise scenario_error_from_validation(
+            err, file=file, data=data, model=NetworkFile, document="network file"
+        ) from None
     vehicles = set(scenario.vehicle_names())
     directed = directed_links(scenario)
     dt, rounds = scenario.controller.dt, scenario.controller.rounds
@@ -431,15 +433,3 @@ def load_network(path: str | os.PathLike[str], scenario: DockingScenario) -> Net
     """
     name = str(path)
     return network_from_dict(load_yaml(Path(path)), scenario, file=name)
-
-
-def _schema_error(err: ValidationError, file: str | None) -> ScenarioError:
-    """An unknown key first (usually a typo), else the first problem."""
-    problems = err.errors(include_url=False)
-    unknown = [p for p in problems if p.get("type") == "extra_forbidden"]
-    if unknown:
-        loc = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in unknown[0]["loc"]).lstrip(".")
-        return ScenarioError(
-            "unknown key (not part of the network file format; check the spelling)", file=file, key=loc
-        )
-    return scenario_error_from_validation(err, file=file)
