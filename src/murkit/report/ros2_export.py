@@ -4,8 +4,9 @@ Frames (REP 103 / REP 105), all in ``/tf_static`` or ``/tf``::
 
     world                         ENU (x East, y North, z Up): the fixed frame for RViz and Foxglove
     └── world_ned                 NED (x North, y East, z Down), static: murkit's {n}
-        └── <m>/base_link_frd     module m's body frame {b} (x Forward, y Right, z Down), from trajectory.csv
-            └── <m>/base_link     the same body in REP 103's FLU (x Forward, y Left, z Up), static
+        ├── <m>/base_link_frd     module m's body frame {b} (x Forward, y Right, z Down), from trajectory.csv
+        │   └── <m>/base_link     the same body in REP 103's FLU (x Forward, y Left, z Up), static
+        └── assembly/base_link_frd   the controlled assembly's frame {a}, from control.csv (when present)
 
 Topics (message times ``start + t``, ns; each message's header stamp is the same time):
 
@@ -23,6 +24,14 @@ Topics (message times ``start + t``, ns; each message's header stamp is the same
   wrench of ``constraint_forces.csv`` (N, N m).
 - ``/<v>/applied_wrench`` (``geometry_msgs/msg/WrenchStamped``, frame ``<v>/base_link_frd``): a docking run's
   input of ``inputs.csv`` (``X``, ``Y``, ``N``; the other components zero).
+- ``/assembly/...`` from ``control.csv`` (runs under the assembly controller), at each control call: ``/tf``
+  ``world_ned -> assembly/base_link_frd`` (the assembly frame {a}: combined CoM, reference module's axes, from
+  ``x y z roll pitch yaw``); ``/assembly/reference`` (``geometry_msgs/msg/PoseStamped`` in ``world_ned``:
+  ``x_ref y_ref z_ref``, heading ``yaw_ref``); ``/assembly/commanded_wrench``, ``/assembly/achieved_wrench``
+  and ``/assembly/detector_residual`` (``geometry_msgs/msg/WrenchStamped`` in ``assembly/base_link_frd``:
+  ``tau_*``, ``achieved_*``, ``residual_*``, N and N m); ``/assembly/control_status``
+  (``std_msgs/msg/Float64MultiArray``: ``position_error`` m, ``yaw_error`` rad, ``saturated``, ``failed``,
+  ``modules``). Each is written when its columns are in the file.
 - ``/<v>/<camera>/bearing`` (``std_msgs/msg/Float64MultiArray``): ``bearing, limit_lo, limit_hi`` (rad).
 - ``/events`` (``rcl_interfaces/msg/Log``): one message per summary event (WARN for faults, else INFO).
 - ``/scene`` (``foxglove_msgs/msg/SceneUpdate``): hull boxes and heading arrows locked to each
@@ -43,7 +52,7 @@ import numpy as np
 from mcap_ros2.writer import Writer
 
 from murkit.backend import NUMPY
-from murkit.kinematics.rotations import quat_mult
+from murkit.kinematics.rotations import quat_from_zyx, quat_mult
 from murkit.report import ros2_schemas as msgs
 from murkit.report.result_data import Camera, ConnectionSpan, ModuleTrack, ResultData
 
@@ -58,6 +67,19 @@ Q_ENU_NED: np.ndarray = np.array([0.0, math.sqrt(0.5), math.sqrt(0.5), 0.0])
 
 Q_FRD_FLU: np.ndarray = np.array([0.0, 1.0, 0.0, 0.0])
 """Rotation ``base_link_frd -> base_link`` (scalar first): pi about x."""
+
+ASSEMBLY_FRAME: str = "assembly/base_link_frd"
+"""The controlled assembly's frame {a} (combined CoM, reference module's FRD axes), from ``control.csv``."""
+
+CONTROL_WRENCHES: tuple[tuple[str, str], ...] = (
+    ("tau", "commanded_wrench"),
+    ("achieved", "achieved_wrench"),
+    ("residual", "detector_residual"),
+)
+"""``control.csv`` column prefix (``<prefix>_X`` ... ``_N``) and the ``/assembly/<topic>`` it is written to."""
+
+CONTROL_STATUS: tuple[str, ...] = ("position_error", "yaw_error", "saturated", "failed", "modules")
+"""``control.csv`` columns of ``/assembly/control_status``, in this order."""
 
 CONE_RANGE: float = 2.0
 """Length of a drawn camera cone, m (display only)."""
@@ -232,6 +254,52 @@ def _write_wrenches(
             out.write(f"/{name}/{topic}", msgs.WRENCH_STAMPED, ns, message)
 
 
+def _columns(table: dict[str, np.ndarray], names: tuple[str, ...]) -> np.ndarray | None:
+    """The columns ``names`` of ``table`` as an (N, len(names)) block, or None unless every one is there."""
+    if not all(c in table for c in names):
+        return None
+    return np.column_stack([table[c] for c in names])
+
+
+def _write_control(table: dict[str, np.ndarray], out: _Out) -> None:
+    """The assembly controller's log (``control.csv``) as TF, pose, wrench and status messages."""
+    t = table["t"]
+    pose = _columns(table, ("x", "y", "z", "roll", "pitch", "yaw"))
+    reference = _columns(table, ("x_ref", "y_ref", "z_ref", "yaw_ref"))
+    wrenches = [
+        (topic, _columns(table, tuple(f"{p}_{c}" for c in "XYZKMN"))) for p, topic in CONTROL_WRENCHES
+    ]
+    status = [c for c in CONTROL_STATUS if c in table]
+    q_a = None if pose is None else np.asarray(quat_from_zyx(NUMPY, pose[:, 3], pose[:, 4], pose[:, 5]))
+    q_ref = None
+    if reference is not None:
+        zero = np.zeros_like(t)
+        q_ref = np.asarray(quat_from_zyx(NUMPY, zero, zero, reference[:, 3]))
+    for k, tk in enumerate(t):
+        ns = out.ns(tk)
+        if pose is not None and q_a is not None:
+            tf = _transform(ns, WORLD_NED_FRAME, ASSEMBLY_FRAME, pose[k, 0:3], q_a[k])
+            out.write("/tf", msgs.TF_MESSAGE, ns, {"transforms": [tf]})
+        if reference is not None and q_ref is not None:
+            message = {
+                "header": _header(ns, WORLD_NED_FRAME),
+                "pose": {"position": _xyz(reference[k, 0:3]), "orientation": _quat(q_ref[k])},
+            }
+            out.write("/assembly/reference", msgs.POSE_STAMPED, ns, message)
+        for topic, block in wrenches:
+            if block is not None:
+                wrench = {
+                    "header": _header(ns, ASSEMBLY_FRAME),
+                    "wrench": {"force": _xyz(block[k, 0:3]), "torque": _xyz(block[k, 3:6])},
+                }
+                out.write(f"/assembly/{topic}", msgs.WRENCH_STAMPED, ns, wrench)
+        if status:
+            row = [table[c][k] for c in status]
+            out.write(
+                "/assembly/control_status", msgs.FLOAT64_MULTI_ARRAY, ns, _multi_array(",".join(status), row)
+            )
+
+
 def _write_bearings(table: dict[str, np.ndarray], out: _Out) -> None:
     fields = ("bearing", "limit_lo", "limit_hi")
     for cam in sorted({c[: -len(".bearing")] for c in table if c.endswith(".bearing")}):
@@ -359,6 +427,8 @@ def write_ros2(data: ResultData, start_ns: int) -> bytes:
     if data.inputs is not None:
         planar = ("X", "Y", "", "", "", "N")
         _write_wrenches(data.inputs, data.module_names, planar, "applied_wrench", out)
+    if data.control is not None:
+        _write_control(data.control, out)
     if data.bearings is not None:
         _write_bearings(data.bearings, out)
     if data.events:

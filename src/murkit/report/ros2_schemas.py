@@ -16,11 +16,19 @@ from functools import cache
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 ODOMETRY = "nav_msgs/msg/Odometry"
 WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
+POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 FLOAT64_MULTI_ARRAY = "std_msgs/msg/Float64MultiArray"
 LOG = "rcl_interfaces/msg/Log"
 SCENE_UPDATE = "foxglove_msgs/msg/SceneUpdate"
 
-STANDARD_TYPES: tuple[str, ...] = (TF_MESSAGE, ODOMETRY, WRENCH_STAMPED, FLOAT64_MULTI_ARRAY, LOG)
+STANDARD_TYPES: tuple[str, ...] = (
+    TF_MESSAGE,
+    ODOMETRY,
+    WRENCH_STAMPED,
+    POSE_STAMPED,
+    FLOAT64_MULTI_ARRAY,
+    LOG,
+)
 """Types whose definitions come from the rosbags ROS 2 Humble type store."""
 
 LOG_INFO: int = 20
