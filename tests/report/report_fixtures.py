@@ -35,8 +35,10 @@ HALF_ANGLE = 0.6  # rad
 MOUNTING = -math.pi / 2  # rad: the camera looks to port, where B is
 
 
-def analytic_states(t: np.ndarray) -> dict[str, np.ndarray]:
-    """Per module an (N, 16) block in MODULE_FIELDS order."""
+def analytic_states(
+    t: np.ndarray, origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+) -> dict[str, np.ndarray]:
+    """Per module an (N, 16) block in MODULE_FIELDS order; the circles' centre at ``origin`` (NED, m)."""
     theta = OMEGA * t
     psi = theta + math.pi / 2
     out = {}
@@ -48,9 +50,9 @@ def analytic_states(t: np.ndarray) -> dict[str, np.ndarray]:
         q = np.array([quat_from_euler(float(r), 0.0, float(y)) for r, y in zip(roll, psi, strict=True)])
         block = np.column_stack(
             [
-                radius * np.cos(theta),
-                radius * np.sin(theta),
-                np.full_like(t, DEPTH),
+                origin[0] + radius * np.cos(theta),
+                origin[1] + radius * np.sin(theta),
+                np.full_like(t, origin[2] + DEPTH),
                 q,
                 roll,
                 np.zeros_like(t),
@@ -81,12 +83,20 @@ def write_table(path: Path, header: list[str], rows: np.ndarray) -> None:
 
 
 def write_circle_result(
-    folder: Path, *, duration: float = DURATION, dt: float = DT, thrusters: bool = True
+    folder: Path,
+    *,
+    duration: float = DURATION,
+    dt: float = DT,
+    thrusters: bool = True,
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0),
 ) -> Path:
-    """Write trajectory.csv, summary.json and bearings.csv of the two-circle motion into ``folder``."""
+    """Write trajectory.csv, summary.json and bearings.csv of the two-circle motion into ``folder``.
+
+    ``origin`` (NED, m) moves the circles' centre; the buoy stays at North = East = 0.
+    """
     folder.mkdir(parents=True, exist_ok=True)
     t = np.arange(0.0, duration + dt / 2, dt)
-    states = analytic_states(t)
+    states = analytic_states(t, origin)
     header = ["t"]
     cols = [t[:, None]]
     for name, block in states.items():
@@ -135,6 +145,35 @@ def write_circle_result(
         ["t", "A.front.bearing", "A.front.limit_lo", "A.front.limit_hi"],
         np.column_stack([t, bearing, np.full_like(t, -HALF_ANGLE), np.full_like(t, HALF_ANGLE)]),
     )
+    return folder
+
+
+TRANSIT_SPEED = 2.0  # m/s, surge of the transit fixture
+TRANSIT_DURATION = 100.0  # s: 200 m, some 400 hull lengths
+TRANSIT_SPACING = 1.2  # m, East offset of B from A
+TRANSIT_SIZE = (0.457, 0.338, 0.254)  # m, the BlueROV2 frame of the presets
+
+
+def write_transit_result(folder: Path, *, dt: float = 0.1) -> Path:
+    """Two modules side by side (B ``TRANSIT_SPACING`` East of A) heading North at ``TRANSIT_SPEED`` from
+    (N, E, D) = (0, 0, 2): trajectory.csv and summary.json of a straight 200 m transit, yaw 0, level."""
+    folder.mkdir(parents=True, exist_ok=True)
+    t = np.arange(0.0, TRANSIT_DURATION + dt / 2, dt)
+    zero, one = np.zeros_like(t), np.ones_like(t)
+    header, cols = ["t"], [t[:, None]]
+    for name, east in (("A", 0.0), ("B", TRANSIT_SPACING)):
+        header += [f"{name}.{f}" for f in MODULE_FIELDS]
+        pose = [TRANSIT_SPEED * t, east * one, 2.0 * one, one, zero, zero, zero]
+        velocity = [TRANSIT_SPEED * one, zero, zero, zero, zero, zero]
+        cols.append(np.column_stack([*pose, zero, zero, zero, *velocity]))
+    write_table(folder / "trajectory.csv", header, np.hstack(cols))
+    summary = {
+        "name": "transit",
+        "kind": "simulate",
+        "duration": TRANSIT_DURATION,
+        "modules": {"A": {"size": list(TRANSIT_SIZE)}, "B": {"size": list(TRANSIT_SIZE)}},
+    }
+    (folder / "summary.json").write_text(json.dumps(summary, indent=2), encoding="utf-8")
     return folder
 
 

@@ -1,4 +1,4 @@
-"""Drawing geometry shared by the figures and the HTML report: camera cones, module boxes, sample picking.
+"""Drawing geometry of the figures and the HTML report: camera cones, module boxes, replay framing, sampling.
 
 Frames: NED world {n}; module body {b}; ``R_nb`` from :func:`murkit.kinematics.rotations.R_from_quat`.
 The North–East plots put East on the horizontal axis and North on the vertical one (a map).
@@ -6,11 +6,14 @@ The North–East plots put East on the horizontal axis and North on the vertical
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
+
 import numpy as np
 
 from murkit.backend import NUMPY
 from murkit.kinematics.rotations import R_from_quat
-from murkit.report.result_data import Camera, ResultData
+from murkit.report.result_data import Camera, ModuleTrack, ResultData
 
 CONE_SNAPSHOTS: int = 5
 """Camera cones drawn per camera on the North–East plots (figure and HTML), spread evenly over the run."""
@@ -82,6 +85,11 @@ def cone_length(data: ResultData, cam: Camera, k: int) -> float:
     return max(length, CONE_MIN_LENGTH_M)
 
 
+FRAMING_MARGIN: float = 1.2
+"""The replay frames a sphere this many times the distance to the farthest hull corner (room for the labels and
+most of the body axes, drawn 0.8 module lengths long)."""
+
+
 def box_corners_n(p_nb_n: np.ndarray, q_nb: np.ndarray, size: tuple[float, float, float]) -> np.ndarray:
     """World corners of a module's box, ``p + R_nb c_b`` for ``c_b = (±l/2, ±w/2, ±h/2)``.
 
@@ -102,6 +110,81 @@ def box_corners_n(p_nb_n: np.ndarray, q_nb: np.ndarray, size: tuple[float, float
     R_nb = np.asarray(R_from_quat(NUMPY, np.asarray(q_nb, dtype=float)))
     corners: np.ndarray = np.asarray(p_nb_n, dtype=float) + box_corners_b(size) @ R_nb.T
     return corners
+
+
+def hull_corners_n(p_nb_n: np.ndarray, q_nb: np.ndarray, size: tuple[float, float, float]) -> np.ndarray:
+    """:func:`box_corners_n` at every sample of a track.
+
+    Parameters
+    ----------
+    p_nb_n : (N, 3) ndarray
+        Body origins in NED, m.
+    q_nb : (N, 4) ndarray
+        Unit quaternions body to NED, scalar first.
+    size : (3,) tuple of float
+        Length, width, height, m.
+
+    Returns
+    -------
+    (N, 8, 3) ndarray
+        Corners in NED, m, corner order of :func:`box_corners_b`.
+    """
+    R_nb = np.asarray(R_from_quat(NUMPY, np.atleast_2d(np.asarray(q_nb, dtype=float))))
+    c_b = box_corners_b(size)
+    corners: np.ndarray = np.atleast_2d(np.asarray(p_nb_n, dtype=float))[:, None, :] + np.einsum(
+        "nij,cj->nci", R_nb, c_b
+    )
+    return corners
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class ReplayFraming:
+    """What the replay's two camera modes frame.
+
+    Parameters
+    ----------
+    follow_radius : float
+        Follow mode (the view centred on the centroid of the module origins at the shown frame): the largest
+        distance of any hull corner from that frame's centroid over the run, times :data:`FRAMING_MARGIN`, m.
+        A sphere of this radius about the centroid holds every hull at every frame, whatever the view angle.
+    run_centre_n : (3,) ndarray
+        Whole-run mode: centre of the axis-aligned bounding box of every hull corner over the run, NED, m.
+    run_radius : float
+        Half the diagonal of that box times :data:`FRAMING_MARGIN`, m.
+    """
+
+    follow_radius: float
+    run_centre_n: np.ndarray
+    run_radius: float
+
+
+def replay_framing(tracks: Sequence[ModuleTrack], idx: np.ndarray) -> ReplayFraming:
+    """Framing of the replay from the hulls at the shown samples ``idx``.
+
+    The centroid is the mean of the module origins (equal weights: a result folder does not hold the masses).
+
+    Parameters
+    ----------
+    tracks : sequence of ModuleTrack
+        The modules (at least one), their boxes at ``size``.
+    idx : (K,) ndarray of int
+        Samples shown in the replay (at least one).
+
+    Returns
+    -------
+    ReplayFraming
+    """
+    corners = np.concatenate(
+        [hull_corners_n(m.p_nb_n[idx], m.q_nb[idx], m.size) for m in tracks], axis=1
+    )  # (K, 8 * modules, 3)
+    centroid = np.mean([m.p_nb_n[idx] for m in tracks], axis=0)  # (K, 3)
+    follow = float(np.max(np.linalg.norm(corners - centroid[:, None, :], axis=2)))
+    lo, hi = corners.min(axis=(0, 1)), corners.max(axis=(0, 1))
+    return ReplayFraming(
+        follow_radius=FRAMING_MARGIN * follow,
+        run_centre_n=(lo + hi) / 2.0,
+        run_radius=FRAMING_MARGIN * 0.5 * float(np.linalg.norm(hi - lo)),
+    )
 
 
 def box_corners_b(size: tuple[float, float, float]) -> np.ndarray:

@@ -2,7 +2,8 @@
 
 One file, no network: plotly.js (from the installed ``plotly`` package), the replay script and the data are
 inlined, and a Content-Security-Policy (``default-src 'none'``) forbids any fetch, so the page behaves the
-same offline. The replay draws on a 2-D canvas with its own projection (``assets/replay.js``; no WebGL), and
+same offline. The replay draws on a 2-D canvas with its own orthographic projection (``assets/replay.js``; no
+WebGL, see ``docs/decisions/011-replay-renderer.md``), framed by :func:`murkit.report.geometry.replay_framing`;
 the plots use SVG traces only.
 
 Long runs are thinned for the page: at most :data:`HTML_MAX_SAMPLES` samples per series (evenly spread, first
@@ -32,10 +33,11 @@ from murkit.report.geometry import (
     camera_cone_ne,
     cone_length,
     downsample_indices,
+    replay_framing,
     snapshot_indices,
 )
 from murkit.report.overview import overview_html
-from murkit.report.result_data import ResultData, load_result, percentile_groups
+from murkit.report.result_data import ModuleTrack, ResultData, load_result, percentile_groups
 from murkit.results import atomic_write_text
 
 HTML_MAX_SAMPLES: int = 2000
@@ -67,6 +69,7 @@ CONTENT_SECURITY_POLICY: str = (
 
 _POSITION_DECIMALS = 5  # 10 µm: far below anything visible in the replay
 _QUATERNION_DECIMALS = 6
+_THRUST_DECIMALS = 3  # mN: the replay prints thrusts to 0.1 N
 
 
 def _asset(name: str) -> str:
@@ -338,12 +341,25 @@ def _summary_table(summary: dict[str, Any]) -> str:
     return "<table>" + "".join(rows) + "</table>" if rows else "<p class='note'>No summary.json.</p>"
 
 
+def _thrust_rows(track: ModuleTrack, idx: np.ndarray) -> list[list[float | None]]:
+    """Thrusts at the shown samples, N, rounded to :data:`_THRUST_DECIMALS`; ``None`` where the CSV is empty."""
+    values = np.round(track.thrust[idx], _THRUST_DECIMALS)
+    return [[float(v) if math.isfinite(v) else None for v in row] for row in values]
+
+
 def _replay_payload(data: ResultData, idx: np.ndarray) -> dict[str, Any] | None:
+    """The replay's data: frames, module poses (NED), sizes, thrusts, connections, cameras, framing."""
     if not data.modules:
         return None
     index = {m.name: i for i, m in enumerate(data.modules)}
+    framing = replay_framing(data.modules, idx)
     return {
         "t": np.round(data.t[idx], 6).tolist(),
+        "framing": {
+            "follow_radius": round(framing.follow_radius, 6),
+            "run_centre": np.round(framing.run_centre_n, _POSITION_DECIMALS).tolist(),
+            "run_radius": round(framing.run_radius, 6),
+        },
         "modules": [
             {
                 "name": m.name,
@@ -351,6 +367,8 @@ def _replay_payload(data: ResultData, idx: np.ndarray) -> dict[str, Any] | None:
                 "colour": _colour(i),
                 "p": np.round(m.p_nb_n[idx], _POSITION_DECIMALS).tolist(),
                 "q": np.round(m.q_nb[idx], _QUATERNION_DECIMALS).tolist(),
+                "thrust_ids": list(m.thrust_ids),
+                "thrust": _thrust_rows(m, idx) if m.thrust.shape[1] else [],
             }
             for i, m in enumerate(data.modules)
         ],
@@ -409,13 +427,20 @@ def _replay_html(data: ResultData, idx: np.ndarray, max_samples: int) -> str:
         '<input id="replay-slider" type="range" min="0" max="0" step="1" value="0" aria-label="time">'
         '<span id="replay-time"></span><label>speed <select id="replay-speed">'
         + "".join(f'<option value="{s:g}">{s:g}×</option>' for s in (0.25, 0.5, 1, 2, 5, 10, 20, 50, 100))
-        + "</select></label></div>"
+        + "</select></label>"
+        '<label>view <select id="replay-view"><option value="follow">follow the vehicles</option>'
+        '<option value="run">whole run</option></select></label></div>'
         '<div id="replay-events" title="events"></div><ul id="replay-event-list"></ul>'
-        "<p class='note'>Boxes at each module's pose with body axes (x red, y green, z blue, body z "
-        "down); orange lines are the active rigid connections between the connection points; yellow fans "
-        "are the camera fields of view in the horizontal plane. The data are NED; the replay draws them "
-        "East-North-Up (z flipped, up is up) so the scene is not upside down. Event marks: green "
-        f"connect, red disconnect, blue docked. {thinning}.</p>"
+        "<p class='note'>Each module's hull is a box of its preset size at its pose, with body axes (x red, "
+        "y green, z blue, body z down) and its trail; orange lines are the active rigid connections between "
+        "the connection points; yellow fans are the camera fields of view in the horizontal plane. "
+        "<b>Follow</b> keeps the centroid of the module origins in the middle at a zoom that holds every "
+        "hull of the run; <b>whole run</b> frames all hulls over the run. Drag to orbit, wheel to zoom, "
+        "double-click to reset. The grid lies under the vehicles and its spacing, shown on the scale bar, "
+        "follows the zoom; the view is orthographic, so the bar measures any length parallel to the screen. Thrusts are "
+        "numbered as in trajectory.csv. The data are NED; the replay draws them East-North-Up (z flipped, "
+        "up is up) so the scene is not upside down. Event marks: green connect, red disconnect, blue "
+        f"docked. {thinning}.</p>"
     )
 
 

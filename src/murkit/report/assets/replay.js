@@ -1,6 +1,8 @@
-/* murkit 3-D replay: module boxes with body axes, connections and camera cones drawn on a 2-D canvas with a
- * small orthographic projection of its own (no WebGL, no library). Data: the JSON block #murkit-data, key
- * "replay" (written by murkit.report.html).
+/* murkit 3-D replay: hull boxes at each module's size with body axes, trails, connections, camera cones and a
+ * thrust readout, drawn on a 2-D canvas with a small orthographic projection of its own (no WebGL, no library;
+ * docs/decisions/011-replay-renderer.md). The camera follows the centroid of the modules or frames the whole
+ * run (radii from murkit.report.geometry.replay_framing); the grid and its scale bar follow the zoom.
+ * Data: the JSON block #murkit-data, key "replay" (written by murkit.report.html).
  *
  * Frames: the data are NED (x North, y East, z Down) with quaternions body->NED, scalar first. For display the
  * world is drawn East-North-Up, (E, N, -D), a proper rotation of NED, so that "up" on the screen is up in the
@@ -92,47 +94,55 @@
 
   /* ---- view ---------------------------------------------------------------------------------------------- */
 
-  let lo = [Infinity, Infinity, Infinity];
-  let hi = [-Infinity, -Infinity, -Infinity];
-  let maxSize = 0;
-  for (const m of R.modules) {
-    maxSize = Math.max(maxSize, m.size[0], m.size[1], m.size[2]);
-    for (const p of m.p) {
-      const d = toDisplay(p);
-      for (let a = 0; a < 3; a++) {
-        lo[a] = Math.min(lo[a], d[a]);
-        hi[a] = Math.max(hi[a], d[a]);
-      }
-    }
-  }
-  for (const o of R.objects) {
-    const d = toDisplay([o.n, o.e, 0]);
-    for (let a = 0; a < 2; a++) {
-      lo[a] = Math.min(lo[a], d[a]);
-      hi[a] = Math.max(hi[a], d[a]);
-    }
-  }
-  const centre = [0, 1, 2].map((a) => (lo[a] + hi[a]) / 2);
-  const radius = Math.max(
-    0.5 * Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]) + maxSize,
-    1.5 * maxSize,
-    0.5
-  );
-  const floorZ = lo[2] - 0.75 * maxSize;
+  /* Two camera modes, both orthographic (a metre is the same number of pixels anywhere on the screen):
+   *   follow: centred on the centroid of the module origins at the shown frame, radius F.follow_radius;
+   *   run:    centred on the bounding box of all hulls over the run, radius F.run_radius.
+   * Either radius bounds every hull corner it frames from its centre (murkit.report.geometry.replay_framing),
+   * so at zoom 1 the hulls lie within SCREEN_FILL of the shorter canvas side from the middle at any view angle.
+   */
+  const F = R.framing;
+  const SCREEN_FILL = 0.46;
   const DEFAULT_VIEW = { az: -0.7, el: 0.55, zoom: 1.0 };
-  const view = Object.assign({}, DEFAULT_VIEW);
+  const view = Object.assign({ mode: "follow" }, DEFAULT_VIEW);
+  const viewSelect = document.getElementById("replay-view");
 
-  /** Display point -> screen pixel [x, y] and depth (larger is farther). */
+  /** Mean of the module origins at frame k (NED, m): equal weights, the folder holds no masses. */
+  function centroid(k) {
+    const c = [0, 0, 0];
+    for (const m of R.modules) {
+      for (let a = 0; a < 3; a++) c[a] += m.p[k][a] / R.modules.length;
+    }
+    return c;
+  }
+
+  /** The camera at frame k: centre (display ENU, m), framed radius (m), scale (px/m), angles (rad). */
+  function camera(k) {
+    const follow = view.mode === "follow";
+    const radius = follow ? F.follow_radius : F.run_radius;
+    return {
+      mode: view.mode,
+      centre: toDisplay(follow ? centroid(k) : F.run_centre),
+      radius: radius,
+      scale: (view.zoom * SCREEN_FILL * Math.min(canvas.width, canvas.height)) / radius,
+      az: view.az,
+      el: view.el,
+      width: canvas.width,
+      height: canvas.height,
+    };
+  }
+
+  let cam = null; // the camera of the frame being drawn
+
+  /** Display point (ENU, m) -> screen pixel [x, y] and depth (m, larger is farther). */
   function project(d) {
-    const x = d[0] - centre[0], y = d[1] - centre[1], z = d[2] - centre[2];
-    const ca = Math.cos(view.az), sa = Math.sin(view.az);
-    const ce = Math.cos(view.el), se = Math.sin(view.el);
+    const x = d[0] - cam.centre[0], y = d[1] - cam.centre[1], z = d[2] - cam.centre[2];
+    const ca = Math.cos(cam.az), sa = Math.sin(cam.az);
+    const ce = Math.cos(cam.el), se = Math.sin(cam.el);
     const x1 = ca * x + sa * y;
     const y1 = -sa * x + ca * y;
     const up = y1 * se + z * ce;
     const depth = y1 * ce - z * se;
-    const scale = (view.zoom * 0.46 * Math.min(canvas.width, canvas.height)) / radius;
-    return [canvas.width / 2 + scale * x1, canvas.height / 2 - scale * up, depth];
+    return [canvas.width / 2 + cam.scale * x1, canvas.height / 2 - cam.scale * up, depth];
   }
 
   function projectNed(p) {
@@ -155,6 +165,7 @@
     ctx.stroke();
   }
 
+  /** A round grid spacing (1, 2 or 5 times a power of ten, m) giving about 8 cells over ``span`` m. */
   function niceStep(span) {
     const raw = span / 8;
     const p = Math.pow(10, Math.floor(Math.log10(raw)));
@@ -166,53 +177,66 @@
     return 10 * p;
   }
 
+  function metres(v) {
+    return v >= 1 ? `${+v.toPrecision(3)} m` : `${+(v * 100).toPrecision(3)} cm`;
+  }
+
+  /** The grid spacing at the current zoom, m: about 8 cells across the shorter canvas side. */
+  function gridStep() {
+    return niceStep(Math.min(canvas.width, canvas.height) / cam.scale);
+  }
+
+  /** Grid on the horizontal plane one framed radius below the view centre, square lines on whole steps. */
   function drawGrid() {
-    const step = niceStep(2 * radius);
-    const x0 = Math.floor((centre[0] - radius) / step) * step;
-    const y0 = Math.floor((centre[1] - radius) / step) * step;
-    const x1 = centre[0] + radius, y1 = centre[1] + radius;
-    ctx.lineWidth = 1;
-    ctx.strokeStyle = "rgba(160, 190, 215, 0.25)";
-    for (let x = x0; x <= x1 + 1e-9; x += step) {
-      const a = project([x, y0, floorZ]), b = project([x, y1, floorZ]);
-      line(a, b, "rgba(160, 190, 215, 0.25)", 1);
+    const step = gridStep();
+    // far enough to reach the canvas edges on a plane seen at elevation el (foreshortened by sin el)
+    const slant = Math.max(Math.abs(Math.sin(cam.el)), 0.35);
+    const reach = (0.75 * Math.hypot(canvas.width, canvas.height)) / cam.scale / slant;
+    const x0 = Math.floor((cam.centre[0] - reach) / step) * step;
+    const y0 = Math.floor((cam.centre[1] - reach) / step) * step;
+    const x1 = cam.centre[0] + reach, y1 = cam.centre[1] + reach;
+    const floorZ = cam.centre[2] - cam.radius;
+    const colour = "rgba(160, 190, 215, 0.25)";
+    for (let x = x0; x <= x1 + 1e-9 * step; x += step) {
+      line(project([x, y0, floorZ]), project([x, y1, floorZ]), colour, 1);
     }
-    for (let y = y0; y <= y1 + 1e-9; y += step) {
-      const a = project([x0, y, floorZ]), b = project([x1, y, floorZ]);
-      line(a, b, "rgba(160, 190, 215, 0.25)", 1);
+    for (let y = y0; y <= y1 + 1e-9 * step; y += step) {
+      line(project([x0, y, floorZ]), project([x1, y, floorZ]), colour, 1);
     }
-    // Compass at the grid corner: North, East, Up (display axes).
-    const o = [x0, y0, floorZ];
-    const L = step;
-    const po = project(o);
-    const axes = [
-      ["E", [x0 + L, y0, floorZ], "#e0e0e0"],
-      ["N", [x0, y0 + L, floorZ], "#e0e0e0"],
-      ["Up (-D)", [x0, y0, floorZ + L], "#e0e0e0"],
-    ];
+  }
+
+  /** East, North and Up as seen from the camera (foreshortened), in the lower right corner. */
+  function drawCompass(step) {
+    const o = [canvas.width - 60, canvas.height - 45];
+    const c = project(cam.centre);
     ctx.font = "12px sans-serif";
-    for (const [label, p, colour] of axes) {
-      const pp = project(p);
-      line(po, pp, colour, 1.5);
-      ctx.fillStyle = colour;
-      ctx.fillText(label, pp[0] + 3, pp[1] - 3);
+    for (const [label, e] of [["E", [1, 0, 0]], ["N", [0, 1, 0]], ["Up", [0, 0, 1]]]) {
+      const p = project([0, 1, 2].map((a) => cam.centre[a] + e[a] * step));
+      const f = 30 / (step * cam.scale);
+      const tip = [o[0] + (p[0] - c[0]) * f, o[1] + (p[1] - c[1]) * f];
+      line(o, tip, "#e0e0e0", 1.5);
+      ctx.fillStyle = "#e0e0e0";
+      ctx.fillText(label, tip[0] + 3, tip[1] - 3);
     }
-    ctx.fillStyle = "rgba(220, 230, 240, 0.7)";
-    ctx.fillText(`grid ${step.toPrecision(2)} m`, 10, canvas.height - 10);
+  }
+
+  /** A bar one grid step long, lower left (orthographic: it measures any length parallel to the screen). */
+  function drawScaleBar(step) {
+    const px = step * cam.scale;
+    const x = 12, y = canvas.height - 16;
+    line([x, y], [x + px, y], "#ffffff", 3);
+    line([x, y - 5], [x, y + 5], "#ffffff", 1.5);
+    line([x + px, y - 5], [x + px, y + 5], "#ffffff", 1.5);
+    ctx.fillStyle = "rgba(220, 230, 240, 0.9)";
+    ctx.font = "12px sans-serif";
+    ctx.fillText(`${metres(step)} (grid spacing)`, x, y - 8);
   }
 
   const FACES = [
     [0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5],
   ];
 
-  function drawFrame(k) {
-    const t = T[k];
-    ctx.setTransform(1, 0, 0, 1, 0, 0);
-    ctx.fillStyle = "#0b1d2e";
-    ctx.fillRect(0, 0, canvas.width, canvas.height);
-    drawGrid();
-
-    // Trails up to frame k.
+  function drawTrails(k) {
     R.modules.forEach((m) => {
       ctx.strokeStyle = hexToRgba(m.colour, 0.55);
       ctx.lineWidth = 1.5;
@@ -227,8 +251,10 @@
       }
       ctx.stroke();
     });
+  }
 
-    // Objects (fixed, at the surface plane D = 0 unless given).
+  /** Fixed objects, at the surface plane D = 0 unless given. */
+  function drawObjects() {
     for (const o of R.objects) {
       const s = projectNed([o.n, o.e, o.d || 0]);
       ctx.fillStyle = "#f0f0f0";
@@ -241,8 +267,10 @@
       ctx.fill();
       ctx.fillText(o.name, s[0] + 8, s[1] - 4);
     }
+  }
 
-    // Camera cones: horizontal, at the vehicle's depth, along yaw + mounting angle.
+  /** Camera cones: horizontal, at the vehicle's depth, along yaw + mounting angle. */
+  function drawCones(k) {
     for (const c of R.cameras) {
       const m = R.modules[c.module];
       const p = m.p[k];
@@ -263,8 +291,10 @@
       ctx.fill();
       ctx.stroke();
     }
+  }
 
-    // Boxes: all faces of all modules, far to near (painter's algorithm).
+  /** Hull boxes: all faces of all modules, far to near (painter's algorithm). */
+  function drawHulls(k) {
     const faces = [];
     R.modules.forEach((m, i) => {
       const corners = boxCornersWorld(k, i).map(projectNed);
@@ -287,8 +317,10 @@
       ctx.fill();
       ctx.stroke();
     }
+  }
 
-    // Body axes (x red, y green, z blue; body z points down).
+  /** Body axes (x red, y green, z blue; body z points down) and the module names. */
+  function drawAxes(k) {
     ctx.font = "12px sans-serif";
     R.modules.forEach((m) => {
       const Rm = quatToMatrix(m.q[k]);
@@ -300,8 +332,10 @@
       ctx.fillStyle = "#ffffff";
       ctx.fillText(m.name, o[0] + 6, o[1] - 8);
     });
+  }
 
-    // Active connections between the connection points.
+  /** Active connections between the connection points. */
+  function drawConnections(k, t) {
     for (const c of activeConnections(t)) {
       const ia = R.moduleIndex[c.between[0]], ib = R.moduleIndex[c.between[1]];
       const pa = add(R.modules[ia].p[k], mulVec(quatToMatrix(R.modules[ia].q[k]), c.point_a));
@@ -317,8 +351,22 @@
         ctx.fill();
       }
     }
+  }
 
-    // Heads-up text.
+  /** One line per module with thrusts: ``A  thrust1 +2.0 N  thrust2 ...``, numbered as in the CSV. */
+  function thrustLine(m, k) {
+    const row = m.thrust && m.thrust[k];
+    if (!row || row.length === 0 || row.every((v) => v === null)) return null;
+    const value = (v) => (v === null ? "\u2013" : (v >= 0 ? "+" : "") + v.toFixed(1));
+    const cells = row.map((v, j) => `thrust${m.thrust_ids[j]} ${value(v)}`);
+    return `${m.name}  ${cells.join("  ")} N`;
+  }
+
+  /** Text, compass and scale bar over the scene. */
+  function drawHud(k, t) {
+    const step = gridStep();
+    drawCompass(step);
+    drawScaleBar(step);
     ctx.fillStyle = "#ffffff";
     ctx.font = "15px sans-serif";
     ctx.fillText(`t = ${t.toFixed(2)} s`, 10, 22);
@@ -326,7 +374,32 @@
     ctx.fillStyle = "rgba(220, 230, 240, 0.8)";
     const active = activeConnections(t).map((c) => c.between.join("\u2013"));
     ctx.fillText(`connected: ${active.length ? active.join(", ") : "none"}`, 10, 40);
-    ctx.fillText("NED drawn as East-North-Up (z up); drag to rotate, wheel to zoom", 10, 56);
+    const mode = cam.mode === "follow" ? "following the centroid" : "whole run";
+    ctx.fillText(`view: ${mode}; NED drawn East-North-Up; drag to orbit, wheel to zoom`, 10, 56);
+    let y = 72;
+    for (const m of R.modules) {
+      const text = thrustLine(m, k);
+      if (text !== null) {
+        ctx.fillText(text, 10, y);
+        y += 15;
+      }
+    }
+  }
+
+  function drawFrame(k) {
+    const t = T[k];
+    cam = camera(k);
+    ctx.setTransform(1, 0, 0, 1, 0, 0);
+    ctx.fillStyle = "#0b1d2e";
+    ctx.fillRect(0, 0, canvas.width, canvas.height);
+    drawGrid();
+    drawTrails(k);
+    drawObjects();
+    drawCones(k);
+    drawHulls(k);
+    drawAxes(k);
+    drawConnections(k, t);
+    drawHud(k, t);
   }
 
   /* ---- controls ------------------------------------------------------------------------------------------ */
@@ -454,6 +527,17 @@
     drawFrame(frame);
   });
 
+  /** Switch the camera mode ("follow" or "run") and redraw. */
+  function setView(mode) {
+    if (mode !== "follow" && mode !== "run") throw new Error(`unknown view mode ${mode}`);
+    view.mode = mode;
+    if (viewSelect) viewSelect.value = mode;
+    drawFrame(frame);
+  }
+  if (viewSelect) {
+    viewSelect.addEventListener("change", () => setView(viewSelect.value));
+  }
+
   window.murkitReplay = {
     frameCount: N,
     times: T,
@@ -466,6 +550,16 @@
     activeConnections: activeConnections,
     toDisplay: toDisplay,
     quatToMatrix: quatToMatrix,
+    centroid: centroid,
+    camera: () => Object.assign({}, cam),
+    projectNed: (p) => projectNed(p),
+    gridStep: () => gridStep(),
+    thrustLines: (k) => R.modules.map((m) => thrustLine(m, k)).filter((s) => s !== null),
+    setView: setView,
+    setZoom: (z) => {
+      view.zoom = z;
+      drawFrame(frame);
+    },
   };
   setFrame(0);
 })();
