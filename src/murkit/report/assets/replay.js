@@ -236,18 +236,30 @@
     [0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5],
   ];
 
+  /** Cohen-Sutherland outcode of a pixel against the canvas grown by 10 px: 0 inside, else the sides. */
+  function outcode(s) {
+    return (s[0] < -10 ? 1 : 0) | (s[0] > canvas.width + 10 ? 2 : 0) | (s[1] < -10 ? 4 : 0) |
+      (s[1] > canvas.height + 10 ? 8 : 0);
+  }
+
+  /** Each module's path up to frame k; segments wholly beyond one side of the canvas are left out (a long
+   * translucent path far off screen costs the rasteriser much and shows nothing). */
   function drawTrails(k) {
     R.modules.forEach((m) => {
       ctx.strokeStyle = hexToRgba(m.colour, 0.55);
       ctx.lineWidth = 1.5;
       ctx.beginPath();
+      let prev = null, prevCode = 0;
       for (let j = 0; j <= k; j++) {
         const s = projectNed(m.p[j]);
-        if (j === 0) {
+        const code = outcode(s);
+        if (prev === null || (code & prevCode) !== 0) {
           ctx.moveTo(s[0], s[1]);
         } else {
           ctx.lineTo(s[0], s[1]);
         }
+        prev = s;
+        prevCode = code;
       }
       ctx.stroke();
     });
