@@ -29,6 +29,10 @@ Topics (message times ``start + t``, ns; each message's header stamp is the same
   ``<m>/base_link_frd``, camera cones (``CONE_RANGE`` long), and a marker at each weld while it exists.
 
 ``summary.json`` is the metadata record ``murkit.summary`` (values JSON-encoded), as in the JSON flavour.
+
+The messages of one sample (:func:`pose_transforms`, :func:`odometry_messages`, :func:`event_message`) and the
+scene's entities (:func:`hull_entity`, :func:`cone_entity`, :func:`weld_entity`) are built by functions of
+their own, which the live view (:mod:`murkit.report.live`) shares with the file.
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from __future__ import annotations
 import io
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -45,7 +50,7 @@ from mcap_ros2.writer import Writer
 from murkit.backend import NUMPY
 from murkit.kinematics.rotations import quat_mult
 from murkit.report import ros2_schemas as msgs
-from murkit.report.result_data import Camera, ConnectionSpan, ModuleTrack, ResultData
+from murkit.report.result_data import Camera, Event, ModuleTrack, ResultData
 
 WORLD_FRAME: str = "world"
 """The fixed ENU frame (REP 103)."""
@@ -175,25 +180,79 @@ class _Out:
         )
 
 
+Message = tuple[str, str, dict[str, Any]]
+"""One message to write: ``(topic, datatype, message)`` with the message as a dict of ROS 2 fields."""
+
+
+def static_transforms(ns: int, names: Sequence[str]) -> Message:
+    """The ``/tf_static`` message: ``world -> world_ned`` and every module's ``base_link_frd -> base_link``.
+
+    Parameters
+    ----------
+    ns : int
+        Stamp, ns since the Unix epoch.
+    names : sequence of str
+        Module names.
+    """
+    transforms = [_transform(ns, WORLD_FRAME, WORLD_NED_FRAME, (0.0, 0.0, 0.0), Q_ENU_NED)]
+    transforms += [_transform(ns, frd_frame(m), flu_frame(m), (0.0, 0.0, 0.0), Q_FRD_FLU) for m in names]
+    return ("/tf_static", msgs.TF_MESSAGE, {"transforms": transforms})
+
+
+def pose_transforms(ns: int, poses: Sequence[tuple[str, Any, Any]]) -> Message:
+    """The ``/tf`` message of one sample: ``world_ned -> <m>/base_link_frd`` per module.
+
+    Parameters
+    ----------
+    ns : int
+        Stamp, ns since the Unix epoch.
+    poses : sequence of (name, p_nb_n (3,) m, q_nb (4,) scalar first)
+        Each module's pose in NED.
+    """
+    transforms = [_transform(ns, WORLD_NED_FRAME, frd_frame(name), p, q) for name, p, q in poses]
+    return ("/tf", msgs.TF_MESSAGE, {"transforms": transforms})
+
+
+def odometry_messages(ns: int, name: str, p_nb_n: Any, q_nb: Any, nu: Any) -> list[Message]:
+    """The two odometry messages of one module at one sample: ``/<m>/odom_ned`` (NED/FRD) and ``/<m>/odom``.
+
+    Parameters
+    ----------
+    ns : int
+        Stamp, ns since the Unix epoch.
+    name : str
+        Module name.
+    p_nb_n : (3,) array_like
+        Position in NED, m.
+    q_nb : (4,) array_like
+        Attitude body to NED, scalar first.
+    nu : (6,) array_like
+        Body velocity ``[u, v, w, p, q, r]`` in FRD, m/s and rad/s.
+    """
+    nu = np.asarray(nu, dtype=float)
+    q_enu = enu_flu_quaternion(q_nb)[0]
+    odom_ned = _odometry(ns, WORLD_NED_FRAME, frd_frame(name), p_nb_n, q_nb, nu)
+    odom = _odometry(ns, WORLD_FRAME, flu_frame(name), enu_position(p_nb_n), q_enu, _flu_twist(nu))
+    return [(f"/{name}/odom_ned", msgs.ODOMETRY, odom_ned), (f"/{name}/odom", msgs.ODOMETRY, odom)]
+
+
 def _write_static(data: ResultData, out: _Out) -> None:
     ns = out.ns(data.t[0])
-    transforms = [_transform(ns, WORLD_FRAME, WORLD_NED_FRAME, (0.0, 0.0, 0.0), Q_ENU_NED)]
-    transforms += [
-        _transform(ns, frd_frame(m.name), flu_frame(m.name), (0.0, 0.0, 0.0), Q_FRD_FLU) for m in data.modules
-    ]
-    out.write("/tf_static", msgs.TF_MESSAGE, ns, {"transforms": transforms})
+    out.write(*_at(static_transforms(ns, data.module_names), ns))
+
+
+def _at(message: Message, ns: int) -> tuple[str, str, int, dict[str, Any]]:
+    """``(topic, datatype, ns, message)``: the arguments of :meth:`_Out.write`."""
+    return (message[0], message[1], ns, message[2])
 
 
 def _flu_twist(nu: np.ndarray) -> np.ndarray:
     return np.asarray(nu * np.array([1.0, -1.0, -1.0, 1.0, -1.0, -1.0]))
 
 
-def _write_module_topics(m: ModuleTrack, k: int, ns: int, q_enu: np.ndarray, out: _Out) -> None:
-    p, q, nu = m.p_nb_n[k], m.q_nb[k], m.nu[k]
-    odom_ned = _odometry(ns, WORLD_NED_FRAME, frd_frame(m.name), p, q, nu)
-    out.write(f"/{m.name}/odom_ned", msgs.ODOMETRY, ns, odom_ned)
-    odom = _odometry(ns, WORLD_FRAME, flu_frame(m.name), enu_position(p), q_enu, _flu_twist(nu))
-    out.write(f"/{m.name}/odom", msgs.ODOMETRY, ns, odom)
+def _write_module_topics(m: ModuleTrack, k: int, ns: int, out: _Out) -> None:
+    for message in odometry_messages(ns, m.name, m.p_nb_n[k], m.q_nb[k], m.nu[k]):
+        out.write(*_at(message, ns))
     for kind, values, ids in (("pwm", m.pwm, m.pwm_ids), ("thrust", m.thrust, m.thrust_ids)):
         if values.shape[1] and np.any(np.isfinite(values[k])):
             label = ",".join(f"{kind}{i}" for i in ids)
@@ -203,15 +262,11 @@ def _write_module_topics(m: ModuleTrack, k: int, ns: int, q_enu: np.ndarray, out
 
 
 def _write_trajectory(data: ResultData, out: _Out) -> None:
-    q_enu = {m.name: enu_flu_quaternion(m.q_nb) for m in data.modules}
     for k, t in enumerate(data.t):
         ns = out.ns(t)
-        transforms = [
-            _transform(ns, WORLD_NED_FRAME, frd_frame(m.name), m.p_nb_n[k], m.q_nb[k]) for m in data.modules
-        ]
-        out.write("/tf", msgs.TF_MESSAGE, ns, {"transforms": transforms})
+        out.write(*_at(pose_transforms(ns, [(m.name, m.p_nb_n[k], m.q_nb[k]) for m in data.modules]), ns))
         for m in data.modules:
-            _write_module_topics(m, k, ns, q_enu[m.name][k], out)
+            _write_module_topics(m, k, ns, out)
 
 
 def _write_wrenches(
@@ -241,20 +296,33 @@ def _write_bearings(table: dict[str, np.ndarray], out: _Out) -> None:
             out.write(topic, msgs.FLOAT64_MULTI_ARRAY, out.ns(t), _multi_array(",".join(fields), block[k]))
 
 
+def event_message(ns: int, event: Event) -> Message:
+    """The ``/events`` message (``rcl_interfaces/msg/Log``) of one event: WARN for faults, else INFO.
+
+    Parameters
+    ----------
+    ns : int
+        Stamp, ns since the Unix epoch.
+    event : Event
+        The event (type, modules concerned, details).
+    """
+    text = " ".join([event.type, *event.between, *(f"{k}={v}" for k, v in event.details)])
+    message = {
+        "stamp": _stamp(ns),
+        "level": msgs.LOG_WARN if event.type.startswith("fault") else msgs.LOG_INFO,
+        "name": "murkit",
+        "msg": text,
+        "file": "summary.json",
+        "function": "",
+        "line": 0,
+    }
+    return ("/events", msgs.LOG, message)
+
+
 def _write_events(data: ResultData, out: _Out) -> None:
     for event in data.events:
         ns = out.ns(event.t)
-        text = " ".join([event.type, *event.between, *(f"{k}={v}" for k, v in event.details)])
-        message = {
-            "stamp": _stamp(ns),
-            "level": msgs.LOG_WARN if event.type.startswith("fault") else msgs.LOG_INFO,
-            "name": "murkit",
-            "msg": text,
-            "file": "summary.json",
-            "function": "",
-            "line": 0,
-        }
-        out.write("/events", msgs.LOG, ns, message)
+        out.write(*_at(event_message(ns, event), ns))
 
 
 def _entity(ns: int, frame: str, entity_id: str, **primitives: list[dict[str, Any]]) -> dict[str, Any]:
@@ -268,9 +336,22 @@ def _entity(ns: int, frame: str, entity_id: str, **primitives: list[dict[str, An
     }
 
 
-def _hull(ns: int, k: int, m: ModuleTrack) -> dict[str, Any]:
-    length = m.size[0]
-    cube = {"pose": _IDENTITY_POSE, "size": _xyz(m.size), "color": _colour(k, 0.6)}
+def hull_entity(ns: int, k: int, name: str, size: Sequence[float]) -> dict[str, Any]:
+    """The ``SceneEntity`` of module ``name`` (the ``k``-th): its hull box and a heading arrow, on its FRD frame.
+
+    Parameters
+    ----------
+    ns : int
+        Stamp, ns since the Unix epoch.
+    k : int
+        Module number (picks the colour).
+    name : str
+        Module name.
+    size : (3,) sequence of float
+        Box length, width, height, m.
+    """
+    length = size[0]
+    cube = {"pose": _IDENTITY_POSE, "size": _xyz(size), "color": _colour(k, 0.6)}
     arrow = {
         "pose": _IDENTITY_POSE,
         "shaft_length": 0.6 * length,
@@ -279,11 +360,19 @@ def _hull(ns: int, k: int, m: ModuleTrack) -> dict[str, Any]:
         "head_diameter": 0.1 * length,
         "color": _colour(k, 1.0),
     }
-    return _entity(ns, frd_frame(m.name), f"hull/{m.name}", cubes=[cube], arrows=[arrow])
+    return _entity(ns, frd_frame(name), f"hull/{name}", cubes=[cube], arrows=[arrow])
 
 
-def _cone(ns: int, cam: Camera) -> dict[str, Any]:
-    """A wedge in the body x-y plane about the camera axis (mounting angle about body z, to starboard)."""
+def cone_entity(ns: int, cam: Camera) -> dict[str, Any]:
+    """A camera's ``SceneEntity``: a wedge in the body x-y plane about its axis (mounting angle about body z).
+
+    Parameters
+    ----------
+    ns : int
+        Stamp, ns since the Unix epoch.
+    cam : Camera
+        The camera (``CONE_RANGE`` long, its half-angle wide).
+    """
     angles = np.linspace(
         cam.mounting_angle - cam.half_angle, cam.mounting_angle + cam.half_angle, CONE_ARC_POINTS
     )
@@ -300,33 +389,59 @@ def _cone(ns: int, cam: Camera) -> dict[str, Any]:
     return _entity(ns, frd_frame(cam.vehicle), f"camera/{cam.vehicle}/{cam.name}", lines=[line])
 
 
-def _weld(ns: int, span: ConnectionSpan) -> dict[str, Any]:
-    a, b = span.between
+def weld_entity(ns: int, between: tuple[str, str], point_a: Sequence[float]) -> dict[str, Any]:
+    """The ``SceneEntity`` of a weld: a sphere at the common point, on module ``a``'s FRD frame.
+
+    Parameters
+    ----------
+    ns : int
+        Stamp, ns since the Unix epoch.
+    between : (a, b)
+        The welded modules.
+    point_a : (3,) sequence of float
+        The common point in ``a``'s body frame, m.
+    """
+    a, b = between
     sphere = {
-        "pose": {"position": _xyz(span.point_a), "orientation": _IDENTITY_POSE["orientation"]},
+        "pose": {"position": _xyz(point_a), "orientation": _IDENTITY_POSE["orientation"]},
         "size": {"x": 0.08, "y": 0.08, "z": 0.08},
         "color": {"r": 0.9, "g": 0.1, "b": 0.1, "a": 1.0},
     }
     return _entity(ns, frd_frame(a), f"connection/{a}-{b}", spheres=[sphere])
 
 
+def weld_deletion(ns: int, between: tuple[str, str]) -> dict[str, Any]:
+    """The ``SceneUpdate`` that removes a weld's entity (:func:`weld_entity`) when the weld breaks.
+
+    Parameters
+    ----------
+    ns : int
+        Stamp, ns since the Unix epoch.
+    between : (a, b)
+        The modules, in the order :func:`weld_entity` was given them.
+    """
+    deletion = {
+        "timestamp": _stamp(ns),
+        "type": msgs.SCENE_ENTITY_DELETION_MATCHING_ID,
+        "id": f"connection/{between[0]}-{between[1]}",
+    }
+    return {"deletions": [deletion], "entities": []}
+
+
 def _write_scene(data: ResultData, out: _Out) -> None:
     ns0 = out.ns(data.t[0])
-    entities = [_hull(ns0, k, m) for k, m in enumerate(data.modules)]
-    entities += [_cone(ns0, cam) for cam in data.cameras]
+    entities = [hull_entity(ns0, k, m.name, m.size) for k, m in enumerate(data.modules)]
+    entities += [cone_entity(ns0, cam) for cam in data.cameras]
     updates: list[tuple[int, dict[str, Any]]] = [(ns0, {"deletions": [], "entities": entities})]
     t_end = float(data.t[-1])
     for span in data.connections:
         ns_on = out.ns(span.t_on)
-        updates.append((ns_on, {"deletions": [], "entities": [_weld(ns_on, span)]}))
+        updates.append(
+            (ns_on, {"deletions": [], "entities": [weld_entity(ns_on, span.between, span.point_a)]})
+        )
         if span.t_off < t_end:
             ns_off = out.ns(span.t_off)
-            deletion = {
-                "timestamp": _stamp(ns_off),
-                "type": msgs.SCENE_ENTITY_DELETION_MATCHING_ID,
-                "id": f"connection/{span.between[0]}-{span.between[1]}",
-            }
-            updates.append((ns_off, {"deletions": [deletion], "entities": []}))
+            updates.append((ns_off, weld_deletion(ns_off, span.between)))
     for ns, message in sorted(updates, key=lambda u: u[0]):
         out.write("/scene", msgs.SCENE_UPDATE, ns, message)
 

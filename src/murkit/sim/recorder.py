@@ -26,6 +26,11 @@ Outputs = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], tuple[np.nd
 
 Tables = tuple[np.ndarray, np.ndarray, np.ndarray]
 
+SampleObserver = Callable[[np.ndarray, np.ndarray], None]
+"""``observer(t, X)`` with the times (m,) in s and flat states (m, 13n) ``[p, q, v, w]`` per module of the
+samples just recorded (the values of ``trajectory.csv``'s pose and velocity columns; views of the engine's
+buffers: copy what is kept), e.g. a live view."""
+
 
 class SampleBuffer:
     """Raw output samples (time, states, commands) waiting to become result rows (preallocated).
@@ -90,6 +95,8 @@ class Recorder:
         Samples buffered before they become rows.
     writer : StreamWriter or None
         Streams the rows to disk when given (the run then keeps only its last rows in memory).
+    observer : SampleObserver or None
+        Called with every batch of samples as it is recorded (before the rows are built).
 
     Attributes
     ----------
@@ -99,7 +106,12 @@ class Recorder:
     """
 
     def __init__(
-        self, n_modules: int, n_thrusters: tuple[int, ...], block: int, writer: StreamWriter | None
+        self,
+        n_modules: int,
+        n_thrusters: tuple[int, ...],
+        block: int,
+        writer: StreamWriter | None,
+        observer: SampleObserver | None = None,
     ) -> None:
         self.samples = SampleBuffer(n_modules, int(sum(n_thrusters)), block)
         self.layout = RowLayout.of(n_thrusters)
@@ -108,6 +120,7 @@ class Recorder:
         self.writer = writer
         self.n = n_modules
         self.n_thrusters = tuple(n_thrusters)
+        self.observer = observer
 
     def add(
         self, t: Any, Xs: np.ndarray, W: np.ndarray, U: np.ndarray, mask: np.ndarray, outputs: Outputs
@@ -126,6 +139,8 @@ class Recorder:
             The engine's :data:`Outputs` (called when a block is full).
         """
         m = Xs.shape[0]
+        if self.observer is not None:
+            self.observer(np.broadcast_to(np.asarray(t, dtype=float), (m,)), Xs)
         samples = self.samples
         if m < samples.t.shape[0] - samples.count:  # the usual case: fits, and room is left
             samples.add(t, Xs, W, U, mask)

@@ -43,7 +43,7 @@ from murkit.sim.numerical_faults import (
     nonfinite_state_fault,
 )
 from murkit.sim.options import SAMPLE_BLOCK, Controller, Event, SimOptions
-from murkit.sim.recorder import Recorder, StreamWriter
+from murkit.sim.recorder import Recorder, SampleObserver, StreamWriter
 from murkit.sim.rows import result_headers
 from murkit.sim.system import ConstraintOptions, MorphologySystem
 from murkit.sim.trajectory import Trajectory
@@ -71,6 +71,8 @@ class Simulation:
         Result folder to stream ``trajectory.csv``, ``residuals.csv`` and ``constraint_forces.csv`` to while
         running (complete rows, flushed about every second; the files must not exist yet). The trajectory then
         keeps only its last row in memory (see :class:`Trajectory`); call :meth:`close` at the end.
+    observer : :data:`~murkit.sim.recorder.SampleObserver` or None
+        Called with the samples as they are recorded (``murkit simulate --live`` shows them in Foxglove).
 
     Attributes
     ----------
@@ -88,6 +90,7 @@ class Simulation:
         inputs: Mapping[str, ModuleInput] | None = None,
         options: SimOptions | None = None,
         stream_to: str | Path | None = None,
+        observer: SampleObserver | None = None,
     ) -> None:
         self.options = options or SimOptions()
         constraint_opts = self.options.constraints
@@ -132,7 +135,7 @@ class Simulation:
         writer = None
         if stream_to is not None:
             writer = StreamWriter(Path(stream_to), result_headers(names, self._n_thr))
-        self._rec = Recorder(len(names), self._n_thr, SAMPLE_BLOCK, writer)
+        self._rec = Recorder(len(names), self._n_thr, SAMPLE_BLOCK, writer, observer)
         # velocities inconsistent with the initial connections are projected (momentum-conserving, spec 02)
         self.X = self.system.project_velocities(self.X)
         self._energy = EnergyAccount(self.system, self.X) if self.options.energy else None
