@@ -23,7 +23,7 @@ import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -45,6 +45,9 @@ from murkit.results import MODULE_FIELDS, RunFolder, write_csv, write_json
 from murkit.scenario.docking import docking_scenario_from_dict
 from murkit.sim.simulation import SimOptions, Simulation
 from murkit.sim.trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from murkit.report.live import LiveServer
 
 #: Docking phase: Table P7 of spec 06 with fewer negotiation rounds (5 instead of 15) and a small input weight
 #: R = 0.01 (with P7's R = 10 the input cost swamps the pull to the rendezvous point and the vehicles close only
@@ -214,6 +217,7 @@ def run_demo(
     log: Any = print,
     docking_samples: int | None = None,
     folder: RunFolder | None = None,
+    live: LiveServer | None = None,
 ) -> DemoResult:
     """Run the whole demo into an existing, empty result folder and write every file (see module docstring).
 
@@ -229,6 +233,8 @@ def run_demo(
     docking_samples : cap on the docking phase's samples (default: the scenario's 800, stopping at capture)
     folder : RunFolder, optional
         The folder held by the caller (``murkit demo``): its ``"running"`` summary carries the run id.
+    live : LiveServer, optional
+        A started live view (``murkit demo --live``): the run is shown in it, paced, as the rows are made.
     """
     start = time.perf_counter()
     if folder is not None:
@@ -242,8 +248,8 @@ def run_demo(
     state = _Progress(run=DockingRun(scenario))
     status, message = "completed", None
     try:
-        _docking_phase(state, progress, log)
-        _morphology_phases(state, progress, log)
+        _docking_phase(state, progress, log, live)
+        _morphology_phases(state, progress, log, live)
     except KeyboardInterrupt as err:
         status = "interrupted"
         message = f"interrupted ({err.args[0] if err.args else 'SIGINT'}) at t = {state.t_reached:.6g} s"
@@ -260,14 +266,22 @@ def run_demo(
         return _write_results(state, out_dir, status, message, start)
 
 
-def _docking_phase(state: _Progress, progress: Any, log: Any) -> None:
+def _docking_phase(state: _Progress, progress: Any, log: Any, live: LiveServer | None = None) -> None:
     """Phase 1: the distributed MPC until capture (or the sample cap); each sample is never cut by a signal."""
     run = state.run
     scenario = run.scenario
     log("phase 1/4: rendezvous and docking (distributed MPC, planar plant, L = 5 rounds)")
+    feed = None
+    if live is not None:  # shown as trajectory.csv holds it: the port points moved to the centres of mass
+        from murkit.report.live import DockingFeed
+
+        offsets = _port_offsets(load_preset("bluerov-tank"))
+        feed = DockingFeed(live, scenario, lambda v, f: _com_fields(np.asarray(f)[None], offsets[v])[0])
     while not run.done:
         with deferred_interrupts():
-            run.step()
+            sample = run.step()
+        if feed is not None:
+            feed.update(run, sample)
         if progress is not None:
             progress("docking", run.index / scenario.samples)
     state.docking = docking = run.result()
@@ -278,7 +292,7 @@ def _docking_phase(state: _Progress, progress: Any, log: Any) -> None:
     )
 
 
-def _morphology_phases(state: _Progress, progress: Any, log: Any) -> None:
+def _morphology_phases(state: _Progress, progress: Any, log: Any, live: LiveServer | None = None) -> None:
     """Phases 2-4: the welded pair under the assembly controller, the waypoint leg, the undock."""
     docking = state.docking
     assert docking is not None
@@ -286,7 +300,17 @@ def _morphology_phases(state: _Progress, progress: Any, log: Any) -> None:
     offsets = state.offsets = _port_offsets(preset)
     state.modules = modules = tuple(Module.from_preset(preset, v) for v in ("v1", "v2"))
     X0 = _initial_6dof(docking, offsets)
-    sim = Simulation(Morphology(modules=modules), X0, options=SimOptions(dt=DT, output_every=4))
+    t_capture = state.t_capture
+    observer = live.observer(("v1", "v2"), t_offset=t_capture) if live is not None else None
+    sim = Simulation(
+        Morphology(modules=modules), X0, options=SimOptions(dt=DT, output_every=4), observer=observer
+    )
+    feed = None
+    if live is not None:
+        from murkit.report.live import SimulationFeed, morphology_scene
+
+        live.show(morphology_scene(sim.system.morphology))
+        feed = SimulationFeed(live, sim, t_offset=t_capture)
     ports_n = [
         X0[i, 0:3] + np.asarray(R_from_quat(NUMPY, X0[i, 3:7])) @ offsets[v]
         for i, v in enumerate(("v1", "v2"))
@@ -294,7 +318,6 @@ def _morphology_phases(state: _Progress, progress: Any, log: Any) -> None:
     sim.connect("v1", "v2", point_n=0.5 * (ports_n[0] + ports_n[1]))
     total = sum(d for _, d in PHASES)
     t_phase = 0.0
-    t_capture = state.t_capture
     state.phase_log = [
         {"name": "docking", "t0": 0.0, "t1": t_capture, "plant": "planar 3-DOF (spec 01 reduction)"}
     ]
@@ -326,6 +349,8 @@ def _morphology_phases(state: _Progress, progress: Any, log: Any) -> None:
             sim.step(k)
             done += k
             entry["t1"] = t_capture + sim.t
+            if feed is not None:
+                feed.update()
             if progress is not None:
                 progress(name, (t_phase + done * DT) / total)
         t_phase += duration

@@ -8,7 +8,15 @@ import textwrap
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from murkit.cli.common import add_mcap_arguments, add_out_arguments, mcap_options
+from murkit.cli.common import (
+    add_live_arguments,
+    add_mcap_arguments,
+    add_out_arguments,
+    closing_live,
+    live_options,
+    mcap_options,
+    start_live,
+)
 
 if TYPE_CHECKING:
     from murkit.results import RunFolder
@@ -27,6 +35,7 @@ def register(sub: Any) -> None:
                             description=DESCRIPTION)  # fmt: skip
     add_out_arguments(parser, default=None)
     add_mcap_arguments(parser)
+    add_live_arguments(parser)
     parser.add_argument(
         "--docking-samples", type=int, default=None, help="cap the docking phase at N samples (quick looks)"
     )
@@ -64,7 +73,12 @@ def _run(args: argparse.Namespace) -> int:
     from murkit.results import RunFolder
 
     args.mcap_options = mcap_options(args)
-    with RunFolder.create(args.out or _default_out(), command="demo", force=args.force) as folder:
+    args.live_options = live_options(args)
+    args.live_server = start_live(args.live_options, "demo")
+    with (
+        closing_live(args.live_server),
+        RunFolder.create(args.out or _default_out(), command="demo", force=args.force) as folder,
+    ):
         code = _demo(args, folder)
         folder.finish(None, code)
         return code
@@ -96,7 +110,12 @@ def _demo(args: argparse.Namespace, folder: RunFolder) -> int:
     log("murkit demo: two BlueROVs rendezvous and dock, fly as one morphology, and undock")
     try:
         result = run_demo(
-            out, progress=progress, log=log, docking_samples=args.docking_samples, folder=folder
+            out,
+            progress=progress,
+            log=log,
+            docking_samples=args.docking_samples,
+            folder=folder,
+            live=args.live_server,
         )
     except SolverError as err:
         sys.stderr.write(textwrap.fill(f"murkit demo: failed: {err}", width=110) + "\n")

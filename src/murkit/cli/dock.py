@@ -26,7 +26,16 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from murkit.cli.common import add_mcap_arguments, add_out_arguments, mcap_options, progress
+from murkit.cli.common import (
+    add_live_arguments,
+    add_mcap_arguments,
+    add_out_arguments,
+    closing_live,
+    live_options,
+    mcap_options,
+    progress,
+    start_live,
+)
 
 DESCRIPTION = """\
 Run a rendezvous-and-docking scenario under distributed model predictive control and write a result folder
@@ -88,6 +97,7 @@ def register(sub: Any) -> None:
     )
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     add_mcap_arguments(parser)
+    add_live_arguments(parser)
     parser.set_defaults(func=run)
 
 
@@ -111,6 +121,7 @@ def run(args: argparse.Namespace) -> int:
             "--centralised runs one controller; it cannot use --agents processes", key="--agents"
         )
     args.mcap_options = mcap_options(args)
+    args.live_options = live_options(args)
     scenario = load_docking(args.scenario, overrides)
     network = None
     if processes:
@@ -125,7 +136,11 @@ def run(args: argparse.Namespace) -> int:
         network = load_network(args.network, scenario) if args.network else default_network(scenario)
     out_path = Path(args.out) if args.out else Path("results") / f"{scenario.name}-dock"
     inputs = [p for p in (args.scenario, args.network) if p is not None]
-    with RunFolder.create(out_path, command="dock", force=args.force, inputs=inputs) as folder:
+    args.live_server = start_live(args.live_options, "dock")
+    with (
+        closing_live(args.live_server),
+        RunFolder.create(out_path, command="dock", force=args.force, inputs=inputs) as folder,
+    ):
         folder.write_running(scenario.name)
         if processes:
             assert network is not None
@@ -161,6 +176,7 @@ def _run_inprocess(scenario: Any, args: argparse.Namespace, folder: Any) -> int:
 
             controller = CentralisedDockingController(scenario)
         run = DockingRun(scenario, controller=controller)
+        feed = _feed(args, scenario)
         sys.stdout.write(
             f"{scenario.name}: running {scenario.samples} samples of {scenario.controller.dt:g} s "
             f"({run.controller.label} MPC, {len(scenario.vehicles)} vehicles)\n"
@@ -169,8 +185,11 @@ def _run_inprocess(scenario: Any, args: argparse.Namespace, folder: Any) -> int:
         with progress(scenario.samples, desc=f"dock {scenario.name}", unit="sample") as bar:
             while not run.done:
                 with deferred_interrupts():
-                    stream.append(run, run.step())
+                    sample = run.step()
+                    stream.append(run, sample)
                 bar.update(1)
+                if feed is not None:  # outside the deferred block: Ctrl-C stops the pacing at once
+                    feed.update(run, sample)
     except KeyboardInterrupt as err:
         stopped = err
     finally:
@@ -203,6 +222,15 @@ def _run_inprocess(scenario: Any, args: argparse.Namespace, folder: Any) -> int:
     return 0
 
 
+def _feed(args: argparse.Namespace, scenario: Any) -> Any:
+    """The live view's feed of the run (None without ``--live``)."""
+    if getattr(args, "live_server", None) is None:
+        return None
+    from murkit.report.live import DockingFeed
+
+    return DockingFeed(args.live_server, scenario)
+
+
 def _maybe_mcap(args: argparse.Namespace, out: Path) -> None:
     if getattr(args, "mcap", False):
         from murkit.cli.common import write_mcap_file
@@ -233,16 +261,20 @@ def _print_ready(scenario: Any, controller: Any, ping_bytes: int) -> None:
     sys.stderr.flush()
 
 
-def _step_agents(scenario: Any, run: Any, controller: Any, out: Path) -> bool:
+def _step_agents(scenario: Any, run: Any, controller: Any, out: Path, args: argparse.Namespace) -> bool:
     """Run the samples with the agents, streaming each one's rows; returns whether the run was interrupted."""
     from murkit.docking.results import DockingStream
 
     stream = DockingStream(out, scenario)
+    feed = _feed(args, scenario)
     try:
         with progress(scenario.samples, desc=f"dock {scenario.name}", unit="sample") as bar:
             while not run.done and not controller.interrupted:
-                stream.append(run, run.step())
+                sample = run.step()
+                stream.append(run, sample)
                 bar.update(1)
+                if feed is not None:
+                    feed.update(run, sample)
         return bool(controller.interrupted)
     except KeyboardInterrupt:
         return True
@@ -285,7 +317,7 @@ def _run_processes(scenario: Any, network: Any, args: argparse.Namespace, folder
             return _startup_status(err, args.router)
         _print_ready(scenario, controller, PING_BYTES)
         run = DockingRun(scenario, controller=controller)
-        interrupted = _step_agents(scenario, run, controller, out)
+        interrupted = _step_agents(scenario, run, controller, out, args)
         if run.index == 0:
             _write_interrupted_before_start(folder)
             return interrupted_status()

@@ -34,7 +34,17 @@ import textwrap
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from murkit.cli.common import add_mcap_arguments, add_out_arguments, mcap_options, progress
+from murkit.cli.common import (
+    add_live_arguments,
+    add_mcap_arguments,
+    add_out_arguments,
+    closing_live,
+    live_options,
+    live_progress,
+    mcap_options,
+    progress,
+    start_live,
+)
 
 if TYPE_CHECKING:
     from murkit.results import RunFolder
@@ -63,6 +73,7 @@ def register(sub: Any) -> None:
     parser.add_argument("scenario", metavar="SCENARIO.yaml", help="morphology scenario file")
     add_out_arguments(parser)
     add_mcap_arguments(parser)
+    add_live_arguments(parser)
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.set_defaults(func=run)
 
@@ -92,10 +103,15 @@ def _run(args: argparse.Namespace) -> int:
     from murkit.scenario.control_sections import control_from_scenario
 
     args.mcap_options = mcap_options(args)
+    args.live_options = live_options(args)
     scenario = load_morphology_scenario(args.scenario)
     config, faults = control_from_scenario(scenario)
     out = args.out or Path("results") / scenario.name
-    with RunFolder.create(out, command="simulate", force=args.force, inputs=[args.scenario]) as folder:
+    args.live_server = start_live(args.live_options, "simulate")
+    with (
+        closing_live(args.live_server),
+        RunFolder.create(out, command="simulate", force=args.force, inputs=[args.scenario]) as folder,
+    ):
         folder.write_running(scenario.name, scenario_file=str(Path(args.scenario).resolve()))
         try:
             return _simulate(args, scenario, config, faults, folder)
@@ -117,6 +133,7 @@ def _simulate(args: argparse.Namespace, scenario: Any, config: Any, faults: Any,
 
     out = folder.path
     options = dataclasses.replace(scenario.options, energy=True)
+    live = args.live_server
     sim = Simulation(
         scenario.morphology,
         scenario.X0,
@@ -124,6 +141,7 @@ def _simulate(args: argparse.Namespace, scenario: Any, config: Any, faults: Any,
         inputs=scenario.inputs,
         options=options,
         stream_to=out,
+        observer=live.observer(scenario.morphology.names) if live is not None else None,
     )
     for ev in scenario.events:
         sim.schedule(ev)
@@ -137,8 +155,10 @@ def _simulate(args: argparse.Namespace, scenario: Any, config: Any, faults: Any,
         sim.set_controller(controller, config.period)
     status, message, code = "completed", None, 0
     bar = progress(scenario.duration, f"simulate {scenario.name}")
+    feed = live_progress(live, sim, bar)
     try:
-        sim.run_until(scenario.duration, progress=bar)
+        sim.run_until(scenario.duration, progress=feed)
+        feed.update(0.0)  # the events of the end time, and the last samples to the live view
     except KeyboardInterrupt as err:
         status, code = "interrupted", exit_status(err)
         message = f"interrupted by {signal_name(err)} at t = {sim.t:.6g} s; the rows up to there are kept"
