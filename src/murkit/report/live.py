@@ -62,6 +62,9 @@ REPEAT_PERIOD_S: float = 1.0
 MAX_RATE_HZ: float = 100.0
 """Most samples sent per second of wall time (a 3-D view needs no more)."""
 
+RATE_SLACK_S: float = 1e-9
+"""Sample times closer than this to the rate's spacing count as on it (times are sums of float steps), s."""
+
 MAX_SPEED: float = 1000.0
 """Largest speed factor accepted (beyond it the pace no longer holds anything back)."""
 
@@ -227,7 +230,7 @@ class LiveServer:
             self._server = foxglove.start_server(
                 name="murkit", host=o.host, port=o.port, context=self._context
             )
-        except Exception as err:  # the SDK raises its own error types for a port it cannot bind
+        except (RuntimeError, OSError) as err:  # the SDK: "FoxgloveError: Failed to bind port: ..."
             raise MurkitInputError(
                 f"cannot serve on {o.host}:{o.port} ({err}); choose another with --live-port / --live-host",
                 key="--live-port",
@@ -344,7 +347,8 @@ class LiveServer:
         while self._queue:
             item = heapq.heappop(self._queue)
             wait = self._due(item.t) - self._clock()
-            if item.kind == "sample" and item.t < self._last_sample + self.options.speed / MAX_RATE_HZ:
+            spacing = self.options.speed / MAX_RATE_HZ - RATE_SLACK_S
+            if item.kind == "sample" and item.t < self._last_sample + spacing:
                 continue  # over the rate: skipped (a later sample follows soon)
             if wait > 0.0:
                 self._sleep(wait)
