@@ -94,7 +94,7 @@ async def _watch(url: str, summary: Path) -> tuple[dict[str, list[tuple[int, byt
 
 def _live_run(args: list[str], out: Path) -> tuple[dict[str, list[tuple[int, bytes]]], dict[str, Any], str]:
     """Start ``murkit ARGS --live`` on a port the system picks, watch it to the end, check its exit."""
-    cmd = [*_murkit_command(), *args, "--out", str(out), "--no-figures", "--live", "--live-port", "0",
+    cmd = [*_murkit_command(), *args, "--out", str(out), "--live", "--live-port", "0",
            "--start-time", START_ISO]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env())
     try:
@@ -200,7 +200,7 @@ def test_live_simulate_streams_the_trajectory_while_it_runs(tmp_path: Path) -> N
     scenario = tmp_path / "pair.yaml"
     scenario.write_text(text.replace("duration: 12.0", "duration: 6.0"), encoding="utf-8")
     out = tmp_path / "run"
-    received, info, chosen = _live_run(["simulate", str(scenario), "--live-speed", "3"], out)
+    received, info, chosen = _live_run(["simulate", str(scenario), "--no-figures", "--live-speed", "3"], out)
     assert chosen == "foxglove.sdk.v1"
     modules = ("port_rov", "bracket", "starboard_rov")
     for topic in (
@@ -232,7 +232,7 @@ def test_live_simulate_streams_the_trajectory_while_it_runs(tmp_path: Path) -> N
 @pytest.mark.slow
 def test_live_dock_streams_the_vehicles_and_their_cameras(tmp_path: Path) -> None:
     out = tmp_path / "dock"
-    args = ["dock", str(EXAMPLES / "docking-p7.yaml"), "--samples", "30", "--live-speed", "2"]
+    args = ["dock", str(EXAMPLES / "docking-p7.yaml"), "--samples", "30", "--no-figures", "--live-speed", "2"]
     received, info, _ = _live_run(args, out)
     t_csv, cols = _rows(out / "trajectory.csv")
     assert np.ptp(cols["v1.x"]) > 1e-3, "the vehicles move under the MPC"
@@ -241,6 +241,26 @@ def test_live_dock_streams_the_vehicles_and_their_cameras(tmp_path: Path) -> Non
         assert _check_odometry(received, t_csv, cols, m) >= 2 * 10
     ids = _scene_ids(received, info)
     assert {"hull/v1", "hull/v2", "camera/v1/front", "camera/v1/port", "camera/v2/starboard"} <= ids
+
+
+@pytest.mark.slow
+def test_live_demo_streams_both_phases_on_one_clock(tmp_path: Path) -> None:
+    """The docking phase (port points moved to the centres of mass, as trajectory.csv holds them) and the
+    welded pair after it (its times shifted by the capture time) both match their rows; the weld and the undock
+    come as events and scene updates."""
+    out = tmp_path / "demo"
+    args = ["demo", "--docking-samples", "20", "--live-speed", "50"]
+    received, info, _ = _live_run(args, out)
+    t_csv, cols = _rows(out / "trajectory.csv")
+    t_capture = json.loads((out / "summary.json").read_text(encoding="utf-8"))["phases"][1]["t0"]
+    stamps = np.array([(ns - START_NS) / 1e9 for ns, _ in received["/tf"]])
+    assert np.any(stamps < t_capture) and np.any(stamps > t_capture + 1.0), "both phases were shown"
+    assert _check_transforms(received, t_csv, cols, ("v1", "v2")) >= 20
+    for m in ("v1", "v2"):
+        _check_odometry(received, t_csv, cols, m)
+    logs = [TYPES.deserialize_cdr(p, "rcl_interfaces/msg/Log").msg for _, p in received["/events"]]
+    assert logs == ["connect v1 v2", "disconnect v1 v2"]
+    assert "connection/v1-v2" in _scene_ids(received, info)
 
 
 def test_pacing_follows_the_run_clock_at_the_speed_factor() -> None:

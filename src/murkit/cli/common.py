@@ -176,7 +176,7 @@ def live_options(args: argparse.Namespace) -> Any:
     )
 
 
-def start_live(options: Any, command: str) -> Any:
+def start_live(options: Any, command: str, names: Any = ()) -> Any:
     """Start the live server of ``options`` (:func:`live_options`; None: no server) and say where it is.
 
     Parameters
@@ -184,6 +184,8 @@ def start_live(options: Any, command: str) -> Any:
     options : LiveOptions or None
     command : str
         The command, for the message (``murkit <command>: live on ws://...``).
+    names : sequence of str
+        The modules the run will show (their channels are advertised from the first connection).
 
     Returns
     -------
@@ -194,7 +196,7 @@ def start_live(options: Any, command: str) -> Any:
     from murkit.report.live import LiveServer
 
     live = LiveServer(options)
-    url = live.start()
+    url = live.start(names)
     print(f"murkit {command}: live on {url} (Foxglove: Open connection, Foxglove WebSocket)", flush=True)
     if not options.loopback:
         sys.stderr.write(

@@ -74,7 +74,12 @@ def _run(args: argparse.Namespace) -> int:
 
     args.mcap_options = mcap_options(args)
     args.live_options = live_options(args)
-    args.live_server = start_live(args.live_options, "demo")
+    if args.live_options is not None:
+        from murkit.demo import DOCKING_PORTS
+
+        args.live_server = start_live(args.live_options, "demo", tuple(DOCKING_PORTS))
+    else:
+        args.live_server = None
     with (
         closing_live(args.live_server),
         RunFolder.create(args.out or _default_out(), command="demo", force=args.force) as folder,

@@ -136,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
         network = load_network(args.network, scenario) if args.network else default_network(scenario)
     out_path = Path(args.out) if args.out else Path("results") / f"{scenario.name}-dock"
     inputs = [p for p in (args.scenario, args.network) if p is not None]
-    args.live_server = start_live(args.live_options, "dock")
+    args.live_server = start_live(args.live_options, "dock", scenario.vehicle_names())
     with (
         closing_live(args.live_server),
         RunFolder.create(out_path, command="dock", force=args.force, inputs=inputs) as folder,

@@ -107,7 +107,7 @@ def _run(args: argparse.Namespace) -> int:
     scenario = load_morphology_scenario(args.scenario)
     config, faults = control_from_scenario(scenario)
     out = args.out or Path("results") / scenario.name
-    args.live_server = start_live(args.live_options, "simulate")
+    args.live_server = start_live(args.live_options, "simulate", scenario.morphology.names)
     with (
         closing_live(args.live_server),
         RunFolder.create(out, command="simulate", force=args.force, inputs=[args.scenario]) as folder,

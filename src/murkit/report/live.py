@@ -209,8 +209,16 @@ class LiveServer:
         self.sent = 0
 
     # --- the server -----------------------------------------------------------------------------------------
-    def start(self) -> str:
+    def start(self, names: Sequence[str] = ()) -> str:
         """Start serving; returns the address to open in Foxglove (``ws://host:port``).
+
+        Parameters
+        ----------
+        names : sequence of str
+            The modules that will be shown: their channels (and the common ones) are made before the server
+            accepts a client, so a client's first advertisement lists them all. (A channel made while a client
+            is connected is advertised to it at once, and foxglove-sdk 0.30 may refuse a subscription that
+            arrives within milliseconds of that advertisement as an unknown channel.)
 
         Raises
         ------
@@ -226,6 +234,8 @@ class LiveServer:
             ) from None
         o = self.options
         self._context = foxglove.Context()
+        for topic, datatype in self._topics(names):
+            self._channel(topic, datatype)
         try:
             self._server = foxglove.start_server(
                 name="murkit", host=o.host, port=o.port, context=self._context
@@ -256,6 +266,13 @@ class LiveServer:
             self._server.stop()
             self._server = None
         self._queue.clear()
+
+    @staticmethod
+    def _topics(names: Sequence[str]) -> list[tuple[str, str]]:
+        """Every topic the server sends, with its datatype (module docstring)."""
+        common = [("/tf_static", msgs.TF_MESSAGE), ("/scene", msgs.SCENE_UPDATE), ("/tf", msgs.TF_MESSAGE),
+                  ("/events", msgs.LOG)]  # fmt: skip
+        return common + [(f"/{m}/{kind}", msgs.ODOMETRY) for m in names for kind in ("odom_ned", "odom")]
 
     def _channel(self, topic: str, datatype: str) -> tuple[Any, Callable[[Any], bytes]]:
         found = self._channels.get(topic)
