@@ -263,6 +263,32 @@ def test_live_demo_streams_both_phases_on_one_clock(tmp_path: Path) -> None:
     assert "connection/v1-v2" in _scene_ids(received, info)
 
 
+def test_shipped_layout_shows_world_and_plots_topics_the_live_view_sends() -> None:
+    """docs/foxglove/murkit-layout.json (foxglove-sdk's layout format, version 1): the 3-D panel renders in the
+    ENU ``world`` frame, and every plotted path names a topic and field the live view sends for the demo."""
+    from murkit.report.live import live_topics
+
+    layout = json.loads((ROOT / "docs" / "foxglove" / "murkit-layout.json").read_text(encoding="utf-8"))
+    panels: list[dict[str, Any]] = []
+
+    def walk(node: dict[str, Any]) -> None:
+        if node.get("type") == "panel":
+            panels.append(node)
+        for item in node.get("items", []):
+            walk(item["content"])
+
+    walk(layout["content"])
+    three_d = [p for p in panels if p["panelType"] == "ThreeDee"]
+    assert len(three_d) == 1 and three_d[0]["config"]["followTf"] == "world"
+    topics = {t for t, _ in live_topics(("v1", "v2"))}
+    paths = [s["value"] for p in panels if p["panelType"] == "Plot" for s in p["config"]["paths"]]
+    assert paths
+    odom_fields = {"twist.twist.linear.x", "twist.twist.linear.y", "twist.twist.angular.z"}
+    for path in paths:
+        topic, fields = path.split(".", 1)
+        assert topic in topics and fields in odom_fields, path
+
+
 def test_pacing_follows_the_run_clock_at_the_speed_factor() -> None:
     """Driven clock: the last of samples 0 ... 1 s at speed 2 goes out 0.5 s after the first, and the
     rate cap keeps every second sample (0.02 s of run time apart at 100 per wall second)."""

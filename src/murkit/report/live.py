@@ -167,6 +167,13 @@ def state_from_fields(fields: np.ndarray) -> State:
     return np.concatenate([f[0:7], f[10:16]])
 
 
+def live_topics(names: Sequence[str]) -> list[tuple[str, str]]:
+    """Every topic the live server sends for modules ``names``, with its datatype (module docstring)."""
+    common = [("/tf_static", msgs.TF_MESSAGE), ("/scene", msgs.SCENE_UPDATE), ("/tf", msgs.TF_MESSAGE),
+              ("/events", msgs.LOG)]  # fmt: skip
+    return common + [(f"/{m}/{kind}", msgs.ODOMETRY) for m in names for kind in ("odom_ned", "odom")]
+
+
 @dataclass(order=True)
 class _Item:
     t: float
@@ -234,7 +241,7 @@ class LiveServer:
             ) from None
         o = self.options
         self._context = foxglove.Context()
-        for topic, datatype in self._topics(names):
+        for topic, datatype in live_topics(names):
             self._channel(topic, datatype)
         try:
             self._server = foxglove.start_server(
@@ -266,13 +273,6 @@ class LiveServer:
             self._server.stop()
             self._server = None
         self._queue.clear()
-
-    @staticmethod
-    def _topics(names: Sequence[str]) -> list[tuple[str, str]]:
-        """Every topic the server sends, with its datatype (module docstring)."""
-        common = [("/tf_static", msgs.TF_MESSAGE), ("/scene", msgs.SCENE_UPDATE), ("/tf", msgs.TF_MESSAGE),
-                  ("/events", msgs.LOG)]  # fmt: skip
-        return common + [(f"/{m}/{kind}", msgs.ODOMETRY) for m in names for kind in ("odom_ned", "odom")]
 
     def _channel(self, topic: str, datatype: str) -> tuple[Any, Callable[[Any], bytes]]:
         found = self._channels.get(topic)
