@@ -290,8 +290,8 @@ def test_shipped_layout_shows_world_and_plots_topics_the_live_view_sends() -> No
 
 
 def test_pacing_follows_the_run_clock_at_the_speed_factor() -> None:
-    """Driven clock: the last of samples 0 ... 1 s at speed 2 goes out 0.5 s after the first, and the
-    rate cap keeps every second sample (0.02 s of run time apart at 100 per wall second)."""
+    """Driven clock: the last of samples 0 ... 1 s at speed 2 goes out 0.5 s after the first (schedule
+    t / speed), and the rate cap keeps samples ``speed / MAX_RATE_HZ`` of run time apart."""
     from murkit.report.live import MAX_RATE_HZ, LiveOptions, LiveScene, LiveServer
 
     now = [100.0]
@@ -311,8 +311,11 @@ def test_pacing_follows_the_run_clock_at_the_speed_factor() -> None:
             live.sample(float(t), {"a": x})
         live.pace()
         assert sum(slept) == pytest.approx(times[-1] / 2.0, abs=1e-12)
-        assert 2.0 / MAX_RATE_HZ == pytest.approx(0.02)
-        # 51 samples (t = 0, 0.02, ..., 1) of one /tf and two odometry messages; /tf_static and /scene once
-        assert live.sent == 51 * 3 + 2
+        every = round(2.0 / MAX_RATE_HZ / 0.01)  # samples 0.01 s apart: every k-th one is kept
+        assert every * 0.01 == pytest.approx(2.0 / MAX_RATE_HZ)
+        kept = len(times[::every])
+        assert times[::every][-1] == times[-1]
+        # each kept sample is one /tf and two odometry messages; /tf_static and /scene once at the start
+        assert live.sent == kept * 3 + 2
     finally:
         live.close()

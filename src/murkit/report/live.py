@@ -59,8 +59,10 @@ INSTALL_HINT: str = "pip install 'murkit[live]'"
 REPEAT_PERIOD_S: float = 1.0
 """Wall seconds between two sends of ``/tf_static`` and the whole ``/scene``."""
 
-MAX_RATE_HZ: float = 100.0
-"""Most samples sent per second of wall time (a 3-D view needs no more)."""
+MAX_RATE_HZ: float = 50.0
+"""Most samples sent per second of wall time: a 3-D view needs no more, and mcap_ros2's pure-Python CDR
+encoder costs about 0.2-0.7 ms per message (7 messages per sample for three modules; measured on the
+project's busy 2-core machine)."""
 
 RATE_SLACK_S: float = 1e-9
 """Sample times closer than this to the rate's spacing count as on it (times are sums of float steps), s."""
