@@ -32,6 +32,7 @@ import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cache
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -169,6 +170,15 @@ def state_from_fields(fields: np.ndarray) -> State:
     return np.concatenate([f[0:7], f[10:16]])
 
 
+@cache
+def _encoder(datatype: str) -> Callable[[Any], bytes]:
+    """The CDR encoder of a datatype: mcap_ros2's, as :class:`mcap_ros2.writer.Writer` uses for run.mcap."""
+    from mcap_ros2._dynamic import serialize_dynamic
+
+    encode: Callable[[Any], bytes] = serialize_dynamic(datatype, msgs.msgdef(datatype))[datatype]
+    return encode
+
+
 def live_topics(names: Sequence[str]) -> list[tuple[str, str]]:
     """Every topic the live server sends for modules ``names``, with its datatype (module docstring)."""
     common = [("/tf_static", msgs.TF_MESSAGE), ("/scene", msgs.SCENE_UPDATE), ("/tf", msgs.TF_MESSAGE),
@@ -280,12 +290,11 @@ class LiveServer:
         found = self._channels.get(topic)
         if found is None:
             import foxglove
-            from mcap_ros2._dynamic import serialize_dynamic
 
             text = msgs.msgdef(datatype)
             schema = foxglove.Schema(name=datatype, encoding="ros2msg", data=text.encode())
             channel = foxglove.Channel(topic, schema=schema, message_encoding="cdr", context=self._context)
-            found = self._channels[topic] = (channel, serialize_dynamic(datatype, text)[datatype])
+            found = self._channels[topic] = (channel, _encoder(datatype))
         return found
 
     def _send(self, message: ros2.Message, ns: int) -> None:
