@@ -24,7 +24,7 @@ if TYPE_CHECKING:
 DESCRIPTION = (
     "The embedded demo: two BlueROVs rendezvous and dock under distributed MPC, the docked pair is flown as "
     "one vehicle, and they undock. Writes a result folder (a new murkit-demo folder unless --out is given) "
-    "with the trajectories, figures and report.html."
+    "with the trajectories, figures and report.html. With --live the run is shown in Foxglove while it runs."
 )
 """What ``murkit demo --help`` says."""
 

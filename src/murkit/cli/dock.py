@@ -43,7 +43,8 @@ Run a rendezvous-and-docking scenario under distributed model predictive control
 
 With --agents processes every vehicle's agent runs in its own process and negotiates over Zenoh; --network
 sets link faults, timeouts and the message encoding, --router joins a Zenoh router instead of the default
-peer mesh on this machine.
+peer mesh on this machine. With --live the run is shown in Foxglove while it runs (paced to real time or
+--live-speed).
 
 Exit status: 0 when the run finished, 1 when an agent process failed (the results are still written), 2 for
 bad input (a router that does not answer included), 130 / 143 when interrupted (the samples done so far are
