@@ -9,7 +9,8 @@ Forms: :class:`BodyForm` (the constant body-frame rows, the fast path) and :clas
 state-dependent NED rows, the reference; optionally stabilised by :class:`Baumgarte`). Solvers:
 :class:`ConstantProjection` (the constant projection ``P`` of the body form), :class:`CholeskySolve`,
 :class:`PinvSolve`, :class:`TreeSolve` (spanning-tree elimination of the body rows, O(n)) and
-:class:`SparseNedSolve` (tree elimination of the NED rows, with a dense fallback where a loop needs it).
+:class:`SparseNedSolve` (tree elimination of the NED rows, with a dense fallback where a loop needs it) and
+:class:`CompositeSolve` (each welded component as one rigid body, :mod:`murkit.multibody.composite`).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 
 from murkit.backend import NUMPY
+from murkit.multibody.composite import RigidComponents, module_accelerations
 from murkit.multibody.morphology import Connection
 from murkit.multibody.sparse import (
     SpanningForest,
@@ -439,6 +441,49 @@ class SparseNedSolve:
             return self.fallback.solve(X, nu_dot_u)
 
 
+@dataclass(frozen=True, slots=True)
+class CompositeSolve:
+    """Each welded component as one rigid body: ``nu_dot_i = Ad_i M_c^-1 sum_j Ad_j^T M_j nu_dot_u,j``.
+
+    The composite rigid body of :mod:`murkit.multibody.composite`; the same accelerations as the constant
+    projection of the body rows (Gauss' principle restricted to the welds' rigid motions). The engines
+    integrate the components' states themselves (:attr:`MorphologySystem.components
+    <murkit.sim.system.MorphologySystem.components>`); this solve gives the module accelerations and the
+    constraint wrenches at a module state (outputs, linearisation).
+
+    Parameters
+    ----------
+    components : RigidComponents
+    M : (6n, 6n) array
+        Block-diagonal mass matrix of the modules, ``M_RB + M_A`` of each, kg and kg m^2; gives
+        ``f_c = M (nu_dot - nu_dot_u)``.
+    """
+
+    components: RigidComponents
+    M: np.ndarray
+
+    def solve(self, X: np.ndarray, nu_dot_u: np.ndarray) -> ConstrainedAcceleration:
+        """The composite accelerations and their constraint wrenches (:class:`UkSolver`).
+
+        Parameters
+        ----------
+        X : (n, 13) array
+            Morphology state; row i is module i's ``[p_n (m), q (scalar first, body->NED), v_b (m/s),
+            w_b (rad/s)]``. Unused: the adjoints are constant.
+        nu_dot_u : (6n,) array
+            Unconstrained accelerations ``M_i^-1 (tau_i - C_i nu_i - D_i nu_i - g_i)``, module after module
+            ``[v_dot, w_dot]`` in each module's {b}, m/s^2 and rad/s^2.
+
+        Returns
+        -------
+        ConstrainedAcceleration
+            Constrained accelerations ``nu_dot`` (6n,), m/s^2 and rad/s^2, and constraint wrenches
+            ``f_c = M (nu_dot - nu_dot_u)`` (6n,), N and N m, both in each module's {b}.
+        """
+        nu_dot = module_accelerations(self.components, nu_dot_u.reshape(-1, 6)).reshape(-1)
+        return ConstrainedAcceleration(nu_dot=nu_dot, f_c=self.M @ (nu_dot - nu_dot_u))
+
+
 def dense_solver(system: MorphologySystem, method: str) -> UkSolver:
     """The dense solve of ``method`` (``"auto"``, ``"cholesky"`` or ``"pinv"``) for a system's form.
 
@@ -462,13 +507,17 @@ def choose_solver(system: MorphologySystem) -> UkSolver:
     """The Udwadia–Kalaba solver of a system's :class:`~murkit.sim.system.ConstraintOptions` (chosen once).
 
     ``"sparse"`` uses the spanning-tree elimination where it applies (body form with a consistent tree,
-    minimal NED rows) and the ``"auto"`` dense solve elsewhere.
+    minimal NED rows) and the ``"auto"`` dense solve elsewhere; ``"composite"`` the composite rigid bodies
+    where every loop is consistent with the spanning tree, else the ``"auto"`` dense solve (the reference).
 
     Parameters
     ----------
     system : MorphologySystem
     """
     method = system.options.method
+    if method == "composite":
+        comps = system.components
+        return dense_solver(system, "auto") if comps is None else CompositeSolve(comps, system.M)
     if method != "sparse":
         return dense_solver(system, method)
     form = system.constraint_form

@@ -5,7 +5,10 @@ constrained equations of :class:`~murkit.sim.system.MorphologySystem` integrated
 :mod:`murkit.sim.integrators` (or the adaptive reference), quaternions renormalised after each step. It does
 not project inside the loop: the loop stops where a projection is due and the simulation projects
 (:meth:`MorphologySystem.project_positions`). With energy accounting the powers of
-:func:`murkit.sim.energy.module_powers` are integrated as extra states of the same step.
+:func:`murkit.sim.energy.module_powers` are integrated as extra states of the same step. With the composite
+method (:attr:`MorphologySystem.components <murkit.sim.system.MorphologySystem.components>`) the step integrates
+one 13-state rigid body per welded component and reconstructs the module states after it
+(:mod:`murkit.multibody.composite`); forces are still evaluated per module at its own state.
 """
 
 from __future__ import annotations
@@ -15,7 +18,14 @@ from collections.abc import Callable
 import numpy as np
 
 from murkit.backend import NUMPY
+from murkit.dynamics.fossen import pose_rate
 from murkit.kinematics.rotations import euler_from_quat
+from murkit.multibody.composite import (
+    RigidComponents,
+    component_states,
+    component_velocities,
+    module_states,
+)
 from murkit.sim.energy import module_powers
 from murkit.sim.integrators import integrate_adaptive, renormalise_quaternions, rk4_step
 from murkit.sim.system import MorphologySystem, applied_wrenches
@@ -78,6 +88,29 @@ class NumpyKernel:
 
         return rhs
 
+    def _composite_rhs(
+        self, comps: RigidComponents, cmds: dict[int, np.ndarray]
+    ) -> Callable[[float, np.ndarray], np.ndarray]:
+        """``z -> z_dot`` of the component states (n_c, 13) flattened, with the module powers appended."""
+        nc = comps.n_components
+        gamma = self.system.gamma
+
+        def rhs(_t: float, z: np.ndarray) -> np.ndarray:
+            Z = z[: 13 * nc].reshape(nc, 13)
+            X = module_states(NUMPY, comps, Z)
+            tau, _ = applied_wrenches(self.system, X, self.W, cmds)
+            a_u = self.system.unconstrained(X, tau).reshape(-1, 6)
+            Zdot = np.empty_like(Z)
+            for c in range(nc):
+                Zdot[c, 0:7] = pose_rate(NUMPY, Z[c, 3:7], Z[c, 7:13], gamma)
+            Zdot[:, 7:13] = component_velocities(NUMPY, comps, a_u)
+            if not self.energy:
+                return Zdot.reshape(-1)
+            P = module_powers(self.system, X, tau - self.W, self.W)
+            return np.concatenate([Zdot.reshape(-1), P.reshape(-1)])
+
+        return rhs
+
     def step(self, j: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         """The state after step ``j`` of the chunk from ``x`` (13n,) and the work increments (3n,) or None.
 
@@ -99,19 +132,25 @@ class NumpyKernel:
             accounting, else None.
         """
         n, dt = self.system.n, self.dt
-        nx = 13 * n
         t = self.t0 + j * dt
-        rhs = self._rhs(self.commands(t))
-        z = np.concatenate([x, np.zeros(3 * n)]) if self.energy else np.array(x)
+        comps = self.system.components
+        if comps is None:
+            rhs, nb, y = self._rhs(self.commands(t)), n, np.array(x)
+        else:
+            rhs, nb = self._composite_rhs(comps, self.commands(t)), comps.n_components
+            y = component_states(NUMPY, comps, x.reshape(n, 13)).reshape(-1)
+        z = np.concatenate([y, np.zeros(3 * n)]) if self.energy else y
         if self.integrator == "rk4":
             z_next = rk4_step(rhs, t, z, dt)
         else:
             zs, _ = integrate_adaptive(rhs, t, z, np.array([t + dt]), rtol=self.rtol, atol=self.atol)
             z_next = zs[-1]
-        x_next = np.array(z_next[:nx])
-        if self.renormalise and np.all(np.isfinite(x_next)):
-            x_next = renormalise_quaternions(NUMPY, x_next, n)
-        return x_next, (z_next[nx:] if self.energy else None)
+        y_next = np.array(z_next[: 13 * nb])
+        if self.renormalise and np.all(np.isfinite(y_next)):
+            y_next = renormalise_quaternions(NUMPY, y_next, nb)
+        if comps is not None:
+            y_next = module_states(NUMPY, comps, y_next.reshape(nb, 13)).reshape(-1)
+        return y_next, (z_next[13 * nb :] if self.energy else None)
 
     def quick_residual(self, x: np.ndarray) -> tuple[float, float]:
         """:meth:`MorphologySystem.quick_residual` of a flat state.

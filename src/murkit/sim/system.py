@@ -17,6 +17,7 @@ import scipy.linalg
 from murkit.backend import NUMPY
 from murkit.dynamics.fossen import HydroTerms, nu_dot_unconstrained, pose_rate, terms_from_params
 from murkit.kinematics.rotations import R_from_quat
+from murkit.multibody.composite import RigidComponents, rigid_components
 from murkit.multibody.morphology import Connection, Morphology
 from murkit.multibody.sparse import (
     SpanningForest,
@@ -40,7 +41,7 @@ from murkit.params.vehicle import Environment
 from murkit.sim.constraint_methods import BodyForm, ConstraintForm, NedForm, UkSolver, choose_solver
 
 CONSTRAINT_FORMS = ("body", "ned")
-UK_METHOD_NAMES = ("auto", "cholesky", "pinv", "sparse")
+UK_METHOD_NAMES = ("auto", "cholesky", "pinv", "sparse", "composite")
 
 WrenchFn = Callable[[float, np.ndarray], np.ndarray]
 """Maps ``(t, X)`` to the applied body wrenches, an (n, 6) array."""
@@ -56,7 +57,9 @@ class ConstraintOptions:
     orientation : ``"minimal"`` or ``"quaternion"`` rows (NED form only)
     method : ``"auto"`` (Cholesky when full row rank, else pseudo-inverse; the constant body-form projection
         ``P``), ``"cholesky"``, ``"pinv"`` or ``"sparse"`` (spanning-tree elimination of
-        :mod:`murkit.multibody.sparse`, O(n); dense pseudo-inverse where it does not apply)
+        :mod:`murkit.multibody.sparse`, O(n); dense pseudo-inverse where it does not apply) or ``"composite"``
+        (each welded component integrated as one rigid body, :mod:`murkit.multibody.composite`; body form
+        without Baumgarte only; the ``"auto"`` solve where a loop is inconsistent with the spanning tree)
     baumgarte : (alpha, beta) gains in 1/s for ``b <- b - 2 alpha c_dot - beta^2 c`` (NED form), or None
     """
 
@@ -70,6 +73,8 @@ class ConstraintOptions:
             raise ValueError(f"form must be one of {CONSTRAINT_FORMS}")
         if self.method not in UK_METHOD_NAMES:
             raise ValueError(f"method must be one of {UK_METHOD_NAMES}")
+        if self.method == "composite" and (self.form != "body" or self.baumgarte is not None):
+            raise ValueError("method 'composite' needs form 'body' without Baumgarte gains (rigid welds)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -146,6 +151,17 @@ class MorphologySystem:
         Chosen once, on first use (it may need the O(n^3) :attr:`P_body` or :attr:`full_rank`).
         """
         return choose_solver(self)
+
+    @cached_property
+    def components(self) -> RigidComponents | None:
+        """The rigid components integrated as one body each (``method="composite"``), else None.
+
+        None also where a loop is inconsistent with the spanning tree (:attr:`tree` is None): the
+        Udwadia–Kalaba reference solves those welds.
+        """
+        if self.options.method != "composite" or self.tree is None:
+            return None
+        return rigid_components(self.forest, self.morphology.connections, [t.M for t in self.terms])
 
     @cached_property
     def P_body(self) -> np.ndarray:

@@ -8,6 +8,11 @@ inconsistent). The weld residuals and the drift projection are those of :mod:`mu
 step the one RK4 of :mod:`murkit.sim.integrators`. Quaternions are renormalised inside the step, as the
 reference does after each step.
 
+With the composite method (:attr:`MorphologySystem.components <murkit.sim.system.MorphologySystem.components>`)
+the RK4 step integrates one rigid body per welded component (:mod:`murkit.multibody.composite`): the module
+states are reconstructed at every stage, their unconstrained accelerations combined into the component's, and
+the module states rebuilt after the step.
+
 Modules with identical parameters and thrusters share one *kind* function (SX, constants baked in) evaluated
 with ``map`` over its modules; the stage derivative and the RK4 step are MX functions calling them. Small
 morphologies are expanded to one flat SX function (fastest); large ones keep the calls so the generated C
@@ -27,6 +32,12 @@ import numpy as np
 from murkit.backend import CASADI
 from murkit.dynamics.fossen import HydroTerms, damping_force, nu_dot_unconstrained, pose_rate
 from murkit.kinematics.rotations import R_from_quat, euler_from_quat
+from murkit.multibody.composite import (
+    RigidComponents,
+    component_states,
+    component_velocities,
+    module_states,
+)
 from murkit.multibody.sparse import eliminate
 from murkit.multibody.weld_set import project_poses, tree_solver
 from murkit.multibody.welds import quick_residual as weld_quick_residual
@@ -169,6 +180,55 @@ def _projection_function(system: MorphologySystem) -> Any:
     return ca.Function("uk_projection", [a_u], [a_c], {"cse": True})
 
 
+def _composite_projection_function(comps: RigidComponents) -> Any:
+    """``a_u (6n) -> a_c (6n)``: the composite solve in module coordinates, ``a_c,i = Ad_i nu_dot_c``."""
+    n = len(comps.component)
+    a_u = ca.SX.sym("a_u", 6 * n)
+    a_c = component_velocities(CASADI, comps, [a_u[6 * i : 6 * i + 6] for i in range(n)])
+    blocks = [_const(comps.Ad[i]) @ a_c[int(c)] for i, c in enumerate(comps.component)]
+    return ca.Function("composite_projection", [a_u], [ca.vertcat(*blocks)], {"cse": True})
+
+
+def _composite_step(
+    system: MorphologySystem,
+    comps: RigidComponents,
+    stage: Any,
+    inputs: tuple[Any, Any, Any],
+    dt: float,
+    renormalise: bool,
+    energy: bool,
+) -> list[Any]:
+    """One RK4 step of the component states from the module state ``X`` (13n): ``[X_next[, work (3n)]]``.
+
+    ``stage(Xs) -> (xdot, _, _, power)`` is :func:`_stage` without a projection, so the velocity rows of
+    ``xdot`` are the unconstrained accelerations of the modules at the reconstructed module states;
+    ``inputs`` are the step's symbols ``(X, wrench, pwm)``.
+    """
+    X, W, U = inputs
+    n, nc = system.n, comps.n_components
+    Z0 = ca.vertcat(*component_states(CASADI, comps, [X[13 * i : 13 * i + 13] for i in range(n)]))
+
+    def zdot(z: Any) -> Any:
+        Zb = [z[13 * c : 13 * c + 13] for c in range(nc)]
+        xdot, _, _, power = stage(ca.vertcat(*module_states(CASADI, comps, Zb)))
+        a_c = component_velocities(CASADI, comps, [xdot[13 * i + 7 : 13 * i + 13] for i in range(n)])
+        rates = [
+            ca.vertcat(pose_rate(CASADI, b[3:7], b[7:13], system.gamma), a)
+            for b, a in zip(Zb, a_c, strict=True)
+        ]
+        return ca.vertcat(*rates, power) if energy else ca.vertcat(*rates)
+
+    Zs = ca.MX.sym("Z", 13 * nc + (3 * n if energy else 0))
+    zdot_fn = ca.Function("composite_zdot", [Zs, W, U], [zdot(Zs)])
+    Z = ca.vertcat(Z0, ca.MX.zeros(3 * n)) if energy else Z0
+    Z_next = rk4_step(lambda _t, z: zdot_fn(z, W, U), 0.0, Z, dt)
+    Zc = Z_next[: 13 * nc]
+    if renormalise:
+        Zc = renormalise_quaternions(CASADI, Zc, nc)
+    X_next = ca.vertcat(*module_states(CASADI, comps, [Zc[13 * c : 13 * c + 13] for c in range(nc)]))
+    return [X_next, Z_next[13 * nc :]] if energy else [X_next]
+
+
 def _max(parts: list[Any]) -> Any:
     """Largest of a list of CasADi scalars (0 for an empty list)."""
     return ca.mmax(ca.vertcat(ca.SX(0.0), *parts))
@@ -286,6 +346,21 @@ def _outputs_function(system: MorphologySystem, X: Any, W: Any, U: Any, thrusts:
     return ca.Function("outputs", [X, W, U], [thrusts, f_c, eul, res])
 
 
+def _module_step(
+    stage: Any, X: Any, W: Any, U: Any, n: int, dt: float, renormalise: bool, energy: bool
+) -> list[Any]:
+    """One RK4 step of the module states ``X`` (13n) with projected stage accelerations: ``[X_next[, work]]``."""
+    xdot0, _, _, power0 = stage(X)
+    xdot_fn = ca.Function("xdot", [X, W, U], [ca.vertcat(xdot0, power0) if energy else xdot0])
+    # one RK4 (murkit.sim.integrators) on [X; work]: the powers are integrated with the same weights
+    Z = ca.vertcat(X, ca.MX.zeros(3 * n)) if energy else X
+    Z_next = rk4_step(lambda _t, z: xdot_fn(z[: 13 * n], W, U), 0.0, Z, dt)
+    X_next = Z_next[: 13 * n]
+    if renormalise:
+        X_next = renormalise_quaternions(CASADI, X_next, n)
+    return [X_next, Z_next[13 * n :]] if energy else [X_next]
+
+
 def build_stepper(
     system: MorphologySystem, dt: float, *, renormalise: bool = True, energy: bool = False
 ) -> CompiledStepper:
@@ -312,7 +387,8 @@ def build_stepper(
     for i in range(n):
         kinds.setdefault(_kind_key(system, i), []).append(i)
     kind_fns = {key: _kind_function(system, idx[0], energy) for key, idx in kinds.items()}
-    proj = _projection_function(system)
+    comps = system.components
+    proj = _projection_function(system) if comps is None else _composite_projection_function(comps)
 
     X = ca.MX.sym("X", 13 * n)
     W = ca.MX.sym("wrench", 6 * n)
@@ -321,15 +397,15 @@ def build_stepper(
     def stage(Xs: Any) -> tuple[Any, Any, Any, Any]:
         return _stage(Xs, W, U, kinds, kind_fns, proj, n_thr, energy)
 
-    xdot0, _, _, power0 = stage(X)
-    xdot_fn = ca.Function("xdot", [X, W, U], [ca.vertcat(xdot0, power0) if energy else xdot0])
-    # one RK4 (murkit.sim.integrators) on [X; work]: the powers are integrated with the same weights
-    Z = ca.vertcat(X, ca.MX.zeros(3 * n)) if energy else X
-    Z_next = rk4_step(lambda _t, z: xdot_fn(z[: 13 * n], W, U), 0.0, Z, dt)
-    X_next = Z_next[: 13 * n]
-    if renormalise:
-        X_next = renormalise_quaternions(CASADI, X_next, n)
-    step_outs = [X_next, Z_next[13 * n :]] if energy else [X_next]
+    if comps is None:
+        step_outs = _module_step(stage, X, W, U, n, dt, renormalise, energy)
+    else:
+        free = ca.Function("free", [a := ca.MX.sym("a", 6 * n)], [a])
+
+        def free_stage(Xs: Any) -> tuple[Any, Any, Any, Any]:
+            return _stage(Xs, W, U, kinds, kind_fns, free, n_thr, energy)
+
+        step_outs = _composite_step(system, comps, free_stage, (X, W, U), dt, renormalise, energy)
     step = ca.Function("rk4_step", [X, W, U], step_outs)
     _, thrusts, da, _ = stage(X)
     outputs = _outputs_function(system, X, W, U, thrusts, da)
