@@ -11,7 +11,10 @@ so compile times are cold. Sections (modules of this package with ``run(quick) -
 * ``docking`` (``benchmarks/docking_speed.py``, item 3): run when that module exists (written separately);
   it must define ``run(quick: bool) -> list[benchmarks.common.Metric]``;
 * ``coverage`` (:mod:`benchmarks.coverage`): coverage of the drag fit's 95 % intervals over thousands of
-  independently generated runs (issue 16).
+  independently generated runs (issue 16);
+* ``mujoco`` (:mod:`benchmarks.mujoco_peer`, issue 17 item 5): welded chains of 2, 16 and 64 BlueROV-sized
+  bodies against MuJoCo (weld constraints, and merged into one body); skipped with a line when ``mujoco`` is
+  not installed (``pip install 'murkit[bench]'``).
 
 ``--results benchmarks/RESULTS.md`` also rewrites that file with the table and the machine.
 """
@@ -71,6 +74,7 @@ SECTIONS = {
     "memory": "benchmarks.memory",
     "docking": "benchmarks.docking_speed",
     "coverage": "benchmarks.coverage",
+    "mujoco": "benchmarks.mujoco_peer",
 }
 
 

@@ -15,6 +15,7 @@ from murkit.multibody import Module, Morphology, connection_from_poses
 from murkit.params.preset import load_preset
 from murkit.sim import Event, ModuleInput, SimOptions, Simulation
 from murkit.sim.inputs import table_rows
+from murkit.sim.system import ConstraintOptions
 
 #: Trajectory agreement demanded by issue 7 (the two paths differ only by floating-point association).
 TRAJECTORY_ATOL = 1e-9
@@ -58,13 +59,14 @@ def heading_controller(t, sim):
     sim.set_pwm("A", [1650 + d, 1620 - d, 1350 + d, 1380 - d, 1560, 1450])
 
 
-def run(backend, codegen="never", steps=400, output_every=3, events=()):
+def run(backend, codegen="never", steps=400, output_every=3, events=(), method="auto"):
     mor, X = pair_with_bracket()
     table = ModuleInput(pwm_times=np.array([0.0, 0.7, 1.3]),
                         pwm_values=np.array([[1500.0] * 6, [1700, 1600, 1300, 1400, 1550, 1500],
                                              [1600, 1700, 1400, 1300, 1450, 1550]]))  # fmt: skip
     sim = Simulation(mor, X, inputs={"B": table},
-                     options=SimOptions(dt=0.005, backend=backend, codegen=codegen, output_every=output_every))  # fmt: skip
+                     options=SimOptions(dt=0.005, backend=backend, codegen=codegen, output_every=output_every,
+                                        constraints=ConstraintOptions(method=method)))  # fmt: skip
     sim.set_wrench("K", [0.5, 0.0, 0.2, 0.0, 0.0, 0.05])
     sim.set_controller(heading_controller, 0.02)
     for ev in events:
@@ -101,20 +103,25 @@ def test_compiled_multi_step_equals_numpy_reference_with_controller(codegen):
     assert abs(fast.trajectory().column("A.yaw")[-1] - fast.trajectory().column("A.yaw")[0]) > 0.05
 
 
-def test_compiled_equals_reference_across_disconnect_and_connect_events():
+@pytest.mark.parametrize("method", ["auto", "composite"])
+def test_compiled_equals_reference_across_disconnect_and_connect_events(method):
     """A disconnect at t = 0.5 s and a new weld at t = 1.2 s (chunks end exactly at the events): the compiled
-    path rebuilds its functions per connection set and still follows the reference."""
+    path rebuilds its functions per connection set and still follows the reference (the Udwadia–Kalaba
+    projection in NumPy), with the default projection and with the composite rigid bodies (issue 17.2: the
+    components change at the events, momentum-consistent at the connect)."""
     events = (Event(t=0.5, kind="disconnect", a="K", b="B"), Event(t=1.2, kind="connect", a="K", b="B"))
     ref = run("numpy", steps=300, events=events)
-    fast = run("compiled", steps=300, events=events)
+    fast = run("compiled", steps=300, events=events, method=method)
     assert [e["t"] for e in fast.event_log] == pytest.approx([0.5, 1.2])
     assert [e["t"] for e in ref.event_log] == [e["t"] for e in fast.event_log]
     assert_same(ref, fast)
 
 
-def test_ring_compiled_equals_reference():
+@pytest.mark.parametrize("method", ["auto", "composite"])
+def test_ring_compiled_equals_reference(method):
     """A ring of four welded modules (a loop: redundant rows, eliminated on its spanning tree in the compiled
-    path, pseudo-inverse in the reference) pushed by a wrench on one module."""
+    path, pseudo-inverse in the reference; with ``composite`` one rigid body posed along the spanning tree)
+    pushed by a wrench on one module."""
     p = load_preset("bluerov-tank").params
     pos = [(0, 0, 0), (0.8, 0, 0), (0.8, 0.8, 0), (0, 0.8, 0)]
     X = np.array([state_vector(pos[i], quat_from_euler(0, 0, i * np.pi / 2)) for i in range(4)])
@@ -125,8 +132,9 @@ def test_ring_compiled_equals_reference():
     )  # fmt: skip
     mor = Morphology(modules=tuple(Module(name=f"r{i}", params=p) for i in range(4)), connections=conns)
     sims = []
-    for backend in ("numpy", "compiled"):
-        sim = Simulation(mor, X, options=SimOptions(backend=backend, codegen="never"))
+    for backend, m in (("numpy", "auto"), ("compiled", method)):
+        opts = SimOptions(backend=backend, codegen="never", constraints=ConstraintOptions(method=m))
+        sim = Simulation(mor, X, options=opts)
         sim.set_wrench("r0", [5.0, 1.0, 0.5, 0.1, 0.2, 1.0])
         sim.step(200)
         sims.append(sim)

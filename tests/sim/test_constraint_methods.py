@@ -11,6 +11,7 @@ from murkit.params.vehicle import Environment
 from murkit.sim.constraint_methods import (
     BodyForm,
     CholeskySolve,
+    CompositeSolve,
     ConstantProjection,
     NedForm,
     PinvSolve,
@@ -39,6 +40,7 @@ def system(**options):
         ({"method": "cholesky"}, BodyForm, CholeskySolve),
         ({"method": "pinv"}, BodyForm, PinvSolve),
         ({"method": "sparse"}, BodyForm, TreeSolve),
+        ({"method": "composite"}, BodyForm, CompositeSolve),
         ({"form": "ned"}, NedForm, CholeskySolve),
         ({"form": "ned", "orientation": "quaternion"}, NedForm, PinvSolve),
         ({"form": "ned", "method": "sparse"}, NedForm, SparseNedSolve),

@@ -22,18 +22,20 @@ spec 02 ("Simulator loop", at a connect): it conserves ``sum_i Ad_i^T M_i nu_i``
 velocities that already satisfy the welds.
 
 The functions take the backend ``ops`` first: with NumPy the states are (n, 13) / (n_c, 13) arrays (evaluated
-for all modules at once), with CasADi lists of (13, 1) blocks.
+for all modules at once), with CasADi flat module vectors and lists of (13, 1) component blocks (one matrix
+product per component, so the graph does not grow with per-module scalar operations).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from murkit.backend import NUMPY, Array, Ops
-from murkit.kinematics.rotations import R_from_quat, quat_conj, quat_mult, skew
+from murkit.kinematics.rotations import R_from_quat, quat_conj, quat_left_matrix, quat_mult, skew
 from murkit.multibody.morphology import Connection
 from murkit.multibody.sparse import SpanningForest
 
@@ -182,16 +184,45 @@ def _const(ops: Ops, a: np.ndarray) -> Array:
     return ca.sparsify(ca.DM(np.asarray(a, dtype=float)))
 
 
-def _module_state(ops: Ops, z: Array, t: np.ndarray, q: np.ndarray, Ad: np.ndarray) -> Array:
-    """The state of a module at the constant pose ``(t, q)`` on a rigid body of state ``z`` (13,)."""
-    q_c = z[..., 3:7] if ops is NUMPY else z[3:7]
-    R_c = R_from_quat(ops, q_c)
-    p = (z[..., 0:3] if ops is NUMPY else z[0:3]) + _mv(ops, R_c, _const(ops, t))
-    q_m = quat_mult(ops, q_c, _const(ops, q))
-    nu = _mv(ops, _const(ops, Ad), z[..., 7:13] if ops is NUMPY else z[7:13])
-    if ops is NUMPY:
-        return np.concatenate([p, q_m, nu], axis=-1)
-    return ops.vec([p, q_m, nu])
+def _module_states_numpy(Z: np.ndarray, comps: RigidComponents) -> np.ndarray:
+    """:func:`module_states` for NumPy: all modules at once, (n, 13)."""
+    z = np.asarray(Z)[comps.component]
+    R_c = R_from_quat(NUMPY, z[:, 3:7])
+    p = z[:, 0:3] + _mv(NUMPY, R_c, comps.t)
+    q_m = quat_mult(NUMPY, z[:, 3:7], comps.q)
+    nu = _mv(NUMPY, comps.Ad, z[:, 7:13])
+    return np.concatenate([p, q_m, nu], axis=-1)
+
+
+def module_state_on(ops: Ops, z: Array, t: Array, q: Array, Ad: Array) -> Array:
+    """The state (13,) of one module at the pose ``(t, q)`` with adjoint ``Ad`` on a rigid body of state ``z``.
+
+    ``[p_c + R_c t, L(q_c) q, Ad nu_c]`` (``L(q_c) q = q_c (x) q``); the pose may be symbolic (a CasADi
+    function mapped over the modules of a kind takes it as an input).
+
+    Parameters
+    ----------
+    ops : backend
+    z : (13,) component state ``[p_n (m), q (scalar first), nu_c (m/s, rad/s)]``
+    t : (3,) module origin in the component frame, m
+    q : (4,) module attitude relative to the component, scalar first
+    Ad : (6, 6) adjoint, ``nu_i = Ad nu_c``
+
+    Returns
+    -------
+    (13,) module state ``[p_n, q, v_b, w_b]``
+    """
+    q_c = z[3:7]
+    p = z[0:3] + R_from_quat(ops, q_c) @ t
+    return ops.vec([p, quat_left_matrix(ops, q_c) @ q, Ad @ z[7:13]])
+
+
+def _members_matrix(
+    comps: RigidComponents, c: int
+) -> tuple[tuple[int, ...], np.ndarray, np.ndarray, np.ndarray]:
+    """Members of component ``c`` and their stacked ``t`` (3, m), ``q`` (4, m) and ``Ad`` (6m, 6)."""
+    idx = comps.members(c)
+    return idx, comps.t[list(idx)].T, comps.q[list(idx)].T, comps.Ad[list(idx)].reshape(-1, 6)
 
 
 def module_states(ops: Ops, comps: RigidComponents, Z: Array) -> Array:
@@ -208,15 +239,28 @@ def module_states(ops: Ops, comps: RigidComponents, Z: Array) -> Array:
 
     Returns
     -------
-    NumPy (n, 13) array, CasADi list of n (13, 1) blocks
-        Module states ``[p_n, q, v_b, w_b]`` in state order.
+    NumPy (n, 13) array, CasADi (13n, 1) vector
+        Module states ``[p_n, q, v_b, w_b]`` in state order (CasADi: with matrix products per component,
+        ``q_c (x) q_i = L(q_c) q_i``).
     """
     if ops is NUMPY:
-        return _module_state(ops, np.asarray(Z)[comps.component], comps.t, comps.q, comps.Ad)
-    return [
-        _module_state(ops, Z[int(c)], comps.t[i], comps.q[i], comps.Ad[i])
-        for i, c in enumerate(comps.component)
-    ]
+        return _module_states_numpy(np.asarray(Z), comps)
+    import casadi as ca
+
+    cols: list[Any] = []
+    order: list[int] = []
+    for c, z in enumerate(Z):
+        idx, T, Q, Ad = _members_matrix(comps, c)
+        m = len(idx)
+        P = ca.repmat(z[0:3], 1, m) + R_from_quat(ops, z[3:7]) @ _const(ops, T)
+        Qm = quat_left_matrix(ops, z[3:7]) @ _const(ops, Q)
+        V = ca.reshape(_const(ops, Ad) @ z[7:13], 6, m)
+        cols.append(ca.vertcat(P, Qm, V))
+        order.extend(idx)
+    S = ca.horzcat(*cols)
+    if order != list(range(len(order))):
+        S = S[:, [order.index(i) for i in range(len(order))]]
+    return ca.reshape(S, 13 * len(order), 1)
 
 
 def component_velocities(ops: Ops, comps: RigidComponents, nu: Array) -> Array:
@@ -231,7 +275,7 @@ def component_velocities(ops: Ops, comps: RigidComponents, nu: Array) -> Array:
     ops : backend
     comps : RigidComponents
     nu : module 6-vectors
-        NumPy: (n, 6) array; CasADi: a sequence of n (6, 1) blocks (in each module's {b}).
+        NumPy: (n, 6) array; CasADi: the stacked (6n, 1) vector (each in its module's {b}).
 
     Returns
     -------
@@ -242,10 +286,16 @@ def component_velocities(ops: Ops, comps: RigidComponents, nu: Array) -> Array:
         out = np.zeros((comps.n_components, 6))
         np.add.at(out, comps.component, np.einsum("nij,nj->ni", comps.G, nu))
         return out
-    parts: list[list[Array]] = [[] for _ in comps.roots]
-    for i, c in enumerate(comps.component):
-        parts[int(c)].append(_const(ops, comps.G[i]) @ nu[i])
-    return [sum(p[1:], p[0]) for p in parts]
+    blocks = []
+    for c in range(comps.n_components):
+        idx = comps.members(c)
+        G = np.hstack([comps.G[i] for i in idx])
+        rows = [6 * i + k for i in idx for k in range(6)]
+        part = (
+            nu[6 * idx[0] : 6 * idx[-1] + 6] if rows == list(range(6 * idx[0], 6 * idx[-1] + 6)) else nu[rows]
+        )
+        blocks.append(_const(ops, G) @ part)
+    return blocks
 
 
 def component_states(ops: Ops, comps: RigidComponents, X: Array) -> Array:
@@ -256,7 +306,7 @@ def component_states(ops: Ops, comps: RigidComponents, X: Array) -> Array:
     ops : backend
     comps : RigidComponents
     X : module states
-        NumPy: (n, 13) array; CasADi: a sequence of n (13, 1) blocks (``[p_n, q, v_b, w_b]``).
+        NumPy: (n, 13) array; CasADi: the flat (13n, 1) state (``[p_n, q, v_b, w_b]`` of each module).
 
     Returns
     -------
@@ -267,8 +317,12 @@ def component_states(ops: Ops, comps: RigidComponents, X: Array) -> Array:
         X = np.asarray(X)
         nu_c = component_velocities(ops, comps, X[:, 7:13])
         return np.concatenate([X[list(comps.roots), 0:7], nu_c], axis=-1)
-    nu_c = component_velocities(ops, comps, [x[7:13] for x in X])
-    return [ops.vec([X[r][0:7], v]) for r, v in zip(comps.roots, nu_c, strict=True)]
+    import casadi as ca
+
+    n = len(comps.component)
+    nu = ca.reshape(ca.reshape(X, 13, n)[7:13, :], 6 * n, 1)  # type: ignore[index]
+    nu_c = component_velocities(ops, comps, nu)
+    return [ops.vec([X[13 * r : 13 * r + 7], v]) for r, v in zip(comps.roots, nu_c, strict=True)]
 
 
 def module_accelerations(comps: RigidComponents, nu_dot_u: np.ndarray) -> np.ndarray:

@@ -404,7 +404,9 @@ class Simulation:
         """
         dt, s0, n = self.options.dt, self.steps, self.system.n
         o = self.options
-        check = o.project_every if o.drift == "projection" and self.connections else 0
+        # composite rigid bodies rebuild the module states on the welds every step: nothing drifts to check
+        projecting = o.drift == "projection" and self.connections and self.system.components is None
+        check = o.project_every if projecting else 0
         tol = o.projection_tolerance
         held = self._inputs
         U_all = held.pwm_rows((s0 + np.arange(k + 1)) * dt) if held.tables else held.u_held

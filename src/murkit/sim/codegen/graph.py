@@ -32,17 +32,13 @@ import numpy as np
 from murkit.backend import CASADI
 from murkit.dynamics.fossen import HydroTerms, damping_force, nu_dot_unconstrained, pose_rate
 from murkit.kinematics.rotations import R_from_quat, euler_from_quat
-from murkit.multibody.composite import (
-    RigidComponents,
-    component_states,
-    component_velocities,
-    module_states,
-)
+from murkit.multibody.composite import RigidComponents, component_velocities
 from murkit.multibody.sparse import eliminate
 from murkit.multibody.weld_set import project_poses, tree_solver
 from murkit.multibody.welds import quick_residual as weld_quick_residual
 from murkit.multibody.welds import residuals as weld_residuals
 from murkit.propulsion.geometry import thruster_thrusts, wrench_from_thrusts
+from murkit.sim.codegen.composite_graph import composite_step
 from murkit.sim.integrators import renormalise_quaternions, rk4_step
 from murkit.sim.system import MorphologySystem
 
@@ -184,49 +180,9 @@ def _composite_projection_function(comps: RigidComponents) -> Any:
     """``a_u (6n) -> a_c (6n)``: the composite solve in module coordinates, ``a_c,i = Ad_i nu_dot_c``."""
     n = len(comps.component)
     a_u = ca.SX.sym("a_u", 6 * n)
-    a_c = component_velocities(CASADI, comps, [a_u[6 * i : 6 * i + 6] for i in range(n)])
+    a_c = component_velocities(CASADI, comps, a_u)
     blocks = [_const(comps.Ad[i]) @ a_c[int(c)] for i, c in enumerate(comps.component)]
     return ca.Function("composite_projection", [a_u], [ca.vertcat(*blocks)], {"cse": True})
-
-
-def _composite_step(
-    system: MorphologySystem,
-    comps: RigidComponents,
-    stage: Any,
-    inputs: tuple[Any, Any, Any],
-    dt: float,
-    renormalise: bool,
-    energy: bool,
-) -> list[Any]:
-    """One RK4 step of the component states from the module state ``X`` (13n): ``[X_next[, work (3n)]]``.
-
-    ``stage(Xs) -> (xdot, _, _, power)`` is :func:`_stage` without a projection, so the velocity rows of
-    ``xdot`` are the unconstrained accelerations of the modules at the reconstructed module states;
-    ``inputs`` are the step's symbols ``(X, wrench, pwm)``.
-    """
-    X, W, U = inputs
-    n, nc = system.n, comps.n_components
-    Z0 = ca.vertcat(*component_states(CASADI, comps, [X[13 * i : 13 * i + 13] for i in range(n)]))
-
-    def zdot(z: Any) -> Any:
-        Zb = [z[13 * c : 13 * c + 13] for c in range(nc)]
-        xdot, _, _, power = stage(ca.vertcat(*module_states(CASADI, comps, Zb)))
-        a_c = component_velocities(CASADI, comps, [xdot[13 * i + 7 : 13 * i + 13] for i in range(n)])
-        rates = [
-            ca.vertcat(pose_rate(CASADI, b[3:7], b[7:13], system.gamma), a)
-            for b, a in zip(Zb, a_c, strict=True)
-        ]
-        return ca.vertcat(*rates, power) if energy else ca.vertcat(*rates)
-
-    Zs = ca.MX.sym("Z", 13 * nc + (3 * n if energy else 0))
-    zdot_fn = ca.Function("composite_zdot", [Zs, W, U], [zdot(Zs)])
-    Z = ca.vertcat(Z0, ca.MX.zeros(3 * n)) if energy else Z0
-    Z_next = rk4_step(lambda _t, z: zdot_fn(z, W, U), 0.0, Z, dt)
-    Zc = Z_next[: 13 * nc]
-    if renormalise:
-        Zc = renormalise_quaternions(CASADI, Zc, nc)
-    X_next = ca.vertcat(*module_states(CASADI, comps, [Zc[13 * c : 13 * c + 13] for c in range(nc)]))
-    return [X_next, Z_next[13 * nc :]] if energy else [X_next]
 
 
 def _max(parts: list[Any]) -> Any:
@@ -400,12 +356,8 @@ def build_stepper(
     if comps is None:
         step_outs = _module_step(stage, X, W, U, n, dt, renormalise, energy)
     else:
-        free = ca.Function("free", [a := ca.MX.sym("a", 6 * n)], [a])
-
-        def free_stage(Xs: Any) -> tuple[Any, Any, Any, Any]:
-            return _stage(Xs, W, U, kinds, kind_fns, free, n_thr, energy)
-
-        step_outs = _composite_step(system, comps, free_stage, (X, W, U), dt, renormalise, energy)
+        opts = (dt, system.gamma, renormalise, energy)
+        step_outs = composite_step(comps, kinds, kind_fns, n_thr, (X, W, U), opts)
     step = ca.Function("rk4_step", [X, W, U], step_outs)
     _, thrusts, da, _ = stage(X)
     outputs = _outputs_function(system, X, W, U, thrusts, da)

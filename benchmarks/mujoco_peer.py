@@ -1,0 +1,155 @@
+"""Issue 17, item 5: murkit's compiled engine against MuJoCo on the same welded chains, in one run, one core.
+
+Chains of n BlueROV-sized bodies (n in {2, 16, 64}; mass 11.4 kg, inertia diag(0.21, 0.245, 0.245) kg m^2,
+0.338 m apart side by side, as ``scenarios.chain``), a constant 1 N surge force on every body, no thrusters,
+RK4 at dt = 5 ms:
+
+* **murkit**: the compiled engine (generated C, cold compile outside the timing), the composite rigid body
+  (``ConstraintOptions(method="composite")``: one 6-DOF body per welded component) and, for reference, the
+  default Udwadia–Kalaba projection; the preset's added mass, damping and restoring per module; a recorded
+  sample every 10 steps.
+* **MuJoCo** (``mujoco.rollout``, stepped in C, one thread; the state recorded every step, its only mode): its
+  ellipsoid fluid model (``fluidshape="ellipsoid"``, water density 1000 kg/m^3, viscosity 0.0009 Pa s; an
+  ellipsoid per body of the preset's displaced volume 0.0115 m^3, so buoyancy and weight are as murkit's), (a)
+  n free bodies held by n - 1 weld equality constraints, (b) the chain merged into one body with n geoms.
+
+Speed is CPU steps per second of the stepping; the ratios murkit / MuJoCo are in the same run. Targets
+(issue 17): murkit >= 1.0x MuJoCo's merged body and >= 5x MuJoCo with welds. Skipped, with a line saying so,
+when ``mujoco`` is not installed (``pip install murkit[bench]``).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+
+import numpy as np
+
+from benchmarks.common import Metric, Stopwatch
+from benchmarks.scenarios import DT
+from murkit.dynamics.fossen import state_vector
+from murkit.multibody import Module, Morphology, connection_from_poses
+from murkit.params.preset import load_preset
+from murkit.sim import SimOptions, Simulation
+from murkit.sim.system import ConstraintOptions
+
+SIZES = (2, 16, 64)
+SPACING = 0.338
+#: Semi-axes of an ellipsoid of the preset's displaced volume 0.0115 m^3 with the hull's proportions
+#: (0.457 x 0.338 x 0.254 m scaled by (0.0115 / (pi/6 * 0.457 * 0.338 * 0.254))^(1/3) = 0.824), m.
+SEMI_AXES = (0.188, 0.139, 0.105)
+MASS, INERTIA = 11.4, (0.21, 0.245, 0.245)
+
+
+def available() -> bool:
+    """Whether the optional ``mujoco`` package is installed."""
+    return importlib.util.find_spec("mujoco") is not None
+
+
+def mjcf(n: int, merged: bool) -> str:
+    """The MJCF of a chain of n bodies: welded free bodies, or one body with n geoms."""
+    inertia = " ".join(str(v) for v in INERTIA)
+    size = " ".join(str(v) for v in SEMI_AXES)
+
+    def geom(i: int, name: str) -> str:
+        pos = f"0 {SPACING * i if merged else 0.0} 0"
+        return (
+            f'<geom name="{name}" type="ellipsoid" size="{size}" pos="{pos}" mass="{MASS}" '
+            'fluidshape="ellipsoid" contype="0" conaffinity="0"/>'
+        )
+
+    if merged:
+        geoms = "".join(geom(i, f"g{i}") for i in range(n))
+        bodies = f'<body name="chain"><freejoint name="j"/>{geoms}</body>'
+        actuators = f'<motor joint="j" gear="{n} 0 0 0 0 0"/>'
+        equality = ""
+    else:
+        bodies = "".join(
+            f'<body name="b{i}" pos="0 {SPACING * i} 0"><freejoint name="j{i}"/>'
+            f'<inertial pos="0 0 0" mass="{MASS}" diaginertia="{inertia}"/>{geom(i, f"g{i}")}</body>'
+            for i in range(n)
+        )
+        actuators = "".join(f'<motor joint="j{i}" gear="1 0 0 0 0 0"/>' for i in range(n))
+        equality = "<equality>" + "".join(f'<weld body1="b{i}" body2="b{i + 1}"/>' for i in range(n - 1))
+        equality += "</equality>"
+    return (
+        '<mujoco><option timestep="0.005" integrator="RK4" density="1000" viscosity="0.0009" '
+        f'gravity="0 0 -9.81"/><worldbody>{bodies}</worldbody>{equality}<actuator>{actuators}</actuator>'
+        "</mujoco>"
+    )
+
+
+def mujoco_steps_per_s(n: int, merged: bool, steps: int, rounds: int) -> float:
+    """Best CPU steps per second of ``mujoco.rollout`` (one thread) over ``rounds`` rollouts."""
+    import mujoco
+    from mujoco import rollout
+
+    model = mujoco.MjModel.from_xml_string(mjcf(n, merged))
+    data = mujoco.MjData(model)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    x0 = np.zeros(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, data, x0, spec)
+    ctrl = np.ones((1, steps, model.nu))
+    rollout.rollout(model, data, x0[None], ctrl[:, :10])  # warm-up
+    best = np.inf
+    for _ in range(rounds):
+        with Stopwatch() as sw:
+            state, _ = rollout.rollout(model, data, x0[None], ctrl)
+        if not np.all(np.isfinite(state)):
+            raise RuntimeError(f"MuJoCo chain of {n} ({'merged' if merged else 'welds'}) diverged")
+        best = min(best, sw.cpu)
+    return steps / best
+
+
+def murkit_chain(n: int, method: str) -> Simulation:
+    """The chain of n preset bodies (no thrusters), 1 N surge on each, compiled (cold compile done here)."""
+    p = load_preset("bluerov-tank").params
+    mods = tuple(Module(name=f"m{i}", params=p) for i in range(n))
+    X = np.array([state_vector((0.0, SPACING * i, 0.0)) for i in range(n)])
+    conns = tuple(
+        connection_from_poses(f"m{i}", f"m{i + 1}", X[i, :3], X[i, 3:7], X[i + 1, :3], X[i + 1, 3:7],
+                              (X[i, :3] + X[i + 1, :3]) / 2)
+        for i in range(n - 1)
+    )  # fmt: skip
+    opts = SimOptions(dt=DT, backend="compiled", codegen="always", output_every=10,
+                      constraints=ConstraintOptions(method=method))  # fmt: skip
+    sim = Simulation(Morphology(modules=mods, connections=conns), X, options=opts)
+    for m in mods:
+        sim.set_wrench(m.name, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    sim.step(10)
+    return sim
+
+
+def murkit_steps_per_s(sim: Simulation, steps: int, rounds: int) -> float:
+    """Best CPU steps per second of ``steps`` steps (result rows included) over ``rounds`` repetitions."""
+    best = np.inf
+    for _ in range(rounds):
+        with Stopwatch() as sw:
+            sim.step(steps)
+            sim.trajectory()
+        best = min(best, sw.cpu)
+    return steps / best
+
+
+def run(quick: bool) -> list[Metric]:
+    """The peer comparison at 2, 16 and 64 modules (empty, with a printed line, without ``mujoco``)."""
+    if not available():
+        print("section 'mujoco': mujoco is not installed (pip install 'murkit[bench]'); skipped", flush=True)
+        return []
+    steps, rounds = (400, 3) if quick else (2000, 5)
+    out = []
+    for n in SIZES:
+        composite = murkit_steps_per_s(murkit_chain(n, "composite"), steps, rounds)
+        projection = murkit_steps_per_s(murkit_chain(n, "auto"), steps, rounds)
+        welds = mujoco_steps_per_s(n, False, steps, rounds)
+        merged = mujoco_steps_per_s(n, True, steps, rounds)
+        note = (f"CPU steps/s, best of {rounds} x {steps} steps: murkit composite {composite:.0f}, murkit UK "
+                f"projection {projection:.0f}, MuJoCo welds {welds:.0f}, MuJoCo merged {merged:.0f}")  # fmt: skip
+        out.append(Metric(f"chain of {n}: murkit (composite) vs MuJoCo merged body, steps/s", composite, merged,
+                          None, note))  # fmt: skip
+        out.append(Metric(f"chain of {n}: murkit (composite) / MuJoCo merged", composite / merged, None,
+                          (">=", 1.0), "ratio in the same run, one core"))  # fmt: skip
+        out.append(Metric(f"chain of {n}: murkit (composite) / MuJoCo welds", composite / welds, None,
+                          (">=", 5.0), "ratio in the same run, one core"))  # fmt: skip
+        out.append(Metric(f"chain of {n}: murkit (UK projection) / MuJoCo merged", projection / merged, None,
+                          None, "the default method, for comparison"))  # fmt: skip
+    return out

@@ -1,0 +1,125 @@
+"""The RK4 step of the composite rigid bodies as CasADi graphs (issue 17.2; :mod:`murkit.multibody.composite`).
+
+Each welded component is integrated as one rigid body of 13 states. Its acceleration is
+``nu_dot_c = sum_i G_i nu_dot_u,i`` over its modules, each module's unconstrained acceleration evaluated at its
+own state ``x_i`` reconstructed from the component's (``p_c + R_c t_i``, ``q_c (x) q_i``, ``Ad_i nu_c``). One
+*contribution* function per module kind (the kind function of :mod:`murkit.sim.codegen.graph` behind the
+reconstruction, the module's constant pose, adjoint and ``G_i`` as inputs) is mapped over the modules of that
+kind in the component with the sum taken by the map itself, so the generated code does not grow with the number
+of modules. After the step the module states are rebuilt from the components'.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from murkit.backend import CASADI
+from murkit.dynamics.fossen import pose_rate
+from murkit.multibody.composite import RigidComponents, component_states, module_state_on, module_states
+from murkit.sim.integrators import renormalise_quaternions, rk4_step
+
+
+def contribution_function(kind: Any, n_thr: int, energy: bool) -> Any:
+    """``(z (13), w (6), [u (n_thr)], t (3), q (4), Ad (6x6), G (6x6)) -> (G nu_dot_u (6)[, power (3)])``.
+
+    Parameters
+    ----------
+    kind : casadi.Function
+        The module kind's ``(x, w[, u]) -> (xdot_free, thrusts[, power])``.
+    n_thr : int
+        Thrusters of the kind (0: no ``u`` input).
+    energy : bool
+        Whether ``kind`` has the power output (passed on).
+    """
+    z, w = ca.SX.sym("z", 13), ca.SX.sym("w", 6)
+    t, q, Ad, G = ca.SX.sym("t", 3), ca.SX.sym("q", 4), ca.SX.sym("Ad", 6, 6), ca.SX.sym("G", 6, 6)
+    u = [ca.SX.sym("u", n_thr)] if n_thr else []
+    res = kind(module_state_on(CASADI, z, t, q, Ad), w, *u)
+    outs = [G @ res[0][7:13]] + ([res[2]] if energy else [])
+    return ca.Function("contribution", [z, w, *u, t, q, Ad, G], outs, {"cse": True})
+
+
+def _groups(comps: RigidComponents, kinds: dict[bytes, list[int]]) -> list[tuple[int, bytes, list[int]]]:
+    """``(component, kind, modules)`` for every kind present in every component."""
+    out = []
+    for c in range(comps.n_components):
+        members = set(comps.members(c))
+        for key, idx in kinds.items():
+            mods = [i for i in idx if i in members]
+            if mods:
+                out.append((c, key, mods))
+    return out
+
+
+def composite_step(
+    comps: RigidComponents,
+    kinds: dict[bytes, list[int]],
+    kind_fns: dict[bytes, Any],
+    n_thr: tuple[int, ...],
+    inputs: tuple[Any, Any, Any],
+    options: tuple[float, float, bool, bool],
+) -> list[Any]:
+    """One RK4 step of the component states from the module state ``X`` (13n): ``[X_next[, work (3n)]]``.
+
+    Parameters
+    ----------
+    comps : RigidComponents
+    kinds : dict
+        Module indices of each kind (key of :func:`murkit.sim.codegen.graph._kind_key`).
+    kind_fns : dict
+        The kind functions of :func:`murkit.sim.codegen.graph._kind_function`.
+    n_thr : tuple of int
+        Thrusters of each module (state order).
+    inputs : (X (13n), wrench (6n), pwm (n_thr total)) MX symbols of the step.
+    options : (dt (s), gamma (1/s), renormalise, energy)
+    """
+    X, W, U = inputs
+    dt, gamma, renormalise, energy = options
+    n, nc = len(n_thr), comps.n_components
+    u_off = np.concatenate([[0], np.cumsum(n_thr)]).astype(int)
+    contrib = {key: contribution_function(kind_fns[key], n_thr[idx[0]], energy) for key, idx in kinds.items()}
+    groups = _groups(comps, kinds)
+
+    def zdot(z: Any) -> Any:
+        acc: list[Any] = [ca.MX.zeros(6)] * nc
+        powers: dict[int, Any] = {}
+        for c, key, mods in groups:
+            m, k = len(mods), n_thr[mods[0]]
+            args = [z[13 * c : 13 * c + 13], ca.horzcat(*[W[6 * i : 6 * i + 6] for i in mods])]
+            if k:
+                args.append(ca.horzcat(*[U[int(u_off[i]) : int(u_off[i]) + k] for i in mods]))
+            consts = [
+                comps.t[mods].T,
+                comps.q[mods].T,
+                np.hstack(list(comps.Ad[mods])),
+                np.hstack(list(comps.G[mods])),
+            ]
+            args += [ca.DM(a) for a in consts]
+            reduce_in = [True, False] + ([False] if k else []) + [False] * 4
+            fn = contrib[key].map(m, reduce_in, [True] + ([False] if energy else []), {})
+            res = fn.call(args)  # a list of outputs, also for one output
+            acc[c] = acc[c] + res[0]
+            if energy:
+                for j, i in enumerate(mods):
+                    powers[i] = res[1][:, j]
+        rates = [
+            ca.vertcat(
+                pose_rate(CASADI, z[13 * c + 3 : 13 * c + 7], z[13 * c + 7 : 13 * c + 13], gamma), acc[c]
+            )
+            for c in range(nc)
+        ]
+        return ca.vertcat(*rates, *[powers[i] for i in range(n)]) if energy else ca.vertcat(*rates)
+
+    Zs = ca.MX.sym("Z", 13 * nc + (3 * n if energy else 0))
+    zdot_fn = ca.Function("composite_zdot", [Zs, W, U], [zdot(Zs)])
+    Z0 = ca.vertcat(*component_states(CASADI, comps, X))
+    Z = ca.vertcat(Z0, ca.MX.zeros(3 * n)) if energy else Z0
+    Z_next = rk4_step(lambda _t, zz: zdot_fn(zz, W, U), 0.0, Z, dt)
+    Zc = Z_next[: 13 * nc]
+    if renormalise:
+        Zc = renormalise_quaternions(CASADI, Zc, nc)
+    X_next = module_states(CASADI, comps, [Zc[13 * c : 13 * c + 13] for c in range(nc)])
+    return [X_next, Z_next[13 * nc :]] if energy else [X_next]
