@@ -103,15 +103,12 @@ def test_compiled_multi_step_equals_numpy_reference_with_controller(codegen):
     assert abs(fast.trajectory().column("A.yaw")[-1] - fast.trajectory().column("A.yaw")[0]) > 0.05
 
 
-@pytest.mark.parametrize("method", ["auto", "composite"])
-def test_compiled_equals_reference_across_disconnect_and_connect_events(method):
+def test_compiled_equals_reference_across_disconnect_and_connect_events():
     """A disconnect at t = 0.5 s and a new weld at t = 1.2 s (chunks end exactly at the events): the compiled
-    path rebuilds its functions per connection set and still follows the reference (the Udwadia–Kalaba
-    projection in NumPy), with the default projection and with the composite rigid bodies (issue 17.2: the
-    components change at the events, momentum-consistent at the connect)."""
+    path rebuilds its functions per connection set and still follows the reference."""
     events = (Event(t=0.5, kind="disconnect", a="K", b="B"), Event(t=1.2, kind="connect", a="K", b="B"))
     ref = run("numpy", steps=300, events=events)
-    fast = run("compiled", steps=300, events=events, method=method)
+    fast = run("compiled", steps=300, events=events)
     assert [e["t"] for e in fast.event_log] == pytest.approx([0.5, 1.2])
     assert [e["t"] for e in ref.event_log] == [e["t"] for e in fast.event_log]
     assert_same(ref, fast)

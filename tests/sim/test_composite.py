@@ -20,7 +20,7 @@ from murkit.multibody.composite import component_states, module_accelerations, m
 from murkit.multibody.udwadia_kalaba import inverse_sqrt_spd, solve_pinv
 from murkit.params import ModuleParams
 from murkit.params.preset import load_preset
-from murkit.sim import SimOptions, Simulation
+from murkit.sim import Event, SimOptions, Simulation
 from murkit.sim.constraint_methods import CompositeSolve, ConstantProjection
 from murkit.sim.system import ConstraintOptions, MorphologySystem
 
@@ -94,26 +94,44 @@ def composite_env():
 PWM_PER_YAW_RATE = 300.0
 
 
+def assert_same_controlled(ref, sim):
+    """The recorded rows of a run of ``run`` against the reference: everything to 1e-9 but the controller's PWM,
+    to its gain times that, and the constraint wrenches to FORCE_ATOL."""
+    ta, tb = ref.trajectory(), sim.trajectory()
+    assert ta.data.shape == tb.data.shape
+    pwm = np.array(["pwm" in c for c in ta.columns()])
+    d = np.abs(ta.data - tb.data)
+    assert np.array_equal(np.isnan(ta.data), np.isnan(tb.data))
+    assert np.nanmax(d[:, ~pwm]) < TRAJECTORY_ATOL
+    assert np.nanmax(d[:, pwm]) < PWM_PER_YAW_RATE * TRAJECTORY_ATOL
+    assert np.abs(ta.constraint_forces - tb.constraint_forces).max() < FORCE_ATOL
+    assert np.allclose(ref.X, sim.X, atol=TRAJECTORY_ATOL, rtol=0)
+
+
 def test_composite_equals_reference_with_thrusters_controller_and_table():
     """Two BlueROVs and the bracket (3 modules), thrusters through a 50 Hz controller and a PWM table, an
     external wrench: the composite rigid body, NumPy and compiled, equals the Udwadia–Kalaba reference (states,
-    angles, thrusts, constraint wrenches to 1e-9; the controller's PWM to its gain times that)."""
+    angles, thrusts to 1e-9; the controller's PWM to its gain times that)."""
     ref = run("numpy")
-    ta = ref.trajectory()
-    pwm = np.array(["pwm" in c for c in ta.columns()])
     for backend in ("numpy", "compiled"):
         sim = run(backend, method="composite")
         assert sim.system.components is not None and sim.system.components.n_components == 1
-        tb = sim.trajectory()
-        d = np.abs(ta.data - tb.data)
-        assert np.array_equal(np.isnan(ta.data), np.isnan(tb.data))
-        assert np.nanmax(d[:, ~pwm]) < TRAJECTORY_ATOL
-        assert np.nanmax(d[:, pwm]) < PWM_PER_YAW_RATE * TRAJECTORY_ATOL
-        assert np.abs(ta.constraint_forces - tb.constraint_forces).max() < FORCE_ATOL
-        assert np.allclose(ref.X, sim.X, atol=TRAJECTORY_ATOL, rtol=0)
+        assert_same_controlled(ref, sim)
     # the composite body stays on the welds by construction: no drift projection was needed
     assert sim.runner is not None and sim.runner.projections == 0
     assert sim.max_residuals[0] < 1e-12
+
+
+def test_composite_follows_the_reference_across_disconnect_and_connect_events():
+    """A disconnect at t = 0.5 s and a new weld at t = 1.2 s: the components change at the events (two bodies,
+    then one again with the momentum-consistent velocity) and the compiled composite run follows the
+    reference."""
+    events = (Event(t=0.5, kind="disconnect", a="K", b="B"), Event(t=1.2, kind="connect", a="K", b="B"))
+    ref = run("numpy", steps=300, events=events)
+    sim = run("compiled", steps=300, events=events, method="composite")
+    assert [e["t"] for e in sim.event_log] == pytest.approx([0.5, 1.2])
+    assert sim.system.components.n_components == 1
+    assert_same_controlled(ref, sim)
 
 
 def tree_of_five():

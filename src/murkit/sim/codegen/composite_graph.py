@@ -61,6 +61,7 @@ def composite_step(
     n_thr: tuple[int, ...],
     inputs: tuple[Any, Any, Any],
     options: tuple[float, float, bool, bool],
+    expand_limit: int = 0,
 ) -> list[Any]:
     """One RK4 step of the component states from the module state ``X`` (13n): ``[X_next[, work (3n)]]``.
 
@@ -75,6 +76,9 @@ def composite_step(
         Thrusters of each module (state order).
     inputs : (X (13n), wrench (6n), pwm (n_thr total)) MX symbols of the step.
     options : (dt (s), gamma (1/s), renormalise, energy)
+    expand_limit : int
+        The stage derivative is expanded into one flat SX function (fastest) when its estimated size, the
+        contribution functions' instructions times their modules, is at most this (0: never).
     """
     X, W, U = inputs
     dt, gamma, renormalise, energy = options
@@ -115,6 +119,8 @@ def composite_step(
 
     Zs = ca.MX.sym("Z", 13 * nc + (3 * n if energy else 0))
     zdot_fn = ca.Function("composite_zdot", [Zs, W, U], [zdot(Zs)])
+    if sum(contrib[key].n_instructions() * len(mods) for _, key, mods in groups) <= expand_limit:
+        zdot_fn = zdot_fn.expand()
     Z0 = ca.vertcat(*component_states(CASADI, comps, X))
     Z = ca.vertcat(Z0, ca.MX.zeros(3 * n)) if energy else Z0
     Z_next = rk4_step(lambda _t, zz: zdot_fn(zz, W, U), 0.0, Z, dt)

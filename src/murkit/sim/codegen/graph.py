@@ -227,11 +227,12 @@ def _project_function(system: MorphologySystem) -> Any | None:
     """``X -> X'``: one step of :func:`murkit.multibody.welds.project_poses`, then the velocity projection.
 
     The same step as :meth:`MorphologySystem.project_positions` (spec 02, "Drift"), by the spanning-tree
-    elimination; None when the connections need the dense fallback (the caller projects then).
+    elimination; None when the connections need the dense fallback (the caller projects then) and for the
+    composite rigid bodies (never projected).
     """
     tree = system.projection_tree
-    if tree is None or system.tree is None:
-        return None
+    if tree is None or system.tree is None or system.components is not None:
+        return None  # (composite rigid bodies are rebuilt on the welds every step: nothing to project)
     n = system.n
     X = ca.SX.sym("X", 13 * n)
     blocks = [X[13 * i : 13 * i + 13] for i in range(n)]
@@ -357,7 +358,7 @@ def build_stepper(
         step_outs = _module_step(stage, X, W, U, n, dt, renormalise, energy)
     else:
         opts = (dt, system.gamma, renormalise, energy)
-        step_outs = composite_step(comps, kinds, kind_fns, n_thr, (X, W, U), opts)
+        step_outs = composite_step(comps, kinds, kind_fns, n_thr, (X, W, U), opts, EXPAND_LIMIT)
     step = ca.Function("rk4_step", [X, W, U], step_outs)
     _, thrusts, da, _ = stage(X)
     outputs = _outputs_function(system, X, W, U, thrusts, da)
