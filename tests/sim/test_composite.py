@@ -6,10 +6,13 @@ default projection (chains with thrusters and a controller, a tree, a ring), and
 world-frame impulse of the modules at an impulsive connect.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 import scipy.linalg
 from test_compiled_equals_reference import FORCE_ATOL, assert_same, run
+from test_energy import BALANCE_RTOL, EXAMPLE, PATHS_RTOL, SURGE_PWM
 from test_sparse_uk import GRAPHS, welded
 
 from murkit.backend import NUMPY
@@ -20,6 +23,7 @@ from murkit.multibody.composite import component_states, module_accelerations, m
 from murkit.multibody.udwadia_kalaba import inverse_sqrt_spd, solve_pinv
 from murkit.params import ModuleParams
 from murkit.params.preset import load_preset
+from murkit.scenario.morphology import load_scenario
 from murkit.sim import Event, SimOptions, Simulation
 from murkit.sim.constraint_methods import CompositeSolve, ConstantProjection
 from murkit.sim.system import ConstraintOptions, MorphologySystem
@@ -230,3 +234,24 @@ def test_module_accelerations_of_free_modules_are_their_own():
     comps = composite(system).components
     a_u = rng.normal(0, 1, (n, 6))
     assert np.allclose(module_accelerations(comps, a_u), a_u, atol=1e-13)
+
+
+def test_energy_balance_closes_for_the_composite_body():
+    """Two BlueROVs and the bracket (examples/bluerov-pair-straight.yaml) under surge thrust, composite body in
+    both engines: thruster work = change of stored energy + dissipation (the welds do no work), to the
+    reference's BALANCE_RTOL, and the two engines integrate the same powers."""
+    sc = load_scenario(EXAMPLE)
+    runs = []
+    for backend in ("numpy", "compiled"):
+        opts = dataclasses.replace(sc.options, energy=True, backend=backend, codegen="never",
+                                   constraints=ConstraintOptions(method="composite"))  # fmt: skip
+        sim = Simulation(sc.morphology, sc.X0, env=sc.env, options=opts)
+        for name in ("port_rov", "starboard_rov"):
+            sim.set_pwm(name, SURGE_PWM)
+        sim.run_until(1.5)
+        e = sim.energy()
+        assert e.thruster_work.sum() > 10.0 and e.dissipated.sum() > 0.0
+        assert e.relative_error < BALANCE_RTOL, e.to_dict()
+        runs.append(e)
+    assert np.allclose(runs[0].thruster_work, runs[1].thruster_work, rtol=PATHS_RTOL, atol=0.0)
+    assert np.allclose(runs[0].dissipated, runs[1].dissipated, rtol=PATHS_RTOL, atol=0.0)
