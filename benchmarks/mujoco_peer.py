@@ -7,7 +7,8 @@ RK4 at dt = 5 ms:
 * **murkit**: the compiled engine (generated C, cold compile outside the timing), the composite rigid body
   (``ConstraintOptions(method="composite")``: one 6-DOF body per welded component) and, for reference, the
   default Udwadia–Kalaba projection; the preset's added mass, damping and restoring per module; a recorded
-  sample every 10 steps.
+  sample every 10 steps. For information also with the six thrusters of each BlueROV on (``scenarios.chain``,
+  ``scenarios.PWM_ON``: murkit then also runs the T200 chain with inflow, which the MuJoCo bodies do not have).
 * **MuJoCo** (``mujoco.rollout``, stepped in C, one thread; the state recorded every step, its only mode): its
   ellipsoid fluid model (``fluidshape="ellipsoid"``, water density 1000 kg/m^3, viscosity 0.0009 Pa s; an
   ellipsoid per body of the preset's displaced volume 0.0115 m^3, so buoyancy and weight are as murkit's), (a)
@@ -25,7 +26,7 @@ import importlib.util
 import numpy as np
 
 from benchmarks.common import Metric, Stopwatch
-from benchmarks.scenarios import DT
+from benchmarks.scenarios import DT, PWM_ON, chain
 from murkit.dynamics.fossen import state_vector
 from murkit.multibody import Module, Morphology, connection_from_poses
 from murkit.params.preset import load_preset
@@ -119,6 +120,18 @@ def murkit_chain(n: int, method: str) -> Simulation:
     return sim
 
 
+def murkit_thrust_chain(n: int) -> Simulation:
+    """The benchmark chain of n BlueROVs with their thrusters at ``PWM_ON``, composite, compiled."""
+    case = chain(n)
+    opts = SimOptions(dt=DT, backend="compiled", codegen="always", output_every=10,
+                      constraints=ConstraintOptions(method="composite"))  # fmt: skip
+    sim = Simulation(case.morphology, case.X0, options=opts)
+    for name in case.driven:
+        sim.set_pwm(name, PWM_ON)
+    sim.step(10)
+    return sim
+
+
 def murkit_steps_per_s(sim: Simulation, steps: int, rounds: int) -> float:
     """Best CPU steps per second of ``steps`` steps (result rows included) over ``rounds`` repetitions."""
     best = np.inf
@@ -140,6 +153,7 @@ def run(quick: bool) -> list[Metric]:
     for n in SIZES:
         composite = murkit_steps_per_s(murkit_chain(n, "composite"), steps, rounds)
         projection = murkit_steps_per_s(murkit_chain(n, "auto"), steps, rounds)
+        thrust = murkit_steps_per_s(murkit_thrust_chain(n), steps, rounds)
         welds = mujoco_steps_per_s(n, False, steps, rounds)
         merged = mujoco_steps_per_s(n, True, steps, rounds)
         note = (f"CPU steps/s, best of {rounds} x {steps} steps: murkit composite {composite:.0f}, murkit UK "
@@ -152,4 +166,6 @@ def run(quick: bool) -> list[Metric]:
                           (">=", 5.0), "ratio in the same run, one core"))  # fmt: skip
         out.append(Metric(f"chain of {n}: murkit (UK projection) / MuJoCo merged", projection / merged, None,
                           None, "the default method, for comparison"))  # fmt: skip
+        out.append(Metric(f"chain of {n}: murkit (composite, thrusters on) / MuJoCo merged", thrust / merged,
+                          None, None, f"{thrust:.0f} steps/s with 6 T200 thrusters per module (MuJoCo: none)"))  # fmt: skip
     return out
