@@ -8,6 +8,11 @@ inconsistent). The weld residuals and the drift projection are those of :mod:`mu
 step the one RK4 of :mod:`murkit.sim.integrators`. Quaternions are renormalised inside the step, as the
 reference does after each step.
 
+With the composite method (:attr:`MorphologySystem.components <murkit.sim.system.MorphologySystem.components>`)
+the RK4 step integrates one rigid body per welded component (:mod:`murkit.multibody.composite`): the module
+states are reconstructed at every stage, their unconstrained accelerations combined into the component's, and
+the module states rebuilt after the step.
+
 Modules with identical parameters and thrusters share one *kind* function (SX, constants baked in) evaluated
 with ``map`` over its modules; the stage derivative and the RK4 step are MX functions calling them. Small
 morphologies are expanded to one flat SX function (fastest); large ones keep the calls so the generated C
@@ -27,11 +32,13 @@ import numpy as np
 from murkit.backend import CASADI
 from murkit.dynamics.fossen import HydroTerms, damping_force, nu_dot_unconstrained, pose_rate
 from murkit.kinematics.rotations import R_from_quat, euler_from_quat
+from murkit.multibody.composite import RigidComponents, component_velocities
 from murkit.multibody.sparse import eliminate
 from murkit.multibody.weld_set import project_poses, tree_solver
 from murkit.multibody.welds import quick_residual as weld_quick_residual
 from murkit.multibody.welds import residuals as weld_residuals
 from murkit.propulsion.geometry import thruster_thrusts, wrench_from_thrusts
+from murkit.sim.codegen.composite_graph import composite_step
 from murkit.sim.integrators import renormalise_quaternions, rk4_step
 from murkit.sim.system import MorphologySystem
 
@@ -169,6 +176,15 @@ def _projection_function(system: MorphologySystem) -> Any:
     return ca.Function("uk_projection", [a_u], [a_c], {"cse": True})
 
 
+def _composite_projection_function(comps: RigidComponents) -> Any:
+    """``a_u (6n) -> a_c (6n)``: the composite solve in module coordinates, ``a_c,i = Ad_i nu_dot_c``."""
+    n = len(comps.component)
+    a_u = ca.SX.sym("a_u", 6 * n)
+    a_c = component_velocities(CASADI, comps, a_u)
+    blocks = [_const(comps.Ad[i]) @ a_c[int(c)] for i, c in enumerate(comps.component)]
+    return ca.Function("composite_projection", [a_u], [ca.vertcat(*blocks)], {"cse": True})
+
+
 def _max(parts: list[Any]) -> Any:
     """Largest of a list of CasADi scalars (0 for an empty list)."""
     return ca.mmax(ca.vertcat(ca.SX(0.0), *parts))
@@ -211,11 +227,12 @@ def _project_function(system: MorphologySystem) -> Any | None:
     """``X -> X'``: one step of :func:`murkit.multibody.welds.project_poses`, then the velocity projection.
 
     The same step as :meth:`MorphologySystem.project_positions` (spec 02, "Drift"), by the spanning-tree
-    elimination; None when the connections need the dense fallback (the caller projects then).
+    elimination; None when the connections need the dense fallback (the caller projects then) and for the
+    composite rigid bodies (never projected).
     """
     tree = system.projection_tree
-    if tree is None or system.tree is None:
-        return None
+    if tree is None or system.tree is None or system.components is not None:
+        return None  # (composite rigid bodies are rebuilt on the welds every step: nothing to project)
     n = system.n
     X = ca.SX.sym("X", 13 * n)
     blocks = [X[13 * i : 13 * i + 13] for i in range(n)]
@@ -286,6 +303,21 @@ def _outputs_function(system: MorphologySystem, X: Any, W: Any, U: Any, thrusts:
     return ca.Function("outputs", [X, W, U], [thrusts, f_c, eul, res])
 
 
+def _module_step(
+    stage: Any, X: Any, W: Any, U: Any, n: int, dt: float, renormalise: bool, energy: bool
+) -> list[Any]:
+    """One RK4 step of the module states ``X`` (13n) with projected stage accelerations: ``[X_next[, work]]``."""
+    xdot0, _, _, power0 = stage(X)
+    xdot_fn = ca.Function("xdot", [X, W, U], [ca.vertcat(xdot0, power0) if energy else xdot0])
+    # one RK4 (murkit.sim.integrators) on [X; work]: the powers are integrated with the same weights
+    Z = ca.vertcat(X, ca.MX.zeros(3 * n)) if energy else X
+    Z_next = rk4_step(lambda _t, z: xdot_fn(z[: 13 * n], W, U), 0.0, Z, dt)
+    X_next = Z_next[: 13 * n]
+    if renormalise:
+        X_next = renormalise_quaternions(CASADI, X_next, n)
+    return [X_next, Z_next[13 * n :]] if energy else [X_next]
+
+
 def build_stepper(
     system: MorphologySystem, dt: float, *, renormalise: bool = True, energy: bool = False
 ) -> CompiledStepper:
@@ -312,7 +344,8 @@ def build_stepper(
     for i in range(n):
         kinds.setdefault(_kind_key(system, i), []).append(i)
     kind_fns = {key: _kind_function(system, idx[0], energy) for key, idx in kinds.items()}
-    proj = _projection_function(system)
+    comps = system.components
+    proj = _projection_function(system) if comps is None else _composite_projection_function(comps)
 
     X = ca.MX.sym("X", 13 * n)
     W = ca.MX.sym("wrench", 6 * n)
@@ -321,15 +354,11 @@ def build_stepper(
     def stage(Xs: Any) -> tuple[Any, Any, Any, Any]:
         return _stage(Xs, W, U, kinds, kind_fns, proj, n_thr, energy)
 
-    xdot0, _, _, power0 = stage(X)
-    xdot_fn = ca.Function("xdot", [X, W, U], [ca.vertcat(xdot0, power0) if energy else xdot0])
-    # one RK4 (murkit.sim.integrators) on [X; work]: the powers are integrated with the same weights
-    Z = ca.vertcat(X, ca.MX.zeros(3 * n)) if energy else X
-    Z_next = rk4_step(lambda _t, z: xdot_fn(z[: 13 * n], W, U), 0.0, Z, dt)
-    X_next = Z_next[: 13 * n]
-    if renormalise:
-        X_next = renormalise_quaternions(CASADI, X_next, n)
-    step_outs = [X_next, Z_next[13 * n :]] if energy else [X_next]
+    if comps is None:
+        step_outs = _module_step(stage, X, W, U, n, dt, renormalise, energy)
+    else:
+        opts = (dt, system.gamma, renormalise, energy)
+        step_outs = composite_step(comps, kinds, kind_fns, n_thr, (X, W, U), opts, EXPAND_LIMIT)
     step = ca.Function("rk4_step", [X, W, U], step_outs)
     _, thrusts, da, _ = stage(X)
     outputs = _outputs_function(system, X, W, U, thrusts, da)
