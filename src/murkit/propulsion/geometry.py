@@ -233,11 +233,19 @@ def inflow_speeds(ops: Ops, nu: Array, v_c_b: Array, thrusters: Sequence[Thruste
 
 
 def thruster_thrusts(
-    ops: Ops, pwm_us: Array, nu: Array, v_c_b: Array, thrusters: Sequence[ThrusterParams], rho: float
+    ops: Ops,
+    pwm_us: Array,
+    nu: Array,
+    v_c_b: Array,
+    thrusters: Sequence[ThrusterParams],
+    rho: float,
+    voltage_V: Array | float | None = None,
 ) -> Array:
     """Thrust of each thruster from its PWM and its axial inflow (spec 03, whole chain; static).
 
     When all thrusters share one thrust model (the usual case) the chain is evaluated once on the vector.
+    The module's supply voltage reaches the voltage-dependent maps (:class:`PowerLawMap`); the source's
+    laws have no voltage dependence and ignore it.
 
     Parameters
     ----------
@@ -252,6 +260,8 @@ def thruster_thrusts(
         Layout and thrust models.
     rho : float
         Water density, kg/m^3.
+    voltage_V : float or CasADi scalar, optional
+        Supply voltage of the module, V (default each map's nominal voltage).
 
     Returns
     -------
@@ -261,8 +271,10 @@ def thruster_thrusts(
     u_a = inflow_speeds(ops, nu, v_c_b, thrusters)
     model = thrusters[0].model
     if all(th.model == model for th in thrusters):
-        return thrust(ops, pwm_us, u_a, model, rho)
-    return ops.vec([thrust(ops, pwm_us[j], u_a[j], th.model, rho) for j, th in enumerate(thrusters)])
+        return thrust(ops, pwm_us, u_a, model, rho, voltage_V)
+    return ops.vec(
+        [thrust(ops, pwm_us[j], u_a[j], th.model, rho, voltage_V) for j, th in enumerate(thrusters)]
+    )
 
 
 def wrench_from_thrusts(ops: Ops, thrusts: Array, thrusters: Sequence[ThrusterParams]) -> Array:

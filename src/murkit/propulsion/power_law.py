@@ -251,14 +251,47 @@ def voltage_note(model: object, voltage_V: float | None) -> str | None:
     )
 
 
-def _law_value(ops: Ops, x: Array, law: PowerLaw, dv: float) -> Array:
-    """``k (max(x - e, 0) / x_ref)^n`` at ``dv`` for ``x >= 0`` (never a negative base)."""
-    k, e, n = law.at(dv)
+def _law_value(ops: Ops, x: Array, law: PowerLaw, dv: Array) -> Array:
+    """``k (max(x - e, 0) / x_ref)^n`` at ``dv`` for ``x >= 0`` (never a negative base).
+
+    ``dv`` (V) is a float or, for a supply voltage that is an input of a CasADi graph, a symbol: the law's
+    polynomials are then built with ``ops`` (the same formulas as :meth:`PowerLaw.at`).
+    """
+    if isinstance(dv, int | float):
+        k, e, n = law.at(float(dv))
+    else:
+        k = law.gain * ops.exp(law.gain_per_V * dv + law.gain_per_V2 * dv * dv)
+        e = law.edge_us + law.edge_per_V * dv + law.edge_per_V2 * dv * dv
+        n = law.exponent + law.exponent_per_V * dv + law.exponent_per_V2 * dv * dv
     excess = ops.where(x - e > 0.0, x - e, 0.0)
     return k * ops.power(excess / REFERENCE_US, n)
 
 
-def power_law_thrust(ops: Ops, pwm_us: Array, model: PowerLawMap, voltage_V: float | None = None) -> Array:
+def voltage_offset(ops: Ops, model: PowerLawMap, voltage_V: Array | float | None) -> Array:
+    """``dv = clamp(V, V_min, V_max) - V_nom`` (V): a float for a number, an expression for a symbol.
+
+    Parameters
+    ----------
+    ops : backend
+    model : PowerLawMap
+    voltage_V : float, CasADi scalar or None
+        Supply voltage, V (None: the nominal voltage).
+
+    Returns
+    -------
+    float or CasADi scalar
+        Offset from the nominal voltage after clamping to the fitted range, V.
+    """
+    if voltage_V is None or isinstance(voltage_V, int | float | np.floating):
+        return (
+            model.clamped_voltage(None if voltage_V is None else float(voltage_V)) - model.nominal_voltage_V
+        )
+    return ops.clip(voltage_V, model.voltage_min_V, model.voltage_max_V) - model.nominal_voltage_V
+
+
+def power_law_thrust(
+    ops: Ops, pwm_us: Array, model: PowerLawMap, voltage_V: Array | float | None = None
+) -> Array:
     """Thrust of the asymmetric power-law map at a supply voltage (module docstring).
 
     Parameters
@@ -267,15 +300,16 @@ def power_law_thrust(ops: Ops, pwm_us: Array, model: PowerLawMap, voltage_V: flo
     pwm_us : scalar or (n,) array
         Command, us.
     model : PowerLawMap
-    voltage_V : float, optional
-        Supply voltage, V (default the nominal voltage; clamped to the fitted range).
+    voltage_V : float or CasADi scalar, optional
+        Supply voltage, V (default the nominal voltage; clamped to the fitted range). A symbol (an input of
+        the compiled step) gives the same formulas as a number.
 
     Returns
     -------
     scalar or (n,) array
         Thrust, N (negative in reverse; exactly 0 at neutral and inside both edges).
     """
-    dv = model.clamped_voltage(voltage_V) - model.nominal_voltage_V
+    dv = voltage_offset(ops, model, voltage_V)
     d = pwm_us - model.neutral_us
     x = ops.fabs(d)
     fwd = _law_value(ops, x, model.law("forward"), dv)

@@ -293,7 +293,12 @@ def static_pwm_thrust(ops: Ops, pwm_us: Array, model: StaticPwmMap) -> Array:
 
 
 def thrust(
-    ops: Ops, pwm_us: Array, u_a: Array, model: ThrustModel, rho: float, voltage_V: float | None = None
+    ops: Ops,
+    pwm_us: Array,
+    u_a: Array,
+    model: ThrustModel,
+    rho: float,
+    voltage_V: Array | float | None = None,
 ) -> Array:
     """Compute the static thrust of one thruster model from PWM and axial inflow (spec 03, whole chain).
 
@@ -315,8 +320,9 @@ def thrust(
         Thrust model.
     rho : float
         Water density, kg/m^3.
-    voltage_V : float, optional
-        Supply voltage, V (:class:`PowerLawMap` only; default its nominal voltage).
+    voltage_V : float or CasADi scalar, optional
+        Supply voltage, V (:class:`PowerLawMap` only; default its nominal voltage; a symbol where the
+        voltage is an input of the compiled step).
 
     Returns
     -------

@@ -18,7 +18,7 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 
 from murkit.sim.codegen import StepRunner, build_stepper
-from murkit.sim.numpy_engine import Commands, NumpyKernel, numpy_outputs
+from murkit.sim.numpy_engine import Commands, NumpyKernel, Voltages, numpy_outputs
 from murkit.sim.options import MAX_CHUNK, SimOptions
 from murkit.sim.stepping import advance_steps
 from murkit.sim.system import MorphologySystem
@@ -325,14 +325,23 @@ class NumpyChunks:
     options : SimOptions
     commands : callable
         ``commands(t)``: the PWM per module index held at ``t`` (tables evaluated).
+    voltages : callable or None
+        ``voltages(t)``: the supply voltage per module index held over the step from ``t``, V.
     """
 
     projects = False
     runner: StepRunner | None = None
     step_fn: Any = None
 
-    def __init__(self, system: MorphologySystem, options: SimOptions, commands: Commands) -> None:
+    def __init__(
+        self,
+        system: MorphologySystem,
+        options: SimOptions,
+        commands: Commands,
+        voltages: Voltages | None = None,
+    ) -> None:
         self.system, self.options, self.commands = system, options, commands
+        self.voltages = voltages
         self._out = np.zeros((MAX_CHUNK, 13 * system.n))
         self._work = np.zeros((MAX_CHUNK, 3 * system.n))
 
@@ -384,6 +393,7 @@ class NumpyChunks:
         kernel = NumpyKernel(
             self.system, W.reshape(n, 6), self.commands, t0=s0 * o.dt, dt=o.dt,
             integrator=o.integrator, rtol=o.rtol, atol=o.atol, renormalise=o.renormalise, energy=o.energy,
+            voltages=self.voltages,
         )  # fmt: skip
         info = np.zeros(6)
         done = advance_steps(
@@ -473,10 +483,12 @@ class Engines:
     options : SimOptions
     commands : callable
         ``commands(t)`` for the NumPy engine.
+    voltages : callable or None
+        ``voltages(t)`` for the NumPy engine (the compiled one takes them in the packed command row).
     """
 
-    def __init__(self, options: SimOptions, commands: Commands) -> None:
-        self.options, self.commands = options, commands
+    def __init__(self, options: SimOptions, commands: Commands, voltages: Voltages | None = None) -> None:
+        self.options, self.commands, self.voltages = options, commands, voltages
         self._runners: dict[tuple[Any, ...], StepRunner] = {}
 
     def engine(self, system: MorphologySystem) -> ChunkEngine:
@@ -488,7 +500,7 @@ class Engines:
         """
         o = self.options
         if not uses_compiled(o, system):
-            return NumpyChunks(system, o, self.commands)
+            return NumpyChunks(system, o, self.commands, self.voltages)
         conns = system.morphology.connections
         key = tuple((c.a, c.b, c.r_a.tobytes(), c.r_b.tobytes(), c.q_rel.tobytes()) for c in conns)
         runner = self._runners.get(key)

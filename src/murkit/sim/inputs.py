@@ -1,13 +1,16 @@
-"""Inputs of a simulation: constant body wrenches and PWM commands per thruster (constant or a time table).
+"""Inputs of a simulation: body wrenches, PWM per thruster and supply voltage (constants or time tables).
 
 Commands are held values; the simulator turns PWM into thrust through the propulsion chain at every
 integrator stage (thrust depends on the inflow, hence on the velocity). :class:`ModuleInput` is what drives
 one module, :class:`HeldInputs` what a running simulation holds for all of them (tables evaluated in blocks by
-:func:`table_rows`).
+:func:`table_rows`). The supply voltage of a module with a voltage-dependent thrust map is an input like its
+PWM: sampled at the start of each step and held over it, packed after the PWM of all thrusters
+(:meth:`HeldInputs.command_rows`).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -15,6 +18,7 @@ import numpy as np
 
 from murkit.errors import ScenarioError
 from murkit.propulsion.params import ThrusterParams, pwm_limits, pwm_range_text
+from murkit.propulsion.supply import nominal_voltage, voltage_dependent
 
 INTERPOLATIONS = ("hold", "linear")
 
@@ -33,12 +37,19 @@ class ModuleInput:
         PWM per thruster, us.
     interpolation : str
         ``"hold"`` (zero-order hold, the default) or ``"linear"`` between table rows.
+    voltage_times : (k,) array or None
+        Times of the supply-voltage table, s (strictly increasing); ``None`` with one value = constant.
+    voltage_values : (k,) array or None
+        Supply (battery) voltage of the module, V, linearly interpolated between the table's times and held
+        outside them; None: the nominal voltage of its thrust maps (:func:`murkit.propulsion.supply.nominal_voltage`).
     """
 
     wrench: np.ndarray = field(default_factory=lambda: np.zeros(6))
     pwm_times: np.ndarray | None = None
     pwm_values: np.ndarray | None = None
     interpolation: str = "hold"
+    voltage_times: np.ndarray | None = None
+    voltage_values: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         w = np.array(self.wrench, dtype=float).reshape(-1)
@@ -61,6 +72,50 @@ class ModuleInput:
                         "PWM table times must be finite and strictly increasing", key="pwm.table"
                     )
                 object.__setattr__(self, "pwm_times", ts)
+        self._check_voltage()
+
+    def _check_voltage(self) -> None:
+        """Refuse a supply-voltage table that is not positive, finite and in increasing time."""
+        if self.voltage_values is None:
+            if self.voltage_times is not None:
+                raise ScenarioError("voltage table times without values", key="battery_voltage")
+            return
+        vals = np.array(self.voltage_values, dtype=float).reshape(-1)
+        if vals.size == 0 or not np.all(np.isfinite(vals)) or np.any(vals <= 0.0):
+            raise ScenarioError("battery voltages must be positive finite numbers (V)", key="battery_voltage")
+        object.__setattr__(self, "voltage_values", vals)
+        if self.voltage_times is None:
+            if vals.size != 1:
+                raise ScenarioError(
+                    "a battery voltage table needs a time for each voltage", key="battery_voltage"
+                )
+            return
+        ts = np.array(self.voltage_times, dtype=float).reshape(-1)
+        if ts.shape != vals.shape:
+            raise ScenarioError(
+                "battery voltage table: as many times as voltages are needed", key="battery_voltage"
+            )
+        if not np.all(np.isfinite(ts)) or np.any(np.diff(ts) <= 0.0):
+            raise ScenarioError(
+                "battery voltage table times must be finite and strictly increasing", key="battery_voltage"
+            )
+        object.__setattr__(self, "voltage_times", ts)
+
+    def voltage_rows(self, times: np.ndarray) -> np.ndarray | None:
+        """Supply voltage at each of ``times`` (s), V: the constant, or the table linearly interpolated.
+
+        Returns
+        -------
+        (m,) array or None
+            Voltage per time, V (the first and last table values held outside the table); None when the
+            input sets no voltage.
+        """
+        if self.voltage_values is None:
+            return None
+        t = np.asarray(times, dtype=float)
+        if self.voltage_times is None:
+            return np.full(t.shape, float(self.voltage_values[0]))
+        return np.asarray(np.interp(t, self.voltage_times, self.voltage_values), dtype=float)
 
     @property
     def n_pwm(self) -> int:
@@ -173,6 +228,12 @@ class HeldInputs:
         Modules driven by a PWM table.
     u_off : (n + 1,) int array
         Offsets of each module's thrusters in the packed PWM.
+    v_modules : tuple of int
+        Modules with a voltage-dependent thrust map (:func:`murkit.propulsion.supply.voltage_dependent`): their
+        supply voltages follow the PWM in the packed command row, in this order (column ``n_thr_total + k``).
+    voltage_inputs : dict of int to ModuleInput
+        Modules whose input sets a supply voltage (constant or a table); the others run at the nominal
+        voltage of their maps.
     """
 
     def __init__(self, thrusters: Sequence[tuple[ThrusterParams, ...]]) -> None:
@@ -186,6 +247,46 @@ class HeldInputs:
         self.tables: dict[int, ModuleInput] = {}
         self.u_held = np.full(int(self.u_off[-1]), 1500.0)
         self.mask = np.zeros(n, dtype=bool)
+        self.v_modules = tuple(i for i, t in enumerate(thrusters) if voltage_dependent(t))
+        self._v_nominal = {i: float(nominal_voltage(thrusters[i]) or 0.0) for i in self.v_modules}
+        self.voltage_inputs: dict[int, ModuleInput] = {}
+
+    @property
+    def n_inputs(self) -> int:
+        """Entries of the packed command row: the PWM of all thrusters, then the supply voltages."""
+        return int(self.u_off[-1]) + len(self.v_modules)
+
+    @property
+    def varying(self) -> bool:
+        """Whether the packed command changes without a call (a PWM or a supply-voltage table)."""
+        return bool(self.tables) or any(inp.voltage_times is not None for inp in self.voltage_inputs.values())
+
+    def voltage_rows(self, i: int, times: np.ndarray) -> np.ndarray:
+        """Supply voltage of module ``i`` at each of ``times`` (s), V (its input's, else its maps' nominal)."""
+        inp = self.voltage_inputs.get(i)
+        rows = None if inp is None else inp.voltage_rows(times)
+        if rows is None:
+            return np.full(np.asarray(times).shape, self._v_nominal.get(i, math.nan))
+        return rows
+
+    def voltages(self, t: float) -> dict[int, float]:
+        """Supply voltage (V) of each module of :attr:`v_modules` at time ``t`` (s)."""
+        return {i: float(self.voltage_rows(i, np.array([t]))[0]) for i in self.v_modules}
+
+    def command_rows(self, times: np.ndarray) -> np.ndarray:
+        """Packed commands at each of ``times`` (s): (m, :attr:`n_inputs`), PWM (us) then voltages (V)."""
+        times = np.asarray(times, dtype=float)
+        U = self.pwm_rows(times) if self.tables else np.tile(self.u_held, (times.shape[0], 1))
+        if not self.v_modules:
+            return U
+        V = np.stack([self.voltage_rows(i, times) for i in self.v_modules], axis=1)
+        return np.concatenate([U, V], axis=1)
+
+    def held_row(self) -> np.ndarray:
+        """The packed command held while nothing varies (:attr:`varying` False): (:attr:`n_inputs`,)."""
+        if not self.v_modules:
+            return self.u_held
+        return np.asarray(self.command_rows(np.zeros(1))[0])
 
     def use(self, i: int, name: str, inp: ModuleInput) -> None:
         """Take module ``i``'s :class:`ModuleInput` (its wrench and PWM table, checked by :func:`check_pwm_table`).
@@ -206,6 +307,8 @@ class HeldInputs:
             For a PWM table with the wrong number of values or leaving the thrusters' range.
         """
         self.wrench[i] = inp.wrench
+        if inp.voltage_values is not None:
+            self.voltage_inputs[i] = inp
         if inp.pwm_values is not None:
             check_pwm_table(name, inp, self.thrusters[i])
             self.tables[i] = inp

@@ -16,12 +16,15 @@ import numpy as np
 
 from murkit.backend import NUMPY
 from murkit.kinematics.rotations import euler_from_quat
+from murkit.propulsion.supply import voltage_dependent
 from murkit.sim.energy import module_powers
 from murkit.sim.integrators import integrate_adaptive, renormalise_quaternions, rk4_step
 from murkit.sim.system import MorphologySystem, applied_wrenches
 
 Commands = Callable[[float], dict[int, np.ndarray]]
 """``commands(t)``: the PWM per module index (us) held at time ``t`` (s)."""
+Voltages = Callable[[float], dict[int, float]]
+"""``voltages(t)``: the supply voltage per module index (V) held over the step starting at ``t`` (s)."""
 
 
 class NumpyKernel:
@@ -42,6 +45,8 @@ class NumpyKernel:
     rtol, atol : float
         Tolerances of the adaptive integrator.
     renormalise, energy : bool
+    voltages : callable or None
+        ``voltages(t)`` -> supply voltage per module index, V (None: the maps' nominal voltages).
     """
 
     def __init__(
@@ -57,19 +62,23 @@ class NumpyKernel:
         atol: float = 1e-11,
         renormalise: bool = True,
         energy: bool = False,
+        voltages: Voltages | None = None,
     ) -> None:
         self.system, self.W, self.commands = system, wrench.copy(), commands
+        self.voltages = voltages
         self.t0, self.dt = t0, dt
         self.integrator, self.rtol, self.atol = integrator, rtol, atol
         self.renormalise, self.energy = renormalise, energy
 
-    def _rhs(self, cmds: dict[int, np.ndarray]) -> Callable[[float, np.ndarray], np.ndarray]:
+    def _rhs(
+        self, cmds: dict[int, np.ndarray], volts: dict[int, float] | None
+    ) -> Callable[[float, np.ndarray], np.ndarray]:
         n = self.system.n
         nx = 13 * n
 
         def rhs(_t: float, z: np.ndarray) -> np.ndarray:
             X = z[:nx].reshape(n, 13)
-            tau, _ = applied_wrenches(self.system, X, self.W, cmds)
+            tau, _ = applied_wrenches(self.system, X, self.W, cmds, volts)
             Xdot, _ = self.system.rhs(X, tau)
             if not self.energy:
                 return Xdot.reshape(-1)
@@ -101,7 +110,7 @@ class NumpyKernel:
         n, dt = self.system.n, self.dt
         nx = 13 * n
         t = self.t0 + j * dt
-        rhs = self._rhs(self.commands(t))
+        rhs = self._rhs(self.commands(t), None if self.voltages is None else self.voltages(t))
         z = np.concatenate([x, np.zeros(3 * n)]) if self.energy else np.array(x)
         if self.integrator == "rk4":
             z_next = rk4_step(rhs, t, z, dt)
@@ -176,7 +185,8 @@ def numpy_outputs(
     system : MorphologySystem
     X : (m, 13n) states
     W : (m, 6n) wrenches held at each sample, N and N m
-    U : (m, n_thr) PWM at each sample, us
+    U : (m, n_thr) PWM at each sample, us, optionally followed by the supply voltage (V) of each module with a
+        voltage-dependent map (:attr:`murkit.sim.inputs.HeldInputs.v_modules`, in module order)
     mask : (m, n) bool
         Modules whose PWM is commanded at each sample.
 
@@ -192,10 +202,13 @@ def numpy_outputs(
     u_off = np.concatenate([[0], np.cumsum(n_thr)]).astype(int)
     TH = np.zeros((m, int(u_off[-1])))
     FC = np.zeros((m, 6 * n))
+    v_mods = [i for i, mod in enumerate(system.morphology.modules) if voltage_dependent(mod.thrusters)]
+    v_cols = {i: int(u_off[-1]) + k for k, i in enumerate(v_mods)} if U.shape[1] > u_off[-1] else {}
     for j in range(m):
         cmds = {i: U[j, u_off[i] : u_off[i + 1]] for i in range(n) if mask[j, i] and n_thr[i]}
+        volts = {i: float(U[j, c]) for i, c in v_cols.items()}
         Xj = X[j].reshape(n, 13)
-        tau, thrusts = applied_wrenches(system, Xj, W[j].reshape(n, 6), cmds)
+        tau, thrusts = applied_wrenches(system, Xj, W[j].reshape(n, 6), cmds, volts)
         _, acc = system.rhs(Xj, tau)
         FC[j] = acc.f_c
         for i, th in thrusts.items():

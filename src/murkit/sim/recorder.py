@@ -90,6 +90,9 @@ class Recorder:
         Samples buffered before they become rows.
     writer : StreamWriter or None
         Streams the rows to disk when given (the run then keeps only its last rows in memory).
+    n_voltages : int
+        Supply voltages that follow the PWM in each command row (:meth:`murkit.sim.inputs.HeldInputs.command_rows`);
+        they reach the engine's outputs, not the PWM columns.
 
     Attributes
     ----------
@@ -99,9 +102,15 @@ class Recorder:
     """
 
     def __init__(
-        self, n_modules: int, n_thrusters: tuple[int, ...], block: int, writer: StreamWriter | None
+        self,
+        n_modules: int,
+        n_thrusters: tuple[int, ...],
+        block: int,
+        writer: StreamWriter | None,
+        n_voltages: int = 0,
     ) -> None:
-        self.samples = SampleBuffer(n_modules, int(sum(n_thrusters)), block)
+        self.samples = SampleBuffer(n_modules, int(sum(n_thrusters)) + n_voltages, block)
+        self.n_pwm = int(sum(n_thrusters))
         self.layout = RowLayout.of(n_thrusters)
         self.blocks: list[Tables] = []
         self.max_res = np.zeros(4)
@@ -161,7 +170,7 @@ class Recorder:
         data[:, layout.vel] = X.reshape(m, n, 13)[..., 7:13].reshape(m, -1)
         if TH.shape[1]:
             on = mask[:, layout.thr_module]
-            data[:, layout.pwm] = np.where(on, U, np.nan)
+            data[:, layout.pwm] = np.where(on, U[:, : self.n_pwm], np.nan)
             data[:, layout.thrust] = np.where(on, TH, np.nan)
         self.max_res = np.maximum(self.max_res, res.max(axis=0))
         blocks = (data, np.concatenate([t[:, None], res], axis=1), np.concatenate([t[:, None], FC], axis=1))

@@ -127,16 +127,17 @@ class Simulation:
         self._index = {name: i for i, name in enumerate(names)}
         self._wall = 0.0
         self.fault: Fault | None = None
-        self._engines = Engines(self.options, self._inputs.commands)
+        held = self._inputs
+        self._engines = Engines(self.options, held.commands, held.voltages if held.v_modules else None)
         self._engine: ChunkEngine = self._engines.engine(self.system)
         writer = None
         if stream_to is not None:
             writer = StreamWriter(Path(stream_to), result_headers(names, self._n_thr))
-        self._rec = Recorder(len(names), self._n_thr, SAMPLE_BLOCK, writer)
+        self._rec = Recorder(len(names), self._n_thr, SAMPLE_BLOCK, writer, len(held.v_modules))
         # velocities inconsistent with the initial connections are projected (momentum-conserving, spec 02)
         self.X = self.system.project_velocities(self.X)
         self._energy = EnergyAccount(self.system, self.X) if self.options.energy else None
-        self._sample(0.0, self.X.reshape(1, -1), self._inputs.pwm_rows(np.zeros(1)))
+        self._sample(0.0, self.X.reshape(1, -1), held.command_rows(np.zeros(1)))
 
     def _refresh_engine(self) -> None:
         """The chunk engine of the current connection set (:class:`~murkit.sim.chunks.Engines`)."""
@@ -407,7 +408,7 @@ class Simulation:
         check = o.project_every if o.drift == "projection" and self.connections else 0
         tol = o.projection_tolerance
         held = self._inputs
-        U_all = held.pwm_rows((s0 + np.arange(k + 1)) * dt) if held.tables else held.u_held
+        U_all = held.command_rows((s0 + np.arange(k + 1)) * dt) if held.varying else held.held_row()
         W = self._inputs.wrench.reshape(-1)
         chunk = self._engine.advance(self.X.reshape(-1), W, U_all, k, s0=s0, check_every=check, tol=tol)
         done, out, info = chunk.done, chunk.out, chunk.info

@@ -423,6 +423,7 @@ def applied_wrenches(
     X: np.ndarray,
     wrench: np.ndarray,
     pwm: Mapping[int, np.ndarray],
+    voltages: Mapping[int, float] | None = None,
 ) -> tuple[np.ndarray, dict[int, np.ndarray]]:
     """Body wrenches (n, 6): external wrenches plus thruster wrenches from held PWM commands.
 
@@ -441,6 +442,8 @@ def applied_wrenches(
     pwm : mapping of int to array
         PWM commands per module index (state order), one per thruster of that module, us; modules without an
         entry get no thruster wrench.
+    voltages : mapping of int to float, optional
+        Supply voltage per module index, V, for the voltage-dependent thrust maps (absent: nominal).
 
     Returns
     -------
@@ -460,7 +463,9 @@ def applied_wrenches(
         R = R_from_quat(NUMPY, X[i, 3:7])
         v_c_b = R.T @ system.env.current_n
         th = np.asarray(
-            thruster_thrusts(NUMPY, cmd, X[i, 7:13], v_c_b, mod.thrusters, system.env.rho)
+            thruster_thrusts(
+                NUMPY, cmd, X[i, 7:13], v_c_b, mod.thrusters, system.env.rho, (voltages or {}).get(i)
+            )
         ).reshape(-1)
         tau[i] += np.asarray(wrench_from_thrusts(NUMPY, th, mod.thrusters)).reshape(6)
         thrusts[i] = th

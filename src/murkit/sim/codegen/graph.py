@@ -32,6 +32,7 @@ from murkit.multibody.weld_set import project_poses, tree_solver
 from murkit.multibody.welds import quick_residual as weld_quick_residual
 from murkit.multibody.welds import residuals as weld_residuals
 from murkit.propulsion.geometry import thruster_thrusts, wrench_from_thrusts
+from murkit.propulsion.supply import voltage_dependent
 from murkit.sim.integrators import renormalise_quaternions, rk4_step
 from murkit.sim.system import MorphologySystem
 
@@ -99,6 +100,9 @@ class CompiledStepper:
     energy : bool
         Whether ``step`` has the second output ``(3n,)``: the work of the thrusters, of the external wrenches
         and the dissipated energy of each module over the step, J (:mod:`murkit.sim.energy`).
+    n_voltages : int
+        Supply voltages (V) that follow the PWM in the command input ``pwm``, one per module with a
+        voltage-dependent thrust map, in module order (:attr:`murkit.sim.inputs.HeldInputs.v_modules`).
     """
 
     step: Any
@@ -113,6 +117,7 @@ class CompiledStepper:
     build_time: float = 0.0
     code_size: int = 0
     energy: bool = False
+    n_voltages: int = 0
 
 
 def _kind_key(system: MorphologySystem, i: int) -> bytes:
@@ -122,7 +127,9 @@ def _kind_key(system: MorphologySystem, i: int) -> bytes:
 
 
 def _kind_function(system: MorphologySystem, i: int, energy: bool = False) -> Any:
-    """``(x (13), w (6)[, u (n_thr)]) -> (xdot_free (13) = [pose_dot; nu_dot_u], thrusts[, power (3)])``.
+    """``(x (13), w (6)[, u (n_thr)[, v (1)]]) -> (xdot_free (13) = [pose_dot; nu_dot_u], thrusts[, power (3)])``.
+
+    ``v`` is the module's supply voltage (V), an input where its thrusters have a voltage-dependent map.
 
     With ``energy`` the third output holds the powers of :mod:`murkit.sim.energy` (W): thrusters
     ``tau_thr . nu``, external ``w . nu`` and damping ``nu_r . D(nu_r) nu_r``.
@@ -141,7 +148,10 @@ def _kind_function(system: MorphologySystem, i: int, energy: bool = False) -> An
     if mod.thrusters:
         u = ca.SX.sym("u", len(mod.thrusters))
         ins.append(u)
-        thrusts = thruster_thrusts(CASADI, u, nu, v_c_b, mod.thrusters, system.env.rho)
+        volt = ca.SX.sym("v", 1) if voltage_dependent(mod.thrusters) else None
+        if volt is not None:
+            ins.append(volt)
+        thrusts = thruster_thrusts(CASADI, u, nu, v_c_b, mod.thrusters, system.env.rho, volt)
         tau_thr = wrench_from_thrusts(CASADI, thrusts, mod.thrusters)
         tau = tau + tau_thr
         p_thr = ca.dot(tau_thr, nu)
@@ -234,6 +244,7 @@ def _stage(
     proj: Any,
     n_thr: tuple[int, ...],
     energy: bool,
+    v_col: dict[int, int],
 ) -> tuple[Any, Any, Any, Any]:
     """Stage derivative of the morphology: ``(xdot (13n), thrusts, a_c - a_u (6n), powers (3n or 0))``.
 
@@ -253,6 +264,8 @@ def _stage(
         if k:
             rows = np.concatenate([np.arange(u_off[i], u_off[i] + k) for i in idx]).tolist()
             args.append(ca.reshape(U[rows], k, len(idx)))
+            if idx[0] in v_col:
+                args.append(ca.reshape(U[[v_col[i] for i in idx]], 1, len(idx)))
         res = fn.map(len(idx), "serial")(*args) if len(idx) > 1 else fn(*args)
         y, th = res[0], res[1]
         outs.append(y)
@@ -314,12 +327,14 @@ def build_stepper(
     kind_fns = {key: _kind_function(system, idx[0], energy) for key, idx in kinds.items()}
     proj = _projection_function(system)
 
+    v_mods = [i for i in range(n) if voltage_dependent(mods[i].thrusters)]
+    v_col = {i: int(u_off[-1]) + k for k, i in enumerate(v_mods)}
     X = ca.MX.sym("X", 13 * n)
     W = ca.MX.sym("wrench", 6 * n)
-    U = ca.MX.sym("pwm", int(u_off[-1]))
+    U = ca.MX.sym("pwm", int(u_off[-1]) + len(v_mods))
 
     def stage(Xs: Any) -> tuple[Any, Any, Any, Any]:
-        return _stage(Xs, W, U, kinds, kind_fns, proj, n_thr, energy)
+        return _stage(Xs, W, U, kinds, kind_fns, proj, n_thr, energy, v_col)
 
     xdot0, _, _, power0 = stage(X)
     xdot_fn = ca.Function("xdot", [X, W, U], [ca.vertcat(xdot0, power0) if energy else xdot0])
@@ -362,4 +377,5 @@ def build_stepper(
         build_time=time.perf_counter() - start,
         code_size=code_size,
         energy=energy,
+        n_voltages=len(v_mods),
     )

@@ -70,19 +70,20 @@ class StepRunner:
             raise ValueError(f"codegen must be one of {CODEGEN_MODES}")
         st = self.stepper
         n, n_u = st.n_modules, sum(st.n_thrusters)
+        n_in = n_u + st.n_voltages  # the packed command: PWM, then supply voltages
         chunk_max = self.chunk_max
         b = self._bufs
         b["x"], b["w"], b["u"], b["xn"] = (
             np.zeros(13 * n),
             np.zeros(6 * n),
-            np.zeros(max(1, n_u)),
+            np.zeros(max(1, n_in)),
             np.zeros(13 * n),
         )
         b["r"], b["info"] = np.zeros(4), np.zeros(6)
         b["X0"], b["W"], b["U"] = (
             np.zeros(13 * n),
             np.zeros((chunk_max, 6 * n)),
-            np.zeros((chunk_max, max(1, n_u))),
+            np.zeros((chunk_max, max(1, n_in))),
         )
         self.out = np.zeros((chunk_max, 13 * n))
         self.energy_out = np.zeros((chunk_max, 3 * n))
@@ -108,7 +109,7 @@ class StepRunner:
             keep.append(buf)
             b[name] = trigger
 
-        cmd = [b["x"], b["w"], b["u"][:n_u]]
+        cmd = [b["x"], b["w"], b["u"][:n_in]]
         bind(st.step, cmd, [b["xn"], b["e"]] if st.energy else [b["xn"]], "step")
         bind(st.residual, [b["xn"]], [b["r"]], "resid")
         bind(st.outputs, cmd, [b["th"][:n_u], b["fc"], b["eul"], b["res4"]], "out")
@@ -168,7 +169,8 @@ class StepRunner:
         ----------
         x0 : (13n,) state
         W : (6n,) held wrenches or (k, 6n) one row per step
-        U : (n_thr,) held PWM or (k, n_thr) one row per step, us
+        U : (n_in,) held commands or (k, n_in) one row per step: PWM (us), then the supply voltages (V) of
+            ``stepper.n_voltages`` modules
         k : int
         check_every, check_offset : int
             Evaluate the weld residual after step ``j`` when ``(check_offset + j + 1) % check_every == 0``
@@ -243,7 +245,7 @@ class StepRunner:
         ----------
         X : (m, 13n) states
         W : (m, 6n) wrenches held at each sample
-        U : (m, n_thr) PWM at each sample, us
+        U : (m, n_in) packed commands at each sample: PWM (us), then supply voltages (V)
 
         Returns
         -------
@@ -255,6 +257,7 @@ class StepRunner:
         m = X.shape[0]
         n = self.stepper.n_modules
         n_u = sum(self.stepper.n_thrusters)
+        n_in = n_u + self.stepper.n_voltages
         TH, FC = np.zeros((m, n_u)), np.zeros((m, 6 * n))
         EUL, RES = np.zeros((m, 3 * n)), np.zeros((m, 4))
         if m == 0:
@@ -262,9 +265,9 @@ class StepRunner:
         b = self._bufs
         if self._lib is not None:
             Xc, Wc = np.ascontiguousarray(X), np.ascontiguousarray(W)
-            Uc = np.ascontiguousarray(U) if n_u else b["u"]
+            Uc = np.ascontiguousarray(U) if n_in else b["u"]
             flag = self._lib.outputs(
-                ptr(Xc), ptr(Wc), Wc.shape[1], ptr(Uc), n_u, m, ptr(TH) if n_u else ptr(b["th"]), ptr(FC),
+                ptr(Xc), ptr(Wc), Wc.shape[1], ptr(Uc), n_in, m, ptr(TH) if n_u else ptr(b["th"]), ptr(FC),
                 ptr(EUL), ptr(RES),
             )  # fmt: skip
             if flag:
@@ -276,8 +279,8 @@ class StepRunner:
         for j in range(m):
             b["x"][:] = X[j]
             b["w"][:] = W[j]
-            if n_u:
-                b["u"][:n_u] = U[j]
+            if n_in:
+                b["u"][:n_in] = U[j]
             b["out"]()
             TH[j] = b["th"][:n_u]
             FC[j] = b["fc"]
