@@ -150,6 +150,8 @@ def _simulate(args: argparse.Namespace, scenario: Any, config: Any, faults: Any,
     finally:
         bar.close()
     extra: dict[str, Any] = {"scenario_file": str(Path(args.scenario).resolve()), "t_reached": sim.t}
+    if scenario.notes:  # supply voltages ignored or clamped (murkit.scenario.battery), said once
+        extra["notes"] = list(scenario.notes)
     with deferred_interrupts():  # a second signal does not cut the result files
         traj = sim.trajectory(scenario.name)
         sim.close()
@@ -176,9 +178,12 @@ def _simulate(args: argparse.Namespace, scenario: Any, config: Any, faults: Any,
     print(
         f"  energy: thrusters {e['thruster_work_J']:.4g} J, dissipated {e['dissipated_J']:.4g} J, stored "
         f"{e['final_J'] - e['initial_J']:+.4g} J; balance error {e['error_J']:.2e} J"
+        + (f"; electrical (battery) {e['electrical_J']:.4g} J" if "electrical_J" in e else "")
     )
     if controller is not None:
         _print_control(extra)
+    for note in extra.get("notes", ()):
+        print(f"  note: {note}")
     print(f"  results in {out}/")
     if message:
         lead = "murkit simulate: " + ("" if status == "interrupted" else f"{status}: ")

@@ -23,6 +23,7 @@ Top level::
     inertia_about: com        # or origin (optional; default com)
     mass, inertia, added_mass, linear_damping, quadratic_damping, r_b, buoyancy   # required, tagged
     r_g, thrusters, ports, size                                                 # optional, tagged
+    nominal_voltage           # optional, tagged: the battery's nominal supply voltage, V (issue 16)
     inertia_triangle_waiver: "..."   # optional text: see "Inertia" below
 
 Tagged values. Every number carries its provenance: ``status`` is ``measured`` (stated by the cited source:
@@ -162,6 +163,7 @@ _OPTIONAL = (
     "thrusters",
     "ports",
     "size",
+    "nominal_voltage",
     "inertia_triangle_waiver",
 )
 PRESET_KEYS: tuple[str, ...] = _REQUIRED + _OPTIONAL
@@ -209,6 +211,9 @@ class Preset:
         ``r_g``, ``size``, ``thrusters.<name>``, ``thrusters.<name>.model``, ``ports.<name>`` (read-only).
     source_file : str or None
         The file it was read from.
+    nominal_voltage_V : float or None
+        Nominal supply (battery) voltage of the module, V: the default ``battery_voltage`` of a scenario
+        (None: the nominal voltage of its thrust maps, where they depend on voltage; the source's laws do not).
     """
 
     name: str
@@ -224,6 +229,7 @@ class Preset:
     r_g: np.ndarray
     provenance: Mapping[str, Provenance]
     source_file: str | None
+    nominal_voltage_V: float | None = None
 
 
 @dataclass(frozen=True)
@@ -349,6 +355,18 @@ def _equipment(
     return thrusters, ports
 
 
+def _nominal_voltage(keys: _Keys, provenance: dict[str, Provenance]) -> float | None:
+    """The optional ``nominal_voltage`` (V, positive and at most 1000 V: a battery, not a grid), tagged."""
+    if "nominal_voltage" not in keys:
+        return None
+    value, provenance["nominal_voltage"] = keys.read("nominal_voltage", pf.tagged_scalar)
+    if not 0.0 < value <= 1000.0:
+        raise keys.where("nominal_voltage").err(
+            "nominal_voltage.value", f"must be a battery voltage in (0, 1000] V, got {value:g}"
+        )
+    return value
+
+
 def _module_params(
     keys: _Keys,
     mass: float,
@@ -429,6 +447,7 @@ def preset_from_dict(
     hydro = _hydrodynamics(keys, convention, provenance)
     r_b, volume, r_g, size = _geometry(keys, provenance)
     thrusters, ports = _equipment(keys, provenance)
+    nominal_voltage = _nominal_voltage(keys, provenance)
 
     # Move the body origin to the CoM (module docstring, "Body origin").
     if inertia_about == "origin":
@@ -448,6 +467,7 @@ def preset_from_dict(
         r_g=pf.frozen(r_g),
         provenance=types.MappingProxyType(provenance),
         source_file=source_file,
+        nominal_voltage_V=nominal_voltage,
     )
 
 

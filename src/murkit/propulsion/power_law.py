@@ -318,7 +318,7 @@ def power_law_thrust(
 
 
 def power_law_current(
-    pwm_us: np.ndarray | float, model: PowerLawMap, voltage_V: float | None = None
+    pwm_us: np.ndarray | float, model: PowerLawMap, voltage_V: np.ndarray | float | None = None
 ) -> np.ndarray:
     """Electrical current drawn at a PWM and supply voltage (NumPy), A.
 
@@ -328,8 +328,8 @@ def power_law_current(
         Command, us.
     model : PowerLawMap
         Must carry current laws (:attr:`PowerLawMap.has_current`).
-    voltage_V : float, optional
-        Supply voltage, V (default nominal; clamped to the fitted range).
+    voltage_V : float or (n,) array, optional
+        Supply voltage, V (default nominal; clamped to the fitted range); an array gives one voltage per PWM.
 
     Returns
     -------
@@ -344,7 +344,7 @@ def power_law_current(
     fwd, rev = model.current_law("forward"), model.current_law("reverse")
     if fwd is None or rev is None:
         raise ParameterError("this thrust map has no current law (fitted without current data)")
-    dv = model.clamped_voltage(voltage_V) - model.nominal_voltage_V
+    dv = voltage_offset(NUMPY, model, voltage_V)
     d = np.asarray(pwm_us, dtype=float) - model.neutral_us
     x = np.abs(d)
     out: np.ndarray = np.where(

@@ -37,7 +37,9 @@ def has_current_law(thrusters: Sequence[ThrusterParams]) -> bool:
     )
 
 
-def supply_current(pwm_us: np.ndarray, thrusters: Sequence[ThrusterParams], voltage_V: float) -> np.ndarray:
+def supply_current(
+    pwm_us: np.ndarray, thrusters: Sequence[ThrusterParams], voltage_V: np.ndarray | float
+) -> np.ndarray:
     """Current drawn by each thruster at its PWM and the module's supply voltage, A.
 
     Parameters
@@ -46,8 +48,8 @@ def supply_current(pwm_us: np.ndarray, thrusters: Sequence[ThrusterParams], volt
         Commands, us.
     thrusters : sequence of ThrusterParams
         With current laws (:func:`has_current_law`).
-    voltage_V : float
-        Supply voltage, V (each current law clamps it to its fitted range).
+    voltage_V : float or (m,) array
+        Supply voltage, V, one per row of ``pwm_us`` (each current law clamps it to its fitted range).
 
     Returns
     -------

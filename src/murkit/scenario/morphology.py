@@ -23,7 +23,6 @@ from pydantic import ValidationError
 from murkit.backend import NUMPY
 from murkit.errors import MurkitInputError, ScenarioError
 from murkit.formats.limits import (
-    MAX_DURATION_S,
     MAX_PARAMETER,
     MAX_STEPS,
 )
@@ -43,14 +42,12 @@ from murkit.multibody.morphology import (
 from murkit.multibody.welds import pose_mismatch, weld_points
 from murkit.params.preset import Preset, load_preset, preset_from_dict
 from murkit.params.vehicle import Environment
-from murkit.propulsion.params import pwm_limits
+from murkit.scenario.inputs import module_inputs
 from murkit.scenario.morphology_schema import (
     MODULE_NAME,
     POINT_PREFIX,
     ConnectionSpec,
-    InputSpec,
     ModuleSpec,
-    PwmTableSpec,
     ScenarioSpec,
 )
 from murkit.sim.inputs import ModuleInput
@@ -79,6 +76,8 @@ class MorphologyScenario:
     presets : mapping of module name to the Preset it was built from
     extras : the raw ``uncertainties``, ``controller`` and ``faults`` sections (None when absent), validated by
         the feature that uses them
+    notes : tuple of str
+        What the run should say once (supply voltages ignored or clamped: :mod:`murkit.scenario.battery`)
     """
 
     name: str
@@ -92,6 +91,7 @@ class MorphologyScenario:
     duration: float
     presets: Mapping[str, Preset]
     extras: Mapping[str, Any]
+    notes: tuple[str, ...] = ()
 
 
 def _is_path(preset: str) -> bool:
@@ -305,84 +305,6 @@ def _connection(
     return conn
 
 
-def _pwm_table(key: str, table: PwmTableSpec, n_thr: int, file: str | None) -> tuple[np.ndarray, np.ndarray]:
-    """Times (s) and PWM rows (us) of a PWM table: one column per thruster, times within the run bound."""
-    rows = table.table
-    if not rows or any(len(r) != n_thr + 1 for r in rows):
-        raise ScenarioError(
-            f"each table row must be [t, pwm_1 .. pwm_{n_thr}] ({n_thr + 1} numbers)",
-            file=file,
-            key=f"{key}.pwm.table",
-        )
-    arr = np.asarray(rows, dtype=float)
-    times = arr[:, 0]
-    if np.any(times < 0.0) or np.any(times > MAX_DURATION_S):
-        raise ScenarioError(
-            f"table times (first column) must lie in [0, {MAX_DURATION_S:g}] s",
-            file=file,
-            key=f"{key}.pwm.table",
-        )
-    return times, arr[:, 1:]
-
-
-def _check_pwm_range(key: str, values: np.ndarray, table: bool, module: Module, file: str | None) -> None:
-    """Refuse a PWM command outside its thruster's ``pwm_min_us .. pwm_max_us`` (where its thrust map holds)."""
-    thr = module.thrusters
-    lo, hi = pwm_limits(thr)
-    bad = np.argwhere((values < lo) | (values > hi))
-    if bad.size:
-        r, k = (int(v) for v in bad[0])
-        raise ScenarioError(
-            f"PWM {values[r, k]:g} us is outside thruster {thr[k].name}'s range {thr[k].pwm_min_us:g}.."
-            f"{thr[k].pwm_max_us:g} us (its preset's pwm_min_us, pwm_max_us; the thrust map holds only there)",
-            file=file,
-            key=f"{key}.pwm.table[{r}][{k + 1}]" if table else f"{key}.pwm[{k}]",
-        )
-
-
-def _pwm_input(key: str, inp: InputSpec, module: Module, file: str | None) -> dict[str, Any]:
-    """The PWM fields of a module's :class:`~murkit.sim.inputs.ModuleInput` (none without a ``pwm`` key)."""
-    if inp.pwm is None:
-        return {}
-    n_thr = len(module.thrusters)
-    if n_thr == 0:
-        raise ScenarioError(
-            f"module '{module.name}' has no thrusters; use 'wrench'", file=file, key=f"{key}.pwm"
-        )
-    if isinstance(inp.pwm, PwmTableSpec):
-        times, values = _pwm_table(key, inp.pwm, n_thr, file)
-        _check_pwm_range(key, values, True, module, file)
-        return {"pwm_times": times, "pwm_values": values, "interpolation": inp.pwm.interpolation}
-    if len(inp.pwm) != n_thr:
-        raise ScenarioError(
-            f"module '{module.name}' has {n_thr} thrusters but {len(inp.pwm)} PWM values were given",
-            file=file,
-            key=f"{key}.pwm",
-        )
-    values = np.asarray([inp.pwm], dtype=float)
-    _check_pwm_range(key, values, False, module, file)
-    return {"pwm_values": values}
-
-
-def _inputs(spec: ScenarioSpec, modules: Mapping[str, Module], file: str | None) -> dict[str, ModuleInput]:
-    """Each module's inputs; the keys left out take :class:`~murkit.sim.inputs.ModuleInput`'s defaults."""
-    out: dict[str, ModuleInput] = {}
-    for name, inp in spec.inputs.items():
-        key = f"inputs.{name}"
-        if name not in modules:
-            raise ScenarioError(
-                f"inputs for unknown module '{name}' (modules: {', '.join(modules)})", file=file, key=key
-            )
-        fields = _pwm_input(key, inp, modules[name], file)
-        if inp.wrench is not None:
-            fields["wrench"] = np.asarray(inp.wrench)
-        try:
-            out[name] = ModuleInput(**fields)
-        except MurkitInputError as err:
-            raise ScenarioError(err.message, file=file, key=f"{key}.{err.key}") from None
-    return out
-
-
 def _events(spec: ScenarioSpec, modules: Mapping[str, Module], file: str | None) -> tuple[Event, ...]:
     events = []
     for i, ev in enumerate(spec.events):
@@ -568,18 +490,20 @@ def scenario_from_dict(data: Any, *, file: str | None = None) -> MorphologyScena
     )
     _check_rk4_stability(spec, morphology, env, file)
     options = s.options()
+    inputs, notes = module_inputs(spec, modules, presets, file)
     return MorphologyScenario(
         name=spec.name,
         file=file,
         morphology=morphology,
         X0=np.vstack([X[n] for n in modules]),
         env=env,
-        inputs=_inputs(spec, modules, file),
+        inputs=inputs,
         events=_events(spec, modules, file),
         options=options,
         duration=s.duration,
         presets=presets,
         extras={"uncertainties": spec.uncertainties, "controller": spec.controller, "faults": spec.faults},
+        notes=notes,
     )
 
 

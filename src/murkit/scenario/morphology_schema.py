@@ -60,6 +60,14 @@ class EnvironmentSpec(StrictModel):
     current: Speed3 = Field(default_factory=lambda: [float(c) for c in _ENV["current_n"]])
 
 
+MAX_BATTERY_V = 1000.0
+"""Largest supply voltage a scenario may give, V (a battery, not a grid: a larger number is a unit mistake)."""
+_Volt = Annotated[float, Field(gt=0, le=MAX_BATTERY_V)]
+_VoltRow = Annotated[list[float], Field(min_length=2, max_length=2)]
+BatteryVoltage = _Volt | Annotated[list[_VoltRow], Field(min_length=1)]
+"""``battery_voltage:`` a constant (V) or a table ``[[t_s, V], ...]`` (checked by :mod:`murkit.scenario.battery`)."""
+
+
 class ModuleSpec(StrictModel):
     """One entry of ``modules:``."""
 
@@ -70,6 +78,7 @@ class ModuleSpec(StrictModel):
     quaternion: Vec4 | None = None
     euler_deg: Angle3 | None = None
     velocity: Speed6 = Field(default_factory=lambda: [0.0] * 6)
+    battery_voltage: BatteryVoltage | None = None
 
 
 class PwmTableSpec(StrictModel):

@@ -19,11 +19,18 @@ the compiled loop are not counted: their energy change is part of the balance er
 inside each RK4 step with the step's own weights (quadrature states), so the balance closes to the
 integration error. With a current the kinetic energy relative to the ground is not the storage function of
 the damping, and the balance does not close; it is still reported.
+
+**Electrical energy** (issue 16, item 2): where every thruster of a module has a map with a current law
+(:func:`murkit.propulsion.supply.has_current_law`), the energy drawn from its battery is
+``E_el,i = int V_i(t) sum_j I_j(PWM_j, V_i) dt`` (J). PWM and voltage are held over each step, and the current
+depends on them alone (the laws are bollard maps, not functions of the state), so the integral is the exact sum
+``sum_steps V I dt``. It is not part of the mechanical balance (the propulsive efficiency lies between them).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -31,6 +38,8 @@ import numpy as np
 from murkit.backend import NUMPY
 from murkit.dynamics.fossen import current_in_body, damping_force, kinetic_energy, restoring_energy
 from murkit.kinematics.rotations import R_from_quat
+from murkit.propulsion.params import ThrusterParams
+from murkit.propulsion.supply import has_current_law, supply_current
 from murkit.sim.system import MorphologySystem
 
 POWER_TERMS = ("thrusters", "external", "damping")
@@ -92,6 +101,9 @@ class EnergyBalance:
         Energy change of the projections outside the step (connects: <= 0; drift projections in Python).
     t : float
         Time of the balance, s.
+    electrical : (n,) array
+        Electrical energy drawn by each module's thrusters, J (module docstring); NaN for a module whose maps
+        have no current law.
     """
 
     module_names: tuple[str, ...]
@@ -103,6 +115,7 @@ class EnergyBalance:
     dissipated: np.ndarray
     projections: float
     t: float
+    electrical: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def change(self) -> float:
@@ -138,7 +151,17 @@ class EnergyBalance:
         return abs(self.error) / self.scale
 
     def to_dict(self) -> dict[str, Any]:
-        """The ``"energy"`` entry of ``summary.json`` (J)."""
+        """The ``"energy"`` entry of ``summary.json`` (J); ``electrical_J`` only where a current law exists."""
+        out = self._mechanical_dict()
+        known = np.isfinite(self.electrical)
+        if np.any(known):
+            out["electrical_J"] = float(self.electrical[known].sum())
+            for i, name in enumerate(self.module_names):
+                if known[i]:
+                    out["per_module"][name]["electrical_J"] = float(self.electrical[i])
+        return out
+
+    def _mechanical_dict(self) -> dict[str, Any]:
         return {
             "t": self.t,
             "initial_J": self.initial,
@@ -162,6 +185,49 @@ class EnergyBalance:
         }
 
 
+class ElectricalMeter:
+    """Electrical energy of the modules whose thrusters all have current laws (module docstring).
+
+    Parameters
+    ----------
+    thrusters : sequence of tuples of ThrusterParams
+        The thrusters of each module, in state order.
+    v_modules : tuple of int
+        The modules whose supply voltage follows the PWM in the packed command row
+        (:attr:`murkit.sim.inputs.HeldInputs.v_modules`).
+    """
+
+    def __init__(self, thrusters: Sequence[tuple[ThrusterParams, ...]], v_modules: tuple[int, ...]) -> None:
+        n_thr = [len(t) for t in thrusters]
+        off = np.concatenate([[0], np.cumsum(n_thr)]).astype(int)
+        self.thrusters = tuple(thrusters)
+        self.columns = {
+            i: (int(off[i]), int(off[i + 1]), int(off[-1]) + k)
+            for k, i in enumerate(v_modules)
+            if has_current_law(thrusters[i])
+        }
+        self.energy = np.where([i in self.columns for i in range(len(n_thr))], 0.0, np.nan)
+
+    def add(self, U: np.ndarray, steps: int, dt: float) -> None:
+        """Add the energy of ``steps`` steps of ``dt`` (s) under packed commands ``U`` (held over each step).
+
+        Parameters
+        ----------
+        U : (n_in,) array or (>= steps, n_in) array
+            Packed commands (PWM in us, then supply voltages in V): one row held over all the steps, or row
+            j held over step j.
+        steps : int
+        dt : float
+        """
+        if not self.columns or steps <= 0:
+            return
+        rows = np.tile(U, (steps, 1)) if U.ndim == 1 else U[:steps]
+        for i, (a, b, c) in self.columns.items():
+            V = rows[:, c]
+            current = supply_current(rows[:, a:b], self.thrusters[i], V).sum(axis=1)
+            self.energy[i] += float(np.sum(V * current)) * dt
+
+
 class EnergyAccount:
     """The energy bookkeeping of a running simulation (``SimOptions(energy=True)``; module docstring).
 
@@ -170,6 +236,8 @@ class EnergyAccount:
     system : MorphologySystem
     X : (n, 13) array
         The state at t = 0 (after the initial velocity projection): its stored energy is the initial one.
+    meter : ElectricalMeter, optional
+        Counts the electrical energy (the simulation adds each chunk's commands to it).
 
     Attributes
     ----------
@@ -181,10 +249,11 @@ class EnergyAccount:
         Energy change of the projections done outside the integration step, J.
     """
 
-    def __init__(self, system: MorphologySystem, X: np.ndarray) -> None:
+    def __init__(self, system: MorphologySystem, X: np.ndarray, meter: ElectricalMeter | None = None) -> None:
         self.initial = sum(stored_energy(system, X))
         self.work = np.zeros((system.n, 3))
         self.projections = 0.0
+        self.meter = meter
 
     def add_work(self, increments: np.ndarray) -> None:
         """Add the work increments of some steps.
@@ -230,6 +299,7 @@ class EnergyAccount:
             dissipated=self.work[:, 2].copy(),
             projections=float(self.projections),
             t=t,
+            electrical=(self.meter.energy.copy() if self.meter is not None else np.full(system.n, np.nan)),
         )
 
 

@@ -32,7 +32,7 @@ from murkit.multibody.morphology import Connection, Morphology, connection_from_
 from murkit.params.vehicle import Environment
 from murkit.sim.chunks import ChunkEngine, Engines, chunk_samples, steps_to_next_stop
 from murkit.sim.codegen import StepRunner
-from murkit.sim.energy import EnergyAccount, EnergyBalance, stored_total
+from murkit.sim.energy import ElectricalMeter, EnergyAccount, EnergyBalance, stored_total
 from murkit.sim.inputs import HeldInputs, ModuleInput
 from murkit.sim.integrators import renormalise_quaternions
 from murkit.sim.numerical_faults import (
@@ -136,7 +136,8 @@ class Simulation:
         self._rec = Recorder(len(names), self._n_thr, SAMPLE_BLOCK, writer, len(held.v_modules))
         # velocities inconsistent with the initial connections are projected (momentum-conserving, spec 02)
         self.X = self.system.project_velocities(self.X)
-        self._energy = EnergyAccount(self.system, self.X) if self.options.energy else None
+        meter = ElectricalMeter(held.thrusters, held.v_modules)
+        self._energy = EnergyAccount(self.system, self.X, meter) if self.options.energy else None
         self._sample(0.0, self.X.reshape(1, -1), held.command_rows(np.zeros(1)))
 
     def _refresh_engine(self) -> None:
@@ -471,6 +472,8 @@ class Simulation:
             self._sample(*samples)
         if self._energy is not None:
             self._energy.add_work(E[:done])
+            if self._energy.meter is not None:
+                self._energy.meter.add(U_all, done, self.options.dt)
         self.X = out[done - 1].reshape(self.system.n, 13).copy()
         self.steps = s0 + done
         self.t = self.steps * self.options.dt

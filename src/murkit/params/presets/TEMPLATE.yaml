@@ -75,6 +75,10 @@ size:                                         # hull box [length, width, height]
   value: [0.46, 0.34, 0.25]
   status: measured
   source: "tape measure"
+nominal_voltage:                              # optional: the battery's nominal voltage, V (a scenario's
+  value: 14.8                                 # default battery_voltage; only voltage-dependent maps,
+  status: measured                            # type power-law, use it)
+  source: "battery label"
 thrusters:                                    # optional; leave out for a passive module
   status: measured
   source: "frame drawing"

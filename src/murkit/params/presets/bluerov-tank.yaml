@@ -58,6 +58,7 @@ size:
   value: [0.457, 0.338, 0.254]
   status: assumed
   source: "Blue Robotics' published BlueROV2 dimensions (length x width x height), for display"
+nominal_voltage: {value: 14.8, status: assumed, source: "not in the parameter set: the BlueROV2's 4S lithium-ion battery (Blue Robotics, 14.8 V nominal); the source's thrust law has no voltage dependence and ignores it"}
 thrusters:
   status: derived
   rule: "configuration-matrix: on the lines of action of spec-07 columns 1-4 (x, y at the BlueROV2 frame positions spec 07 quotes)"

@@ -33,6 +33,7 @@ size:
   value: [0.457, 0.575, 0.254]
   status: assumed
   source: "Blue Robotics' published BlueROV2 Heavy dimensions (length x width x height), for display"
+nominal_voltage: {value: 14.8, status: assumed, source: "not in the parameter set: the BlueROV2's 4S lithium-ion battery (Blue Robotics, 14.8 V nominal); the source's thrust law has no voltage dependence and ignores it"}
 thrusters:
   status: assumed
   source: "not part of this set: the Heavy layout of the spec-07 matrix (2018 thesis set), taken about this set's CoM; column signs (propeller handedness) kept"

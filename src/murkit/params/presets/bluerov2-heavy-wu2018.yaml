@@ -48,6 +48,7 @@ size:
   value: [0.457, 0.575, 0.254]
   status: assumed
   source: "Blue Robotics' published BlueROV2 Heavy dimensions (length x width x height), for display"
+nominal_voltage: {value: 14.8, status: assumed, source: "not in the parameter set: the BlueROV2's 4S lithium-ion battery (Blue Robotics, 14.8 V nominal); the source's thrust law has no voltage dependence and ignores it"}
 thrusters:
   status: derived
   rule: "configuration-matrix: each column [t; p x t] of spec 07 solved for t and a point on its line of action (horizontal x, y at the frame positions spec 07 quotes; vertical z = 0, which the matrix cannot fix)"

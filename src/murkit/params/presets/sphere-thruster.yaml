@@ -54,6 +54,7 @@ size:
   value: [0.3, 0.3, 0.3]
   status: assumed
   source: "the source names Ø25 and Ø30 cm hulls without saying which carries the thruster; the larger is used (display only)"
+nominal_voltage: {value: 14.8, status: assumed, source: "not in the source: a 4S lithium-ion pack (14.8 V nominal, as on the BlueROV2) assumed; the source's static PWM map has no voltage dependence and ignores it"}
 thrusters:
   status: assumed
   source: >-
