@@ -60,6 +60,8 @@ class AssemblyThruster:
         Its parameters with position and axis expressed in {a} about the combined CoM.
     lo, hi : float
         Thrust range at zero inflow, N.
+    voltage_V : float or None
+        Supply voltage of its module, V (None: its map's nominal voltage; the source's laws ignore it).
     """
 
     module: str
@@ -67,6 +69,7 @@ class AssemblyThruster:
     params: ThrusterParams
     lo: float
     hi: float
+    voltage_V: float | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -103,17 +106,17 @@ class AssemblyLayout:
     edge_lo: np.ndarray
     edge_hi: np.ndarray
 
-    def groups(self) -> list[tuple[Any, np.ndarray]]:
-        """Active thrusters grouped by equal thrust model: (model, indices), to map each group in one call."""
-        out: list[tuple[Any, list[int]]] = []
+    def groups(self) -> list[tuple[Any, np.ndarray, float | None]]:
+        """Active thrusters grouped by equal thrust model and supply voltage: (model, indices, voltage)."""
+        out: list[tuple[Any, float | None, list[int]]] = []
         for j, th in enumerate(self.thrusters):
-            for model, members in out:
-                if th.params.model == model:
+            for model, volt, members in out:
+                if th.params.model == model and th.voltage_V == volt:
                     members.append(j)
                     break
             else:
-                out.append((th.params.model, [j]))
-        return [(model, np.array(members)) for model, members in out]
+                out.append((th.params.model, th.voltage_V, [j]))
+        return [(model, np.array(members), volt) for model, volt, members in out]
 
     @property
     def size(self) -> int:
@@ -121,10 +124,10 @@ class AssemblyLayout:
         return len(self.thrusters)
 
 
-def thrust_range(th: ThrusterParams, rho: float) -> tuple[float, float]:
-    """Lowest and highest static thrust of a thruster (its PWM limits, zero inflow), N."""
-    a = float(thrust(NUMPY, th.pwm_min_us, 0.0, th.model, rho))
-    b = float(thrust(NUMPY, th.pwm_max_us, 0.0, th.model, rho))
+def thrust_range(th: ThrusterParams, rho: float, voltage_V: float | None = None) -> tuple[float, float]:
+    """Lowest and highest static thrust of a thruster (its PWM limits, zero inflow, supply voltage V), N."""
+    a = float(thrust(NUMPY, th.pwm_min_us, 0.0, th.model, rho, voltage_V))
+    b = float(thrust(NUMPY, th.pwm_max_us, 0.0, th.model, rho, voltage_V))
     return min(a, b), max(a, b)
 
 
@@ -134,6 +137,7 @@ def assembly_layout(
     *,
     rho: float = 1000.0,
     excluded: Collection[tuple[str, int]] = (),
+    voltages: Mapping[str, float] | None = None,
 ) -> AssemblyLayout:
     """Thrusters of an assembly expressed about its combined CoM in {a} (module docstring).
 
@@ -147,6 +151,9 @@ def assembly_layout(
         Water density, kg/m^3 (thrust limits).
     excluded : collection of (module, 0-based index)
         Thrusters to leave out (failed).
+    voltages : mapping of module name to float, optional
+        Supply voltage of each module, V: the thrust limits, dead-zone edges and the PWM of a wanted thrust
+        of voltage-dependent maps are taken there (absent: their nominal voltage).
     """
     out = []
     neutral: dict[str, np.ndarray] = {}
@@ -161,10 +168,11 @@ def assembly_layout(
             moved = dataclasses.replace(
                 th, position=frame.r[i] + frame.C[i] @ th.position, direction=frame.C[i] @ th.direction
             )
-            lo, hi = thrust_range(th, rho)
-            out.append(AssemblyThruster(module=name, index=j, params=moved, lo=lo, hi=hi))
+            volt = (voltages or {}).get(name)
+            lo, hi = thrust_range(th, rho, volt)
+            out.append(AssemblyThruster(module=name, index=j, params=moved, lo=lo, hi=hi, voltage_V=volt))
     B = configuration_matrix([t.params for t in out]) if out else np.zeros((6, 0))
-    edges = np.array([dead_zone_edge_thrust(t.params.model, rho) for t in out]).reshape(-1, 2)
+    edges = np.array([dead_zone_edge_thrust(t.params.model, rho, t.voltage_V) for t in out]).reshape(-1, 2)
     return AssemblyLayout(
         frame=frame,
         thrusters=tuple(out),
@@ -381,9 +389,9 @@ def _finish(
     produced = np.zeros(layout.size)
     values = np.zeros(layout.size)
     p_lo, p_hi = pwm_limits([th.params for th in layout.thrusters])
-    for model, idx in layout.groups():
-        values[idx] = np.clip(pwm_from_thrust(tau[idx], model, layout.rho), p_lo[idx], p_hi[idx])
-        produced[idx] = thrust(NUMPY, values[idx], np.zeros(idx.size), model, layout.rho)
+    for model, idx, volt in layout.groups():
+        values[idx] = np.clip(pwm_from_thrust(tau[idx], model, layout.rho, volt), p_lo[idx], p_hi[idx])
+        produced[idx] = thrust(NUMPY, values[idx], np.zeros(idx.size), model, layout.rho, volt)
     for j, th in enumerate(layout.thrusters):
         pwm[th.module][th.index] = values[j]
     achieved = layout.B @ produced if layout.size else np.zeros(6)

@@ -58,7 +58,9 @@ class Allocation:
             object.__setattr__(self, key, arr)
 
 
-def thrust_limits(thruster: ThrusterParams, rho: float) -> tuple[float, float]:
+def thrust_limits(
+    thruster: ThrusterParams, rho: float, voltage_V: float | None = None
+) -> tuple[float, float]:
     """Thrust range of a thruster: static thrust at ``pwm_min_us`` and ``pwm_max_us``, zero inflow (spec 03).
 
     Parameters
@@ -67,14 +69,16 @@ def thrust_limits(thruster: ThrusterParams, rho: float) -> tuple[float, float]:
         Model and command limits.
     rho : float
         Water density, kg/m^3.
+    voltage_V : float, optional
+        Supply voltage, V (voltage-dependent maps only; default their nominal voltage).
 
     Returns
     -------
     lo, hi : float
         Lowest and highest thrust, N (``lo < 0 < hi`` when the limits straddle the dead zone).
     """
-    a = float(thrust(NUMPY, thruster.pwm_min_us, 0.0, thruster.model, rho))
-    b = float(thrust(NUMPY, thruster.pwm_max_us, 0.0, thruster.model, rho))
+    a = float(thrust(NUMPY, thruster.pwm_min_us, 0.0, thruster.model, rho, voltage_V))
+    b = float(thrust(NUMPY, thruster.pwm_max_us, 0.0, thruster.model, rho, voltage_V))
     return min(a, b), max(a, b)
 
 
@@ -132,7 +136,12 @@ def _model_groups(thrusters: Sequence[ThrusterParams]) -> list[tuple[ThrustModel
 
 
 def allocate(
-    wrench_b: Array, thrusters: Sequence[ThrusterParams], *, rho: float = 1000.0, weights: Array | None = None
+    wrench_b: Array,
+    thrusters: Sequence[ThrusterParams],
+    *,
+    rho: float = 1000.0,
+    weights: Array | None = None,
+    voltage_V: float | None = None,
 ) -> Allocation:
     """Allocate a desired body wrench to the thrusters' PWMs (spec 03, allocation baseline).
 
@@ -156,6 +165,10 @@ def allocate(
         Water density, kg/m^3.
     weights : (n,) array, optional
         Effort weights (default ones).
+    voltage_V : float, optional
+        Supply voltage of the module, V: a voltage-dependent map (:class:`PowerLawMap`) is inverted there, so
+        a sagging battery needs more PWM for the same thrust (default the map's nominal voltage; the source's
+        laws ignore it).
 
     Returns
     -------
@@ -171,18 +184,18 @@ def allocate(
     pwm_lo, pwm_hi = pwm_limits(thrusters)
     lo, hi, edge_lo, edge_hi = (np.zeros(n) for _ in range(4))
     for model, idx in _model_groups(thrusters):
-        a = thrust(NUMPY, pwm_lo[idx], np.zeros(idx.size), model, rho)
-        b = thrust(NUMPY, pwm_hi[idx], np.zeros(idx.size), model, rho)
+        a = thrust(NUMPY, pwm_lo[idx], np.zeros(idx.size), model, rho, voltage_V)
+        b = thrust(NUMPY, pwm_hi[idx], np.zeros(idx.size), model, rho, voltage_V)
         lo[idx], hi[idx] = np.minimum(a, b), np.maximum(a, b)
-        edge_lo[idx], edge_hi[idx] = dead_zone_edge_thrust(model, rho)
+        edge_lo[idx], edge_hi[idx] = dead_zone_edge_thrust(model, rho, voltage_V)
     tau_sat = np.clip(tau_star, lo, hi)
     saturated = (tau_star < lo) | (tau_star > hi)
     tau_cmd = _round_dead_zone_gap(tau_sat, np.column_stack([edge_lo, edge_hi]))
     pwm = np.zeros(n)
     produced = np.zeros(n)
     for model, idx in _model_groups(thrusters):
-        pwm[idx] = np.clip(pwm_from_thrust(tau_cmd[idx], model, rho), pwm_lo[idx], pwm_hi[idx])
-        produced[idx] = thrust(NUMPY, pwm[idx], np.zeros(idx.size), model, rho)
+        pwm[idx] = np.clip(pwm_from_thrust(tau_cmd[idx], model, rho, voltage_V), pwm_lo[idx], pwm_hi[idx])
+        produced[idx] = thrust(NUMPY, pwm[idx], np.zeros(idx.size), model, rho, voltage_V)
     achieved = B @ produced
     return Allocation(
         pwm_us=pwm,
