@@ -28,6 +28,8 @@ def _table(spec: ModuleSpec, key: str, file: str | None) -> tuple[np.ndarray | N
     value = spec.battery_voltage
     if isinstance(value, int | float):
         return None, np.array([float(value)])
+    if any(len(row) != 2 for row in value):
+        raise ScenarioError("each battery voltage table row must be [t_s, V] (2 numbers)", file=file, key=key)
     rows = np.asarray(value, dtype=float)
     times, volts = rows[:, 0], rows[:, 1]
     if np.any(times < 0.0) or np.any(np.diff(times) <= 0.0):

@@ -63,9 +63,18 @@ class EnvironmentSpec(StrictModel):
 MAX_BATTERY_V = 1000.0
 """Largest supply voltage a scenario may give, V (a battery, not a grid: a larger number is a unit mistake)."""
 _Volt = Annotated[float, Field(gt=0, le=MAX_BATTERY_V)]
-_VoltRow = Annotated[list[float], Field(min_length=2, max_length=2)]
-BatteryVoltage = _Volt | Annotated[list[_VoltRow], Field(min_length=1)]
-"""``battery_voltage:`` a constant (V) or a table ``[[t_s, V], ...]`` (checked by :mod:`murkit.scenario.battery`)."""
+
+
+def _battery_kind(v: Any) -> str:
+    return "table" if isinstance(v, list) else "constant"
+
+
+BatteryVoltage = Annotated[
+    Annotated[_Volt, Tag("constant")]
+    | Annotated[Annotated[list[list[float]], Field(min_length=1)], Tag("table")],
+    Discriminator(_battery_kind),
+]
+"""``battery_voltage:`` a constant (V) or a table ``[[t_s, V], ...]`` (rows checked by :mod:`murkit.scenario.battery`)."""
 
 
 class ModuleSpec(StrictModel):
