@@ -26,6 +26,7 @@ from murkit.sim.inputs import ModuleInput
 def _table(spec: ModuleSpec, key: str, file: str | None) -> tuple[np.ndarray | None, np.ndarray]:
     """(times, voltages) of a module's ``battery_voltage`` (times None for a constant)."""
     value = spec.battery_voltage
+    assert value is not None  # only called for a module that gives one
     if isinstance(value, int | float):
         return None, np.array([float(value)])
     if any(len(row) != 2 for row in value):
