@@ -7,6 +7,14 @@ quadratic). Each direction is fitted on its own points (``PWM > neutral`` forwar
 zero-thrust rows of the dead band included) by bounded least squares (:mod:`murkit.sysid.lsq`: Student-t
 intervals on every coefficient, the outlier rule), the current the same way where the data have it.
 
+**Repeated runs.** Where a table has two or more rows at the same PWM and voltage (runs of one point), the
+rows are fused as the drag fit fuses its runs (:mod:`murkit.sysid.replicates`): a run-to-run scatter
+proportional to the thrust (one coefficient of variation ``kappa`` pooled over every point), each point
+weighted by ``1 / (kappa^2 y_j^2 / n_j)``, its runs' scatter kept as the pure error (so the intervals use the
+degrees of freedom of both). A point near zero (the dead band) takes the scatter of
+:data:`REPLICATE_FLOOR` of the peak instead of a vanishing one. Without repeated rows the fit is the plain
+unweighted one, as before (a manufacturer's table: one mean per point).
+
 Fits that cannot be physical are refused (:class:`PowerLawFitError`, the cause named): ``R^2`` below the
 floor, an exponent on its bound, or a direction with too few points for the coefficients.
 """
@@ -21,7 +29,9 @@ import numpy as np
 
 from murkit.propulsion.power_law import DIRECTIONS, REFERENCE_US, PowerLaw, PowerLawMap
 from murkit.sysid.defaults import DEFAULT_CONFIDENCE, DEFAULT_OUTLIER_ALPHA, DEFAULT_R2_FLOOR
+from murkit.sysid.fusion import RunPoint
 from murkit.sysid.lsq import LsqFit, SolverOptions, fit_least_squares
+from murkit.sysid.replicates import pool_groups
 
 EXPONENT_BOUNDS: tuple[float, float] = (0.2, 5.0)
 """Bounds of the shape exponent ``n`` at the nominal voltage (a fit on a bound is refused)."""
@@ -30,6 +40,9 @@ EDGE_BOUNDS_US: tuple[float, float] = (-200.0, 300.0)
 SIGN_TOLERANCE = 0.05
 """A thrust against its command's direction larger than this fraction of the peak is refused (noise near
 the edge may cross zero; a sign convention error does not stay that small)."""
+REPLICATE_FLOOR = 0.01
+"""Fraction of the peak ``|y|`` below which a replicated point's run-to-run scatter is that of the floor (a
+dead-band zero measured twice has no relative scatter, and would otherwise get an infinite weight)."""
 FULL_COMMAND_US = 400.0
 """``|PWM - neutral|`` at full command (1100 and 1900 us), where the reverse/forward ratio is taken."""
 
@@ -136,6 +149,35 @@ class DirectionFit:
         )
 
 
+def _has_replicates(x: np.ndarray) -> bool:
+    """Whether some (|dPWM|, dv) row occurs more than once (repeated runs of a point)."""
+    return bool(np.unique(np.round(x, 9), axis=0).shape[0] < x.shape[0])
+
+
+def _fused(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """Replicated rows fused into points (module docstring, "Repeated runs").
+
+    Returns the points' ``x`` (m, 2) and means (m,), and the ``variances`` and ``pure_error`` arguments of
+    :func:`murkit.sysid.lsq.fit_least_squares`.
+    """
+    keys, inverse = np.unique(np.round(x, 9), axis=0, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    groups = [
+        [
+            RunPoint(label=str(i), speed=0.0, mean=float(y[i]), variance=0.0)
+            for i in np.flatnonzero(inverse == j)
+        ]
+        for j in range(keys.shape[0])
+    ]
+    pooled = pool_groups(groups, floor=REPLICATE_FLOOR * float(np.max(np.abs(y), initial=0.0)))
+    xs = np.array([x[inverse == j].mean(axis=0) for j in range(keys.shape[0])])
+    means = np.array([p.mean for p in pooled.points])
+    variances = np.array([p.variance for p in pooled.points])
+    if not np.all(variances > 0.0):  # runs that agree exactly: no scatter to weigh by
+        return xs, means, {}
+    return xs, means, {"variances": variances, "pure_error": (pooled.pure_error_ss, pooled.pure_error_dof)}
+
+
 def fit_direction(
     x_us: np.ndarray,
     dv: np.ndarray,
@@ -182,6 +224,9 @@ def fit_direction(
             f"{direction} {quantity}: {y.size} points for {p} coefficients; need at least {p + 2}"
         )
     x = np.column_stack([x_us, dv])
+    weighting: dict[str, Any] = {}
+    if _has_replicates(x):
+        x, y, weighting = _fused(x, y)
     model, jac = law_model(degree)
     lower = np.full(p, -np.inf)
     upper = np.full(p, np.inf)
@@ -200,6 +245,7 @@ def fit_direction(
         outlier_alpha=outlier_alpha,
         confidence=confidence,
         solver=SolverOptions(x_scale="jac", max_nfev=5000),
+        **weighting,
     )
     if not fit.r2 >= r2_floor:
         raise PowerLawFitError(

@@ -1,4 +1,4 @@
-"""Run-to-run scatter pooled across speeds: the fusion of repeated runs that the drag fit uses (issue 16).
+"""Run-to-run scatter pooled across points: the fusion of repeated runs of the drag and thruster fits (issue 16).
 
 Each run ``i`` at speed ``j`` gives a steady mean ``mu_ji`` with the variance of that mean ``v_ji`` (from the
 run's own noise, :mod:`murkit.sysid.steady`). Repeated runs scatter more than that (carriage speed, water,
@@ -22,6 +22,10 @@ and its runs' scatter about the fused value, ``sum_i (mu_ji - x_j)^2 / (v_ji + k
 scale factor of :func:`murkit.sysid.fusion.fuse_runs` is not used here: from two runs it has one degree of
 freedom and scatters the point weights by orders of magnitude (issue 16: 82 % coverage of nominal 95 %
 intervals); one ``kappa`` from all speeds and a scale from all runs do not.
+
+The same model serves the thruster map (:mod:`murkit.sysid.power_law_fit`): a "speed" is then a PWM at a
+supply voltage, the drag its thrust (or current), and repeated rows of a steady-point table are its runs
+(:func:`pool_groups`, with the points grouped by the caller).
 """
 
 from __future__ import annotations
@@ -109,13 +113,31 @@ def pool_runs(points: Sequence[RunPoint], *, rel_tol: float = 0.03, abs_tol: flo
     -------
     PooledFusion
     """
-    groups = group_by_speed(points, rel_tol=rel_tol, abs_tol=abs_tol)
-    kappa = relative_scatter(groups)
+    return pool_groups(group_by_speed(points, rel_tol=rel_tol, abs_tol=abs_tol))
+
+
+def pool_groups(groups: Sequence[Sequence[RunPoint]], *, floor: float = 0.0) -> PooledFusion:
+    """Estimate ``kappa`` from runs already grouped into points and fuse each point (module docstring).
+
+    Parameters
+    ----------
+    groups : sequence of sequences of RunPoint
+        The runs of each point (a speed, or a PWM at a voltage: :func:`murkit.sysid.power_law_fit.fit_direction`).
+    floor : float
+        Smallest value of ``|F_j|`` in the run-to-run variance ``kappa^2 F_j^2`` (units of the means): a point
+        whose mean is (near) zero, e.g. inside a thruster's dead band, would otherwise get an infinite weight;
+        such points (``|F_j| < floor``) are also left out of the estimate of ``kappa``.
+
+    Returns
+    -------
+    PooledFusion
+    """
+    kappa = relative_scatter([g for g in groups if abs(float(np.mean([p.mean for p in g]))) >= floor])
     fused, ss, dof = [], [], []
     for g in groups:
         mu = np.array([p.mean for p in g])
         speed = np.array([p.speed for p in g])
-        var = np.array([p.variance for p in g]) + kappa**2 * float(mu.mean()) ** 2
+        var = np.array([p.variance for p in g]) + kappa**2 * max(abs(float(mu.mean())), floor) ** 2
         x, P = wls_fuse(mu, var)
         if np.all(var > 0.0):
             w = 1.0 / var
