@@ -1,4 +1,4 @@
-"""Coverage of ``murkit identify drag``'s 95 % intervals with repeated runs (issue 16 item 5), many trials.
+"""Coverage of the 95 % intervals of the drag and thruster fits with repeated runs (issue 16 item 5), many trials.
 
 ``python -m benchmarks.coverage [--quick]`` prints the table; :func:`run` gives it as benchmark metrics. The
 data are made here with NumPy from a known law ``F = d_q u|u| + d_l u`` (``d_q = 35 kg/m``, ``d_l = 8 kg/s``,
@@ -12,6 +12,11 @@ speeds 0.2 ... 0.8 m/s in 5 steps), independently of murkit's generator:
 * **additive**: as *points* but the run-to-run scatter a constant ``noise * F(0.8 m/s)`` instead of
   proportional to the drag (the model murkit assumes is proportional: this measures what a wrong scatter model
   costs).
+
+* **thruster map**: the forward power law of a T200-class thruster (:class:`murkit.propulsion.power_law.PowerLaw`,
+  7 N 100 us beyond a 15 us edge at 16 V, gain, edge and exponent varying with the voltage), steady points at
+  40 ... 400 us and 12, 16, 20 V, each run the thrust times ``1 + e``; the nine coefficients of
+  :func:`murkit.sysid.power_law_fit.fit_direction`, against the plain unweighted fit of every row (before).
 
 For each the share of trials whose interval contains the truth, per coefficient, now and with the method of
 murkit before issue 16 (per-speed PDG scale factor, :func:`murkit.sysid.fusion.fuse_runs`, the fit's scale
@@ -30,10 +35,12 @@ import numpy as np
 from scipy import stats
 
 from benchmarks.common import Metric
+from murkit.propulsion.power_law import PowerLaw
 from murkit.sysid.data import TowRun
 from murkit.sysid.drag_fit import DragFit, fit_drag
 from murkit.sysid.drag_pipeline import default_bracket, drag_run_records, fit_drag_runs
 from murkit.sysid.fusion import RunPoint, fuse_runs
+from murkit.sysid.power_law_fit import fit_direction
 
 SPEEDS = (0.2, 0.35, 0.5, 0.65, 0.8)
 TRUTH = np.array([35.0, 8.0])
@@ -130,19 +137,64 @@ def study(
     }
 
 
-def _metrics(kind: str, n_runs: int, noise: float, trials: int, res: dict[str, np.ndarray]) -> list[Metric]:
+THRUSTER_TRUTH = PowerLaw(gain=7.0, gain_per_V=0.08, gain_per_V2=-0.004, edge_us=15.0, edge_per_V=-0.8,
+                          exponent=1.5, exponent_per_V=0.02)  # fmt: skip
+THRUSTER_VECTOR = np.array([np.log(7.0), 0.08, -0.004, 15.0, -0.8, 0.0, 1.5, 0.02, 0.0])
+THRUSTER_NAMES = ("log k", "log k /V", "log k /V^2", "e", "e /V", "e /V^2", "n", "n /V", "n /V^2")
+
+
+def thruster_points(rng: np.random.Generator, n_runs: int, noise: float) -> tuple[np.ndarray, ...]:
+    """``(|dPWM| us, dv V, thrust N)`` of ``n_runs`` runs per point (module docstring, *thruster map*)."""
+    rows = []
+    for dv in (-4.0, 0.0, 4.0):
+        k, e, n = THRUSTER_TRUTH.at(dv)
+        for x in np.arange(40.0, 401.0, 40.0):
+            thrust = k * ((x - e) / 100.0) ** n
+            rows.extend((x, dv, thrust * (1.0 + rng.normal(0.0, noise))) for _ in range(n_runs))
+    return tuple(np.array(c) for c in zip(*rows, strict=True))
+
+
+def thruster_study(n_runs: int, noise: float, trials: int, seed: int) -> dict[str, np.ndarray]:
+    """Coverage of the nine coefficients and share of fits dropping a point, pooled and plain fit."""
+    rng = np.random.default_rng(seed)
+    cover = {"new": np.zeros(9), "old": np.zeros(9)}
+    dropped = {"new": 0.0, "old": 0.0}
+    for _ in range(trials):
+        x, dv, y = thruster_points(rng, n_runs, noise)
+        for name, pool in (("new", True), ("old", False)):
+            fit = fit_direction(
+                x, dv, y, direction="forward", quantity="thrust", degree=2, pool_replicates=pool
+            ).fit
+            cover[name] += (fit.ci_low <= THRUSTER_VECTOR) & (THRUSTER_VECTOR <= fit.ci_high)
+            dropped[name] += bool(fit.exclusions)
+    return {
+        "cover_new": cover["new"] / trials,
+        "cover_old": cover["old"] / trials,
+        "drop_new": np.array(dropped["new"] / trials),
+        "drop_old": np.array(dropped["old"] / trials),
+    }
+
+
+def _metrics(
+    kind: str,
+    n_runs: int,
+    noise: float,
+    trials: int,
+    res: dict[str, np.ndarray],
+    names: Sequence[str] = ("d_q", "d_l"),
+) -> list[Metric]:
     lo, hi = (x / trials for x in stats.binom.interval(BAND, trials, 0.95))
     drop_hi = float(stats.binom.ppf(BAND, trials, 0.01)) / trials
-    tag = f"{kind}, {n_runs} runs/speed, {100 * noise:g} % scatter"
+    tag = f"{kind}, {n_runs} runs/point, {100 * noise:g} % scatter"
     out = []
-    for k, name in enumerate(("d_q", "d_l")):
+    for k, name in enumerate(names):
         out.append(
             Metric(
                 name=f"{tag}: coverage of {name}",
                 value=float(res["cover_new"][k]),
                 baseline=float(res["cover_old"][k]),
                 target=(">=", lo),
-                note=f"{trials} trials; 99.9 % band [{lo:.3f}, {hi:.3f}]; baseline: before issue 16",
+                note=f"{trials} trials; 99.9 % band [{lo:.3f}, {hi:.3f}]; baseline: the fit before issue 16",
             )
         )
     out.append(
@@ -170,6 +222,10 @@ def run(quick: bool) -> list[Metric]:
     for i, n_runs in enumerate((2, 3)):
         res = study(partial(points, n_runs=n_runs, noise=0.03, additive=True), n_pts, 16_200 + i)
         metrics += _metrics("additive", n_runs, 0.03, n_pts, res)
+    n_thr = 100 if quick else 1000  # 0.15 s per trial (two fits of nine coefficients)
+    for i, (n_runs, noise) in enumerate(CONFIGS):
+        res = thruster_study(n_runs, noise, n_thr, 16_300 + i)
+        metrics += _metrics("thruster map", n_runs, noise, n_thr, res, THRUSTER_NAMES)
     return metrics
 
 

@@ -7,6 +7,14 @@ the motion, positive magnitudes) minimise ``J = sum_k (phi_k - phi_hat_k(theta))
 (:mod:`murkit.sysid.lsq`, Jacobian by forward differences of the simulation), its equilibrium angle, and the
 mean squared error of the fitted model on every other run.
 
+**Two or more runs** (:func:`identify_free_decay_runs`): every run is fitted on its own and the estimates are
+combined as runs of one experiment, with the scatter over runs as their error (a random run effect: release,
+water, rig, ``theta_i = theta + b_i + e_i``), ``theta_hat = mean_i theta_i`` and the interval
+``theta_hat +- t_{1-a/2, k-1} s_k / sqrt(k)`` (``s_k`` the standard deviation of the k run estimates). The
+one-run intervals above count only the noise within a run; repeated runs scatter more (issue 16, item 5), so
+across runs they would not cover at their stated level. The interval is exact for normal run estimates of equal
+spread; with two runs it is wide (``t_{0.975, 1} = 12.7``): that is what two runs can say.
+
 The model is injected: a ``simulate_roll(theta, t) -> phi`` callable per run (bound to that run's release
 state), so the same machinery serves the murkit morphology simulator (:mod:`murkit.sysid.decay_rig`, the
 sphere pair of table P3) and any stand-in. The intervals assume
@@ -19,6 +27,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import stats
 
 from murkit.sysid.defaults import DEFAULT_CONFIDENCE
 from murkit.sysid.lsq import LsqFit, SolverOptions, fit_least_squares
@@ -258,4 +267,123 @@ def identify_free_decay(
         ),
         mse_fit_run=mse(rec),
         mse_other_runs=others,
+    )
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class RunsEstimate:
+    """Free-decay parameters from several runs, with intervals from the scatter over runs (module docstring).
+
+    Attributes
+    ----------
+    params : (4,) array
+        ``theta_hat``, the mean of the runs' estimates (names :data:`FREE_DECAY_PARAM_NAMES`; m, m, kg m^2,
+        kg m^2/s as the rig's parameters).
+    ci_low, ci_high : (4,) arrays
+        Interval at ``confidence`` (Student t with ``k - 1`` degrees of freedom), clipped to the bounds.
+    stderr : (4,) array
+        ``s_k / sqrt(k)``.
+    run_params : (k, 4) array
+        Each run's estimate.
+    labels : tuple of str
+        The runs, in order.
+    dof : int
+        ``k - 1``.
+    confidence : float
+    """
+
+    params: np.ndarray
+    ci_low: np.ndarray
+    ci_high: np.ndarray
+    stderr: np.ndarray
+    run_params: np.ndarray
+    labels: tuple[str, ...]
+    dof: int
+    confidence: float
+
+
+def combine_runs(
+    run_params: np.ndarray,
+    labels: Sequence[str],
+    *,
+    confidence: float = DEFAULT_CONFIDENCE,
+    lower: np.ndarray | None = None,
+    upper: np.ndarray | None = None,
+) -> RunsEstimate:
+    """Combine per-run estimates (k, p) into their mean with a Student-t interval on their scatter.
+
+    Parameters
+    ----------
+    run_params : (k, p) array
+        One estimate per run (k >= 2).
+    labels : sequence of str
+        The runs' labels (k).
+    confidence : float
+        Interval level.
+    lower, upper : (p,) arrays, optional
+        Bounds the interval is clipped to.
+
+    Returns
+    -------
+    RunsEstimate
+
+    Raises
+    ------
+    ValueError
+        With fewer than two runs (no scatter to estimate the error from).
+    """
+    est = np.asarray(run_params, dtype=float)
+    k = est.shape[0]
+    if k < 2:
+        raise ValueError("intervals over runs need at least two runs")
+    mean = est.mean(axis=0)
+    stderr = est.std(axis=0, ddof=1) / np.sqrt(k)
+    half = float(stats.t.ppf(0.5 + 0.5 * confidence, k - 1)) * stderr
+    lo = np.full(mean.size, -np.inf) if lower is None else np.asarray(lower, dtype=float)
+    hi = np.full(mean.size, np.inf) if upper is None else np.asarray(upper, dtype=float)
+    return RunsEstimate(
+        params=mean,
+        ci_low=np.maximum(mean - half, lo),
+        ci_high=np.minimum(mean + half, hi),
+        stderr=stderr,
+        run_params=est,
+        labels=tuple(labels),
+        dof=k - 1,
+        confidence=confidence,
+    )
+
+
+def identify_free_decay_runs(
+    records: Sequence[DecayRecord],
+    *,
+    theta0: np.ndarray,
+    lower: np.ndarray | None = None,
+    upper: np.ndarray | None = None,
+    typical: np.ndarray | None = None,
+    confidence: float = DEFAULT_CONFIDENCE,
+    solver: SolverOptions = DECAY_SOLVER,
+) -> RunsEstimate:
+    """Fit every run from ``theta0`` and combine the estimates over runs (module docstring).
+
+    Parameters
+    ----------
+    records : sequence of DecayRecord
+        Two or more runs with their simulators.
+    theta0, lower, upper, typical, confidence, solver
+        As in :func:`fit_decay_run` (the bounds also clip the combined interval).
+
+    Returns
+    -------
+    RunsEstimate
+    """
+    fits = [
+        fit_decay_run(
+            r.t, r.roll, r.simulate_roll, theta0=theta0, lower=lower, upper=upper, typical=typical,
+            confidence=confidence, solver=solver,
+        ).params
+        for r in records
+    ]  # fmt: skip
+    lo = np.array([-np.inf, -np.inf, 0.0, 0.0]) if lower is None else lower
+    return combine_runs(
+        np.array(fits), [r.label for r in records], confidence=confidence, lower=lo, upper=upper
     )

@@ -189,6 +189,7 @@ def fit_direction(
     outlier_alpha: float | None = DEFAULT_OUTLIER_ALPHA,
     confidence: float = DEFAULT_CONFIDENCE,
     r2_floor: float = DEFAULT_R2_FLOOR,
+    pool_replicates: bool = True,
 ) -> DirectionFit:
     """Fit one direction's law (module docstring) and refuse what cannot be physical.
 
@@ -208,6 +209,9 @@ def fit_direction(
         As in :func:`murkit.sysid.lsq.fit_least_squares`.
     r2_floor : float
         Smallest acceptable ``R^2``.
+    pool_replicates : bool
+        Fuse repeated rows of a point (module docstring, "Repeated runs"); False: the plain unweighted fit of
+        every row (the method before issue 16, kept for comparison).
 
     Returns
     -------
@@ -225,7 +229,7 @@ def fit_direction(
         )
     x = np.column_stack([x_us, dv])
     weighting: dict[str, Any] = {}
-    if _has_replicates(x):
+    if pool_replicates and _has_replicates(x):
         x, y, weighting = _fused(x, y)
     model, jac = law_model(degree)
     lower = np.full(p, -np.inf)
