@@ -18,6 +18,11 @@ speeds 0.2 ... 0.8 m/s in 5 steps), independently of murkit's generator:
   40 ... 400 us and 12, 16, 20 V, each run the thrust times ``1 + e``; the nine coefficients of
   :func:`murkit.sysid.power_law_fit.fit_direction`, against the plain unweighted fit of every row (before).
 
+* **free decay**: an analytic stand-in for the rig's simulation, ``phi(t) = th0 + (phi0 - th0) exp(-th3 t)
+  cos(th1 t + th2)``, each run released from its own angle with its parameters scattered by the run effect and
+  2 mrad roll noise; :func:`murkit.sysid.free_decay.identify_free_decay_runs` (interval over runs) against the
+  one-run interval of :func:`murkit.sysid.free_decay.fit_decay_run` (before).
+
 For each the share of trials whose interval contains the truth, per coefficient, now and with the method of
 murkit before issue 16 (per-speed PDG scale factor, :func:`murkit.sysid.fusion.fuse_runs`, the fit's scale
 from the fused points alone) on the same data; and the share of fits that dropped a point (all are good) at
@@ -39,6 +44,7 @@ from murkit.propulsion.power_law import PowerLaw
 from murkit.sysid.data import TowRun
 from murkit.sysid.drag_fit import DragFit, fit_drag
 from murkit.sysid.drag_pipeline import default_bracket, drag_run_records, fit_drag_runs
+from murkit.sysid.free_decay import DecayRecord, fit_decay_run, identify_free_decay_runs
 from murkit.sysid.fusion import RunPoint, fuse_runs
 from murkit.sysid.power_law_fit import fit_direction
 
@@ -175,6 +181,48 @@ def thruster_study(n_runs: int, noise: float, trials: int, seed: int) -> dict[st
     }
 
 
+DECAY_TRUTH = np.array([0.05, 2.0, 0.3, 0.1])
+DECAY_NAMES = ("equilibrium", "frequency", "phase", "decay rate")
+DECAY_LOWER = np.array([-np.inf, 0.1, -np.inf, 0.0])
+DECAY_T = np.arange(0.0, 10.0, 0.05)
+
+
+def _decay_stand_in(phi0: float) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    def simulate_roll(theta: np.ndarray, t: np.ndarray) -> np.ndarray:
+        return np.asarray(
+            theta[0] + (phi0 - theta[0]) * np.exp(-theta[3] * t) * np.cos(theta[1] * t + theta[2])
+        )
+
+    return simulate_roll
+
+
+def decay_study(n_runs: int, noise: float, trials: int, seed: int) -> dict[str, np.ndarray]:
+    """Coverage of the four stand-in parameters: over runs (new) and one run's own interval (old)."""
+    rng = np.random.default_rng(seed)
+    cover = {"new": np.zeros(4), "old": np.zeros(4)}
+    truth = DECAY_TRUTH
+    for _ in range(trials):
+        recs = []
+        for i in range(n_runs):
+            sim = _decay_stand_in(0.3 + 0.05 * i)
+            roll = sim(truth * (1.0 + rng.normal(0.0, noise, 4)), DECAY_T) + rng.normal(
+                0.0, 0.002, DECAY_T.size
+            )
+            recs.append(DecayRecord(label=f"run{i}", t=DECAY_T, roll=roll, simulate_roll=sim))
+        opts = {"theta0": 1.1 * truth, "lower": DECAY_LOWER, "typical": np.abs(truth)}
+        est = identify_free_decay_runs(recs, **opts)
+        one = fit_decay_run(DECAY_T, recs[0].roll, recs[0].simulate_roll, **opts)
+        cover["new"] += (est.ci_low <= truth) & (truth <= est.ci_high)
+        cover["old"] += (one.ci_low <= truth) & (truth <= one.ci_high)
+    zero = np.array(0.0)
+    return {
+        "cover_new": cover["new"] / trials,
+        "cover_old": cover["old"] / trials,
+        "drop_new": zero,
+        "drop_old": zero,
+    }
+
+
 def _metrics(
     kind: str,
     n_runs: int,
@@ -226,6 +274,9 @@ def run(quick: bool) -> list[Metric]:
     for i, (n_runs, noise) in enumerate(CONFIGS):
         res = thruster_study(n_runs, noise, n_thr, 16_300 + i)
         metrics += _metrics("thruster map", n_runs, noise, n_thr, res, THRUSTER_NAMES)
+    for i, (n_runs, noise) in enumerate(CONFIGS):
+        res = decay_study(n_runs, noise, n_thr, 16_400 + i)
+        metrics += _metrics("free decay", n_runs, noise, n_thr, res, DECAY_NAMES)[:-1]  # no outlier rule
     return metrics
 
 
