@@ -133,26 +133,34 @@ def test_a_battery_sag_lowers_the_steady_surge_speed_as_the_drag_balance_predict
     assert speeds[1] < 0.85 * speeds[0]
 
 
-def test_compiled_step_takes_the_sampled_voltage_like_the_reference(t200_map) -> None:
-    """Engines: through a linear sag 16 V -> 11 V with a PWM table, the compiled step (voltage packed after the
-    PWM, sampled per step) equals the NumPy reference step by step."""
+@pytest.mark.parametrize("codegen", ["never", "always"])
+def test_compiled_step_takes_the_sampled_voltage_like_the_reference(t200_map, codegen) -> None:  # type: ignore[no-untyped-def]
+    """Engines: through a linear sag 16 V -> 9 V (below the fitted 10 V: clamped) with a PWM table on one
+    module and a constant 12 V on another, a passive module between them, the compiled step (CasADi's virtual
+    machine and generated C; voltages packed after the PWM, sampled per step) equals the NumPy reference."""
     thr = surge_thrusters(t200_map, 2)
-    mor = Morphology(modules=(Module(name="A", params=body(), thrusters=thr),))
-    inp = ModuleInput(
-        pwm_times=np.array([0.0, 0.5]),
-        pwm_values=np.array([[1750.0, 1300.0], [1650.0, 1800.0]]),
-        voltage_times=np.array([0.0, 1.0]),
-        voltage_values=np.array([16.0, 11.0]),
-    )
-    states = []
+    mods = (Module(name="A", params=body(), thrusters=thr), Module(name="P", params=body()),
+            Module(name="C", params=body(), thrusters=thr))  # fmt: skip
+    X0 = np.array([state_vector(), state_vector((0.0, 3.0, 0.0)), state_vector((0.0, 6.0, 0.0))])
+    inputs = {
+        "A": ModuleInput(
+            pwm_times=np.array([0.0, 0.5]),
+            pwm_values=np.array([[1750.0, 1300.0], [1650.0, 1800.0]]),
+            voltage_times=np.array([0.0, 1.0]),
+            voltage_values=np.array([16.0, 9.0]),
+        ),
+        "C": ModuleInput(pwm_values=np.array([[1450.0, 1700.0]]), voltage_values=np.array([12.0])),
+    }
+    runs = []
     for backend in ("numpy", "compiled"):
-        sim = Simulation(mor, np.array([state_vector()]), inputs={"A": inp},
-                         options=SimOptions(dt=0.01, backend=backend, codegen="never"))  # fmt: skip
+        sim = Simulation(Morphology(modules=mods), X0, inputs=inputs,
+                         options=SimOptions(dt=0.01, backend=backend, codegen=codegen))  # fmt: skip
         sim.run_until(1.0)
-        states.append((sim.X.copy(), sim.trajectory().column("A.thrust1")))
-    assert np.allclose(states[0][0], states[1][0], rtol=PATHS_RTOL, atol=1e-12)
-    assert np.allclose(states[0][1], states[1][1], rtol=PATHS_RTOL, atol=1e-12)
-    assert states[0][0][0, 7] > 0.1  # it moved
+        traj = sim.trajectory()
+        runs.append((sim.X.copy(), traj.column("A.thrust1"), traj.column("C.thrust2")))
+    for ref, comp in zip(*runs, strict=True):
+        assert np.allclose(ref, comp, rtol=PATHS_RTOL, atol=1e-12)
+    assert runs[0][0][0, 7] > 0.1 and runs[0][0][2, 7] > 0.05  # both moved
 
 
 def test_voltages_outside_the_fitted_range_are_clamped(t200_map) -> None:
