@@ -102,7 +102,12 @@ class ModuleInput:
         object.__setattr__(self, "voltage_times", ts)
 
     def voltage_rows(self, times: np.ndarray) -> np.ndarray | None:
-        """Supply voltage at each of ``times`` (s), V: the constant, or the table linearly interpolated.
+        """Supply voltage at each of ``times``, V: the constant, or the table linearly interpolated.
+
+        Parameters
+        ----------
+        times : (m,) array
+            Simulation times, s.
 
         Returns
         -------
@@ -262,7 +267,20 @@ class HeldInputs:
         return bool(self.tables) or any(inp.voltage_times is not None for inp in self.voltage_inputs.values())
 
     def voltage_rows(self, i: int, times: np.ndarray) -> np.ndarray:
-        """Supply voltage of module ``i`` at each of ``times`` (s), V (its input's, else its maps' nominal)."""
+        """Supply voltage of a module at each of ``times``, V (its input's, else its maps' nominal).
+
+        Parameters
+        ----------
+        i : int
+            Module index (state order).
+        times : (m,) array
+            Simulation times, s.
+
+        Returns
+        -------
+        (m,) array
+            Voltage, V (NaN for a module without a voltage-dependent map and without a voltage input).
+        """
         inp = self.voltage_inputs.get(i)
         rows = None if inp is None else inp.voltage_rows(times)
         if rows is None:
@@ -270,11 +288,34 @@ class HeldInputs:
         return rows
 
     def voltages(self, t: float) -> dict[int, float]:
-        """Supply voltage (V) of each module of :attr:`v_modules` at time ``t`` (s)."""
+        """Supply voltage (V) of each module of :attr:`v_modules` at a time.
+
+        Parameters
+        ----------
+        t : float
+            Simulation time, s (the start of a step: the voltage is held over it).
+
+        Returns
+        -------
+        dict of int to float
+            Voltage per module index, V.
+        """
         return {i: float(self.voltage_rows(i, np.array([t]))[0]) for i in self.v_modules}
 
     def command_rows(self, times: np.ndarray) -> np.ndarray:
-        """Packed commands at each of ``times`` (s): (m, :attr:`n_inputs`), PWM (us) then voltages (V)."""
+        """Packed commands at each of ``times``: PWM of all thrusters, then the supply voltages.
+
+        Parameters
+        ----------
+        times : (m,) array
+            Simulation times, s.
+
+        Returns
+        -------
+        (m, n_inputs) array
+            PWM (us, module i's at ``u_off[i] : u_off[i + 1]``), then the voltage (V) of each module of
+            :attr:`v_modules`.
+        """
         times = np.asarray(times, dtype=float)
         U = self.pwm_rows(times) if self.tables else np.tile(self.u_held, (times.shape[0], 1))
         if not self.v_modules:
