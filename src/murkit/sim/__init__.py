@@ -3,7 +3,8 @@
 from murkit.sim.energy import EnergyBalance
 from murkit.sim.inputs import ModuleInput
 from murkit.sim.numerical_faults import Fault
-from murkit.sim.simulation import Event, SimOptions, Simulation, simulate
+from murkit.sim.run import simulate
+from murkit.sim.simulation import Event, SimOptions, Simulation
 from murkit.sim.trajectory import Trajectory
 
 __all__ = [

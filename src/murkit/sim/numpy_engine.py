@@ -26,12 +26,15 @@ from murkit.multibody.composite import (
     component_velocities,
     module_states,
 )
+from murkit.propulsion.supply import voltage_dependent
 from murkit.sim.energy import module_powers
 from murkit.sim.integrators import integrate_adaptive, renormalise_quaternions, rk4_step
 from murkit.sim.system import MorphologySystem, applied_wrenches
 
 Commands = Callable[[float], dict[int, np.ndarray]]
 """``commands(t)``: the PWM per module index (us) held at time ``t`` (s)."""
+Voltages = Callable[[float], dict[int, float]]
+"""``voltages(t)``: the supply voltage per module index (V) held over the step starting at ``t`` (s)."""
 
 
 class NumpyKernel:
@@ -52,6 +55,8 @@ class NumpyKernel:
     rtol, atol : float
         Tolerances of the adaptive integrator.
     renormalise, energy : bool
+    voltages : callable or None
+        ``voltages(t)`` -> supply voltage per module index, V (None: the maps' nominal voltages).
     """
 
     def __init__(
@@ -67,19 +72,23 @@ class NumpyKernel:
         atol: float = 1e-11,
         renormalise: bool = True,
         energy: bool = False,
+        voltages: Voltages | None = None,
     ) -> None:
         self.system, self.W, self.commands = system, wrench.copy(), commands
+        self.voltages = voltages
         self.t0, self.dt = t0, dt
         self.integrator, self.rtol, self.atol = integrator, rtol, atol
         self.renormalise, self.energy = renormalise, energy
 
-    def _rhs(self, cmds: dict[int, np.ndarray]) -> Callable[[float, np.ndarray], np.ndarray]:
+    def _rhs(
+        self, cmds: dict[int, np.ndarray], volts: dict[int, float] | None
+    ) -> Callable[[float, np.ndarray], np.ndarray]:
         n = self.system.n
         nx = 13 * n
 
         def rhs(_t: float, z: np.ndarray) -> np.ndarray:
             X = z[:nx].reshape(n, 13)
-            tau, _ = applied_wrenches(self.system, X, self.W, cmds)
+            tau, _ = applied_wrenches(self.system, X, self.W, cmds, volts)
             Xdot, _ = self.system.rhs(X, tau)
             if not self.energy:
                 return Xdot.reshape(-1)
@@ -89,7 +98,7 @@ class NumpyKernel:
         return rhs
 
     def _composite_rhs(
-        self, comps: RigidComponents, cmds: dict[int, np.ndarray]
+        self, comps: RigidComponents, cmds: dict[int, np.ndarray], volts: dict[int, float] | None
     ) -> Callable[[float, np.ndarray], np.ndarray]:
         """``z -> z_dot`` of the component states (n_c, 13) flattened, with the module powers appended."""
         nc = comps.n_components
@@ -98,7 +107,7 @@ class NumpyKernel:
         def rhs(_t: float, z: np.ndarray) -> np.ndarray:
             Z = z[: 13 * nc].reshape(nc, 13)
             X = module_states(NUMPY, comps, Z)
-            tau, _ = applied_wrenches(self.system, X, self.W, cmds)
+            tau, _ = applied_wrenches(self.system, X, self.W, cmds, volts)
             a_u = self.system.unconstrained(X, tau).reshape(-1, 6)
             Zdot = np.empty_like(Z)
             for c in range(nc):
@@ -134,10 +143,11 @@ class NumpyKernel:
         n, dt = self.system.n, self.dt
         t = self.t0 + j * dt
         comps = self.system.components
+        volts = None if self.voltages is None else self.voltages(t)
         if comps is None:
-            rhs, nb, y = self._rhs(self.commands(t)), n, np.array(x)
+            rhs, nb, y = self._rhs(self.commands(t), volts), n, np.array(x)
         else:
-            rhs, nb = self._composite_rhs(comps, self.commands(t)), comps.n_components
+            rhs, nb = self._composite_rhs(comps, self.commands(t), volts), comps.n_components
             y = component_states(NUMPY, comps, x.reshape(n, 13)).reshape(-1)
         z = np.concatenate([y, np.zeros(3 * n)]) if self.energy else y
         if self.integrator == "rk4":
@@ -215,7 +225,8 @@ def numpy_outputs(
     system : MorphologySystem
     X : (m, 13n) states
     W : (m, 6n) wrenches held at each sample, N and N m
-    U : (m, n_thr) PWM at each sample, us
+    U : (m, n_thr) PWM at each sample, us, optionally followed by the supply voltage (V) of each module with a
+        voltage-dependent map (:attr:`murkit.sim.inputs.HeldInputs.v_modules`, in module order)
     mask : (m, n) bool
         Modules whose PWM is commanded at each sample.
 
@@ -231,10 +242,13 @@ def numpy_outputs(
     u_off = np.concatenate([[0], np.cumsum(n_thr)]).astype(int)
     TH = np.zeros((m, int(u_off[-1])))
     FC = np.zeros((m, 6 * n))
+    v_mods = [i for i, mod in enumerate(system.morphology.modules) if voltage_dependent(mod.thrusters)]
+    v_cols = {i: int(u_off[-1]) + k for k, i in enumerate(v_mods)} if U.shape[1] > u_off[-1] else {}
     for j in range(m):
         cmds = {i: U[j, u_off[i] : u_off[i + 1]] for i in range(n) if mask[j, i] and n_thr[i]}
+        volts = {i: float(U[j, c]) for i, c in v_cols.items()}
         Xj = X[j].reshape(n, 13)
-        tau, thrusts = applied_wrenches(system, Xj, W[j].reshape(n, 6), cmds)
+        tau, thrusts = applied_wrenches(system, Xj, W[j].reshape(n, 6), cmds, volts)
         _, acc = system.rhs(Xj, tau)
         FC[j] = acc.f_c
         for i, th in thrusts.items():

@@ -97,6 +97,9 @@ class Recorder:
         Streams the rows to disk when given (the run then keeps only its last rows in memory).
     observer : SampleObserver or None
         Called with every batch of samples as it is recorded (before the rows are built).
+    n_voltages : int
+        Supply voltages that follow the PWM in each command row (:meth:`murkit.sim.inputs.HeldInputs.command_rows`);
+        they reach the engine's outputs, not the PWM columns.
 
     Attributes
     ----------
@@ -112,8 +115,10 @@ class Recorder:
         block: int,
         writer: StreamWriter | None,
         observer: SampleObserver | None = None,
+        n_voltages: int = 0,
     ) -> None:
-        self.samples = SampleBuffer(n_modules, int(sum(n_thrusters)), block)
+        self.samples = SampleBuffer(n_modules, int(sum(n_thrusters)) + n_voltages, block)
+        self.n_pwm = int(sum(n_thrusters))
         self.layout = RowLayout.of(n_thrusters)
         self.blocks: list[Tables] = []
         self.max_res = np.zeros(4)
@@ -176,7 +181,7 @@ class Recorder:
         data[:, layout.vel] = X.reshape(m, n, 13)[..., 7:13].reshape(m, -1)
         if TH.shape[1]:
             on = mask[:, layout.thr_module]
-            data[:, layout.pwm] = np.where(on, U, np.nan)
+            data[:, layout.pwm] = np.where(on, U[:, : self.n_pwm], np.nan)
             data[:, layout.thrust] = np.where(on, TH, np.nan)
         self.max_res = np.maximum(self.max_res, res.max(axis=0))
         blocks = (data, np.concatenate([t[:, None], res], axis=1), np.concatenate([t[:, None], FC], axis=1))

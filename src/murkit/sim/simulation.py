@@ -27,12 +27,11 @@ from murkit.backend import NUMPY
 from murkit.errors import ScenarioError
 from murkit.formats.limits import MAX_STEPS
 from murkit.interrupt import deferred_interrupts
-from murkit.kinematics.rotations import R_from_quat
 from murkit.multibody.morphology import Connection, Morphology, connection_from_poses
 from murkit.params.vehicle import Environment
 from murkit.sim.chunks import ChunkEngine, Engines, chunk_samples, steps_to_next_stop
 from murkit.sim.codegen import StepRunner
-from murkit.sim.energy import EnergyAccount, EnergyBalance, stored_total
+from murkit.sim.energy import ElectricalMeter, EnergyAccount, EnergyBalance, stored_total
 from murkit.sim.inputs import HeldInputs, ModuleInput
 from murkit.sim.integrators import renormalise_quaternions
 from murkit.sim.numerical_faults import (
@@ -50,7 +49,7 @@ from murkit.sim.system import ConstraintOptions, MorphologySystem
 from murkit.sim.trajectory import Trajectory
 from murkit.sim.weld_reach import check_weld_reach
 
-__all__ = ["Event", "SimOptions", "Simulation", "rotation", "simulate"]
+__all__ = ["Event", "SimOptions", "Simulation"]
 
 
 class Simulation:
@@ -132,18 +131,20 @@ class Simulation:
         self._index = {name: i for i, name in enumerate(names)}
         self._wall = 0.0
         self.fault: Fault | None = None
-        self._engines = Engines(self.options, self._inputs.commands)
+        held = self._inputs
+        self._engines = Engines(self.options, held.commands, held.voltages if held.v_modules else None)
         self._engine: ChunkEngine = self._engines.engine(self.system)
         writer = None
         if stream_to is not None:
             writer = StreamWriter(Path(stream_to), result_headers(names, self._n_thr))
-        self._rec = Recorder(len(names), self._n_thr, SAMPLE_BLOCK, writer, observer)
+        self._rec = Recorder(len(names), self._n_thr, SAMPLE_BLOCK, writer, observer, len(held.v_modules))
         # velocities inconsistent with the initial connections are projected (momentum-conserving, spec 02)
         self.X = self.system.project_velocities(self.X)
-        self._energy = EnergyAccount(self.system, self.X) if self.options.energy else None
+        meter = ElectricalMeter(held.thrusters, held.v_modules)
+        self._energy = EnergyAccount(self.system, self.X, meter) if self.options.energy else None
         self._sizes = np.array([np.asarray(m.size, dtype=float) for m in morphology.modules])
         self._in_current = any(np.any(t.v_c_n != 0.0) for t in self.system.terms)
-        self._sample(0.0, self.X.reshape(1, -1), self._inputs.pwm_rows(np.zeros(1)))
+        self._sample(0.0, self.X.reshape(1, -1), held.command_rows(np.zeros(1)))
 
     def _refresh_engine(self) -> None:
         """The chunk engine of the current connection set (:class:`~murkit.sim.chunks.Engines`)."""
@@ -419,7 +420,7 @@ class Simulation:
         check = o.project_every if projecting else 0
         tol = o.projection_tolerance
         held = self._inputs
-        U_all = held.pwm_rows((s0 + np.arange(k + 1)) * dt) if held.tables else held.u_held
+        U_all = held.command_rows((s0 + np.arange(k + 1)) * dt) if held.varying else held.held_row()
         W = self._inputs.wrench.reshape(-1)
         chunk = self._engine.advance(self.X.reshape(-1), W, U_all, k, s0=s0, check_every=check, tol=tol)
         done, out, info = chunk.done, chunk.out, chunk.info
@@ -494,6 +495,8 @@ class Simulation:
             self._sample(*samples)
         if self._energy is not None:
             self._energy.add_work(E[:done])
+            if self._energy.meter is not None:
+                self._energy.meter.add(U_all, done, self.options.dt)
         self.X = out[done - 1].reshape(self.system.n, 13).copy()
         self.steps = s0 + done
         self.t = self.steps * self.options.dt
@@ -561,56 +564,3 @@ class Simulation:
             name, self.names, events=tuple(self.event_log), wall_time=self._wall, steps=self.steps, dt=o.dt,
             integrator=o.integrator,
         )  # fmt: skip
-
-
-def rotation(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix of a NumPy quaternion (convenience for users).
-
-    Parameters
-    ----------
-    q : (4,) array
-        Unit quaternion, scalar first, body {b} to NED {n} (e.g. ``sim.state(name)[3:7]``).
-
-    Returns
-    -------
-    (3, 3) array
-        ``R_nb`` (spec 01, "Kinematics").
-    """
-    return np.asarray(R_from_quat(NUMPY, q))
-
-
-def simulate(
-    morphology: Morphology,
-    X0: np.ndarray,
-    duration: float,
-    *,
-    env: Environment | None = None,
-    inputs: Mapping[str, ModuleInput] | None = None,
-    events: Sequence[Event] = (),
-    options: SimOptions | None = None,
-    controller: tuple[Controller, float] | None = None,
-    name: str = "run",
-    progress: Any = None,
-    stream_to: str | Path | None = None,
-) -> Trajectory:
-    """Simulate a morphology for ``duration`` seconds and return the Trajectory.
-
-    Parameters
-    ----------
-    morphology, X0, env, inputs, options, stream_to : see :class:`Simulation`
-    duration : float
-        Simulated time, s.
-    events : connect/disconnect events
-    controller : (callback, period in s) or None
-    name : run name stored in the result
-    progress : optional tqdm-like bar
-    """
-    sim = Simulation(morphology, X0, env=env, inputs=inputs, options=options, stream_to=stream_to)
-    for ev in events:
-        sim.schedule(ev)
-    if controller is not None:
-        sim.set_controller(*controller)
-    sim.run_until(duration, progress=progress)
-    traj = sim.trajectory(name)
-    sim.close()
-    return traj

@@ -22,8 +22,8 @@ from murkit.multibody.composite import RigidComponents, component_states, module
 from murkit.sim.integrators import renormalise_quaternions, rk4_step
 
 
-def contribution_function(kind: Any, n_thr: int, energy: bool) -> Any:
-    """``(z (13), w (6), [u (n_thr)], t (3), q (4), Ad (6x6), G (6x6)) -> (G nu_dot_u (6)[, power (3)])``.
+def contribution_function(kind: Any, n_thr: int, energy: bool, voltage: bool = False) -> Any:
+    """``(z (13), w (6), [u (n_thr), [v (1)]], t (3), q (4), Ad (6x6), G (6x6)) -> (G nu_dot_u (6)[, power (3)])``.
 
     Parameters
     ----------
@@ -33,10 +33,14 @@ def contribution_function(kind: Any, n_thr: int, energy: bool) -> Any:
         Thrusters of the kind (0: no ``u`` input).
     energy : bool
         Whether ``kind`` has the power output (passed on).
+    voltage : bool
+        Whether ``kind`` takes the module's supply voltage (V) after ``u`` (a voltage-dependent thrust map).
     """
     z, w = ca.SX.sym("z", 13), ca.SX.sym("w", 6)
     t, q, Ad, G = ca.SX.sym("t", 3), ca.SX.sym("q", 4), ca.SX.sym("Ad", 6, 6), ca.SX.sym("G", 6, 6)
     u = [ca.SX.sym("u", n_thr)] if n_thr else []
+    if n_thr and voltage:
+        u.append(ca.SX.sym("v", 1))
     res = kind(module_state_on(CASADI, z, t, q, Ad), w, *u)
     outs = [G @ res[0][7:13]] + ([res[2]] if energy else [])
     return ca.Function("contribution", [z, w, *u, t, q, Ad, G], outs, {"cse": True})
@@ -62,6 +66,7 @@ def composite_step(
     inputs: tuple[Any, Any, Any],
     options: tuple[float, float, bool, bool],
     expand_limit: int = 0,
+    v_col: dict[int, int] | None = None,
 ) -> list[Any]:
     """One RK4 step of the component states from the module state ``X`` (13n): ``[X_next[, work (3n)]]``.
 
@@ -79,12 +84,19 @@ def composite_step(
     expand_limit : int
         The stage derivative is expanded into one flat SX function (fastest) when its estimated size, the
         contribution functions' instructions times their modules, is at most this (0: never).
+    v_col : dict, optional
+        For each module with a voltage-dependent thrust map, the entry of ``pwm`` that holds its supply
+        voltage (V).
     """
     X, W, U = inputs
     dt, gamma, renormalise, energy = options
     n, nc = len(n_thr), comps.n_components
     u_off = np.concatenate([[0], np.cumsum(n_thr)]).astype(int)
-    contrib = {key: contribution_function(kind_fns[key], n_thr[idx[0]], energy) for key, idx in kinds.items()}
+    v_col = v_col or {}
+    contrib = {
+        key: contribution_function(kind_fns[key], n_thr[idx[0]], energy, idx[0] in v_col)
+        for key, idx in kinds.items()
+    }
     groups = _groups(comps, kinds)
 
     def zdot(z: Any) -> Any:
@@ -95,6 +107,9 @@ def composite_step(
             args = [z[13 * c : 13 * c + 13], ca.horzcat(*[W[6 * i : 6 * i + 6] for i in mods])]
             if k:
                 args.append(ca.horzcat(*[U[int(u_off[i]) : int(u_off[i]) + k] for i in mods]))
+            volt = bool(k) and mods[0] in v_col
+            if volt:
+                args.append(ca.horzcat(*[U[v_col[i]] for i in mods]))
             consts = [
                 comps.t[mods].T,
                 comps.q[mods].T,
@@ -102,7 +117,7 @@ def composite_step(
                 np.hstack(list(comps.G[mods])),
             ]
             args += [ca.DM(a) for a in consts]
-            reduce_in = [True, False] + ([False] if k else []) + [False] * 4
+            reduce_in = [True, False] + ([False] if k else []) + ([False] if volt else []) + [False] * 4
             fn = contrib[key].map(m, reduce_in, [True] + ([False] if energy else []), {})
             res = fn.call(args)  # a list of outputs, also for one output
             acc[c] = acc[c] + res[0]
