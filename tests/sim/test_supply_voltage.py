@@ -25,13 +25,14 @@ import pytest
 
 from murkit.backend import NUMPY
 from murkit.dynamics.fossen import state_vector
-from murkit.multibody import Module, Morphology
+from murkit.multibody import Module, Morphology, connection_from_poses
 from murkit.params.vehicle import ModuleParams
 from murkit.propulsion.allocation import allocate
 from murkit.propulsion.params import ThrusterParams
 from murkit.propulsion.power_law import REFERENCE_US, PowerLawMap, power_law_thrust
 from murkit.sim import SimOptions, Simulation
 from murkit.sim.inputs import ModuleInput
+from murkit.sim.system import ConstraintOptions
 from murkit.sysid.data import read_steady_points
 from murkit.sysid.power_law_fit import fit_power_law_map
 
@@ -239,3 +240,35 @@ def test_electrical_energy_of_a_constant_command_is_v_i_t(table, t200_map, backe
     assert "electrical_J" not in summary["per_module"]["P"]
     # the electrical energy exceeds the thrusters' mechanical work (propulsive efficiency < 1)
     assert e.electrical[0] > e.thruster_work[0] > 0.0
+
+
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_the_composite_rigid_body_takes_the_supply_voltage_like_the_reference(t200_map, backend) -> None:  # type: ignore[no-untyped-def]
+    """Engines: the same sag on a welded chain A-P-C (one rigid component), integrated as one composite rigid
+    body (decision 013), equals the Udwadia–Kalaba reference on the NumPy engine (1e-9): the voltage reaches every
+    module's thrust inside the component, not only free modules'."""
+    thr = surge_thrusters(t200_map, 2)
+    mods = (Module(name="A", params=body(), thrusters=thr), Module(name="P", params=body()),
+            Module(name="C", params=body(), thrusters=thr))  # fmt: skip
+    X0 = np.array([state_vector(), state_vector((0.0, 0.5, 0.0)), state_vector((0.0, 1.0, 0.0))])
+    welds = tuple(
+        connection_from_poses(
+            a, b, X0[i, 0:3], X0[i, 3:7], X0[j, 0:3], X0[j, 3:7], 0.5 * (X0[i, 0:3] + X0[j, 0:3])
+        )
+        for a, b, i, j in (("A", "P", 0, 1), ("P", "C", 1, 2))
+    )
+    inputs = {
+        "A": ModuleInput(pwm_values=np.array([[1750.0, 1650.0]]), voltage_times=np.array([0.0, 1.0]),
+                         voltage_values=np.array([16.0, 10.5])),
+        "C": ModuleInput(pwm_values=np.array([[1450.0, 1700.0]]), voltage_values=np.array([12.0])),
+    }  # fmt: skip
+    finals = []
+    for b, method in (("numpy", "auto"), (backend, "composite")):
+        opts = SimOptions(dt=0.01, backend=b, codegen="always" if b == "compiled" else "never",
+                          constraints=ConstraintOptions(method=method))  # fmt: skip
+        sim = Simulation(Morphology(modules=mods, connections=welds), X0, inputs=inputs, options=opts)
+        sim.run_until(1.0)
+        finals.append((sim.X.copy(), sim.trajectory().column("A.thrust1")))
+    assert np.allclose(finals[0][0], finals[1][0], rtol=0, atol=1e-9)
+    assert np.allclose(finals[0][1], finals[1][1], rtol=0, atol=1e-9)
+    assert finals[0][0][0, 7] > 0.05  # the chain moved
