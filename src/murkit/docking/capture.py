@@ -42,14 +42,29 @@ class CaptureCheck:
     within: bool
 
 
+def _capture_points(
+    spec: CaptureSpec, a: VehicleSpec, b: VehicleSpec
+) -> tuple[np.ndarray, float, np.ndarray, float]:
+    """Body-frame points and heading offsets compared: the dock points, or the pair's ports (facing + π)."""
+    if spec.ports is None:
+        return a.dock_point, 0.0, b.dock_point, 0.0
+    pa, pb = a.port(spec.ports[0]), b.port(spec.ports[1])
+    return pa.position, pa.facing, pb.position, pb.facing + np.pi
+
+
 def check_capture(
     spec: CaptureSpec, a: VehicleSpec, x_a: np.ndarray, b: VehicleSpec, x_b: np.ndarray
 ) -> CaptureCheck:
-    """Compare two planar states ``(6,)`` with the capture tolerances."""
-    qa, qb = dock_pose_np(x_a, a.dock_point), dock_pose_np(x_b, b.dock_point)
+    """Compare two planar states ``(6,)`` with the capture tolerances.
+
+    Without ports the dock points and headings are compared; with a target pair's ports, the port positions
+    and the port facings from opposite (``|wrap(ψ_a + φ_a - ψ_b - φ_b - π)|``).
+    """
+    da, oa, db, ob = _capture_points(spec, a, b)
+    qa, qb = dock_pose_np(x_a, da, oa), dock_pose_np(x_b, db, ob)
     distance = float(np.hypot(*(qa[0:2] - qb[0:2])))
     heading = float(abs(wrap_angle(qa[2] - qb[2])))
-    speed = float(np.hypot(*(dock_velocity_np(x_a, a.dock_point) - dock_velocity_np(x_b, b.dock_point))))
+    speed = float(np.hypot(*(dock_velocity_np(x_a, da) - dock_velocity_np(x_b, db))))
     within = distance <= spec.position_tol and heading <= spec.heading_tol and speed <= spec.speed_tol
     return CaptureCheck(
         between=spec.between, distance=distance, heading_error=heading, relative_speed=speed, within=within

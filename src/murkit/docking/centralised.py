@@ -4,7 +4,8 @@ One problem over every vehicle's states and inputs with the Laplacian cost of sp
 
 ``l = Σ_{(a,b)∈E} (q_a - q_b)ᵀ P_ab (q_a - q_b) + Σ_i ν_iᵀ W_i ν_i + u_iᵀ R_i u_i``
 
-(``q_i`` the pose of vehicle i's dock point, ``P_ab = (P_a + P_b)/2``; for equal weights this is
+(``q_i`` the pose of vehicle i's dock point, or for a target morphology the poses of the pair's two ports,
+:mod:`murkit.docking.target`; the hull clearance is not part of this baseline; ``P_ab = (P_a + P_b)/2``; for equal weights this is
 ``qᵀ(L ⊗ P)q``), and every constraint hard: all camera cones exact in the owners' headings, the object
 cones and the distance limits, on stages k = 1 … N. Solved once per sample; a failed solve falls back to
 the shifted previous plan, then zero thrust.
@@ -23,6 +24,7 @@ from murkit.control.mpc import MpcController, OcpDefinition
 from murkit.docking.dmpc import NU, NX, make_mpc
 from murkit.docking.model import cone_rows, dock_pose, dock_pose_np, planar_step, quadratic
 from murkit.docking.setup import DockingScenario
+from murkit.docking.target import consensus_links, consensus_slots
 from murkit.docking.transport import ControlOutput
 
 
@@ -37,6 +39,7 @@ def build_centralised_problem(scenario: DockingScenario) -> OcpDefinition:
     idx = {n: i for i, n in enumerate(names)}
     steps = {v.name: planar_step(v, s.dt, s.tableau) for v in scenario.vehicles}
     n = len(names)
+    slots = {v: consensus_slots(scenario, v) for v in names}
 
     def xs(z: Any, name: str) -> Any:
         i = idx[name]
@@ -47,9 +50,12 @@ def build_centralised_problem(scenario: DockingScenario) -> OcpDefinition:
 
     def state_cost(z: Any) -> Any:
         J: Any = 0
-        for tail, head in scenario.links:
-            vt, vh = scenario.vehicle(tail), scenario.vehicle(head)
-            e = dock_pose(xs(z, tail), vt.dock_point) - dock_pose(xs(z, head), vh.dock_point)
+        for link in consensus_links(scenario):
+            vt, vh = scenario.vehicle(link.tail), scenario.vehicle(link.head)
+            st, sh = slots[link.tail][link.tail_slot], slots[link.head][link.head_slot]
+            e = dock_pose(xs(z, link.tail), st.point, st.offset) - dock_pose(
+                xs(z, link.head), sh.point, sh.offset
+            )
             J = J + quadratic(e, 0.5 * (vt.P + vh.P))
         for v in scenario.vehicles:
             J = J + quadratic(xs(z, v.name)[3:6], v.W)

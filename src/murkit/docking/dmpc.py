@@ -35,6 +35,7 @@ import numpy as np
 
 from murkit.control.dual_decomposition import nesterov_weights
 from murkit.control.mpc import MPC, Fallback, PlanFallback
+from murkit.docking.clearance import CoupledClearance, make_clearances
 from murkit.docking.cones import cone_matrices
 from murkit.docking.local_solvers import (
     LocalSolution,
@@ -45,6 +46,7 @@ from murkit.docking.local_solvers import build_local_problem as build_local_prob
 from murkit.docking.local_solvers import make_mpc as make_mpc
 from murkit.docking.model import NTHETA, NU, NX
 from murkit.docking.setup import CameraSpec, DockingScenario
+from murkit.docking.target import consensus_links, consensus_slots
 
 __all__ = [
     "FLOAT_BITS",
@@ -74,7 +76,8 @@ class AgentMessage:
     sample, round : int
         Sample index and negotiation round the message belongs to.
     X : (N+1, 6) predicted state trajectory ``[N, E, ψ, u, v, r]``.
-    theta : (N+1, 3) consensus sequence ``[N, E, ψ]``.
+    theta : (N+1, 3 S) consensus sequence ``[N, E, ψ]`` of each of the sender's S consensus slots
+        (:func:`murkit.docking.target.consensus_slots`; S = 1 without a target morphology).
     success : bool
         Whether the local solve succeeded (otherwise X and theta are the sender's previous plan).
     """
@@ -116,7 +119,7 @@ class AgentMessage:
         sender = data[head : head + n_name].decode("utf-8")
         values = np.frombuffer(data[head + n_name :], dtype=np.float64)
         X = values[: n1 * NX].reshape(n1, NX).copy()
-        theta = values[n1 * NX :].reshape(n1, NTHETA).copy()
+        theta = values[n1 * NX :].reshape(n1, -1).copy()
         return cls(sender=sender, sample=sample, round=rnd, X=X, theta=theta, success=bool(success))
 
 
@@ -163,9 +166,10 @@ class CoupledCone:
 
 @dataclass(kw_only=True, slots=True)
 class ConsensusEdge:
-    """A consensus edge ``θ_tail = θ_head`` and its multipliers ``µ`` (N+1, 3).
+    """A consensus edge ``θ_tail[tail_slot] = θ_head[head_slot]`` and its multipliers ``µ`` (N+1, 3).
 
-    ``mu_hat``: the round's solve point (None: ``mu``), as ``lam_hat`` of :class:`CoupledCone`.
+    ``mu_hat``: the round's solve point (None: ``mu``), as ``lam_hat`` of :class:`CoupledCone`. The slots say
+    which of each end's consensus poses the edge couples (0 without a target morphology).
     """
 
     index: int
@@ -174,6 +178,13 @@ class ConsensusEdge:
     mu: np.ndarray
     mu_hat: np.ndarray | None = None
     since_restart: float = 0.0
+    tail_slot: int = 0
+    head_slot: int = 0
+
+    def columns(self, vehicle: str) -> slice:
+        """Columns of ``vehicle``'s consensus sequence (N+1, 3 S) that this edge couples."""
+        slot = self.tail_slot if vehicle == self.tail else self.head_slot
+        return slice(NTHETA * slot, NTHETA * (slot + 1))
 
     @property
     def mu_point(self) -> np.ndarray:
@@ -302,10 +313,19 @@ class DockingAgent:
                     )
                 )
         self.edges = [
-            ConsensusEdge(index=e, tail=t, head=h, mu=np.zeros((N + 1, NTHETA)))
-            for e, (t, h) in enumerate(graph.edges)
-            if name in (t, h)
+            ConsensusEdge(
+                index=link.index,
+                tail=link.tail,
+                head=link.head,
+                mu=np.zeros((N + 1, NTHETA)),
+                tail_slot=link.tail_slot,
+                head_slot=link.head_slot,
+            )
+            for link in consensus_links(scenario)
+            if name in (link.tail, link.head)
         ]
+        self.clearances: list[CoupledClearance] = make_clearances(scenario, name)
+        self._theta_width = {v: NTHETA * len(consensus_slots(scenario, v)) for v in scenario.vehicle_names()}
         self._fallback = PlanFallback(NU)
         self._sample: _SampleState | None = None
         self._n_samples = 0
@@ -350,6 +370,10 @@ class DockingAgent:
                 cone.heading = _shift_rows(cone.heading)
                 if self.settings.shift_multipliers:
                     cone.lam = _shift_rows(cone.lam)
+            for clr in self.clearances:
+                clr.normal = _shift_rows(clr.normal)
+                if self.settings.shift_multipliers:
+                    clr.lam = _shift_rows(clr.lam)
             if self.settings.shift_multipliers:
                 for edge in self.edges:
                     edge.mu = _shift_rows(edge.mu)
@@ -357,24 +381,30 @@ class DockingAgent:
             cone.lam_hat, cone.since_restart = None, 0.0
         for edge in self.edges:
             edge.mu_hat, edge.since_restart = None, 0.0
+        for clr in self.clearances:
+            clr.lam_hat, clr.since_restart = None, 0.0
         self._n_samples += 1
         self._sample = _SampleState(x_meas=x_meas, sample=sample)
         self._sample.charge(t0, c0)
 
     def stage_coefficients(self) -> np.ndarray:
-        """Linear multiplier terms ``[c_p (2), c_θ (3)]`` per stage, (N+1, 5), from the current multipliers.
+        """Linear multiplier terms ``[c_p (2), c_θ (3 S)]`` per stage, (N+1, 2 + 3 S), from the multipliers.
 
-        ``c_p = Σ_{cameras of i on j} -A_ijᵀ λ_ij + Σ_{cameras of j on i} A_jiᵀ λ_ji`` at k = 1 … N and
-        ``c_θ = Σ_{e∈E_i} sign(i, e) µ_e`` at k = 0 … N (spec 05, local problem), with λ and µ at the
+        ``c_p = Σ_{cameras of i on j} -A_ijᵀ λ_ij + Σ_{cameras of j on i} A_jiᵀ λ_ji`` plus the clearance
+        terms (:mod:`murkit.docking.clearance`) at k = 1 … N and, per consensus slot s,
+        ``c_θ,s = Σ_{e∈E_i on s} sign(i, e) µ_e`` at k = 0 … N (spec 05, local problem), with λ and µ at the
         round's solve point (the extrapolated point under Nesterov's update).
         """
         N = self.horizon
-        c = np.zeros((N + 1, 5))
+        c = np.zeros((N + 1, 2 + self._theta_width[self.name]))
         for cone in self.cones:
             sign = -1.0 if cone.owner == self.name else 1.0
             c[1:, 0:2] += sign * np.einsum("kij,ki->kj", cone.matrices(), cone.lam_point)
+        for clr in self.clearances:
+            c[1:, 0:2] += clr.position_terms(self.name)
         for edge in self.edges:
-            c[:, 2:5] += (1.0 if edge.tail == self.name else -1.0) * edge.mu_point
+            cols = edge.columns(self.name)
+            c[:, 2 + cols.start : 2 + cols.stop] += (1.0 if edge.tail == self.name else -1.0) * edge.mu_point
         return c
 
     def solve_round(self, final: bool | None = None) -> AgentMessage:
@@ -447,11 +477,16 @@ class DockingAgent:
                 beta, cone.since_restart = self._momentum(new - point, new - cone.lam, cone.since_restart)
                 cone.lam_hat = np.maximum(0.0, new + beta * (new - cone.lam))
             cone.lam = new
+        self._update_clearances(plans, kappa)
         for edge in self.edges:
             if edge.tail not in plans or edge.head not in plans:
                 continue
             point = edge.mu_point
-            new_mu = point + gamma * (plans[edge.tail][1] - plans[edge.head][1])
+            gap = (
+                plans[edge.tail][1][:, edge.columns(edge.tail)]
+                - plans[edge.head][1][:, edge.columns(edge.head)]
+            )
+            new_mu = point + gamma * gap
             if self._nesterov:
                 beta, edge.since_restart = self._momentum(
                     new_mu - point, new_mu - edge.mu, edge.since_restart
@@ -459,6 +494,20 @@ class DockingAgent:
                 edge.mu_hat = new_mu + beta * (new_mu - edge.mu)
             edge.mu = new_mu
         st.charge(t0, c0)
+
+    def _update_clearances(self, plans: dict[str, tuple[np.ndarray, np.ndarray]], kappa: float) -> None:
+        """Projected sub-gradient (or Nesterov) step of the clearance multipliers on the round's plans."""
+        for clr in self.clearances:
+            if clr.a not in plans or clr.b not in plans:
+                continue
+            X_a, X_b = plans[clr.a][0], plans[clr.b][0]
+            clr.set_normal(X_a, X_b)
+            point = clr.lam_point
+            new = np.maximum(0.0, point + kappa * clr.residual(X_a, X_b))
+            if self._nesterov:
+                beta, clr.since_restart = self._momentum(new - point, new - clr.lam, clr.since_restart)
+                clr.lam_hat = np.maximum(0.0, new + beta * (new - clr.lam))
+            clr.lam = new
 
     def message_problem(self, sender: str, msg: AgentMessage, sample: int | None = None) -> str | None:
         """Why a neighbour's message cannot be used, or None when it can.
@@ -473,8 +522,9 @@ class DockingAgent:
             return f"it belongs to the future sample {msg.sample}"
         N = self.horizon
         X, theta = np.asarray(msg.X), np.asarray(msg.theta)
-        if X.shape != (N + 1, NX) or theta.shape != (N + 1, NTHETA):
-            return f"shapes {X.shape} and {theta.shape} instead of {(N + 1, NX)} and {(N + 1, NTHETA)}"
+        width = self._theta_width.get(sender, NTHETA)
+        if X.shape != (N + 1, NX) or theta.shape != (N + 1, width):
+            return f"shapes {X.shape} and {theta.shape} instead of {(N + 1, NX)} and {(N + 1, width)}"
         if not (np.issubdtype(X.dtype, np.number) and np.issubdtype(theta.dtype, np.number)):
             return "the trajectories are not numbers"
         if not (np.all(np.isfinite(X)) and np.all(np.isfinite(theta))):

@@ -34,7 +34,7 @@ from typing import Any, Protocol
 import casadi as ca
 import numpy as np
 
-from murkit.control.mpc import IPOPT_QUIET, MPC, OcpDefinition
+from murkit.control.mpc import MPC, OcpDefinition
 from murkit.docking.model import (
     NTHETA,
     NU,
@@ -46,9 +46,16 @@ from murkit.docking.model import (
     quadratic,
 )
 from murkit.docking.setup import DmpcSettings, DockingScenario, VehicleSpec
+from murkit.docking.target import ConsensusSlot, consensus_slots
 
 N_STAGE_PARAM = 5
-"""Stage parameters of the local problem: ``[c_p (2), c_θ (3)]``."""
+"""Stage parameters of the local problem with one consensus slot: ``[c_p (2), c_θ (3)]``."""
+
+
+def stage_param_size(n_slots: int) -> int:
+    """Stage parameters of a local problem with ``n_slots`` consensus slots: ``[c_p (2), c_θ (3 n_slots)]``."""
+    return 2 + NTHETA * n_slots
+
 
 SQP_QUIET: dict[str, Any] = {
     "qpsol": "hpipm",
@@ -129,6 +136,9 @@ class LocalSolution:
 class LocalSolver(Protocol):
     """What a docking agent needs from the solver of its local problem."""
 
+    local: list[LocalItem]
+    """The vehicle's purely local constraints, in global-parameter order."""
+
     def start(self, x_meas: np.ndarray) -> None:
         """Set the initial guess of the first sample from the measured state (6,)."""
         ...
@@ -197,23 +207,26 @@ def build_local_problem(
     -------
     ocp : OcpDefinition
         ``"states"``: state ``[x (6), θ (3)]``, input ``[u (3), w (3)]``; ``"closed-form"``: state x (6),
-        input u (3). Stage parameters ``[c_p (2), c_θ (3)]``; global parameters: per object camera the
+        input u (3); θ is 3 numbers per consensus slot (:func:`murkit.docking.target.consensus_slots`: one
+        without a target, one per port pair with one). Stage parameters ``[c_p (2), c_θ (3 per slot)]``; global
+        parameters: per object camera the
         object position (2), per distance limit the object position (2) and d_max (1).
     local : list
         ``("cone", camera)`` / ``("distance", limit)`` entries in global-parameter order.
     """
     local = local_items(scenario, vehicle)
+    slots = consensus_slots(scenario, vehicle.name)
     if consensus == "closed-form":
         if not closed_form_applies(vehicle):
             raise ValueError(f"{vehicle.name}: closed-form consensus needs every P entry positive")
-        return _closed_form_problem(scenario, vehicle, local), local
+        return _closed_form_problem(scenario, vehicle, local, slots), local
     if consensus != "states":
         raise ValueError(f"unknown consensus form {consensus!r}")
-    return _states_problem(scenario, vehicle, local), local
+    return _states_problem(scenario, vehicle, local, slots), local
 
 
 def _closed_form_problem(
-    scenario: DockingScenario, vehicle: VehicleSpec, local: list[LocalItem]
+    scenario: DockingScenario, vehicle: VehicleSpec, local: list[LocalItem], slots: Sequence[ConsensusSlot]
 ) -> OcpDefinition:
     """The local problem with θ eliminated in closed form: state x (6), input u (3) (module docstring).
 
@@ -224,21 +237,20 @@ def _closed_form_problem(
         Every entry of its P positive.
     local : list
         The vehicle's local constraint items (:func:`local_items`).
+    slots : sequence of ConsensusSlot
+        The points whose poses the consensus couples (one term per slot).
     """
     s = scenario.controller
     F = planar_step(vehicle, s.dt, s.tableau)
     n_param, n_path = _sizes(local)
-    dp = vehicle.dock_point
     inv4P = ca.DM(0.25 / np.asarray(vehicle.P))
 
     def state_cost(x: Any, pk: Any) -> Any:
-        c_theta = pk[2:5]
-        return (
-            quadratic(x[3:6], vehicle.W)
-            + ca.dot(pk[0:2], x[0:2])
-            + ca.dot(c_theta, dock_pose(x, dp))
-            - ca.dot(c_theta, inv4P * c_theta)
-        )
+        J = quadratic(x[3:6], vehicle.W) + ca.dot(pk[0:2], x[0:2])
+        for i, slot in enumerate(slots):
+            c_theta = pk[2 + NTHETA * i : 2 + NTHETA * (i + 1)]
+            J = J + ca.dot(c_theta, dock_pose(x, slot.point, slot.offset)) - ca.dot(c_theta, inv4P * c_theta)
+        return J
 
     def stage_cost(x: Any, u: Any, pk: Any, p: Any) -> Any:
         return state_cost(x, pk) + quadratic(u, vehicle.R)
@@ -258,7 +270,7 @@ def _closed_form_problem(
         terminal_cost=terminal_cost,
         u_lo=-np.asarray(vehicle.u_max),
         u_hi=np.asarray(vehicle.u_max),
-        n_stage_param=N_STAGE_PARAM,
+        n_stage_param=stage_param_size(len(slots)),
         n_param=n_param,
         path_constraint=path if n_path else None,
         n_path=n_path,
@@ -266,8 +278,10 @@ def _closed_form_problem(
     )
 
 
-def _states_problem(scenario: DockingScenario, vehicle: VehicleSpec, local: list[LocalItem]) -> OcpDefinition:
-    """The local problem with θ carried as states: state ``[x (6), θ (3)]``, input ``[u (3), w (3)]``.
+def _states_problem(
+    scenario: DockingScenario, vehicle: VehicleSpec, local: list[LocalItem], slots: Sequence[ConsensusSlot]
+) -> OcpDefinition:
+    """The local problem with θ carried as states: state ``[x (6), θ (3 per slot)]``, input ``[u (3), w]``.
 
     Parameters
     ----------
@@ -275,24 +289,25 @@ def _states_problem(scenario: DockingScenario, vehicle: VehicleSpec, local: list
     vehicle : VehicleSpec
     local : list
         The vehicle's local constraint items (:func:`local_items`).
+    slots : sequence of ConsensusSlot
+        The points whose poses the consensus couples (three θ states per slot).
     """
     s = scenario.controller
     F = planar_step(vehicle, s.dt, s.tableau)
     n_param, n_path = _sizes(local)
-    dp = vehicle.dock_point
+    nth = NTHETA * len(slots)
 
     def step(z: Any, a: Any) -> Any:
-        return ca.vertcat(F(z[0:NX], a[0:NU]), z[NX : NX + NTHETA] + a[NU : NU + NTHETA])
+        return ca.vertcat(F(z[0:NX], a[0:NU]), z[NX : NX + nth] + a[NU : NU + nth])
 
     def state_cost_z(z: Any, pk: Any) -> Any:
-        x, theta = z[0:NX], z[NX : NX + NTHETA]
-        e = dock_pose(x, dp) - theta
-        return (
-            quadratic(e, vehicle.P)
-            + quadratic(x[3:6], vehicle.W)
-            + ca.dot(pk[0:2], x[0:2])
-            + ca.dot(pk[2:5], theta)
-        )
+        x = z[0:NX]
+        J = quadratic(x[3:6], vehicle.W) + ca.dot(pk[0:2], x[0:2])
+        for i, slot in enumerate(slots):
+            theta = z[NX + NTHETA * i : NX + NTHETA * (i + 1)]
+            e = dock_pose(x, slot.point, slot.offset) - theta
+            J = J + quadratic(e, vehicle.P) + ca.dot(pk[2 + NTHETA * i : 2 + NTHETA * (i + 1)], theta)
+        return J
 
     def stage_cost_z(z: Any, a: Any, pk: Any, p: Any) -> Any:
         return state_cost_z(z, pk) + quadratic(a[0:NU], vehicle.R)
@@ -303,17 +318,17 @@ def _states_problem(scenario: DockingScenario, vehicle: VehicleSpec, local: list
     def path_z(z: Any, pk: Any, p: Any) -> Any:
         return _local_rows(local, z[0:NX], p, s.cone_margin)
 
-    inf = np.full(NTHETA, np.inf)
+    inf = np.full(nth, np.inf)
     return OcpDefinition(
-        nx=NX + NTHETA,
-        nu=NU + NTHETA,
+        nx=NX + nth,
+        nu=NU + nth,
         horizon=s.horizon,
         step=step,
         stage_cost=stage_cost_z,
         terminal_cost=terminal_cost_z,
         u_lo=np.concatenate([-vehicle.u_max, -inf]),
         u_hi=np.concatenate([vehicle.u_max, inf]),
-        n_stage_param=N_STAGE_PARAM,
+        n_stage_param=stage_param_size(len(slots)),
         n_param=n_param,
         path_constraint=path_z if n_path else None,
         n_path=n_path,
@@ -407,18 +422,20 @@ class StageWiseSolver:
         if self.consensus == "closed-form" and not closed_form_applies(vehicle):
             self.consensus = "states"
         ocp, self.local = build_local_problem(scenario, vehicle, consensus=self.consensus)
+        self.slots = consensus_slots(scenario, vehicle.name)
         self.mpc = make_mpc(ocp, settings)
         self._half_inv_P = 0.5 / np.where(np.asarray(vehicle.P) > 0.0, vehicle.P, 1.0)
-        self._coeffs = np.zeros((self.horizon + 1, N_STAGE_PARAM))
+        self._coeffs = np.zeros((self.horizon + 1, stage_param_size(len(self.slots))))
 
     def start(self, x_meas: np.ndarray) -> None:
         """Initial guess: the measured state held over the horizon, θ at the dock pose, zero inputs."""
         N = self.horizon
         X = np.tile(x_meas, (N + 1, 1))
         if self.consensus == "states":
-            theta0 = dock_pose_np(x_meas, self.vehicle.dock_point)
+            theta0 = np.concatenate([dock_pose_np(x_meas, sl.point, sl.offset) for sl in self.slots])
             self.mpc.set_guess(
-                np.concatenate([X, np.tile(theta0, (N + 1, 1))], axis=1), np.zeros((N, NU + NTHETA))
+                np.concatenate([X, np.tile(theta0, (N + 1, 1))], axis=1),
+                np.zeros((N, NU + theta0.size)),
             )
         else:
             self.mpc.set_guess(X, np.zeros((N, NU)))
@@ -429,9 +446,17 @@ class StageWiseSolver:
 
     def _split(self, Z: np.ndarray, A: np.ndarray, coeffs: np.ndarray) -> tuple[np.ndarray, ...]:
         X = np.array(Z[:, 0:NX])
+        nth = NTHETA * len(self.slots)
         if self.consensus == "states":
-            return X, np.array(Z[:, NX : NX + NTHETA]), np.array(A[:, 0:NU])
-        theta = dock_pose_np(X, self.vehicle.dock_point) - coeffs[:, 2:5] * self._half_inv_P
+            return X, np.array(Z[:, NX : NX + nth]), np.array(A[:, 0:NU])
+        theta = np.concatenate(
+            [
+                dock_pose_np(X, sl.point, sl.offset)
+                - coeffs[:, 2 + NTHETA * i : 2 + NTHETA * (i + 1)] * self._half_inv_P
+                for i, sl in enumerate(self.slots)
+            ],
+            axis=1,
+        )
         return X, theta, np.array(A[:, 0:NU])
 
     def solve(
@@ -443,7 +468,8 @@ class StageWiseSolver:
         (``final_max_iter``).
         """
         t0 = time.perf_counter()
-        z0 = x_meas if self.consensus == "closed-form" else np.concatenate([x_meas, np.zeros(NTHETA)])
+        nth = NTHETA * len(self.slots)
+        z0 = x_meas if self.consensus == "closed-form" else np.concatenate([x_meas, np.zeros(nth)])
         sol = self.mpc.solve(z0, coeffs, params, refine=final)
         if sol.success:
             self._coeffs = np.array(coeffs)
@@ -462,119 +488,10 @@ class StageWiseSolver:
         )
 
 
-class OptiFaithfulSolver:
-    """The source's transcription: CasADi Opti, IPOPT defaults, warm start from the previous sample only.
-
-    Parameters
-    ----------
-    scenario : DockingScenario
-    vehicle : VehicleSpec
-
-    Notes
-    -----
-    Every round of a sample starts IPOPT from the same point, the last solution of the previous sample
-    (unshifted, primal only); IPOPT runs with its default options (only its output silenced), on the MX
-    graph Opti builds (not expanded).
-    """
-
-    def __init__(self, scenario: DockingScenario, vehicle: VehicleSpec) -> None:
-        s = scenario.controller
-        N = s.horizon
-        self.horizon = N
-        self.vehicle = vehicle
-        self.local = local_items(scenario, vehicle)
-        n_param, _ = _sizes(self.local)
-        F = planar_step(vehicle, s.dt, s.tableau)
-        opti = ca.Opti()
-        X = opti.variable(NX, N + 1)
-        U = opti.variable(NU, N)
-        TH = opti.variable(NTHETA, N + 1)
-        x0 = opti.parameter(NX)
-        C = opti.parameter(N_STAGE_PARAM, N + 1)
-        G = opti.parameter(max(n_param, 1))
-        J: Any = 0
-        for k in range(N + 1):
-            e = dock_pose(X[:, k], vehicle.dock_point) - TH[:, k]
-            J = J + quadratic(e, vehicle.P) + quadratic(X[3:6, k], vehicle.W)
-            J = J + ca.dot(C[0:2, k], X[0:2, k]) + ca.dot(C[2:5, k], TH[:, k])
-            if k < N:
-                J = J + quadratic(U[:, k], vehicle.R)
-        opti.minimize(J)
-        opti.subject_to(X[:, 0] == x0)
-        u_max = ca.DM(vehicle.u_max)
-        for k in range(N):
-            opti.subject_to(X[:, k + 1] == F(X[:, k], U[:, k]))
-            opti.subject_to(opti.bounded(-u_max, U[:, k], u_max))
-        if self.local:
-            for k in range(1, N + 1):
-                opti.subject_to(_local_rows(self.local, X[:, k], G, s.cone_margin) <= 0)
-        opti.solver("ipopt", {"print_time": False}, dict(IPOPT_QUIET))
-        self.opti, self._X, self._U, self._TH = opti, X, U, TH
-        self._x0, self._C, self._G = x0, C, G
-        self._plan = (np.zeros((N + 1, NX)), np.zeros((N + 1, NTHETA)), np.zeros((N, NU)))
-        self._n_param = n_param
-
-    def _set_guess(self, X: np.ndarray, theta: np.ndarray, U: np.ndarray) -> None:
-        self.opti.set_initial(self._X, X.T)
-        self.opti.set_initial(self._TH, theta.T)
-        self.opti.set_initial(self._U, U.T)
-
-    def start(self, x_meas: np.ndarray) -> None:
-        """Initial guess as the stage-wise solver's: state held, θ at the dock pose, zero inputs."""
-        N = self.horizon
-        theta0 = dock_pose_np(x_meas, self.vehicle.dock_point)
-        self._plan = (np.tile(x_meas, (N + 1, 1)), np.tile(theta0, (N + 1, 1)), np.zeros((N, NU)))
-        self._set_guess(*self._plan)
-
-    def next_sample(self) -> None:
-        """Start the new sample's rounds from the previous sample's last solution (unshifted)."""
-        self._set_guess(*self._plan)
-
-    def solve(
-        self, x_meas: np.ndarray, coeffs: np.ndarray, params: np.ndarray, *, final: bool = False
-    ) -> LocalSolution:
-        """Set the parameters and solve with Opti (a failed solve returns the last good plan).
-
-        Every round is solved alike (``final`` does not change anything here).
-        """
-        t0 = time.perf_counter()
-        opti = self.opti
-        opti.set_value(self._x0, x_meas)
-        opti.set_value(self._C, coeffs.T)
-        opti.set_value(self._G, params if self._n_param else np.zeros(1))
-        try:
-            sol = opti.solve()
-            stats = sol.stats()
-            X = np.atleast_2d(sol.value(self._X)).reshape(NX, -1).T
-            TH = np.atleast_2d(sol.value(self._TH)).reshape(NTHETA, -1).T
-            U = np.atleast_2d(sol.value(self._U)).reshape(NU, -1).T
-            success = bool(np.all(np.isfinite(X)) and np.all(np.isfinite(U)))
-            status = str(stats.get("return_status", "unknown"))
-            iterations = int(stats.get("iter_count", -1))
-        except RuntimeError as err:  # Opti raises when IPOPT does not succeed
-            success, status = False, f"exception: {str(err).strip().splitlines()[-1:]}"
-            try:
-                iterations = int(opti.debug.stats().get("iter_count", -1))
-            except RuntimeError:
-                iterations = -1
-        if success:
-            self._plan = (X, TH, U)
-        X, TH, U = self._plan
-        return LocalSolution(
-            success=success,
-            status=status,
-            X=np.array(X),
-            theta=np.array(TH),
-            U=np.array(U),
-            iterations=iterations,
-            solve_time=time.perf_counter() - t0,
-        )
-
-
-def make_local_solver(
-    scenario: DockingScenario, vehicle: VehicleSpec
-) -> StageWiseSolver | OptiFaithfulSolver:
+def make_local_solver(scenario: DockingScenario, vehicle: VehicleSpec) -> LocalSolver:
     """The local solver the scenario's ``controller.solver`` names (see :class:`DmpcSettings`)."""
     if scenario.controller.solver == "ipopt-opti-faithful":
+        from murkit.docking.opti_faithful import OptiFaithfulSolver
+
         return OptiFaithfulSolver(scenario, vehicle)
     return StageWiseSolver(scenario, vehicle)

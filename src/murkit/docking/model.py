@@ -44,24 +44,28 @@ def planar_step(vehicle: VehicleSpec, dt: float, tableau: ButcherTableau) -> Any
     return discrete_step(lambda x, u: planar_rhs(CASADI, x, u, M, D), dt, tableau)
 
 
-def dock_pose(x: Any, dock_point: np.ndarray) -> Any:
-    """Pose ``[N, E, ψ]`` of a vehicle's dock point from its planar state (CasADi), m and rad.
+def dock_pose(x: Any, dock_point: np.ndarray, offset: float = 0.0) -> Any:
+    """Pose ``[N, E, ψ + offset]`` of a point of a vehicle from its planar state (CasADi), m and rad.
 
-    ``p_dock = p + R_z(ψ) d`` with ``d`` the dock point in the body frame; equal to ``η`` for ``d = 0``.
+    ``p_dock = p + R_z(ψ) d`` with ``d`` the point in the body frame; equal to ``η`` for ``d = 0`` and no
+    offset. A port of a target morphology is such a point with its facing (plus π at a pair's head end) as the
+    offset (:mod:`murkit.docking.target`).
     """
     if not np.any(dock_point):
-        return x[0:3]
+        return x[0:3] if offset == 0.0 else ca.vertcat(x[0], x[1], x[2] + offset)
     c, s = ca.cos(x[2]), ca.sin(x[2])
     d = dock_point
-    return ca.vertcat(x[0] + c * d[0] - s * d[1], x[1] + s * d[0] + c * d[1], x[2])
+    return ca.vertcat(x[0] + c * d[0] - s * d[1], x[1] + s * d[0] + c * d[1], x[2] + offset)
 
 
-def dock_pose_np(x: np.ndarray, dock_point: np.ndarray) -> np.ndarray:
+def dock_pose_np(x: np.ndarray, dock_point: np.ndarray, offset: float = 0.0) -> np.ndarray:
     """NumPy :func:`dock_pose` for states ``(..., 6)``; returns ``(..., 3)``."""
     x = np.asarray(x, dtype=float)
     c, s = np.cos(x[..., 2]), np.sin(x[..., 2])
     d = np.asarray(dock_point, dtype=float)
-    return np.stack([x[..., 0] + c * d[0] - s * d[1], x[..., 1] + s * d[0] + c * d[1], x[..., 2]], axis=-1)
+    return np.stack(
+        [x[..., 0] + c * d[0] - s * d[1], x[..., 1] + s * d[0] + c * d[1], x[..., 2] + offset], axis=-1
+    )
 
 
 def dock_velocity_np(x: np.ndarray, dock_point: np.ndarray) -> np.ndarray:

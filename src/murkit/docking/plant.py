@@ -9,13 +9,14 @@ own depth/attitude hold, issue 5 item 8) is :class:`murkit.docking.plant_bluerov
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from murkit.backend import NUMPY
 from murkit.control.discretisation import RK4, ButcherTableau, discrete_step
 from murkit.docking.setup import DockingScenario, VehicleSpec
+from murkit.docking.weld import WeldedGroup, weld_group
 from murkit.dynamics.planar import planar_rhs
 from murkit.kinematics.rotations import quat_from_euler
 from murkit.results import MODULE_FIELDS
@@ -34,6 +35,15 @@ class Plant(Protocol):
 
     def module_states(self) -> dict[str, np.ndarray]:
         """Full state of every vehicle as the 16 trajectory fields of ``murkit.results.MODULE_FIELDS``."""
+        ...
+
+
+@runtime_checkable
+class WeldingPlant(Protocol):
+    """A plant that can weld two vehicles when their target pair is captured (issue 18)."""
+
+    def weld(self, a: str, b: str) -> None:
+        """Join the parts of vehicles ``a`` and ``b`` rigidly at their present relative pose."""
         ...
 
 
@@ -67,14 +77,40 @@ class PlanarPlant:
         self._x = {v.name: np.array(v.x0, dtype=float) for v in vehicles}
         self.substeps = substeps
         self.tableau = tableau
+        self._groups: list[tuple[WeldedGroup, np.ndarray]] = []
 
     def measure(self) -> dict[str, np.ndarray]:
         """Planar states (copies)."""
         return {n: x.copy() for n, x in self._x.items()}
 
+    def group_of(self, name: str) -> tuple[str, ...]:
+        """The vehicles welded to ``name`` (itself included), reference first; ``(name,)`` when free."""
+        for group, _ in self._groups:
+            if name in group.names:
+                return group.names
+        return (name,)
+
+    def weld(self, a: str, b: str) -> None:
+        """Weld the parts of ``a`` and ``b`` at their present relative pose (:mod:`murkit.docking.weld`)."""
+        ga, gb = self.group_of(a), self.group_of(b)
+        if ga == gb:
+            return
+        self._groups = [(g, x) for g, x in self._groups if a not in g.names and b not in g.names]
+        models = {n: (s.M_diag, s.D_diag) for n, s in self._specs.items()}
+        group, xg = weld_group(ga + gb, self._x, models)
+        self._groups.append((group, xg))
+        self._x.update(group.member_states(xg))
+
     def apply(self, u: Mapping[str, np.ndarray], dt: float) -> None:
-        """Integrate every vehicle over ``dt`` with its input held."""
+        """Integrate every vehicle (free ones alone, welded ones as their group) over ``dt``, inputs held."""
+        welded = {n for g, _ in self._groups for n in g.names}
+        for i, (group, xg) in enumerate(self._groups):
+            xg = group.step(xg, u, dt, self.substeps, self.tableau)
+            self._groups[i] = (group, xg)
+            self._x.update(group.member_states(xg))
         for name, spec in self._specs.items():
+            if name in welded:
+                continue
 
             def rhs(x: np.ndarray, uu: np.ndarray, s: VehicleSpec = spec) -> np.ndarray:
                 return np.asarray(planar_rhs(NUMPY, x, uu, s.M_diag, s.D_diag))

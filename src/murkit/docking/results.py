@@ -22,6 +22,7 @@ import numpy as np
 
 from murkit.docking.run import DockingResult, DockingRun, DockingSample
 from murkit.docking.setup import DockingScenario
+from murkit.docking.target import consensus_links
 from murkit.results import RowStream, module_columns, write_csv, write_json
 
 STREAMED_FILES = ("trajectory.csv", "bearings.csv", "inputs.csv")
@@ -308,11 +309,20 @@ def write_docking_results(
     inputs = np.column_stack([t[:n]] + [result.inputs[v] for v in names])
     write_csv(out / "inputs.csv", _input_columns(sc), inputs)
 
+    edges = consensus_links(sc)
     gaps = [
-        np.max(np.abs(result.consensus[a] - result.consensus[b]), axis=1) if n else np.zeros(0)
-        for a, b in sc.links
+        np.max(
+            np.abs(
+                result.consensus[e.tail][:, 3 * e.tail_slot : 3 * e.tail_slot + 3]
+                - result.consensus[e.head][:, 3 * e.head_slot : 3 * e.head_slot + 3]
+            ),
+            axis=1,
+        )
+        if n
+        else np.zeros(0)
+        for e in edges
     ]
-    mcols = ["t"] + list(result.multiplier_columns) + [f"{a}-{b}.consensus_gap" for a, b in sc.links]
+    mcols = ["t"] + list(result.multiplier_columns) + [f"{e.tail}-{e.head}.consensus_gap" for e in edges]
     mdata = np.column_stack([t[:n], result.multipliers.reshape(n, -1), *[g.reshape(n, 1) for g in gaps]])
     write_csv(out / "multipliers.csv", mcols, mdata)
 

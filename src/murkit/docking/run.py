@@ -20,8 +20,9 @@ from murkit.control.mpc import Fallback
 from murkit.docking.capture import CaptureMonitor
 from murkit.docking.cones import bearing
 from murkit.docking.model import dock_pose_np
-from murkit.docking.plant import Plant, make_plant
+from murkit.docking.plant import Plant, WeldingPlant, make_plant
 from murkit.docking.setup import DockingScenario
+from murkit.docking.target import consensus_slots
 from murkit.docking.transport import ControlOutput, DistributedDockingController, DockingController
 
 FALLBACK_CODES: dict[Fallback, int] = {Fallback.NONE: 0, Fallback.SHIFTED: 1, Fallback.ZERO: 2}
@@ -93,7 +94,7 @@ class DockingResult:
     inputs : dict vehicle -> (n, 3) applied inputs.
     bearings : dict camera -> (n+1,) bearings, rad.
     distances : dict ``"vehicle.object"`` -> (n+1,) distances to limited objects, m.
-    consensus : dict vehicle -> (n, 3) consensus pose at stage 0 after each sample.
+    consensus : dict vehicle -> (n, 3 S) consensus pose of each of its S slots at stage 0 after each sample.
     docked_at : dict (a, b) -> first capture time, s.
     solve_times : dict vehicle -> (n, L) local solve times, s.
     failed_solves : dict vehicle -> (n,) failed solves per sample.
@@ -256,7 +257,7 @@ class DockingRun:
         t0 = time.perf_counter()
         t = self.t
         states = self.plant.measure()
-        self.capture.update(t, states)
+        self._capture_and_weld(t, states)
         control = self.controller.compute(self.index, states)
         bearings = camera_bearings(self.scenario, states)
         log = self._log
@@ -281,6 +282,16 @@ class DockingRun:
         log.time_sample.append(time.perf_counter() - t0)
         self._wall = time.perf_counter() - self._t_start
         return sample
+
+    def _capture_and_weld(self, t: float, states: dict[str, np.ndarray]) -> None:
+        """Latch new captures; weld a captured target pair in a plant that can (issue 18)."""
+        before = set(self.capture.docked_at)
+        self.capture.update(t, states)
+        new = [pair for pair in self.capture.docked_at if pair not in before]
+        if new and self.scenario.target and self.scenario.weld and isinstance(self.plant, WeldingPlant):
+            for a, b in new:
+                self.plant.weld(a, b)
+            states.update(self.plant.measure())
 
     def result(self) -> DockingResult:
         """Everything so far, with the state at the end of the last sample."""
@@ -314,7 +325,12 @@ class DockingRun:
             inputs={v: stack([u[v] for u in log.inputs], 3) for v in names},
             bearings={k: np.array([b[k] for b in all_bearings]) for k in all_bearings[0]},
             distances={k: np.array([d[k] for d in all_dist]) for k in all_dist[0]},
-            consensus={v: stack([c.consensus[v][0] for c in log.controls], 3) for v in names},
+            consensus={
+                v: stack(
+                    [c.consensus[v][0] for c in log.controls], 3 * len(consensus_slots(self.scenario, v))
+                )
+                for v in names
+            },
             docked_at=dict(self.capture.docked_at),
             solve_times={v: stack([per_round(c, v) for c in log.controls], rounds) for v in names},
             failed_solves={v: np.array([c.failed_solves[v] for c in log.controls], dtype=int) for v in names},

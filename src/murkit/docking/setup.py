@@ -76,6 +76,58 @@ class DistanceLimit:
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
+class PortSpec:
+    """A docking port of a planar vehicle (issue 18, "Target morphologies").
+
+    Parameters
+    ----------
+    name : str
+        Port name, unique on its vehicle.
+    position : (2,) position of the port in the body frame (x forward, y starboard), m.
+    facing : float
+        Direction the port faces, from the body x-axis towards starboard, rad. Two ports meet when their
+        positions coincide and their facings are opposite.
+    """
+
+    name: str
+    position: np.ndarray
+    facing: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "position", _vec(self.position, 2, f"port {self.name!r} position"))
+        if not math.isfinite(self.facing):
+            raise ValueError(f"port {self.name!r}: facing must be finite")
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class PortPair:
+    """Two ports of a target morphology that must meet: ``a.a_port`` against ``b.b_port`` (issue 18).
+
+    Parameters
+    ----------
+    a, a_port : str
+        First vehicle and its port (the tail of the pair's consensus edge).
+    b, b_port : str
+        Second vehicle and its port (the head).
+    """
+
+    a: str
+    a_port: str
+    b: str
+    b_port: str
+
+    @property
+    def between(self) -> tuple[str, str]:
+        """The two vehicles ``(a, b)``."""
+        return (self.a, self.b)
+
+    @property
+    def label(self) -> str:
+        """``a.port-b.port``."""
+        return f"{self.a}.{self.a_port}-{self.b}.{self.b_port}"
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
 class VehicleSpec:
     """A planar vehicle of a docking problem (spec 05, "The docking controller of the source").
 
@@ -92,6 +144,11 @@ class VehicleSpec:
     dock_point : (2,) point of the vehicle (body frame x, y; m) that must meet the rendezvous point; zero by
         default (the source's formulation: the vehicle's origin).
     size : (3,) length, width, height, m (for reports).
+    ports : tuple of PortSpec
+        Docking ports a target morphology names (issue 18); none by default.
+    hull_radius : float or None
+        Radius of the circular hull about the vehicle's origin that the clearance constraint keeps apart from
+        the other vehicles' hulls, m; None: no hull (no clearance constraint).
     """
 
     name: str
@@ -106,6 +163,8 @@ class VehicleSpec:
     distance_limits: tuple[DistanceLimit, ...] = ()
     dock_point: np.ndarray = field(default_factory=lambda: np.zeros(2))
     size: np.ndarray = field(default_factory=lambda: np.array([0.46, 0.34, 0.25]))
+    ports: tuple[PortSpec, ...] = ()
+    hull_radius: float | None = None
 
     def __post_init__(self) -> None:
         for attr, n, pos, nonneg in (
@@ -125,6 +184,18 @@ class VehicleSpec:
         names = [c.name for c in self.cameras]
         if len(set(names)) != len(names):
             raise ValueError(f"vehicle {self.name!r}: camera names must be unique")
+        ports = [p.name for p in self.ports]
+        if len(set(ports)) != len(ports):
+            raise ValueError(f"vehicle {self.name!r}: port names must be unique")
+        if self.hull_radius is not None and not (math.isfinite(self.hull_radius) and self.hull_radius > 0.0):
+            raise ValueError(f"vehicle {self.name!r}: hull_radius must be positive")
+
+    def port(self, name: str) -> PortSpec:
+        """Return the port of that name (KeyError if there is none)."""
+        for p in self.ports:
+            if p.name == name:
+                return p
+        raise KeyError(name)
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -143,12 +214,16 @@ class CaptureSpec:
         rad.
     speed_tol : float
         m/s.
+    ports : (str, str) or None
+        For a pair of a target morphology, the two ports that must meet (the heading difference is then
+        that of the port facings from opposite); None: the vehicles' dock points (the source's docking).
     """
 
     between: tuple[str, str]
     position_tol: float
     heading_tol: float
     speed_tol: float
+    ports: tuple[str, str] | None = None
 
     def __post_init__(self) -> None:
         if min(self.position_tol, self.heading_tol, self.speed_tol) <= 0.0:
@@ -358,6 +433,16 @@ class DockingScenario:
         BlueRovPlant`).
     bluerov : BlueRovPlantOptions
         Settings of the 6-DOF plant (used when ``plant`` is ``"bluerov-6dof"``).
+    target : tuple of PortPair
+        The target morphology as port pairs (issue 18). Empty: the source's rendezvous, one consensus pose
+        shared over every link. Given: one consensus edge per pair, on the pose of its two ports; every pair
+        must be a link, and at most one pair joins two vehicles.
+    clearance : float
+        Least gap between the hulls of two linked vehicles that are not a target pair, m (>= 0); used for
+        vehicles with a ``hull_radius``.
+    weld : bool
+        Weld a target pair in the plant when it is captured (planar plant): the formed part then moves as
+        one rigid body (:mod:`murkit.docking.weld`).
     """
 
     name: str
@@ -372,6 +457,9 @@ class DockingScenario:
     source: str | None = None
     plant: str = "planar"
     bluerov: BlueRovPlantOptions = field(default_factory=BlueRovPlantOptions)
+    target: tuple[PortPair, ...] = ()
+    clearance: float = 0.0
+    weld: bool = True
 
     def __post_init__(self) -> None:
         names = [v.name for v in self.vehicles]
@@ -402,11 +490,40 @@ class DockingScenario:
             raise ValueError("samples and plant_substeps must be at least 1")
         if self.plant not in PLANTS:
             raise ValueError(f"plant must be one of {PLANTS}")
+        if not (math.isfinite(self.clearance) and self.clearance >= 0.0):
+            raise ValueError("clearance must be non-negative")
+        self._check_target(graph)
+
+    def _check_target(self, graph: Graph) -> None:
+        """Every pair names known ports of two different linked vehicles, at most one pair per two vehicles."""
+        seen: set[frozenset[str]] = set()
+        vehicles = {v.name: v for v in self.vehicles}
+        for pair in self.target:
+            for veh, port in ((pair.a, pair.a_port), (pair.b, pair.b_port)):
+                if veh not in vehicles:
+                    raise ValueError(f"target pair {pair.label}: unknown vehicle {veh!r}")
+                if port not in [p.name for p in vehicles[veh].ports]:
+                    raise ValueError(f"target pair {pair.label}: {veh!r} has no port {port!r}")
+            couple = frozenset(pair.between)
+            if len(couple) != 2 or couple in seen:
+                raise ValueError(
+                    f"target pair {pair.label}: two different vehicles, one pair per two vehicles"
+                )
+            if pair.b not in graph.neighbours(pair.a):
+                raise ValueError(f"target pair {pair.label}: {pair.a} and {pair.b} must be linked")
+            seen.add(couple)
 
     @property
     def graph(self) -> Graph:
         """The communication graph."""
         return Graph(vertices=tuple(v.name for v in self.vehicles), edges=tuple(self.links))
+
+    def pair_of(self, a: str, b: str) -> PortPair | None:
+        """The target pair joining vehicles ``a`` and ``b`` (either order), or None."""
+        for pair in self.target:
+            if {pair.a, pair.b} == {a, b}:
+                return pair
+        return None
 
     def vehicle(self, name: str) -> VehicleSpec:
         """Return the vehicle of that name."""

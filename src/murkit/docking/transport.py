@@ -132,7 +132,7 @@ class DockingController(Protocol):
 
 
 def multiplier_summary(agents: Mapping[str, DockingAgent]) -> dict[str, float]:
-    """Per edge: µ at stage 0 (N, E, ψ), ‖µ‖ and the consensus gap; per coupled camera: max λ⁺, max λ⁻.
+    """Per edge: µ at stage 0 (N, E, ψ), ‖µ‖; per coupled camera: max λ⁺, max λ⁻; per clearance: max λ.
 
     Each multiplier is read from one end of its link (both ends hold identical copies).
     """
@@ -153,6 +153,11 @@ def multiplier_summary(agents: Mapping[str, DockingAgent]) -> dict[str, float]:
             seen.add(cone.key)
             out[f"{cone.key}.lambda_plus_max"] = float(np.max(cone.lam[:, 0]))
             out[f"{cone.key}.lambda_minus_max"] = float(np.max(cone.lam[:, 1]))
+        for clr in agent.clearances:
+            if clr.key in seen:
+                continue
+            seen.add(clr.key)
+            out[f"{clr.key}.lambda_max"] = float(np.max(clr.lam))
     return out
 
 

@@ -33,13 +33,14 @@ from murkit.docking.setup import (
     DmpcSettings,
     DockingScenario,
     HoldGains,
+    PortSpec,
     VehicleSpec,
 )
 from murkit.errors import MurkitInputError, ScenarioError
 from murkit.formats.limits import (
     MAX_DURATION_S,
 )
-from murkit.formats.schema_errors import dotted_key, scenario_error_from_validation
+from murkit.formats.schema_errors import did_you_mean, dotted_key, known_keys, scenario_error_from_validation
 from murkit.formats.yaml_io import (
     load_yaml,
     parse_yaml_text,
@@ -47,6 +48,13 @@ from murkit.formats.yaml_io import (
 )
 from murkit.params.preset import load_preset
 from murkit.scenario.docking_schema import BlueRovFile, ControllerFile, DockingScenarioFile, VehicleFile
+from murkit.scenario.docking_target import (
+    check_initial_clearance,
+    check_target,
+    target_captures,
+    target_pairs,
+    unknown_name,
+)
 
 FORMAT_VERSION = 1
 """The scenario format version this loader reads (the ``murkit:`` key)."""
@@ -82,6 +90,14 @@ baseline). ``murkit dock FILE --set ...`` takes them one by one; :func:`load_doc
 overrides."""
 
 
+def effective_links(doc: DockingScenarioFile) -> list[tuple[str, str]]:
+    """The file's links; with a target and no ``links`` key, every two vehicles (in file order)."""
+    if doc.target is not None and "links" not in doc.model_fields_set:
+        names = list(doc.vehicles)
+        return [(a, b) for i, a in enumerate(names) for b in names[i + 1 :]]
+    return [(a, b) for a, b in doc.links]
+
+
 def _check_links(doc: DockingScenarioFile, file: str | None) -> set[frozenset[str]]:
     """Objects and vehicles named apart; each link joins two different known vehicles, once. Returns the links."""
     vehicles = set(doc.vehicles)
@@ -94,13 +110,15 @@ def _check_links(doc: DockingScenarioFile, file: str | None) -> set[frozenset[st
     for i, (a, b) in enumerate(doc.links):
         for j, end in enumerate((a, b)):
             if end not in vehicles:
-                raise ScenarioError(f"unknown vehicle {end!r}", file=file, key=f"links[{i}][{j}]")
+                raise ScenarioError(
+                    unknown_name("vehicle", end, list(vehicles)), file=file, key=f"links[{i}][{j}]"
+                )
         if a == b:
             raise ScenarioError("a link must join two different vehicles", file=file, key=f"links[{i}]")
         if frozenset((a, b)) in linked:
             raise ScenarioError(f"link {a}-{b} is given twice", file=file, key=f"links[{i}]")
         linked.add(frozenset((a, b)))
-    return linked
+    return {frozenset(link) for link in effective_links(doc)}
 
 
 def _check_targets(doc: DockingScenarioFile, linked: set[frozenset[str]], file: str | None) -> None:
@@ -120,7 +138,10 @@ def _check_targets(doc: DockingScenarioFile, linked: set[frozenset[str]], file: 
                     )
             elif cam.target not in doc.objects:
                 raise ScenarioError(
-                    f"unknown target {cam.target!r} (not a vehicle or object)", file=file, key=key
+                    unknown_name("target", cam.target, [*doc.vehicles, *doc.objects])
+                    + " (not a vehicle or object)",
+                    file=file,
+                    key=key,
                 )
         for i, lim in enumerate(veh.distance_limits):
             if lim.object not in doc.objects:
@@ -137,7 +158,11 @@ def _check_capture(doc: DockingScenarioFile, file: str | None) -> None:
     for i, cap in enumerate(doc.capture):
         for j, end in enumerate(cap.between):
             if end not in doc.vehicles:
-                raise ScenarioError(f"unknown vehicle {end!r}", file=file, key=f"capture[{i}].between[{j}]")
+                raise ScenarioError(
+                    unknown_name("vehicle", end, list(doc.vehicles)),
+                    file=file,
+                    key=f"capture[{i}].between[{j}]",
+                )
         if cap.between[0] == cap.between[1]:
             raise ScenarioError(
                 "capture must name two different vehicles", file=file, key=f"capture[{i}].between"
@@ -219,6 +244,7 @@ def _cross_check(doc: DockingScenarioFile, file: str | None) -> None:
     linked = _check_links(doc, file)
     _check_targets(doc, linked, file)
     _check_capture(doc, file)
+    check_target(doc, linked, file)
     _check_controller(doc, file)
     _check_plant(doc, file)
     _check_cone_margin(doc, file)
@@ -286,6 +312,11 @@ def _vehicle(name: str, v: VehicleFile, c: ControllerFile) -> VehicleSpec:
         distance_limits=tuple(DistanceLimit(target=d.object, d_max=d.d_max) for d in v.distance_limits),
         dock_point=np.array(v.dock_point),
         size=np.array(v.size),
+        ports=tuple(
+            PortSpec(name=pn, position=np.array(port.position), facing=math.radians(port.facing_deg))
+            for pn, port in v.ports.items()
+        ),
+        hull_radius=v.hull_radius,
     )
 
 
@@ -294,7 +325,7 @@ def _to_domain(doc: DockingScenarioFile, file: str | None) -> DockingScenario:
         name=doc.name,
         vehicles=tuple(_vehicle(name, v, doc.controller) for name, v in doc.vehicles.items()),
         objects={k: np.array(p) for k, p in doc.objects.items()},
-        links=tuple((a, b) for a, b in doc.links),
+        links=tuple(effective_links(doc)),
         controller=_settings(doc.controller),
         capture=tuple(
             CaptureSpec(
@@ -304,7 +335,11 @@ def _to_domain(doc: DockingScenarioFile, file: str | None) -> DockingScenario:
                 speed_tol=cap.speed_tol,
             )
             for cap in doc.capture
-        ),
+        )
+        + target_captures(doc),
+        target=target_pairs(doc),
+        clearance=doc.controller.clearance,
+        weld=doc.target.weld if doc.target is not None else True,
         samples=doc.simulation.samples,
         plant_substeps=doc.simulation.plant_substeps,
         stop_at_capture=doc.simulation.stop_at_capture,
@@ -314,22 +349,35 @@ def _to_domain(doc: DockingScenarioFile, file: str | None) -> DockingScenario:
     )
 
 
-def _schema_error(err: ValidationError, file: str | None) -> ScenarioError:
-    """Turn a schema error into a ScenarioError, reporting an unknown key first.
+def _schema_error(err: ValidationError, file: str | None, data: Any = None) -> ScenarioError:
+    """Turn a schema error into a ScenarioError, reporting an unknown key first, with a did-you-mean.
 
-    An unknown key is usually a typo that also makes the intended key look missing; without one, the first
-    problem is reported as :func:`murkit.formats.schema_errors.scenario_error_from_validation` does.
+    An unknown key is usually a typo that also makes the intended key look missing: the first unknown key
+    that is close to a key the schema knows at its place is reported with it ("did you mean", as the other
+    scenario files, :func:`murkit.formats.schema_errors.did_you_mean`), else the first unknown key; without one,
+    the first problem is reported as :func:`murkit.formats.schema_errors.scenario_error_from_validation` does.
     """
     problems = err.errors(include_url=False)
     unknown = [p for p in problems if p.get("type") == "extra_forbidden"]
     if unknown:
         more = f" ({len(problems) - 1} more problem(s) in the file)" if len(problems) > 1 else ""
+        for p in unknown:
+            loc = p["loc"]
+            guess = (
+                did_you_mean(loc[-1], known_keys(DockingScenarioFile, loc))
+                if isinstance(loc[-1], str)
+                else None
+            )
+            if guess is not None:
+                return ScenarioError(
+                    f"unknown key: did you mean '{guess}'?" + more, file=file, key=dotted_key(loc)
+                )
         return ScenarioError(
             "unknown key (not part of the docking scenario format; check the spelling)" + more,
             file=file,
             key=dotted_key(unknown[0]["loc"]),
         )
-    return scenario_error_from_validation(err, file=file)
+    return scenario_error_from_validation(err, file=file, data=data, model=DockingScenarioFile)
 
 
 def _parse_value(raw: str, key: str, file: str | None) -> Any:
@@ -408,13 +456,14 @@ def docking_scenario_from_dict(data: Any, *, file: str | None = None) -> Docking
     try:
         doc = DockingScenarioFile.model_validate(data)
     except ValidationError as err:
-        raise _schema_error(err, file) from None
+        raise _schema_error(err, file, data) from None
     _cross_check(doc, file)
     try:
         scenario = _to_domain(doc, file)
     except ValueError as err:  # remaining physical checks of the domain objects
         raise ScenarioError(str(err), file=file) from None
     _check_initial_cones(scenario, file)
+    check_initial_clearance(scenario, file)
     _check_solver_options(doc, scenario, file)
     return scenario
 

@@ -115,6 +115,13 @@ class DistanceLimitFile(StrictModel):
     d_max: _Length
 
 
+class PortFile(StrictModel):
+    """``vehicles.<name>.ports.<port>``: a docking port (body frame position, m; facing, deg from x to starboard)."""
+
+    position: Vec2
+    facing_deg: AngleDeg
+
+
 class VehicleFile(StrictModel):
     """``vehicles.<name>``."""
 
@@ -125,6 +132,8 @@ class VehicleFile(StrictModel):
     distance_limits: list[DistanceLimitFile] = Field(default_factory=list)
     dock_point: Vec2 = Field(default_factory=lambda: [float(v) for v in _VEHICLE["dock_point"]])
     size: Param3 = Field(default_factory=lambda: [float(v) for v in _VEHICLE["size"]])
+    ports: dict[Name, PortFile] = Field(default_factory=dict)
+    hull_radius: _Length | None = _VEHICLE["hull_radius"]
 
     @model_validator(mode="after")
     def _check(self) -> VehicleFile:
@@ -171,6 +180,7 @@ class ControllerFile(StrictModel):
     multiplier_update: Literal["subgradient", "nesterov"] = _DMPC["multiplier_update"]
     consensus: Literal["closed-form", "states"] = _DMPC["consensus"]
     time_budget: SampleTime | None = _DMPC["time_budget"]
+    clearance: Annotated[float, Field(ge=0.0, le=MAX_POSITION_M)] = _SCENARIO["clearance"]
 
 
 class CaptureFile(StrictModel):
@@ -180,6 +190,25 @@ class CaptureFile(StrictModel):
     position_tol: _Length = 0.05
     heading_tol_deg: Annotated[float, Field(gt=0.0, le=180.0)] = 5.0
     speed_tol: Annotated[float, Field(gt=0.0, le=MAX_SPEED)] = 0.05
+
+
+class TargetCaptureFile(StrictModel):
+    """``target.capture``: docking detection tolerances of every pair of the target."""
+
+    position_tol: _Length = 0.05
+    heading_tol_deg: Annotated[float, Field(gt=0.0, le=180.0)] = 5.0
+    speed_tol: Annotated[float, Field(gt=0.0, le=MAX_SPEED)] = 0.05
+
+
+PortRef = Annotated[str, Field(pattern=r"^[A-Za-z][A-Za-z0-9_]*\.[A-Za-z][A-Za-z0-9_]*$", max_length=129)]
+
+
+class TargetFile(StrictModel):
+    """``target``: the morphology to assemble, as port pairs ``[vehicle.port, vehicle.port]`` (issue 18)."""
+
+    pairs: Annotated[list[Annotated[list[PortRef], Field(min_length=2, max_length=2)]], Field(min_length=1)]
+    capture: TargetCaptureFile = Field(default_factory=TargetCaptureFile)
+    weld: bool = _SCENARIO["weld"]
 
 
 class HoldGainsFile(StrictModel):
@@ -223,4 +252,5 @@ class DockingScenarioFile(StrictModel):
     links: list[Annotated[list[str], Field(min_length=2, max_length=2)]] = Field(default_factory=list)
     controller: ControllerFile
     capture: list[CaptureFile] = Field(default_factory=list)
+    target: TargetFile | None = None
     simulation: SimulationFile
