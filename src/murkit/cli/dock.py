@@ -22,6 +22,7 @@ of a run killed with SIGKILL is recognisable and keeps the samples done. The fol
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -112,6 +113,12 @@ def run(args: argparse.Namespace) -> int:
         )
     args.mcap_options = mcap_options(args)
     scenario = load_docking(args.scenario, overrides)
+    if processes and scenario.target:
+        raise MurkitInputError(
+            "a target morphology runs with --agents inprocess (the default): the agents over Zenoh exchange one "
+            "consensus pose per vehicle and do not weld captured pairs",
+            key="--agents",
+        )
     network = None
     if processes:
         from murkit.docking.agents.network import default_network, load_network
@@ -190,6 +197,11 @@ def _run_inprocess(scenario: Any, args: argparse.Namespace, folder: Any) -> int:
         if stopped is None:
             _maybe_mcap(args, out)
     status = f"docked at t = {result.docking_time:.2f} s" if result.docking_time is not None else "not docked"
+    for pair in sorted(scenario.target, key=lambda p: result.docked_at.get(p.between, math.inf)):
+        t_cap = result.docked_at.get(pair.between)
+        sys.stdout.write(
+            f"  {pair.label}: " + (f"captured at t = {t_cap:.2f} s\n" if t_cap is not None else "open\n")
+        )
     sys.stdout.write(
         f"{scenario.name}: {status}; {result.t.size - 1} samples; "
         f"bit rate {result.bit_rate() / 1e6:.2f} Mbit/s; "

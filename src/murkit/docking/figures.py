@@ -1,4 +1,7 @@
-"""The two figures of a docking run (spec 05): North–East trajectories with camera cones, bearings vs time.
+"""The figures of a docking run (spec 05): trajectories with camera cones, bearings, formation timeline.
+
+North–East trajectories with the camera cones (and the hulls at the end), bearings against time, and for a
+target morphology the formation timeline (issue 18).
 
 Drawn with matplotlib's Agg backend (no display needed) and written atomically as PNG.
 """
@@ -75,6 +78,11 @@ def plot_trajectories(result: DockingResult, path: str | os.PathLike[str]) -> No
                 ax.add_patch(
                     Wedge((E_, N_), radius, 90.0 - xi - a, 90.0 - xi + a, color=col, alpha=0.12, lw=0)
                 )
+    for i, v in enumerate(sc.vehicles):
+        if v.hull_radius is not None:  # the hull at the end of the run
+            X = result.states[v.name]
+            col = colours[i % len(colours)]
+            ax.add_patch(Circle((X[-1, 1], X[-1, 0]), v.hull_radius, fill=False, color=col, lw=0.8))
     for name, p in sc.objects.items():
         ax.plot(p[1], p[0], "k*", ms=10)
         ax.annotate(name, (p[1], p[0]), textcoords="offset points", xytext=(5, 5))
@@ -121,4 +129,54 @@ def plot_bearings(result: DockingResult, path: str | os.PathLike[str]) -> None:
         ax.grid(True, alpha=0.3)
     axes[0].legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("t (s)")
+    _save(fig, path)
+
+
+def _port_distance(result: DockingResult, a: str, port_a: str, b: str, port_b: str) -> np.ndarray:
+    """Distance between two ports over the run (n+1,), m."""
+    from murkit.docking.model import dock_pose_np
+
+    sc = result.scenario
+    qa = dock_pose_np(result.states[a], sc.vehicle(a).port(port_a).position)
+    qb = dock_pose_np(result.states[b], sc.vehicle(b).port(port_b).position)
+    return np.asarray(np.hypot(qa[:, 0] - qb[:, 0], qa[:, 1] - qb[:, 1]))
+
+
+def plot_formation(result: DockingResult, path: str | os.PathLike[str]) -> None:
+    """Draw the formation timeline of a target morphology (issue 18).
+
+    Top: each pair's port distance with its capture (weld) time; bottom: the hull gaps of the vehicles that
+    are not pairs, against the clearance.
+
+    Parameters
+    ----------
+    result : DockingResult
+        Of a scenario with a target.
+    path : PNG file to write
+    """
+    from murkit.docking.clearance import hull_gaps
+
+    sc = result.scenario
+    fig = _figure(7.0, 6.0)
+    top, bottom = fig.subplots(2, 1, sharex=True)
+    for pair in sc.target:
+        d = _port_distance(result, pair.a, pair.a_port, pair.b, pair.b_port)
+        (line,) = top.plot(result.t, d, lw=1.3, label=pair.label)
+        t_cap = result.docked_at.get(pair.between)
+        if t_cap is not None:
+            top.axvline(t_cap, color=line.get_color(), ls="--", lw=0.9)
+            top.annotate("weld" if sc.weld else "capture", (t_cap, float(np.max(d))), fontsize=7, rotation=90)
+    top.set_ylabel("port distance (m)")
+    top.set_title(f"{sc.name}: formation timeline (dashed: capture)")
+    top.grid(True, alpha=0.3)
+    top.legend(loc="upper right", fontsize=8)
+    for key, gap in hull_gaps(sc, result.states).items():
+        if sc.pair_of(*key.split("~")) is None:
+            bottom.plot(result.t, gap, lw=1.0, label=key)
+    bottom.axhline(sc.clearance, color="r", ls="--", lw=0.9, label="clearance")
+    bottom.axhline(0.0, color="k", lw=0.6)
+    bottom.set_ylabel("hull gap (m)")
+    bottom.set_xlabel("t (s)")
+    bottom.grid(True, alpha=0.3)
+    bottom.legend(loc="upper right", fontsize=8)
     _save(fig, path)

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from murkit.docking.clearance import hull_gaps
 from murkit.docking.run import DockingResult, DockingRun, DockingSample
 from murkit.docking.setup import DockingScenario
 from murkit.docking.target import consensus_links
@@ -268,7 +269,37 @@ def docking_summary(result: DockingResult, *, status: str = "completed") -> dict
         "modules": {v.name: {"size": [float(s) for s in v.size]} for v in sc.vehicles},
         "connections": [],
         "events": events,
+        **formation_summary(result),
     }
+
+
+def formation_summary(result: DockingResult) -> dict[str, Any]:
+    """The ``formation`` entries of ``summary.json`` for a target morphology (issue 18), else nothing.
+
+    ``formation``: which pair captured (and welded) when, in time order, with pairs not captured last
+    (``t`` null); ``hull_gaps``: per two vehicles with hulls, the smallest gap between the hulls over the
+    run, m (negative: overlap); ``min_clearance``: the smallest such gap between vehicles that are not a pair.
+    """
+    sc = result.scenario
+    out: dict[str, Any] = {}
+    if sc.target:
+        rows = [
+            {
+                "t": result.docked_at.get(pair.between),
+                "pair": pair.label,
+                "between": list(pair.between),
+                "ports": [pair.a_port, pair.b_port],
+                "welded": sc.weld and pair.between in result.docked_at,
+            }
+            for pair in sc.target
+        ]
+        out["formation"] = sorted(rows, key=lambda r: (r["t"] is None, r["t"] or 0.0))
+    gaps = hull_gaps(sc, result.states)
+    if gaps:
+        out["hull_gaps"] = {k: float(np.min(g)) for k, g in gaps.items()}
+        free = [float(np.min(g)) for k, g in gaps.items() if sc.pair_of(*k.split("~")) is None]
+        out["min_clearance"] = min(free) if free else None
+    return out
 
 
 def write_docking_results(
@@ -353,8 +384,10 @@ def write_docking_results(
 
     write_json(out / "summary.json", docking_summary(result, status=status))
     if figures:
-        from murkit.docking.figures import plot_bearings, plot_trajectories
+        from murkit.docking.figures import plot_bearings, plot_formation, plot_trajectories
 
         plot_trajectories(result, out / "trajectories.png")
         plot_bearings(result, out / "bearings.png")
+        if result.scenario.target:
+            plot_formation(result, out / "formation.png")
     return out
