@@ -13,9 +13,15 @@ model
     Symbolic pieces shared by the docking controllers (planar prediction model, dock points, cone rows).
 dmpc
     The per-vehicle docking agent: multiplier state and updates (sub-gradient or Nesterov); its messages.
-local_solvers
+local_solvers, opti_faithful
     The agents' local problems and their solvers (stage-wise IPOPT / fatrop / real-time-iteration SQP, and
     the source-faithful Opti configuration).
+target
+    Target morphologies: the consensus slots (ports) and edges (port pairs) of each vehicle.
+clearance
+    Hull clearance between vehicles, negotiated like the coupled cones; the initial-pose check.
+weld
+    Welded planar vehicles moving as one rigid body (composite mass, damping and thrust).
 transport
     Message exchange between agents and the in-process coordinator of the negotiation rounds.
 centralised

@@ -18,7 +18,7 @@ Two transcriptions:
   ``θ_k* = q_k - P⁻¹ c_θ,k / 2`` with value ``c_θ,kᵀ q_k - c_θ,kᵀ P⁻¹ c_θ,k / 4``. Substituting it leaves the
   6-state, 3-input problem with the linear term ``c_θ,kᵀ q_k``: the same minimiser in (X, U), and Θ from the
   formula (an exact reduction, needs P > 0).
-* **Source-faithful** (:class:`OptiFaithfulSolver`): CasADi Opti with matrix variables X (6 x N+1),
+* **Source-faithful** (:class:`murkit.docking.opti_faithful.OptiFaithfulSolver`): CasADi Opti with matrix variables X (6 x N+1),
   U (3 x N), Θ (3 x N+1), MX graphs not expanded, IPOPT with its default options, and the initial guess of
   every round the last solution of the previous sample (no dual warm start) — the configuration of the
   source, kept as the baseline of issue 7.
@@ -344,7 +344,7 @@ def make_mpc(ocp: OcpDefinition, settings: DmpcSettings) -> MPC:
     ``sqpmethod`` + HPIPM (:data:`SQP_QUIET`) with ``solver_options`` as ``sqpmethod`` options, accepts the
     iterate at its iteration limit (real-time iteration) and converges the final round with
     ``final_max_iter`` iterations when given; ``"ipopt-opti-faithful"`` (meaningful only for the agents, see
-    :class:`OptiFaithfulSolver`) maps to IPOPT with its defaults, not expanded, not warm-started.
+    :class:`~murkit.docking.opti_faithful.OptiFaithfulSolver`) maps to IPOPT with its defaults, not expanded, not warm-started.
     """
     name = settings.solver
     if name == "ipopt-opti-faithful":
