@@ -111,3 +111,14 @@ def test_four_vehicles_assemble_a_2x2_block_from_scattered_starts() -> None:
         assert _distance(res, a, b) == pytest.approx(0.4, abs=tol)
     for a, b in (("v1", "v4"), ("v2", "v3")):
         assert _distance(res, a, b) == pytest.approx(0.4 * math.sqrt(2), abs=2 * tol)
+
+
+def test_tree_sequence_captures_the_chain_pair_by_pair() -> None:
+    """``target.sequence: tree`` on the chain, rooted at v1: v2-v3 is negotiated only once v1-v2 is captured
+    (until then v3 has no pull and its port stays where it is), so the captures come in that order, a sample
+    or more apart, and the chain is still assembled."""
+    sc, res, plant = _run("docking-chain3.yaml", "target.sequence=tree")
+    _check_assembly(sc, res, plant)
+    assert res.docked_at[("v1", "v2")] < res.docked_at[("v2", "v3")]
+    k = int(np.argmin(np.abs(res.t - res.docked_at[("v1", "v2")])))
+    np.testing.assert_allclose(res.states["v3"][k, 0:3], sc.vehicle("v3").x0[0:3], atol=1e-12)

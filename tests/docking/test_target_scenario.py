@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from murkit.docking.target import consensus_links, consensus_slots
+from murkit.docking.target import active_pairs, consensus_links, consensus_slots, pair_levels
 from murkit.errors import ScenarioError
 from murkit.formats.yaml_io import load_yaml
 from murkit.scenario.docking import docking_scenario_from_dict
@@ -58,6 +58,20 @@ def test_rendezvous_without_target_keeps_one_slot_at_the_dock_point() -> None:
     assert [(e.tail, e.head, e.tail_slot, e.head_slot) for e in consensus_links(sc)] == [("v1", "v2", 0, 0)]
     (slot,) = consensus_slots(sc, "v1")
     assert slot.offset == 0.0 and not np.any(slot.point)
+
+
+def test_tree_levels_follow_the_distance_from_the_root() -> None:
+    """Breadth-first from v1: the line's pairs are levels 1, 2, 3; in the block v4 is two pairs from v1, so
+    the pairs reaching it are level 2 (one of them closes the cycle). Each level opens when the lower ones are
+    captured."""
+    line = docking_scenario_from_dict(LINE)
+    assert pair_levels(line) == (1, 2, 3)
+    assert active_pairs(pair_levels(line), set()) == {0}
+    assert active_pairs(pair_levels(line), {0}) == {0, 1}
+    block = docking_scenario_from_dict(BLOCK)  # pairs v1-v2, v3-v4, v1-v3, v2-v4
+    assert pair_levels(block) == (1, 2, 1, 2)
+    assert active_pairs(pair_levels(block), {0}) == {0, 2}
+    assert active_pairs(pair_levels(block), {0, 2}) == {0, 1, 2, 3}
 
 
 REFUSED: dict[str, tuple[dict[str, Any], Callable[[dict[str, Any]], Any], str, str]] = {

@@ -80,3 +80,51 @@ def test_weld_keeps_the_momentum_of_the_members() -> None:
     states["a"][3] = 0.0
     _, xg = weld_group(("a", "b"), states, models)
     np.testing.assert_allclose(xg[3:6], [0.05, 0, 0], atol=1e-15)
+
+
+def test_a_closing_latch_mates_the_ports_and_moves_the_smaller_part() -> None:
+    """Ports 3 cm and 2° from mated when the latch closes: after the weld the two ports coincide and face
+    opposite (to rounding), the part of two vehicles has not moved, the single vehicle has moved onto it."""
+    from murkit.docking.setup import DmpcSettings, DockingScenario, PortPair, PortSpec
+    from murkit.docking.target import mated_poses
+
+    one = np.ones(3)
+    front = PortSpec(name="front", position=np.array([0.23, 0.0]), facing=0.0)
+    back = PortSpec(name="back", position=np.array([-0.23, 0.0]), facing=np.pi)
+
+    def veh(name: str, x0: list[float]) -> VehicleSpec:
+        return VehicleSpec(
+            name=name, M_diag=M, D_diag=D, u_max=5 * one, x0=np.array(x0), P=one, W=one, R=one,
+            ports=(front, back),
+        )  # fmt: skip
+
+    vs = (
+        veh("a", [0.46, 0, 0, 0, 0, 0]),
+        veh("b", [0, 0, 0, 0, 0, 0]),
+        veh("c", [-0.49, 0.01, 0.035, 0, 0, 0]),
+    )
+    pairs = (
+        PortPair(a="a", a_port="back", b="b", b_port="front"),
+        PortPair(a="b", a_port="back", b="c", b_port="front"),
+    )
+    sc = DockingScenario(
+        name="latch",
+        vehicles=vs,
+        objects={},
+        links=(("a", "b"), ("b", "c")),
+        controller=DmpcSettings(),
+        target=pairs,
+    )
+    plant = PlanarPlant(vs)
+    plant.weld("a", "b", snap=mated_poses(sc, pairs[0], plant.measure()))  # already mated: nothing moves
+    before = plant.measure()
+    plant.weld("b", "c", snap=mated_poses(sc, pairs[1], before))
+    after = plant.measure()
+    for n in ("a", "b"):
+        np.testing.assert_array_equal(after[n][0:3], before[n][0:3])
+    c, s = np.cos(after["c"][2]), np.sin(after["c"][2])
+    port_c = after["c"][0:2] + np.array([c * 0.23, s * 0.23])
+    port_b = after["b"][0:2] + np.array([-0.23, 0.0])
+    np.testing.assert_allclose(port_c, port_b, atol=1e-15)
+    assert abs(after["c"][2] - after["b"][2]) < 1e-15  # back (π) against front (0): same heading
+    assert plant.group_of("c") == ("a", "b", "c")

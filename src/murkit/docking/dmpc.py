@@ -46,7 +46,7 @@ from murkit.docking.local_solvers import build_local_problem as build_local_prob
 from murkit.docking.local_solvers import make_mpc as make_mpc
 from murkit.docking.model import NTHETA, NU, NX
 from murkit.docking.setup import CameraSpec, DockingScenario
-from murkit.docking.target import consensus_links, consensus_slots
+from murkit.docking.target import active_pairs, consensus_links, consensus_slots, pair_levels
 
 __all__ = [
     "FLOAT_BITS",
@@ -169,7 +169,8 @@ class ConsensusEdge:
     """A consensus edge ``θ_tail[tail_slot] = θ_head[head_slot]`` and its multipliers ``µ`` (N+1, 3).
 
     ``mu_hat``: the round's solve point (None: ``mu``), as ``lam_hat`` of :class:`CoupledCone`. The slots say
-    which of each end's consensus poses the edge couples (0 without a target morphology).
+    which of each end's consensus poses the edge couples (0 without a target morphology). An edge that is not
+    ``active`` yet (a later level of a target's sequence) keeps ``µ = 0``: its ports exert no pull.
     """
 
     index: int
@@ -180,6 +181,7 @@ class ConsensusEdge:
     since_restart: float = 0.0
     tail_slot: int = 0
     head_slot: int = 0
+    active: bool = True
 
     def columns(self, vehicle: str) -> slice:
         """Columns of ``vehicle``'s consensus sequence (N+1, 3 S) that this edge couples."""
@@ -325,6 +327,8 @@ class DockingAgent:
             if name in (link.tail, link.head)
         ]
         self.clearances: list[CoupledClearance] = make_clearances(scenario, name)
+        if scenario.sequence == "tree":
+            self.set_active_edges(active_pairs(pair_levels(scenario), set()))
         self._theta_width = {v: NTHETA * len(consensus_slots(scenario, v)) for v in scenario.vehicle_names()}
         self._fallback = PlanFallback(NU)
         self._sample: _SampleState | None = None
@@ -337,6 +341,11 @@ class DockingAgent:
             if kind == "distance":
                 out.append(item.d_max)
         return np.asarray(out, dtype=float)
+
+    def set_active_edges(self, indices: set[int]) -> None:
+        """Negotiate the consensus edges of these indices (a target's sequence); the others keep µ = 0."""
+        for edge in self.edges:
+            edge.active = edge.index in indices
 
     def set_object(self, name: str, position: np.ndarray) -> None:
         """Move an object the local constraints refer to (N, E; m), e.g. a drifting inspection target."""
@@ -479,7 +488,7 @@ class DockingAgent:
             cone.lam = new
         self._update_clearances(plans, kappa)
         for edge in self.edges:
-            if edge.tail not in plans or edge.head not in plans:
+            if edge.tail not in plans or edge.head not in plans or not edge.active:
                 continue
             point = edge.mu_point
             gap = (

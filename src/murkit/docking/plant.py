@@ -42,8 +42,8 @@ class Plant(Protocol):
 class WeldingPlant(Protocol):
     """A plant that can weld two vehicles when their target pair is captured (issue 18)."""
 
-    def weld(self, a: str, b: str) -> None:
-        """Join the parts of vehicles ``a`` and ``b`` rigidly at their present relative pose."""
+    def weld(self, a: str, b: str, snap: Mapping[str, np.ndarray] | None = None) -> None:
+        """Join the parts of vehicles ``a`` and ``b`` rigidly (``snap``: their mated poses, the latch closing)."""
         ...
 
 
@@ -90,16 +90,40 @@ class PlanarPlant:
                 return group.names
         return (name,)
 
-    def weld(self, a: str, b: str) -> None:
-        """Weld the parts of ``a`` and ``b`` at their present relative pose (:mod:`murkit.docking.weld`)."""
+    def weld(self, a: str, b: str, snap: Mapping[str, np.ndarray] | None = None) -> None:
+        """Weld the parts of ``a`` and ``b`` rigidly (:mod:`murkit.docking.weld`).
+
+        Parameters
+        ----------
+        a, b : str
+        snap : mapping vehicle -> (3,), optional
+            The latch closing: the mated pose ``[N, E, ψ]`` of ``a`` and of ``b`` (the other held; from
+            :func:`murkit.docking.target.mated_poses`). The smaller part (b's on a tie) is moved rigidly onto
+            it, its body velocities kept, before the weld. None: welded at the present relative pose.
+        """
         ga, gb = self.group_of(a), self.group_of(b)
         if ga == gb:
             return
+        if snap is not None:
+            moving, part = (a, ga) if len(ga) < len(gb) else (b, gb)
+            self._move_part(moving, part, np.asarray(snap[moving], dtype=float))
         self._groups = [(g, x) for g, x in self._groups if a not in g.names and b not in g.names]
         models = {n: (s.M_diag, s.D_diag) for n, s in self._specs.items()}
         group, xg = weld_group(ga + gb, self._x, models)
         self._groups.append((group, xg))
         self._x.update(group.member_states(xg))
+
+    def _move_part(self, name: str, part: tuple[str, ...], pose: np.ndarray) -> None:
+        """Move the vehicles of ``part`` rigidly so that ``name`` is at ``pose`` ``[N, E, ψ]``."""
+        x0 = self._x[name]
+        dpsi = float(pose[2] - x0[2])
+        c, s = np.cos(dpsi), np.sin(dpsi)
+        R = np.array([[c, -s], [s, c]])
+        for m in part:
+            x = self._x[m].copy()
+            x[0:2] = pose[0:2] + R @ (x[0:2] - x0[0:2])
+            x[2] += dpsi
+            self._x[m] = x
 
     def apply(self, u: Mapping[str, np.ndarray], dt: float) -> None:
         """Integrate every vehicle (free ones alone, welded ones as their group) over ``dt``, inputs held."""

@@ -22,8 +22,13 @@ from murkit.docking.cones import bearing
 from murkit.docking.model import dock_pose_np
 from murkit.docking.plant import Plant, WeldingPlant, make_plant
 from murkit.docking.setup import DockingScenario
-from murkit.docking.target import consensus_slots
-from murkit.docking.transport import ControlOutput, DistributedDockingController, DockingController
+from murkit.docking.target import consensus_slots, mated_poses
+from murkit.docking.transport import (
+    CaptureListener,
+    ControlOutput,
+    DistributedDockingController,
+    DockingController,
+)
 
 FALLBACK_CODES: dict[Fallback, int] = {Fallback.NONE: 0, Fallback.SHIFTED: 1, Fallback.ZERO: 2}
 """Integer codes of the fallbacks in result files."""
@@ -284,14 +289,20 @@ class DockingRun:
         return sample
 
     def _capture_and_weld(self, t: float, states: dict[str, np.ndarray]) -> None:
-        """Latch new captures; weld a captured target pair in a plant that can (issue 18)."""
+        """Latch new captures; weld a captured target pair in a plant that can, tell the controller (issue 18)."""
         before = set(self.capture.docked_at)
         self.capture.update(t, states)
         new = [pair for pair in self.capture.docked_at if pair not in before]
-        if new and self.scenario.target and self.scenario.weld and isinstance(self.plant, WeldingPlant):
+        if not (new and self.scenario.target):
+            return
+        if self.scenario.weld and isinstance(self.plant, WeldingPlant):
             for a, b in new:
-                self.plant.weld(a, b)
+                pair = self.scenario.pair_of(a, b)
+                assert pair is not None
+                self.plant.weld(pair.a, pair.b, snap=mated_poses(self.scenario, pair, self.plant.measure()))
             states.update(self.plant.measure())
+        if isinstance(self.controller, CaptureListener):
+            self.controller.captured(set(self.capture.docked_at))
 
     def result(self) -> DockingResult:
         """Everything so far, with the state at the end of the last sample."""

@@ -443,6 +443,9 @@ class DockingScenario:
     weld : bool
         Weld a target pair in the plant when it is captured (planar plant): the formed part then moves as
         one rigid body (:mod:`murkit.docking.weld`).
+    sequence : str
+        ``"simultaneous"`` (every pair negotiated from the start) or ``"tree"`` (level by level along a
+        spanning tree of the target, :func:`murkit.docking.target.pair_levels`).
     """
 
     name: str
@@ -460,6 +463,7 @@ class DockingScenario:
     target: tuple[PortPair, ...] = ()
     clearance: float = 0.0
     weld: bool = True
+    sequence: str = "simultaneous"
 
     def __post_init__(self) -> None:
         names = [v.name for v in self.vehicles]
@@ -490,6 +494,8 @@ class DockingScenario:
             raise ValueError("samples and plant_substeps must be at least 1")
         if self.plant not in PLANTS:
             raise ValueError(f"plant must be one of {PLANTS}")
+        if self.sequence not in ("simultaneous", "tree"):
+            raise ValueError("sequence must be 'simultaneous' or 'tree'")
         if not (math.isfinite(self.clearance) and self.clearance >= 0.0):
             raise ValueError("clearance must be non-negative")
         self._check_target(graph)

@@ -16,11 +16,12 @@ are summed over the slots.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
-from murkit.docking.setup import DockingScenario
+from murkit.docking.setup import DockingScenario, PortPair, PortSpec
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -109,3 +110,84 @@ def consensus_links(scenario: DockingScenario) -> tuple[ConsensusLink, ...]:
         count[pair.a], count[pair.b] = ta + 1, tb + 1
         out.append(ConsensusLink(index=e, tail=pair.a, head=pair.b, tail_slot=ta, head_slot=tb))
     return tuple(out)
+
+
+SEQUENCES = ("simultaneous", "tree")
+"""How the pairs of a target are negotiated: all at once, or level by level along a spanning tree."""
+
+
+def pair_levels(scenario: DockingScenario) -> tuple[int, ...]:
+    """Spanning-tree level of every pair of the target, in pair order (``target.sequence: tree``).
+
+    Breadth-first from the tail vehicle of the first pair: a vehicle's depth is its distance in pairs from
+    that root, a pair's level the larger depth of its two vehicles (1 for the pairs at the root; a pair that
+    closes a cycle takes the level of its deeper end). Pairs of level ℓ are negotiated once every pair of a
+    lower level is captured, so a formed part grows outwards from the root one ring at a time.
+    """
+    if not scenario.target:
+        return ()
+    root = scenario.target[0].a
+    depth = {root: 0}
+    frontier = [root]
+    while frontier:
+        nxt = []
+        for v in frontier:
+            for pair in scenario.target:
+                if v in pair.between:
+                    other = pair.b if v == pair.a else pair.a
+                    if other not in depth:
+                        depth[other] = depth[v] + 1
+                        nxt.append(other)
+        frontier = nxt
+    return tuple(max(depth.get(p.a, 0), depth.get(p.b, 0)) for p in scenario.target)
+
+
+def active_pairs(levels: tuple[int, ...], captured: set[int]) -> set[int]:
+    """Pairs negotiated now: every pair of the lowest level not yet fully captured, and every lower one.
+
+    Parameters
+    ----------
+    levels : tuple of int
+        :func:`pair_levels`.
+    captured : set of int
+        Indices of the pairs captured so far.
+    """
+    open_levels = [lv for i, lv in enumerate(levels) if i not in captured]
+    if not open_levels:
+        return set(range(len(levels)))
+    current = min(open_levels)
+    return {i for i, lv in enumerate(levels) if lv <= current}
+
+
+def _mate(
+    x_fixed: np.ndarray, port_fixed: PortSpec, x_moving: np.ndarray, port_moving: PortSpec
+) -> np.ndarray:
+    """Pose ``[N, E, ψ]`` of the moving vehicle with its port on the fixed one's (facings opposite)."""
+    psi = float(x_fixed[2]) + port_fixed.facing + math.pi - port_moving.facing
+    psi += 2.0 * math.pi * round((float(x_moving[2]) - psi) / (2.0 * math.pi))
+
+    def rot(angle: float, r: np.ndarray) -> np.ndarray:
+        c, s = math.cos(angle), math.sin(angle)
+        return np.array([c * r[0] - s * r[1], s * r[0] + c * r[1]])
+
+    p = x_fixed[0:2] + rot(float(x_fixed[2]), port_fixed.position) - rot(psi, port_moving.position)
+    return np.array([p[0], p[1], psi])
+
+
+def mated_poses(
+    scenario: DockingScenario, pair: PortPair, states: Mapping[str, np.ndarray]
+) -> dict[str, np.ndarray]:
+    """Where each vehicle of a pair would be with the other held and the two ports mated.
+
+    The pose ``[N, E, ψ]`` (m, rad) of ``pair.a`` against ``pair.b`` held, and of ``pair.b`` against ``pair.a``:
+    port positions equal, facings opposite, the heading the whole turn nearest the vehicle's present one.
+    A latch that closes moves one side onto it (:meth:`murkit.docking.plant.PlanarPlant.weld`).
+
+    Parameters
+    ----------
+    states : mapping vehicle -> (6,) planar states.
+    """
+    pa = scenario.vehicle(pair.a).port(pair.a_port)
+    pb = scenario.vehicle(pair.b).port(pair.b_port)
+    xa, xb = np.asarray(states[pair.a], dtype=float), np.asarray(states[pair.b], dtype=float)
+    return {pair.a: _mate(xb, pb, xa, pa), pair.b: _mate(xa, pa, xb, pb)}

@@ -13,7 +13,7 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -21,6 +21,7 @@ from murkit.control.graph import Graph
 from murkit.control.mpc import Fallback
 from murkit.docking.dmpc import AgentMessage, AgentStep, DockingAgent
 from murkit.docking.setup import DockingScenario
+from murkit.docking.target import active_pairs, pair_levels
 
 
 class Transport(Protocol):
@@ -116,6 +117,15 @@ class ControlOutput:
     rejected_messages: dict[str, int] = field(default_factory=dict)
 
 
+@runtime_checkable
+class CaptureListener(Protocol):
+    """A controller that wants to know which pairs have been captured (a target's sequence)."""
+
+    def captured(self, pairs: set[tuple[str, str]]) -> None:
+        """The pairs ``(a, b)`` captured so far."""
+        ...
+
+
 class DockingController(Protocol):
     """A controller the docking run can drive."""
 
@@ -204,6 +214,16 @@ class DistributedDockingController:
     def multiplier_columns(self) -> list[str]:
         """Names of the multiplier summary entries."""
         return list(self._columns)
+
+    def captured(self, pairs: set[tuple[str, str]]) -> None:
+        """Hear which pairs have been captured (one bit per pair): a target's sequence opens its next level."""
+        sc = self.scenario
+        if sc.sequence != "tree":
+            return
+        done = {i for i, pair in enumerate(sc.target) if pair.between in pairs}
+        active = active_pairs(pair_levels(sc), done)
+        for agent in self.agents.values():
+            agent.set_active_edges(active)
 
     def compute(self, sample: int, states: Mapping[str, np.ndarray]) -> ControlOutput:
         """Run the L negotiation rounds of one sample and return the first inputs (spec 05, "Algorithm")."""

@@ -1,7 +1,8 @@
 """Welded planar vehicles: a formed part that moves as one rigid body (issue 18, "capture per pair → weld").
 
-When a target pair is captured, the planar plant welds the two vehicles at their relative pose of that
-instant (no snap: the capture tolerances bound the error). A welded *group* has a reference vehicle g; every
+When a target pair is captured, the latch closes: the smaller of the two parts is moved rigidly onto the
+mated pose (ports coincident, facings opposite; at most the capture tolerances away) and the two are welded,
+so the formed part has the target's exact geometry and a cycle of pairs (a 2x2 block) can close. A welded *group* has a reference vehicle g; every
 member i sits at ``a_i`` (m, g's body frame) with heading ``ψ_g + β_i``, so its body velocity is
 ``ν_i = T_i ν_g`` with the constant
 

@@ -340,6 +340,7 @@ def _to_domain(doc: DockingScenarioFile, file: str | None) -> DockingScenario:
         target=target_pairs(doc),
         clearance=doc.controller.clearance,
         weld=doc.target.weld if doc.target is not None else True,
+        sequence=doc.target.sequence if doc.target is not None else "simultaneous",
         samples=doc.simulation.samples,
         plant_substeps=doc.simulation.plant_substeps,
         stop_at_capture=doc.simulation.stop_at_capture,

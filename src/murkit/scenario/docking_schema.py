@@ -209,6 +209,7 @@ class TargetFile(StrictModel):
     pairs: Annotated[list[Annotated[list[PortRef], Field(min_length=2, max_length=2)]], Field(min_length=1)]
     capture: TargetCaptureFile = Field(default_factory=TargetCaptureFile)
     weld: bool = _SCENARIO["weld"]
+    sequence: Literal["simultaneous", "tree"] = _SCENARIO["sequence"]
 
 
 class HoldGainsFile(StrictModel):
