@@ -3,7 +3,7 @@
 # the hulls (circles of 0.23 m) of vehicles that are not a pair keep 0.1 m apart. Links are left out, so every
 # two vehicles are linked (the clearance and the cones are negotiated over the links).
 #   murkit dock examples/docking-four-line.yaml --out results/four-line
-# Docks (every pair captured and welded) at t = 19.0 s (measured: 381 samples); about 2 min wall on a shared
+# Docks (every pair captured and welded) at t = 20.65 s (measured); about 2.5 min wall on a shared
 # 2-core machine.
 murkit: 1
 name: docking-four-line
