@@ -18,6 +18,7 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 
 from murkit.sim.codegen import StepRunner, build_stepper
+from murkit.sim.codegen.runner import engine_summary
 from murkit.sim.numpy_engine import Commands, NumpyKernel, numpy_outputs
 from murkit.sim.options import MAX_CHUNK, SimOptions
 from murkit.sim.stepping import advance_steps
@@ -478,6 +479,24 @@ class Engines:
     def __init__(self, options: SimOptions, commands: Commands) -> None:
         self.options, self.commands = options, commands
         self._runners: dict[tuple[Any, ...], StepRunner] = {}
+        self._numpy_used = False
+        self._end_step: int | None = None
+
+    def plan(self, end_step: int) -> None:
+        """Tell the compiled runners the step the run is to reach (their ``codegen: auto`` decision).
+
+        Parameters
+        ----------
+        end_step : int
+            Step count at the end of the run.
+        """
+        self._end_step = end_step
+        for runner in self._runners.values():
+            runner.end_step = end_step
+
+    def summary(self) -> dict[str, Any]:
+        """Engines used, compile time and cache hit (:func:`murkit.sim.codegen.runner.engine_summary`)."""
+        return engine_summary(list(self._runners.values()), self._numpy_used)
 
     def engine(self, system: MorphologySystem) -> ChunkEngine:
         """The engine of a system (a cached compiled runner where one applies, else the NumPy reference).
@@ -488,12 +507,13 @@ class Engines:
         """
         o = self.options
         if not uses_compiled(o, system):
+            self._numpy_used = True
             return NumpyChunks(system, o, self.commands)
         conns = system.morphology.connections
         key = tuple((c.a, c.b, c.r_a.tobytes(), c.r_b.tobytes(), c.q_rel.tobytes()) for c in conns)
         runner = self._runners.get(key)
         if runner is None:
             stepper = build_stepper(system, o.dt, renormalise=o.renormalise, energy=o.energy)
-            runner = StepRunner(stepper, codegen=o.codegen)
+            runner = StepRunner(stepper, codegen=o.codegen, end_step=self._end_step)
             self._runners[key] = runner
         return CompiledChunks(runner)

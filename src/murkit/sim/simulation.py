@@ -138,6 +138,17 @@ class Simulation:
         self._energy = EnergyAccount(self.system, self.X) if self.options.energy else None
         self._sample(0.0, self.X.reshape(1, -1), self._inputs.pwm_rows(np.zeros(1)))
 
+    def engine_summary(self) -> dict[str, Any]:
+        """Which engines ran, the compile time and whether the compile cache hit (``summary.json`` keys).
+
+        Returns
+        -------
+        dict
+            ``engine``, ``compile_time_s``, ``compile_cache_hit``
+            (:func:`murkit.sim.codegen.runner.engine_summary`).
+        """
+        return self._engines.summary()
+
     def _refresh_engine(self) -> None:
         """The chunk engine of the current connection set (:class:`~murkit.sim.chunks.Engines`)."""
         self._engine = self._engines.engine(self.system)
@@ -494,6 +505,7 @@ class Simulation:
             Updated with the simulated seconds of every chunk of about 0.5 s.
         """
         n_total = round(t_end / self.options.dt) - self.steps
+        self._engines.plan(self.steps + max(0, n_total))
         chunk = max(1, round(0.5 / self.options.dt))
         done = 0
         while done < n_total:

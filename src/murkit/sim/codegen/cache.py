@@ -7,6 +7,12 @@ and uses a folder only when it is a real directory owned by the caller that neit
 write (:func:`trusted_folder`). Next to each library the SHA-256 of its content is recorded when it is
 compiled, and a library is loaded only when its content still has that hash and the file itself is the
 caller's and not writable by others (:func:`trusted_library`); anything else is compiled afresh.
+
+The compiler runs as a child in its own process group with its working files (the C source, the
+compiler's own temporary files through ``TMPDIR``) in a private build folder inside the cache folder, which
+is removed whatever the outcome (issue 15, items 8 and 13): after a success, a compiler error, a timeout, and
+a SIGINT/SIGTERM, on which the whole group is killed at once (:func:`murkit.interrupt.pending_signal` is
+polled, so this holds inside a deferred block too) and :class:`CompileInterrupted` raised.
 """
 
 from __future__ import annotations
@@ -14,11 +20,15 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
+import signal
 import stat
 import subprocess
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
+
+from murkit.interrupt import pending_signal, phase
 
 #: C compiler flags: -O1 gives the same speed as -O2/-O3 on this straight-line code at a fraction of the
 #: compile time; no fast-math (results must stay equal to the NumPy reference).
@@ -30,6 +40,16 @@ CACHE_MAX_LIBRARIES = 256
 
 #: Seconds the compiler may run.
 COMPILE_TIMEOUT_S = 900
+
+#: Seconds between two looks at the compiler child (and at a pending signal).
+POLL_S = 0.02
+
+BUILD_PREFIX = ".build-"
+"""Prefix of the private build folders in the cache folder (removed after each compile)."""
+
+
+class CompileInterrupted(Exception):
+    """The compile was stopped because a SIGINT/SIGTERM arrived (the child is gone, nothing is left)."""
 
 
 def trusted_folder(path: Path) -> bool:
@@ -142,7 +162,37 @@ def trusted_library(lib: Path) -> bool:
         return False
 
 
-def compile_library(source: str, compiler: str, folder: Path | None = None) -> tuple[Path, float]:
+def cached_library(source: str, compiler: str, folder: Path | None = None) -> Path | None:
+    """The cached library of this source and compiler, if one is there and :func:`trusted_library`; else None.
+
+    Parameters
+    ----------
+    source : str
+        C source (:func:`murkit.sim.codegen.driver.generate_source`).
+    compiler : str
+        C compiler command (:func:`find_compiler`).
+    folder : Path or None
+        Cache folder (default :func:`cache_dir`).
+    """
+    folder = cache_dir() if folder is None else folder
+    if folder is None or not trusted_folder(folder):
+        return None
+    lib = folder / f"murkit_{library_key(source, compiler)}.so"
+    return lib if lib.exists() and trusted_library(lib) else None
+
+
+def _stop_requested() -> bool:
+    """Whether a SIGINT/SIGTERM is pending (the default ``stop`` of :func:`compile_library`)."""
+    return pending_signal() is not None
+
+
+def compile_library(
+    source: str,
+    compiler: str,
+    folder: Path | None = None,
+    *,
+    stop: Callable[[], bool] = _stop_requested,
+) -> tuple[Path, float]:
     """Compile (or find in the cache) a shared library; returns its path and the seconds spent compiling.
 
     Parameters
@@ -153,6 +203,8 @@ def compile_library(source: str, compiler: str, folder: Path | None = None) -> t
         C compiler command (:func:`find_compiler`), called with :data:`CFLAGS` and ``-lm``.
     folder : Path or None
         Cache folder (default :func:`cache_dir`).
+    stop : callable
+        Polled while the compiler runs; True stops it (default: a SIGINT/SIGTERM is pending).
 
     Returns
     -------
@@ -169,6 +221,8 @@ def compile_library(source: str, compiler: str, folder: Path | None = None) -> t
         When the compiler fails.
     subprocess.TimeoutExpired
         When compiling takes more than :data:`COMPILE_TIMEOUT_S`.
+    CompileInterrupted
+        When ``stop`` said so (the compiler child is killed; nothing is left in the cache folder).
     """
     folder = cache_dir() if folder is None else folder
     if folder is None or not trusted_folder(folder):
@@ -177,19 +231,12 @@ def compile_library(source: str, compiler: str, folder: Path | None = None) -> t
     if lib.exists() and trusted_library(lib):
         return lib, 0.0
     start = time.perf_counter()
-    fd, tmp_name = tempfile.mkstemp(suffix=".c", dir=folder)
-    with os.fdopen(fd, "w") as fh:
-        fh.write(source)
-    tmp_lib = Path(tmp_name).with_suffix(".so")
-    tmp_hash = Path(tmp_name).with_suffix(".sha256")
+    build = Path(tempfile.mkdtemp(prefix=BUILD_PREFIX, dir=folder))
     try:
-        subprocess.run(
-            [compiler, *CFLAGS, tmp_name, "-o", str(tmp_lib), "-lm"],
-            check=True,
-            capture_output=True,
-            text=True,
-            timeout=COMPILE_TIMEOUT_S,
-        )
+        c_file = build / "murkit.c"
+        c_file.write_text(source)
+        tmp_lib, tmp_hash = build / lib.name, build / _hash_file(lib).name
+        _run_compiler([compiler, *CFLAGS, str(c_file), "-o", str(tmp_lib), "-lm"], build, stop)
         os.chmod(tmp_lib, 0o700)
         tmp_hash.write_text(_sha256(tmp_lib) + "\n")
         os.chmod(tmp_hash, 0o600)
@@ -197,10 +244,65 @@ def compile_library(source: str, compiler: str, folder: Path | None = None) -> t
         os.replace(tmp_lib, lib)
         os.replace(tmp_hash, _hash_file(lib))
     finally:
-        for p in (Path(tmp_name), tmp_lib, tmp_hash):
-            p.unlink(missing_ok=True)
+        shutil.rmtree(build, ignore_errors=True)
     _prune(folder, keep=lib)
     return lib, time.perf_counter() - start
+
+
+def _run_compiler(cmd: list[str], build: Path, stop: Callable[[], bool]) -> None:
+    """Run the compiler as a child in its own process group, its temporary files in ``build``.
+
+    Parameters
+    ----------
+    cmd : list of str
+        The command line.
+    build : Path
+        The private build folder (the child's working folder and ``TMPDIR``).
+    stop : callable
+        Polled every :data:`POLL_S`: True kills the child's process group and raises
+        :class:`CompileInterrupted`.
+
+    Raises
+    ------
+    subprocess.CalledProcessError, subprocess.TimeoutExpired, CompileInterrupted
+    """
+    env = {**os.environ, "TMPDIR": str(build), "TMP": str(build), "TEMP": str(build)}
+    log = build / "compiler.log"
+    with open(log, "wb") as out:
+        child = subprocess.Popen(cmd, cwd=build, env=env, stdin=subprocess.DEVNULL, stdout=out,
+                                 stderr=subprocess.STDOUT, start_new_session=True)  # fmt: skip
+    deadline = time.monotonic() + COMPILE_TIMEOUT_S
+    try:
+        with phase("compile"):
+            while child.poll() is None:
+                if stop():
+                    raise CompileInterrupted(f"compiler stopped by {_signal_name()}")
+                if time.monotonic() > deadline:
+                    raise subprocess.TimeoutExpired(cmd, COMPILE_TIMEOUT_S)
+                try:
+                    child.wait(timeout=POLL_S)
+                except subprocess.TimeoutExpired:
+                    pass
+    finally:  # also on KeyboardInterrupt raised by a handler: the compiler never outlives the wait
+        if child.poll() is None:
+            _kill_group(child)
+    if child.returncode != 0:
+        text = log.read_text(errors="replace")[-4000:]
+        raise subprocess.CalledProcessError(child.returncode, cmd, output=text)
+
+
+def _kill_group(child: subprocess.Popen[bytes]) -> None:
+    """SIGKILL the child's process group (the compiler driver and its cc1, as, ld) and reap the child."""
+    try:
+        os.killpg(child.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        child.kill()
+    child.wait()
+
+
+def _signal_name() -> str:
+    signum = pending_signal()
+    return signal.Signals(signum).name if signum is not None else "a signal"
 
 
 def _prune(folder: Path, keep: Path) -> None:

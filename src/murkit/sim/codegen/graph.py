@@ -12,13 +12,17 @@ Modules with identical parameters and thrusters share one *kind* function (SX, c
 with ``map`` over its modules; the stage derivative and the RK4 step are MX functions calling them. Small
 morphologies are expanded to one flat SX function (fastest); large ones keep the calls so the generated C
 stays small and compiles in seconds.
+
+CasADi's conversion callbacks can swallow an exception raised by a signal handler, so :func:`build_stepper`
+runs inside :func:`murkit.interrupt.polled_interrupts` (phase ``graphs``) and raises a SIGINT/SIGTERM at a
+:func:`~murkit.interrupt.checkpoint` after each step of the build (issue 15, item 8).
 """
 
 from __future__ import annotations
 
 import pickle
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import casadi as ca
@@ -26,6 +30,7 @@ import numpy as np
 
 from murkit.backend import CASADI
 from murkit.dynamics.fossen import HydroTerms, damping_force, nu_dot_unconstrained, pose_rate
+from murkit.interrupt import checkpoint, phase, polled_interrupts
 from murkit.kinematics.rotations import R_from_quat, euler_from_quat
 from murkit.multibody.sparse import eliminate
 from murkit.multibody.weld_set import project_poses, tree_solver
@@ -38,13 +43,6 @@ from murkit.sim.system import MorphologySystem
 #: Expand the step into one flat SX function when its estimated size is below this many instructions
 #: (flat code runs fastest; beyond this gcc's compile time of the flat function grows past a few seconds).
 EXPAND_LIMIT = 12_000
-
-#: ``codegen="auto"`` compiles once the time spent stepping in CasADi's virtual machine exceeds the expected
-#: compile time (the ski-rental rule: short runs never pay the compiler, long runs pay at most about twice the
-#: best choice), estimated as this many seconds per instruction of the generated code, and at least
-#: ``AUTO_COMPILE_MIN_S`` (gcc -O1 measured at 0.7 s for 7,000 and 7 s for 71,000 instructions on a shared 2-core machine).
-COMPILE_S_PER_INSTRUCTION = 1.0e-4
-AUTO_COMPILE_MIN_S = 0.5
 
 
 def casadi_terms(t: HydroTerms) -> HydroTerms:
@@ -304,6 +302,13 @@ def build_stepper(
         each module during the step, (3n,) J).
     """
     start = time.perf_counter()
+    with polled_interrupts(), phase("graphs"):
+        stepper = _build(system, dt, renormalise, energy)
+    return replace(stepper, build_time=time.perf_counter() - start)
+
+
+def _build(system: MorphologySystem, dt: float, renormalise: bool, energy: bool) -> CompiledStepper:
+    """The graphs of :func:`build_stepper`, a signal checkpoint after each step of the build."""
     mods = system.morphology.modules
     n = len(mods)
     n_thr = tuple(len(m.thrusters) for m in mods)
@@ -311,8 +316,12 @@ def build_stepper(
     kinds: dict[bytes, list[int]] = {}
     for i in range(n):
         kinds.setdefault(_kind_key(system, i), []).append(i)
-    kind_fns = {key: _kind_function(system, idx[0], energy) for key, idx in kinds.items()}
+    kind_fns = {}
+    for key, idx in kinds.items():
+        kind_fns[key] = _kind_function(system, idx[0], energy)
+        checkpoint()
     proj = _projection_function(system)
+    checkpoint()
 
     X = ca.MX.sym("X", 13 * n)
     W = ca.MX.sym("wrench", 6 * n)
@@ -323,6 +332,7 @@ def build_stepper(
 
     xdot0, _, _, power0 = stage(X)
     xdot_fn = ca.Function("xdot", [X, W, U], [ca.vertcat(xdot0, power0) if energy else xdot0])
+    checkpoint()
     # one RK4 (murkit.sim.integrators) on [X; work]: the powers are integrated with the same weights
     Z = ca.vertcat(X, ca.MX.zeros(3 * n)) if energy else X
     Z_next = rk4_step(lambda _t, z: xdot_fn(z[: 13 * n], W, U), 0.0, Z, dt)
@@ -331,8 +341,10 @@ def build_stepper(
         X_next = renormalise_quaternions(CASADI, X_next, n)
     step_outs = [X_next, Z_next[13 * n :]] if energy else [X_next]
     step = ca.Function("rk4_step", [X, W, U], step_outs)
+    checkpoint()
     _, thrusts, da, _ = stage(X)
     outputs = _outputs_function(system, X, W, U, thrusts, da)
+    checkpoint()
     estimate = 4 * (
         sum(kind_fns[key].n_instructions() * len(idx) for key, idx in kinds.items()) + proj.n_instructions()
     )
@@ -342,10 +354,13 @@ def build_stepper(
         _residual_report_function(system),
         _project_function(system),
     )
+    checkpoint()
     extra = sum(f.n_instructions() for f in (residual, report, project) if f is not None)
     if expanded:
         step = step.expand()
+        checkpoint()
         outputs = outputs.expand()
+        checkpoint()
         code_size = step.n_instructions() + outputs.n_instructions() + extra
     else:
         code_size = sum(f.n_instructions() for f in kind_fns.values()) + 2 * proj.n_instructions() + 2 * extra
@@ -359,7 +374,6 @@ def build_stepper(
         n_thrusters=n_thr,
         n_modules=n,
         expanded=expanded,
-        build_time=time.perf_counter() - start,
         code_size=code_size,
         energy=energy,
     )

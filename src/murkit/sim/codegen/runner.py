@@ -3,8 +3,11 @@
 :class:`StepRunner` integrates up to ``k`` steps per call with per-step command rows, checks the weld
 residuals every ``check_every`` steps and projects (or stops where the caller projects), and stops at a
 non-finite state: in C through ``murkit_advance`` (:mod:`murkit.sim.codegen.driver`), in the virtual machine
-through the one Python loop :func:`murkit.sim.stepping.advance_steps`. With ``codegen="auto"`` it compiles once
-the time spent in the virtual machine exceeds the expected compile time (the ski-rental rule).
+through the one Python loop :func:`murkit.sim.stepping.advance_steps`. With ``codegen="auto"`` it loads the
+library from the cache when one is there and otherwise compiles when the run pays for it
+(:mod:`murkit.sim.codegen.policy`). C generation runs inside :func:`murkit.interrupt.polled_interrupts`, and
+the compiler child is stopped on a SIGINT/SIGTERM (:mod:`murkit.sim.codegen.cache`): the run then goes on in
+the virtual machine to the end of its chunk, where the signal is raised.
 """
 
 from __future__ import annotations
@@ -18,13 +21,23 @@ from typing import Any
 import numpy as np
 
 from murkit.errors import SolverError
+from murkit.interrupt import pending_signal, phase, polled_interrupts
+from murkit.sim.codegen import policy
 from murkit.sim.codegen.binding import CLibrary, ptr
-from murkit.sim.codegen.cache import compile_library, find_compiler
+from murkit.sim.codegen.cache import (
+    CompileInterrupted,
+    cache_dir,
+    cached_library,
+    compile_library,
+    find_compiler,
+)
 from murkit.sim.codegen.driver import generate_source
-from murkit.sim.codegen.graph import AUTO_COMPILE_MIN_S, COMPILE_S_PER_INSTRUCTION, CompiledStepper
+from murkit.sim.codegen.graph import CompiledStepper
 from murkit.sim.stepping import advance_steps
 
 CODEGEN_MODES = ("auto", "always", "never")
+ENGINES = ("numpy", "vm", "c")
+"""Engine names of :func:`engine_summary`: the NumPy reference, CasADi's virtual machine, compiled C."""
 
 
 @dataclass
@@ -38,8 +51,15 @@ class StepRunner:
     mode : ``"vm"`` or ``"c"``
     compile_time : float
         Seconds spent generating and compiling C (0 on a cache hit).
+    cache_hit : bool or None
+        Whether the library came from the cache (None while no library is loaded).
     vm_time : float
-        Seconds spent stepping in the virtual machine.
+        Seconds spent stepping in the virtual machine (recorded outputs included).
+    vm_steps, c_steps : int
+        Steps run in the virtual machine and in C.
+    end_step : int or None
+        The step the run is to reach (:meth:`murkit.sim.Simulation.run_until`), for the ``"auto"`` decision;
+        None when not known.
     chunk_max : int
         Most steps per :meth:`advance` call.
     projections : int
@@ -56,8 +76,14 @@ class StepRunner:
     chunk_max: int = 256
     mode: str = "vm"
     compile_time: float = 0.0
+    cache_hit: bool | None = None
     vm_time: float = 0.0
+    vm_steps: int = 0
+    c_steps: int = 0
+    end_step: int | None = None
     projections: int = 0
+    _source: str | None = field(default=None, repr=False)
+    _expected: float | None = field(default=None, repr=False)
     _lib: CLibrary | None = field(default=None, repr=False)
     _bufs: dict[str, Any] = field(default_factory=dict, repr=False)
     _p: dict[str, int] = field(default_factory=dict, repr=False)
@@ -118,14 +144,46 @@ class StepRunner:
         b["keep"] = keep
         if self.codegen == "always":
             self.compile()
+        elif self.codegen == "auto":
+            self.load_cached()
 
     @property
     def expected_compile_time(self) -> float:
-        """Estimated seconds to generate and compile C for this morphology (the ``"auto"`` threshold)."""
-        return max(AUTO_COMPILE_MIN_S, COMPILE_S_PER_INSTRUCTION * self.stepper.code_size)
+        """Expected seconds to generate and compile C for this morphology (:mod:`~murkit.sim.codegen.policy`)."""
+        if self._expected is None:
+            self._expected = policy.expected_compile_time(self.stepper.code_size, cache_dir())
+        return self._expected
+
+    def _generated(self) -> str:
+        """The C source (generated once; C++ work, so signals are polled around it)."""
+        if self._source is None:
+            with polled_interrupts(), phase("codegen"):
+                self._source = generate_source(self.stepper)
+        return self._source
+
+    def load_cached(self) -> bool:
+        """Load the library from the cache when one is there (nothing is compiled); whether C is now in use."""
+        if self._lib is not None:
+            return True
+        compiler = find_compiler()
+        if compiler is None:
+            return False
+        try:
+            path = cached_library(self._generated(), compiler)
+            if path is None:
+                return False
+            self._lib = CLibrary(path)
+        except OSError:
+            return False
+        self.mode, self.cache_hit = "c", True
+        return True
 
     def compile(self) -> bool:
-        """Generate and compile C (or load it from the cache); False (and a warning) when impossible."""
+        """Generate and compile C (or load it from the cache); False (and a warning) when impossible.
+
+        A SIGINT/SIGTERM during C generation or compilation stops it (the compiler child is killed) and
+        returns False without a warning, the signal still pending (inside a deferred block) or raised.
+        """
         if self._lib is not None:
             return True
         if self._failed:
@@ -139,15 +197,30 @@ class StepRunner:
             return False
         start = time.perf_counter()
         try:
-            path, _ = compile_library(generate_source(self.stepper), compiler)
+            source = self._generated()
+            if pending_signal() is not None:  # inside a deferred block: the run ends at its end
+                return False
+            path, seconds = compile_library(source, compiler)
             self._lib = CLibrary(path)
+        except CompileInterrupted:
+            return False
         except (OSError, subprocess.SubprocessError) as err:
             self._failed = True
             warnings.warn(f"C compilation failed ({err}); staying in the virtual machine", stacklevel=2)
             return False
         self.compile_time = time.perf_counter() - start
+        self.cache_hit = seconds == 0.0
         self.mode = "c"
+        if not self.cache_hit:
+            folder = cache_dir()
+            if folder is not None:
+                policy.record_compile(folder, self.stepper.code_size, self.compile_time)
         return True
+
+    def _compile_pays(self, s0: int) -> bool:
+        """The ``"auto"`` decision at step ``s0`` of the run (:func:`murkit.sim.codegen.policy.compile_pays`)."""
+        left = None if self.end_step is None else max(0, self.end_step - s0)
+        return policy.compile_pays(left, self.vm_time, self.vm_steps, self.expected_compile_time)
 
     def advance(
         self,
@@ -185,7 +258,7 @@ class StepRunner:
         """
         if k > self.chunk_max:
             raise ValueError(f"at most {self.chunk_max} steps per call")
-        if self._lib is None and self.codegen == "auto" and self.vm_time > self.expected_compile_time:
+        if self._lib is None and self.codegen == "auto" and self._compile_pays(check_offset):
             self.compile()
         b = self._bufs
         info = b["info"]
@@ -213,6 +286,7 @@ class StepRunner:
                     "the compiled RK4 step reported a failure (CasADi function returned an error)"
                 )
             self.projections += int(info[3])
+            self.c_steps += int(done)
             return int(done), info
         start = time.perf_counter()
         kernel = _VmKernel(self, W, U)
@@ -221,6 +295,7 @@ class StepRunner:
             check_every=check_every, check_offset=check_offset, tol=tol,
         )  # fmt: skip
         self.vm_time += time.perf_counter() - start
+        self.vm_steps += int(done)
         self.projections += int(info[3])
         return done, info
 
@@ -333,3 +408,35 @@ class _VmKernel:
         b["x"][:] = x
         b["project"]()
         return np.asarray(b["xn"])
+
+
+def engine_summary(runners: list[StepRunner], numpy_used: bool) -> dict[str, object]:
+    """What ``summary.json`` says of the engines of a run (issue 17, build item 1).
+
+    Parameters
+    ----------
+    runners : list of StepRunner
+        The compiled runners of the run's connection sets.
+    numpy_used : bool
+        Whether the NumPy reference ran a connection set.
+
+    Returns
+    -------
+    dict
+        ``engine``: the engines that ran steps, in the order of :data:`ENGINES` joined by ``+`` (``"c"``,
+        ``"vm"``, ``"vm+c"`` when a run compiled on the way, ``"numpy"``); ``compile_time_s``: seconds spent
+        generating and compiling C in this run (0 on cache hits); ``compile_cache_hit``: True when every
+        library used came from the cache, False when one was compiled, None when none was used.
+    """
+    used = {"numpy"} if numpy_used else set()
+    for r in runners:
+        used |= {"vm"} if r.vm_steps else set()
+        used |= {"c"} if r.c_steps else set()
+    if not used:  # no step yet: the engines ready to run
+        used = {"c" if r.mode == "c" else "vm" for r in runners} or {"numpy"}
+    libs = [r.cache_hit for r in runners if r.cache_hit is not None]
+    return {
+        "engine": "+".join(e for e in ENGINES if e in used),
+        "compile_time_s": float(sum(r.compile_time for r in runners)),
+        "compile_cache_hit": all(libs) if libs else None,
+    }
