@@ -247,7 +247,7 @@ def _write_results(
     traj = None
     figures = "skipped"
     try:
-        with phase("results"), deferred_interrupts():  # a signal here is raised when the files are complete
+        with deferred_interrupts(), phase("results"):  # a signal here is raised when the files are complete
             traj = sim.trajectory(scenario.name)
             sim.close()
             extra["energy"] = sim.energy().to_dict()
