@@ -216,3 +216,42 @@ def test_signal_while_compiling_mid_run_stops_the_compiler(tmp_path: Path, sig: 
     summary = _compile_interrupted(tmp_path, sig, "auto", 36000.0)
     assert 0.0 < summary["t_reached"] < 36000.0 and summary["engine"] == "vm"
     assert summary["compile_cache_hit"] is None
+
+
+P7 = Path(__file__).resolve().parents[2] / "examples" / "docking-p7.yaml"
+
+
+def _dock_at(tmp_path: Path, phase: str, sig: signal.Signals) -> tuple[int, str, Path]:
+    out = tmp_path / "out"
+    cmd = [str(MURKIT), "dock", str(P7), "--samples", "2", "--out", str(out)]
+    proc = subprocess.Popen(cmd, env=_env(tmp_path, **{PAUSE_ENV: phase}), cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    _wait_for(proc, f"paused at phase {phase}")
+    proc.send_signal(sig)
+    _, stderr = proc.communicate(timeout=EXIT_TIMEOUT_S)
+    return proc.returncode, stderr, out
+
+
+@SIGNALS
+def test_dock_signal_while_loading_or_building(tmp_path: Path, sig: signal.Signals) -> None:
+    """`murkit dock` in-process: while loading nothing is written; while the controllers' CasADi problems
+    are built (the signal only remembered there) the summary says "interrupted" before the first sample."""
+    (tmp_path / "load").mkdir()
+    code, stderr, out = _dock_at(tmp_path / "load", "load", sig)
+    assert code == 128 + sig and "Traceback" not in stderr and not out.exists()
+    (tmp_path / "build").mkdir()
+    code, stderr, out = _dock_at(tmp_path / "build", "build", sig)
+    assert code == 128 + sig and "Traceback" not in stderr, stderr
+    summary = _summary(out)
+    assert summary["status"] == "interrupted" and summary["exit_status"] == code
+    assert summary["t_reached"] == 0.0
+
+
+@SIGNALS
+def test_dock_signal_while_drawing_the_figures(tmp_path: Path, sig: signal.Signals) -> None:
+    code, stderr, out = _dock_at(tmp_path, "figures", sig)
+    assert code == 128 + sig and "Traceback" not in stderr and "figures interrupted" in stderr, stderr
+    summary = _summary(out)
+    assert summary["status"] == "completed" and summary["exit_status"] == code
+    assert summary["figures"] == "interrupted" and summary["steps"] == 2
+    assert not list(out.glob("*.png"))

@@ -22,6 +22,7 @@ of a run killed with SIGKILL is recognisable and keeps the samples done. The fol
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 from typing import Any
@@ -111,7 +112,10 @@ def run(args: argparse.Namespace) -> int:
             "--centralised runs one controller; it cannot use --agents processes", key="--agents"
         )
     args.mcap_options = mcap_options(args)
-    scenario = load_docking(args.scenario, overrides)
+    from murkit.interrupt import phase, polled_interrupts, signal_handlers
+
+    with signal_handlers(), polled_interrupts(), phase("load"):  # a signal: nothing written, exit 128 + N
+        scenario = load_docking(args.scenario, overrides)
     network = None
     if processes:
         from murkit.docking.agents.network import default_network, load_network
@@ -131,8 +135,6 @@ def run(args: argparse.Namespace) -> int:
             assert network is not None
             code = _run_processes(scenario, network, args, folder)
         else:
-            from murkit.interrupt import signal_handlers
-
             with signal_handlers():
                 code = _run_inprocess(scenario, args, folder)
         folder.finish(None, code)
@@ -148,25 +150,29 @@ def _run_inprocess(scenario: Any, args: argparse.Namespace, folder: Any) -> int:
     """Agents in this process: each sample runs whole (a signal is acted on between samples)."""
     from murkit.docking.results import DockingStream, write_docking_results
     from murkit.docking.run import DockingRun
-    from murkit.interrupt import deferred_interrupts, exit_status
+    from murkit.interrupt import deferred_interrupts, exit_status, phase, polled_interrupts
 
     out = folder.path
     run: DockingRun | None = None
     stopped: BaseException | None = None
     stream = DockingStream(out, scenario)
     try:
-        controller = None
-        if args.centralised:
-            from murkit.docking.centralised import CentralisedDockingController
+        with polled_interrupts(), phase("build"):  # CasADi's callbacks could swallow a raising handler
+            controller = None
+            if args.centralised:
+                from murkit.docking.centralised import CentralisedDockingController
 
-            controller = CentralisedDockingController(scenario)
-        run = DockingRun(scenario, controller=controller)
+                controller = CentralisedDockingController(scenario)
+            run = DockingRun(scenario, controller=controller)
         sys.stdout.write(
             f"{scenario.name}: running {scenario.samples} samples of {scenario.controller.dt:g} s "
             f"({run.controller.label} MPC, {len(scenario.vehicles)} vehicles)\n"
         )
         sys.stdout.flush()
-        with progress(scenario.samples, desc=f"dock {scenario.name}", unit="sample") as bar:
+        with (
+            phase("stepping"),
+            progress(scenario.samples, desc=f"dock {scenario.name}", unit="sample") as bar,
+        ):
             while not run.done:
                 with deferred_interrupts():
                     stream.append(run, run.step())
@@ -179,16 +185,14 @@ def _run_inprocess(scenario: Any, args: argparse.Namespace, folder: Any) -> int:
         assert stopped is not None
         _write_interrupted_before_start(folder)
         return exit_status(stopped)
-    with deferred_interrupts():  # a second signal does not cut the result files
+    with deferred_interrupts(), phase("results"):  # a second signal does not cut the result files
         result = run.result()
         write_docking_results(
-            result,
-            out,
-            figures=not args.no_figures and stopped is None,
-            status="completed" if stopped is None else "interrupted",
+            result, out, figures=False, status="completed" if stopped is None else "interrupted"
         )
-        if stopped is None:
-            _maybe_mcap(args, out)
+    code = 0 if stopped is None else exit_status(stopped)
+    if stopped is None:
+        code = _figures(result, args, out)
     status = f"docked at t = {result.docking_time:.2f} s" if result.docking_time is not None else "not docked"
     sys.stdout.write(
         f"{scenario.name}: {status}; {result.t.size - 1} samples; "
@@ -199,8 +203,42 @@ def _run_inprocess(scenario: Any, args: argparse.Namespace, folder: Any) -> int:
         sys.stderr.write(
             f"murkit dock: interrupted at t = {result.t[-1]:.6g} s; the samples up to there are in {out}\n"
         )
-        return exit_status(stopped)
-    return 0
+    return code
+
+
+def _figures(result: Any, args: argparse.Namespace, out: Path) -> int:
+    """Figures and MCAP of a completed run; returns the exit status.
+
+    A signal here leaves the run "completed" with ``"figures": "interrupted"`` in the summary and returns
+    128 + N, as ``murkit simulate`` does.
+    """
+    import json
+
+    from murkit.interrupt import deferred_interrupts, exit_status, phase
+    from murkit.results import write_json
+
+    figures, code, note = "skipped", 0, None
+    try:
+        with phase("figures"):
+            if not args.no_figures:
+                from murkit.docking.figures import plot_bearings, plot_trajectories
+
+                plot_trajectories(result, out / "trajectories.png")
+                plot_bearings(result, out / "bearings.png")
+                figures = "written"
+            _maybe_mcap(args, out)
+    except KeyboardInterrupt as err:
+        figures, code = "interrupted", exit_status(err)
+        note = f"figures interrupted by {signal.Signals(code - 128).name}; the results are complete"
+        sys.stderr.write(f"murkit dock: {note}\n")
+    with deferred_interrupts():
+        path = out / "summary.json"
+        doc = json.loads(path.read_text(encoding="utf-8"))
+        doc["figures"] = figures
+        if note:
+            doc["figures_message"] = note
+        write_json(path, doc)
+    return code
 
 
 def _maybe_mcap(args: argparse.Namespace, out: Path) -> None:
