@@ -5,11 +5,24 @@ The compiled path (generated C, compiled cold into a temporary cache so the comp
 the NumPy reference on the same scenario in the same run: real-time factor, speed-up, and the largest
 difference of any recorded value between the two trajectories. Then the same with a controller callback every
 20 ms (4 steps per compiled call).
+
+Issue 17, build item 1, on the user's path: the installed ``murkit simulate`` on two welded ``bluerov-tank``
+modules under a constant wrench, 120 s, RK4 at 5 ms, the scenario's defaults (``codegen: auto``, one output
+row per step): ``real_time_factor`` from summary.json with a cold and a warm compile cache, against the same
+scenario with ``codegen: never`` in the same run, and the ``engine`` / ``compile_time_s`` /
+``compile_cache_hit`` the summary reports.
 """
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -67,6 +80,62 @@ def compile_seconds(case: Case) -> float:
     return time.perf_counter() - start
 
 
+CLI_PAIR = """\
+murkit: 1
+name: tank-pair
+modules:
+  A: {preset: bluerov-tank, position: [0, 0, 0]}
+  B: {preset: bluerov-tank, position: [0, 0.338, 0]}
+connections:
+  - {between: [A, B], ports: [starboard, port]}
+inputs:
+  A: {wrench: [10, 0, 0, 0, 0, 1]}
+  B: {wrench: [10, 0, 0, 0, 0, 0]}
+simulation: {duration: DURATION, dt: 0.005CODEGEN}
+"""
+
+
+def cli_summary(folder: Path, duration: float, codegen: str | None, tag: str) -> tuple[dict[str, Any], float]:
+    """Run the installed ``murkit simulate`` (``--no-figures``) with the cache in ``folder``; its summary and
+    the end-to-end wall time, s."""
+    scenario = folder / f"{tag}.yaml"
+    text = CLI_PAIR.replace("DURATION", repr(duration))
+    scenario.write_text(text.replace("CODEGEN", f", codegen: {codegen}" if codegen else ""))
+    murkit = Path(sys.executable).with_name("murkit")
+    cmd = [
+        str(murkit) if murkit.exists() else sys.executable,
+        *([] if murkit.exists() else ["-m", "murkit.cli"]),
+    ]
+    env = {**os.environ, "MURKIT_CACHE_DIR": str(folder / "cache")}
+    start = time.perf_counter()
+    subprocess.run([*cmd, "simulate", str(scenario), "--out", str(folder / tag), "--no-figures"], env=env,
+                   check=True, capture_output=True, timeout=1800)  # fmt: skip
+    wall = time.perf_counter() - start
+    return json.loads((folder / tag / "summary.json").read_text()), wall
+
+
+def cli_metrics(quick: bool) -> list[Metric]:
+    """The CLI's default against ``codegen: never``, cold and warm cache (issue 17, build item 1)."""
+    duration = 30.0 if quick else 120.0
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        never, never_wall = cli_summary(folder, duration, "never", "never")
+        cold, cold_wall = cli_summary(folder, duration, None, "cold")
+        warm, warm_wall = cli_summary(folder, duration, None, "warm")
+    base = never["real_time_factor"]
+
+    def note(s: dict[str, Any], wall: float) -> str:
+        return (f"engine {s['engine']}, compile {s['compile_time_s']:.2f} s, cache hit {s['compile_cache_hit']}; "
+                f"end to end {wall:.1f} s wall (never: {never_wall:.1f} s)")  # fmt: skip
+
+    name = f"murkit simulate, two welded BlueROVs, {duration:g} s, defaults"
+    return [
+        Metric(f"{name}, cold cache: real_time_factor", cold["real_time_factor"], base, None, note(cold, cold_wall)),
+        Metric(f"{name}, warm cache: real_time_factor", warm["real_time_factor"], base, (">=", 1000.0),
+               note(warm, warm_wall)),
+    ]  # fmt: skip
+
+
 def run(quick: bool) -> list[Metric]:
     """Metrics of item 1 (real-time factors from CPU time; wall-clock ones in the notes)."""
     duration = 20.0 if quick else 120.0
@@ -97,4 +166,4 @@ def run(quick: bool) -> list[Metric]:
             Metric(f"{case.name}: build + cold compile (s)", t_build, None, ("<=", 10.0),
                    "wall clock: CasADi graphs, C generation, gcc -O1"),
         ]  # fmt: skip
-    return out
+    return out + cli_metrics(quick)
