@@ -36,8 +36,9 @@ from pathlib import Path
 COMPILE_FIXED_S = 0.094
 #: Compile seconds per instruction of the generated code (least squares over the seven measured sizes).
 COMPILE_S_PER_INSTRUCTION = 1.23e-4
-#: Lower bound of the measured ratio of a VM step to a C step (13x to 27x from one BlueROV to the pair with
-#: its bracket, recorded outputs included; the lower bound keeps the decision on the safe side).
+#: Lower bound of the measured ratio of a VM step to a C step, recorded outputs included (CPU time per step with
+#: energy accounting: 13.6x one BlueROV, 12.7x the pair with its bracket, 11.1x two welded BlueROVs, 8.1x a
+#: welded chain of 16; the lower bound keeps the decision on the safe side).
 C_SPEEDUP = 8.0
 #: VM steps measured before the decision (the first chunk of a run).
 MEASURE_STEPS = 64
