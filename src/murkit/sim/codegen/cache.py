@@ -17,6 +17,7 @@ polled, so this holds inside a deferred block too) and :class:`CompileInterrupte
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import shutil
@@ -124,8 +125,22 @@ def library_key(source: str, compiler: str) -> str:
     compiler : str
         C compiler command.
     """
-    version = subprocess.run([compiler, "--version"], capture_output=True, text=True, check=False).stdout
+    version = compiler_version(compiler)
     return hashlib.sha256("\n".join([source, compiler, version, *CFLAGS]).encode()).hexdigest()[:24]
+
+
+@functools.lru_cache(maxsize=8)
+def compiler_version(compiler: str) -> str:
+    """What ``compiler --version`` prints (asked once per process and compiler: a cache lookup per run).
+
+    Parameters
+    ----------
+    compiler : str
+        C compiler command.
+    """
+    return subprocess.run(
+        [compiler, "--version"], capture_output=True, text=True, check=False, stdin=subprocess.DEVNULL
+    ).stdout
 
 
 def _sha256(path: Path) -> str:
