@@ -219,8 +219,6 @@ def _simulate(args: argparse.Namespace, scenario: Any, config: Any, faults: Any,
         status, message, code = "failed", text, 1
     finally:
         bar.close()
-    extra["t_reached"] = sim.t
-    extra.update(sim.engine_summary())
     traj, code = _write_results(args, scenario, sim, controller, folder, status, message, extra, code)
     return _finish(folder, scenario, traj, status, message, code, extra, controller is not None)
 
@@ -248,6 +246,8 @@ def _write_results(
     figures = "skipped"
     try:
         with deferred_interrupts(), phase("results"):  # a signal here is raised when the files are complete
+            extra["t_reached"] = sim.t
+            extra.update(sim.engine_summary())
             traj = sim.trajectory(scenario.name)
             sim.close()
             extra["energy"] = sim.energy().to_dict()
