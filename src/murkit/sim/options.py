@@ -57,8 +57,8 @@ class SimOptions:
         Project when the position residual (m) or attitude residual (rad) exceeds this; 0 = every check.
     codegen : ``"auto"`` (default), ``"always"`` or ``"never"``
         Whether the compiled backend generates and compiles C (cached per morphology) or stays in CasADi's
-        virtual machine; ``"auto"`` compiles once a run has spent about a second stepping (or the library is
-        cached). Results are the same either way.
+        virtual machine; ``"auto"`` uses the cached library when there is one and otherwise compiles when the
+        steps left repay the compile time (:mod:`murkit.sim.codegen.policy`). Results are the same either way.
     residual_bound : (position m, angle rad)
         The run stops with a numerical fault (:mod:`murkit.sim.numerical_faults`) when a weld residual exceeds these
         after a step (measured before the drift projection); default 1 mm and 1 mrad, far above what a healthy
