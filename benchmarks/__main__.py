@@ -5,7 +5,8 @@ run, on one core: the process pins itself to one CPU (``os.sched_setaffinity``; 
 sets ``OMP_NUM_THREADS`` and friends to 1 before NumPy loads. Compiled libraries go to a fresh temporary cache,
 so compile times are cold. Sections (modules of this package with ``run(quick) -> list[Metric]``):
 
-* ``speed``   (:mod:`benchmarks.sim_speed`): one BlueROV and the BlueROV pair with bracket, item 1;
+* ``speed``   (:mod:`benchmarks.sim_speed`): one BlueROV and the BlueROV pair with bracket, item 1; the installed
+  ``murkit simulate`` on two welded BlueROVs, cold and warm compile cache against ``codegen: never`` (issue 17);
 * ``scaling`` (:mod:`benchmarks.scaling`): chains of 2 to 64 BlueROVs and a ring, item 2;
 * ``memory``  (:mod:`benchmarks.memory`): one hour of a 16-module chain streamed to disk, item 4;
 * ``docking`` (``benchmarks/docking_speed.py``, item 3): run when that module exists (written separately);
