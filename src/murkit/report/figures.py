@@ -46,6 +46,11 @@ _STATE_FIGURES: dict[str, tuple[str, list[tuple[str, str, int, float]]]] = {
 
 _TRAJECTORY_FIGURES = frozenset({"positions", "attitude", "velocities", "north_east"})
 
+FIGURE_MAX_ROWS: int = 4000
+"""Most rows of a time table drawn per line: 2,000 min/max buckets for an axis about 1,000 pixels wide (7 in
+at 150 dpi), read streamed and peak-preserving (:mod:`murkit.report.decimate`), so a figure of an hour-long
+run costs what one of a minute costs."""
+
 MAX_BAND_PANELS: int = 12
 """Sweep band signals drawn in ``bands.png`` (the first ones in file order)."""
 
@@ -209,7 +214,9 @@ FIGURE_NAMES: tuple[str, ...] = (
 """Every figure :func:`write_figures` can write, in order (each only when its data exist)."""
 
 
-def write_figures(result_dir: str | Path, only: Collection[str] | None = None) -> list[Path]:
+def write_figures(
+    result_dir: str | Path, only: Collection[str] | None = None, *, max_rows: int = FIGURE_MAX_ROWS
+) -> list[Path]:
     """Write the PNG figures of a result folder into ``result_dir/figures/``.
 
     Parameters
@@ -218,6 +225,9 @@ def write_figures(result_dir: str | Path, only: Collection[str] | None = None) -
         A murkit result folder (see :func:`murkit.report.result_data.load_result`).
     only : collection of str, optional
         Names from :data:`FIGURE_NAMES` to write (default: all whose data exist).
+    max_rows : int
+        Most rows of each time table drawn (:data:`FIGURE_MAX_ROWS`; longer tables are reduced to min/max
+        buckets, so no peak is lost).
 
     Returns
     -------
@@ -233,7 +243,7 @@ def write_figures(result_dir: str | Path, only: Collection[str] | None = None) -
     unknown = wanted - set(FIGURE_NAMES)
     if unknown:
         raise MurkitInputError(f"unknown figure(s) {sorted(unknown)}; choose from {', '.join(FIGURE_NAMES)}")
-    data = load_result(result_dir)
+    data = load_result(result_dir, max_rows=max_rows)
     out = data.folder / "figures"
     out.mkdir(exist_ok=True)
     makers: dict[str, Callable[[ResultData, Path], Path | None]] = {

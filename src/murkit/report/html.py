@@ -398,10 +398,11 @@ def _script_safe(text: str) -> str:
 
 def _replay_html(data: ResultData, idx: np.ndarray, max_samples: int) -> str:
     """The replay's canvas, controls and legend."""
+    rows = max(data.trajectory_rows, data.t.size)
     thinning = (
-        f"{idx.size} of {data.t.size} samples shown (cap {max_samples}, evenly spread)"
-        if data.t.size > idx.size
-        else f"all {data.t.size} samples shown"
+        f"{idx.size} of {rows} samples shown (cap {max_samples}, evenly spread)"
+        if rows > idx.size
+        else f"all {rows} samples shown"
     )
     return (
         '<canvas id="replay-canvas" width="960" height="540"></canvas>'
@@ -520,7 +521,7 @@ def write_report(result_dir: str | Path, path: str | Path | None = None) -> Path
     MurkitInputError
         If the folder is not a readable result folder.
     """
-    data = load_result(result_dir)
+    data = load_result(result_dir, max_rows=HTML_MAX_SAMPLES)
     out = Path(path) if path is not None else data.folder / "report.html"
     atomic_write_text(out, render_report(data))
     return out

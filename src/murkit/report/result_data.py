@@ -7,6 +7,11 @@ Files read, when present: ``trajectory.csv``, ``summary.json``, ``bearings.csv``
 (runs under the assembly controller) and, for sweeps, ``bands.csv`` and ``metrics.csv``. A folder needs ``trajectory.csv`` or one of the sweep tables.
 Frames: positions ``p_nb_n`` in NED (m), quaternions ``q_nb`` scalar first (body to NED), body velocities
 ``nu`` linear first (m/s, rad/s).
+
+``load_result(folder, max_rows=N)`` reads the time tables for display: streamed, reduced to at most ``N`` rows
+by peak-preserving min/max buckets with the poses kept as real rows (:mod:`murkit.report.decimate`), in
+memory bounded by ``N`` whatever the run's length. Every row of the file is still checked (empty cells, time
+order); the figures and the HTML use it, MCAP export reads every row.
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ from __future__ import annotations
 import json
 import math
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,7 +27,8 @@ from typing import Any
 import numpy as np
 
 from murkit.errors import DataError, MurkitInputError
-from murkit.results import MODULE_FIELDS, read_csv
+from murkit.report.decimate import read_decimated
+from murkit.results import MODULE_FIELDS, printable, read_csv
 
 DEFAULT_MODULE_SIZE: tuple[float, float, float] = (0.457, 0.338, 0.254)
 """Box drawn for a module whose size ``summary.json`` does not give (length, width, height in m; about a
@@ -29,6 +36,9 @@ BlueROV2 frame). Display only: nothing physical depends on it."""
 
 CONNECTION_EVENTS: frozenset[str] = frozenset({"connect", "disconnect"})
 """Event types that change which connections exist; any other type (``docked``, ...) is only a marker."""
+
+POSE_FIELDS: frozenset[str] = frozenset({"x", "y", "z", "qw", "qx", "qy", "qz"})
+"""Module fields a decimated read keeps as real rows (positions and quaternions: the replay's poses)."""
 
 _PERCENTILE_RE = re.compile(r"^(?P<signal>.+)\.p(?P<pct>\d{1,3}(?:\.\d+)?)$")
 
@@ -178,6 +188,8 @@ class ResultData:
     inputs : dict of str to ndarray or None
         ``inputs.csv`` columns of a docking run (``<vehicle>.X``, ``.Y``, ``.N``: N, N, N m in {b}), when
         present.
+    trajectory_rows : int
+        Rows of ``trajectory.csv`` in the file (more than ``t.size`` when read decimated; 0 without it).
     """
 
     folder: Path
@@ -195,6 +207,7 @@ class ResultData:
     control: dict[str, np.ndarray] | None = None
     constraint_forces: dict[str, np.ndarray] | None = None
     inputs: dict[str, np.ndarray] | None = None
+    trajectory_rows: int = 0
 
     def module(self, name: str) -> ModuleTrack:
         """Return the track of module ``name`` (KeyError if absent)."""
@@ -234,18 +247,37 @@ def _fail(message: str, file: Path, key: str | None = None) -> DataError:
     return DataError(message, file=str(file), key=key)
 
 
-def _read_table(path: Path) -> dict[str, np.ndarray]:
+def _is_pose_column(name: str) -> bool:
+    """Position and quaternion columns: kept as real rows when decimating (poses stay consistent)."""
+    return name.rsplit(".", 1)[-1] in POSE_FIELDS and "." in name
+
+
+def _read_table(path: Path, max_rows: int | None = None) -> tuple[dict[str, np.ndarray], int, dict[str, int]]:
+    """Read one table of the folder.
+
+    Returns its columns (decimated to ``max_rows`` when given), its rows in the file, and for a decimated read
+    the first row of each column holding an empty or non-finite value (a full read keeps every row).
+    """
+    nonfinite: dict[str, int] = {}
     try:
-        columns = read_csv(path)
+        if max_rows is None:
+            columns = read_csv(path)
+            rows = next(iter(columns.values())).size if columns else 0
+            t = columns.get("t", np.zeros(0))
+            bad_t = not np.all(np.isfinite(t))
+            decreases = t.size > 1 and bool(np.any(np.diff(t) < 0.0))
+        else:
+            table = read_decimated(path, max_rows, exact=_is_pose_column)
+            columns, rows, nonfinite = table.columns, table.rows, table.nonfinite
+            bad_t = "t" in nonfinite
+            decreases = table.time_decreases_at is not None
     except (OSError, ValueError) as err:
-        raise _fail(f"cannot read the table ({err})", path) from err
-    if "t" in columns:
-        t = columns["t"]
-        if not np.all(np.isfinite(t)):
-            raise _fail("time column has empty or non-numeric entries", path, "t")
-        if t.size > 1 and np.any(np.diff(t) < 0.0):
-            raise _fail("time column decreases; rows must be in time order", path, "t")
-    return columns
+        raise _fail(f"cannot read the table ({printable(str(err))})", path) from err
+    if "t" in columns and bad_t:
+        raise _fail("time column has empty or non-numeric entries", path, "t")
+    if "t" in columns and decreases:
+        raise _fail("time column decreases; rows must be in time order", path, "t")
+    return columns, rows, nonfinite
 
 
 def _number(value: Any, file: Path, key: str) -> float:
@@ -286,8 +318,12 @@ def _indexed_columns(
 
 
 def _module_tracks(
-    columns: dict[str, np.ndarray], sizes: dict[str, tuple[float, float, float]], path: Path
+    columns: dict[str, np.ndarray],
+    sizes: dict[str, tuple[float, float, float]],
+    path: Path,
+    nonfinite: Mapping[str, int],
 ) -> tuple[ModuleTrack, ...]:
+    """One track per module; ``nonfinite`` names columns with empty cells in rows a decimated read left out."""
     names = [c[: -len(".x")] for c in columns if c.endswith(".x") and c != "t"]
     if not names:
         raise _fail("no module columns found (expected '<name>.x', '<name>.y', ...)", path)
@@ -297,7 +333,9 @@ def _module_tracks(
         if missing:
             raise _fail(f"module '{name}' lacks columns {', '.join(missing)}", path, missing[0])
         block = np.column_stack([columns[f"{name}.{f}"] for f in MODULE_FIELDS])
-        bad = ~np.all(np.isfinite(block), axis=0)
+        bad = ~np.all(np.isfinite(block), axis=0) | np.array(
+            [f"{name}.{f}" in nonfinite for f in MODULE_FIELDS]
+        )
         if np.any(bad):
             raise _fail("empty or non-finite values", path, f"{name}.{MODULE_FIELDS[int(np.argmax(bad))]}")
         q = block[:, 3:7]
@@ -481,13 +519,16 @@ def _objects(summary: dict[str, Any], file: Path) -> dict[str, tuple[float, floa
     return objects
 
 
-def load_result(result_dir: str | Path) -> ResultData:
+def load_result(result_dir: str | Path, *, max_rows: int | None = None) -> ResultData:
     """Read and validate a result folder.
 
     Parameters
     ----------
     result_dir : str or Path
         Folder written by ``murkit simulate``, ``dock``, ``demo`` or ``sweep``.
+    max_rows : int, optional
+        Read every time table (``trajectory.csv``, ``control.csv``, ...) for display, reduced to at most
+        this many rows (module docstring); ``metrics.csv`` is always read whole. Default: every row.
 
     Returns
     -------
@@ -518,7 +559,11 @@ def load_result(result_dir: str | Path) -> ResultData:
         name: folder / f"{name}.csv"
         for name in ("bearings", "bands", "metrics", "control", "constraint_forces", "inputs")
     }
-    read = {name: _read_table(p) for name, p in tables.items() if p.exists()}
+    read = {
+        name: _read_table(p, None if name == "metrics" else max_rows)[0]
+        for name, p in tables.items()
+        if p.exists()
+    }
     if not traj_path.exists() and "bands" not in read and "metrics" not in read:
         raise MurkitInputError(
             f"result folder '{folder}' holds no trajectory.csv (nor a sweep's bands.csv/metrics.csv); "
@@ -526,14 +571,15 @@ def load_result(result_dir: str | Path) -> ResultData:
         )
     modules: tuple[ModuleTrack, ...] = ()
     t = np.zeros(0)
+    rows = 0
     if traj_path.exists():
-        columns = _read_table(traj_path)
+        columns, rows, nonfinite = _read_table(traj_path, max_rows)
         if "t" not in columns:
             raise _fail("missing the time column", traj_path, "t")
         t = columns["t"]
         if t.size == 0:
             raise _fail("no data rows", traj_path)
-        modules = _module_tracks(columns, _sizes(summary, summary_path), traj_path)
+        modules = _module_tracks(columns, _sizes(summary, summary_path), traj_path, nonfinite)
     names = tuple(m.name for m in modules)
     t0 = float(t[0]) if t.size else 0.0
     t_end = float(t[-1]) if t.size else 0.0
@@ -558,4 +604,5 @@ def load_result(result_dir: str | Path) -> ResultData:
         control=read.get("control"),
         constraint_forces=read.get("constraint_forces"),
         inputs=read.get("inputs"),
+        trajectory_rows=rows,
     )

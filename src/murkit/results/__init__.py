@@ -9,13 +9,16 @@ of the run, with its status in ``summary.json``; its files are written atomicall
 from __future__ import annotations
 
 from murkit.results.files import (
+    CSV_BLOCK_ROWS,
     MODULE_FIELDS,
     RowStream,
     align_rows,
     atomic_write_bytes,
     atomic_write_text,
     format_rows,
+    iter_csv_blocks,
     module_columns,
+    printable,
     read_csv,
     trim_partial_line,
     write_csv,
@@ -34,6 +37,7 @@ from murkit.results.folder import (
 )
 
 __all__ = [
+    "CSV_BLOCK_ROWS",
     "LOCK_NAME",
     "MARKER_NAME",
     "MODULE_FIELDS",
@@ -46,8 +50,10 @@ __all__ = [
     "atomic_write_text",
     "check_out_dir",
     "format_rows",
+    "iter_csv_blocks",
     "module_columns",
     "prepare_out_dir",
+    "printable",
     "read_csv",
     "read_marker",
     "trim_partial_line",

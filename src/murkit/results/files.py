@@ -8,6 +8,7 @@ a process killed in the middle of a write (``kill -9``) can leave, and :func:`tr
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -23,6 +24,27 @@ MODULE_FIELDS: tuple[str, ...] = (
     "x", "y", "z", "qw", "qx", "qy", "qz", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", "r",
 )  # fmt: skip
 """Per-module trajectory columns, in file order (SI units, rad)."""
+
+
+def printable(text: str) -> str:
+    r"""Text safe to show on a terminal: control characters (and other non-printable ones) escaped.
+
+    A cell or column name read from a file may hold raw control bytes (an escape sequence that moves the
+    cursor or retitles the terminal); messages show them as ``\x1b``, ``\n``, ... instead.
+
+    Parameters
+    ----------
+    text : str
+        Any text.
+
+    Returns
+    -------
+    str
+        ``text`` with every non-printable character replaced by its Python escape (printable text unchanged).
+    """
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
@@ -87,16 +109,35 @@ def write_csv(path: str | os.PathLike[str], columns: Sequence[str], rows: np.nda
     atomic_write_text(path, ",".join(columns) + "\n" + format_rows(rows))
 
 
-def format_rows(rows: np.ndarray) -> str:
-    """CSV lines of a numeric block as :func:`write_csv` writes them (``%.10g``, NaN as empty).
+FORMAT_BLOCK_ROWS: int = 4096
+"""Rows formatted by one ``%`` operation in :func:`format_rows` (bounds the temporary format string)."""
 
-    Each line ends in a newline.
+
+def format_rows(rows: np.ndarray) -> str:
+    """CSV lines of a numeric block as :func:`write_csv` writes them (``%.10g``, NaN and inf as empty).
+
+    Each line ends in a newline. The block is formatted by one C-level ``%`` operation per
+    :data:`FORMAT_BLOCK_ROWS` rows (a line template repeated for every row) instead of one Python
+    formatting call per value; non-finite values are then blanked, which is exact because a finite number
+    formatted with ``%g`` never contains ``nan`` or ``inf``.
 
     Parameters
     ----------
     rows : (k, columns) array
     """
-    return "".join(",".join("" if not math.isfinite(v) else f"{v:.10g}" for v in row) + "\n" for row in rows)
+    rows = np.atleast_2d(np.asarray(rows, dtype=float))
+    m, k = rows.shape
+    if m == 0 or k == 0:
+        return "\n" * m
+    line = ",".join(["%.10g"] * k) + "\n"
+    parts = []
+    for start in range(0, m, FORMAT_BLOCK_ROWS):
+        block = rows[start : start + FORMAT_BLOCK_ROWS]
+        parts.append((line * block.shape[0]) % tuple(block.ravel().tolist()))
+    text = "".join(parts)
+    if not np.all(np.isfinite(rows)):
+        text = text.replace("-inf", "").replace("inf", "").replace("nan", "")
+    return text
 
 
 class RowStream:
@@ -142,19 +183,88 @@ def _complete_lines(fh: Iterable[str]) -> Iterator[str]:
             yield line
 
 
+CSV_BLOCK_ROWS: int = 16384
+"""Most rows parsed at a time by :func:`iter_csv_blocks`."""
+
+CSV_BLOCK_VALUES: int = 1 << 20
+"""Most values parsed at a time by :func:`iter_csv_blocks` (8 MB of doubles; 3,500 rows of 300 columns)."""
+
+
+def _parse_lines(lines: list[str]) -> np.ndarray:
+    """Parse complete CSV lines of numbers into a (k, columns) array; empty cells become NaN.
+
+    Empty cells are spelled ``nan`` first so that NumPy's C parser (``loadtxt``) reads the block; anything it
+    refuses (a word in a cell, a ragged row) is read by ``genfromtxt`` as before, which gives NaN for a cell
+    that is not a number.
+    """
+    text = "\n" + "".join(lines)
+    text = (
+        text.replace(",,", ",nan,").replace(",,", ",nan,").replace("\n,", "\nnan,").replace(",\n", ",nan\n")
+    )
+    try:
+        return np.loadtxt(io.StringIO(text), delimiter=",", dtype=float, ndmin=2, comments=None)
+    except ValueError:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=".*Empty input file", category=UserWarning)
+            return np.genfromtxt(lines, delimiter=",", dtype=float, ndmin=2)
+
+
+def iter_csv_blocks(
+    path: str | os.PathLike[str], block_rows: int = CSV_BLOCK_ROWS, block_values: int = CSV_BLOCK_VALUES
+) -> tuple[list[str], Iterator[np.ndarray]]:
+    """The header of a numeric CSV and its complete rows, parsed ``block_rows`` at a time (bounded memory).
+
+    Parameters
+    ----------
+    path : path-like
+        The file (the layout :func:`write_csv` writes).
+    block_rows : int
+        Most rows per block.
+    block_values : int
+        Most values per block (rows times columns), so that wide tables are read in shorter blocks.
+
+    Returns
+    -------
+    header : list of str
+        Column names.
+    blocks : iterator of (k, columns) arrays
+        Consecutive rows, ``k <= block_rows``; empty cells are NaN. A last line without its newline (a row
+        cut by ``kill -9``) is dropped, as :func:`read_csv` drops it.
+    """
+    with open(path, encoding="utf-8") as fh:
+        header = fh.readline().strip().split(",")
+    rows_per_block = max(1, min(int(block_rows), int(block_values) // max(len(header), 1)))
+
+    def blocks() -> Iterator[np.ndarray]:
+        with open(path, encoding="utf-8") as fh:
+            fh.readline()
+            lines: list[str] = []
+            for line in _complete_lines(fh):
+                if line.strip():
+                    lines.append(line)
+                if len(lines) >= rows_per_block:
+                    yield _parse_lines(lines)
+                    lines = []
+            if lines:
+                yield _parse_lines(lines)
+
+    return header, blocks()
+
+
 def read_csv(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
     """Read a numeric CSV with a header into columns (empty cells become NaN).
 
     Every row murkit writes ends with a newline, and streamed files are appended whole lines at a time; a last
     line without its newline can only be the part of a row written when the process was killed (``kill -9``,
-    power loss) and is dropped: the table read is the complete rows.
+    power loss) and is dropped: the table read is the complete rows. The rows are parsed in blocks
+    (:func:`iter_csv_blocks`), so the memory needed is the table's doubles plus one block.
     """
-    with open(path, encoding="utf-8") as fh, warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message=".*Empty input file", category=UserWarning)
-        header = fh.readline().strip().split(",")
-        data = np.genfromtxt(_complete_lines(fh), delimiter=",", dtype=float, ndmin=2)
-    if data.size == 0:
-        data = np.zeros((0, len(header)))
+    header, blocks = iter_csv_blocks(path)
+    parts = [b for b in blocks if b.size]
+    for b in parts:
+        if b.shape[1] != len(header):
+            raise ValueError(f"rows have {b.shape[1]} fields but the header has {len(header)}")
+    data = np.vstack(parts) if parts else np.zeros((0, len(header)))
     return {name: data[:, i] for i, name in enumerate(header)}
 
 

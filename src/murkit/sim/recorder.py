@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from murkit.errors import ScenarioError
+from murkit.results import format_rows
 from murkit.sim.rows import RESULT_FILES, RowLayout
 from murkit.sim.trajectory import Trajectory
 
@@ -240,6 +241,9 @@ class Recorder:
 def format_csv_block(rows: np.ndarray) -> str:
     """CSV lines of a block of rows, formatted as :func:`murkit.results.write_csv` formats them.
 
+    The one formatter of result rows, :func:`murkit.results.format_rows` (vectorised: one ``%`` operation
+    per few thousand rows), so streamed and atomically written files are byte for byte the same.
+
     Parameters
     ----------
     rows : (k, columns) array
@@ -247,9 +251,7 @@ def format_csv_block(rows: np.ndarray) -> str:
     """
     if rows.shape[0] == 0:
         return ""
-    line = ",".join(["%.10g"] * rows.shape[1])
-    text = "\n".join(line % tuple(r) for r in rows.tolist()) + "\n"
-    return text.replace("-inf", "").replace("inf", "").replace("nan", "")
+    return format_rows(rows)
 
 
 class StreamWriter:

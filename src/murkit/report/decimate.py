@@ -1,0 +1,226 @@
+"""Reading a long table for display: streamed, reduced to a few thousand rows that keep every peak.
+
+A figure a thousand pixels wide cannot show more than a few thousand points per line, and an hour of a
+sixteen-module run is 720,000 rows of 300 columns (1.7 GB of doubles). :func:`read_decimated` reads such a
+table in blocks (:func:`murkit.results.iter_csv_blocks`) and keeps ``max_rows`` rows:
+
+- ``t`` and the *exact* columns (poses: positions and quaternions, which must stay consistent for the replay)
+  at ``max_rows`` real rows evenly spread over the file, first and last included (:func:`pick_rows`, the
+  frames the HTML replay has always shown);
+- for every other column, the minimum and maximum of each bucket of rows between every second pick, in the
+  order they occur, in the bucket's two output rows (min/max decimation, as oscilloscopes and plotting
+  libraries draw long signals), so a one-sample spike stays in the figure, drawn at most one bucket (two
+  output steps) from its time.
+
+A position changes between two picks by at most its speed times their spacing, about one pixel of the time
+axis, so positions lose nothing visible by being sampled exactly. Memory is one block of rows plus the
+reduced table, whatever the file's length; time is linear in the rows. A table of at most ``max_rows`` rows
+is returned whole.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Collection
+from dataclasses import dataclass
+
+import numpy as np
+
+from murkit.results import CSV_BLOCK_ROWS, iter_csv_blocks
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class DecimatedTable:
+    """A table reduced for display, with what was checked on every row of the file.
+
+    Parameters
+    ----------
+    columns : dict of str to (M,) ndarray
+        The kept rows, ``M <= max_rows`` (the whole table when it is that short).
+    rows : int
+        Rows in the file.
+    nonfinite : dict of str to int
+        For each column, the first row (0-based, in the file) holding an empty or non-finite value; columns
+        without one are absent.
+    time_decreases_at : int or None
+        The first row whose ``t`` is smaller than the row before it (None: ``t`` never decreases, or no ``t``).
+    """
+
+    columns: dict[str, np.ndarray]
+    rows: int
+    nonfinite: dict[str, int]
+    time_decreases_at: int | None
+
+
+def pick_rows(n: int, max_rows: int) -> np.ndarray:
+    """The rows a decimated read keeps as real rows: ``max_rows`` (made even) evenly spread, first and last.
+
+    The same rows as :func:`murkit.report.geometry.downsample_indices` for an even cap.
+
+    Parameters
+    ----------
+    n : int
+        Rows in the table (more than ``max_rows``).
+    max_rows : int
+        Most rows kept (at least 2).
+
+    Returns
+    -------
+    (M,) ndarray of int
+        Strictly increasing row indices, ``M`` even.
+    """
+    cap = max(2, int(max_rows) - int(max_rows) % 2)
+    picks = np.unique(np.round(np.linspace(0, n - 1, cap)).astype(np.int64))
+    return picks if picks.size % 2 == 0 else picks[:-1]  # (n > cap: unique keeps every pick)
+
+
+class _Buckets:
+    """Streaming reduction: real rows at ``picks``, min/max of the other columns per pair of picks.
+
+    Output rows ``2j`` and ``2j + 1`` sit at rows ``picks[2j]`` and ``picks[2j + 1]`` of the file; their
+    min/max columns hold the extremes of the bucket of rows ``picks[2j] .. picks[2j + 2] - 1`` (the last
+    bucket runs to the end), the one that occurs first in the first of the two rows.
+    """
+
+    def __init__(self, width: int, picks: np.ndarray, n: int, exact: np.ndarray) -> None:
+        self.picks = picks
+        self.ends = np.append(picks[2::2], n)  # one past the last row of each bucket
+        self.exact = exact  # (width,) bool: columns kept as real rows
+        self.real: list[np.ndarray] = []
+        self.out: list[np.ndarray] = []
+        self.width = width
+        self._reset()
+
+    def _reset(self) -> None:
+        self.lo = np.full(self.width, np.inf)
+        self.hi = np.full(self.width, -np.inf)
+        self.ilo = np.zeros(self.width, dtype=np.int64)
+        self.ihi = np.zeros(self.width, dtype=np.int64)
+
+    def add(self, block: np.ndarray, offset: int) -> None:
+        """Fold rows ``offset .. offset + len(block) - 1`` of the file into the buckets."""
+        k = block.shape[0]
+        lo, hi = np.searchsorted(self.picks, [offset, offset + k])
+        self.real.extend(block[self.picks[lo:hi] - offset])
+        start = 0
+        while start < k:
+            end = min(int(self.ends[len(self.out) // 2]) - offset, k)
+            self._fold(block[start:end], offset + start)
+            start = end
+            if offset + end == self.ends[len(self.out) // 2]:
+                self._close()
+
+    def _fold(self, seg: np.ndarray, offset: int) -> None:
+        finite = np.isfinite(seg)
+        low = np.where(finite, seg, np.inf)
+        k_lo = np.argmin(low, axis=0)
+        cols = np.arange(seg.shape[1])
+        v_lo = low[k_lo, cols]
+        del low
+        high = np.where(finite, seg, -np.inf)
+        k_hi = np.argmax(high, axis=0)
+        v_hi = high[k_hi, cols]
+        better_lo, better_hi = v_lo < self.lo, v_hi > self.hi
+        self.lo = np.where(better_lo, v_lo, self.lo)
+        self.hi = np.where(better_hi, v_hi, self.hi)
+        self.ilo = np.where(better_lo, k_lo + offset, self.ilo)
+        self.ihi = np.where(better_hi, k_hi + offset, self.ihi)
+
+    def _close(self) -> None:
+        empty = ~np.isfinite(self.lo)  # every value of the column in the bucket was empty
+        lo = np.where(empty, np.nan, self.lo)
+        hi = np.where(empty, np.nan, self.hi)
+        lo_first = self.ilo <= self.ihi
+        self.out += [np.where(lo_first, lo, hi), np.where(lo_first, hi, lo)]
+        self._reset()
+
+    def table(self) -> np.ndarray:
+        """The reduced rows: real values in the exact columns, extremes in the others."""
+        extremes = np.vstack(self.out)
+        return np.where(self.exact, np.vstack(self.real), extremes)
+
+
+def count_rows(path: str | os.PathLike[str]) -> int:
+    """Complete data rows of a CSV (newline-terminated lines after the header), counted in 1 MB blocks."""
+    lines = 0
+    with open(path, "rb") as fh:
+        while block := fh.read(1 << 20):
+            lines += block.count(b"\n")
+    return max(lines - 1, 0)
+
+
+def read_decimated(
+    path: str | os.PathLike[str],
+    max_rows: int,
+    *,
+    exact: Callable[[str], bool] | Collection[str] = (),
+    block_rows: int = CSV_BLOCK_ROWS,
+    rows: int | None = None,
+) -> DecimatedTable:
+    """Read a numeric CSV reduced to at most ``max_rows`` rows by peak-preserving min/max buckets.
+
+    Parameters
+    ----------
+    path : path-like
+        The table (header row, then numbers; :func:`murkit.results.write_csv` layout).
+    max_rows : int
+        Most rows returned (at least 2); a table this short is returned whole.
+    exact : callable or collection of str
+        Columns kept as real rows (at :func:`pick_rows`) instead of min/max; ``t`` always is.
+    block_rows : int
+        Most rows parsed at a time (bounds the memory).
+    rows : int, optional
+        The table's row count when known (default: counted first, :func:`count_rows`).
+
+    Returns
+    -------
+    DecimatedTable
+
+    Raises
+    ------
+    OSError
+        If the file cannot be read.
+    ValueError
+        If a row has another number of fields than the header.
+    """
+    max_rows = max(int(max_rows), 2)
+    total = count_rows(path) if rows is None else int(rows)
+    header, blocks = iter_csv_blocks(path, block_rows)
+    keep_exact = exact if callable(exact) else set(exact).__contains__
+    is_exact = np.array([name == "t" or keep_exact(name) for name in header], dtype=bool)
+    whole = total <= max_rows
+    buckets = None if whole else _Buckets(len(header), pick_rows(total, max_rows), total, is_exact)
+    kept: list[np.ndarray] = []
+    nonfinite: dict[str, int] = {}
+    t_col = header.index("t") if "t" in header else None
+    decreases: int | None = None
+    offset, t_prev = 0, -np.inf
+    for block in blocks:
+        if block.shape[1] != len(header):
+            raise ValueError(f"rows have {block.shape[1]} fields but the header has {len(header)}")
+        if offset + block.shape[0] > total:  # the file grew since it was counted
+            block = block[: total - offset]
+        bad = ~np.isfinite(block)
+        for c in np.flatnonzero(bad.any(axis=0)):
+            nonfinite.setdefault(header[c], offset + int(np.argmax(bad[:, c])))
+        if t_col is not None and decreases is None and block.shape[0]:
+            down = np.flatnonzero(np.diff(np.concatenate([[t_prev], block[:, t_col]])) < 0.0)
+            decreases = offset + int(down[0]) if down.size else None
+            t_prev = float(block[-1, t_col])
+        if buckets is None:
+            kept.append(block)
+        else:
+            buckets.add(block, offset)
+        offset += block.shape[0]
+    if buckets is not None and offset == total:
+        data = buckets.table()
+    elif buckets is not None:  # blank lines were counted but are no rows: read again with the true count
+        return read_decimated(path, max_rows, exact=exact, block_rows=block_rows, rows=offset)
+    else:
+        data = np.vstack(kept) if kept else np.zeros((0, len(header)))
+    return DecimatedTable(
+        columns={name: data[:, i] for i, name in enumerate(header)},
+        rows=offset,
+        nonfinite=nonfinite,
+        time_decreases_at=decreases,
+    )
