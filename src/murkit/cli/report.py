@@ -26,14 +26,18 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Write the report files and print where they are."""
     from murkit.cli.common import write_mcap_file
-    from murkit.report import write_figures, write_report
+    from murkit.report import HTML_MAX_SAMPLES, load_result, render_report, write_figures
+    from murkit.results import atomic_write_text
 
     options = mcap_options(args)
-    html_path = write_report(args.dir)
+    # one streamed, peak-preserving read of the folder serves the page and the figures (bounded memory)
+    data = load_result(args.dir, max_rows=HTML_MAX_SAMPLES)
+    html_path = data.folder / "report.html"
+    atomic_write_text(html_path, render_report(data))
     size_mb = html_path.stat().st_size / 1e6
     print(f"report:  {html_path} ({size_mb:.1f} MB, self-contained)")
     if not args.no_figures:
-        figures = write_figures(args.dir)
+        figures = write_figures(args.dir, data=data)
         print(f"figures: {len(figures)} PNG files in {figures[0].parent}" if figures else "figures: none")
     if args.mcap:
         print(f"mcap:    {write_mcap_file(args.dir, None, options)} ({options['flavour']})")

@@ -46,10 +46,11 @@ _STATE_FIGURES: dict[str, tuple[str, list[tuple[str, str, int, float]]]] = {
 
 _TRAJECTORY_FIGURES = frozenset({"positions", "attitude", "velocities", "north_east"})
 
-FIGURE_MAX_ROWS: int = 4000
-"""Most rows of a time table drawn per line: 2,000 min/max buckets for an axis about 1,000 pixels wide (7 in
-at 150 dpi), read streamed and peak-preserving (:mod:`murkit.report.decimate`), so a figure of an hour-long
-run costs what one of a minute costs."""
+FIGURE_MAX_ROWS: int = 2000
+"""Most rows of a time table drawn per line: 1,000 min/max buckets, one per pixel of an axis about 1,000
+pixels wide (7 in at 150 dpi), read streamed and peak-preserving (:mod:`murkit.report.decimate`), so a
+figure of an hour-long run costs what one of a minute costs. The same cap as the HTML's, so ``murkit report``
+reads the folder once for both."""
 
 MAX_BAND_PANELS: int = 12
 """Sweep band signals drawn in ``bands.png`` (the first ones in file order)."""
@@ -215,7 +216,11 @@ FIGURE_NAMES: tuple[str, ...] = (
 
 
 def write_figures(
-    result_dir: str | Path, only: Collection[str] | None = None, *, max_rows: int = FIGURE_MAX_ROWS
+    result_dir: str | Path,
+    only: Collection[str] | None = None,
+    *,
+    max_rows: int = FIGURE_MAX_ROWS,
+    data: ResultData | None = None,
 ) -> list[Path]:
     """Write the PNG figures of a result folder into ``result_dir/figures/``.
 
@@ -228,6 +233,8 @@ def write_figures(
     max_rows : int
         Most rows of each time table drawn (:data:`FIGURE_MAX_ROWS`; longer tables are reduced to min/max
         buckets, so no peak is lost).
+    data : ResultData, optional
+        The folder already loaded (``load_result(result_dir, max_rows=...)``); default: read it here.
 
     Returns
     -------
@@ -243,7 +250,8 @@ def write_figures(
     unknown = wanted - set(FIGURE_NAMES)
     if unknown:
         raise MurkitInputError(f"unknown figure(s) {sorted(unknown)}; choose from {', '.join(FIGURE_NAMES)}")
-    data = load_result(result_dir, max_rows=max_rows)
+    if data is None:
+        data = load_result(result_dir, max_rows=max_rows)
     out = data.folder / "figures"
     out.mkdir(exist_ok=True)
     makers: dict[str, Callable[[ResultData, Path], Path | None]] = {

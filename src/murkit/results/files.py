@@ -198,10 +198,12 @@ def _parse_lines(lines: list[str]) -> np.ndarray:
     that is not a number.
     """
     text = "\n" + "".join(lines)
-    text = (
-        text.replace(",,", ",nan,").replace(",,", ",nan,").replace("\n,", "\nnan,").replace(",\n", ",nan\n")
-    )
+    empty_cells = ",," in text or ",\n" in text or "\n," in text
     try:
+        if not empty_cells:
+            return np.loadtxt(lines, delimiter=",", dtype=float, ndmin=2, comments=None)
+        text = text.replace(",,", ",nan,").replace(",,", ",nan,").replace("\n,", "\nnan,")
+        text = text.replace(",\n", ",nan\n")
         return np.loadtxt(io.StringIO(text), delimiter=",", dtype=float, ndmin=2, comments=None)
     except ValueError:
         with warnings.catch_warnings():
