@@ -22,8 +22,8 @@ BLOCK = 20_000  # rows written at a time
 
 
 def spike_row(k: int, n: int) -> int:
-    """The row of module ``k``'s spike (away from any regular sampling grid)."""
-    return (n // 3 + 7919 * (k + 1)) % n
+    """The row of module ``k``'s spike: for the tables of the tests, never one of the evenly spread rows."""
+    return (n // 3 + 7919 * (k + 1) + 2) % n
 
 
 def states(t: np.ndarray, k: int, n: int, rows: np.ndarray) -> np.ndarray:

@@ -71,6 +71,7 @@ def test_decimated_read_keeps_every_peak_and_the_real_poses(tmp_path: Path) -> N
         else:
             assert values.max() == full[name].max() and values.min() == full[name].min(), name
     for k in range(2):
+        assert spike_row(k, n) not in picks  # an even sampling would miss it
         assert table.columns[f"M{k}.w"].max() == SPIKE
         assert full[f"M{k}.w"][spike_row(k, n)] == SPIKE
         # the spike is drawn inside its bucket: within two output steps of its true time
