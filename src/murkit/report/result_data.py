@@ -244,7 +244,10 @@ def percentile_groups(columns: dict[str, np.ndarray]) -> dict[str, dict[float, n
 
 
 def _fail(message: str, file: Path, key: str | None = None) -> DataError:
-    return DataError(message, file=str(file), key=key)
+    """The error of a bad folder; text copied from its files (names, cells) has control bytes escaped."""
+    return DataError(
+        printable(message), file=printable(str(file)), key=None if key is None else printable(key)
+    )
 
 
 def _is_pose_column(name: str) -> bool:

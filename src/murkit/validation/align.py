@@ -14,6 +14,7 @@ import numpy as np
 
 from murkit.errors import DataError
 from murkit.validation.kalman import unwrap_finite
+from murkit.validation.messages import number
 
 TIME_MATCH_TOL: float = 1e-9
 """Two time stamps closer than this (s) are the same instant (float round-off of grids built from a step)."""
@@ -55,7 +56,7 @@ def check_time(t: np.ndarray, *, key: str = "t", file: str | None = None, min_po
     if np.any(step <= 0.0):
         k = int(np.argmax(step <= 0.0)) + 1
         raise DataError(
-            f"time is not strictly increasing at sample {k} ({t[k - 1]!r} s then {t[k]!r} s)",
+            f"time is not strictly increasing at sample {k} ({number(t[k - 1], 's')} then {number(t[k], 's')})",
             file=file,
             key=key,
         )
@@ -67,7 +68,7 @@ def median_step(t: np.ndarray) -> float:
     return float(np.median(np.diff(np.asarray(t, dtype=float))))
 
 
-def common_grid(times: Iterable[np.ndarray], dt: float) -> np.ndarray:
+def common_grid(times: Iterable[np.ndarray], dt: float, *, file: str | None = None) -> np.ndarray:
     """Uniform grid of step ``dt`` over the interval that every stream covers.
 
     Parameters
@@ -76,6 +77,8 @@ def common_grid(times: Iterable[np.ndarray], dt: float) -> np.ndarray:
         Strictly increasing time stamps of each stream, s (on one clock).
     dt : float
         Grid step, s.
+    file : str, optional
+        The file (or files) the streams come from, named in the error message.
 
     Returns
     -------
@@ -88,13 +91,14 @@ def common_grid(times: Iterable[np.ndarray], dt: float) -> np.ndarray:
         If ``dt`` is not positive or the streams overlap for fewer than 2 grid points.
     """
     if not (np.isfinite(dt) and dt > 0.0):
-        raise DataError(f"grid step must be positive, got {dt!r} s", key="dt")
+        raise DataError(f"grid step must be positive, got {number(dt, 's')}", key="dt")
     spans = [(float(t[0]), float(t[-1])) for t in times]
     t0 = max(s[0] for s in spans)
     t1 = min(s[1] for s in spans)
     if t1 - t0 < dt * (1.0 - 1e-9):
         raise DataError(
             f"the streams overlap only on [{t0:.6g}, {t1:.6g}] s, less than one grid step of {dt:.6g} s",
+            file=file,
             key="t",
         )
     n = int(np.floor((t1 - t0) / dt + 1e-9)) + 1
@@ -179,6 +183,7 @@ def align_commands_and_poses(
     cmd_clock_offset: float = 0.0,
     angle_columns: Iterable[str] = (),
     max_gap: float | None = None,
+    file: str | None = None,
 ) -> dict[str, np.ndarray]:
     """Put commands (zero-order hold) and poses (linear) on one time grid (spec 04, "Data logs").
 
@@ -200,6 +205,8 @@ def align_commands_and_poses(
         Pose columns that are angles (unwrapped before interpolation).
     max_gap : float, optional
         Pose gaps longer than this (s) give NaN instead of a bridge (see :func:`resample_linear`).
+    file : str, optional
+        The log (bag or file) the streams come from, named in every error message.
 
     Returns
     -------
@@ -211,15 +218,19 @@ def align_commands_and_poses(
     DataError
         If a time column is not strictly increasing, lengths disagree or the streams do not overlap.
     """
-    tc = check_time(np.asarray(t_cmd, dtype=float) + cmd_clock_offset, key="t_cmd")
-    tp = check_time(t_pose, key="t_pose")
+    tc = check_time(np.asarray(t_cmd, dtype=float) + cmd_clock_offset, key="t_cmd", file=file)
+    tp = check_time(t_pose, key="t_pose", file=file)
     for name, col in commands.items():
         if np.shape(col) != tc.shape:
-            raise DataError(f"has {np.size(col)} samples but the command time has {tc.size}", key=name)
+            raise DataError(
+                f"has {np.size(col)} samples but the command time has {tc.size}", file=file, key=name
+            )
     for name, col in poses.items():
         if np.shape(col) != tp.shape:
-            raise DataError(f"has {np.size(col)} samples but the pose time has {tp.size}", key=name)
-    grid = common_grid([tc, tp], median_step(tp) if dt is None else dt)
+            raise DataError(
+                f"has {np.size(col)} samples but the pose time has {tp.size}", file=file, key=name
+            )
+    grid = common_grid([tc, tp], median_step(tp) if dt is None else dt, file=file)
     angles = set(angle_columns)
     out: dict[str, np.ndarray] = {"t": grid}
     for name, col in commands.items():

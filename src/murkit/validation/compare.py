@@ -24,6 +24,7 @@ from murkit.errors import DataError
 from murkit.validation.align import check_time, common_grid, median_step, resample_linear
 from murkit.validation.kalman import HEADING_NOISE, POSITION_NOISE, KinematicNoise, estimate_planar_motion
 from murkit.validation.markers import marker_columns
+from murkit.validation.messages import printable
 from murkit.validation.readers import column_unit
 from murkit.validation.similarity import DtwResult, PeakToPeak, PearsonResult, dtw, mse, peak_to_peak, pearson
 
@@ -454,7 +455,7 @@ def format_table(comparison: Comparison) -> str:
     head = ["signal", "unit", "DTW mu", "Pearson R", "MSE", "p2p sim", "p2p meas"]
     rows = [
         [
-            s.signal,
+            printable(s.signal),
             s.unit,
             num(s.dtw.mean_distance),
             str(s.pearson),
@@ -474,8 +475,9 @@ def format_table(comparison: Comparison) -> str:
     )
     notes = [footer]
     if comparison.estimated:
-        notes.append("estimated from the measured poses (RTS smoother): " + ", ".join(comparison.estimated))
+        estimated = ", ".join(printable(n) for n in comparison.estimated)
+        notes.append(f"estimated from the measured poses (RTS smoother): {estimated}")
     undefined = [s for s in comparison.signals if not s.pearson.defined]
     for s in undefined:
-        notes.append(f"Pearson R of {s.signal} is undefined: {s.pearson.undefined_reason}")
+        notes.append(f"Pearson R of {printable(s.signal)} is undefined: {s.pearson.undefined_reason}")
     return "\n".join([*lines, "", *notes])

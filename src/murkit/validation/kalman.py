@@ -27,6 +27,7 @@ import numpy as np
 from filterpy.kalman import KalmanFilter
 
 from murkit.errors import DataError
+from murkit.validation.messages import number
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -52,7 +53,7 @@ class KinematicNoise:
         for field in ("measurement_std", "accel_psd", "initial_rate_std"):
             value = getattr(self, field)
             if not (np.isfinite(value) and value > 0.0):
-                raise DataError(f"{field} must be a positive finite number, got {value!r}", key=field)
+                raise DataError(f"{field} must be a positive finite number, got {number(value)}", key=field)
 
 
 POSITION_NOISE = KinematicNoise(measurement_std=1e-3, accel_psd=0.05, initial_rate_std=1.0)
@@ -121,14 +122,20 @@ def _as_measurements(t: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarr
     if z.ndim == 1:
         z = z[:, None]
     if t.ndim != 1 or z.ndim != 2 or z.shape[0] != t.shape[0]:
-        raise DataError(f"times ({t.shape}) and measurements ({z.shape}) do not match", key="t")
+        raise DataError(
+            f"times (shape {' x '.join(map(str, t.shape))}) and measurements (shape "
+            f"{' x '.join(map(str, z.shape))}) do not match",
+            key="t",
+        )
     if t.size < 2:
         raise DataError(f"need at least 2 samples, got {t.size}", key="t")
     if not np.all(np.isfinite(t)):
         raise DataError("time stamps must be finite", key="t")
     if np.any(np.diff(t) <= 0.0):
         k = int(np.argmax(np.diff(t) <= 0.0))
-        raise DataError(f"time is not strictly increasing at sample {k + 1} (t = {t[k + 1]!r} s)", key="t")
+        raise DataError(
+            f"time is not strictly increasing at sample {k + 1} (t = {number(t[k + 1], 's')})", key="t"
+        )
     if not np.any(np.all(np.isfinite(z), axis=1)):
         raise DataError("no valid measurement (every row has NaN)", key="z")
     return t, z

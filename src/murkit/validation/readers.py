@@ -50,6 +50,7 @@ from murkit.errors import DataError
 from murkit.formats.yaml_io import check_regular_file
 from murkit.kinematics.rotations import euler_from_quat_np
 from murkit.validation.align import align_commands_and_poses, check_time
+from murkit.validation.messages import printable
 
 MIN_POINTS: int = 3
 """Fewest samples a run must have by default (a rate needs two, a comparison a few more)."""
@@ -99,7 +100,7 @@ def read_run_csv(
         Naming the file and the column for an unreadable file, missing or duplicate columns, a non-numeric
         cell, NaN, a non-monotonic time column or too few rows.
     """
-    name = str(path)
+    name = printable(str(path))
     check_regular_file(
         path, file=name, max_bytes=MAX_CSV_BYTES, error=DataError, what="CSV file", missing="file not found"
     )
@@ -113,9 +114,9 @@ def read_run_csv(
             f"file is not UTF-8 text (binary data, or another encoding?) at byte {err.start}", file=name
         ) from None
     except csv.Error as err:  # a cell over the field limit, a NUL byte, broken quoting
-        raise DataError(f"not a readable CSV file: {err}", file=name) from None
+        raise DataError(f"not a readable CSV file: {printable(str(err))}", file=name) from None
     except OSError as err:
-        raise DataError(f"cannot read the file ({err})", file=name) from None
+        raise DataError(f"cannot read the file ({printable(str(err))})", file=name) from None
     rows = [r for r in rows if r and any(cell.strip() for cell in r)]
     if not rows:
         raise DataError("the file is empty (no header row)", file=name)
@@ -123,12 +124,16 @@ def read_run_csv(
     for k, h in enumerate(header):
         if not h:
             raise DataError(f"column {k + 1} has an empty name", file=name)
+        if not h.isprintable():
+            raise DataError(f"column {k + 1} has control characters in its name ({printable(h)})", file=name)
     dupes = sorted({h for h in header if header.count(h) > 1})
     if dupes:
         raise DataError("duplicate column name", file=name, key=dupes[0])
     for want in ("t", *required):
         if want not in header:
-            raise DataError(f"required column is missing (columns: {', '.join(header)})", file=name, key=want)
+            raise DataError(
+                f"required column is missing (columns: {', '.join(header)})", file=name, key=printable(want)
+            )
     body = rows[1:]
     if len(body) < min_points:
         raise DataError(f"too few samples: {len(body)} (need at least {min_points})", file=name, key="t")
@@ -142,7 +147,9 @@ def read_run_csv(
             try:
                 data[r, c] = float(text) if text else math.nan
             except ValueError:
-                raise DataError(f"line {line}: '{text}' is not a number", file=name, key=header[c]) from None
+                raise DataError(
+                    f"line {line}: '{printable(text)}' is not a number", file=name, key=header[c]
+                ) from None
     allowed = set(allow_nan)
     columns = {h: data[:, c] for c, h in enumerate(header)}
     for h, col in columns.items():
@@ -382,7 +389,9 @@ def bag_run_columns(
         cmds = read_bag_commands(path, pwm_topic)
         t_cmd = cmds.t
         cmd_cols = {f"{name}.pwm{k + 1}": cmds.values[:, k] for k in range(cmds.values.shape[1])}
-    return align_commands_and_poses(t_cmd, cmd_cols, poses.t, pose_cols, dt=dt, angle_columns=angles)
+    return align_commands_and_poses(
+        t_cmd, cmd_cols, poses.t, pose_cols, dt=dt, angle_columns=angles, file=printable(str(path))
+    )
 
 
 def column_unit(column: str) -> str:
