@@ -21,6 +21,10 @@ from murkit.errors import MurkitInputError
 OUTPUT_FILE: str = "comparison.json"
 """The scores, in the output folder."""
 
+DEFAULT_WINDOW_S: float = 2.0
+"""The default DTW window, s: :data:`murkit.validation.compare.DEFAULT_WINDOW_S` (kept here so that building
+the parser does not import the validation stack; a test checks the two agree)."""
+
 
 def register(sub: Any) -> None:
     """Add the ``compare`` subcommand."""
@@ -42,7 +46,15 @@ def register(sub: Any) -> None:
         "and rates present in both runs)",
     )  # fmt: skip
     parser.add_argument("--dt", type=float, help="common grid step, s (default: the coarser run's step)")
-    parser.add_argument("--window-s", type=float, help="DTW warping window, s (default: none)")
+    window = parser.add_mutually_exclusive_group()
+    window.add_argument(
+        "--window-s", type=float, default=DEFAULT_WINDOW_S,
+        help=f"DTW warping window, s (default {DEFAULT_WINDOW_S:g} s: linear in the run's length)",
+    )  # fmt: skip
+    window.add_argument(
+        "--no-window", action="store_true",
+        help="unconstrained DTW (time quadratic in the run's length, memory bounded; progress on a terminal)",
+    )  # fmt: skip
     parser.add_argument(
         "--align-start", action="store_true", help="shift the measured time so that both runs start together"
     )
@@ -103,13 +115,14 @@ def run(args: argparse.Namespace) -> int:
         measured,
         args.signals,
         dt=args.dt,
-        window_s=args.window_s,
+        window_s=None if args.no_window else args.window_s,
         measured_time_shift=shift,
         marker_offsets=_markers(args.marker),
         position_noise=noise_pos,
         heading_noise=noise_yaw,
         sim_file=args.sim,
         measured_file=args.measured,
+        progress=sys.stderr.isatty(),
     )
     figures = {figure_name(s.signal): overlay_png(comparison, s) for s in comparison.signals}
     document = {

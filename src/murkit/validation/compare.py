@@ -19,14 +19,24 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from murkit.errors import DataError
 from murkit.validation.align import check_time, common_grid, median_step, resample_linear
 from murkit.validation.kalman import HEADING_NOISE, POSITION_NOISE, KinematicNoise, estimate_planar_motion
 from murkit.validation.markers import marker_columns
-from murkit.validation.messages import printable
+from murkit.validation.messages import number, printable
 from murkit.validation.readers import column_unit
-from murkit.validation.similarity import DtwResult, PeakToPeak, PearsonResult, dtw, mse, peak_to_peak, pearson
+from murkit.validation.similarity import (
+    DtwResult,
+    PeakToPeak,
+    PearsonResult,
+    dtw,
+    dtw_cells,
+    mse,
+    peak_to_peak,
+    pearson,
+)
 
 SPEED_FIELD: str = "speed"
 """Derived planar speed ``sqrt(u^2 + v^2)``, m/s."""
@@ -42,6 +52,17 @@ ESTIMATED_FIELDS: tuple[str, ...] = ("u", "v", "r")
 
 MIN_GRID_POINTS: int = 3
 """Fewest common grid points a comparison needs."""
+
+DEFAULT_WINDOW_S: float = 2.0
+"""DTW warping window used when none is given, s (Sakoe–Chiba band ``|t_i - t_j| <= 2 s``). A simulated and
+a measured run of the same manoeuvre are out of step by a fraction of a second to a second (thruster lag,
+a start detected late); a band of 2 s admits that and keeps the work linear in the run's length (40,000
+samples at 5 ms: 32 million cells instead of 1.6 billion). Runs shorter than the band are compared without
+one (``window`` is then None). ``window_s=None`` asks for the unconstrained DTW explicitly."""
+
+PROGRESS_CELLS: int = 20_000_000
+"""Comparisons whose DTW evaluates more cost-matrix cells than this (a second or more) show a progress bar
+when asked to (``progress=True``; the command line does on a terminal)."""
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -320,13 +341,23 @@ def _overlap_grid(
         ) from None
 
 
+def _window_samples(window_s: float | None, step: float, points: int) -> int | None:
+    """The DTW window ``eps`` in grid samples, or None when unconstrained (or as wide as the grid)."""
+    if window_s is None:
+        return None
+    if not (np.isfinite(window_s) and window_s >= 0.0):
+        raise DataError(f"the DTW window must be >= 0 s, got {number(window_s, 's')}", key="window")
+    eps = round(window_s / step)
+    return None if eps >= points - 1 else eps
+
+
 def compare_runs(
     sim: Mapping[str, np.ndarray],
     measured: Mapping[str, np.ndarray],
     signals: Sequence[str] | None = None,
     *,
     dt: float | None = None,
-    window_s: float | None = None,
+    window_s: float | None = DEFAULT_WINDOW_S,
     measured_time_shift: float = 0.0,
     marker_offsets: Mapping[str, Sequence[float]] | None = None,
     estimate_velocities: bool = True,
@@ -334,6 +365,7 @@ def compare_runs(
     heading_noise: KinematicNoise = HEADING_NOISE,
     sim_file: str | None = None,
     measured_file: str | None = None,
+    progress: bool = False,
 ) -> Comparison:
     """Score a simulated run against a measured one, signal by signal (spec 04).
 
@@ -347,8 +379,10 @@ def compare_runs(
         Signals ``<module>.<field>`` (``<module>.speed`` derived). Default: :func:`default_signals`.
     dt : float, optional
         Common grid step, s. Default: the coarser of the two runs' median steps.
-    window_s : float, optional
-        DTW window, s, converted to ``eps = round(window_s / dt)`` grid samples. Default: no window.
+    window_s : float or None
+        DTW window, s, converted to ``eps = round(window_s / dt)`` grid samples (:data:`DEFAULT_WINDOW_S`;
+        None: unconstrained, quadratic in the run's length, in bounded memory). A window as long as the
+        grid is no window: the result's ``window`` is then None.
     measured_time_shift : float
         Added to the measured time stamps to put them on the simulated run's clock, s.
     marker_offsets : mapping of module name to (3,) sequence, optional
@@ -359,6 +393,9 @@ def compare_runs(
         Noise models of that estimation.
     sim_file, measured_file : str, optional
         File names used in error messages.
+    progress : bool
+        Show a progress bar (tqdm, on stderr) over the signals when the DTW work exceeds
+        :data:`PROGRESS_CELLS`.
 
     Returns
     -------
@@ -415,15 +452,15 @@ def compare_runs(
             file=measured_file,
             key="t",
         )
-    eps = None
-    if window_s is not None:
-        if not (np.isfinite(window_s) and window_s >= 0.0):
-            raise DataError(f"the DTW window must be >= 0 s, got {float(window_s):g} s", key="window")
-        eps = round(window_s / step)
-    results = [
-        _score(n, (t_sim, series_sim[n], sim_file), (t_meas, series_meas[n], measured_file), grid, eps)
-        for n in names
-    ]
+    eps = _window_samples(window_s, step, grid.size)
+    results = []
+    long = len(names) * dtw_cells(grid.size, grid.size, eps) > PROGRESS_CELLS
+    with tqdm(total=len(names), desc="DTW", unit="signal", disable=not (progress and long)) as bar:
+        for n in names:
+            bar.set_postfix_str(printable(n))
+            sim_n = (t_sim, series_sim[n], sim_file)
+            results.append(_score(n, sim_n, (t_meas, series_meas[n], measured_file), grid, eps))
+            bar.update()
     return Comparison(
         t=grid,
         dt=step,

@@ -14,7 +14,9 @@ the signal's unit.
 
 dtaidistance's ``window=w`` admits ``|i - j| < w`` (for equal lengths), so spec 04's ``eps`` is passed as
 ``w = eps + 1``; ``eps = 0`` is the plain pointwise comparison. For unequal lengths dtaidistance widens the
-band by ``|n - m|`` on the longer series' side so that the end corner stays reachable.
+band by ``|n - m|`` on the longer series' side so that the end corner stays reachable. The work is the number
+of cells inside the window (:func:`dtw_cells`): ``n m`` without one, about ``n (2 eps + 1)`` with one, so a
+window fixed in samples makes DTW linear in the series' length.
 """
 
 from __future__ import annotations
@@ -28,7 +30,9 @@ from scipy.signal import find_peaks
 from murkit.errors import DataError
 
 LOWMEM_CELLS: int = 1 << 23
-"""Above this many cost-matrix cells (64 MB of doubles), DTW uses dtaidistance's low-memory path search."""
+"""Above this many cost-matrix cells inside the window (64 MB of doubles), DTW uses dtaidistance's
+low-memory path search (Hirschberg: memory linear in the series, about twice the time), so the memory of a
+comparison is bounded whatever the series' length and window."""
 
 ZERO_VARIANCE_RTOL: float = 1e-12
 """A signal whose spread is below this fraction of its magnitude has no variance (floating-point constant)."""
@@ -77,6 +81,26 @@ class DtwResult:
         return int(self.path.shape[0])
 
 
+def dtw_cells(n: int, m: int, window: int | None) -> int:
+    """Cost-matrix cells DTW evaluates for series of ``n`` and ``m`` samples inside the window ``eps``.
+
+    Parameters
+    ----------
+    n, m : int
+        Series lengths.
+    window : int or None
+        ``eps`` in samples (None: every cell).
+
+    Returns
+    -------
+    int
+        ``n m`` without a window, else ``n`` times the band width ``min(m, 2 eps + 1 + |n - m|)``.
+    """
+    if window is None:
+        return n * m
+    return n * min(m, 2 * int(window) + 1 + abs(n - m))
+
+
 def dtw(x: np.ndarray, y: np.ndarray, *, window: int | None = None) -> DtwResult:
     """Dynamic time warping of two series with the mean warped distance ``mu`` (spec 04).
 
@@ -106,7 +130,7 @@ def dtw(x: np.ndarray, y: np.ndarray, *, window: int | None = None) -> DtwResult
         if window < 0:
             raise DataError(f"the DTW window must be >= 0 samples, got {window}", key="window")
         kwargs["window"] = int(window) + 1
-    lowmem = a.size * b.size > LOWMEM_CELLS
+    lowmem = dtw_cells(a.size, b.size, window) > LOWMEM_CELLS
     path_list = _dtw.warping_path_fast(a, b, use_lowmem=lowmem, **kwargs)
     path = np.asarray(path_list, dtype=int).reshape(-1, 2)
     diff = a[path[:, 0]] - b[path[:, 1]]
