@@ -27,9 +27,9 @@ from murkit.validation.similarity import dtw, dtw_cells
 LONG_SAMPLES = 40_000
 """The issue's case: 40,000 samples (200 s at 5 ms) took 59 s without a window."""
 
-LONG_PEAK_LIMIT_MB = 250.0
-"""Peak memory of the long comparison: the window's band alone would be 256 MB of doubles if it were held
-whole (40,000 x 801 cells), the full matrix 12.8 GB; the interpreter with SciPy and dtaidistance ~100 MB."""
+LONG_PEAK_LIMIT_MB = 512.0
+"""Peak memory of the long comparison: at most LOWMEM_CELLS doubles of the band (256 MB; 40,000 x 801 cells
+here) and the interpreter with SciPy and dtaidistance (~100 MB); the full matrix would be 12.8 GB."""
 
 LONG_SCRIPT = """
 import sys
@@ -75,6 +75,23 @@ def test_low_memory_search_gives_the_same_windowed_result(monkeypatch: pytest.Mo
     low = dtw(x, y, window=60)
     assert low.distance == pytest.approx(full.distance, rel=1e-9)
     assert low.mean_distance == pytest.approx(full.mean_distance, rel=1e-6)
+
+
+def test_memory_is_bounded_by_the_low_memory_switch(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Whatever the length, a band of more than LOWMEM_CELLS cells is searched with linear memory."""
+    calls: list[bool] = []
+    real = similarity._dtw.warping_path_fast
+
+    def spy(a: np.ndarray, b: np.ndarray, **kwargs: object) -> object:
+        calls.append(bool(kwargs.get("use_lowmem")))
+        return real(a, b, **kwargs)
+
+    monkeypatch.setattr(similarity._dtw, "warping_path_fast", spy)
+    monkeypatch.setattr(similarity, "LOWMEM_CELLS", 1000)
+    x, y = _shifted(200, 5)
+    dtw(x, y, window=1)  # 200 x 3 cells: the full band
+    dtw(x, y, window=10)  # 200 x 21 cells: over the switch
+    assert calls == [False, True]
 
 
 def test_work_is_linear_in_the_length_with_a_window() -> None:

@@ -29,10 +29,11 @@ from scipy.signal import find_peaks
 
 from murkit.errors import DataError
 
-LOWMEM_CELLS: int = 1 << 23
-"""Above this many cost-matrix cells inside the window (64 MB of doubles), DTW uses dtaidistance's
-low-memory path search (Hirschberg: memory linear in the series, about twice the time), so the memory of a
-comparison is bounded whatever the series' length and window."""
+LOWMEM_CELLS: int = 1 << 25
+"""Above this many cost-matrix cells inside the window (256 MB of doubles), DTW uses dtaidistance's
+low-memory path search (Hirschberg: memory linear in the series, about five times the time), so the memory
+of a comparison is bounded whatever the series' length and window. The default 2 s window at 5 ms over
+40,000 samples (32 million cells) stays below it, on the fast path."""
 
 ZERO_VARIANCE_RTOL: float = 1e-12
 """A signal whose spread is below this fraction of its magnitude has no variance (floating-point constant)."""
