@@ -142,3 +142,17 @@ def test_report_memory_does_not_grow_with_rows(tmp_path: Path) -> None:
     for trace in w_traces:
         assert _plotly_array(trace["y"]).max() == SPIKE
     assert f"of {LARGE_ROWS} samples shown" in text
+
+
+def test_in_memory_reduction_matches_the_streamed_one(tmp_path: Path) -> None:
+    """decimate_columns (overlay figures) and read_decimated (files) are one reduction: same rows."""
+    from murkit.report.decimate import decimate_columns
+
+    n = 12_345
+    folder = write_long_result(tmp_path / "run", n, 1)
+    full = read_csv(folder / "trajectory.csv")
+    streamed = read_decimated(folder / "trajectory.csv", MAX_ROWS, exact=_is_pose, block_rows=1000)
+    in_memory = decimate_columns(full, MAX_ROWS, exact=[c for c in full if c == "t" or _is_pose(c)])
+    for name, values in streamed.columns.items():
+        np.testing.assert_array_equal(in_memory[name], values, err_msg=name)
+    assert in_memory["M0.w"].max() == SPIKE

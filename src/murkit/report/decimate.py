@@ -21,7 +21,7 @@ is returned whole.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Collection
+from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -224,3 +224,34 @@ def read_decimated(
         nonfinite=nonfinite,
         time_decreases_at=decreases,
     )
+
+
+def decimate_columns(
+    columns: Mapping[str, np.ndarray], max_rows: int, *, exact: Collection[str] = ("t",)
+) -> dict[str, np.ndarray]:
+    """The reduction of :func:`read_decimated` applied to columns already in memory (e.g. a comparison).
+
+    Parameters
+    ----------
+    columns : mapping of str to (N,) ndarray
+        Equal-length columns, in time order.
+    max_rows : int
+        Most rows kept (at least 2); columns this short are returned as they are.
+    exact : collection of str
+        Columns kept at the evenly spread real rows (:func:`pick_rows`); the others become min/max pairs.
+
+    Returns
+    -------
+    dict of str to (M,) ndarray
+        The same columns, ``M <= max_rows``.
+    """
+    names = list(columns)
+    data = np.column_stack([np.asarray(columns[c], dtype=float) for c in names])
+    n = data.shape[0]
+    if n <= max(int(max_rows), 2):
+        return {c: np.asarray(columns[c], dtype=float) for c in names}
+    keep = set(exact)
+    buckets = _Buckets(len(names), pick_rows(n, max_rows), n, np.array([c in keep for c in names]))
+    buckets.add(data, 0)
+    table = buckets.table()
+    return {c: table[:, i] for i, c in enumerate(names)}

@@ -1,4 +1,9 @@
-"""Overlay figures of a comparison (PNG, matplotlib's Agg canvas; no pyplot global state)."""
+"""Overlay figures of a comparison (PNG, matplotlib's Agg canvas; no pyplot global state).
+
+Long series are drawn from at most :data:`OVERLAY_MAX_POINTS` points per line, reduced to min/max pairs
+(:func:`murkit.report.decimate.decimate_columns`), so a peak of a 40,000-sample run stays in the figure and
+drawing it costs what a short one costs.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +13,11 @@ import re
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from murkit.report.decimate import decimate_columns
 from murkit.validation.compare import Comparison, SignalComparison
+
+OVERLAY_MAX_POINTS: int = 2000
+"""Most points per line of an overlay figure (1,000 min/max pairs for an axis of about 800 pixels)."""
 
 
 def overlay_png(comparison: Comparison, signal: SignalComparison, *, dpi: int = 110) -> bytes:
@@ -32,8 +41,17 @@ def overlay_png(comparison: Comparison, signal: SignalComparison, *, dpi: int = 
     FigureCanvasAgg(fig)
     top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=[3, 1])
     unit = f" [{signal.unit}]" if signal.unit else ""
-    top.plot(comparison.t, signal.sim, label="simulated", lw=1.5)
-    top.plot(comparison.t, signal.measured, label="measured", lw=1.2, ls="--")
+    drawn = decimate_columns(
+        {
+            "t": comparison.t,
+            "sim": signal.sim,
+            "measured": signal.measured,
+            "diff": signal.sim - signal.measured,
+        },
+        OVERLAY_MAX_POINTS,
+    )
+    top.plot(drawn["t"], drawn["sim"], label="simulated", lw=1.5)
+    top.plot(drawn["t"], drawn["measured"], label="measured", lw=1.2, ls="--")
     top.set_ylabel(f"{signal.signal}{unit}")
     top.legend(loc="best")
     top.grid(alpha=0.3)
@@ -42,7 +60,7 @@ def overlay_png(comparison: Comparison, signal: SignalComparison, *, dpi: int = 
         f"MSE = {signal.mse:.4g}",
         fontsize=10,
     )
-    bottom.plot(comparison.t, signal.sim - signal.measured, color="tab:red", lw=1.0)
+    bottom.plot(drawn["t"], drawn["diff"], color="tab:red", lw=1.0)
     bottom.set_ylabel(f"sim - meas{unit}")
     bottom.set_xlabel("t [s]")
     bottom.grid(alpha=0.3)
