@@ -21,9 +21,9 @@ import pytest
 from long_result import SPIKE, spike_row, write_long_result
 
 from murkit.errors import DataError
-from murkit.report.decimate import pick_rows, read_decimated
 from murkit.report.result_data import POSE_FIELDS, load_result
 from murkit.results import read_csv
+from murkit.results.decimate import pick_rows, read_decimated
 
 MAX_ROWS = 2000
 
@@ -146,7 +146,7 @@ def test_report_memory_does_not_grow_with_rows(tmp_path: Path) -> None:
 
 def test_in_memory_reduction_matches_the_streamed_one(tmp_path: Path) -> None:
     """decimate_columns (overlay figures) and read_decimated (files) are one reduction: same rows."""
-    from murkit.report.decimate import decimate_columns
+    from murkit.results.decimate import decimate_columns
 
     n = 12_345
     folder = write_long_result(tmp_path / "run", n, 1)

@@ -48,7 +48,7 @@ _TRAJECTORY_FIGURES = frozenset({"positions", "attitude", "velocities", "north_e
 
 FIGURE_MAX_ROWS: int = 2000
 """Most rows of a time table drawn per line: 1,000 min/max buckets, one per pixel of an axis about 1,000
-pixels wide (7 in at 150 dpi), read streamed and peak-preserving (:mod:`murkit.report.decimate`), so a
+pixels wide (7 in at 150 dpi), read streamed and peak-preserving (:mod:`murkit.results.decimate`), so a
 figure of an hour-long run costs what one of a minute costs. The same cap as the HTML's, so ``murkit report``
 reads the folder once for both."""
 

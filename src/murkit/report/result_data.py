@@ -9,7 +9,7 @@ Frames: positions ``p_nb_n`` in NED (m), quaternions ``q_nb`` scalar first (body
 ``nu`` linear first (m/s, rad/s).
 
 ``load_result(folder, max_rows=N)`` reads the time tables for display: streamed, reduced to at most ``N`` rows
-by peak-preserving min/max buckets with the poses kept as real rows (:mod:`murkit.report.decimate`), in
+by peak-preserving min/max buckets with the poses kept as real rows (:mod:`murkit.results.decimate`), in
 memory bounded by ``N`` whatever the run's length. Every row of the file is still checked (empty cells, time
 order); the figures and the HTML use it, MCAP export reads every row.
 """
@@ -27,8 +27,8 @@ from typing import Any
 import numpy as np
 
 from murkit.errors import DataError, MurkitInputError
-from murkit.report.decimate import read_decimated
 from murkit.results import MODULE_FIELDS, printable, read_csv
+from murkit.results.decimate import read_decimated
 
 DEFAULT_MODULE_SIZE: tuple[float, float, float] = (0.457, 0.338, 0.254)
 """Box drawn for a module whose size ``summary.json`` does not give (length, width, height in m; about a

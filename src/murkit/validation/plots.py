@@ -1,7 +1,7 @@
 """Overlay figures of a comparison (PNG, matplotlib's Agg canvas; no pyplot global state).
 
 Long series are drawn from at most :data:`OVERLAY_MAX_POINTS` points per line, reduced to min/max pairs
-(:func:`murkit.report.decimate.decimate_columns`), so a peak of a 40,000-sample run stays in the figure and
+(:func:`murkit.results.decimate.decimate_columns`), so a peak of a 40,000-sample run stays in the figure and
 drawing it costs what a short one costs.
 """
 
@@ -13,7 +13,7 @@ import re
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from murkit.report.decimate import decimate_columns
+from murkit.results.decimate import decimate_columns
 from murkit.validation.compare import Comparison, SignalComparison
 
 OVERLAY_MAX_POINTS: int = 2000

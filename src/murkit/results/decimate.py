@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from murkit.results import CSV_BLOCK_ROWS, iter_csv_blocks
+from murkit.results.files import CSV_BLOCK_ROWS, iter_csv_blocks
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
