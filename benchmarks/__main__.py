@@ -12,6 +12,8 @@ so compile times are cold. Sections (modules of this package with ``run(quick) -
   it must define ``run(quick: bool) -> list[benchmarks.common.Metric]``;
 * ``coverage`` (:mod:`benchmarks.coverage`): coverage of the drag fit's 95 % intervals over thousands of
   independently generated runs (issue 16).
+* ``report`` (:mod:`benchmarks.report_speed`): figures from decimated data, CSV parsing and formatting, and the
+  memory of ``murkit report`` on a long run (issue 17 item 1, issue 15 item 12).
 
 ``--results benchmarks/RESULTS.md`` also rewrites that file with the table and the machine.
 """
@@ -71,6 +73,7 @@ SECTIONS = {
     "memory": "benchmarks.memory",
     "docking": "benchmarks.docking_speed",
     "coverage": "benchmarks.coverage",
+    "report": "benchmarks.report_speed",
 }
 
 
