@@ -126,7 +126,7 @@ def format_rows(rows: np.ndarray) -> str:
     rows : (k, columns) array
     """
     rows = np.atleast_2d(np.asarray(rows, dtype=float))
-    m, k = rows.shape
+    m, k = int(rows.shape[0]), int(rows.shape[1])
     if m == 0 or k == 0:
         return "\n" * m
     line = ",".join(["%.10g"] * k) + "\n"
