@@ -7,11 +7,7 @@ Files read, when present: ``trajectory.csv``, ``summary.json``, ``bearings.csv``
 (runs under the assembly controller) and, for sweeps, ``bands.csv`` and ``metrics.csv``. A folder needs ``trajectory.csv`` or one of the sweep tables.
 Frames: positions ``p_nb_n`` in NED (m), quaternions ``q_nb`` scalar first (body to NED), body velocities
 ``nu`` linear first (m/s, rad/s).
-
-``load_result(folder, max_rows=N)`` reads the time tables for display: streamed, reduced to at most ``N`` rows
-by peak-preserving min/max buckets with the poses kept as real rows (:mod:`murkit.results.decimate`), in
-memory bounded by ``N`` whatever the run's length. Every row of the file is still checked (empty cells, time
-order); the figures and the HTML use it, MCAP export reads every row.
+``load_result(folder, max_rows=N)``: tables streamed and reduced for display (:mod:`murkit.results.decimate`).
 """
 
 from __future__ import annotations
@@ -245,9 +241,7 @@ def percentile_groups(columns: dict[str, np.ndarray]) -> dict[str, dict[float, n
 
 def _fail(message: str, file: Path, key: str | None = None) -> DataError:
     """The error of a bad folder; text copied from its files (names, cells) has control bytes escaped."""
-    return DataError(
-        printable(message), file=printable(str(file)), key=None if key is None else printable(key)
-    )
+    return DataError(printable(message), file=printable(str(file)), key=key and printable(key))
 
 
 def _is_pose_column(name: str) -> bool:
@@ -256,11 +250,7 @@ def _is_pose_column(name: str) -> bool:
 
 
 def _read_table(path: Path, max_rows: int | None = None) -> tuple[dict[str, np.ndarray], int, dict[str, int]]:
-    """Read one table of the folder.
-
-    Returns its columns (decimated to ``max_rows`` when given), its rows in the file, and for a decimated read
-    the first row of each column holding an empty or non-finite value (a full read keeps every row).
-    """
+    """Columns (decimated to ``max_rows``), rows in the file, first empty row per column of a decimated read."""
     nonfinite: dict[str, int] = {}
     try:
         if max_rows is None:
@@ -336,9 +326,8 @@ def _module_tracks(
         if missing:
             raise _fail(f"module '{name}' lacks columns {', '.join(missing)}", path, missing[0])
         block = np.column_stack([columns[f"{name}.{f}"] for f in MODULE_FIELDS])
-        bad = ~np.all(np.isfinite(block), axis=0) | np.array(
-            [f"{name}.{f}" in nonfinite for f in MODULE_FIELDS]
-        )
+        dropped = np.array([f"{name}.{f}" in nonfinite for f in MODULE_FIELDS])
+        bad = ~np.all(np.isfinite(block), axis=0) | dropped
         if np.any(bad):
             raise _fail("empty or non-finite values", path, f"{name}.{MODULE_FIELDS[int(np.argmax(bad))]}")
         q = block[:, 3:7]
