@@ -15,7 +15,9 @@ so compile times are cold. Sections (modules of this package with ``run(quick) -
   independently generated runs (issue 16);
 * ``mujoco`` (:mod:`benchmarks.mujoco_peer`, issue 17 item 5): welded chains of 2, 16 and 64 BlueROV-sized
   bodies against MuJoCo (weld constraints, and merged into one body); skipped with a line when ``mujoco`` is
-  not installed (``pip install 'murkit[bench]'``).
+  not installed (``pip install 'murkit[bench]'``);
+* ``report`` (:mod:`benchmarks.report_speed`): figures from decimated data, CSV parsing and formatting, and the
+  memory of ``murkit report`` on a long run (issue 17 item 1, issue 15 item 12).
 
 ``--results benchmarks/RESULTS.md`` also rewrites that file with the table and the machine.
 """
@@ -76,6 +78,7 @@ SECTIONS = {
     "docking": "benchmarks.docking_speed",
     "coverage": "benchmarks.coverage",
     "mujoco": "benchmarks.mujoco_peer",
+    "report": "benchmarks.report_speed",
 }
 
 
