@@ -253,10 +253,9 @@ def _figures(result: Any, args: argparse.Namespace, out: Path) -> int:
     try:
         with phase("figures"):
             if not args.no_figures:
-                from murkit.docking.figures import plot_bearings, plot_trajectories
+                from murkit.docking.results import write_docking_figures
 
-                plot_trajectories(result, out / "trajectories.png")
-                plot_bearings(result, out / "bearings.png")
+                write_docking_figures(result, out)
                 figures = "written"
             _maybe_mcap(args, out)
     except KeyboardInterrupt as err:

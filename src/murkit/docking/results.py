@@ -384,10 +384,23 @@ def write_docking_results(
 
     write_json(out / "summary.json", docking_summary(result, status=status))
     if figures:
-        from murkit.docking.figures import plot_bearings, plot_formation, plot_trajectories
-
-        plot_trajectories(result, out / "trajectories.png")
-        plot_bearings(result, out / "bearings.png")
-        if result.scenario.target:
-            plot_formation(result, out / "formation.png")
+        write_docking_figures(result, out)
     return out
+
+
+def write_docking_figures(result: DockingResult, out_dir: str | os.PathLike[str]) -> None:
+    """The PNG figures of a docking run: trajectories, bearings and, with a target morphology, the formation.
+
+    Parameters
+    ----------
+    result : DockingResult
+    out_dir : path
+        The run's folder (exists).
+    """
+    from murkit.docking.figures import plot_bearings, plot_formation, plot_trajectories
+
+    out = Path(out_dir)
+    plot_trajectories(result, out / "trajectories.png")
+    plot_bearings(result, out / "bearings.png")
+    if result.scenario.target:
+        plot_formation(result, out / "formation.png")
