@@ -179,6 +179,7 @@ def _simulate(args: argparse.Namespace, scenario: Any, config: Any, faults: Any,
     )
     if controller is not None:
         _print_control(extra)
+    _print_water(sim.event_log)
     print(f"  results in {out}/")
     if message:
         lead = "murkit simulate: " + ("" if status == "interrupted" else f"{status}: ")
@@ -199,6 +200,27 @@ def _extras(out: Path, args: argparse.Namespace) -> None:
             write_mcap_file(out, out / "run.mcap", args.mcap_options)
     except (OSError, ValueError, RuntimeError) as err:
         sys.stderr.write(f"murkit simulate: figures/MCAP not written ({type(err).__name__}: {err})\n")
+
+
+def _print_water(events: list[dict[str, Any]], most: int = 5) -> None:
+    """One line per breach or grounding of a hull (the first ``most``; all are in summary.json)."""
+    water = [e for e in events if e.get("type") in ("breach", "ground")]
+    for e in water[:most]:
+        if e["type"] == "ground":
+            print(
+                f"  water: '{e['module']}' reached the sea floor at t = {e['t']:.4g} s (z = {e['z']:.3g} m)"
+            )
+        elif "note" in e:
+            print(
+                f"  warning: '{e['module']}' rose above z = {e['surface_z']:g} m at t = {e['t']:.4g} s, but the "
+                "scenario sets no water surface (environment.surface_z): its buoyancy is still fully immersed"
+            )
+        else:
+            print(
+                f"  water: '{e['module']}' breached the surface at t = {e['t']:.4g} s (top at z = {e['z']:.3g} m)"
+            )
+    if len(water) > most:
+        print(f"  water: {len(water) - most} more breach/ground events in summary.json")
 
 
 def _print_control(extra: dict[str, Any]) -> None:

@@ -65,7 +65,7 @@ def terms_to_casadi(terms: HydroTerms) -> HydroTerms:
     HydroTerms
         The same numbers in the CASADI backend's types.
     """
-    return HydroTerms(*(_dm(a) for a in terms))
+    return terms._replace(**{k: _dm(v) for k, v in terms._asdict().items() if k != "water"})
 
 
 def symbolic_terms(params: ModuleParams, env: Environment, param_vec: Any) -> HydroTerms:
@@ -110,7 +110,12 @@ def symbolic_terms(params: ModuleParams, env: Environment, param_vec: Any) -> Hy
 
 
 def module_rhs_function(
-    params: ModuleParams, env: Environment, *, gamma: float = 0.0, symbolic_params: bool = False
+    params: ModuleParams,
+    env: Environment,
+    *,
+    gamma: float = 0.0,
+    symbolic_params: bool = False,
+    size: Any = None,
 ) -> Any:
     """CasADi function ``module_rhs`` of one free module, ``x_dot = f(x, tau[, param_vec])`` (spec 01).
 
@@ -127,6 +132,9 @@ def module_rhs_function(
     symbolic_params : bool
         If true, a third input ``param_vec`` (21,) in :meth:`ModuleParams.to_vector` order replaces the
         hydrodynamic coefficients of ``params`` (for identification and MPC over parameters).
+    size : (3,) array, optional
+        Hull box ``[length, width, height]``, m: with a water surface in ``env`` buoyancy follows the immersed
+        part of the hull (:mod:`murkit.dynamics.immersion`, the same formula as the NumPy path).
 
     Returns
     -------
@@ -140,9 +148,12 @@ def module_rhs_function(
     tau = ca.SX.sym("tau", WRENCH_SIZE)
     if symbolic_params:
         param_vec = ca.SX.sym("param_vec", len(ModuleParams.names()))
-        x_dot = module_rhs(CASADI, x, tau, symbolic_terms(params, env, param_vec), float(gamma))
+        sym = symbolic_terms(params, env, param_vec)._replace(
+            water=terms_from_params(params, env, size).water
+        )
+        x_dot = module_rhs(CASADI, x, tau, sym, float(gamma))
         return ca.Function("module_rhs", [x, tau, param_vec], [x_dot], ["x", "tau", "param_vec"], ["x_dot"])
-    x_dot = module_rhs(CASADI, x, tau, casadi_terms(params, env), float(gamma))
+    x_dot = module_rhs(CASADI, x, tau, terms_to_casadi(terms_from_params(params, env, size)), float(gamma))
     return ca.Function("module_rhs", [x, tau], [x_dot], ["x", "tau"], ["x_dot"])
 
 

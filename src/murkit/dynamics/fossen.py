@@ -15,6 +15,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from murkit.backend import NUMPY, Array, Ops
+from murkit.dynamics.immersion import HullWater, buoyancy_potential, immersed_moments
+from murkit.errors import ParameterError
 from murkit.kinematics.rotations import R_from_quat, quat_rate, skew
 from murkit.params.vehicle import Environment, ModuleParams
 
@@ -35,6 +37,9 @@ class HydroTerms(NamedTuple):
     W : scalar weight, N
     B : scalar buoyancy, N
     v_c_n : (3,) constant current in {n}, m/s
+    water : HullWater or None
+        The hull box and the water surface (:mod:`murkit.dynamics.immersion`): buoyancy follows the immersed
+        part of the hull. None (the default): the hull is immersed wherever it is (spec 01's ``g(eta)``).
     """
 
     M: Array
@@ -45,9 +50,10 @@ class HydroTerms(NamedTuple):
     W: Array
     B: Array
     v_c_n: Array
+    water: HullWater | None = None
 
 
-def terms_from_params(params: ModuleParams, env: Environment) -> HydroTerms:
+def terms_from_params(params: ModuleParams, env: Environment, size: np.ndarray | None = None) -> HydroTerms:
     """NumPy :class:`HydroTerms` of a parameter set in an environment.
 
     Parameters
@@ -57,13 +63,21 @@ def terms_from_params(params: ModuleParams, env: Environment) -> HydroTerms:
         "Kinetics").
     env : Environment
         Gravity ``g`` (m/s^2) and water density ``rho`` (kg/m^3) for ``W = m g`` and ``B = rho g V``
-        (``B = W`` when the parameters give no volume), and the constant current ``current_n`` in {n}, m/s.
+        (``B = W`` when the parameters give no volume), the constant current ``current_n`` in {n}, m/s, and
+        the water surface ``surface_z`` (m, or None).
+    size : (3,) array, optional
+        Hull box ``[length, width, height]`` of the module, m (:attr:`murkit.multibody.morphology.Module.size`).
+        With it and a water surface in ``env``, buoyancy follows the immersed part of the box
+        (:attr:`HydroTerms.water`); without either, the hull counts as immersed everywhere.
 
     Returns
     -------
     HydroTerms
         NumPy arrays; ``M_inv`` is the inverse of ``M = M_RB + M_A``.
     """
+    water = None
+    if env.surface_z is not None and size is not None:
+        water = HullWater.of_size(size, env.surface_z)
     M = params.M
     return HydroTerms(
         M=M,
@@ -74,6 +88,7 @@ def terms_from_params(params: ModuleParams, env: Environment) -> HydroTerms:
         W=params.weight(env),
         B=params.buoyancy(env),
         v_c_n=np.asarray(env.current_n),
+        water=water,
     )
 
 
@@ -148,6 +163,65 @@ def restoring_force(ops: Ops, R_nb: Array, W: Array, B: Array, r_b: Array) -> Ar
     return -ops.vec([R_bn @ (f_g_n + f_b_n), ops.cross(r_b, f_b_b)])
 
 
+def restoring_force_immersed(
+    ops: Ops, R_nb: Array, p_n: Array, W: Array, B: Array, r_b: Array, water: HullWater
+) -> Array:
+    """Restoring vector of a hull that is immersed only in part: buoyancy ``F B`` at the immersed centroid.
+
+    ``g(eta) = -[R^T (f_g + F f_b); S x (R^T f_b)]`` with the immersed fraction ``F`` and the first moment
+    ``S = F r_B`` of the immersed part (:func:`murkit.dynamics.immersion.immersed_moments`); where every column of
+    the hull is fully immersed it is :func:`restoring_force` itself (the same numbers, bit for bit).
+
+    Parameters
+    ----------
+    ops : backend
+        Array backend, ``NUMPY`` or ``CASADI`` (:mod:`murkit.backend`).
+    R_nb : (3, 3) rotation body -> NED
+    p_n : (3,) position of the body origin (CoM) in {n}, m
+    W, B : weight and buoyancy of the fully immersed hull, N
+    r_b : (3,) centre of buoyancy in {b}, m (the hull box's centre)
+    water : HullWater
+        Hull box and water surface.
+
+    Returns
+    -------
+    (6,) vector entering the left-hand side of the equation of motion.
+    """
+    F, S, dry = immersed_moments(ops, R_nb, p_n, r_b, water)
+    f_g_n = ops.vec([0.0, 0.0, W])
+    f_b_n = ops.vec([0.0, 0.0, -B])
+    R_bn = ops.transpose(R_nb)
+    wet = -ops.vec([R_bn @ (f_g_n + F * f_b_n), ops.cross(S, R_bn @ f_b_n)])
+    return ops.where(dry <= 0.0, restoring_force(ops, R_nb, W, B, r_b), wet)
+
+
+def restoring(ops: Ops, R_nb: Array, p_n: Array | None, terms: HydroTerms) -> Array:
+    """The restoring vector of a module's terms: immersed in part when they carry water, else spec 01's.
+
+    Parameters
+    ----------
+    ops : backend
+        Array backend, ``NUMPY`` or ``CASADI`` (:mod:`murkit.backend`).
+    R_nb : (3, 3) rotation body -> NED
+    p_n : (3,) position of the body origin in {n}, m; needed when ``terms.water`` is set
+    terms : HydroTerms
+
+    Returns
+    -------
+    (6,) vector entering the left-hand side of the equation of motion.
+
+    Raises
+    ------
+    ParameterError
+        When the terms carry a water surface and no position is given.
+    """
+    if terms.water is None:
+        return restoring_force(ops, R_nb, terms.W, terms.B, terms.r_b)
+    if p_n is None:
+        raise ParameterError("buoyancy near a water surface needs the module's position", key="p_n")
+    return restoring_force_immersed(ops, R_nb, p_n, terms.W, terms.B, terms.r_b, terms.water)
+
+
 def current_in_body(ops: Ops, R_nb: Array, v_c_n: Array) -> Array:
     """Current velocity expressed in {b} (``R^T v_c``).
 
@@ -168,7 +242,9 @@ def current_in_body(ops: Ops, R_nb: Array, v_c_n: Array) -> Array:
     return ops.transpose(R_nb) @ v_c_n
 
 
-def nu_dot_unconstrained(ops: Ops, q: Array, nu: Array, tau: Array, terms: HydroTerms) -> Array:
+def nu_dot_unconstrained(
+    ops: Ops, q: Array, nu: Array, tau: Array, terms: HydroTerms, p_n: Array | None = None
+) -> Array:
     """Unconstrained body acceleration of one module.
 
     Solves ``M nu_r_dot = tau - C(nu_r) nu_r - D(nu_r) nu_r - g(eta)`` with ``nu_r = nu - [R^T v_c; 0]`` the
@@ -190,6 +266,8 @@ def nu_dot_unconstrained(ops: Ops, q: Array, nu: Array, tau: Array, terms: Hydro
         Applied body wrench (thrusters, external) ``[X, Y, Z, K, M, N]`` in {b}, N and N m.
     terms : HydroTerms
         Coefficients of the module (:func:`terms_from_params`), NumPy constants or CasADi symbols.
+    p_n : (3,) vector, optional
+        Position of the body origin in {n}, m; needed (and used only) when ``terms.water`` is set.
 
     Returns
     -------
@@ -203,7 +281,7 @@ def nu_dot_unconstrained(ops: Ops, q: Array, nu: Array, tau: Array, terms: Hydro
         tau
         - coriolis_matrix(ops, terms.M, nu_r) @ nu_r
         - damping_force(ops, terms.D_L, terms.D_Q, nu_r)
-        - restoring_force(ops, R, terms.W, terms.B, terms.r_b)
+        - restoring(ops, R, p_n, terms)
     )
     nu_r_dot = terms.M_inv @ rhs
     w = nu[3:6]
@@ -249,7 +327,7 @@ def module_rhs(ops: Ops, x: Array, tau: Array, terms: HydroTerms, gamma: float =
     """
     q = x[3:7]
     nu = x[7:13]
-    return ops.vec([pose_rate(ops, q, nu, gamma), nu_dot_unconstrained(ops, q, nu, tau, terms)])
+    return ops.vec([pose_rate(ops, q, nu, gamma), nu_dot_unconstrained(ops, q, nu, tau, terms, x[0:3])])
 
 
 def kinetic_energy(M: np.ndarray, nu: np.ndarray) -> float:
@@ -274,7 +352,9 @@ def restoring_energy(q: np.ndarray, p_n: np.ndarray, terms: HydroTerms) -> float
     """Potential of gravity and buoyancy (J): ``-W z_CoM + B z_CoB`` with z down (NumPy).
 
     The potential whose negative gradient is the restoring force of spec 01, "Kinetics" (``f_g = [0, 0, W]``
-    at the CoM, ``f_b = [0, 0, -B]`` at the CoB, in {n}); zero when both points are at ``z = 0``.
+    at the CoM, ``f_b = [0, 0, -B]`` at the CoB, in {n}); zero when both points are at ``z = 0``. With a
+    water surface in the terms, the buoyancy part is that of the immersed hull
+    (:func:`murkit.dynamics.immersion.buoyancy_potential`, equal to ``B z_CoB`` when fully immersed).
 
     Parameters
     ----------
@@ -291,6 +371,9 @@ def restoring_energy(q: np.ndarray, p_n: np.ndarray, terms: HydroTerms) -> float
         Potential energy, J.
     """
     R = R_from_quat(NUMPY, q)
+    if terms.water is not None:
+        u_b = buoyancy_potential(NUMPY, R, p_n, terms.r_b, terms.B, terms.water)
+        return float(-terms.W * p_n[2] + u_b)
     z_cob = p_n[2] + (R @ terms.r_b)[2]
     return float(-terms.W * p_n[2] + terms.B * z_cob)
 

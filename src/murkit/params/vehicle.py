@@ -99,11 +99,18 @@ class Environment:
         Water density, kg/m^3 (fresh 1000, sea 1025).
     current_n : (3,) array
         Constant ocean current velocity in {n}, m/s (damping and thrust loss act on the relative velocity).
+    surface_z : float or None
+        Depth of a flat water surface in {n} (z down), m: buoyancy then follows the immersed part of each hull
+        (:mod:`murkit.dynamics.immersion`) and a module above it is reported. None: water everywhere.
+    floor_z : float or None
+        Depth of a flat sea floor in {n}, m (below ``surface_z``): a hull reaching it is reported. None: none.
     """
 
     g: float = 9.81
     rho: float = 1000.0
     current_n: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    surface_z: float | None = None
+    floor_z: float | None = None
 
     def __post_init__(self) -> None:
         for key in ("g", "rho"):
@@ -111,6 +118,15 @@ class Environment:
             if not np.isfinite(value) or value <= 0.0:
                 raise ParameterError(f"'{key}' must be a positive finite number, got {value}", key=key)
         object.__setattr__(self, "current_n", _vector("current_n", self.current_n, 3))
+        for key in ("surface_z", "floor_z"):
+            value = getattr(self, key)
+            if value is not None and not np.isfinite(value):
+                raise ParameterError(f"'{key}' must be a finite depth in m, got {value}", key=key)
+        if self.surface_z is not None and self.floor_z is not None and self.floor_z <= self.surface_z:
+            raise ParameterError(
+                f"'floor_z' ({self.floor_z} m) must be deeper than 'surface_z' ({self.surface_z} m): z points down",
+                key="floor_z",
+            )
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

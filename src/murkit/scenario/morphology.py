@@ -563,9 +563,7 @@ def scenario_from_dict(data: Any, *, file: str | None = None) -> MorphologyScena
     except ScenarioError as err:
         raise ScenarioError(err.message, file=file, key=err.key) from None
     _check_cholesky_on_loops(morphology, s.constraint_form, s.uk_method, file)
-    env = Environment(
-        g=spec.environment.g, rho=spec.environment.rho, current_n=np.asarray(spec.environment.current)
-    )
+    env = spec.environment.environment()
     _check_rk4_stability(spec, morphology, env, file)
     options = s.options()
     return MorphologyScenario(

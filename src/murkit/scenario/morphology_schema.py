@@ -13,6 +13,7 @@ from __future__ import annotations
 import re
 from typing import Annotated, Any, Literal
 
+import numpy as np
 from pydantic import Discriminator, Field, Tag, field_validator, model_validator
 
 from murkit.formats.limits import (
@@ -53,11 +54,35 @@ _ENV = dataclass_defaults(Environment)
 
 
 class EnvironmentSpec(StrictModel):
-    """``environment:``: gravity (m/s^2), water density (kg/m^3), constant current in {n} (m/s)."""
+    """``environment:``: gravity, water density, current, and an optional water surface and sea floor.
+
+    Gravity m/s^2, density kg/m^3, constant current in {n} m/s; ``surface_z`` and ``floor_z`` are depths in m
+    (NED, z down); left out: water everywhere and no floor.
+    """
 
     g: Annotated[float, Field(gt=0, le=MAX_GRAVITY)] = _ENV["g"]
     rho: Annotated[float, Field(gt=0, le=MAX_DENSITY)] = _ENV["rho"]
     current: Speed3 = Field(default_factory=lambda: [float(c) for c in _ENV["current_n"]])
+    surface_z: Position | None = _ENV["surface_z"]
+    floor_z: Position | None = _ENV["floor_z"]
+
+    @model_validator(mode="after")
+    def _floor_below_surface(self) -> EnvironmentSpec:
+        if self.surface_z is not None and self.floor_z is not None and self.floor_z <= self.surface_z:
+            raise ValueError(
+                f"floor_z ({self.floor_z} m) must be deeper than surface_z ({self.surface_z} m): z points down"
+            )
+        return self
+
+    def environment(self) -> Environment:
+        """The :class:`~murkit.params.vehicle.Environment` these keys give."""
+        return Environment(
+            g=self.g,
+            rho=self.rho,
+            current_n=np.asarray(self.current, dtype=float),
+            surface_z=self.surface_z,
+            floor_z=self.floor_z,
+        )
 
 
 class ModuleSpec(StrictModel):

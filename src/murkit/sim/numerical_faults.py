@@ -24,7 +24,7 @@ STATE_TERMS: tuple[str, ...] = ("x", "y", "z", "qw", "qx", "qy", "qz", "u", "v",
 WRENCH_TERMS: tuple[str, ...] = ("X", "Y", "Z", "K", "M", "N")
 """Names of the 6 components of a body wrench (force N, moment N m), SNAME notation."""
 
-FAULT_KINDS = ("non-finite state", "residual", "non-finite input")
+FAULT_KINDS = ("non-finite state", "residual", "non-finite input", "grounded")
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -33,7 +33,8 @@ class Fault:
 
     Attributes
     ----------
-    kind : ``"non-finite state"``, ``"residual"`` (a weld residual over the bound) or ``"non-finite input"``
+    kind : ``"non-finite state"``, ``"residual"`` (a weld residual over the bound), ``"non-finite input"`` or
+        ``"grounded"`` (a hull reached the sea floor, :mod:`murkit.sim.water`)
     t : float
         Time of the bad state (or of the bad command), s.
     step : int

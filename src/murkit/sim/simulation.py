@@ -47,6 +47,7 @@ from murkit.sim.recorder import Recorder, StreamWriter
 from murkit.sim.rows import result_headers
 from murkit.sim.system import ConstraintOptions, MorphologySystem
 from murkit.sim.trajectory import Trajectory
+from murkit.sim.water import WaterWatch
 
 __all__ = ["Event", "SimOptions", "Simulation", "rotation", "simulate"]
 
@@ -127,6 +128,7 @@ class Simulation:
         self._index = {name: i for i, name in enumerate(names)}
         self._wall = 0.0
         self.fault: Fault | None = None
+        self._water = WaterWatch(morphology, self.system.env)
         self._engines = Engines(self.options, self._inputs.commands)
         self._engine: ChunkEngine = self._engines.engine(self.system)
         writer = None
@@ -440,6 +442,10 @@ class Simulation:
                 self.names, out[done - 1].reshape(n, 13), X_good.reshape(n, 13), step=s0 + done, dt=dt
             )
             self._stop(s0, done - 1, out, U_all, chunk.work, fault)
+        water_events, grounded, keep = self._water.scan(out[:done], s0, dt)
+        self.event_log.extend(water_events)
+        if grounded is not None:
+            self._stop(s0, keep, out, U_all, chunk.work, grounded)
         if over:
             out[done - 1] = self._project(out[done - 1].reshape(n, 13)).reshape(-1)
         self._finish(s0, done, out, U_all, chunk.work)

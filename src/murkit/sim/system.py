@@ -109,7 +109,7 @@ class MorphologySystem:
     constraint_form: ConstraintForm = field(init=False)
 
     def __post_init__(self) -> None:
-        terms = tuple(terms_from_params(m.params, self.env) for m in self.morphology.modules)
+        terms = tuple(terms_from_params(m.params, self.env, m.size) for m in self.morphology.modules)
         object.__setattr__(self, "terms", terms)
         object.__setattr__(self, "M", scipy.linalg.block_diag(*[t.M for t in terms]))
         object.__setattr__(self, "M_inv", scipy.linalg.block_diag(*[t.M_inv for t in terms]))
@@ -241,7 +241,9 @@ class MorphologySystem:
         """
         return np.concatenate(
             [
-                np.asarray(nu_dot_unconstrained(NUMPY, X[i, 3:7], X[i, 7:13], tau[i], self.terms[i]))
+                np.asarray(
+                    nu_dot_unconstrained(NUMPY, X[i, 3:7], X[i, 7:13], tau[i], self.terms[i], X[i, 0:3])
+                )
                 for i in range(self.n)
             ]
         )

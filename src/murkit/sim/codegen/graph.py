@@ -58,6 +58,7 @@ def casadi_terms(t: HydroTerms) -> HydroTerms:
         W=float(t.W),
         B=float(t.B),
         v_c_n=ca.DM(t.v_c_n),
+        water=t.water,
     )
 
 
@@ -118,7 +119,8 @@ class CompiledStepper:
 def _kind_key(system: MorphologySystem, i: int) -> bytes:
     t = system.terms[i]
     parts = [np.asarray(a, dtype=float).tobytes() for a in (t.M, t.M_inv, t.D_L, t.D_Q, t.r_b, t.W, t.B)]
-    return b"|".join(parts) + pickle.dumps(system.morphology.modules[i].thrusters)
+    water = pickle.dumps(t.water) if t.water is not None else b""
+    return b"|".join(parts) + pickle.dumps(system.morphology.modules[i].thrusters) + water
 
 
 def _kind_function(system: MorphologySystem, i: int, energy: bool = False) -> Any:
@@ -145,7 +147,7 @@ def _kind_function(system: MorphologySystem, i: int, energy: bool = False) -> An
         tau_thr = wrench_from_thrusts(CASADI, thrusts, mod.thrusters)
         tau = tau + tau_thr
         p_thr = ca.dot(tau_thr, nu)
-    a_u = nu_dot_unconstrained(CASADI, q, nu, tau, terms)
+    a_u = nu_dot_unconstrained(CASADI, q, nu, tau, terms, x[0:3])
     pose_dot = pose_rate(CASADI, q, nu, system.gamma)
     outs = [ca.vertcat(pose_dot, a_u), thrusts]
     if energy:

@@ -1,0 +1,162 @@
+"""Hulls that breach the water surface or reach the sea floor during a run (issue 18, item 4).
+
+After every chunk of steps the hull boxes of all modules (:attr:`murkit.multibody.morphology.Module.size`,
+centred at their centres of buoyancy as in :mod:`murkit.dynamics.immersion`) are checked at every step:
+
+- **breach**: some part of a hull is above the surface (``z < surface_z``; with no surface set, above
+  ``z = 0``, where murkit then still counts the hull as immersed: the event says so, and the console warns);
+- **ground**: the deepest point of a hull reaches the floor (``z >= floor_z``). murkit models no floor contact,
+  so the run stops there with a fault of kind ``"grounded"`` (the steps up to and including the first grounded
+  one are kept) rather than let the hull pass through the floor.
+
+Each is logged once per episode (when a hull starts to breach, again only after it was fully immersed), as an
+event of ``summary.json``: ``{"t", "type": "breach" | "ground", "module", "z": depth of the hull's extreme
+point, m, ...}``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from murkit.multibody.morphology import Morphology
+from murkit.params.vehicle import Environment
+from murkit.sim.numerical_faults import Fault
+
+UNMODELLED_SURFACE_Z = 0.0
+"""Depth (m) above which a hull counts as breaching when no surface is set (NED origin at the surface)."""
+
+
+def hull_depth_range(X: np.ndarray, r_b: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Shallowest and deepest depth of each hull box at many states.
+
+    Parameters
+    ----------
+    X : (k, n, 13) array
+        States ``[p_n, q, v_b, w_b]`` of n modules at k instants.
+    r_b : (n, 3) array
+        Centre of buoyancy (the box centre) of each module in {b}, m.
+    half : (n, 3) array
+        Half extents of each hull box along the body axes, m.
+
+    Returns
+    -------
+    top, bottom : (k, n) arrays
+        Smallest and largest z (NED, m) of the box corners.
+    """
+    w, x, y, z = X[..., 3], X[..., 4], X[..., 5], X[..., 6]
+    # third row of R_nb (scalar-first unit quaternion): the down axis in {b}
+    n = np.stack([2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)], axis=-1)
+    centre = X[..., 2] + np.einsum("kni,ni->kn", n, r_b)
+    extent = np.einsum("kni,ni->kn", np.abs(n), half)
+    return centre - extent, centre + extent
+
+
+class WaterWatch:
+    """Watches a run's hulls against the surface and the floor (module docstring); lives with the run.
+
+    Parameters
+    ----------
+    morphology : Morphology
+        Modules (names, hull sizes, centres of buoyancy), in state order.
+    env : Environment
+        ``surface_z`` and ``floor_z`` (m, or None).
+    """
+
+    def __init__(self, morphology: Morphology, env: Environment) -> None:
+        self.names = morphology.names
+        self.r_b = np.array([m.params.r_b for m in morphology.modules], dtype=float).reshape(-1, 3)
+        self.half = 0.5 * np.array([m.size for m in morphology.modules], dtype=float).reshape(-1, 3)
+        self.modelled = env.surface_z is not None
+        self.surface_z = env.surface_z if env.surface_z is not None else UNMODELLED_SURFACE_Z
+        self.floor_z = env.floor_z
+        self.breaching = np.zeros(len(self.names), dtype=bool)
+
+    def scan(self, out: np.ndarray, s0: int, dt: float) -> tuple[list[dict[str, Any]], Fault | None, int]:
+        """Check the states of a chunk; returns its events, a grounding fault (or None) and the steps to keep.
+
+        Parameters
+        ----------
+        out : (k, 13 n) array
+            The states after steps ``s0 + 1 ... s0 + k``.
+        s0 : int
+            Steps done before the chunk.
+        dt : float
+            Step, s.
+
+        Returns
+        -------
+        events : list of dict
+            Breach and ground events, in time order.
+        fault : Fault or None
+            The first grounding, which ends the run.
+        keep : int
+            Steps of the chunk to keep (``k`` without a grounding).
+        """
+        k = out.shape[0]
+        if k == 0:
+            return [], None, 0
+        top, bottom = hull_depth_range(out.reshape(k, len(self.names), 13), self.r_b, self.half)
+        keep = k
+        fault = None
+        if self.floor_z is not None:
+            hit = np.argwhere(bottom >= self.floor_z)
+            if hit.size:
+                j, i = (int(v) for v in hit[np.argmin(hit[:, 0])])
+                keep = j + 1
+                fault = self._ground_fault(i, s0 + j + 1, dt, float(bottom[j, i]))
+        events = self._breaches(top[:keep], s0, dt)
+        if fault is not None:
+            events.append(
+                {
+                    "t": fault.t,
+                    "type": "ground",
+                    "module": fault.module,
+                    "z": fault.value,
+                    "floor_z": self.floor_z,
+                }
+            )
+        return events, fault, keep
+
+    def _breaches(self, top: np.ndarray, s0: int, dt: float) -> list[dict[str, Any]]:
+        """Breach events of the chunk's steps (one per episode and module)."""
+        events: list[dict[str, Any]] = []
+        above = top < self.surface_z
+        for j in range(top.shape[0]):
+            start = above[j] & ~self.breaching
+            for i in np.flatnonzero(start):
+                ev: dict[str, Any] = {
+                    "t": (s0 + j + 1) * dt,
+                    "type": "breach",
+                    "module": self.names[i],
+                    "z": float(top[j, i]),
+                    "surface_z": self.surface_z,
+                }
+                if not self.modelled:
+                    ev["note"] = (
+                        "no water surface set: the hull still counts as immersed (buoyancy unchanged)"
+                    )
+                events.append(ev)
+            self.breaching = above[j].copy()
+        return events
+
+    def _ground_fault(self, i: int, step: int, dt: float, z: float) -> Fault:
+        name = self.names[i]
+        t = step * dt
+        message = (
+            f"module '{name}' reached the sea floor at t = {t:.6g} s: the deepest point of its hull is at "
+            f"z = {z:.4g} m, floor_z = {self.floor_z:g} m. murkit models no contact with the floor, so the run "
+            "stops here (the rows up to this step are kept)"
+        )
+        return Fault(
+            kind="grounded",
+            t=t,
+            step=step,
+            t_good=t,
+            module=name,
+            terms=("z",),
+            message=message,
+            value=z,
+            bound=self.floor_z,
+        )
