@@ -21,8 +21,9 @@ Accuracy (docs/theory/free-surface.md): while the waterline crosses only the box
 case, any heel up to where the top or bottom face reaches the water), the immersed length of a column is
 linear over the face, the Gauss rule integrates it exactly, and volume, centroid and hence the metacentric
 heights ``BM = I_wp / V`` of the box are exact up to the ``EPS`` terms: ``delta`` is exact at zero tilt and
-off by a relative ``EPS^2 tan^2(tilt) / 2``, and the restoring moment's slope at zero tilt by at most a relative
-``6 f (1 - f) EPS^2`` (:data:`METACENTRE_RELATIVE_ERROR`). Where the top or bottom face cuts the water, the
+off by a relative ``EPS^2 tan^2(tilt) / 2``, and the restoring moment's slope at zero tilt ``W GM`` is
+stiffer by ``B f (1 - f) EPS^2 b^2 / c`` (roll; ``a`` for pitch): at most
+:data:`METACENTRE_RELATIVE_ERROR` (``6 f (1 - f) EPS^2``) of its waterplane part ``W BM``. Where the top or bottom face cuts the water, the
 immersed length has a kink inside the face and the 4-point rule is an approximation.
 
 The model is conservative: its force and moment are the gradient of :func:`buoyancy_potential` (per column
@@ -61,8 +62,8 @@ EPS = 0.02
 keeps the depth spread ``delta`` of a horizontal column at ``EPS`` times the half width."""
 
 METACENTRE_RELATIVE_ERROR = 6.0 * 0.25 * EPS**2
-"""Largest relative error of the hydrostatic roll/pitch stiffness at zero tilt due to :data:`EPS`
-(``6 f (1 - f) EPS^2`` at ``f = 1/2``)."""
+"""Largest error of the hydrostatic roll/pitch stiffness at zero tilt due to :data:`EPS`, relative to its
+waterplane part ``W BM`` (``6 f (1 - f) EPS^2`` at ``f = 1/2``)."""
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

@@ -159,5 +159,8 @@ class Trajectory:
                 "position_rate_m_s": self.max_residuals[2],
                 "angle_rate_rad_s": self.max_residuals[3],
             },
-            "events": [{"t": e["t"], "type": e["type"], "between": list(e["between"])} for e in self.events],
+            "events": [
+                {"t": e["t"], "type": e["type"], "between": list(e["between"])} if "between" in e else dict(e)
+                for e in self.events
+            ],
         }
