@@ -63,8 +63,8 @@ def test_buoyant_rov_rises_and_floats_at_the_archimedes_draft(volume: float | No
     assert x[2] == pytest.approx(z_eq, abs=SETTLE_ATOL)
     assert abs(x[4]) < SETTLE_ATOL and abs(x[5]) < SETTLE_ATOL  # level: roll and pitch parts of q vanish
     breaches = [e for e in sim.event_log if e["type"] == "breach"]
-    # one breach per episode: the 1 N case bobs its top through the water once or twice while settling
-    assert 1 <= len(breaches) <= 3 and all(e["module"] == "rov" and "note" not in e for e in breaches)
+    # one breach episode: the 1 N case bobs its top through the water while settling, never 5 cm under again
+    assert len(breaches) == 1 and breaches[0]["module"] == "rov" and "note" not in breaches[0]
     assert 0.0 < breaches[0]["t"] < 60.0
 
 
@@ -121,3 +121,36 @@ def test_sinking_module_grounds_and_the_run_stops_with_a_grounded_fault() -> Non
     bottom = x[2] + m.params.r_b[2] + 0.5 * m.size[2]
     assert 2.0 <= bottom < 2.0 + abs(x[9]) * 0.01
     assert sim.t == pytest.approx(ground[0]["t"])
+
+
+#: The preset's own (weak, mostly quadratic) heave damping leaves a millimetre-scale bob after 60 s (measured
+#: -0.4 mm at 60 s, -1.4 mm at 120 s); 5 mm is far below the 0.9 m rise and the 0.7 m overshoot of the issue.
+CHAIN_FLOAT_ATOL = 5e-3
+#: Energy balance of a floating run: RK4's error over the kinks where the top face meets the water, measured
+#: 7e-6 of the stored energy over 120 s; 1e-4 would still catch a non-conservative buoyancy (the centroid
+#: terms wrong by EPS^2 alone give 1e-3 here).
+ENERGY_REL_TOL = 1e-4
+
+
+def test_issue_three_welded_buoyant_rovs_float_instead_of_rising_above_the_surface() -> None:
+    """Issue 18: three welded BlueROVs (each ~1 N buoyant) from z = 1 m rose to z = -0.7 m. With a surface they
+    float level at the single module's Archimedes draft (identical modules, level chain), breach together, and
+    the energy balance closes."""
+    from murkit.multibody.assemble import initial_state, weld_at_ports
+
+    mods = [_rov(n) for n in "ABC"]
+    conns = tuple(weld_at_ports(mods[i], "starboard", mods[i + 1], "port") for i in range(2))
+    morph = Morphology(modules=tuple(mods), connections=conns)
+    env = Environment(surface_z=0.0)
+    t = terms_from_params(mods[0].params, env, mods[0].size)
+    c = 0.5 * mods[0].size[2]
+    z_eq = 2.0 * c * t.W / t.B - c - mods[0].params.r_b[2]
+    opts = SimOptions(dt=0.01, backend="compiled", codegen="never", energy=True)
+    sim = Simulation(morph, initial_state(morph, np.array([0.0, 0.0, 1.0])), env=env, options=opts)
+    sim.run_until(60.0)
+    np.testing.assert_allclose(sim.X[:, 2], z_eq, atol=CHAIN_FLOAT_ATOL)
+    # the rise overshoots: the top breaches, falls back more than 5 cm, breaches again (3 episodes measured,
+    # then a millimetre bob that is no new episode); the level chain breaches all at once
+    times = {n: [e["t"] for e in sim.event_log if e["type"] == "breach" and e["module"] == n] for n in "ABC"}
+    assert times["A"] == times["B"] == times["C"] and 1 <= len(times["A"]) <= 4
+    assert sim.energy().to_dict()["relative_error"] < ENERGY_REL_TOL

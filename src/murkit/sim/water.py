@@ -9,8 +9,8 @@ centred at their centres of buoyancy as in :mod:`murkit.dynamics.immersion`) are
   so the run stops there with a fault of kind ``"grounded"`` (the steps up to and including the first grounded
   one are kept) rather than let the hull pass through the floor.
 
-Each is logged once per episode (when a hull starts to breach, again only after it was fully immersed), as an
-event of ``summary.json``: ``{"t", "type": "breach" | "ground", "module", "z": depth of the hull's extreme
+Each is logged once per episode (when a hull starts to breach; again only after its top went
+:data:`REARM_DEPTH_M` below the surface), as an event of ``summary.json``: ``{"t", "type": "breach" | "ground", "module", "z": depth of the hull's extreme
 point, m, ...}``.
 """
 
@@ -26,6 +26,11 @@ from murkit.sim.numerical_faults import Fault
 
 UNMODELLED_SURFACE_Z = 0.0
 """Depth (m) above which a hull counts as breaching when no surface is set (NED origin at the surface)."""
+
+REARM_DEPTH_M = 0.05
+"""A new breach episode of a hull starts only after its top went this far (m) below the surface: a module
+floating with a small freeboard bobs its top through the water for minutes (the issue's 1 N buoyant BlueROV
+floats 2 mm proud), which is one episode, not one event per bob."""
 
 
 def hull_depth_range(X: np.ndarray, r_b: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -123,6 +128,7 @@ class WaterWatch:
         """Breach events of the chunk's steps (one per episode and module)."""
         events: list[dict[str, Any]] = []
         above = top < self.surface_z
+        rearmed = top > self.surface_z + REARM_DEPTH_M
         for j in range(top.shape[0]):
             start = above[j] & ~self.breaching
             for i in np.flatnonzero(start):
@@ -138,7 +144,7 @@ class WaterWatch:
                         "no water surface set: the hull still counts as immersed (buoyancy unchanged)"
                     )
                 events.append(ev)
-            self.breaching = above[j].copy()
+            self.breaching = (self.breaching | above[j]) & ~rearmed[j]
         return events
 
     def _ground_fault(self, i: int, step: int, dt: float, z: float) -> Fault:
