@@ -48,8 +48,10 @@ def test_simulate_without_a_surface_warns_when_a_module_rises_above_z0(tmp_path:
     out = tmp_path / "out"
     run = murkit("simulate", str(_file(tmp_path, "rho: 1000.0")), "--out", str(out), "--no-figures")
     assert run.returncode == 0, run.stderr
-    assert "warning: 'rov' rose above z = 0 m" in run.stdout
-    assert any("note" in e for e in _summary(out)["events"] if e["type"] == "breach")
+    assert "warning: 'rov' rose wholly above z = 0 m" in run.stdout
+    summary = _summary(out)
+    assert summary["water_warnings"][0]["module"] == "rov" and "note" in summary["water_warnings"][0]
+    assert not any(e["type"] == "breach" for e in summary["events"])
 
 
 def test_simulate_reports_grounding_and_stops(tmp_path: Path) -> None:

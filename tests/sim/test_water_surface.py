@@ -92,12 +92,13 @@ def test_far_below_the_surface_a_run_is_todays_bit_for_bit(backend: str) -> None
 
 
 def test_rising_above_z0_without_a_surface_is_reported_with_a_warning_note() -> None:
-    """No surface set: the buoyant module rises through z = 0 (as today) and the event says it is unmodelled."""
+    """No surface set: the buoyant module rises wholly above z = 0 (as today) and the event says it is unmodelled."""
     sim = _sim(Environment(), 0.5)
     sim.run_until(20.0)
     assert sim.state("rov")[2] < 0.0  # buoyancy unchanged: it keeps rising
-    ev = [e for e in sim.event_log if e["type"] == "breach"]
-    assert len(ev) == 1 and "no water surface set" in ev[0]["note"]
+    assert not sim.event_log  # the run's own events are today's
+    ev = sim.water_warnings
+    assert len(ev) == 1 and ev[0]["type"] == "breach" and "no water surface set" in ev[0]["note"]
 
 
 def test_sinking_module_grounds_and_the_run_stops_with_a_grounded_fault() -> None:

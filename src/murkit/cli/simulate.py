@@ -157,6 +157,8 @@ def _simulate(args: argparse.Namespace, scenario: Any, config: Any, faults: Any,
         extra["pwm_saturated_commands"] = sim.pwm_saturations
         if sim.fault is not None:
             extra["fault"] = sim.fault.to_dict()
+        if sim.water_warnings:
+            extra["water_warnings"] = sim.water_warnings
         if controller is not None:
             from murkit.assembly.summary import control_summary, fault_events, write_control_csv
 
@@ -179,7 +181,7 @@ def _simulate(args: argparse.Namespace, scenario: Any, config: Any, faults: Any,
     )
     if controller is not None:
         _print_control(extra)
-    _print_water(sim.event_log)
+    _print_water(sim.event_log + sim.water_warnings)
     print(f"  results in {out}/")
     if message:
         lead = "murkit simulate: " + ("" if status == "interrupted" else f"{status}: ")
@@ -212,7 +214,7 @@ def _print_water(events: list[dict[str, Any]], most: int = 5) -> None:
             )
         elif "note" in e:
             print(
-                f"  warning: '{e['module']}' rose above z = {e['surface_z']:g} m at t = {e['t']:.4g} s, but the "
+                f"  warning: '{e['module']}' rose wholly above z = {e['surface_z']:g} m at t = {e['t']:.4g} s, but the "
                 "scenario sets no water surface (environment.surface_z): its buoyancy is still fully immersed"
             )
         else:

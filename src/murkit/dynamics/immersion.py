@@ -93,7 +93,19 @@ class HullWater:
 
     @classmethod
     def of_size(cls, size: np.ndarray | tuple[float, float, float], surface_z: float) -> HullWater:
-        """From a hull box ``[length, width, height]`` (m, as :attr:`murkit.multibody.morphology.Module.size`)."""
+        """From a hull box (the box's full dimensions, not its half extents).
+
+        Parameters
+        ----------
+        size : (3,) array or tuple
+            Length, width, height of the box, m (:attr:`murkit.multibody.morphology.Module.size`).
+        surface_z : float
+            Depth of the water surface in {n}, m.
+
+        Returns
+        -------
+        HullWater
+        """
         s = np.asarray(size, dtype=float).reshape(-1)
         if s.shape != (3,):
             raise ParameterError(f"hull size must have 3 entries, got {s.size}", key="size")

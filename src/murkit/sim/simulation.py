@@ -75,6 +75,9 @@ class Simulation:
 
     Attributes
     ----------
+    water_warnings : list of dict
+        Hulls that rose wholly above ``z = 0`` in a run without a water surface (:mod:`murkit.sim.water`): kept
+        apart from :attr:`event_log`, whose events are the run's own.
     fault : Fault or None
         Why the run stopped, when a step raised :class:`~murkit.errors.SolverError` for a numerical fault
         (non-finite state or command, weld residual over ``SimOptions.residual_bound``; :mod:`murkit.sim.numerical_faults`).
@@ -129,6 +132,7 @@ class Simulation:
         self._wall = 0.0
         self.fault: Fault | None = None
         self._water = WaterWatch(morphology, self.system.env)
+        self.water_warnings: list[dict[str, Any]] = []
         self._engines = Engines(self.options, self._inputs.commands)
         self._engine: ChunkEngine = self._engines.engine(self.system)
         writer = None
@@ -443,7 +447,8 @@ class Simulation:
             )
             self._stop(s0, done - 1, out, U_all, chunk.work, fault)
         water_events, grounded, keep = self._water.scan(out[:done], s0, dt)
-        self.event_log.extend(water_events)
+        for ev in water_events:  # without a surface, a hull above z = 0 is a warning, not an event of the run
+            (self.water_warnings if "note" in ev else self.event_log).append(ev)
         if grounded is not None:
             self._stop(s0, keep, out, U_all, chunk.work, grounded)
         if over:

@@ -3,8 +3,12 @@
 After every chunk of steps the hull boxes of all modules (:attr:`murkit.multibody.morphology.Module.size`,
 centred at their centres of buoyancy as in :mod:`murkit.dynamics.immersion`) are checked at every step:
 
-- **breach**: some part of a hull is above the surface (``z < surface_z``; with no surface set, above
-  ``z = 0``, where murkit then still counts the hull as immersed: the event says so, and the console warns);
+- **breach**: some part of a hull is above the surface (``z < surface_z``). With no surface set murkit counts
+  every hull as immersed (today's model); a hull that has risen wholly above ``z = 0`` (its deepest point
+  above it: out of any water whose surface is the NED origin) is then reported as a breach with a ``note``,
+  and the console warns (modules placed at ``z = 0``, as most scenarios are, are not); these go to
+  :attr:`murkit.sim.simulation.Simulation.water_warnings` and ``summary.json``'s ``water_warnings``, not to
+  the run's events;
 - **ground**: the deepest point of a hull reaches the floor (``z >= floor_z``). murkit models no floor contact,
   so the run stops there with a fault of kind ``"grounded"`` (the steps up to and including the first grounded
   one are kept) rather than let the hull pass through the floor.
@@ -111,7 +115,7 @@ class WaterWatch:
                 j, i = (int(v) for v in hit[np.argmin(hit[:, 0])])
                 keep = j + 1
                 fault = self._ground_fault(i, s0 + j + 1, dt, float(bottom[j, i]))
-        events = self._breaches(top[:keep], s0, dt)
+        events = self._breaches(top[:keep], top[:keep] if self.modelled else bottom[:keep], s0, dt)
         if fault is not None:
             events.append(
                 {
@@ -124,10 +128,10 @@ class WaterWatch:
             )
         return events, fault, keep
 
-    def _breaches(self, top: np.ndarray, s0: int, dt: float) -> list[dict[str, Any]]:
-        """Breach events of the chunk's steps (one per episode and module)."""
+    def _breaches(self, top: np.ndarray, probe: np.ndarray, s0: int, dt: float) -> list[dict[str, Any]]:
+        """Breach events of the chunk's steps (one per episode and module) when ``probe`` (k, n) is above."""
         events: list[dict[str, Any]] = []
-        above = top < self.surface_z
+        above = probe < self.surface_z
         rearmed = top > self.surface_z + REARM_DEPTH_M
         for j in range(top.shape[0]):
             start = above[j] & ~self.breaching
@@ -136,7 +140,7 @@ class WaterWatch:
                     "t": (s0 + j + 1) * dt,
                     "type": "breach",
                     "module": self.names[i],
-                    "z": float(top[j, i]),
+                    "z": float(probe[j, i]),
                     "surface_z": self.surface_z,
                 }
                 if not self.modelled:
