@@ -22,11 +22,7 @@ from pydantic import ValidationError
 
 from murkit.backend import NUMPY
 from murkit.errors import MurkitInputError, ScenarioError
-from murkit.formats.limits import (
-    MAX_DURATION_S,
-    MAX_PARAMETER,
-    MAX_STEPS,
-)
+from murkit.formats.limits import MAX_DURATION_S, MAX_PARAMETER, MAX_STEPS
 from murkit.formats.yaml_io import (
     MAX_FILE_BYTES,
     load_yaml,

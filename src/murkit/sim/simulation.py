@@ -76,8 +76,7 @@ class Simulation:
     Attributes
     ----------
     water_warnings : list of dict
-        Hulls that rose wholly above ``z = 0`` in a run without a water surface (:mod:`murkit.sim.water`): kept
-        apart from :attr:`event_log`, whose events are the run's own.
+        Hulls wholly above ``z = 0`` in a run without a water surface (:mod:`murkit.sim.water`; not events).
     fault : Fault or None
         Why the run stopped, when a step raised :class:`~murkit.errors.SolverError` for a numerical fault
         (non-finite state or command, weld residual over ``SimOptions.residual_bound``; :mod:`murkit.sim.numerical_faults`).
@@ -446,9 +445,7 @@ class Simulation:
                 self.names, out[done - 1].reshape(n, 13), X_good.reshape(n, 13), step=s0 + done, dt=dt
             )
             self._stop(s0, done - 1, out, U_all, chunk.work, fault)
-        water_events, grounded, keep = self._water.scan(out[:done], s0, dt)
-        for ev in water_events:  # without a surface, a hull above z = 0 is a warning, not an event of the run
-            (self.water_warnings if "note" in ev else self.event_log).append(ev)
+        grounded, keep = self._water.scan(out[:done], s0, dt, self.event_log, self.water_warnings)
         if grounded is not None:
             self._stop(s0, keep, out, U_all, chunk.work, grounded)
         if over:

@@ -82,8 +82,15 @@ class WaterWatch:
         self.floor_z = env.floor_z
         self.breaching = np.zeros(len(self.names), dtype=bool)
 
-    def scan(self, out: np.ndarray, s0: int, dt: float) -> tuple[list[dict[str, Any]], Fault | None, int]:
-        """Check the states of a chunk; returns its events, a grounding fault (or None) and the steps to keep.
+    def scan(
+        self,
+        out: np.ndarray,
+        s0: int,
+        dt: float,
+        events: list[dict[str, Any]],
+        warnings: list[dict[str, Any]],
+    ) -> tuple[Fault | None, int]:
+        """Check the states of a chunk, appending its breach and ground events; returns a grounding and the steps kept.
 
         Parameters
         ----------
@@ -93,11 +100,13 @@ class WaterWatch:
             Steps done before the chunk.
         dt : float
             Step, s.
+        events : list of dict
+            The run's events: breaches of the surface and groundings are appended, in time order.
+        warnings : list of dict
+            Hulls wholly above ``z = 0`` without a surface set are appended here (module docstring).
 
         Returns
         -------
-        events : list of dict
-            Breach and ground events, in time order.
         fault : Fault or None
             The first grounding, which ends the run.
         keep : int
@@ -105,7 +114,7 @@ class WaterWatch:
         """
         k = out.shape[0]
         if k == 0:
-            return [], None, 0
+            return None, 0
         top, bottom = hull_depth_range(out.reshape(k, len(self.names), 13), self.r_b, self.half)
         keep = k
         fault = None
@@ -115,7 +124,8 @@ class WaterWatch:
                 j, i = (int(v) for v in hit[np.argmin(hit[:, 0])])
                 keep = j + 1
                 fault = self._ground_fault(i, s0 + j + 1, dt, float(bottom[j, i]))
-        events = self._breaches(top[:keep], top[:keep] if self.modelled else bottom[:keep], s0, dt)
+        breaches = self._breaches(top[:keep], top[:keep] if self.modelled else bottom[:keep], s0, dt)
+        (events if self.modelled else warnings).extend(breaches)
         if fault is not None:
             events.append(
                 {
@@ -126,7 +136,7 @@ class WaterWatch:
                     "floor_z": self.floor_z,
                 }
             )
-        return events, fault, keep
+        return fault, keep
 
     def _breaches(self, top: np.ndarray, probe: np.ndarray, s0: int, dt: float) -> list[dict[str, Any]]:
         """Breach events of the chunk's steps (one per episode and module) when ``probe`` (k, n) is above."""
