@@ -277,6 +277,8 @@ def _write_results(
             extra["pwm_saturated_commands"] = sim.pwm_saturations
             if sim.fault is not None:
                 extra["fault"] = sim.fault.to_dict()
+            if sim.water_warnings:
+                extra["water_warnings"] = sim.water_warnings
             if controller is not None:
                 from murkit.assembly.summary import control_summary, fault_events, write_control_csv
 
@@ -359,6 +361,7 @@ def _print_run(
     print(energy_line(extra["energy"], in_current=bool(np.any(scenario.env.current_n))))
     if control:
         _print_control(extra)
+    _print_water(list(traj.events) + extra.get("water_warnings", []))
     for note in extra.get("notes", ()):
         print(f"  note: {note}")
     print(f"  results in {out}/")
@@ -390,6 +393,27 @@ def _extras(out: Path, args: argparse.Namespace) -> str:
     except (OSError, ValueError, RuntimeError) as err:
         sys.stderr.write(f"murkit simulate: figures/MCAP not written ({type(err).__name__}: {err})\n")
     return figures
+
+
+def _print_water(events: list[dict[str, Any]], most: int = 5) -> None:
+    """One line per breach or grounding of a hull (the first ``most``; all are in summary.json)."""
+    water = [e for e in events if e.get("type") in ("breach", "ground")]
+    for e in water[:most]:
+        if e["type"] == "ground":
+            print(
+                f"  water: '{e['module']}' reached the sea floor at t = {e['t']:.4g} s (z = {e['z']:.3g} m)"
+            )
+        elif "note" in e:
+            print(
+                f"  warning: '{e['module']}' rose wholly above z = {e['surface_z']:g} m at t = {e['t']:.4g} s, but the "
+                "scenario sets no water surface (environment.surface_z): its buoyancy is still fully immersed"
+            )
+        else:
+            print(
+                f"  water: '{e['module']}' breached the surface at t = {e['t']:.4g} s (top at z = {e['z']:.3g} m)"
+            )
+    if len(water) > most:
+        print(f"  water: {len(water) - most} more breach/ground events in summary.json")
 
 
 def _print_control(extra: dict[str, Any]) -> None:

@@ -47,6 +47,7 @@ from murkit.sim.rows import result_headers
 from murkit.sim.runaway import energy_runaway, state_runaway
 from murkit.sim.system import ConstraintOptions, MorphologySystem
 from murkit.sim.trajectory import Trajectory
+from murkit.sim.water import WaterWatch
 from murkit.sim.weld_reach import check_weld_reach
 
 __all__ = ["Event", "SimOptions", "Simulation"]
@@ -77,6 +78,8 @@ class Simulation:
 
     Attributes
     ----------
+    water_warnings : list of dict
+        Hulls wholly above ``z = 0`` in a run without a water surface (:mod:`murkit.sim.water`; not events).
     fault : Fault or None
         Why the run stopped, when a step raised :class:`~murkit.errors.SolverError` for a numerical fault
         (non-finite state or command, weld residual over ``SimOptions.residual_bound``; :mod:`murkit.sim.numerical_faults`).
@@ -131,6 +134,8 @@ class Simulation:
         self._index = {name: i for i, name in enumerate(names)}
         self._wall = 0.0
         self.fault: Fault | None = None
+        self._water = WaterWatch(morphology, self.system.env)
+        self.water_warnings: list[dict[str, Any]] = []
         held = self._inputs
         self._engines = Engines(self.options, held.commands, held.voltages if held.v_modules else None)
         self._engine: ChunkEngine = self._engines.engine(self.system)
@@ -464,6 +469,9 @@ class Simulation:
                 self.names, out[done - 1].reshape(n, 13), X_good.reshape(n, 13), step=s0 + done, dt=dt
             )
             self._stop(s0, done - 1, out, U_all, chunk.work, fault)
+        grounded, keep = self._water.scan(out[:done], s0, dt, self.event_log, self.water_warnings)
+        if grounded is not None:
+            self._stop(s0, keep, out, U_all, chunk.work, grounded)
         if over:
             out[done - 1] = self._project(out[done - 1].reshape(n, 13)).reshape(-1)
         self._finish(s0, done, out, U_all, chunk.work)
