@@ -46,6 +46,7 @@ from murkit.scenario.morphology_schema import (
     ConnectionSpec,
     ModuleSpec,
     ScenarioSpec,
+    SimulationSpec,
 )
 from murkit.sim.inputs import ModuleInput
 from murkit.sim.simulation import Event, SimOptions
@@ -380,6 +381,33 @@ def _check_cholesky_on_loops(morphology: Morphology, form: str, method: str, fil
         )
 
 
+def _check_composite(s: SimulationSpec, file: str | None) -> None:
+    """``uk_method: composite`` needs rigid welds in the body form: refuse the keys that rule it out.
+
+    The composite rigid body integrates each welded component as one 6-DOF body (decision 013); the NED rows
+    and Baumgarte's stabilisation act on position-level residuals the composite body never has, so there is
+    nothing for them to do and no consistent meaning to give them.
+    """
+    if s.uk_method != "composite":
+        return
+    if s.drift == "baumgarte":
+        raise ScenarioError(
+            "uk_method: composite integrates each welded component as one rigid body, which has no weld "
+            "residual for drift: baumgarte to correct (it needs the NED form); use drift: projection or none "
+            "with composite, or another uk_method with baumgarte",
+            file=file,
+            key="simulation.uk_method",
+        )
+    if s.constraint_form == "ned":
+        raise ScenarioError(
+            "uk_method: composite integrates each welded component as one rigid body in the body form; "
+            "constraint_form: ned imposes the welds as the source's NED rows instead. Use constraint_form: "
+            "body with composite, or another uk_method with ned",
+            file=file,
+            key="simulation.uk_method",
+        )
+
+
 def _check_rk4_stability(
     spec: ScenarioSpec, morphology: Morphology, env: Environment, file: str | None
 ) -> None:
@@ -482,6 +510,7 @@ def scenario_from_dict(data: Any, *, file: str | None = None) -> MorphologyScena
     except ScenarioError as err:
         raise ScenarioError(err.message, file=file, key=err.key) from None
     _check_cholesky_on_loops(morphology, s.constraint_form, s.uk_method, file)
+    _check_composite(s, file)
     env = spec.environment.environment()
     _check_rk4_stability(spec, morphology, env, file)
     options = s.options()
