@@ -142,6 +142,8 @@ class WaterWatch:
         """Breach events of the chunk's steps (one per episode and module) when ``probe`` (k, n) is above."""
         events: list[dict[str, Any]] = []
         above = probe < self.surface_z
+        if not (above.any() or self.breaching.any()):
+            return events  # nothing above and nothing breaching: the loop below would change nothing
         rearmed = top > self.surface_z + REARM_DEPTH_M
         for j in range(top.shape[0]):
             start = above[j] & ~self.breaching
