@@ -119,7 +119,9 @@ def format_rows(rows: np.ndarray) -> str:
     Each line ends in a newline. The block is formatted by one C-level ``%`` operation per
     :data:`FORMAT_BLOCK_ROWS` rows (a line template repeated for every row) instead of one Python
     formatting call per value; non-finite values are then blanked, which is exact because a finite number
-    formatted with ``%g`` never contains ``nan`` or ``inf``.
+    formatted with ``%g`` never contains ``nan`` or ``inf``. A column with no finite value in the block (the
+    PWM and thrust columns of a module driven by a wrench) is an empty cell in the template itself, not
+    formatted and blanked: the same text at about half the cost for such tables.
 
     Parameters
     ----------
@@ -129,13 +131,16 @@ def format_rows(rows: np.ndarray) -> str:
     m, k = int(rows.shape[0]), int(rows.shape[1])
     if m == 0 or k == 0:
         return "\n" * m
-    line = ",".join(["%.10g"] * k) + "\n"
+    finite = np.isfinite(rows)
+    live = finite.any(axis=0)
+    line = ",".join(["%.10g" if c else "" for c in live.tolist()]) + "\n"
+    values = rows if live.all() else rows[:, live]
     parts = []
     for start in range(0, m, FORMAT_BLOCK_ROWS):
-        block = rows[start : start + FORMAT_BLOCK_ROWS]
+        block = values[start : start + FORMAT_BLOCK_ROWS]
         parts.append((line * block.shape[0]) % tuple(block.ravel().tolist()))
     text = "".join(parts)
-    if not np.all(np.isfinite(rows)):
+    if not finite[:, live].all():
         text = text.replace("-inf", "").replace("inf", "").replace("nan", "")
     return text
 

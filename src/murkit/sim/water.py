@@ -139,28 +139,37 @@ class WaterWatch:
         return fault, keep
 
     def _breaches(self, top: np.ndarray, probe: np.ndarray, s0: int, dt: float) -> list[dict[str, Any]]:
-        """Breach events of the chunk's steps (one per episode and module) when ``probe`` (k, n) is above."""
-        events: list[dict[str, Any]] = []
+        """Breach events of the chunk's steps (one per episode and module) when ``probe`` (k, n) is above.
+
+        Each module's breaching flag is a latch, set by a step with ``probe`` above the surface and reset by
+        one with its top :data:`REARM_DEPTH_M` below it (``b_j = (b_{j-1} | above_j) & ~rearmed_j``); it is
+        evaluated for the whole chunk at once: after step j it holds the value of the last step at or before j
+        that set or reset it (the flag before the chunk if none did). An episode starts where the flag was
+        clear and the hull is above.
+        """
         above = probe < self.surface_z
         if not (above.any() or self.breaching.any()):
-            return events  # nothing above and nothing breaching: the loop below would change nothing
+            return []  # nothing above and nothing breaching: no episode starts and every flag stays clear
         rearmed = top > self.surface_z + REARM_DEPTH_M
-        for j in range(top.shape[0]):
-            start = above[j] & ~self.breaching
-            for i in np.flatnonzero(start):
-                ev: dict[str, Any] = {
-                    "t": (s0 + j + 1) * dt,
-                    "type": "breach",
-                    "module": self.names[i],
-                    "z": float(probe[j, i]),
-                    "surface_z": self.surface_z,
-                }
-                if not self.modelled:
-                    ev["note"] = (
-                        "no water surface set: the hull still counts as immersed (buoyancy unchanged)"
-                    )
-                events.append(ev)
-            self.breaching = (self.breaching | above[j]) & ~rearmed[j]
+        k, n = above.shape
+        marked = above | rearmed
+        last = np.maximum.accumulate(np.where(marked, np.arange(k)[:, None], -1), axis=0)
+        value = (above & ~rearmed)[np.maximum(last, 0), np.arange(n)]
+        flag = np.where(last >= 0, value, self.breaching[None, :])  # (k, n): the flag after each step
+        before = np.vstack([self.breaching[None, :], flag[:-1]])
+        self.breaching = flag[-1].copy()
+        events: list[dict[str, Any]] = []
+        for j, i in np.argwhere(above & ~before).tolist():  # in step order, then module order
+            ev: dict[str, Any] = {
+                "t": (s0 + j + 1) * dt,
+                "type": "breach",
+                "module": self.names[i],
+                "z": float(probe[j, i]),
+                "surface_z": self.surface_z,
+            }
+            if not self.modelled:
+                ev["note"] = "no water surface set: the hull still counts as immersed (buoyancy unchanged)"
+            events.append(ev)
         return events
 
     def _ground_fault(self, i: int, step: int, dt: float, z: float) -> Fault:
