@@ -10,11 +10,14 @@ Issue 17, build item 1, on the user's path: the installed ``murkit simulate`` on
 modules under a constant wrench, 120 s, RK4 at 5 ms, the scenario's defaults (``codegen: auto``, one output
 row per step): ``real_time_factor`` from summary.json with a cold and a warm compile cache, against the same
 scenario with ``codegen: never`` in the same run, and the ``engine`` / ``compile_time_s`` /
-``compile_cache_hit`` the summary reports.
+``compile_cache_hit`` the summary reports; then the same warm run with ``uk_method: composite`` (the welded pair
+as one rigid body, decision 013) and, as the bound the result files set, the warm run's stepping without them
+(the same engine through the API, outputs every 100 steps, nothing written).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -91,16 +94,21 @@ connections:
 inputs:
   A: {wrench: [10, 0, 0, 0, 0, 1]}
   B: {wrench: [10, 0, 0, 0, 0, 0]}
-simulation: {duration: DURATION, dt: 0.005CODEGEN}
+simulation: {duration: DURATION, dt: 0.005OPTIONS}
 """
 
 
-def cli_summary(folder: Path, duration: float, codegen: str | None, tag: str) -> tuple[dict[str, Any], float]:
+def cli_summary(
+    folder: Path, duration: float, codegen: str | None, tag: str, uk_method: str | None = None
+) -> tuple[dict[str, Any], float]:
     """Run the installed ``murkit simulate`` (``--no-figures``) with the cache in ``folder``; its summary and
     the end-to-end wall time, s."""
     scenario = folder / f"{tag}.yaml"
     text = CLI_PAIR.replace("DURATION", repr(duration))
-    scenario.write_text(text.replace("CODEGEN", f", codegen: {codegen}" if codegen else ""))
+    options = (f", codegen: {codegen}" if codegen else "") + (
+        f", uk_method: {uk_method}" if uk_method else ""
+    )
+    scenario.write_text(text.replace("OPTIONS", options))
     murkit = Path(sys.executable).with_name("murkit")
     cmd = [
         str(murkit) if murkit.exists() else sys.executable,
@@ -122,6 +130,12 @@ def cli_metrics(quick: bool) -> list[Metric]:
         never, never_wall = cli_summary(folder, duration, "never", "never")
         cold, cold_wall = cli_summary(folder, duration, None, "cold")
         warm, warm_wall = cli_summary(folder, duration, None, "warm")
+        comp_cold, comp_cold_wall = cli_summary(folder, duration, None, "composite-cold", "composite")
+        cli_summary(
+            folder, duration, "always", "composite-fill", "composite"
+        )  # the library, if auto did not pay
+        comp, comp_wall = cli_summary(folder, duration, None, "composite-warm", "composite")
+        bound = stepping_bound(folder, duration)
     base = never["real_time_factor"]
 
     def note(s: dict[str, Any], wall: float) -> str:
@@ -133,7 +147,34 @@ def cli_metrics(quick: bool) -> list[Metric]:
         Metric(f"{name}, cold cache: real_time_factor", cold["real_time_factor"], base, None, note(cold, cold_wall)),
         Metric(f"{name}, warm cache: real_time_factor", warm["real_time_factor"], base, (">=", 1000.0),
                note(warm, warm_wall)),
+        Metric(f"{name}, uk_method: composite, cold cache: real_time_factor", comp_cold["real_time_factor"], base,
+               None, note(comp_cold, comp_cold_wall)),
+        Metric(f"{name}, uk_method: composite, warm cache: real_time_factor", comp["real_time_factor"], base,
+               (">=", 1000.0), note(comp, comp_wall)),
+        Metric(f"{name}: stepping without result files, warm cache (bound)", bound, base, None,
+               "the CLI's engine through the API (its options, cache warm, wall time), a sample every 100 steps, "
+               "nothing written: what the engine allows when the CSV rows cost nothing"),
     ]  # fmt: skip
+
+
+def stepping_bound(folder: Path, duration: float) -> float:
+    """Real-time factor of the warm run's stepping with almost no result rows (wall time, as summary.json)."""
+    from murkit.scenario.morphology import load_scenario
+
+    saved = os.environ.get("MURKIT_CACHE_DIR")
+    os.environ["MURKIT_CACHE_DIR"] = str(folder / "cache")
+    try:
+        scenario = load_scenario(folder / "warm.yaml")
+        options = dataclasses.replace(scenario.options, output_every=100, energy=True)  # energy: as the CLI
+        sim = Simulation(scenario.morphology, scenario.X0, env=scenario.env, inputs=scenario.inputs,
+                         options=options)  # fmt: skip
+        sim.run_until(duration)
+    finally:
+        if saved is None:
+            os.environ.pop("MURKIT_CACHE_DIR", None)
+        else:
+            os.environ["MURKIT_CACHE_DIR"] = saved
+    return float(sim.trajectory().summary()["real_time_factor"])
 
 
 def run(quick: bool) -> list[Metric]:
