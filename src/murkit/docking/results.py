@@ -21,9 +21,10 @@ from typing import Any
 import numpy as np
 
 from murkit.docking.clearance import hull_gaps
+from murkit.docking.model import NTHETA, NX
 from murkit.docking.run import DockingResult, DockingRun, DockingSample
 from murkit.docking.setup import DockingScenario
-from murkit.docking.target import consensus_links
+from murkit.docking.target import consensus_links, consensus_slots
 from murkit.results import RowStream, module_columns, write_csv, write_json
 
 STREAMED_FILES = ("trajectory.csv", "bearings.csv", "inputs.csv")
@@ -190,6 +191,36 @@ def _distance_summary(result: DockingResult, dist_viol: dict[str, float]) -> dic
     return distances
 
 
+def bit_rate_per_direction(result: DockingResult) -> dict[str, float]:
+    """Bits each vehicle sends over each directed link per second of simulated time, bit/s.
+
+    Every round each vehicle broadcasts one message to every neighbour, so the direction ``a->b`` carries a's
+    messages. The bits measured per round (all senders, ``result.bits_per_round``) are split among the senders
+    in proportion to their message sizes, ``(N+1)(6 + 3 S_a)`` numbers (S_a: a's consensus slots), which is
+    exact for the in-process broadcast (every sender sends the same layout every round).
+
+    Parameters
+    ----------
+    result : DockingResult
+
+    Returns
+    -------
+    dict ``"a->b"`` -> float
+        Mean bit rate of the direction over the run, bit/s (0 for a run without samples).
+    """
+    sc = result.scenario
+    bits = result.bits_per_round
+    total = float(np.sum(bits)) if bits.size else 0.0
+    duration = bits.shape[0] * sc.controller.dt if bits.size else 0.0
+    size = {v: NX + NTHETA * len(consensus_slots(sc, v)) for v in sc.vehicle_names()}
+    weight = sum(size.values())
+    out: dict[str, float] = {}
+    for a, b in sc.links:
+        for s, r in ((a, b), (b, a)):
+            out[f"{s}->{r}"] = total * size[s] / weight / duration if duration > 0.0 else 0.0
+    return out
+
+
 def docking_summary(result: DockingResult, *, status: str = "completed") -> dict[str, Any]:
     """Build the ``summary.json`` document of a docking run (spec 00 keys plus the report keys).
 
@@ -210,6 +241,7 @@ def docking_summary(result: DockingResult, *, status: str = "completed") -> dict
     failed = {v: int(np.sum(result.failed_solves[v])) for v in sc.vehicle_names()}
     rejected = {v: int(np.sum(result.rejected_messages.get(v, 0))) for v in sc.vehicle_names()}
     bits_round = result.bits_per_round
+    per_direction = bit_rate_per_direction(result)
     docking_time = result.docking_time
     events = [
         {"t": t, "type": "docked", "between": list(pair)}
@@ -244,6 +276,8 @@ def docking_summary(result: DockingResult, *, status: str = "completed") -> dict
             for a, b in sc.links
         },
         "bit_rate": result.bit_rate(),
+        "bit_rate_per_direction": per_direction,
+        "max_bit_rate_per_direction": max(per_direction.values(), default=0.0),
         "bits_per_round": float(np.median(np.sum(bits_round, axis=1) / max(bits_round.shape[1], 1)))
         if bits_round.size
         else 0.0,
