@@ -28,6 +28,7 @@ from __future__ import annotations
 import struct
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -331,6 +332,8 @@ class DockingAgent:
             self.set_active_edges(active_pairs(pair_levels(scenario), set()))
         self._theta_width = {v: NTHETA * len(consensus_slots(scenario, v)) for v in scenario.vehicle_names()}
         self._fallback = PlanFallback(NU)
+        self.stale_gain: Callable[[float], float] | None = None
+        """Factor on the multiplier step for a neighbour's data of a given age, s (None: always 1)."""
         self._sample: _SampleState | None = None
         self._n_samples = 0
 
@@ -458,11 +461,13 @@ class DockingAgent:
             A missing neighbour leaves the multipliers of its constraints unchanged this round. So does an
             unusable message (see :meth:`message_problem`): it is counted in the sample's
             ``rejected_messages`` and reported on stderr, and never reaches the multipliers, so one NaN from a
-            neighbour cannot poison every later solve.
+            neighbour cannot poison every later solve. A message of an earlier sample (already shifted to
+            this one) steps the multipliers that use it by ``stale_gain(age)`` (0: frozen).
         """
         t0, c0 = time.perf_counter(), time.process_time()
         st = self._require_sample()
         plans: dict[str, tuple[np.ndarray, np.ndarray]] = {self.name: (st.X, st.theta)}
+        gains: dict[str, float] = {}
         for sender, msg in inbox.items():
             problem = self.message_problem(sender, msg, st.sample)
             if problem is not None:
@@ -473,29 +478,33 @@ class DockingAgent:
                 )
                 continue
             plans[sender] = (np.asarray(msg.X, dtype=float), np.asarray(msg.theta, dtype=float))
+            if self.stale_gain is not None:
+                gains[sender] = self.stale_gain((st.sample - msg.sample) * self.settings.dt)
         kappa, gamma = self.settings.kappa, self.settings.gamma
         for cone in self.cones:
-            if cone.owner not in plans or cone.target not in plans:
+            g = min(gains.get(cone.owner, 1.0), gains.get(cone.target, 1.0))
+            if cone.owner not in plans or cone.target not in plans or g == 0.0:
                 continue
             X_o, X_t = plans[cone.owner][0], plans[cone.target][0]
             cone.heading = X_o[:, 2].copy()
             residual = np.einsum("kij,kj->ki", cone.matrices(), X_t[1:, 0:2] - X_o[1:, 0:2])
             point = cone.lam_point
-            new = np.maximum(0.0, point + kappa * residual)
+            new = np.maximum(0.0, point + g * kappa * residual)
             if self._nesterov:
                 beta, cone.since_restart = self._momentum(new - point, new - cone.lam, cone.since_restart)
                 cone.lam_hat = np.maximum(0.0, new + beta * (new - cone.lam))
             cone.lam = new
-        self._update_clearances(plans, kappa)
+        self._update_clearances(plans, kappa, gains)
         for edge in self.edges:
-            if edge.tail not in plans or edge.head not in plans or not edge.active:
+            g = min(gains.get(edge.tail, 1.0), gains.get(edge.head, 1.0))
+            if edge.tail not in plans or edge.head not in plans or not edge.active or g == 0.0:
                 continue
             point = edge.mu_point
             gap = (
                 plans[edge.tail][1][:, edge.columns(edge.tail)]
                 - plans[edge.head][1][:, edge.columns(edge.head)]
             )
-            new_mu = point + gamma * gap
+            new_mu = point + g * gamma * gap
             if self._nesterov:
                 beta, edge.since_restart = self._momentum(
                     new_mu - point, new_mu - edge.mu, edge.since_restart
@@ -504,15 +513,18 @@ class DockingAgent:
             edge.mu = new_mu
         st.charge(t0, c0)
 
-    def _update_clearances(self, plans: dict[str, tuple[np.ndarray, np.ndarray]], kappa: float) -> None:
+    def _update_clearances(
+        self, plans: dict[str, tuple[np.ndarray, np.ndarray]], kappa: float, gains: dict[str, float]
+    ) -> None:
         """Projected sub-gradient (or Nesterov) step of the clearance multipliers on the round's plans."""
         for clr in self.clearances:
-            if clr.a not in plans or clr.b not in plans:
+            g = min(gains.get(clr.a, 1.0), gains.get(clr.b, 1.0))
+            if clr.a not in plans or clr.b not in plans or g == 0.0:
                 continue
             X_a, X_b = plans[clr.a][0], plans[clr.b][0]
             clr.set_normal(X_a, X_b)
             point = clr.lam_point
-            new = np.maximum(0.0, point + kappa * clr.residual(X_a, X_b))
+            new = np.maximum(0.0, point + g * kappa * clr.residual(X_a, X_b))
             if self._nesterov:
                 beta, clr.since_restart = self._momentum(new - point, new - clr.lam, clr.since_restart)
                 clr.lam_hat = np.maximum(0.0, new + beta * (new - clr.lam))

@@ -195,9 +195,10 @@ def bit_rate_per_direction(result: DockingResult) -> dict[str, float]:
     """Bits each vehicle sends over each directed link per second of simulated time, bit/s.
 
     Every round each vehicle broadcasts one message to every neighbour, so the direction ``a->b`` carries a's
-    messages. The bits measured per round (all senders, ``result.bits_per_round``) are split among the senders
-    in proportion to their message sizes, ``(N+1)(6 + 3 S_a)`` numbers (S_a: a's consensus slots), which is
-    exact for the in-process broadcast (every sender sends the same layout every round).
+    messages: the bits a's controller reported sending (``result.bits_by_sender``). A controller that reports
+    only the total per round (``result.bits_per_round``) has it split among the senders in proportion to
+    their message sizes, ``(N+1)(6 + 3 S_a)`` numbers (S_a: a's consensus slots), exact when every vehicle
+    sends the same layout every round.
 
     Parameters
     ----------
@@ -210,14 +211,19 @@ def bit_rate_per_direction(result: DockingResult) -> dict[str, float]:
     """
     sc = result.scenario
     bits = result.bits_per_round
-    total = float(np.sum(bits)) if bits.size else 0.0
-    duration = bits.shape[0] * sc.controller.dt if bits.size else 0.0
-    size = {v: NX + NTHETA * len(consensus_slots(sc, v)) for v in sc.vehicle_names()}
-    weight = sum(size.values())
+    n = bits.shape[0] if bits.ndim == 2 else 0
+    duration = n * sc.controller.dt
+    if result.bits_by_sender:
+        sent = {v: float(np.sum(b)) for v, b in result.bits_by_sender.items()}
+    else:
+        total = float(np.sum(bits)) if bits.size else 0.0
+        size = {v: NX + NTHETA * len(consensus_slots(sc, v)) for v in sc.vehicle_names()}
+        weight = sum(size.values())
+        sent = {v: total * size[v] / weight for v in size}
     out: dict[str, float] = {}
     for a, b in sc.links:
         for s, r in ((a, b), (b, a)):
-            out[f"{s}->{r}"] = total * size[s] / weight / duration if duration > 0.0 else 0.0
+            out[f"{s}->{r}"] = sent.get(s, 0.0) / duration if duration > 0.0 else 0.0
     return out
 
 

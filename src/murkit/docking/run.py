@@ -116,6 +116,8 @@ class DockingResult:
     rejected_messages : dict vehicle -> (n,) neighbour messages refused as unusable per sample.
     failure_statuses : dict vehicle -> dict status -> count
         How often each solver return status ended a failed solve over the run.
+    bits_by_sender : dict vehicle -> (n,) bits each vehicle broadcast per sample (empty when the controller
+        does not report them).
     """
 
     scenario: DockingScenario
@@ -144,6 +146,7 @@ class DockingResult:
     rounds_run: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     rejected_messages: dict[str, np.ndarray] = field(default_factory=dict)
     failure_statuses: dict[str, dict[str, int]] = field(default_factory=dict)
+    bits_by_sender: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def docked(self) -> bool:
@@ -380,6 +383,11 @@ class DockingRun:
             failure_statuses={
                 v: dict(Counter(s for c in log.controls for s in c.failure_statuses.get(v, ())))
                 for v in names
+            },
+            bits_by_sender={
+                v: np.array([c.bits_by_sender.get(v, 0) for c in log.controls], dtype=float)
+                for v in names
+                if any(v in c.bits_by_sender for c in log.controls)
             },
         )
 

@@ -49,16 +49,23 @@ class InProcessTransport:
     def __init__(self, graph: Graph) -> None:
         self.graph = graph
         self._bits = 0
+        self._by_sender: dict[str, int] = {}
 
     @property
     def bits_last_round(self) -> int:
         """Payload bits sent in the last exchange: one broadcast per sender, 64 bits per number."""
         return self._bits
 
+    @property
+    def bits_by_sender_last_round(self) -> dict[str, int]:
+        """Payload bits each vehicle broadcast in the last exchange."""
+        return dict(self._by_sender)
+
     def exchange(self, outgoing: Mapping[str, AgentMessage]) -> dict[str, dict[str, AgentMessage]]:
         """Deliver every message to the sender's neighbours."""
         wire = {name: msg.to_bytes() for name, msg in outgoing.items()}
-        self._bits = sum(msg.payload_bits for msg in outgoing.values())
+        self._by_sender = {name: msg.payload_bits for name, msg in outgoing.items()}
+        self._bits = sum(self._by_sender.values())
         inbox: dict[str, dict[str, AgentMessage]] = {v: {} for v in self.graph.vertices}
         for sender, data in wire.items():
             for recipient in self.graph.neighbours(sender):
@@ -97,6 +104,8 @@ class ControlOutput:
         The solver's return status of each failed solve in the sample (why the fallback was needed).
     rejected_messages : dict vehicle -> int
         Neighbour messages the vehicle refused as unusable in the sample (non-finite numbers, wrong shape).
+    bits_by_sender : dict vehicle -> int
+        Bits each vehicle broadcast in the sample (all rounds): what each of its directed links carried.
     """
 
     inputs: dict[str, np.ndarray]
@@ -115,6 +124,7 @@ class ControlOutput:
     rounds_run: int = 1
     failure_statuses: dict[str, tuple[str, ...]] = field(default_factory=dict)
     rejected_messages: dict[str, int] = field(default_factory=dict)
+    bits_by_sender: dict[str, int] = field(default_factory=dict)
 
 
 @runtime_checkable
@@ -210,6 +220,10 @@ class DistributedDockingController:
         self.transport: Transport = transport or InProcessTransport(scenario.graph)
         self._columns = list(multiplier_summary(self.agents))
         self.truncated_samples = 0
+        policy = getattr(self.transport, "stale_policy", None)
+        if policy is not None:
+            for agent in self.agents.values():
+                agent.stale_gain = policy.gain
 
     def multiplier_columns(self) -> list[str]:
         """Names of the multiplier summary entries."""
@@ -231,6 +245,7 @@ class DistributedDockingController:
         t_solve = t_exchange = t_update = 0.0
         slowest = 0.0
         bits: list[int] = []
+        by_sender = dict.fromkeys(self.agents, 0)
         for name, agent in self.agents.items():
             agent.begin_sample(states[name], sample)
         budget = self.time_budget
@@ -244,6 +259,8 @@ class DistributedDockingController:
             t1 = time.perf_counter()
             inbox = self.transport.exchange(outgoing)
             bits.append(self.transport.bits_last_round)
+            for name, b in getattr(self.transport, "bits_by_sender_last_round", {}).items():
+                by_sender[name] += b
             t2 = time.perf_counter()
             for name, agent in self.agents.items():
                 agent.receive(inbox[name])
@@ -274,4 +291,5 @@ class DistributedDockingController:
             rounds_run=len(bits),
             failure_statuses={n: s.failure_statuses for n, s in steps.items()},
             rejected_messages={n: s.rejected_messages for n, s in steps.items()},
+            bits_by_sender=by_sender,
         )

@@ -10,6 +10,16 @@ file and the dotted key. Example (all keys optional except ``murkit``)::
     message:
       precision: float64       # float64 (exact, the default) | float32
       fields: full             # full: X (N+1, 6) and theta (N+1, 3) | pose: N, E, psi of X and theta only
+      encoding: raw            # raw (precision, fields) | compact: decimated, quantised poses (in-process)
+      stride: 1                # compact: stages between transmitted knots
+      quantum_m: 0.001         # compact: position resolution, m
+      quantum_rad: 0.001       # compact: angle resolution, rad
+      send_threshold_m: 0.0    # event trigger: send when the prediction moved more than this; 0: every round
+      min_interval_s: 0.0      # at most one message per this much simulated time
+      max_interval_s: null     # heartbeat: send at least this often
+      stale_fresh_s: null      # multiplier steps full up to this data age, damped (fresh/age) beyond; null: off
+      stale_max_age_s: null    # freeze the multipliers on data older than this
+      update_on: every_round   # every_round | new_data: step the multipliers once per received message
     timing:
       round_period_s: 0.0167   # simulated duration of one negotiation round; default dt / rounds
       link_timeout_s: 0.5      # simulated: a neighbour silent this long is lost -> hold position
@@ -49,6 +59,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, ValidationError, model_validator
 
+from murkit.docking.message_policy import MessageOptions, StalePolicy
 from murkit.docking.setup import DockingScenario
 from murkit.errors import ScenarioError
 from murkit.formats.limits import MAX_DURATION_S
@@ -111,6 +122,45 @@ class MessageFile(StrictModel):
 
     precision: Literal["float64", "float32"] = "float64"
     fields: Literal["full", "pose"] = "full"
+    encoding: Literal["raw", "compact"] = "raw"
+    stride: Annotated[int, Field(ge=1, le=255)] = 1
+    quantum_m: Annotated[float, Field(gt=0.0, le=1.0, allow_inf_nan=False)] = 1e-3
+    quantum_rad: Annotated[float, Field(gt=0.0, le=1.0, allow_inf_nan=False)] = 1e-3
+    send_threshold_m: NonNeg = 0.0
+    min_interval_s: NonNeg = 0.0
+    max_interval_s: Positive | None = None
+    stale_fresh_s: NonNeg | None = None
+    stale_max_age_s: Positive | None = None
+    update_on: Literal["every_round", "new_data"] = "every_round"
+
+    @model_validator(mode="after")
+    def _check(self) -> MessageFile:
+        if self.stale_max_age_s is not None and self.stale_fresh_s is None:
+            raise ValueError("stale_max_age_s needs stale_fresh_s")
+        if (
+            self.stale_max_age_s is not None
+            and self.stale_fresh_s is not None
+            and self.stale_max_age_s < self.stale_fresh_s
+        ):
+            raise ValueError("stale_max_age_s must be at least stale_fresh_s")
+        return self
+
+    def options(self) -> MessageOptions:
+        """The domain object."""
+        stale = None
+        if self.stale_fresh_s is not None:
+            stale = StalePolicy(fresh_s=self.stale_fresh_s, max_age_s=self.stale_max_age_s)
+        return MessageOptions(
+            encoding=self.encoding,
+            stride=self.stride,
+            quantum_m=self.quantum_m,
+            quantum_rad=self.quantum_rad,
+            send_threshold_m=self.send_threshold_m,
+            min_interval_s=self.min_interval_s,
+            max_interval_s=self.max_interval_s,
+            stale=stale,
+            update_on=self.update_on,
+        )
 
 
 class HoldFile(StrictModel):
@@ -270,6 +320,9 @@ class NetworkSpec:
     agents : mapping vehicle -> AgentFaults
     source : str, optional
         File the spec came from.
+    message : MessageOptions
+        Encoding, event trigger and stale-data policy of the in-process link model
+        (:mod:`murkit.docking.link_transport`); the defaults are today's messages.
     """
 
     seed: int
@@ -280,6 +333,7 @@ class NetworkSpec:
     links: Mapping[tuple[str, str], LinkFaults]
     agents: Mapping[str, AgentFaults] = field(default_factory=dict)
     source: str | None = None
+    message: MessageOptions = field(default_factory=MessageOptions)
 
     @property
     def faulty(self) -> bool:
@@ -291,7 +345,7 @@ class NetworkSpec:
         return {
             "source": self.source,
             "seed": self.seed,
-            "message": {"precision": self.precision, "fields": self.fields},
+            "message": {"precision": self.precision, "fields": self.fields, **_options_dict(self.message)},
             "timing": {
                 "round_period_s": self.timing.round_period_s,
                 "link_timeout_s": self.timing.link_timeout_s,
@@ -306,6 +360,21 @@ class NetworkSpec:
                 for k, v in self.agents.items()
             },
         }
+
+
+def _options_dict(opt: MessageOptions) -> dict[str, Any]:
+    return {
+        "encoding": opt.encoding,
+        "stride": opt.stride,
+        "quantum_m": opt.quantum_m,
+        "quantum_rad": opt.quantum_rad,
+        "send_threshold_m": opt.send_threshold_m,
+        "min_interval_s": opt.min_interval_s,
+        "max_interval_s": opt.max_interval_s,
+        "stale_fresh_s": None if opt.stale is None else opt.stale.fresh_s,
+        "stale_max_age_s": None if opt.stale is None else opt.stale.max_age_s,
+        "update_on": opt.update_on,
+    }
 
 
 def directed_links(scenario: DockingScenario) -> list[tuple[str, str]]:
@@ -410,6 +479,7 @@ def network_from_dict(data: Any, scenario: DockingScenario, *, file: str | None 
         links=links,
         agents=agents,
         source=file,
+        message=doc.message.options(),
     )
 
 
