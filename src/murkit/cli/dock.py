@@ -116,9 +116,12 @@ def run(args: argparse.Namespace) -> int:
             raise MurkitInputError("--samples must be at least 1", key="--samples")
         overrides.append(f"simulation.samples={args.samples}")
     processes = args.agents == "processes"
-    for option, value in (("--network", args.network), ("--router", args.router)):
-        if value is not None and not processes:
-            raise MurkitInputError(f"{option} needs --agents processes", key=option)
+    if args.router is not None and not processes:
+        raise MurkitInputError("--router needs --agents processes", key="--router")
+    if args.network is not None and args.centralised:
+        raise MurkitInputError(
+            "--centralised runs one controller with no links; it takes no --network file", key="--network"
+        )
     if processes and args.centralised:
         raise MurkitInputError(
             "--centralised runs one controller; it cannot use --agents processes", key="--agents"
@@ -136,6 +139,12 @@ def run(args: argparse.Namespace) -> int:
             key="--agents",
         )
     network = None
+    if (
+        args.network is not None and not processes
+    ):  # the link model in this process (murkit.docking.link_transport)
+        from murkit.docking.agents.network import load_network
+
+        network = load_network(args.network, scenario)
     if processes:
         from murkit.docking.agents.network import default_network, load_network
         from murkit.docking.agents.zenoh_transport import check_endpoint
@@ -146,6 +155,7 @@ def run(args: argparse.Namespace) -> int:
                 key="--router",
             )
         network = load_network(args.network, scenario) if args.network else default_network(scenario)
+        _refuse_link_options(network)
     out_path = Path(args.out) if args.out else Path("results") / f"{scenario.name}-dock"
     inputs = [p for p in (args.scenario, args.network) if p is not None]
     args.live_server = start_live(args.live_options, "dock", scenario.vehicle_names())
@@ -159,7 +169,7 @@ def run(args: argparse.Namespace) -> int:
             code = _run_processes(scenario, network, args, folder)
         else:
             with signal_handlers():
-                code = _run_inprocess(scenario, args, folder)
+                code = _run_inprocess(scenario, args, folder, network)
         folder.finish(None, code)
         return code
 
@@ -169,8 +179,32 @@ def _write_interrupted_before_start(folder: Any) -> None:
     sys.stderr.write("murkit dock: interrupted before the first sample; no samples to write\n")
 
 
-def _run_inprocess(scenario: Any, args: argparse.Namespace, folder: Any) -> int:
-    """Agents in this process: each sample runs whole (a signal is acted on between samples)."""
+def _refuse_link_options(network: Any) -> None:
+    """The agents over Zenoh use ``message.precision`` and ``fields`` only: refuse the in-process link keys."""
+    from dataclasses import fields
+
+    from murkit.docking.message_policy import MessageOptions
+    from murkit.errors import MurkitInputError
+
+    default = MessageOptions()
+    changed = [
+        f.name for f in fields(MessageOptions) if getattr(network.message, f.name) != getattr(default, f.name)
+    ]
+    if changed:
+        raise MurkitInputError(
+            f"message keys {', '.join(changed)} (compact encoding, event-triggered sending, stale-data rules) are "
+            "carried out by the in-process link model only: run without --agents processes",
+            file=network.source,
+            key="message",
+        )
+
+
+def _run_inprocess(scenario: Any, args: argparse.Namespace, folder: Any, network: Any = None) -> int:
+    """Agents in this process: each sample runs whole (a signal is acted on between samples).
+
+    With a network file the agents' messages go through its link model (latency, loss, bandwidth, the message
+    encoding and sending rules: :class:`murkit.docking.link_transport.LinkTransport`).
+    """
     from murkit.docking.results import DockingStream, write_docking_results
     from murkit.docking.run import DockingRun
     from murkit.interrupt import deferred_interrupts, exit_status, phase, polled_interrupts
@@ -181,11 +215,16 @@ def _run_inprocess(scenario: Any, args: argparse.Namespace, folder: Any) -> int:
     stream = DockingStream(out, scenario)
     try:
         with polled_interrupts(), phase("build"):  # CasADi's callbacks could swallow a raising handler
-            controller = None
+            controller: Any = None
             if args.centralised:
                 from murkit.docking.centralised import CentralisedDockingController
 
                 controller = CentralisedDockingController(scenario)
+            elif network is not None:
+                from murkit.docking.link_transport import LinkTransport
+                from murkit.docking.transport import DistributedDockingController
+
+                controller = DistributedDockingController(scenario, LinkTransport(scenario, network))
             run = DockingRun(scenario, controller=controller)
         feed = _feed(args, scenario)
         sys.stdout.write(

@@ -108,12 +108,15 @@ def _murkit(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
 
 
 def test_cli_rejects_bad_network_options_with_status_2(tmp_path: Path) -> None:
-    """Bad input never starts an agent: a bad network file names file and key; --network or --router without
-    --agents processes, and a malformed router endpoint, are refused; exit status 2, no traceback."""
+    """Bad input never starts an agent: a bad network file names file and key (in this process or with agents);
+    --router without --agents processes, --network with --centralised, and a malformed router endpoint, are
+    refused; exit status 2, no traceback."""
     bad = _write(tmp_path, "murkit: 1\ndefaults: {lattency_s: 0.1}\n")
     cases = [
         (["--agents", "processes", "--network", str(bad)], ["defaults.lattency_s", str(bad)]),
-        (["--network", str(bad)], ["--network needs --agents processes"]),
+        # in this process the network file drives the link model (decision 018): its errors are the same
+        (["--network", str(bad)], ["defaults.lattency_s", str(bad)]),
+        (["--centralised", "--network", str(bad)], ["--centralised", "no --network"]),
         (["--router", "tcp/127.0.0.1:7447"], ["--router needs --agents processes"]),
         (["--agents", "processes", "--router", "127.0.0.1:7447"], ["not a Zenoh endpoint"]),
         (["--agents", "processes", "--centralised"], ["--centralised"]),
