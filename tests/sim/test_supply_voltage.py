@@ -272,3 +272,20 @@ def test_the_composite_rigid_body_takes_the_supply_voltage_like_the_reference(t2
     assert np.allclose(finals[0][0], finals[1][0], rtol=0, atol=1e-9)
     assert np.allclose(finals[0][1], finals[1][1], rtol=0, atol=1e-9)
     assert finals[0][0][0, 7] > 0.05  # the chain moved
+
+
+def test_the_simulation_reports_the_voltage_held_over_the_next_step(t200_map) -> None:  # type: ignore[no-untyped-def]
+    """``Simulation.supply_voltages``: the table linearly interpolated at the current time (the value the next
+    step holds, as the engines sample it), the map's nominal voltage without an input, nothing for a module
+    whose maps ignore voltage (here: no thrusters)."""
+    mods = (Module(name="A", params=body(), thrusters=surge_thrusters(t200_map, 1)),
+            Module(name="B", params=body(), thrusters=surge_thrusters(t200_map, 1)), Module(name="P", params=body()))  # fmt: skip
+    X0 = np.array([state_vector(), state_vector((0.0, 3.0, 0.0)), state_vector((0.0, 6.0, 0.0))])
+    sag = ModuleInput(voltage_times=np.array([0.0, 1.0]), voltage_values=np.array([16.0, 12.0]))
+    sim = Simulation(
+        Morphology(modules=mods), X0, inputs={"A": sag}, options=SimOptions(dt=0.01, codegen="never")
+    )
+    assert sim.supply_voltages == {"A": 16.0, "B": t200_map.nominal_voltage_V}
+    sim.run_until(0.25)
+    assert sim.supply_voltages["A"] == pytest.approx(15.0, rel=1e-12)
+    assert "P" not in sim.supply_voltages

@@ -172,19 +172,60 @@ def assembly_layout(
             lo, hi = thrust_range(th, rho, volt)
             out.append(AssemblyThruster(module=name, index=j, params=moved, lo=lo, hi=hi, voltage_V=volt))
     B = configuration_matrix([t.params for t in out]) if out else np.zeros((6, 0))
-    edges = np.array([dead_zone_edge_thrust(t.params.model, rho, t.voltage_V) for t in out]).reshape(-1, 2)
+    return _layout_of(frame, tuple(out), skip, B, rho, neutral)
+
+
+def _layout_of(
+    frame: AssemblyFrame,
+    thrusters: tuple[AssemblyThruster, ...],
+    excluded: frozenset[tuple[str, int]],
+    B: np.ndarray,
+    rho: float,
+    neutral: Mapping[str, np.ndarray],
+) -> AssemblyLayout:
+    """The layout of thrusters whose ranges are set: their bounds and dead-zone edges at their voltages."""
+    edges = np.array([dead_zone_edge_thrust(t.params.model, rho, t.voltage_V) for t in thrusters])
+    edges = edges.reshape(-1, 2)
     return AssemblyLayout(
         frame=frame,
-        thrusters=tuple(out),
-        excluded=skip,
+        thrusters=thrusters,
+        excluded=excluded,
         B=B,
-        lo=np.array([t.lo for t in out]),
-        hi=np.array([t.hi for t in out]),
+        lo=np.array([t.lo for t in thrusters]),
+        hi=np.array([t.hi for t in thrusters]),
         rho=rho,
         neutral_pwm=neutral,
         edge_lo=edges[:, 0],
         edge_hi=edges[:, 1],
     )
+
+
+def layout_at_voltages(layout: AssemblyLayout, voltages: Mapping[str, float]) -> AssemblyLayout:
+    """The same thrusters at other supply voltages: thrust limits, dead-zone edges and PWM inversion there.
+
+    The cheap path of a battery sag: the geometry (``B``, the frame) is kept, and only what the thrust maps
+    give at a voltage is re-evaluated (two PWM limits and two dead-zone edges per thruster).
+
+    Parameters
+    ----------
+    layout : AssemblyLayout
+    voltages : mapping of module name to float
+        Supply voltage of each module, V; a module absent keeps the voltage its thrusters had (None: their
+        maps' nominal voltage). The source's laws ignore voltage.
+
+    Returns
+    -------
+    AssemblyLayout
+        ``layout`` itself when no thruster's voltage changes.
+    """
+    volts = [voltages.get(t.module, t.voltage_V) for t in layout.thrusters]
+    if all(v == t.voltage_V for v, t in zip(volts, layout.thrusters, strict=True)):
+        return layout
+    out = []
+    for th, volt in zip(layout.thrusters, volts, strict=True):
+        lo, hi = thrust_range(th.params, layout.rho, volt)
+        out.append(dataclasses.replace(th, lo=lo, hi=hi, voltage_V=volt))
+    return _layout_of(layout.frame, tuple(out), layout.excluded, layout.B, layout.rho, layout.neutral_pwm)
 
 
 # --- what the layout can actuate -------------------------------------------------------------------------------
@@ -488,6 +529,21 @@ class QpAllocator:
         S = _scale(report_len)
         self.Q = np.diag(S**2)
         self._proj = layout.B @ np.linalg.pinv(layout.B, rcond=RANK_RTOL) if layout.size else np.zeros((6, 6))
+
+    def use_layout(self, layout: AssemblyLayout) -> None:
+        """Allocate on ``layout`` (the same thrusters and ``B`` at other voltages); remembered thrusts kept.
+
+        Raises
+        ------
+        ValueError
+            When ``layout`` has other thrusters or another configuration matrix.
+        """
+        same = [(t.module, t.index) for t in layout.thrusters] == [
+            (t.module, t.index) for t in self.layout.thrusters
+        ]
+        if not same or not np.array_equal(layout.B, self.layout.B):
+            raise ValueError("use_layout takes the same thrusters and configuration matrix")
+        self.layout = layout
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Thrust bounds of the next call (limits intersected with the rate window), N."""

@@ -26,6 +26,13 @@ input), then allocation to PWMs. Integration pauses while the allocation saturat
 simulator (the controller keeps what it commanded); a :class:`~murkit.assembly.thruster_faults.FaultDetector` per
 assembly finds the failed thruster, which is then left out of the allocation (its assembly is rebuilt
 without it, with the same transfer), and a stuck thruster's estimated thrust is fed forward.
+
+**Supply voltage**: at every call the controller reads each module's battery voltage from the simulation
+(:attr:`Simulation.supply_voltages <murkit.sim.simulation.Simulation.supply_voltages>`) and allocates at it:
+the layout's thrust limits, dead-zone edges and thrust-to-PWM inversion follow a sag
+(:func:`~murkit.assembly.allocation.layout_at_voltages`; the geometry is kept), and the fault detector expects
+the thrust of the voltage held over its interval. The LQR gain (and the MPC's input bounds) stay those of the
+design, made at the voltages of the last rebuild.
 """
 
 from __future__ import annotations
@@ -42,6 +49,7 @@ from murkit.assembly.allocation import (
     AssemblyLayout,
     QpAllocator,
     allocate_pinv,
+    layout_at_voltages,
 )
 from murkit.assembly.design import AssemblyDesign as AssemblyDesign  # re-exported (tests, callers)
 from murkit.assembly.design import design_assembly as design_assembly
@@ -159,6 +167,14 @@ class AssemblyUnit:
     last_error: np.ndarray = field(default_factory=lambda: np.zeros(12))
     failed_ff: dict[tuple[str, int], float] = field(default_factory=dict)
 
+    def at_voltages(self, voltages: Mapping[str, float]) -> None:
+        """Allocate at the modules' supply voltages (V) from now on: layout limits, edges and PWM inversion."""
+        layout = layout_at_voltages(self.layout, voltages)
+        if layout is not self.layout:
+            self.layout = layout
+            if self.allocator is not None:
+                self.allocator.use_layout(layout)
+
     def nominal(self, t: float) -> tuple[np.ndarray, float, np.ndarray, float]:
         """The path carried to this assembly's CoM: position (m), yaw (rad), velocity (m/s), yaw rate (rad/s)."""
         p, yaw, v, r = self.path.at(t)
@@ -237,6 +253,7 @@ class AssemblyController:
         self.log: list[dict[str, float]] = []
         self.commanded: dict[str, np.ndarray] = {}
         self._key: tuple[Any, ...] | None = None
+        self._volts: dict[str, float] = {}
         self._path: ReferencePath | None = None
         self._reference: str | None = config.reference
 
@@ -274,6 +291,7 @@ class AssemblyController:
                 period=self.config.period,
                 reference=self._reference if self._reference in names else None,
                 excluded=self.failed,
+                voltages=self._volts,
             )
         except ScenarioError as err:
             self.rebuilds.append({"t": t, "modules": names, "stabilisable": False, "message": err.message})
@@ -435,6 +453,7 @@ class AssemblyController:
     def __call__(self, t: float, sim: Any) -> None:
         """Control callback ``(t, sim)`` for :meth:`Simulation.set_controller`."""
         X = np.array([sim.state(n) for n in sim.names])
+        held, self._volts = self._volts, dict(sim.supply_voltages)  # over the last period; from now on
         key = self._topology(sim, self.failed)
         if key != self._key:
             self._rebuild(t, sim, X)
@@ -442,7 +461,7 @@ class AssemblyController:
         detections = []
         for unit in self.units:
             if unit.detector is not None:
-                det = unit.detector.update(t, X, self.commanded)
+                det = unit.detector.update(t, X, self.commanded, held)
                 unit.failed_ff = unit.detector.failed_thrusts()
                 if det is not None:
                     detections.append(det)
@@ -457,6 +476,7 @@ class AssemblyController:
                     unit.detector.update(t, X, self.commanded)  # start the new detector's history
         commands: dict[str, np.ndarray] = {}
         for unit in self.units:
+            unit.at_voltages(self._volts)
             commands.update(self._command(t, X, unit, primary=unit.follows_path))
         for name in sim.names:
             mod = sim.system.morphology.module(name)

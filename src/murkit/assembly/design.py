@@ -8,7 +8,7 @@ actuation report (:mod:`~murkit.assembly.allocation`), the hover linearisation i
 
 from __future__ import annotations
 
-from collections.abc import Collection, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -57,6 +57,7 @@ def design_assembly(
     period: float = 0.05,
     reference: str | None = None,
     excluded: Collection[tuple[str, int]] = (),
+    voltages: Mapping[str, float] | None = None,
 ) -> AssemblyDesign:
     """Frame, layout, actuation report, hover linearisation and LQR of one assembly (the controller's path).
 
@@ -76,6 +77,11 @@ def design_assembly(
         Module whose axes the assembly frame takes.
     excluded : collection of (module, 0-based index)
         Failed thrusters to leave out.
+    voltages : mapping of module name to float, optional
+        Supply voltage of each module, V, at the design: the layout's limits and dead-zone edges, hence the
+        LQR's capacity scales, are taken there (absent: the maps' nominal voltage). The controller then
+        updates the layout to each call's voltage (:func:`~murkit.assembly.allocation.layout_at_voltages`);
+        the gain stays the design's.
 
     Raises
     ------
@@ -83,7 +89,7 @@ def design_assembly(
         If the assembly cannot be stabilised by its thrusters.
     """
     frame = assembly_frame(morphology, X, names, reference=reference)
-    layout = assembly_layout(frame, morphology, rho=env.rho, excluded=excluded)
+    layout = assembly_layout(frame, morphology, rho=env.rho, excluded=excluded, voltages=voltages)
     report = actuation_report(layout)
     model = linearise_hover(morphology, frame, Environment(g=env.g, rho=env.rho), report.actuated)
     cap = basis_capacity(layout, report.actuated)

@@ -288,7 +288,12 @@ class FaultDetector:
         self.residual = np.zeros(6)
 
     def wrench_residual(
-        self, rows0: np.ndarray, rows1: np.ndarray, dt: float, pwm: Mapping[str, np.ndarray]
+        self,
+        rows0: np.ndarray,
+        rows1: np.ndarray,
+        dt: float,
+        pwm: Mapping[str, np.ndarray],
+        voltages: Mapping[str, float] | None = None,
     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """Residual ``G^T (tau_exp - tau_est)`` (6,) over one held-command interval, and expected thrusts.
 
@@ -300,6 +305,8 @@ class FaultDetector:
             Interval, s.
         pwm : mapping of module name to (n_i,) array
             Commands held over the interval, us.
+        voltages : mapping of module name to float, optional
+            Supply voltage of each module at the start of the interval, V (absent: the maps' nominal).
         """
         r_stack = np.zeros(6 * self.frame.k)
         expected: dict[str, np.ndarray] = {}
@@ -316,7 +323,13 @@ class FaultDetector:
                 R = np.asarray(R_from_quat(NUMPY, q))
                 th = np.asarray(
                     thruster_thrusts(
-                        NUMPY, pwm[name], nu, R.T @ self.env.current_n, mod.thrusters, self.env.rho
+                        NUMPY,
+                        pwm[name],
+                        nu,
+                        R.T @ self.env.current_n,
+                        mod.thrusters,
+                        self.env.rho,
+                        (voltages or {}).get(name),
                     )
                 ).reshape(-1)
                 expected[name] = th
@@ -330,8 +343,14 @@ class FaultDetector:
         loss = float(b @ self.W @ rf) / bb
         return loss * loss * bb / norm2
 
-    def update(self, t: float, X: np.ndarray, pwm: Mapping[str, np.ndarray]) -> Detection | None:
-        """Feed the state estimate at time t and the commands held since the previous call.
+    def update(
+        self,
+        t: float,
+        X: np.ndarray,
+        pwm: Mapping[str, np.ndarray],
+        voltages: Mapping[str, float] | None = None,
+    ) -> Detection | None:
+        """Feed the state estimate at time t and the commands and voltages held since the previous call.
 
         Parameters
         ----------
@@ -341,6 +360,8 @@ class FaultDetector:
             State estimate of the whole morphology.
         pwm : mapping of module name to (n_i,) array
             Commands (us) held over the last period, as the controller commanded them.
+        voltages : mapping of module name to float, optional
+            Supply voltage of each module at the start of the last period, V (absent: the maps' nominal).
 
         Returns
         -------
@@ -350,7 +371,7 @@ class FaultDetector:
         prev, self._prev = self._prev, _Sample(rows=rows, t=t)
         if prev is None or t - prev.t <= 0.0 or not pwm:
             return None
-        r, expected = self.wrench_residual(prev.rows, rows, t - prev.t, pwm)
+        r, expected = self.wrench_residual(prev.rows, rows, t - prev.t, pwm, voltages)
         alpha = (
             1.0 if self.options.filter_time == 0.0 else (t - prev.t) / (t - prev.t + self.options.filter_time)
         )

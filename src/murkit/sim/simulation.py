@@ -178,6 +178,15 @@ class Simulation:
         return self.system.morphology.connections
 
     @property
+    def supply_voltages(self) -> dict[str, float]:
+        """Supply voltage (V) held over the step that starts now, per module with a voltage-dependent map.
+
+        Its input's constant or time table at :attr:`t`, else its maps' nominal voltage (not clamped; the maps
+        clamp); modules whose maps ignore voltage are absent (:meth:`~murkit.sim.inputs.HeldInputs.voltages`).
+        """
+        return {self._names[i]: v for i, v in self._inputs.voltages(self.t).items()}
+
+    @property
     def max_residuals(self) -> np.ndarray:
         """Worst residuals so far (position m, angle rad, their rates), recorded samples and projections."""
         self._flush_samples()
