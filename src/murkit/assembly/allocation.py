@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import warnings
-from collections.abc import Collection, Mapping
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -172,27 +172,14 @@ def assembly_layout(
             lo, hi = thrust_range(th, rho, volt)
             out.append(AssemblyThruster(module=name, index=j, params=moved, lo=lo, hi=hi, voltage_V=volt))
     B = configuration_matrix([t.params for t in out]) if out else np.zeros((6, 0))
-    return _layout_of(frame, tuple(out), skip, B, rho, neutral)
-
-
-def _layout_of(
-    frame: AssemblyFrame,
-    thrusters: tuple[AssemblyThruster, ...],
-    excluded: frozenset[tuple[str, int]],
-    B: np.ndarray,
-    rho: float,
-    neutral: Mapping[str, np.ndarray],
-) -> AssemblyLayout:
-    """The layout of thrusters whose ranges are set: their bounds and dead-zone edges at their voltages."""
-    edges = np.array([dead_zone_edge_thrust(t.params.model, rho, t.voltage_V) for t in thrusters])
-    edges = edges.reshape(-1, 2)
+    edges = _edges(out, rho)
     return AssemblyLayout(
         frame=frame,
-        thrusters=thrusters,
-        excluded=excluded,
+        thrusters=tuple(out),
+        excluded=skip,
         B=B,
-        lo=np.array([t.lo for t in thrusters]),
-        hi=np.array([t.hi for t in thrusters]),
+        lo=np.array([t.lo for t in out]),
+        hi=np.array([t.hi for t in out]),
         rho=rho,
         neutral_pwm=neutral,
         edge_lo=edges[:, 0],
@@ -200,11 +187,16 @@ def _layout_of(
     )
 
 
+def _edges(thrusters: Sequence[AssemblyThruster], rho: float) -> np.ndarray:
+    """Dead-zone edge thrusts (m, 2) ``[reverse, forward]`` of thrusters at their voltages, N."""
+    edges = [dead_zone_edge_thrust(t.params.model, rho, t.voltage_V) for t in thrusters]
+    return np.array(edges).reshape(-1, 2)
+
+
 def layout_at_voltages(layout: AssemblyLayout, voltages: Mapping[str, float]) -> AssemblyLayout:
     """The same thrusters at other supply voltages: thrust limits, dead-zone edges and PWM inversion there.
 
-    The cheap path of a battery sag: the geometry (``B``, the frame) is kept, and only what the thrust maps
-    give at a voltage is re-evaluated (two PWM limits and two dead-zone edges per thruster).
+    The cheap path of a battery sag: ``B`` and the frame are kept, two limits and two edges per thruster redone.
 
     Parameters
     ----------
@@ -223,9 +215,13 @@ def layout_at_voltages(layout: AssemblyLayout, voltages: Mapping[str, float]) ->
         return layout
     out = []
     for th, volt in zip(layout.thrusters, volts, strict=True):
-        lo, hi = thrust_range(th.params, layout.rho, volt)
-        out.append(dataclasses.replace(th, lo=lo, hi=hi, voltage_V=volt))
-    return _layout_of(layout.frame, tuple(out), layout.excluded, layout.B, layout.rho, layout.neutral_pwm)
+        a, b = thrust_range(th.params, layout.rho, volt)
+        out.append(dataclasses.replace(th, lo=a, hi=b, voltage_V=volt))
+    edges = _edges(out, layout.rho)
+    lo, hi = np.array([t.lo for t in out]), np.array([t.hi for t in out])
+    return dataclasses.replace(
+        layout, thrusters=tuple(out), lo=lo, hi=hi, edge_lo=edges[:, 0], edge_hi=edges[:, 1]
+    )
 
 
 # --- what the layout can actuate -------------------------------------------------------------------------------
@@ -532,6 +528,11 @@ class QpAllocator:
 
     def use_layout(self, layout: AssemblyLayout) -> None:
         """Allocate on ``layout`` (the same thrusters and ``B`` at other voltages); remembered thrusts kept.
+
+        Parameters
+        ----------
+        layout : AssemblyLayout
+            E.g. :func:`layout_at_voltages` of the current one.
 
         Raises
         ------
