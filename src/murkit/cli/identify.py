@@ -165,14 +165,16 @@ def _add_free_decay(kinds: Any) -> None:
         "free-decay",
         help="CoB offset and damping from free-decay roll records (simulation-based least squares)",
         description="Fit theta = [r_b,y, r_b,z, D_|v|v, D_v] of two identical hulls joined by a rod (hull B "
-        "rolled about x) to one free-decay run with murkit's simulator; report the equilibrium angle and the "
-        "MSE on every other run; write the fitted hull as a preset.",
+        "rolled about x) to free-decay runs with murkit's simulator; report the equilibrium angle and the "
+        "MSE on every other run; write the fitted hull as a preset. With two or more runs every run is fitted "
+        "and the values are their mean with a Student-t interval on their scatter.",
     )
     fd.add_argument(
         "data",
         nargs="+",
         metavar="DATA",
-        help="free-decay CSV files: t, roll (rad) or roll_deg of hull A, optional run and roll0/roll0_deg",
+        help="free-decay CSV files (repeat, or a quoted glob such as 'runs/*.csv'): t, roll (rad) or roll_deg "
+        "of hull A, optional run and roll0/roll0_deg",
     )
     fd.add_argument(
         "--hull",

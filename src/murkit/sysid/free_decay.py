@@ -23,7 +23,7 @@ independent residuals; a simulator with a biased structure makes them optimistic
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -362,6 +362,7 @@ def identify_free_decay_runs(
     typical: np.ndarray | None = None,
     confidence: float = DEFAULT_CONFIDENCE,
     solver: SolverOptions = DECAY_SOLVER,
+    fitted: Mapping[int, np.ndarray] | None = None,
 ) -> RunsEstimate:
     """Fit every run from ``theta0`` and combine the estimates over runs (module docstring).
 
@@ -371,17 +372,21 @@ def identify_free_decay_runs(
         Two or more runs with their simulators.
     theta0, lower, upper, typical, confidence, solver
         As in :func:`fit_decay_run` (the bounds also clip the combined interval).
+    fitted : mapping of run index to (4,) array, optional
+        Estimates already made (e.g. the run :func:`identify_free_decay` fitted, with the same start and
+        bounds): taken as they are, not fitted again.
 
     Returns
     -------
     RunsEstimate
     """
+    done = dict(fitted or {})
     fits = [
-        fit_decay_run(
+        np.asarray(done[i], dtype=float) if i in done else fit_decay_run(
             r.t, r.roll, r.simulate_roll, theta0=theta0, lower=lower, upper=upper, typical=typical,
             confidence=confidence, solver=solver,
         ).params
-        for r in records
+        for i, r in enumerate(records)
     ]  # fmt: skip
     lo = np.array([-np.inf, -np.inf, 0.0, 0.0]) if lower is None else lower
     return combine_runs(
