@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import warnings
-from collections.abc import Collection, Mapping
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -172,7 +172,7 @@ def assembly_layout(
             lo, hi = thrust_range(th, rho, volt)
             out.append(AssemblyThruster(module=name, index=j, params=moved, lo=lo, hi=hi, voltage_V=volt))
     B = configuration_matrix([t.params for t in out]) if out else np.zeros((6, 0))
-    edges = np.array([dead_zone_edge_thrust(t.params.model, rho, t.voltage_V) for t in out]).reshape(-1, 2)
+    edges = _edges(out, rho)
     return AssemblyLayout(
         frame=frame,
         thrusters=tuple(out),
@@ -184,6 +184,43 @@ def assembly_layout(
         neutral_pwm=neutral,
         edge_lo=edges[:, 0],
         edge_hi=edges[:, 1],
+    )
+
+
+def _edges(thrusters: Sequence[AssemblyThruster], rho: float) -> np.ndarray:
+    """Dead-zone edge thrusts (m, 2) ``[reverse, forward]`` of thrusters at their voltages, N."""
+    edges = [dead_zone_edge_thrust(t.params.model, rho, t.voltage_V) for t in thrusters]
+    return np.array(edges).reshape(-1, 2)
+
+
+def layout_at_voltages(layout: AssemblyLayout, voltages: Mapping[str, float]) -> AssemblyLayout:
+    """The same thrusters at other supply voltages: thrust limits, dead-zone edges and PWM inversion there.
+
+    The cheap path of a battery sag: ``B`` and the frame are kept, two limits and two edges per thruster redone.
+
+    Parameters
+    ----------
+    layout : AssemblyLayout
+    voltages : mapping of module name to float
+        Supply voltage of each module, V; a module absent keeps the voltage its thrusters had (None: their
+        maps' nominal voltage). The source's laws ignore voltage.
+
+    Returns
+    -------
+    AssemblyLayout
+        ``layout`` itself when no thruster's voltage changes.
+    """
+    volts = [voltages.get(t.module, t.voltage_V) for t in layout.thrusters]
+    if all(v == t.voltage_V for v, t in zip(volts, layout.thrusters, strict=True)):
+        return layout
+    out = []
+    for th, volt in zip(layout.thrusters, volts, strict=True):
+        a, b = thrust_range(th.params, layout.rho, volt)
+        out.append(dataclasses.replace(th, lo=a, hi=b, voltage_V=volt))
+    edges = _edges(out, layout.rho)
+    lo, hi = np.array([t.lo for t in out]), np.array([t.hi for t in out])
+    return dataclasses.replace(
+        layout, thrusters=tuple(out), lo=lo, hi=hi, edge_lo=edges[:, 0], edge_hi=edges[:, 1]
     )
 
 
@@ -488,6 +525,26 @@ class QpAllocator:
         S = _scale(report_len)
         self.Q = np.diag(S**2)
         self._proj = layout.B @ np.linalg.pinv(layout.B, rcond=RANK_RTOL) if layout.size else np.zeros((6, 6))
+
+    def use_layout(self, layout: AssemblyLayout) -> None:
+        """Allocate on ``layout`` (the same thrusters and ``B`` at other voltages); remembered thrusts kept.
+
+        Parameters
+        ----------
+        layout : AssemblyLayout
+            E.g. :func:`layout_at_voltages` of the current one.
+
+        Raises
+        ------
+        ValueError
+            When ``layout`` has other thrusters or another configuration matrix.
+        """
+        same = [(t.module, t.index) for t in layout.thrusters] == [
+            (t.module, t.index) for t in self.layout.thrusters
+        ]
+        if not same or not np.array_equal(layout.B, self.layout.B):
+            raise ValueError("use_layout takes the same thrusters and configuration matrix")
+        self.layout = layout
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Thrust bounds of the next call (limits intersected with the rate window), N."""
