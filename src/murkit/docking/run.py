@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import time
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -318,7 +318,6 @@ class DockingRun:
         all_modules = [*log.modules, self.plant.module_states()]
         all_bearings = [*log.bearings, camera_bearings(self.scenario, final)]
         all_dist = [*log.distances, object_distances(self.scenario, final)]
-        n = len(log.controls)
         rounds = max((len(c.bits_per_round) for c in log.controls), default=0)
 
         def stack(rows: list[np.ndarray], width: int) -> np.ndarray:
@@ -351,45 +350,52 @@ class DockingRun:
             fallbacks={
                 v: np.array([FALLBACK_CODES[c.fallbacks[v]] for c in log.controls], dtype=int) for v in names
             },
-            bits_per_round=np.array(
-                [
-                    np.pad(np.asarray(c.bits_per_round, dtype=float), (0, rounds - len(c.bits_per_round)))
-                    for c in log.controls
-                ]
-            ).reshape(n, -1)
-            if n
-            else np.zeros((0, 0)),
-            time_solve=np.array([c.time_solve for c in log.controls]),
-            time_exchange=np.array([c.time_exchange for c in log.controls]),
-            time_update=np.array([c.time_update for c in log.controls]),
-            time_sample=np.array(log.time_sample),
             multiplier_columns=list(cols),
-            multipliers=np.array(
-                [[c.multipliers.get(k, math.nan) for k in cols] for c in log.controls], dtype=float
-            ).reshape(n, len(cols)),
             wall_time=self._wall,
-            compute_time={
-                v: np.array([c.compute_times.get(v, math.nan) for c in log.controls], dtype=float)
-                for v in names
-            },
-            compute_cpu_time={
-                v: np.array([c.compute_cpu_times.get(v, math.nan) for c in log.controls], dtype=float)
-                for v in names
-            },
-            rounds_run=np.array([c.rounds_run for c in log.controls], dtype=int),
-            rejected_messages={
-                v: np.array([c.rejected_messages.get(v, 0) for c in log.controls], dtype=int) for v in names
-            },
-            failure_statuses={
-                v: dict(Counter(s for c in log.controls for s in c.failure_statuses.get(v, ())))
-                for v in names
-            },
-            bits_by_sender={
-                v: np.array([c.bits_by_sender.get(v, 0) for c in log.controls], dtype=float)
-                for v in names
-                if any(v in c.bits_by_sender for c in log.controls)
-            },
+            time_sample=np.array(log.time_sample),
+            **_control_log(log.controls, names, rounds, list(cols)),
         )
+
+
+def _control_log(
+    controls: Sequence[ControlOutput], names: Sequence[str], rounds: int, cols: list[str]
+) -> dict[str, Any]:
+    """The per-sample columns of the controller's outputs (bits, timings, multipliers, rejections) as arrays."""
+    n = len(controls)
+    return {
+        "bits_per_round": np.array(
+            [
+                np.pad(np.asarray(c.bits_per_round, dtype=float), (0, rounds - len(c.bits_per_round)))
+                for c in controls
+            ]
+        ).reshape(n, -1)
+        if n
+        else np.zeros((0, 0)),
+        "time_solve": np.array([c.time_solve for c in controls]),
+        "time_exchange": np.array([c.time_exchange for c in controls]),
+        "time_update": np.array([c.time_update for c in controls]),
+        "multipliers": np.array(
+            [[c.multipliers.get(k, math.nan) for k in cols] for c in controls], dtype=float
+        ).reshape(n, len(cols)),
+        "compute_time": {
+            v: np.array([c.compute_times.get(v, math.nan) for c in controls], dtype=float) for v in names
+        },
+        "compute_cpu_time": {
+            v: np.array([c.compute_cpu_times.get(v, math.nan) for c in controls], dtype=float) for v in names
+        },
+        "rounds_run": np.array([c.rounds_run for c in controls], dtype=int),
+        "rejected_messages": {
+            v: np.array([c.rejected_messages.get(v, 0) for c in controls], dtype=int) for v in names
+        },
+        "failure_statuses": {
+            v: dict(Counter(s for c in controls for s in c.failure_statuses.get(v, ()))) for v in names
+        },
+        "bits_by_sender": {
+            v: np.array([c.bits_by_sender.get(v, 0) for c in controls], dtype=float)
+            for v in names
+            if any(v in c.bits_by_sender for c in controls)
+        },
+    }
 
 
 def run_docking(
