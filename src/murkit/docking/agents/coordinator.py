@@ -180,7 +180,10 @@ class ProcessDockingController:
         if self.router is not None:
             self.endpoints = [self.router]
             return router_settings(self.router), [router_settings(self.router) for _ in self.names]
-        self.endpoints = [f"tcp/127.0.0.1:{p}" for p in free_ports(n + 1)]
+        try:
+            self.endpoints = [f"tcp/127.0.0.1:{p}" for p in free_ports(n + 1)]
+        except OSError as err:
+            raise AgentStartupError(f"cannot start the Zenoh peer mesh on loopback: {err}") from None
         password = derived_password(self._secret)
         users = self._private / "zenoh-users"
         write_users_file(users, password)

@@ -22,12 +22,14 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import random
 import re
 import socket
 import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any
 
 import zenoh
@@ -69,18 +71,49 @@ class ZenohSettings:
     users_file: str | None = None
 
 
-def free_ports(n: int, host: str = "127.0.0.1") -> list[int]:
-    """Ask the OS for ``n`` distinct free TCP ports on ``host`` (closed again before they are used)."""
-    socks = []
+EPHEMERAL_RANGE_FILE = "/proc/sys/net/ipv4/ip_local_port_range"
+"""Linux's range of ports the OS hands out for ``bind(0)`` and the local end of outgoing connections."""
+
+MESH_PORT_FLOOR = 20000
+"""Lowest port the loopback mesh picks (above the registered services most machines run)."""
+
+
+def ephemeral_range() -> tuple[int, int]:
+    """The OS's ephemeral port range (Linux's file; 32768–60999, Linux's default, where it cannot be read)."""
     try:
-        for _ in range(n):
-            s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-            s.bind((host, 0))
-            socks.append(s)
-        return [s.getsockname()[1] for s in socks]
-    finally:
-        for s in socks:
-            s.close()
+        low, high = (int(v) for v in Path(EPHEMERAL_RANGE_FILE).read_text().split())
+    except (OSError, ValueError):
+        return 32768, 60999
+    return low, high
+
+
+def free_ports(n: int, host: str = "127.0.0.1", rng: random.Random | None = None) -> list[int]:
+    """``n`` distinct TCP ports on ``host`` that are free now and outside the OS's ephemeral range.
+
+    The ports are closed again before the peers bind them. A port from ``bind(0)`` would lie in the ephemeral
+    range, where the OS may hand the same number to the local end of any outgoing connection in that window (a
+    neighbour's connect, another program's) and the peer that should listen there then cannot. Ports below the
+    range are only ever taken by an explicit bind, so a random free one is still free a moment later unless
+    another program picks the same number on purpose.
+    """
+    rng = rng or random.Random()
+    low, _ = ephemeral_range()
+    floor = MESH_PORT_FLOOR if low > MESH_PORT_FLOOR + 1000 else 1024
+    ceiling = low - 1 if low > floor + 1000 else 65535
+    ports: list[int] = []
+    for _ in range(200 * n):
+        port = rng.randint(floor, ceiling)
+        if port in ports:
+            continue
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+            try:
+                s.bind((host, port))
+            except OSError:
+                continue
+        ports.append(port)
+        if len(ports) == n:
+            return ports
+    raise OSError(f"no {n} free TCP ports found on {host} between {floor} and {ceiling}")
 
 
 def mesh_settings(endpoints: Sequence[str], index: int) -> ZenohSettings:
