@@ -5,10 +5,13 @@ One problem over every vehicle's states and inputs with the Laplacian cost of sp
 ``l = Σ_{(a,b)∈E} (q_a - q_b)ᵀ P_ab (q_a - q_b) + Σ_i ν_iᵀ W_i ν_i + u_iᵀ R_i u_i``
 
 (``q_i`` the pose of vehicle i's dock point, or for a target morphology the poses of the pair's two ports,
-:mod:`murkit.docking.target`; the hull clearance is not part of this baseline; ``P_ab = (P_a + P_b)/2``; for equal weights this is
-``qᵀ(L ⊗ P)q``), and every constraint hard: all camera cones exact in the owners' headings, the object
-cones and the distance limits, on stages k = 1 … N. Solved once per sample; a failed solve falls back to
-the shifted previous plan, then zero thrust.
+:mod:`murkit.docking.target`; ``P_ab = (P_a + P_b)/2``; for equal weights this is ``qᵀ(L ⊗ P)q``), and every
+constraint hard: all camera cones exact in the owners' headings, the object cones, the distance limits and
+the hull clearance of every two linked vehicles that are not a target pair (:mod:`murkit.docking.clearance`),
+on stages k = 1 … N. The clearance is the true, non-convex one, ``d_min² - |p_j - p_i|² ≤ 0`` with
+``d_min = r_i + r_j + clearance``: one problem sees every position, so it needs neither the distributed
+controller's separating line nor multipliers. Solved once per sample; a failed solve falls back to the
+shifted previous plan, then zero thrust.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import casadi as ca
 import numpy as np
 
 from murkit.control.mpc import MpcController, OcpDefinition
+from murkit.docking.clearance import clearance_couples
 from murkit.docking.dmpc import NU, NX, make_mpc
 from murkit.docking.model import cone_rows, dock_pose, dock_pose_np, planar_step, quadratic
 from murkit.docking.setup import DockingScenario
@@ -70,7 +74,8 @@ def build_centralised_problem(scenario: DockingScenario) -> OcpDefinition:
     def terminal_cost(z: Any, pk: Any, p: Any) -> Any:
         return state_cost(z)
 
-    rows_n = 0
+    couples = clearance_couples(scenario)
+    rows_n = len(couples)
     for v in scenario.vehicles:
         rows_n += 2 * len(v.cameras) + len(v.distance_limits)
 
@@ -89,6 +94,9 @@ def build_centralised_problem(scenario: DockingScenario) -> OcpDefinition:
             for lim in v.distance_limits:
                 e = ca.DM(scenario.objects[lim.target]) - x[0:2]
                 rows.append(ca.dot(e, e) - lim.d_max**2)
+        for a, b, d_min in couples:
+            e = xs(z, b)[0:2] - xs(z, a)[0:2]
+            rows.append(d_min**2 - ca.dot(e, e))
         return ca.vertcat(*rows)
 
     u_max = np.concatenate([v.u_max for v in scenario.vehicles])
@@ -126,6 +134,12 @@ class CentralisedDockingController:
         """Return no columns: the centralised controller has no negotiation multipliers."""
         return []
 
+    def _consensus(self, name: str, plan: np.ndarray) -> np.ndarray:
+        """Predicted poses (N+1, 3S) of the vehicle's consensus slots (its dock point, or its paired ports)."""
+        return np.hstack(
+            [dock_pose_np(plan, s.point, s.offset) for s in consensus_slots(self.scenario, name)]
+        )
+
     def compute(self, sample: int, states: Mapping[str, np.ndarray]) -> ControlOutput:
         """Solve the centralised problem from the measured states and return the first inputs."""
         z0 = np.concatenate([np.asarray(states[n], dtype=float) for n in self.names])
@@ -139,7 +153,7 @@ class CentralisedDockingController:
             inputs={n: step.u[NU * i : NU * (i + 1)] for i, n in enumerate(self.names)},
             fallbacks={n: step.fallback for n in self.names},
             plans=plans,
-            consensus={n: dock_pose_np(plans[n], self.scenario.vehicle(n).dock_point) for n in self.names},
+            consensus={n: self._consensus(n, plans[n]) for n in self.names},
             solve_times={n: np.array([step.solution.solve_time]) for n in self.names},
             failed_solves={n: int(not step.solution.success) for n in self.names},
             bits_per_round=np.zeros(1, dtype=int),

@@ -1,0 +1,67 @@
+"""The centralised baseline keeps the hull clearance as the distributed controller does (issue 18).
+
+The source's rendezvous (no target: one consensus point for both vehicles) would bring the two origins
+together. With circular hulls and a clearance, the centralised problem holds the true constraint
+``|p_b - p_a| ≥ r_a + r_b + clearance`` hard on every predicted stage; its prediction model is the plant's
+(the same planar model and RK4 step), so the measured distance must never fall below the bound by more than
+the solver's tolerance, and the rendezvous must end at the bound (the constraint is what stops it).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from murkit.docking.centralised import CentralisedDockingController
+from murkit.docking.clearance import hull_gaps
+from murkit.docking.results import docking_summary
+from murkit.docking.run import run_docking
+from murkit.docking.setup import DmpcSettings, DockingScenario, VehicleSpec
+
+R_HULL = 0.3
+"""m, hull radius of both vehicles (as the distributed clearance test)."""
+SOLVER_TOL = 1e-6
+"""m: IPOPT's constraint tolerance (1e-8 on the squared distance) with margin; the plant is the model."""
+AT_BOUND = 0.02
+"""m: the cost pulls the origins together, so a converged rendezvous rests on the bound (without the
+clearance it would end with both origins on one point, 0.8 m closer)."""
+
+
+def _scenario(clearance: float) -> DockingScenario:
+    def veh(name: str, x0: list[float]) -> VehicleSpec:
+        return VehicleSpec(
+            name=name,
+            M_diag=np.array([10.0, 10.0, 1.0]),
+            D_diag=np.array([30.0, 30.0, 1.0]),
+            u_max=np.array([5.0, 5.0, 1.5]),
+            x0=np.array(x0),
+            P=np.full(3, 15.0),
+            W=np.full(3, 10.0),
+            R=np.full(3, 0.01),
+            hull_radius=R_HULL,
+        )
+
+    return DockingScenario(
+        name="clearance-centralised",
+        vehicles=(veh("a", [0, 0, 0, 0, 0, 0]), veh("b", [2.5, 0.5, 0, 0, 0, 0])),
+        objects={},
+        links=(("a", "b"),),
+        controller=DmpcSettings(dt=0.1, horizon=15, rounds=3),
+        samples=150,
+        clearance=clearance,
+    )
+
+
+@pytest.mark.parametrize("clearance", [0.2, 0.0])
+def test_centralised_rendezvous_stops_at_the_clearance(clearance: float) -> None:
+    """Hard clearance: the gap between the hulls never goes below ``clearance`` (up to the solver's
+    tolerance) and the final centre distance is ``2 r + clearance``: 0.8 m, or 0.6 m (touching) for 0."""
+    sc = _scenario(clearance)
+    res = run_docking(sc, controller=CentralisedDockingController(sc))
+    gap = hull_gaps(sc, res.states)["a~b"]
+    assert np.min(gap) >= clearance - SOLVER_TOL
+    final = float(np.hypot(*(res.states["a"][-1, 0:2] - res.states["b"][-1, 0:2])))
+    assert abs(final - (2 * R_HULL + clearance)) <= AT_BOUND
+    summary = docking_summary(res)
+    assert summary["min_clearance"] == pytest.approx(float(np.min(gap)))
+    assert summary["fallbacks"] == 0
