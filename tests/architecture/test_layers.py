@@ -33,7 +33,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("scenario",),
     ("sysid", "validation", "report", "export", "gym"),
     ("sweep",),
-    ("demo",),
+    ("demo", "demo_four"),
     ("cli", "__init__"),
     ("__main__",),
 ]

@@ -2,7 +2,8 @@
 
 One file, no network: plotly.js (from the installed ``plotly`` package), the replay script and the data are
 inlined, and a Content-Security-Policy (``default-src 'none'``) forbids any fetch, so the page behaves the
-same offline. The replay draws on a 2-D canvas with its own orthographic projection (``assets/replay.js``; no
+same offline. A docking run with a target morphology also gets its formation timeline
+(:mod:`murkit.report.formation`). The replay draws on a 2-D canvas with its own orthographic projection (``assets/replay.js``; no
 WebGL, see ``docs/decisions/011-replay-renderer.md``), framed by :func:`murkit.report.geometry.replay_framing`;
 the plots use SVG traces only.
 
@@ -28,6 +29,7 @@ import plotly.utils
 from plotly.subplots import make_subplots
 
 from murkit import __version__
+from murkit.report.formation import formation_figure, formation_tables
 from murkit.report.geometry import (
     CONE_SNAPSHOTS,
     camera_cone_ne,
@@ -479,6 +481,7 @@ def render_report(data: ResultData, *, max_samples: int = HTML_MAX_SAMPLES) -> s
             ("fig-thrusters", "Thrusters", _thruster_figure(data, idx)),
         ]  # fmt: skip
     figures += [
+        ("fig-formation", "Formation", formation_figure(data)),
         ("fig-control", "Control", _control_figure(data)),
         ("fig-bearings", "Camera bearings", _bearings_figure(data)),
         ("fig-bands", "Sweep bands", _bands_figure(data)),
@@ -495,8 +498,9 @@ def render_report(data: ResultData, *, max_samples: int = HTML_MAX_SAMPLES) -> s
     body = [_section("Results", overview_html(data))]
     if data.modules:
         body.append(_section("3-D replay", _replay_html(data, idx, max_samples)))
+    tables = {"fig-formation": formation_tables(data)}  # shown under their figure
     for fid, title, _ in shown:
-        body.append(_section(title, f'<div id="{fid}" class="plot"></div>'))
+        body.append(_section(title, f'<div id="{fid}" class="plot"></div>' + tables.get(fid, "")))
     if data.metrics is not None:
         body.append(_section("Sweep metric statistics", _metrics_table(data)))
     body.append(

@@ -3,7 +3,8 @@
 Rows appear only where the folder has the value (no empty rows): status, simulated and wall time, real-time
 factor, docking (when and between which modules), the largest weld residuals, the energy balance with every
 term (and why it cannot close in a current), tracking errors, faults and their detection, camera bearings, and
-for sweeps the sample count. Everything else stays in the folded full summary.
+for sweeps the sample count; for a target morphology, the pairs captured and the smallest hull clearance
+(:mod:`murkit.report.formation`). Everything else stays in the folded full summary.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import html
 import math
 from typing import Any
 
+from murkit.report.formation import formation_rows
 from murkit.report.result_data import ResultData
 
 ENERGY_TERMS: tuple[tuple[str, str], ...] = (
@@ -78,6 +80,9 @@ def _docking(data: ResultData) -> list[tuple[str, str]]:
     s = data.summary
     docked = [e for e in data.events if e.type == "docked"]
     when = s.get("docking_time")
+    t_all = _num(when)
+    if "formation" in s and t_all is not None:  # a target: docked when the last pair closed
+        return [("docked at", f"{quantity(t_all, 's')} (every pair of the target)")]
     if docked:
         e = docked[0]
         return [("docked at", f"{quantity(e.t, 's')} ({' and '.join(e.between)})")]
@@ -167,7 +172,14 @@ def overview_rows(data: ResultData) -> list[tuple[str, str]]:
         message = s.get("message")
         rows.append(("status", status + (f": {message}" if isinstance(message, str) else "")))
     rows += (
-        _timing(s) + _docking(data) + _residuals(s) + _energy(s) + _tracking(s) + _faults(data) + _cones(s)
+        _timing(s)
+        + _docking(data)
+        + formation_rows(data)
+        + _residuals(s)
+        + _energy(s)
+        + _tracking(s)
+        + _faults(data)
+        + _cones(s)
     )
     samples = _num(s.get("samples"))
     if data.kind == "sweep" and samples is not None:
