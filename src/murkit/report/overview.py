@@ -81,8 +81,10 @@ def _docking(data: ResultData) -> list[tuple[str, str]]:
     docked = [e for e in data.events if e.type == "docked"]
     when = s.get("docking_time")
     t_all = _num(when)
-    if "formation" in s and t_all is not None:  # a target: docked when the last pair closed
-        return [("docked at", f"{quantity(t_all, 's')} (every pair of the target)")]
+    if "formation" in s:  # a target: docked when the last pair closed (the formation row says which did)
+        if t_all is not None:
+            return [("docked at", f"{quantity(t_all, 's')} (every pair of the target)")]
+        return [("docked", "not every pair of the target")]
     if docked:
         e = docked[0]
         return [("docked at", f"{quantity(e.t, 's')} ({' and '.join(e.between)})")]
