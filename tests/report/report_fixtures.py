@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -196,4 +197,48 @@ def write_sweep_result(folder: Path) -> Path:
         np.column_stack([np.arange(40), rng.normal(10.0, 1.0, 40), rng.uniform(0.1, 0.5, 40)]),
     )
     (folder / "summary.json").write_text(json.dumps({"name": "sweep-demo", "kind": "sweep", "samples": 40}))
+    return folder
+
+
+# --- four vehicles assembling a 2x2 block (the report's formation timeline) ---------------------------------
+
+FINAL = {"v1": (0.4, 0.0), "v2": (0.4, 0.4), "v3": (0.0, 0.0), "v4": (0.0, 0.4)}
+"""N, E (m) of each vehicle in the block."""
+START = {"v1": (2.4, -1.0), "v2": (2.0, 1.9), "v3": (-1.6, -1.2), "v4": (-1.5, 1.8)}
+"""N, E (m) of the scattered starts."""
+T_ARRIVE = {"v1": 2.0, "v2": 1.5, "v3": 3.0, "v4": 2.5}
+"""s: when each vehicle reaches its corner."""
+CAPTURES = [("v1.starboard-v2.port", ("v1", "v2"), 2.0), ("v3.starboard-v4.port", ("v3", "v4"), 3.0),
+            ("v1.back-v3.front", ("v1", "v3"), 4.0), ("v2.back-v4.front", ("v2", "v4"), None)]  # fmt: skip
+FORMATION_DURATION, FORMATION_DT = 5.0, 0.05  # s
+
+
+def formation_positions(name: str, t: np.ndarray) -> np.ndarray:
+    """(n, 2) N, E of a vehicle of the formation fixture: linear from START to FINAL over [0, T_ARRIVE], then at rest."""
+    s = np.clip(t / T_ARRIVE[name], 0.0, 1.0)[:, None]
+    return (1 - s) * np.array(START[name]) + s * np.array(FINAL[name])
+
+
+def write_formation_result(folder: Path, formation: list[dict[str, Any]] | None = None) -> Path:
+    """trajectory.csv and summary.json of four vehicles assembling a 2x2 block (FINAL, START, T_ARRIVE), with
+    the ``formation`` entries of CAPTURES (or ``formation`` as given), hull gaps and the smallest clearance."""
+    folder.mkdir(parents=True)
+    t = np.arange(0.0, FORMATION_DURATION + FORMATION_DT / 2, FORMATION_DT)
+    header, cols = ["t"], [t[:, None]]
+    zero, one = np.zeros_like(t), np.ones_like(t)
+    for v in FINAL:
+        p = formation_positions(v, t)
+        header += [f"{v}.{f}" for f in MODULE_FIELDS]
+        cols.append(np.column_stack([p[:, 0], p[:, 1], zero, one, zero, zero, zero, *[zero] * 9]))
+    write_table(folder / "trajectory.csv", header, np.hstack(cols))
+    rows = formation or [
+        {"t": tc, "pair": label, "between": list(between), "ports": ["x", "y"], "welded": tc is not None}
+        for label, between, tc in CAPTURES
+    ]
+    summary = {
+        "name": "block", "kind": "dock", "duration": FORMATION_DURATION, "docking_time": "not docked",
+        "events": [{"t": tc, "type": "docked", "between": list(b)} for _, b, tc in CAPTURES if tc is not None],
+        "formation": rows, "hull_gaps": {"v1~v4": 0.17, "v1~v2": 0.0}, "min_clearance": 0.17, "clearance": 0.05,
+    }  # fmt: skip
+    (folder / "summary.json").write_text(json.dumps(summary), encoding="utf-8")
     return folder

@@ -25,7 +25,13 @@ from typing import Any, NoReturn
 import numpy as np
 import pytest
 from PIL import Image
-from report_fixtures import T_CONNECT, T_DISCONNECT, write_circle_result, write_transit_result
+from report_fixtures import (
+    T_CONNECT,
+    T_DISCONNECT,
+    write_circle_result,
+    write_formation_result,
+    write_transit_result,
+)
 from scipy.spatial.transform import Rotation
 
 from murkit.report import load_result
@@ -140,6 +146,19 @@ def test_page_loads_offline_without_errors(browser_page: tuple[Any, list[str], P
     )
     assert len(plots) == 6 and all(n > 0 for n in plots), plots
     assert problems == []
+
+
+def test_formation_timeline_draws_in_chromium(browser: Any, tmp_path: Path) -> None:
+    """A docking folder with a target morphology (report_fixtures' 2x2 block): the formation plot draws every
+    trace the page carries (four pair distances, three capture marks, one bar per vehicle and interval: 16),
+    as SVG, with no console error."""
+    page, problems = _open(browser, _report(write_formation_result(tmp_path / "block")))
+    _wait_until(page, "document.querySelector('#fig-formation svg.main-svg') !== null")
+    drawn = page.evaluate("document.getElementById('fig-formation')._fullData.length")
+    assert drawn == 4 + 3 + 16
+    assert page.locator("#formation-table tr").count() == 1 + 4  # header and one row per pair
+    assert problems == []
+    page.close()
 
 
 def test_replay_canvas_is_drawn_and_slider_changes_it(browser_page: tuple[Any, list[str], Path]) -> None:

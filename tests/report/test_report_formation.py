@@ -1,8 +1,9 @@
 """The formation timeline of a target morphology in the HTML report (issue 18: "the report draws it").
 
-The folder is written from a known motion: four vehicles (yaw 0) slide on straight lines at constant speed
-from scattered starts to the corners of a 2x2 block of 0.4 m sides and stop there, each at
-T_ARRIVE[v] s. Its summary says v1-v2 captured at 2 s, v3-v4 at 3 s, v1-v3 at 4 s and v2-v4 still open.
+The folder is written from a known motion (``report_fixtures.write_formation_result``): four vehicles (yaw
+0) slide on straight lines at constant speed from scattered starts to the corners of a 2x2 block of 0.4 m
+sides and stop there. Its summary says v1-v2 captured at 2 s, v3-v4 at 3 s, v1-v3 at 4 s and v2-v4 still
+open.
 Checked against that construction: the plotted distances of each pair equal the analytic ones, the capture
 marks sit at the capture times, and the parts are the connected components of the captured pairs worked out
 by hand (v1+v2 from 2 s; v1+v2 and v3+v4 from 3 s; one part of four from 4 s).
@@ -19,52 +20,15 @@ from typing import Any
 
 import numpy as np
 import pytest
-from report_fixtures import write_table
+from report_fixtures import CAPTURES, FINAL, write_formation_result
+from report_fixtures import FORMATION_DT as DT
+from report_fixtures import FORMATION_DURATION as DURATION
+from report_fixtures import formation_positions as positions
 
 from murkit.report import write_report
 from murkit.report.formation import PART_COLOURS
 from murkit.report.overview import overview_rows
 from murkit.report.result_data import load_result
-from murkit.results import MODULE_FIELDS
-
-FINAL = {"v1": (0.4, 0.0), "v2": (0.4, 0.4), "v3": (0.0, 0.0), "v4": (0.0, 0.4)}
-"""N, E (m) of each vehicle in the block."""
-START = {"v1": (2.4, -1.0), "v2": (2.0, 1.9), "v3": (-1.6, -1.2), "v4": (-1.5, 1.8)}
-"""N, E (m) of the scattered starts."""
-T_ARRIVE = {"v1": 2.0, "v2": 1.5, "v3": 3.0, "v4": 2.5}
-"""s: when each vehicle reaches its corner."""
-CAPTURES = [("v1.starboard-v2.port", ("v1", "v2"), 2.0), ("v3.starboard-v4.port", ("v3", "v4"), 3.0),
-            ("v1.back-v3.front", ("v1", "v3"), 4.0), ("v2.back-v4.front", ("v2", "v4"), None)]  # fmt: skip
-DURATION, DT = 5.0, 0.05
-
-
-def positions(name: str, t: np.ndarray) -> np.ndarray:
-    """(n, 2) N, E of a vehicle: linear from START to FINAL over [0, T_ARRIVE], then at rest."""
-    s = np.clip(t / T_ARRIVE[name], 0.0, 1.0)[:, None]
-    return (1 - s) * np.array(START[name]) + s * np.array(FINAL[name])
-
-
-def _write_folder(folder: Path, formation: list[dict[str, Any]] | None = None) -> Path:
-    folder.mkdir(parents=True)
-    t = np.arange(0.0, DURATION + DT / 2, DT)
-    header, cols = ["t"], [t[:, None]]
-    zero, one = np.zeros_like(t), np.ones_like(t)
-    for v in FINAL:
-        p = positions(v, t)
-        header += [f"{v}.{f}" for f in MODULE_FIELDS]
-        cols.append(np.column_stack([p[:, 0], p[:, 1], zero, one, zero, zero, zero, *[zero] * 9]))
-    write_table(folder / "trajectory.csv", header, np.hstack(cols))
-    rows = formation or [
-        {"t": tc, "pair": label, "between": list(between), "ports": ["x", "y"], "welded": tc is not None}
-        for label, between, tc in CAPTURES
-    ]
-    summary = {
-        "name": "block", "kind": "dock", "duration": DURATION, "docking_time": "not docked",
-        "events": [{"t": tc, "type": "docked", "between": list(b)} for _, b, tc in CAPTURES if tc is not None],
-        "formation": rows, "hull_gaps": {"v1~v4": 0.17, "v1~v2": 0.0}, "min_clearance": 0.17, "clearance": 0.05,
-    }  # fmt: skip
-    (folder / "summary.json").write_text(json.dumps(summary), encoding="utf-8")
-    return folder
 
 
 def _payload(report: Path) -> dict[str, Any]:
@@ -91,7 +55,7 @@ def _values(value: Any) -> np.ndarray:
 
 @pytest.fixture
 def report(tmp_path: Path) -> Path:
-    return write_report(_write_folder(tmp_path / "block"))
+    return write_report(write_formation_result(tmp_path / "block"))
 
 
 def test_pair_distances_and_capture_marks_follow_the_motion(report: Path) -> None:
@@ -161,7 +125,7 @@ def test_malformed_formation_is_refused_naming_the_key(tmp_path: Path) -> None:
         {"t": 2.0, "pair": "a", "between": ["v1", "v2"]},
         {"t": "soon", "pair": "b", "between": ["v3", "v4"]},
     ]
-    folder = _write_folder(tmp_path / "bad", rows)
+    folder = write_formation_result(tmp_path / "bad", rows)
     r = subprocess.run([sys.executable, "-m", "murkit.cli", "report", str(folder)], capture_output=True,
                        text=True, timeout=300)  # fmt: skip
     assert r.returncode == 2, r.stderr
