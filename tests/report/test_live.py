@@ -263,6 +263,19 @@ def test_live_demo_streams_both_phases_on_one_clock(tmp_path: Path) -> None:
     assert "connection/v1-v2" in _scene_ids(received, info)
 
 
+@pytest.mark.slow
+def test_live_four_vehicle_demo_streams_every_vehicle(tmp_path: Path) -> None:
+    """``murkit demo --vehicles 4 --live``: the four vehicles' transforms match their trajectory.csv rows, and
+    the scene holds the four hulls."""
+    out = tmp_path / "four"
+    received, info, _ = _live_run(
+        ["demo", "--vehicles", "4", "--docking-samples", "30", "--live-speed", "2"], out
+    )
+    t_csv, cols = _rows(out / "trajectory.csv")
+    assert _check_transforms(received, t_csv, cols, ("v1", "v2", "v3", "v4")) >= 10
+    assert {f"hull/v{k}" for k in range(1, 5)} <= _scene_ids(received, info)
+
+
 def test_shipped_layout_shows_world_and_plots_topics_the_live_view_sends() -> None:
     """docs/foxglove/murkit-layout.json (foxglove-sdk's layout format, version 1): the 3-D panel renders in the
     ENU ``world`` frame, and every plotted path names a topic and field the live view sends for the demo."""
