@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import itertools
 import json
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -81,3 +83,25 @@ def test_formation_needs_four_vehicles(tmp_path: Path) -> None:
     assert r.returncode == 2
     assert "--formation" in r.stderr and "--vehicles 4" in r.stderr
     assert not (tmp_path / "x").exists()
+
+
+def test_sigterm_writes_the_samples_reached(tmp_path: Path) -> None:
+    """SIGTERM a second into the negotiation: exit 143 (128 + 15), no traceback; the folder holds the samples
+    reached (whole rows, one clock), ``status: interrupted`` and the formation so far (every pair open)."""
+    out = tmp_path / "four"
+    proc = subprocess.Popen([sys.executable, "-m", "murkit.cli", "demo", "--vehicles", "4", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    assert proc.stdout is not None
+    for line in proc.stdout:
+        if line.startswith("docking:"):
+            break
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=RUN_TIMEOUT_S)
+    assert proc.returncode == 143, stderr
+    assert "Traceback" not in stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["kind"] == "demo"
+    t = read_csv(out / "trajectory.csv")["t"]
+    assert t.size >= 2 and np.all(np.diff(t) > 0) and t[-1] == pytest.approx(summary["t_reached"])
+    assert len(summary["formation"]) == 4
