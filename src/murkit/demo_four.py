@@ -17,10 +17,13 @@ formation timeline (:mod:`murkit.report.formation`).
 from __future__ import annotations
 
 import copy
+import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from murkit import __version__
 from murkit.docking.results import write_docking_results
@@ -32,8 +35,6 @@ from murkit.results import RunFolder, module_columns, write_csv, write_json
 from murkit.scenario.docking import docking_scenario_from_dict
 
 if TYPE_CHECKING:
-    import numpy as np
-
     from murkit.report.live import LiveServer
 
 _MODEL = {"M_diag": [10, 10, 1], "D_diag": [30, 30, 1], "u_max": [5, 5, 1.5]}
@@ -121,6 +122,9 @@ DEMO_LINE: dict[str, Any] = {
 
 FORMATIONS: dict[str, dict[str, Any]] = {"block": DEMO_BLOCK, "line": DEMO_LINE}
 """The target morphologies ``murkit demo --vehicles 4 --formation NAME`` assembles."""
+
+FORMATION_TITLES: dict[str, str] = {"block": "2x2 block", "line": "line of four"}
+"""What each formation is called in the console and the summary."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -255,21 +259,19 @@ def _write(
     if result is None:  # stopped before the first sample
         names = run.scenario.vehicle_names()
         cols = ["t"] + [c for v in names for c in module_columns(v)]
-        write_csv(out_dir / "trajectory.csv", cols, _no_rows(len(cols)))
+        write_csv(out_dir / "trajectory.csv", cols, np.zeros((0, len(cols))))
         summary: dict[str, Any] = {"kind": "demo", "name": run.scenario.name, "status": status,
                                    "murkit_version": __version__, "duration": 0.0, "t_reached": 0.0,
                                    "wall_time": wall, "phases": [], "events": [], "message": message}  # fmt: skip
         write_json(out_dir / "summary.json", summary)
         return FourDemoResult(out_dir=out_dir, docking=None, summary=summary, wall_time=wall, status=status)
     write_docking_results(result, out_dir, figures=status != "interrupted", status=status)
-    import json
-
     summary = json.loads((out_dir / "summary.json").read_text(encoding="utf-8"))
     t_end = float(result.t[-1])
     summary.update(
         {
             "kind": "demo",
-            "demo": f"four vehicles assemble the {formation} from scattered starts",
+            "demo": f"four vehicles assemble the {FORMATION_TITLES[formation]} from scattered starts",
             "formation_target": formation,
             "clearance": run.scenario.clearance,
             "murkit_version": __version__,
@@ -283,9 +285,3 @@ def _write(
         summary["message"] = message
     write_json(out_dir / "summary.json", summary)
     return FourDemoResult(out_dir=out_dir, docking=result, summary=summary, wall_time=wall, status=status)
-
-
-def _no_rows(n: int) -> np.ndarray:
-    import numpy as np
-
-    return np.zeros((0, n))

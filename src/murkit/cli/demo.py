@@ -146,10 +146,12 @@ def _demo(args: argparse.Namespace, folder: RunFolder) -> int:
 
     try:
         if four:
-            from murkit.demo_four import run_demo_four
+            from murkit.demo_four import FORMATION_TITLES, run_demo_four
 
             formation = args.formation or "block"
-            log(f"murkit demo: four vehicles assemble the {formation} from scattered starts")
+            log(
+                f"murkit demo: four vehicles assemble the {FORMATION_TITLES[formation]} from scattered starts"
+            )
             result: Any = run_demo_four(out, formation=formation, progress=progress, log=log, folder=folder,
                                         docking_samples=args.docking_samples, live=args.live_server)  # fmt: skip
         else:
