@@ -271,6 +271,7 @@ def _write_results(
         with deferred_interrupts(), phase("results"):  # a signal here is raised when the files are complete
             extra["t_reached"] = sim.t
             extra.update(sim.engine_summary())
+            extra.update(sim.constraint_summary())
             traj = sim.trajectory(scenario.name)
             sim.close()
             extra["energy"] = sim.energy().to_dict()

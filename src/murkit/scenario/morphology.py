@@ -386,7 +386,8 @@ def _check_composite(s: SimulationSpec, file: str | None) -> None:
 
     The composite rigid body integrates each welded component as one 6-DOF body (decision 013); the NED rows
     and Baumgarte's stabilisation act on position-level residuals the composite body never has, so there is
-    nothing for them to do and no consistent meaning to give them.
+    nothing for them to do and no consistent meaning to give them. The default, ``uk_method: auto``, is the
+    composite body where it applies and leaves the welds of these runs to the Udwadia–Kalaba reference.
     """
     if s.uk_method != "composite":
         return
@@ -394,7 +395,7 @@ def _check_composite(s: SimulationSpec, file: str | None) -> None:
         raise ScenarioError(
             "uk_method: composite integrates each welded component as one rigid body, which has no weld "
             "residual for drift: baumgarte to correct (it needs the NED form); use drift: projection or none "
-            "with composite, or another uk_method with baumgarte",
+            "with composite, or uk_method: auto (the default: Udwadia–Kalaba for these welds) with baumgarte",
             file=file,
             key="simulation.uk_method",
         )
@@ -402,7 +403,7 @@ def _check_composite(s: SimulationSpec, file: str | None) -> None:
         raise ScenarioError(
             "uk_method: composite integrates each welded component as one rigid body in the body form; "
             "constraint_form: ned imposes the welds as the source's NED rows instead. Use constraint_form: "
-            "body with composite, or another uk_method with ned",
+            "body with composite, or uk_method: auto (the default: Udwadia–Kalaba for these welds) with ned",
             file=file,
             key="simulation.uk_method",
         )

@@ -173,7 +173,7 @@ class SimulationSpec(StrictModel):
     )
     constraint_form: Literal["body", "ned"] = _FORM["form"]
     orientation: Literal["minimal", "quaternion"] = _FORM["orientation"]
-    uk_method: Literal["auto", "cholesky", "pinv", "composite"] = _FORM["method"]
+    uk_method: Literal["auto", "udwadia-kalaba", "cholesky", "pinv", "composite"] = _FORM["method"]
     output_every: Annotated[int, Field(ge=1, le=MAX_STEPS)] = _SIM["output_every"]
     project_every: Annotated[int, Field(ge=1, le=MAX_STEPS)] = _SIM["project_every"]
     backend: Literal["compiled", "numpy"] = _SIM["backend"]

@@ -11,6 +11,10 @@ state-dependent NED rows, the reference; optionally stabilised by :class:`Baumga
 :class:`PinvSolve`, :class:`TreeSolve` (spanning-tree elimination of the body rows, O(n)) and
 :class:`SparseNedSolve` (tree elimination of the NED rows, with a dense fallback where a loop needs it) and
 :class:`CompositeSolve` (each welded component as one rigid body, :mod:`murkit.multibody.composite`).
+
+The default method, ``"auto"``, integrates each rigidly welded component as one composite rigid body wherever
+that applies (:func:`composite_applies`) and leaves the rest to the Udwadia–Kalaba reference
+(``"udwadia-kalaba"``), which stays reachable by name (decision 013).
 """
 
 from __future__ import annotations
@@ -35,7 +39,16 @@ from murkit.multibody.udwadia_kalaba import ConstrainedAcceleration, solve_chole
 from murkit.multibody.welds import ned_rows, orientation_residual, position_error, quaternion_residual
 
 if TYPE_CHECKING:
-    from murkit.sim.system import MorphologySystem
+    from murkit.sim.system import ConstraintOptions, MorphologySystem
+
+#: The Udwadia–Kalaba reference: the constant body-form projection, else the dense solve of the form's rows.
+REFERENCE = "udwadia-kalaba"
+#: The methods that integrate each rigidly welded component as one composite rigid body where it applies:
+#: ``"auto"`` (the default; the reference where it does not apply) and ``"composite"`` (asked for by name:
+#: the NED form and Baumgarte are refused with it).
+COMPOSITE_METHODS = ("auto", "composite")
+#: Every ``ConstraintOptions.method``, the default first.
+UK_METHOD_NAMES = ("auto", REFERENCE, "cholesky", "pinv", "sparse", "composite")
 
 AngleError = Callable[[Connection, np.ndarray, np.ndarray], np.ndarray]
 """``error(connection, x_a, x_b)``: the orientation part of a weld's position-level error."""
@@ -227,7 +240,7 @@ class NedForm:
 
 @dataclass(frozen=True, slots=True)
 class ConstantProjection:
-    """``nu_dot = P nu_dot_u`` with the constant body-form projection ``P`` (the default reference solve).
+    """``nu_dot = P nu_dot_u`` with the constant body-form projection ``P`` (the reference solve of the body form).
 
     Parameters
     ----------
@@ -485,10 +498,10 @@ class CompositeSolve:
 
 
 def dense_solver(system: MorphologySystem, method: str) -> UkSolver:
-    """The dense solve of ``method`` (``"auto"``, ``"cholesky"`` or ``"pinv"``) for a system's form.
+    """The dense solve of ``method`` (``"udwadia-kalaba"``, ``"cholesky"`` or ``"pinv"``) for a system's form.
 
-    ``"auto"`` is the constant projection for the body form without Baumgarte, else Cholesky when the rows are
-    linearly independent and the pseudo-inverse when they are not.
+    ``"udwadia-kalaba"`` (the reference) is the constant projection for the body form without Baumgarte, else
+    Cholesky when the rows are linearly independent and the pseudo-inverse when they are not.
 
     Parameters
     ----------
@@ -496,28 +509,64 @@ def dense_solver(system: MorphologySystem, method: str) -> UkSolver:
     method : str
     """
     form = system.constraint_form
-    if isinstance(form, BodyForm) and system.options.baumgarte is None and method == "auto":
+    reference = method == REFERENCE
+    if isinstance(form, BodyForm) and system.options.baumgarte is None and reference:
         return ConstantProjection(system.P_body, system.M)
-    if method == "cholesky" or (method == "auto" and form.may_be_full_rank and system.full_rank):
+    if method == "cholesky" or (reference and form.may_be_full_rank and system.full_rank):
         return CholeskySolve(form, system.M_inv)
     return PinvSolve(form, system.M, system.M_inv_sqrt)
+
+
+def composite_applies(options: ConstraintOptions) -> bool:
+    """Whether the options integrate rigidly welded components as composite rigid bodies (decision 013).
+
+    ``"auto"`` (the default) and ``"composite"`` do, in the body form without Baumgarte gains; the NED rows and
+    Baumgarte's stabilisation act on weld residuals a composite body never has, so there the Udwadia–Kalaba
+    reference serves the welds. (A loop inconsistent with the spanning tree is decided by the system:
+    :attr:`MorphologySystem.components <murkit.sim.system.MorphologySystem.components>`.)
+
+    Parameters
+    ----------
+    options : ConstraintOptions
+    """
+    return options.method in COMPOSITE_METHODS and options.form == "body" and options.baumgarte is None
+
+
+def method_name(system: MorphologySystem) -> str:
+    """Which constraint method integrates a system's welds (``summary.json``'s ``constraint_method``).
+
+    Parameters
+    ----------
+    system : MorphologySystem
+
+    Returns
+    -------
+    str
+        ``"none"`` without connections, ``"composite"`` where the welded components are integrated as rigid
+        bodies, else ``"udwadia-kalaba"`` (the projection of the module accelerations onto the welds, with
+        the drift projection of the poses).
+    """
+    if not system.morphology.connections:
+        return "none"
+    return "composite" if system.components is not None else REFERENCE
 
 
 def choose_solver(system: MorphologySystem) -> UkSolver:
     """The Udwadia–Kalaba solver of a system's :class:`~murkit.sim.system.ConstraintOptions` (chosen once).
 
+    ``"auto"`` and ``"composite"`` use the composite rigid bodies where they apply (:func:`composite_applies`,
+    every loop consistent with the spanning tree), else the ``"udwadia-kalaba"`` dense solve (the reference);
     ``"sparse"`` uses the spanning-tree elimination where it applies (body form with a consistent tree,
-    minimal NED rows) and the ``"auto"`` dense solve elsewhere; ``"composite"`` the composite rigid bodies
-    where every loop is consistent with the spanning tree, else the ``"auto"`` dense solve (the reference).
+    minimal NED rows) and the reference dense solve elsewhere.
 
     Parameters
     ----------
     system : MorphologySystem
     """
     method = system.options.method
-    if method == "composite":
+    if method in COMPOSITE_METHODS:
         comps = system.components
-        return dense_solver(system, "auto") if comps is None else CompositeSolve(comps, system.M)
+        return dense_solver(system, REFERENCE) if comps is None else CompositeSolve(comps, system.M)
     if method != "sparse":
         return dense_solver(system, method)
     form = system.constraint_form
@@ -525,5 +574,5 @@ def choose_solver(system: MorphologySystem) -> UkSolver:
         return TreeSolve(system.tree, system.M, system.n)
     if isinstance(form, NedForm) and form.orientation == "minimal":  # the elimination needs 6 rows per weld
         masses = tuple(t.M for t in system.terms)
-        return SparseNedSolve(form, system.forest, masses, dense_solver(system, "auto"))
-    return dense_solver(system, "auto")
+        return SparseNedSolve(form, system.forest, masses, dense_solver(system, REFERENCE))
+    return dense_solver(system, REFERENCE)

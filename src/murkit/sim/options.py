@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -13,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from murkit.errors import ScenarioError
+from murkit.formats.limits import MAX_STEPS
 from murkit.sim.codegen.runner import CODEGEN_MODES
 from murkit.sim.integrators import INTEGRATORS
 from murkit.sim.system import ConstraintOptions
@@ -46,6 +48,9 @@ class SimOptions:
     renormalise : bool
         Renormalise quaternions after each step.
     constraints : ConstraintOptions
+        How connections are imposed; the default integrates each rigidly welded component as one composite
+        rigid body where that applies and the Udwadia–Kalaba reference elsewhere (``method="auto"``,
+        decision 013); ``ConstraintOptions(method="udwadia-kalaba")`` asks for the reference.
     output_every : int
         Record every k-th step.
     backend : ``"compiled"`` (default: CasADi functions of the whole RK4 step, body-form welds, k steps per
@@ -105,6 +110,51 @@ class SimOptions:
                 "'residual_bound' must be two positive numbers (position m, angle rad; inf disables)",
                 key="simulation.residual_bound",
             )
+
+    def system_constraints(self) -> ConstraintOptions:
+        """The constraint options the morphology's system is built with.
+
+        ``constraints`` as given, except with ``drift="baumgarte"``: the NED form (the stabilisation acts on
+        its rows) with the gains ``baumgarte``, the orientation rows and method of ``constraints`` (``"auto"``
+        then serves the welds by the Udwadia–Kalaba reference; ``"composite"`` is refused by
+        :class:`~murkit.sim.system.ConstraintOptions` with a ``ValueError``).
+
+        Returns
+        -------
+        ConstraintOptions
+        """
+        c = self.constraints
+        if self.drift != "baumgarte":
+            return c
+        return ConstraintOptions(
+            form="ned", orientation=c.orientation, method=c.method, baumgarte=self.baumgarte
+        )
+
+
+def controller_period_steps(period: float, dt: float) -> int:
+    """A controller period in whole steps (at least one), refusing what is no controller period.
+
+    Parameters
+    ----------
+    period : float
+        Control period, s.
+    dt : float
+        Step, s.
+
+    Raises
+    ------
+    ScenarioError
+        At ``controller.period`` for a period that is not a positive finite number of at most
+        :data:`murkit.formats.limits.MAX_STEPS` steps (a longer one never runs: a mistake, not a controller).
+    """
+    steps = period / dt if math.isfinite(period) and period > 0 else math.nan
+    if not (math.isfinite(steps) and steps <= MAX_STEPS):
+        raise ScenarioError(
+            f"the controller period must be a positive number of seconds, at most {MAX_STEPS} "
+            f"steps of dt = {dt:g} s; got {period!r}",
+            key="controller.period",
+        )
+    return max(1, round(steps))
 
 
 Controller = Callable[[float, "Simulation"], None]

@@ -15,7 +15,6 @@ After each chunk the run is checked for numerical faults (:mod:`murkit.sim.numer
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -25,12 +24,12 @@ import numpy as np
 
 from murkit.backend import NUMPY
 from murkit.errors import ScenarioError
-from murkit.formats.limits import MAX_STEPS
 from murkit.interrupt import deferred_interrupts
 from murkit.multibody.morphology import Connection, Morphology, connection_from_poses
 from murkit.params.vehicle import Environment
 from murkit.sim.chunks import ChunkEngine, Engines, chunk_samples, steps_to_next_stop
 from murkit.sim.codegen import StepRunner
+from murkit.sim.constraint_methods import method_name
 from murkit.sim.energy import ElectricalMeter, EnergyAccount, EnergyBalance, stored_total
 from murkit.sim.inputs import HeldInputs, ModuleInput
 from murkit.sim.integrators import renormalise_quaternions
@@ -41,11 +40,11 @@ from murkit.sim.numerical_faults import (
     nonfinite_input_fault,
     nonfinite_state_fault,
 )
-from murkit.sim.options import SAMPLE_BLOCK, Controller, Event, SimOptions
+from murkit.sim.options import SAMPLE_BLOCK, Controller, Event, SimOptions, controller_period_steps
 from murkit.sim.recorder import Recorder, SampleObserver, StreamWriter
 from murkit.sim.rows import result_headers
 from murkit.sim.runaway import energy_runaway, state_runaway
-from murkit.sim.system import ConstraintOptions, MorphologySystem
+from murkit.sim.system import MorphologySystem
 from murkit.sim.trajectory import Trajectory
 from murkit.sim.water import WaterWatch
 from murkit.sim.weld_reach import check_weld_reach
@@ -97,16 +96,8 @@ class Simulation:
         observer: SampleObserver | None = None,
     ) -> None:
         self.options = options or SimOptions()
-        constraint_opts = self.options.constraints
-        if self.options.drift == "baumgarte":
-            constraint_opts = ConstraintOptions(
-                form="ned",
-                orientation=constraint_opts.orientation,
-                method=constraint_opts.method,
-                baumgarte=self.options.baumgarte,
-            )
         self.system = MorphologySystem(
-            morphology=morphology, env=env or Environment(), options=constraint_opts
+            morphology=morphology, env=env or Environment(), options=self.options.system_constraints()
         )
         X0 = np.array(X0, dtype=float)
         if X0.shape != (self.system.n, 13) or not np.all(np.isfinite(X0)):
@@ -139,6 +130,7 @@ class Simulation:
         held = self._inputs
         self._engines = Engines(self.options, held.commands, held.voltages if held.v_modules else None)
         self._engine: ChunkEngine = self._engines.engine(self.system)
+        self._methods = [method_name(self.system)]
         writer = None
         if stream_to is not None:
             writer = StreamWriter(Path(stream_to), result_headers(names, self._n_thr))
@@ -162,9 +154,23 @@ class Simulation:
         """
         return self._engines.summary()
 
+    def constraint_summary(self) -> dict[str, str]:
+        """Which constraint methods integrated the welds (the ``summary.json`` key ``constraint_method``).
+
+        Returns
+        -------
+        dict
+            ``constraint_method``: the methods of the run's connection sets in the order they first ran,
+            joined by ``+`` (:func:`murkit.sim.constraint_methods.method_name`: ``"composite"``,
+            ``"udwadia-kalaba"``, ``"none"`` for a set without connections), e.g. ``"none+composite"`` for
+            modules that dock.
+        """
+        return {"constraint_method": "+".join(dict.fromkeys(self._methods))}
+
     def _refresh_engine(self) -> None:
         """The chunk engine of the current connection set (:class:`~murkit.sim.chunks.Engines`)."""
         self._engine = self._engines.engine(self.system)
+        self._methods.append(method_name(self.system))
 
     # --- driving -------------------------------------------------------------------------------------------
     @property
@@ -302,15 +308,8 @@ class Simulation:
             For a period that is not a positive finite number of at most
             :data:`murkit.formats.limits.MAX_STEPS` steps (a longer one never runs: a mistake, not a controller).
         """
-        steps = period / self.options.dt if math.isfinite(period) and period > 0 else math.nan
-        if not (math.isfinite(steps) and steps <= MAX_STEPS):
-            raise ScenarioError(
-                f"the controller period must be a positive number of seconds, at most {MAX_STEPS} "
-                f"steps of dt = {self.options.dt:g} s; got {period!r}",
-                key="controller.period",
-            )
+        self._controller_period = controller_period_steps(period, self.options.dt)
         self._controller = controller
-        self._controller_period = max(1, round(steps))
 
     def schedule(self, event: Event) -> None:
         """Schedule a connect/disconnect event.

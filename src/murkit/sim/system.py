@@ -38,10 +38,17 @@ from murkit.multibody.weld_set import Welds, dense_solver, project_poses, tree_s
 from murkit.multibody.welds import PROJECTION_CONVERGED, body_rows, projection_residual
 from murkit.multibody.welds import quick_residual as weld_quick_residual
 from murkit.params.vehicle import Environment
-from murkit.sim.constraint_methods import BodyForm, ConstraintForm, NedForm, UkSolver, choose_solver
+from murkit.sim.constraint_methods import (
+    UK_METHOD_NAMES,
+    BodyForm,
+    ConstraintForm,
+    NedForm,
+    UkSolver,
+    choose_solver,
+    composite_applies,
+)
 
 CONSTRAINT_FORMS = ("body", "ned")
-UK_METHOD_NAMES = ("auto", "cholesky", "pinv", "sparse", "composite")
 
 WrenchFn = Callable[[float, np.ndarray], np.ndarray]
 """Maps ``(t, X)`` to the applied body wrenches, an (n, 6) array."""
@@ -55,11 +62,14 @@ class ConstraintOptions:
     ----------
     form : ``"body"`` (constant rows, the fast path) or ``"ned"`` (the source's rows, the reference)
     orientation : ``"minimal"`` or ``"quaternion"`` rows (NED form only)
-    method : ``"auto"`` (Cholesky when full row rank, else pseudo-inverse; the constant body-form projection
-        ``P``), ``"cholesky"``, ``"pinv"`` or ``"sparse"`` (spanning-tree elimination of
+    method : ``"auto"`` (the default: each rigidly welded component integrated as one rigid body,
+        :mod:`murkit.multibody.composite`, in the body form without Baumgarte where every loop is consistent
+        with the spanning tree; elsewhere ``"udwadia-kalaba"``), ``"udwadia-kalaba"`` (the reference: the
+        constant body-form projection ``P``; with the NED form Cholesky when full row rank, else
+        pseudo-inverse), ``"cholesky"``, ``"pinv"``, ``"sparse"`` (spanning-tree elimination of
         :mod:`murkit.multibody.sparse`, O(n); dense pseudo-inverse where it does not apply) or ``"composite"``
-        (each welded component integrated as one rigid body, :mod:`murkit.multibody.composite`; body form
-        without Baumgarte only; the ``"auto"`` solve where a loop is inconsistent with the spanning tree)
+        (as ``"auto"``, asked for by name: the NED form and Baumgarte gains are refused with it; the
+        reference where a loop is inconsistent with the spanning tree)
     baumgarte : (alpha, beta) gains in 1/s for ``b <- b - 2 alpha c_dot - beta^2 c`` (NED form), or None
     """
 
@@ -154,12 +164,13 @@ class MorphologySystem:
 
     @cached_property
     def components(self) -> RigidComponents | None:
-        """The rigid components integrated as one body each (``method="composite"``), else None.
+        """The rigid components integrated as one body each (``method`` ``"auto"`` or ``"composite"``), else None.
 
-        None also where a loop is inconsistent with the spanning tree (:attr:`tree` is None): the
-        Udwadia–Kalaba reference solves those welds.
+        None where the options rule it out (:func:`~murkit.sim.constraint_methods.composite_applies`) and where
+        a loop is inconsistent with the spanning tree (:attr:`tree` is None): the Udwadia–Kalaba reference
+        solves those welds. None without connections too: free modules are integrated as they are.
         """
-        if self.options.method != "composite" or self.tree is None:
+        if not composite_applies(self.options) or self.tree is None or not self.morphology.connections:
             return None
         return rigid_components(self.forest, self.morphology.connections, [t.M for t in self.terms])
 
