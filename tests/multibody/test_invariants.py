@@ -157,10 +157,12 @@ FORMS_ATOL = 1e-9
 
 def test_orientation_forms_and_solvers_agree():
     """Both orientation forms (minimal rows and the 4-row quaternion form, rank 3 through the pseudo-inverse),
-    the Cholesky and pseudo-inverse paths, and the body-frame fast path give the same trajectory (spec 02)."""
+    the Cholesky and pseudo-inverse paths, the body-frame fast path and the default composite rigid body give the
+    same trajectory (spec 02; decision 013)."""
     ref = _case_a_like("ned", "minimal", "cholesky")
-    for form, orient, method in [("ned", "minimal", "pinv"), ("ned", "quaternion", "pinv"), ("body", "minimal", "auto"),
-                                 ("body", "minimal", "pinv")]:  # fmt: skip
+    for form, orient, method in [("ned", "minimal", "pinv"), ("ned", "quaternion", "pinv"),
+                                 ("body", "minimal", "udwadia-kalaba"), ("body", "minimal", "pinv"),
+                                 ("body", "minimal", "auto")]:  # fmt: skip
         assert np.allclose(_case_a_like(form, orient, method), ref, atol=FORMS_ATOL), (form, orient, method)
 
 
@@ -170,7 +172,7 @@ def test_minimal_ned_rows_drift_in_angle_without_projection():
     it to round-off: the reason projection is the default drift control."""
     runs = {}
     for form, orient in (("ned", "minimal"), ("ned", "quaternion"), ("body", "minimal")):
-        X = _case_a_like(form, orient, "auto", drift="none")
+        X = _case_a_like(form, orient, "udwadia-kalaba", drift="none")
         runs[form, orient] = X
     assert np.allclose(runs["ned", "quaternion"], runs["body", "minimal"], atol=1e-9)
     assert np.abs(runs["ned", "minimal"] - runs["body", "minimal"]).max() > 1e-8
@@ -178,8 +180,8 @@ def test_minimal_ned_rows_drift_in_angle_without_projection():
 
 def test_compiled_path_matches_numpy_reference():
     """The compiled CasADi step gives the straightforward NumPy implementation's trajectory to 1e-9."""
-    a = _case_a_like("body", "minimal", "auto", backend="numpy")
-    b = _case_a_like("body", "minimal", "auto", backend="compiled")
+    a = _case_a_like("body", "minimal", "udwadia-kalaba", backend="numpy")
+    b = _case_a_like("body", "minimal", "udwadia-kalaba", backend="compiled")
     assert np.allclose(a, b, atol=1e-9)
 
 
@@ -188,7 +190,7 @@ def test_source_quaternion_product_is_not_constant_for_rotated_welds():
     different attitudes, q_A* (x) q_B stays constant while the source's q_A (x) q_B* does not."""
     from murkit.kinematics.rotations import quat_conj, quat_mult
 
-    X = _case_a_like("body", "minimal", "auto")
+    X = _case_a_like("body", "minimal", "udwadia-kalaba")
     q_rel0 = np.array([np.sqrt(0.5), np.sqrt(0.5), 0, 0])
     ours = quat_mult(NUMPY, quat_conj(NUMPY, X[0, 3:7]), X[1, 3:7])
     source = quat_mult(NUMPY, X[0, 3:7], quat_conj(NUMPY, X[1, 3:7]))
@@ -229,17 +231,39 @@ def test_ring_of_four_runs_with_redundant_constraints():
 
 def test_drift_control_keeps_residual_small_and_is_doing_something():
     """Drift: with post-step projection the position residual stays below 1e-8 m over 600 s simulated of a
-    tumbling welded pair; without drift control the residual is larger (so the control does something)."""
+    tumbling welded pair; without drift control the residual is larger (so the control does something). The
+    drift of the Udwadia–Kalaba integration, asked for by name (the default integrates the pair as one rigid
+    body, which has no drift: the next test)."""
     mor, X = chain([ideal(), ideal(mass=3.0)], 2)
     X[0, 7:13] = [0.2, 0.1, -0.1, 0.8, -0.6, 0.5]
     res = {}
+    uk = ConstraintOptions(method="udwadia-kalaba")
     for drift in ("projection", "none"):
-        sim = Simulation(mor, X, options=SimOptions(dt=0.05, drift=drift, output_every=200, project_every=1))
+        opts = SimOptions(dt=0.05, drift=drift, output_every=200, project_every=1, constraints=uk)
+        sim = Simulation(mor, X, options=opts)
         sim.X = sim.system.project_velocities(sim.X)
         sim.step(12000)  # 600 s
         res[drift] = sim.max_residuals[0]
     assert res["projection"] < 1e-8
     assert res["none"] > 10 * res["projection"]
+
+
+#: The welds of a composite rigid body are rebuilt from its constant poses every step: their residual is the
+#: round-off of composing those poses (~1e-16 m per step, not accumulated).
+REBUILT_ATOL = 1e-12
+
+
+def test_default_composite_body_holds_the_welds_without_drift_control():
+    """The default (decision 013) integrates the tumbling welded pair of the test above as one rigid body: over
+    the same 600 s without any drift control the weld residual stays at round-off, where the Udwadia–Kalaba
+    integration drifts (res["none"] above)."""
+    mor, X = chain([ideal(), ideal(mass=3.0)], 2)
+    X[0, 7:13] = [0.2, 0.1, -0.1, 0.8, -0.6, 0.5]
+    sim = Simulation(mor, X, options=SimOptions(dt=0.05, drift="none", output_every=200))
+    assert sim.system.components is not None
+    sim.step(12000)  # 600 s
+    assert sim.max_residuals[0] < REBUILT_ATOL and sim.max_residuals[1] < REBUILT_ATOL
+    assert np.abs(sim.X[:, 10:13]).max() > 0.1  # still tumbling
 
 
 def test_connect_conserves_momentum_and_disconnect_frees_modules():

@@ -2,8 +2,8 @@
 
 The composite rigid body integrates each welded component as one 6-DOF body with the composite mass matrix
 ``M_c = sum Ad_i^T M_i Ad_i``; by Gauss' principle restricted to the welds' rigid motions its accelerations are
-the Udwadia–Kalaba projection's (``P = A M_c^-1 A^T M``), so a scenario run with it must follow the default
-(``auto``, the constant body-form projection) to the reference tolerance of tests/sim/test_composite.py.
+the Udwadia–Kalaba projection's (``P = A M_c^-1 A^T M``), so a scenario run with it must follow the reference
+(``udwadia-kalaba``, the constant body-form projection) to the reference tolerance of tests/sim/test_composite.py.
 Where it cannot apply (the NED rows, Baumgarte's residual feedback) the file is refused at the key.
 """
 
@@ -47,9 +47,9 @@ def test_composite_from_the_file_integrates_one_body_and_equals_the_reference() 
     scenario = scenario_from_dict(_pair(uk_method="composite"))
     assert scenario.options.constraints.method == "composite"
     sim = _run(scenario)
-    ref = _run(scenario_from_dict(_pair()))
+    ref = _run(scenario_from_dict(_pair(uk_method="udwadia-kalaba")))
     assert sim.system.components is not None and sim.system.components.n_components == 1
-    assert ref.system.components is None  # the default stays the Udwadia–Kalaba projection
+    assert ref.system.components is None  # udwadia-kalaba: the reference projection, asked for by name
     ta, tb = ref.trajectory(), sim.trajectory()
     assert ta.data.shape == tb.data.shape
     assert np.array_equal(np.isnan(ta.data), np.isnan(tb.data))
@@ -83,3 +83,29 @@ def test_an_unknown_uk_method_is_refused_naming_composite_among_the_choices() ->
     with pytest.raises(ScenarioError) as err:
         scenario_from_dict(_pair(uk_method="merged"))
     assert err.value.key == "simulation.uk_method" and "composite" in str(err.value)
+
+
+def test_the_default_is_the_composite_body_and_equals_the_reference() -> None:
+    """No ``uk_method`` key: ``auto``, the composite rigid body for the welded pair (one component), and the
+    run follows the Udwadia–Kalaba reference asked for by name to the same tolerance."""
+    scenario = scenario_from_dict(_pair())
+    assert scenario.options.constraints.method == "auto"
+    sim = _run(scenario)
+    ref = _run(scenario_from_dict(_pair(uk_method="udwadia-kalaba")))
+    assert sim.system.components is not None and sim.system.components.n_components == 1
+    assert sim.constraint_summary() == {"constraint_method": "composite"}
+    assert ref.constraint_summary() == {"constraint_method": "udwadia-kalaba"}
+    ta, tb = ref.trajectory(), sim.trajectory()
+    assert np.nanmax(np.abs(ta.data - tb.data)) < TRAJECTORY_ATOL
+    assert sim.X[0, 7] > 0.1
+
+
+@pytest.mark.parametrize("keys", [{"constraint_form": "ned"}, {"drift": "baumgarte"}])
+def test_the_default_leaves_ned_rows_and_baumgarte_to_udwadia_kalaba(keys: dict[str, str]) -> None:
+    """Where the composite body does not apply, the default is not refused (as ``composite`` by name is): the
+    Udwadia–Kalaba reference imposes the welds, and the run stays on them (position residual far below the
+    weld's size; the NED rows are held by projection or Baumgarte's feedback)."""
+    sim = _run(scenario_from_dict(_pair(**keys)))
+    assert sim.system.components is None
+    assert sim.constraint_summary() == {"constraint_method": "udwadia-kalaba"}
+    assert sim.max_residuals[0] < 1e-6 and sim.X[0, 7] > 0.1

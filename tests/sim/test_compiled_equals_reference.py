@@ -59,7 +59,7 @@ def heading_controller(t, sim):
     sim.set_pwm("A", [1650 + d, 1620 - d, 1350 + d, 1380 - d, 1560, 1450])
 
 
-def run(backend, codegen="never", steps=400, output_every=3, events=(), method="auto"):
+def run(backend, codegen="never", steps=400, output_every=3, events=(), method="udwadia-kalaba"):
     mor, X = pair_with_bracket()
     table = ModuleInput(pwm_times=np.array([0.0, 0.7, 1.3]),
                         pwm_values=np.array([[1500.0] * 6, [1700, 1600, 1300, 1400, 1550, 1500],
@@ -114,7 +114,7 @@ def test_compiled_equals_reference_across_disconnect_and_connect_events():
     assert_same(ref, fast)
 
 
-@pytest.mark.parametrize("method", ["auto", "composite"])
+@pytest.mark.parametrize("method", ["udwadia-kalaba", "composite", "auto"])
 def test_ring_compiled_equals_reference(method):
     """A ring of four welded modules (a loop: redundant rows, eliminated on its spanning tree in the compiled
     path, pseudo-inverse in the reference; with ``composite`` one rigid body posed along the spanning tree)
@@ -129,7 +129,7 @@ def test_ring_compiled_equals_reference(method):
     )  # fmt: skip
     mor = Morphology(modules=tuple(Module(name=f"r{i}", params=p) for i in range(4)), connections=conns)
     sims = []
-    for backend, m in (("numpy", "auto"), ("compiled", method)):
+    for backend, m in (("numpy", "udwadia-kalaba"), ("compiled", method)):
         opts = SimOptions(backend=backend, codegen="never", constraints=ConstraintOptions(method=m))
         sim = Simulation(mor, X, options=opts)
         sim.set_wrench("r0", [5.0, 1.0, 0.5, 0.1, 0.2, 1.0])

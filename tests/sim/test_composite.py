@@ -159,7 +159,7 @@ def test_tree_composite_equals_reference(backend):
     the composite body equals the reference over 300 steps of RK4."""
     mor, X = tree_of_five()
     sims = []
-    for b, m in (("numpy", "auto"), (backend, "composite")):
+    for b, m in (("numpy", "udwadia-kalaba"), (backend, "composite")):
         sim = Simulation(mor, X, options=SimOptions(backend=b, codegen="never",
                                                     constraints=ConstraintOptions(method=m)))  # fmt: skip
         sim.set_wrench("t4", [2.0, 0.5, -1.0, 0.1, 0.0, 0.3])

@@ -36,7 +36,8 @@ def system(**options):
 @pytest.mark.parametrize(
     ("options", "form", "solver"),
     [
-        ({}, BodyForm, ConstantProjection),
+        ({}, BodyForm, CompositeSolve),
+        ({"method": "udwadia-kalaba"}, BodyForm, ConstantProjection),
         ({"method": "cholesky"}, BodyForm, CholeskySolve),
         ({"method": "pinv"}, BodyForm, PinvSolve),
         ({"method": "sparse"}, BodyForm, TreeSolve),

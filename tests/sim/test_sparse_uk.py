@@ -160,7 +160,7 @@ def test_sparse_method_of_the_system_matches_auto_in_both_forms():
     a_u = rng.normal(0, 1, 6 * n)
     for form, orientation in (("body", "minimal"), ("ned", "minimal"), ("ned", "quaternion")):
         ref = MorphologySystem(morphology=system.morphology, env=system.env,
-                               options=ConstraintOptions(form=form, orientation=orientation, method="auto"))  # fmt: skip
+                               options=ConstraintOptions(form=form, orientation=orientation, method="udwadia-kalaba"))  # fmt: skip
         sp = MorphologySystem(morphology=system.morphology, env=system.env,
                               options=ConstraintOptions(form=form, orientation=orientation, method="sparse"))  # fmt: skip
         assert np.allclose(sp.constrained(X, a_u).nu_dot, ref.constrained(X, a_u).nu_dot, atol=1e-9), form

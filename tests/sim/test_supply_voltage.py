@@ -263,7 +263,7 @@ def test_the_composite_rigid_body_takes_the_supply_voltage_like_the_reference(t2
         "C": ModuleInput(pwm_values=np.array([[1450.0, 1700.0]]), voltage_values=np.array([12.0])),
     }  # fmt: skip
     finals = []
-    for b, method in (("numpy", "auto"), (backend, "composite")):
+    for b, method in (("numpy", "udwadia-kalaba"), (backend, "composite")):
         opts = SimOptions(dt=0.01, backend=b, codegen="always" if b == "compiled" else "never",
                           constraints=ConstraintOptions(method=method))  # fmt: skip
         sim = Simulation(Morphology(modules=mods, connections=welds), X0, inputs=inputs, options=opts)

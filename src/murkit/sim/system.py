@@ -168,9 +168,12 @@ class MorphologySystem:
 
         None where the options rule it out (:func:`~murkit.sim.constraint_methods.composite_applies`) and where
         a loop is inconsistent with the spanning tree (:attr:`tree` is None): the Udwadia–Kalaba reference
-        solves those welds. None without connections too: free modules are integrated as they are.
+        solves those welds. With ``"auto"`` None without connections too: nothing is welded, the free modules
+        are integrated as they are (``"composite"`` asked for by name makes each its own component).
         """
-        if not composite_applies(self.options) or self.tree is None or not self.morphology.connections:
+        if not composite_applies(self.options) or self.tree is None:
+            return None
+        if self.options.method == "auto" and not self.morphology.connections:
             return None
         return rigid_components(self.forest, self.morphology.connections, [t.M for t in self.terms])
 
