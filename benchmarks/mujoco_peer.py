@@ -4,11 +4,13 @@ Chains of n BlueROV-sized bodies (n in {2, 16, 64}; mass 11.4 kg, inertia diag(0
 0.338 m apart side by side, as ``scenarios.chain``), a constant 1 N surge force on every body, no thrusters,
 RK4 at dt = 5 ms:
 
-* **murkit**: the compiled engine (generated C, cold compile outside the timing), the composite rigid body
-  (``ConstraintOptions(method="composite")``: one 6-DOF body per welded component) and, for reference, the
-  default Udwadia–Kalaba projection; the preset's added mass, damping and restoring per module; a recorded
-  sample every 10 steps. For information also with the six thrusters of each BlueROV on (``scenarios.chain``,
-  ``scenarios.PWM_ON``: murkit then also runs the T200 chain with inflow, which the MuJoCo bodies do not have).
+* **murkit**: the compiled engine (generated C, cold compile outside the timing) with the default options
+  (``ConstraintOptions()``, ``method="auto"``: since session 5 the composite rigid body, one 6-DOF body per
+  welded component, decision 013) and, for reference, the Udwadia–Kalaba projection asked for by name
+  (``method="udwadia-kalaba"``); the preset's added mass, damping and restoring per module; a recorded sample
+  every 10 steps. Also with the six thrusters of each BlueROV on (``scenarios.chain``, ``scenarios.PWM_ON``:
+  murkit then also runs the T200 chain with inflow, which the MuJoCo bodies do not have), and the share of the
+  thruster chain in murkit's step, ``1 - t(no thrusters) / t(thrusters on)``.
 * **MuJoCo** (``mujoco.rollout``, stepped in C, one thread; the state recorded every step, its only mode): its
   ellipsoid fluid model (``fluidshape="ellipsoid"``, water density 1000 kg/m^3, viscosity 0.0009 Pa s; an
   ellipsoid per body of the preset's displaced volume 0.0115 m^3, so buoyancy and weight are as murkit's), (a)
@@ -102,7 +104,11 @@ def mujoco_steps_per_s(n: int, merged: bool, steps: int, rounds: int) -> float:
 
 
 def murkit_chain(n: int, method: str) -> Simulation:
-    """The chain of n preset bodies (no thrusters), 1 N surge on each, compiled (cold compile done here)."""
+    """The chain of n preset bodies (no thrusters), 1 N surge on each, compiled (cold compile done here).
+
+    ``method`` is the ``ConstraintOptions.method``: ``"auto"`` the default (composite), ``"udwadia-kalaba"``
+    the reference.
+    """
     p = load_preset("bluerov-tank").params
     mods = tuple(Module(name=f"m{i}", params=p) for i in range(n))
     X = np.array([state_vector((0.0, SPACING * i, 0.0)) for i in range(n)])
@@ -121,10 +127,9 @@ def murkit_chain(n: int, method: str) -> Simulation:
 
 
 def murkit_thrust_chain(n: int) -> Simulation:
-    """The benchmark chain of n BlueROVs with their thrusters at ``PWM_ON``, composite, compiled."""
+    """The benchmark chain of n BlueROVs with their thrusters at ``PWM_ON``, default options, compiled."""
     case = chain(n)
-    opts = SimOptions(dt=DT, backend="compiled", codegen="always", output_every=10,
-                      constraints=ConstraintOptions(method="composite"))  # fmt: skip
+    opts = SimOptions(dt=DT, backend="compiled", codegen="always", output_every=10)
     sim = Simulation(case.morphology, case.X0, options=opts)
     for name in case.driven:
         sim.set_pwm(name, PWM_ON)
@@ -151,21 +156,26 @@ def run(quick: bool) -> list[Metric]:
     steps, rounds = (400, 3) if quick else (2000, 5)
     out = []
     for n in SIZES:
-        composite = murkit_steps_per_s(murkit_chain(n, "composite"), steps, rounds)
-        projection = murkit_steps_per_s(murkit_chain(n, "auto"), steps, rounds)
+        default = murkit_steps_per_s(murkit_chain(n, "auto"), steps, rounds)
+        projection = murkit_steps_per_s(murkit_chain(n, "udwadia-kalaba"), steps, rounds)
         thrust = murkit_steps_per_s(murkit_thrust_chain(n), steps, rounds)
         welds = mujoco_steps_per_s(n, False, steps, rounds)
         merged = mujoco_steps_per_s(n, True, steps, rounds)
-        note = (f"CPU steps/s, best of {rounds} x {steps} steps: murkit composite {composite:.0f}, murkit UK "
-                f"projection {projection:.0f}, MuJoCo welds {welds:.0f}, MuJoCo merged {merged:.0f}")  # fmt: skip
-        out.append(Metric(f"chain of {n}: murkit (composite) vs MuJoCo merged body, steps/s", composite, merged,
-                          None, note))  # fmt: skip
-        out.append(Metric(f"chain of {n}: murkit (composite) / MuJoCo merged", composite / merged, None,
+        note = (f"CPU steps/s, best of {rounds} x {steps} steps: murkit default (composite) {default:.0f}, "
+                f"murkit UK projection {projection:.0f}, murkit default with thrusters {thrust:.0f}, "
+                f"MuJoCo welds {welds:.0f}, MuJoCo merged {merged:.0f}")  # fmt: skip
+        out.append(Metric(f"chain of {n}: murkit (default: composite) vs MuJoCo merged body, steps/s", default,
+                          merged, None, note))  # fmt: skip
+        out.append(Metric(f"chain of {n}: murkit (default: composite) / MuJoCo merged", default / merged, None,
                           (">=", 1.0), "ratio in the same run, one core"))  # fmt: skip
-        out.append(Metric(f"chain of {n}: murkit (composite) / MuJoCo welds", composite / welds, None,
+        out.append(Metric(f"chain of {n}: murkit (default: composite) / MuJoCo welds", default / welds, None,
                           (">=", 5.0), "ratio in the same run, one core"))  # fmt: skip
-        out.append(Metric(f"chain of {n}: murkit (UK projection) / MuJoCo merged", projection / merged, None,
-                          None, "the default method, for comparison"))  # fmt: skip
-        out.append(Metric(f"chain of {n}: murkit (composite, thrusters on) / MuJoCo merged", thrust / merged,
+        out.append(Metric(f"chain of {n}: murkit (udwadia-kalaba) / MuJoCo merged", projection / merged, None,
+                          None, "the reference, asked for by name"))  # fmt: skip
+        out.append(Metric(f"chain of {n}: murkit (default, thrusters on) / MuJoCo merged", thrust / merged,
                           None, None, f"{thrust:.0f} steps/s with 6 T200 thrusters per module (MuJoCo: none)"))  # fmt: skip
+        out.append(Metric(f"chain of {n}: murkit (default, thrusters on) / MuJoCo welds", thrust / welds,
+                          None, None, "6 T200 thrusters per module in murkit only"))  # fmt: skip
+        out.append(Metric(f"chain of {n}: thruster chain's share of murkit's step", 1.0 - thrust / default,
+                          None, None, "1 - t(no thrusters) / t(thrusters on), default options"))  # fmt: skip
     return out

@@ -1,10 +1,10 @@
 """Issue 7, item 2: scaling with the number of connections (chains of n BlueROVs) and loops (a ring).
 
 Chains of n BlueROVs side by side, n in {2, 4, 8, 16, 32, 64}, RK4 at dt = 5 ms, thrusters on, outputs every 4
-steps: the compiled path's time per step against the NumPy reference (dense constant projection) at the same n.
-The weld projection of the compiled path is the spanning-tree elimination of murkit.multibody.sparse, O(n).
-The ring of four BlueROVs (examples/bluerov-ring.yaml: a loop, redundant rows) must give the reference's
-trajectory and keep its welds.
+steps: the compiled path with the default options (since session 5 the composite rigid body, one 6-DOF body per
+welded component, decision 013) against the NumPy Udwadia–Kalaba reference (dense constant projection,
+``method="udwadia-kalaba"``) at the same n. The ring of four BlueROVs (examples/bluerov-ring.yaml: a loop,
+redundant rows) must give the reference's trajectory and keep its welds.
 """
 
 from __future__ import annotations
@@ -15,15 +15,24 @@ from benchmarks.common import Metric, Stopwatch
 from benchmarks.scenarios import DT, PWM_ON, Case, chain, ring
 from benchmarks.sim_speed import max_difference
 from murkit.sim import SimOptions, Simulation
+from murkit.sim.system import ConstraintOptions
 
 SIZES = (2, 4, 8, 16, 32, 64)
 
 
+#: The reference's constraint options: the Udwadia–Kalaba projection asked for by name.
+REFERENCE = ConstraintOptions(method="udwadia-kalaba")
+
+
 def prepared(case: Case, backend: str) -> tuple[Simulation, float]:
-    """A simulation of the case with thrusters on, and its build (+ cold compile) time in s."""
+    """A simulation of the case with thrusters on, and its build (+ cold compile) time in s.
+
+    The compiled path with the default options, the NumPy reference with :data:`REFERENCE`.
+    """
     start = time.perf_counter()
+    c = REFERENCE if backend == "numpy" else ConstraintOptions()
     sim = Simulation(case.morphology, case.X0, options=SimOptions(dt=DT, backend=backend, codegen="always",
-                                                                 output_every=4))  # fmt: skip
+                                                                 output_every=4, constraints=c))  # fmt: skip
     build = time.perf_counter() - start
     for name in case.driven:
         sim.set_pwm(name, PWM_ON)
@@ -72,15 +81,15 @@ def run(quick: bool) -> list[Metric]:
     case = ring()
     sims = []
     for backend in ("numpy", "compiled"):
-        sim = Simulation(
-            case.morphology, case.X0, options=SimOptions(dt=DT, backend=backend, codegen="always")
-        )
+        c = REFERENCE if backend == "numpy" else ConstraintOptions()
+        opts = SimOptions(dt=DT, backend=backend, codegen="always", constraints=c)
+        sim = Simulation(case.morphology, case.X0, options=opts)
         for name in case.driven:
             sim.set_pwm(name, PWM_ON)
         sim.run_until(1.0 if quick else 3.0)
         sims.append(sim)
     out.append(Metric("ring of 4: max abs difference to NumPy", max_difference(*sims), None, ("<=", 1e-9),
-                      "loop eliminated on its spanning tree vs dense pseudo-inverse"))  # fmt: skip
+                      "default (composite: one rigid body on the spanning tree) vs dense projection"))  # fmt: skip
     out.append(Metric("ring of 4: worst weld position residual (m)", float(sims[1].max_residuals[0]), None,
-                      ("<=", 1e-9), "drift projection on"))  # fmt: skip
+                      ("<=", 1e-9), "the composite body's welds rebuilt every step"))  # fmt: skip
     return out

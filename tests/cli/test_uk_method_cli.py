@@ -1,6 +1,6 @@
-"""``murkit simulate`` with ``simulation.uk_method: composite`` (issue 17, build item 2; decision 013).
+"""``murkit simulate`` with ``simulation.uk_method: composite`` and the default (issue 17, item 2; decision 013).
 
-Reference: the default run of the same file (the Udwadia–Kalaba projection). The composite rigid body has the
+Reference: the run of the same file with ``uk_method: udwadia-kalaba`` (the Udwadia–Kalaba projection). The composite rigid body has the
 same accelerations (Gauss' principle on the welds' rigid motions), so over 0.3 s the written trajectories agree
 to the files' 10 significant digits; a combination it cannot serve is a clear refusal (exit 2, the key named,
 no traceback).
@@ -8,6 +8,7 @@ no traceback).
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -39,17 +40,27 @@ def _write(tmp_path: Path, name: str, extra: str) -> Path:
     return path
 
 
+#: What ``summary.json`` says ran for each file (``constraint_method``, decision 013).
+METHODS = {"ref": "udwadia-kalaba", "composite": "composite", "default": "composite"}
+
+
 def test_composite_run_writes_the_reference_trajectory(tmp_path: Path) -> None:
-    for name, extra in (("ref", ""), ("composite", ", uk_method: composite")):
+    """The composite body by name and the default (the composite body since decision 013's amendment) write
+    the trajectory of the Udwadia–Kalaba reference asked for by name, and summary.json says which ran."""
+    extras = {"ref": ", uk_method: udwadia-kalaba", "composite": ", uk_method: composite", "default": ""}
+    for name, extra in extras.items():
         run = murkit(
             "simulate", str(_write(tmp_path, name, extra)), "--out", str(tmp_path / name), "--no-figures"
         )
         assert run.returncode == 0, run.stderr
+        summary = json.loads((tmp_path / name / "summary.json").read_text(encoding="utf-8"))
+        assert summary["constraint_method"] == METHODS[name]
     a = read_csv(tmp_path / "ref" / "trajectory.csv")
-    b = read_csv(tmp_path / "composite" / "trajectory.csv")
-    assert list(a) == list(b) and all(a[c].shape == (61,) for c in a)
-    assert max(float(np.nanmax(np.abs(a[c] - b[c]), initial=0.0)) for c in a) < CSV_ATOL
-    assert b["A.u"][-1] > 0.05  # the pair moved under the 10 N surge forces
+    for name in ("composite", "default"):
+        b = read_csv(tmp_path / name / "trajectory.csv")
+        assert list(a) == list(b) and all(a[c].shape == (61,) for c in a)
+        assert max(float(np.nanmax(np.abs(a[c] - b[c]), initial=0.0)) for c in a) < CSV_ATOL
+        assert b["A.u"][-1] > 0.05  # the pair moved under the 10 N surge forces
 
 
 def test_composite_with_the_ned_form_is_refused_naming_the_key(tmp_path: Path) -> None:
