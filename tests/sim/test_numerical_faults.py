@@ -12,10 +12,14 @@ from murkit.multibody import Module, Morphology, connection_from_poses
 from murkit.params.preset import load_preset
 from murkit.params.vehicle import ModuleParams
 from murkit.sim import SimOptions, Simulation
+from murkit.sim.system import ConstraintOptions
 
 #: (backend, codegen): the NumPy reference, CasADi's virtual machine, the generated C (many steps per call).
 PATHS = [("numpy", "never"), ("compiled", "never"), ("compiled", "always")]
 PATH_IDS = ["numpy", "vm", "c"]
+#: The weld residual faults are those of the Udwadia–Kalaba integration, asked for by name: the default composite
+#: rigid body rebuilds the welds every step (decision 013), so it has no residual to grow.
+UK = ConstraintOptions(method="udwadia-kalaba")
 
 
 @pytest.fixture(autouse=True)
@@ -105,7 +109,7 @@ def test_residual_over_the_bound_without_drift_control():
     for backend, codegen in PATHS:
         mor, X = tumbling_pair()
         sim = Simulation(mor, X, options=SimOptions(dt=0.05, drift="none", backend=backend, codegen=codegen,
-                                                    residual_bound=(bound, np.inf)))  # fmt: skip
+                                                    residual_bound=(bound, np.inf), constraints=UK))  # fmt: skip
         with pytest.raises(SolverError, match="position residual of the connection 'A'-'B'"):
             sim.run_until(600.0)
         f = sim.fault
@@ -130,7 +134,7 @@ def test_residual_before_projection_is_located_by_re_running_the_chunk():
     steps = []
     for backend, codegen in PATHS:
         mor, X = welded_pair()
-        sim = Simulation(mor, X, options=SimOptions(backend=backend, codegen=codegen))
+        sim = Simulation(mor, X, options=SimOptions(backend=backend, codegen=codegen, constraints=UK))
         sim.set_controller(controller, 2.0)
         with np.errstate(all="ignore"), pytest.raises(SolverError, match="before the drift projection"):
             sim.run_until(6.0)
@@ -191,10 +195,11 @@ connections:
   - {between: [A, B], ports: [starboard, port]}
 inputs:
   B: {wrench: [0, 0, 0, 0, 0, 200]}
-simulation: {duration: 0.5, dt: 0.01, drift: none, codegen: never%s}
+simulation: {duration: 0.5, dt: 0.01, drift: none, codegen: never, uk_method: udwadia-kalaba%s}
 """
 """Two BlueROVs welded port to starboard (ports at ±0.169 m), one spun up by a 200 N m yaw moment, without drift
-control: the weld residual grows with the RK4 error by ~5e-8 m per step at first."""
+control: the weld residual of the Udwadia–Kalaba integration (asked for by name, :data:`UK`) grows with the RK4
+error by ~5e-8 m per step at first."""
 
 
 @pytest.mark.parametrize(
