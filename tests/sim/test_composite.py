@@ -255,3 +255,25 @@ def test_energy_balance_closes_for_the_composite_body():
         runs.append(e)
     assert np.allclose(runs[0].thruster_work, runs[1].thruster_work, rtol=PATHS_RTOL, atol=0.0)
     assert np.allclose(runs[0].dissipated, runs[1].dissipated, rtol=PATHS_RTOL, atol=0.0)
+
+
+def test_the_default_docks_free_modules_into_a_composite_body_and_says_so():
+    """With the default options two free BlueROVs are integrated module by module (nothing welded), become one
+    composite body at the connect (decision 013: the default where it applies) with the world-frame impulse
+    conserved as in the test above, and ``constraint_summary`` (summary.json's ``constraint_method``) names
+    both methods in the order they ran."""
+    p = load_preset("bluerov-tank").params
+    mods = (Module(name="a", params=p), Module(name="b", params=p))
+    X = np.array([state_vector((0, 0, 0), quat_from_euler(0, 0, 0.2), (0.3, 0, 0.05, 0, 0, 0.2)),
+                  state_vector((0.1, 0.4, 0), quat_from_euler(0.1, 0, -0.3), (-0.1, 0.2, 0, 0.1, 0, 0))])  # fmt: skip
+    sim = Simulation(Morphology(modules=mods), X, options=SimOptions(dt=0.005))
+    assert sim.system.components is None and sim.constraint_summary() == {"constraint_method": "none"}
+    sim.step(20)
+    lin0, ang0 = world_impulse(sim.system.morphology, sim.X)
+    sim.connect("a", "b")
+    lin1, ang1 = world_impulse(sim.system.morphology, sim.X)
+    assert np.allclose(lin1, lin0, atol=1e-12) and np.allclose(ang1, ang0, atol=1e-12)
+    assert sim.system.components is not None and sim.system.components.n_components == 1
+    sim.step(20)
+    assert sim.constraint_summary() == {"constraint_method": "none+composite"}
+    assert sim.max_residuals[0] < 1e-12
