@@ -160,7 +160,7 @@ class Simulation:
         Returns
         -------
         dict
-            ``constraint_method``: the methods of the run's connection sets in the order they first ran,
+            ``constraint_method``: the methods of the run's connection sets in the order the run had them,
             joined by ``+`` (:func:`murkit.sim.constraint_methods.method_name`: ``"composite"``,
             ``"udwadia-kalaba"``, ``"none"`` for a set without connections), e.g. ``"none+composite"`` for
             modules that dock.
