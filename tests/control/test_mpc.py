@@ -127,3 +127,25 @@ def test_shifted_warm_start_keeps_the_optimum() -> None:
     cold = MPC(_lq_ocp(1e3), warm_start=False).solve(x1)
     assert again.success and cold.success
     np.testing.assert_allclose(again.u, cold.u, atol=LQR_TOL)
+
+
+def test_buffered_solver_call_equals_the_ordinary_call() -> None:
+    """Reference: CasADi's ordinary call of the packed solver function (``f(z).full()``, the path before issue
+    17) on the same argument. The in-place buffered call the MPC uses must return the same numbers bit for
+    bit and the same statistics, also after the argument changed between calls (bounds active at u = ±0.4)."""
+    from murkit.control.mpc import _BufferedCall
+
+    mpc = MPC(_lq_ocp(0.4), solver="sqpmethod", solver_options={"qpsol": "qrqp", "print_time": False,
+              "print_header": False, "print_iteration": False, "print_status": False,
+              "qpsol_options": {"print_iter": False, "print_header": False, "print_info": False}})  # fmt: skip
+    buffered = mpc._packed
+    assert isinstance(buffered, _BufferedCall)
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        z = rng.normal(size=int(buffered.function.nnz_in(0)))
+        buffered.fill(z[:5], z[5:])
+        got = buffered.call()
+        status = buffered.stats()["return_status"]
+        expected = buffered.function(z).full().ravel()
+        np.testing.assert_array_equal(got, expected)
+        assert status == buffered.function.stats()["return_status"]

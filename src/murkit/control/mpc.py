@@ -261,8 +261,10 @@ class MPC:
         self._x_index = np.array(self._layout.x_idx)
         self._u_index = np.array(self._layout.u_idx)
         self._shift_w, self._shift_g = self._shift_maps()
-        self._packed = self._pack(self._solver)
-        self._packed_refine = None if self._refine_solver is None else self._pack(self._refine_solver)
+        self._packed = _BufferedCall(self._pack(self._solver))
+        self._packed_refine = (
+            None if self._refine_solver is None else _BufferedCall(self._pack(self._refine_solver))
+        )
 
     # -- construction --------------------------------------------------------------------------------------
     def _transcribe(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
@@ -472,12 +474,12 @@ class MPC:
         pg = np.zeros(o.n_param) if params is None else np.asarray(params, dtype=float).reshape(o.n_param)
         if not self._has_guess:
             self.set_guess(np.tile(x_init, (N + 1, 1)), np.zeros((N, o.nu)))
-        z = np.concatenate([self._w0, x_init, ps.reshape(-1), pg, self._lam_x0, self._lam_g0])
         n_w, n_g = self._w0.size, self._lam_g0.size
         packed = self._packed_refine if refine and self._packed_refine is not None else self._packed
+        packed.fill(self._w0, x_init, ps.reshape(-1), pg, self._lam_x0, self._lam_g0)
         t0 = time.perf_counter()
         try:
-            out = packed(z).full().ravel()
+            out = packed.call()
             stats = packed.stats()
             status = str(stats.get("return_status", "unknown"))
             success = bool(stats.get("success", False))
@@ -511,6 +513,44 @@ class MPC:
     def guess(self) -> tuple[np.ndarray, np.ndarray]:
         """Return the current primal guess: states ``(N+1, nx)`` and inputs ``(N, nu)``."""
         return self._w0[self._x_index], self._w0[self._u_index]
+
+
+class _BufferedCall:
+    """A one-argument, one-result CasADi function evaluated in place on NumPy buffers.
+
+    ``Function.buffer`` binds the argument and the result to fixed float64 arrays, so a call converts nothing:
+    on the docking agents' local problem (276 variables) this saves about 0.5 ms of the 2.5 ms of a
+    real-time-iteration solve against ``f(z).full()`` (measured, issue 17), with bit-identical results.
+
+    Parameters
+    ----------
+    function : casadi.Function
+        Dense column-vector input and output.
+    """
+
+    def __init__(self, function: Any) -> None:
+        self.function = function
+        self._z = np.zeros(int(function.nnz_in(0)))
+        self._out = np.zeros(int(function.nnz_out(0)))
+        self._buffer, self._eval = function.buffer()
+        self._buffer.set_arg(0, self._z.data)
+        self._buffer.set_res(0, self._out.data)
+
+    def fill(self, *parts: np.ndarray) -> None:
+        """Write the argument as the concatenation of ``parts`` (1-D, their sizes summing to the input's)."""
+        i = 0
+        for part in parts:
+            self._z[i : i + part.size] = part
+            i += part.size
+
+    def call(self) -> np.ndarray:
+        """Evaluate on the current argument; a copy of the result."""
+        self._eval()
+        return self._out.copy()
+
+    def stats(self) -> dict[str, Any]:
+        """Statistics of the last evaluation (``Function.stats``)."""
+        return dict(self._buffer.stats())
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
