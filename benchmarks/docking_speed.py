@@ -23,6 +23,13 @@ still grows on a loaded machine: shared caches and cores). Closed-loop results: 
 the half-angle), worst excess of the distance to O_A over d_max. "At least as good" allows the solver-tolerance
 noise of :data:`CONE_TOL` and :data:`DISTANCE_TOL`.
 
+Where the time goes (session 5, :func:`tail_profile`): per vehicle, the median and 99th percentile of the
+final round and of the other rounds (wall time of the local solve), and the share of samples whose final round
+ran to ``final_max_iter``. :func:`call_path_ratio` replays one vehicle's recorded solves of the default
+configuration through the solver call of 757eba3 (``f(z).full()``: NumPy to CasADi and back per solve) and
+through today's in-place buffered call (:class:`murkit.control.mpc._BufferedCall`), interleaved solve by solve
+in one process, and reports the CPU ratio (the load of a shared machine cancels in the ratio).
+
 ``python benchmarks/docking_speed.py [--quick]`` prints the rows; ``python -m benchmarks --only docking`` runs
 it inside the harness (``run``); ``rows(quick)`` returns plain dictionaries.
 """
@@ -79,6 +86,10 @@ P95_TARGET = 0.100
 P99_TARGET = 0.050
 """s: 99th percentile per vehicle and sample: within the sample time δt (issue 17, item 4)."""
 
+CALL_RATIO_TARGET = 0.95
+"""Today's buffered solver call against 757eba3's ``f(z).full()``: at least 5 % less CPU per solve (session 5
+measured about 12 %)."""
+
 SPEEDUP_TARGET = 6.0
 """Median speed-up over the source-faithful configuration (issue 7)."""
 
@@ -110,7 +121,82 @@ def measure(overrides: list[str], samples: int) -> dict[str, Any]:
         "failed": int(sum(np.sum(r.failed_solves[v]) for v in names)),
         "run_wall": time.perf_counter() - t0,
         "load": 0.5 * (load0 + os.getloadavg()[0]),
+        "solve_times": {v: np.asarray(r.solve_times[v]) for v in names},
     }
+
+
+def tail_profile(result: dict[str, Any]) -> str:
+    """Per vehicle: the final round's and the other rounds' solve time (median / p99, ms), as text."""
+    parts = []
+    for v, st in result["solve_times"].items():
+        final, other = 1e3 * st[:, -1], 1e3 * st[:, :-1].ravel()
+        parts.append(
+            f"{v}: final round {np.median(final):.1f} / {np.percentile(final, 99):.1f} ms, other rounds "
+            f"{np.median(other):.2f} / {np.percentile(other, 99):.2f} ms (median / p99)"
+        )
+    return "; ".join(parts)
+
+
+class _CallOf757eba3:
+    """The solver call of 757eba3: ``f(z).full()`` and ``f.stats()`` on a fresh concatenated argument."""
+
+    def __init__(self, function: Any) -> None:
+        self.function = function
+        self._z = np.zeros(0)
+
+    def fill(self, *parts: np.ndarray) -> None:
+        self._z = np.concatenate(parts)
+
+    def call(self) -> np.ndarray:
+        return np.asarray(self.function(self._z).full()).ravel()
+
+    def stats(self) -> dict[str, Any]:
+        return dict(self.function.stats())
+
+
+def call_path_ratio(samples: int, vehicle: str = "v1") -> tuple[float, int]:
+    """CPU of today's buffered solver call over 757eba3's, per solve (median ratio), and the solves compared.
+
+    The default configuration runs ``samples`` samples while ``vehicle``'s solves are recorded (guess, duals,
+    measured state, multiplier terms); each is then solved twice from the same warm start, once per call path,
+    in alternating order, and the results must agree bit for bit.
+    """
+    from murkit.control import mpc as mpc_module
+    from murkit.docking.local_solvers import StageWiseSolver
+    from murkit.docking.run import run_docking
+    from murkit.scenario.docking import load_docking_scenario
+
+    sc = load_docking_scenario(SCENARIO, [*COMMON, f"simulation.samples={samples}", *FAST])
+    recorded: list[tuple[Any, ...]] = []
+    solve = mpc_module.MPC.solve
+
+    def recording(self: Any, x: Any, ps: Any = None, pg: Any = None, *, refine: bool = False) -> Any:
+        if self.ocp.name == f"dmpc_{vehicle}":
+            recorded.append((self._w0.copy(), self._lam_x0.copy(), self._lam_g0.copy(), x, ps, pg, refine))
+        return solve(self, x, ps, pg, refine=refine)
+
+    mpc_module.MPC.solve = recording  # type: ignore[method-assign]
+    try:
+        run_docking(sc)
+    finally:
+        mpc_module.MPC.solve = solve  # type: ignore[method-assign]
+    mpc = StageWiseSolver(sc, sc.vehicle(vehicle)).mpc
+    paths = [(mpc._packed, mpc._packed_refine)]
+    paths.append((_CallOf757eba3(mpc._packed.function), _CallOf757eba3(mpc._packed_refine.function)))
+    cpu = np.zeros((2, len(recorded)))
+    for i, (w0, lx, lg, x, ps, pg, refine) in enumerate(recorded):
+        outs = []
+        for k in (0, 1) if i % 2 == 0 else (1, 0):
+            mpc._packed, mpc._packed_refine = paths[k]
+            mpc._w0, mpc._lam_x0, mpc._lam_g0 = w0.copy(), lx.copy(), lg.copy()
+            c0 = time.process_time()
+            sol = mpc.solve(x, ps, pg, refine=refine)
+            cpu[k, i] = time.process_time() - c0
+            outs.append(np.concatenate([sol.x.ravel(), sol.u.ravel()]))
+        if not np.array_equal(outs[0], outs[1], equal_nan=True):
+            raise AssertionError(f"solve {i}: the two call paths disagree")
+    mpc._packed, mpc._packed_refine = paths[0]
+    return float(np.median(cpu[0] / np.maximum(cpu[1], 1e-9))), len(recorded)
 
 
 def rows(quick: bool) -> list[dict[str, Any]]:
@@ -162,7 +248,7 @@ def rows(quick: bool) -> list[dict[str, Any]]:
             "threshold": ("<=", 1e3 * P99_TARGET),
             "met": p99_f <= P99_TARGET,
             "note": f"99th percentile; load average during the runs {fast['load']:.1f} / {base['load']:.1f} "
-            f"(default / faithful) on {os.cpu_count()} cores",
+            f"(default / faithful) on {os.cpu_count()} cores; where the time goes: {tail_profile(fast)}",
         },
         {
             "metric": "docking P7 (R=0.01): speed-up of the median over source-faithful",
@@ -175,6 +261,20 @@ def rows(quick: bool) -> list[dict[str, Any]]:
             "note": "faithful: Opti + IPOPT defaults, warm start from the previous sample only, L = 15",
         },
     ]
+    ratio, n_solves = call_path_ratio(QUICK_SAMPLES)
+    out.append(
+        {
+            "metric": "docking P7 (R=0.01): CPU per local solve, buffered call / call of 757eba3",
+            "value": ratio,
+            "baseline": 1.0,
+            "ratio": ratio,
+            "target": f"<= {CALL_RATIO_TARGET}",
+            "threshold": ("<=", CALL_RATIO_TARGET),
+            "met": ratio <= CALL_RATIO_TARGET,
+            "note": f"median over {n_solves} recorded solves of v1 (first {QUICK_SAMPLES} samples), each solved by "
+            "both call paths from the same warm start, interleaved; results equal bit for bit",
+        }
+    )
     d_f, d_b = fast["docking_time"], base["docking_time"]
     if not quick:
         out.append(
