@@ -101,6 +101,18 @@ HPIPM's defaults with 50 iterations, the median compute per vehicle and sample f
 tolerances and v2's 99th percentile from 89 ms to 53 ms with the 20 iterations, for the same closed loop (docked
 at 21.0 s, cone overshoot equal to 2e-5°, d_max held to 2e-10 m)."""
 
+FINAL_TOL_DU = 1e-2
+"""Stationarity tolerance of a sample's final (converged) round, unless ``solver_options`` sets ``tol_du``.
+
+The final round exists so that the applied plan meets the hard constraints; the primal tolerance ``tol_pr`` stays
+1e-6. At the rounds' 1e-3 the final round of P7's v2 (R = 0.01, no local constraints) ran to ``final_max_iter``
+in 182 of 260 recorded samples (session 5): after two or three iterations its objective (about -2e3) no longer
+changed in the 7th digit and the primal infeasibility was 1e-10, while the measured stationarity wandered between
+1e-2 and 4e-1 with failing line searches (the interior-point QP's finite accuracy on flat input directions: the
+input weight is 0.01). With 1e-2 (a relative stationarity of 1e-5 on cost gradients of order 1e3) the same
+recorded final rounds end after one iteration in 203 of 260, the objective equal to 3.6e-7 relative, the plans
+to a median 6e-6 (m, rad, m/s, N), and their median CPU time falls from 5.6 ms to 1.7 ms."""
+
 LocalItem = tuple[str, Any]
 """``("cone", CameraSpec)`` or ``("distance", DistanceLimit)``: a purely local constraint."""
 
@@ -343,7 +355,8 @@ def make_mpc(ocp: OcpDefinition, settings: DmpcSettings) -> MPC:
     ``"ipopt"`` and ``"fatrop"`` pass ``solver_options`` as the plugin's sub-options; ``"sqp"`` runs
     ``sqpmethod`` + HPIPM (:data:`SQP_QUIET`) with ``solver_options`` as ``sqpmethod`` options, accepts the
     iterate at its iteration limit (real-time iteration) and converges the final round with
-    ``final_max_iter`` iterations when given; ``"ipopt-opti-faithful"`` (meaningful only for the agents, see
+    ``final_max_iter`` iterations when given (to the stationarity :data:`FINAL_TOL_DU` unless ``solver_options``
+    sets ``tol_du``); ``"ipopt-opti-faithful"`` (meaningful only for the agents, see
     :class:`~murkit.docking.opti_faithful.OptiFaithfulSolver`) maps to IPOPT with its defaults, not expanded, not warm-started.
     """
     name = settings.solver
@@ -365,7 +378,9 @@ def make_mpc(ocp: OcpDefinition, settings: DmpcSettings) -> MPC:
             solver_options=opts,
             warm_start=settings.warm_start,
             accept_iteration_limit=True,
-            refine_options=None if final is None else {"max_iter": final},
+            refine_options=None
+            if final is None
+            else {"max_iter": final, "tol_du": user.get("tol_du", FINAL_TOL_DU)},
         )
     return MPC(
         ocp,
