@@ -65,6 +65,11 @@ solve, primal–dual warm start from the previous round and the shifted previous
 converged (at most 4 iterations, usually 1) so the applied plan meets the hard constraints, Nesterov-accelerated
 multiplier updates with gradient restart; L = 15 rounds as Table P7."""
 
+AT_757EBA3 = [*FAST, "controller.solver.options.tol_du=0.001"]
+"""The default at 757eba3 (the same closed loop computed the same way except the final round's stationarity
+tolerance, 1e-3 there, :data:`murkit.docking.local_solvers.FINAL_TOL_DU` now); its solver call path differs too
+but gives bit-identical results, and :func:`call_path_ratio` measures that part apart."""
+
 QUICK_SAMPLES = 30
 """Samples of the quick run (1.5 s of the scenario)."""
 
@@ -208,6 +213,8 @@ def rows(quick: bool) -> list[dict[str, Any]]:
     samples = QUICK_SAMPLES if quick else FULL_SAMPLES
     base = measure(FAITHFUL, samples)
     fast = measure(FAST, samples)
+    prev = measure(AT_757EBA3, samples)
+    med_p, p99_p = float(np.median(prev["cpu"])), float(np.percentile(prev["cpu"], 99))
     med_f, med_b = float(np.median(fast["cpu"])), float(np.median(base["cpu"]))
     p95_f, p95_b = float(np.percentile(fast["cpu"], 95)), float(np.percentile(base["cpu"], 95))
     p99_f, p99_b = float(np.percentile(fast["cpu"], 99)), float(np.percentile(base["cpu"], 99))
@@ -261,6 +268,22 @@ def rows(quick: bool) -> list[dict[str, Any]]:
             "note": "faithful: Opti + IPOPT defaults, warm start from the previous sample only, L = 15",
         },
     ]
+    for label, value, before in (("median", med_f, med_p), ("p99", p99_f, p99_p)):
+        out.append(
+            {
+                "metric": f"docking P7 (R=0.01): {label} compute per vehicle and sample against 757eba3's final "
+                "round, ms",
+                "value": 1e3 * value,
+                "baseline": 1e3 * before,
+                "ratio": value / before,
+                "target": "<= baseline",
+                "threshold": ("<=", 1e3 * before),
+                "met": value <= before,
+                "note": f"baseline: the default with the final round's tol_du 1e-3 (757eba3), same run; docking "
+                f"time {prev['docking_time']} s, worst cone {math.degrees(prev['cone']):.4g} deg; "
+                f"{tail_profile(prev)}",
+            }
+        )
     ratio, n_solves = call_path_ratio(QUICK_SAMPLES)
     out.append(
         {
