@@ -131,13 +131,16 @@ def measure(overrides: list[str], samples: int) -> dict[str, Any]:
 
 
 def tail_profile(result: dict[str, Any]) -> str:
-    """Per vehicle: the final round's and the other rounds' solve time (median / p99, ms), as text."""
+    """Per vehicle: the final round's and the other rounds' solve time (wall, median / p99, ms) and the ratio
+    of their medians (the wall clock grows with the machine's load; the ratio within one run much less), as
+    text."""
     parts = []
     for v, st in result["solve_times"].items():
         final, other = 1e3 * st[:, -1], 1e3 * st[:, :-1].ravel()
         parts.append(
             f"{v}: final round {np.median(final):.1f} / {np.percentile(final, 99):.1f} ms, other rounds "
-            f"{np.median(other):.2f} / {np.percentile(other, 99):.2f} ms (median / p99)"
+            f"{np.median(other):.2f} / {np.percentile(other, 99):.2f} ms (wall, median / p99; final / other "
+            f"{np.median(final) / np.median(other):.2f})"
         )
     return "; ".join(parts)
 
