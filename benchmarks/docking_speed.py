@@ -217,7 +217,6 @@ def rows(quick: bool) -> list[dict[str, Any]]:
     base = measure(FAITHFUL, samples)
     fast = measure(FAST, samples)
     prev = measure(AT_757EBA3, samples)
-    med_p, p99_p = float(np.median(prev["cpu"])), float(np.percentile(prev["cpu"], 99))
     med_f, med_b = float(np.median(fast["cpu"])), float(np.median(base["cpu"]))
     p95_f, p95_b = float(np.percentile(fast["cpu"], 95)), float(np.percentile(base["cpu"], 95))
     p99_f, p99_b = float(np.percentile(fast["cpu"], 99)), float(np.percentile(base["cpu"], 99))
@@ -271,36 +270,13 @@ def rows(quick: bool) -> list[dict[str, Any]]:
             "note": "faithful: Opti + IPOPT defaults, warm start from the previous sample only, L = 15",
         },
     ]
-    for label, value, before in (("median", med_f, med_p), ("p99", p99_f, p99_p)):
-        out.append(
-            {
-                "metric": f"docking P7 (R=0.01): {label} compute per vehicle and sample against 757eba3's final "
-                "round, ms",
-                "value": 1e3 * value,
-                "baseline": 1e3 * before,
-                "ratio": value / before,
-                "target": "<= baseline",
-                "threshold": ("<=", 1e3 * before),
-                "met": value <= before,
-                "note": f"baseline: the default with the final round's tol_du 1e-3 (757eba3), same run; docking "
-                f"time {prev['docking_time']} s, worst cone {math.degrees(prev['cone']):.4g} deg; "
-                f"{tail_profile(prev)}",
-            }
-        )
-    ratio, n_solves = call_path_ratio(QUICK_SAMPLES)
-    out.append(
-        {
-            "metric": "docking P7 (R=0.01): CPU per local solve, buffered call / call of 757eba3",
-            "value": ratio,
-            "baseline": 1.0,
-            "ratio": ratio,
-            "target": f"<= {CALL_RATIO_TARGET}",
-            "threshold": ("<=", CALL_RATIO_TARGET),
-            "met": ratio <= CALL_RATIO_TARGET,
-            "note": f"median over {n_solves} recorded solves of v1 (first {QUICK_SAMPLES} samples), each solved by "
-            "both call paths from the same warm start, interleaved; results equal bit for bit",
-        }
-    )
+    out += _against_757eba3(fast, prev)
+    return out + _closed_loop_rows(fast, base, quick)
+
+
+def _closed_loop_rows(fast: dict[str, Any], base: dict[str, Any], quick: bool) -> list[dict[str, Any]]:
+    """Rows of the closed loop (docking time unless ``quick``, cone and distance) against the source-faithful."""
+    out: list[dict[str, Any]] = []
     d_f, d_b = fast["docking_time"], base["docking_time"]
     if not quick:
         out.append(
@@ -337,6 +313,44 @@ def rows(quick: bool) -> list[dict[str, Any]]:
             "note": f"equal within {DISTANCE_TOL} m; failed solves fast {fast['failed']}, faithful {base['failed']}",
         },
     ]
+    return out
+
+
+def _against_757eba3(fast: dict[str, Any], prev: dict[str, Any]) -> list[dict[str, Any]]:
+    """Rows of the default against 757eba3's default (:data:`AT_757EBA3`, same run) and of the solver call path."""
+    med_f, p99_f = float(np.median(fast["cpu"])), float(np.percentile(fast["cpu"], 99))
+    med_p, p99_p = float(np.median(prev["cpu"])), float(np.percentile(prev["cpu"], 99))
+    out: list[dict[str, Any]] = []
+    for label, value, before in (("median", med_f, med_p), ("p99", p99_f, p99_p)):
+        out.append(
+            {
+                "metric": f"docking P7 (R=0.01): {label} compute per vehicle and sample against 757eba3's final "
+                "round, ms",
+                "value": 1e3 * value,
+                "baseline": 1e3 * before,
+                "ratio": value / before,
+                "target": "<= baseline",
+                "threshold": ("<=", 1e3 * before),
+                "met": value <= before,
+                "note": f"baseline: the default with the final round's tol_du 1e-3 (757eba3), same run; docking "
+                f"time {prev['docking_time']} s, worst cone {math.degrees(prev['cone']):.4g} deg; "
+                f"{tail_profile(prev)}",
+            }
+        )
+    ratio, n_solves = call_path_ratio(QUICK_SAMPLES)
+    out.append(
+        {
+            "metric": "docking P7 (R=0.01): CPU per local solve, buffered call / call of 757eba3",
+            "value": ratio,
+            "baseline": 1.0,
+            "ratio": ratio,
+            "target": f"<= {CALL_RATIO_TARGET}",
+            "threshold": ("<=", CALL_RATIO_TARGET),
+            "met": ratio <= CALL_RATIO_TARGET,
+            "note": f"median over {n_solves} recorded solves of v1 (first {QUICK_SAMPLES} samples), each solved by "
+            "both call paths from the same warm start, interleaved; results equal bit for bit",
+        }
+    )
     return out
 
 
