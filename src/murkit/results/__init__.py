@@ -8,6 +8,7 @@ of the run, with its status in ``summary.json``; its files are written atomicall
 
 from __future__ import annotations
 
+from murkit.results.csv_text import format_block, write_table
 from murkit.results.files import (
     CSV_BLOCK_ROWS,
     MODULE_FIELDS,
@@ -49,6 +50,7 @@ __all__ = [
     "atomic_write_bytes",
     "atomic_write_text",
     "check_out_dir",
+    "format_block",
     "format_rows",
     "iter_csv_blocks",
     "module_columns",
@@ -60,4 +62,5 @@ __all__ = [
     "write_csv",
     "write_error",
     "write_json",
+    "write_table",
 ]

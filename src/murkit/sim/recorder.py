@@ -10,6 +10,8 @@ memory or streams them with :class:`StreamWriter`, which appends complete CSV li
 
 from __future__ import annotations
 
+import queue
+import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -18,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from murkit.errors import ScenarioError
-from murkit.results import format_rows
+from murkit.results import format_block, format_rows
 from murkit.sim.rows import RESULT_FILES, RowLayout
 from murkit.sim.trajectory import Trajectory
 
@@ -259,10 +261,10 @@ class Recorder:
 
 
 def format_csv_block(rows: np.ndarray) -> str:
-    """CSV lines of a block of rows, formatted as :func:`murkit.results.write_csv` formats them.
+    """CSV lines of a block of rows, formatted as :func:`murkit.results.write_csv` formats them (``%.10g``).
 
-    The one formatter of result rows, :func:`murkit.results.format_rows` (vectorised: one ``%`` operation
-    per few thousand rows), so streamed and atomically written files are byte for byte the same.
+    Python's formatter (:func:`murkit.results.format_rows`); the result files of a run are written by
+    :func:`murkit.results.format_block` instead (decision 020).
 
     Parameters
     ----------
@@ -274,15 +276,26 @@ def format_csv_block(rows: np.ndarray) -> str:
     return format_rows(rows)
 
 
+QUEUED_BLOCKS: int = 4
+"""Blocks of rows the writer thread may have waiting (bounds the memory of a run whose disk is slow)."""
+
+WRITE_ROWS: int = 4096
+"""Rows handed to the writer thread at a time: one formatting call per file costs about 0.5 ms whatever its
+length, and blocks of a few thousand rows halve the formatting time against blocks of 1024 (decision 020)."""
+
+
 class StreamWriter:
     """Appends complete rows to the result files of a running simulation (long runs in bounded memory).
 
-    Rows are formatted as :func:`murkit.results.write_csv` formats them and kept until ``flush_every`` seconds
-    have passed (or ``max_pending`` bytes are waiting); then each file gets them in one unbuffered ``write``
-    (repeated until every byte is written), so the files on disk end with a complete row at all times, except
-    after a ``kill -9`` in the middle of a write: :func:`murkit.results.read_csv` drops such a partial last
-    line. The simulation writes inside :func:`murkit.interrupt.deferred_interrupts`, so a handled SIGINT /
-    SIGTERM never cuts a block: the three files then hold the same rows.
+    Rows are gathered into blocks of :data:`WRITE_ROWS` and formatted and written by a thread of their own (:func:`murkit.results.format_block`, C-level
+    formatting with the GIL released), so the next chunk steps while a block is written. Each file gets a
+    block in one unbuffered ``write`` (repeated until every byte is written), so the files on disk end with a
+    complete row at all times, except after a ``kill -9`` in the middle of a write:
+    :func:`murkit.results.read_csv` drops such a partial last line. :meth:`flush` waits until every block
+    appended so far is on disk (the simulation calls it about every ``flush_every`` seconds and at the end,
+    inside :func:`murkit.interrupt.deferred_interrupts`, so a handled SIGINT / SIGTERM never cuts a block: the
+    three files then hold the same rows). A write that fails (a full disk) is raised in the caller's thread by
+    the next :meth:`append`, :meth:`flush` or :meth:`close`.
 
     Parameters
     ----------
@@ -290,9 +303,9 @@ class StreamWriter:
         Result folder (created if missing); the files must not exist yet.
     headers : three lists of column names (trajectory, residuals, constraint forces)
     flush_every : float
-        Seconds of wall time between writes.
+        Seconds of wall time between two waits for the writer (:meth:`due`).
     max_pending : int
-        Bytes of formatted rows held before a write regardless of time.
+        Kept for callers of the earlier writer; the thread's queue holds at most :data:`QUEUED_BLOCKS` blocks.
     """
 
     def __init__(
@@ -308,57 +321,106 @@ class StreamWriter:
         self.max_pending = max_pending
         self.rows = 0
         self._handles: list[Any] = []
+        self._thread: threading.Thread | None = None
         for name, cols in zip(RESULT_FILES, headers, strict=True):
             try:
                 fh = open(self.folder / name, "xb", buffering=0)
             except FileExistsError:
                 self.close()
                 raise ScenarioError(f"'{self.folder / name}' exists: refusing to stream over it") from None
-            fh.write((",".join(cols) + "\n").encode())
+            _write_all(fh, (",".join(cols) + "\n").encode())
             self._handles.append(fh)
-        self._pending: list[list[str]] = [[] for _ in RESULT_FILES]
-        self._pending_bytes = 0
+        self._queue: queue.Queue[Sequence[np.ndarray] | None] = queue.Queue(maxsize=QUEUED_BLOCKS)
+        self._error: BaseException | None = None
+        self._broken = False
+        self._held: list[Sequence[np.ndarray]] = []
+        self._held_rows = 0
         self._last_flush = time.perf_counter()
         self.last: list[np.ndarray] = [np.zeros((0, len(h))) for h in headers]
+        self._thread = threading.Thread(target=self._write_blocks, name="murkit-result-rows", daemon=True)
+        self._thread.start()
+
+    def _write_blocks(self) -> None:
+        """The writer thread: format and write each queued block until the closing ``None``."""
+        while True:
+            blocks = self._queue.get()
+            try:
+                if blocks is None:
+                    return
+                if not self._broken:
+                    texts = [format_block(b) for b in blocks]  # all three before any write
+                    for fh, data in zip(self._handles, texts, strict=True):
+                        _write_all(fh, data)
+            except BaseException as err:  # raised in the caller's thread (append / flush / close)
+                self._error, self._broken = err, True  # no later block is written: the files end at a row
+            finally:
+                self._queue.task_done()
+
+    def _raise_error(self) -> None:
+        if self._error is not None:
+            err, self._error = self._error, None
+            raise err
 
     def append(self, blocks: Sequence[np.ndarray]) -> None:
-        """Add one block of rows per file (equal row counts).
+        """Add one block of rows per file (equal row counts), written by the writer thread.
 
         Parameters
         ----------
         blocks : sequence of three (k, columns) arrays
             Rows for ``trajectory.csv``, ``residuals.csv`` and ``constraint_forces.csv`` (in
-            :data:`RESULT_FILES` order), each with the columns of its header; written when a flush is due.
+            :data:`RESULT_FILES` order), each with the columns of its header; the writer owns them from now on.
         """
+        self._raise_error()
         if blocks[0].shape[0] == 0:
             return
-        for pending, block in zip(self._pending, blocks, strict=True):
-            text = format_csv_block(block)
-            pending.append(text)
-            self._pending_bytes += len(text)
         self.last = [np.array(b[-1:]) for b in blocks]
         self.rows += blocks[0].shape[0]
-        if self._pending_bytes >= self.max_pending or self.due():
-            self.flush()
+        self._held.append(blocks)
+        self._held_rows += blocks[0].shape[0]
+        if self._held_rows >= WRITE_ROWS:
+            self._hand_over()
+
+    def _hand_over(self) -> None:
+        """Queue the held blocks for the writer thread, one block per file (a full queue waits for it)."""
+        if not self._held:
+            return
+        held, self._held, self._held_rows = self._held, [], 0
+        joined = tuple(
+            np.concatenate([b[j] for b in held]) if len(held) > 1 else held[0][j] for j in range(3)
+        )
+        while True:  # the thread cannot stop while blocks are queued: only a failed write ends the wait
+            try:
+                self._queue.put(joined, timeout=0.05)
+                return
+            except queue.Full:
+                self._raise_error()
 
     def due(self) -> bool:
-        """Whether ``flush_every`` seconds have passed since the last write."""
+        """Whether ``flush_every`` seconds have passed since the last :meth:`flush`."""
         return time.perf_counter() - self._last_flush >= self.flush_every
 
     def flush(self) -> None:
-        """Write the pending rows (whole lines, one write per file)."""
-        for fh, pending in zip(self._handles, self._pending, strict=True):
-            if pending and not fh.closed:
-                data = memoryview("".join(pending).encode())
-                while data:  # an unbuffered write may be partial: finish the lines
-                    data = data[fh.write(data) :]
-            pending.clear()
-        self._pending_bytes = 0
+        """Wait until every block appended so far is written (whole lines); raise a failed write here."""
+        self._hand_over()
+        self._queue.join()
         self._last_flush = time.perf_counter()
+        self._raise_error()
 
     def close(self) -> None:
-        """Write the pending rows and close the files."""
-        if hasattr(self, "_pending"):
-            self.flush()
-        for fh in self._handles:
-            fh.close()
+        """Write the pending rows, stop the writer thread and close the files."""
+        try:
+            if self._thread is not None and self._thread.is_alive():
+                self.flush()
+        finally:
+            if self._thread is not None and self._thread.is_alive():
+                self._queue.put(None)
+                self._thread.join()
+            for fh in self._handles:
+                fh.close()
+
+
+def _write_all(fh: Any, data: bytes) -> None:
+    """Write all of ``data`` to an unbuffered file (an unbuffered write may be partial: finish the lines)."""
+    view = memoryview(data)
+    while view:
+        view = view[fh.write(view) :]

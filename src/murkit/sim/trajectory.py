@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from murkit.results import write_csv
+from murkit.results import write_table
 from murkit.sim.rows import RESIDUAL_COLUMNS, RESULT_FILES, constraint_force_columns, trajectory_columns
 
 
@@ -137,9 +137,9 @@ class Trajectory:
                 for name, dst in zip(RESULT_FILES, paths, strict=True):
                     shutil.copyfile(src / name, dst)
             return paths
-        write_csv(paths[0], self.columns(), self.data)
-        write_csv(paths[1], list(RESIDUAL_COLUMNS), self.residuals)
-        write_csv(paths[2], constraint_force_columns(self.module_names), self.constraint_forces)
+        write_table(paths[0], self.columns(), self.data)
+        write_table(paths[1], list(RESIDUAL_COLUMNS), self.residuals)
+        write_table(paths[2], constraint_force_columns(self.module_names), self.constraint_forces)
         return paths
 
     def summary(self) -> dict[str, Any]:
