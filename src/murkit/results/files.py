@@ -9,12 +9,13 @@ a process killed in the middle of a write (``kill -9``) can leave, and :func:`tr
 from __future__ import annotations
 
 import io
+import itertools
 import json
 import math
 import os
 import tempfile
 import warnings
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -181,13 +182,6 @@ class RowStream:
         self._fh.close()
 
 
-def _complete_lines(fh: Iterable[str]) -> Iterator[str]:
-    """The lines of a text stream that end with a newline (a last line without one is a partial row)."""
-    for line in fh:
-        if line.endswith("\n"):
-            yield line
-
-
 CSV_BLOCK_ROWS: int = 16384
 """Most rows parsed at a time by :func:`iter_csv_blocks`."""
 
@@ -214,6 +208,26 @@ def _parse_lines(lines: list[str]) -> np.ndarray:
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", message=".*Empty input file", category=UserWarning)
             return np.genfromtxt(lines, delimiter=",", dtype=float, ndmin=2)
+
+
+def _parse_block(lines: list[str], width: int) -> np.ndarray:
+    """Parse complete CSV lines of ``width`` numbers each (blank lines skipped); empty cells become NaN.
+
+    A block whose every row has ``width`` cells (counted by its commas) is parsed by polars' CSV reader
+    (C-level, decision 020: about ten times NumPy's ``loadtxt`` after the text replacements it needs); a
+    block it refuses (a word in a cell), a ragged block, one with blank lines and one-column tables go to
+    :func:`_parse_lines` without their blank lines, which reads them as before.
+    """
+    text = "".join(lines)
+    rows = len(lines)
+    if width > 1 and "\n\n" not in text and text[:1] != "\n" and text.count(",") == rows * (width - 1):
+        from murkit.results.csv_text import parse_block
+
+        parsed = parse_block(text, width)
+        if parsed is not None:
+            return parsed
+    lines = [line for line in lines if line.strip()]
+    return _parse_lines(lines) if lines else np.zeros((0, width))
 
 
 def iter_csv_blocks(
@@ -245,15 +259,12 @@ def iter_csv_blocks(
     def blocks() -> Iterator[np.ndarray]:
         with open(path, encoding="utf-8") as fh:
             fh.readline()
-            lines: list[str] = []
-            for line in _complete_lines(fh):
-                if line.strip():
-                    lines.append(line)
-                if len(lines) >= rows_per_block:
-                    yield _parse_lines(lines)
-                    lines = []
-            if lines:
-                yield _parse_lines(lines)
+            while lines := list(itertools.islice(fh, rows_per_block)):
+                if not lines[-1].endswith("\n"):  # only the file's last line can lack it: a cut row
+                    lines.pop()
+                block = _parse_block(lines, len(header))
+                if block.shape[0]:
+                    yield block
 
     return header, blocks()
 
