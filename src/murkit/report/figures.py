@@ -56,9 +56,34 @@ MAX_BAND_PANELS: int = 12
 """Sweep band signals drawn in ``bands.png`` (the first ones in file order)."""
 
 
+PNG_COMPRESS_LEVEL: int = 1
+"""zlib level of the PNG files: level 1 encodes several times faster than the default 6, for files about a
+third larger (a figure's encoding was a quarter of its cost; decision 020)."""
+
+
+def _figure(width: float, height: float, *, rows: int = 1, cols: int = 1) -> Figure:
+    """A figure with fixed margins for ``rows`` x ``cols`` panels (inches).
+
+    Matplotlib's constrained layout measured every label of every panel and was 40 % of a figure's cost;
+    the murkit figures have one layout each (labels of known length on the left and below, a title or a
+    legend on top), so fixed margins in inches, converted to fractions of this figure, do the same job.
+    """
+    fig = Figure(figsize=(width, height))
+    left, right, bottom, top = 0.85, 0.15, 0.5, 0.35
+    fig.subplots_adjust(
+        left=left / width,
+        right=1.0 - right / width,
+        bottom=bottom / height,
+        top=1.0 - top / height,
+        hspace=0.25 * rows / max(height - bottom - top, 0.1),
+        wspace=0.9 * cols / max(width - left - right, 0.1),
+    )
+    return fig
+
+
 def _save(fig: Figure, path: Path) -> Path:
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=FIGURE_DPI)
+    fig.savefig(buffer, format="png", dpi=FIGURE_DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
     atomic_write_bytes(path, buffer.getvalue())
     return path
 
@@ -70,7 +95,7 @@ def _mark_events(ax: Axes, data: ResultData) -> None:
 
 def _time_grid(data: ResultData, path: Path, *, rows: list[tuple[str, str, int, float]], title: str) -> Path:
     """Rows of (column label, unit, index into the block, scale) for each module's stacked state."""
-    fig = Figure(figsize=(7.0, 1.9 * len(rows) + 0.6), layout="constrained")
+    fig = _figure(7.0, 1.9 * len(rows) + 0.6, rows=len(rows))
     axes = fig.subplots(len(rows), 1, sharex=True, squeeze=False)[:, 0]
     for ax, (label, unit, index, scale) in zip(axes, rows, strict=True):
         for track in data.modules:
@@ -86,7 +111,7 @@ def _time_grid(data: ResultData, path: Path, *, rows: list[tuple[str, str, int, 
 
 
 def _north_east(data: ResultData, path: Path) -> Path:
-    fig = Figure(figsize=(6.5, 6.0), layout="constrained")
+    fig = _figure(6.5, 6.0)
     ax = fig.subplots()
     for track in data.modules:
         (line,) = ax.plot(track.p_nb_n[:, 1], track.p_nb_n[:, 0], label=track.name, linewidth=1.2)
@@ -127,7 +152,7 @@ def _bearings(data: ResultData, path: Path) -> Path | None:
     cams = sorted({c[: -len(".bearing")] for c in table if c.endswith(".bearing")})
     if not cams:
         return None
-    fig = Figure(figsize=(7.0, 1.9 * len(cams) + 0.6), layout="constrained")
+    fig = _figure(7.0, 1.9 * len(cams) + 0.6, rows=len(cams))
     axes = fig.subplots(len(cams), 1, sharex=True, squeeze=False)[:, 0]
     for ax, cam in zip(axes, cams, strict=True):
         t = table["t"]
@@ -147,10 +172,11 @@ def _bearings(data: ResultData, path: Path) -> Path | None:
 
 
 def _thrusters(data: ResultData, path: Path) -> Path | None:
-    tracks = [m for m in data.modules if m.pwm.shape[1] or m.thrust.shape[1]]
+    # modules with a PWM or thrust value to show (a module driven by a wrench has only empty cells there)
+    tracks = [m for m in data.modules if np.isfinite(m.pwm).any() or np.isfinite(m.thrust).any()]
     if not tracks:
         return None
-    fig = Figure(figsize=(7.0, 2.2 * len(tracks) + 0.6), layout="constrained")
+    fig = _figure(7.0, 2.2 * len(tracks) + 0.6, rows=len(tracks), cols=2)
     axes = fig.subplots(len(tracks), 2, sharex=True, squeeze=False)
     for row, track in zip(axes, tracks, strict=True):
         for k in range(track.pwm.shape[1]):
@@ -174,7 +200,7 @@ def _bands(data: ResultData, path: Path) -> Path | None:
     if not groups:
         return None
     t = data.bands["t"]
-    fig = Figure(figsize=(7.0, 1.7 * len(groups) + 0.6), layout="constrained")
+    fig = _figure(7.0, 1.7 * len(groups) + 0.6, rows=len(groups))
     axes = fig.subplots(len(groups), 1, sharex=True, squeeze=False)[:, 0]
     for ax, (signal, pct) in zip(axes, groups, strict=True):
         keys = sorted(pct)
@@ -199,7 +225,7 @@ def _metrics(data: ResultData, path: Path) -> Path | None:
         return None
     ncol = min(3, len(cols))
     nrow = -(-len(cols) // ncol)
-    fig = Figure(figsize=(3.0 * ncol, 2.4 * nrow), layout="constrained")
+    fig = _figure(3.0 * ncol, 2.4 * nrow, rows=nrow, cols=ncol)
     axes = fig.subplots(nrow, ncol, squeeze=False).ravel()
     for ax, (name, values) in zip(axes, cols, strict=False):
         ax.hist(values, bins=min(30, max(5, values.size // 3)))
