@@ -55,10 +55,13 @@ def hull_depth_range(X: np.ndarray, r_b: np.ndarray, half: np.ndarray) -> tuple[
         Smallest and largest z (NED, m) of the box corners.
     """
     w, x, y, z = X[..., 3], X[..., 4], X[..., 5], X[..., 6]
-    # third row of R_nb (scalar-first unit quaternion): the down axis in {b}
-    n = np.stack([2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)], axis=-1)
-    centre = X[..., 2] + np.einsum("kni,ni->kn", n, r_b)
-    extent = np.einsum("kni,ni->kn", np.abs(n), half)
+    # third row of R_nb (scalar-first unit quaternion): the down axis in {b}, one component at a time (no
+    # einsum: a chunk is a few hundred states of a few modules, where NumPy's per-call cost dominates)
+    n0 = 2.0 * (x * z - w * y)
+    n1 = 2.0 * (y * z + w * x)
+    n2 = 1.0 - 2.0 * (x * x + y * y)
+    centre = X[..., 2] + n0 * r_b[:, 0] + n1 * r_b[:, 1] + n2 * r_b[:, 2]
+    extent = np.abs(n0) * half[:, 0] + np.abs(n1) * half[:, 1] + np.abs(n2) * half[:, 2]
     return centre - extent, centre + extent
 
 
