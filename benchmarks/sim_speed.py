@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -99,10 +100,15 @@ simulation: {duration: DURATION, dt: 0.005OPTIONS}
 
 
 def cli_summary(
-    folder: Path, duration: float, codegen: str | None, tag: str, uk_method: str | None = None
-) -> tuple[dict[str, Any], float]:
-    """Run the installed ``murkit simulate`` (``--no-figures``) with the cache in ``folder``; its summary and
-    the end-to-end wall time, s."""
+    folder: Path,
+    duration: float,
+    codegen: str | None,
+    tag: str,
+    uk_method: str | None = None,
+    figures: bool = False,
+) -> tuple[dict[str, Any], float, float]:
+    """Run the installed ``murkit simulate`` (``--no-figures`` unless ``figures``) with the cache in ``folder``;
+    its summary, the end-to-end wall time (s) and the child's CPU time (user + system, s)."""
     scenario = folder / f"{tag}.yaml"
     text = CLI_PAIR.replace("DURATION", repr(duration))
     options = (f", codegen: {codegen}" if codegen else "") + (
@@ -115,38 +121,64 @@ def cli_summary(
         *([] if murkit.exists() else ["-m", "murkit.cli"]),
     ]
     env = {**os.environ, "MURKIT_CACHE_DIR": str(folder / "cache")}
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
-    subprocess.run([*cmd, "simulate", str(scenario), "--out", str(folder / tag), "--no-figures"], env=env,
-                   check=True, capture_output=True, timeout=1800)  # fmt: skip
+    subprocess.run([*cmd, "simulate", str(scenario), "--out", str(folder / tag),
+                    *([] if figures else ["--no-figures"])], env=env, check=True, capture_output=True,
+                   timeout=1800)  # fmt: skip
     wall = time.perf_counter() - start
-    return json.loads((folder / tag / "summary.json").read_text()), wall
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return json.loads((folder / tag / "summary.json").read_text()), wall, cpu
 
 
 def cli_metrics(quick: bool) -> list[Metric]:
-    """The CLI's default against ``codegen: never``, cold and warm cache (issue 17, build item 1)."""
+    """The CLI's default against ``codegen: never``, cold and warm cache (issue 17, build item 1), then the
+    result files and figures of the warm run (session 5): end to end with the start-up subtracted."""
     duration = 30.0 if quick else 120.0
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        never, never_wall = cli_summary(folder, duration, "never", "never")
-        cold, cold_wall = cli_summary(folder, duration, None, "cold")
-        warm, warm_wall = cli_summary(folder, duration, None, "warm")
-        comp_cold, comp_cold_wall = cli_summary(folder, duration, None, "composite-cold", "composite")
+        never, never_wall, never_cpu = cli_summary(folder, duration, "never", "never")
+        cold, cold_wall, _ = cli_summary(folder, duration, None, "cold")
+        warm, warm_wall, warm_cpu = cli_summary(folder, duration, None, "warm")
+        start_wall, start_cpu = min(cli_summary(folder, DT, None, f"start-{j}")[1:] for j in range(3))
+        figs, figs_wall, figs_cpu = cli_summary(folder, duration, None, "warm-figures", figures=True)
+        comp_cold, comp_cold_wall, _ = cli_summary(folder, duration, None, "composite-cold", "composite")
         cli_summary(
             folder, duration, "always", "composite-fill", "composite"
         )  # the library, if auto did not pay
-        comp, comp_wall = cli_summary(folder, duration, None, "composite-warm", "composite")
+        comp, comp_wall, _ = cli_summary(folder, duration, None, "composite-warm", "composite")
         bound = stepping_bound(folder, duration)
+        files = rows_metrics(folder / "warm")
     base = never["real_time_factor"]
 
     def note(s: dict[str, Any], wall: float) -> str:
         return (f"engine {s['engine']}, compile {s['compile_time_s']:.2f} s, cache hit {s['compile_cache_hit']}; "
                 f"end to end {wall:.1f} s wall (never: {never_wall:.1f} s)")  # fmt: skip
 
+    def e2e(wall: float, cpu: float) -> tuple[float, float]:
+        """Real-time factors end to end with the start-up (a one-step run of the same file) subtracted."""
+        return duration / max(wall - start_wall, 1e-9), duration / max(cpu - start_cpu, 1e-9)
+
+    never_e2e, never_e2e_cpu = e2e(never_wall, never_cpu)
+    warm_e2e, warm_e2e_cpu = e2e(warm_wall, warm_cpu)
+    figs_e2e, figs_e2e_cpu = e2e(figs_wall, figs_cpu)
+    start_note = f"start-up (a one-step run) {start_wall:.2f} s wall, {start_cpu:.2f} s CPU subtracted"
     name = f"murkit simulate, two welded BlueROVs, {duration:g} s, defaults"
     return [
         Metric(f"{name}, cold cache: real_time_factor", cold["real_time_factor"], base, None, note(cold, cold_wall)),
         Metric(f"{name}, warm cache: real_time_factor", warm["real_time_factor"], base, (">=", 1000.0),
                note(warm, warm_wall)),
+        Metric(f"{name}, warm cache, --no-figures: end to end (wall)", warm_e2e, never_e2e, (">=", 1000.0),
+               start_note),
+        Metric(f"{name}, warm cache, --no-figures: end to end (CPU)", warm_e2e_cpu, never_e2e_cpu, (">=", 1000.0),
+               f"user + system CPU of the process, {start_note}"),
+        Metric(f"{name}, warm cache, with figures: end to end (wall)", figs_e2e, never_e2e, (">=", 300.0),
+               f"{start_note}; baseline: never, --no-figures"),
+        Metric(f"{name}, warm cache, with figures: end to end (CPU)", figs_e2e_cpu, never_e2e_cpu, (">=", 300.0),
+               f"user + system CPU, {start_note}; baseline: never, --no-figures"),
+        Metric(f"{name}, warm cache, with figures: real_time_factor", figs["real_time_factor"], base, None,
+               note(figs, figs_wall)),
         Metric(f"{name}, uk_method: composite, cold cache: real_time_factor", comp_cold["real_time_factor"], base,
                None, note(comp_cold, comp_cold_wall)),
         Metric(f"{name}, uk_method: composite, warm cache: real_time_factor", comp["real_time_factor"], base,
@@ -154,6 +186,7 @@ def cli_metrics(quick: bool) -> list[Metric]:
         Metric(f"{name}: stepping without result files, warm cache (bound)", bound, base, None,
                "the CLI's engine through the API (its options, cache warm, wall time), a sample every 100 steps, "
                "nothing written: what the engine allows when the CSV rows cost nothing"),
+        *files,
     ]  # fmt: skip
 
 
@@ -208,3 +241,38 @@ def run(quick: bool) -> list[Metric]:
                    "wall clock: CasADi graphs, C generation, gcc -O1"),
         ]  # fmt: skip
     return out + cli_metrics(quick)
+
+
+def rows_metrics(folder: Path) -> list[Metric]:
+    """CPU seconds of formatting and reading a run's three row files: polars (decision 020) against Python's
+    ``%.10g`` formatter and NumPy's parser (the writer and reader before it), same rows, same process."""
+    from murkit.results import format_block, format_rows, read_csv
+    from murkit.results.files import _parse_lines
+    from murkit.sim.recorder import WRITE_ROWS
+    from murkit.sim.rows import RESULT_FILES
+
+    tables = [np.column_stack(list(read_csv(folder / name).values())) for name in RESULT_FILES]
+
+    def cpu(fn: Any) -> float:
+        best = np.inf
+        for _ in range(3):
+            start = time.process_time()  # every thread of the process: polars may use more than one
+            fn()
+            best = min(best, time.process_time() - start)
+        return best
+
+    def write(formatter: Any) -> None:
+        for table in tables:
+            for s in range(0, table.shape[0], WRITE_ROWS):
+                formatter(table[s : s + WRITE_ROWS])
+
+    lines = (folder / RESULT_FILES[0]).read_text().splitlines(keepends=True)[1:]
+    new_w, old_w = cpu(lambda: write(format_block)), cpu(lambda: write(format_rows))
+    new_r, old_r = cpu(lambda: read_csv(folder / RESULT_FILES[0])), cpu(lambda: _parse_lines(lines))
+    rows = tables[0].shape[0]
+    return [
+        Metric(f"formatting the three row files, {rows} rows (CPU s)", new_w, old_w, None,
+               f"format_block (polars) in blocks of {WRITE_ROWS} rows vs format_rows (%.10g); ratio < 1 is faster"),
+        Metric(f"reading trajectory.csv, {rows} rows (CPU s)", new_r, old_r, None,
+               "read_csv (polars blocks) vs the NumPy parse of the same lines; ratio < 1 is faster"),
+    ]  # fmt: skip

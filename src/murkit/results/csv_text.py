@@ -9,7 +9,7 @@ non-finite value as an empty cell, as the ``%.10g`` files do. Every reader of mu
 (:func:`murkit.results.iter_csv_blocks`).
 
 :func:`write_table` is the atomic writer of such a table, so an in-memory run's files and the streamed ones
-(:class:`murkit.results.BlockWriter`) are byte for byte the same.
+(:class:`murkit.sim.recorder.StreamWriter`) are byte for byte the same.
 """
 
 from __future__ import annotations
