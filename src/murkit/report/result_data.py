@@ -25,6 +25,7 @@ import numpy as np
 from murkit.errors import DataError, MurkitInputError
 from murkit.results import MODULE_FIELDS, printable, read_csv
 from murkit.results.decimate import read_decimated
+from murkit.results.parquet import table_file
 
 DEFAULT_MODULE_SIZE: tuple[float, float, float] = (0.457, 0.338, 0.254)
 """Box drawn for a module whose size ``summary.json`` does not give (length, width, height in m; about a
@@ -546,9 +547,9 @@ def load_result(result_dir: str | Path, *, max_rows: int | None = None) -> Resul
         if not isinstance(loaded, dict):
             raise _fail("expected a JSON object at the top level", summary_path)
         summary = loaded
-    traj_path = folder / "trajectory.csv"
+    traj_path = table_file(folder / "trajectory.csv")  # or trajectory.parquet (decision 020)
     tables = {
-        name: folder / f"{name}.csv"
+        name: table_file(folder / f"{name}.csv")
         for name in ("bearings", "bands", "metrics", "control", "constraint_forces", "inputs")
     }
     read = {

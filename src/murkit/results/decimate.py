@@ -142,6 +142,11 @@ class _Buckets:
 
 def count_rows(path: str | os.PathLike[str]) -> int:
     """Complete data rows of a CSV (newline-terminated lines after the header), counted in 1 MB blocks."""
+    from murkit.results.parquet import is_parquet, parquet_rows, table_file
+
+    path = table_file(path)
+    if is_parquet(path):
+        return parquet_rows(path)
     lines = 0
     with open(path, "rb") as fh:
         while block := fh.read(1 << 20):

@@ -238,7 +238,8 @@ def iter_csv_blocks(
     Parameters
     ----------
     path : path-like
-        The file (the layout :func:`write_csv` writes).
+        The file (the layout :func:`write_csv` writes), or a Parquet table (``.parquet``; a ``.csv`` path
+        whose file is absent reads its ``.parquet`` sibling: :func:`murkit.results.parquet.table_file`).
     block_rows : int
         Most rows per block.
     block_values : int
@@ -252,6 +253,12 @@ def iter_csv_blocks(
         Consecutive rows, ``k <= block_rows``; empty cells are NaN. A last line without its newline (a row
         cut by ``kill -9``) is dropped, as :func:`read_csv` drops it.
     """
+    from murkit.results.parquet import is_parquet, iter_parquet_blocks, table_file
+
+    path = table_file(path)
+    if is_parquet(path):
+        width = len(iter_parquet_blocks(path, 1)[0])
+        return iter_parquet_blocks(path, max(1, min(int(block_rows), int(block_values) // max(width, 1))))
     with open(path, encoding="utf-8") as fh:
         header = fh.readline().strip().split(",")
     rows_per_block = max(1, min(int(block_rows), int(block_values) // max(len(header), 1)))

@@ -178,6 +178,7 @@ class SimulationSpec(StrictModel):
     project_every: Annotated[int, Field(ge=1, le=MAX_STEPS)] = _SIM["project_every"]
     backend: Literal["compiled", "numpy"] = _SIM["backend"]
     codegen: Literal["auto", "always", "never"] = _SIM["codegen"]
+    output_format: Literal["csv", "parquet"] = _SIM["output_format"]
     residual_bound: Annotated[
         list[Annotated[float, Field(gt=0, le=MAX_POSITION_M)]], Field(min_length=2, max_length=2)
     ] = Field(default_factory=lambda: list(_SIM["residual_bound"]))
@@ -198,6 +199,7 @@ class SimulationSpec(StrictModel):
             project_every=self.project_every,
             backend=self.backend,
             codegen=self.codegen,
+            output_format=self.output_format,
             residual_bound=(self.residual_bound[0], self.residual_bound[1]),
         )
 

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from murkit.errors import ScenarioError
+from murkit.results.parquet import check_output_format
 from murkit.sim.codegen.runner import CODEGEN_MODES
 from murkit.sim.integrators import INTEGRATORS
 from murkit.sim.system import ConstraintOptions
@@ -66,6 +67,8 @@ class SimOptions:
     energy : bool
         Account for the energy balance (:mod:`murkit.sim.energy`): the work of the thrusters and of the external
         wrenches and the dissipated energy are integrated inside each step; see :meth:`Simulation.energy`.
+    output_format : ``"csv"`` (default) or ``"parquet"``
+        Format of the row files a streamed run writes (:mod:`murkit.results.parquet`; Parquet needs pyarrow).
     """
 
     dt: float = 0.005
@@ -83,6 +86,7 @@ class SimOptions:
     codegen: str = "auto"
     residual_bound: tuple[float, float] = (1e-3, 1e-3)
     energy: bool = False
+    output_format: str = "csv"
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.dt) and self.dt > 0.0):
@@ -99,6 +103,7 @@ class SimOptions:
             raise ScenarioError(f"'backend' must be one of {BACKENDS}", key="simulation.backend")
         if self.codegen not in CODEGEN_MODES:
             raise ScenarioError(f"'codegen' must be one of {CODEGEN_MODES}", key="simulation.codegen")
+        check_output_format(self.output_format)
         bound = tuple(self.residual_bound)
         if len(bound) != 2 or not all(isinstance(b, (int, float)) and b > 0.0 for b in bound):
             raise ScenarioError(

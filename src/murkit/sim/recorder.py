@@ -21,6 +21,7 @@ import numpy as np
 
 from murkit.errors import ScenarioError
 from murkit.results import format_block, format_rows
+from murkit.results.parquet import ParquetRows
 from murkit.sim.rows import RESULT_FILES, RowLayout
 from murkit.sim.trajectory import Trajectory
 
@@ -306,6 +307,9 @@ class StreamWriter:
         Seconds of wall time between two waits for the writer (:meth:`due`).
     max_pending : int
         Kept for callers of the earlier writer; the thread's queue holds at most :data:`QUEUED_BLOCKS` blocks.
+    file_format : ``"csv"`` (default) or ``"parquet"``
+        ``"parquet"`` writes ``trajectory.parquet``, ... instead (one row group per block handed over,
+        :class:`murkit.results.parquet.ParquetRows`; readable once :meth:`close` has run).
     """
 
     def __init__(
@@ -314,6 +318,8 @@ class StreamWriter:
         headers: Sequence[Sequence[str]],
         flush_every: float = 1.0,
         max_pending: int = 4 << 20,
+        *,
+        file_format: str = "csv",
     ) -> None:
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
@@ -322,14 +328,16 @@ class StreamWriter:
         self.rows = 0
         self._handles: list[Any] = []
         self._thread: threading.Thread | None = None
+        sink = _CsvRows if file_format == "csv" else ParquetRows
         for name, cols in zip(RESULT_FILES, headers, strict=True):
+            path = (
+                self.folder / name if file_format == "csv" else (self.folder / name).with_suffix(".parquet")
+            )
             try:
-                fh = open(self.folder / name, "xb", buffering=0)
+                self._handles.append(sink(path, cols))
             except FileExistsError:
                 self.close()
-                raise ScenarioError(f"'{self.folder / name}' exists: refusing to stream over it") from None
-            _write_all(fh, (",".join(cols) + "\n").encode())
-            self._handles.append(fh)
+                raise ScenarioError(f"'{path}' exists: refusing to stream over it") from None
         self._queue: queue.Queue[Sequence[np.ndarray] | None] = queue.Queue(maxsize=QUEUED_BLOCKS)
         self._error: BaseException | None = None
         self._broken = False
@@ -348,9 +356,8 @@ class StreamWriter:
                 if blocks is None:
                     return
                 if not self._broken:
-                    texts = [format_block(b) for b in blocks]  # all three before any write
-                    for fh, data in zip(self._handles, texts, strict=True):
-                        _write_all(fh, data)
+                    for sink, block in zip(self._handles, blocks, strict=True):
+                        sink.append(block)
             except BaseException as err:  # raised in the caller's thread (append / flush / close)
                 self._error, self._broken = err, True  # no later block is written: the files end at a row
             finally:
@@ -415,8 +422,32 @@ class StreamWriter:
             if self._thread is not None and self._thread.is_alive():
                 self._queue.put(None)
                 self._thread.join()
-            for fh in self._handles:
-                fh.close()
+            for sink in self._handles:
+                sink.close()
+
+
+class _CsvRows:
+    """A CSV table appended in whole lines (:func:`murkit.results.format_block`), unbuffered.
+
+    Parameters
+    ----------
+    path : Path
+        The file (must not exist: FileExistsError).
+    columns : sequence of str
+        Header.
+    """
+
+    def __init__(self, path: Path, columns: Sequence[str]) -> None:
+        self._fh = open(path, "xb", buffering=0)
+        _write_all(self._fh, (",".join(columns) + "\n").encode())
+
+    def append(self, rows: np.ndarray) -> None:
+        """Format and write rows (k, columns) as complete lines."""
+        _write_all(self._fh, format_block(rows))
+
+    def close(self) -> None:
+        """Close the file."""
+        self._fh.close()
 
 
 def _write_all(fh: Any, data: bytes) -> None:

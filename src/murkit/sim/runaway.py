@@ -51,6 +51,12 @@ def state_runaway(
     step : steps done
     dt : step, s
     """
+    v = X[:, 7:13]
+    sq = v * v
+    # squared speed and squared hull-tip speed (|w| r)^2, r^2 = |size|^2 / 4: the common case in a few ufuncs
+    quick = np.maximum(sq[:, :3].sum(axis=1), sq[:, 3:].sum(axis=1) * (0.25 * (sizes * sizes).sum(axis=1)))
+    if not (quick > SOUND_SPEED * SOUND_SPEED).any():  # NaN compares False, as below
+        return None
     speed = np.linalg.norm(X[:, 7:10], axis=1)
     radius = 0.5 * np.linalg.norm(sizes, axis=1)
     tip = np.linalg.norm(X[:, 10:13], axis=1) * radius

@@ -141,7 +141,9 @@ class Simulation:
         self._engine: ChunkEngine = self._engines.engine(self.system)
         writer = None
         if stream_to is not None:
-            writer = StreamWriter(Path(stream_to), result_headers(names, self._n_thr))
+            fmt = self.options.output_format  # named only when not the default CSV (decision 020)
+            more: dict[str, Any] = {} if fmt == "csv" else {"file_format": fmt}
+            writer = StreamWriter(Path(stream_to), result_headers(names, self._n_thr), **more)
         self._rec = Recorder(len(names), self._n_thr, SAMPLE_BLOCK, writer, observer, len(held.v_modules))
         # velocities inconsistent with the initial connections are projected (momentum-conserving, spec 02)
         self.X = self.system.project_velocities(self.X)

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from murkit.results import write_table
+from murkit.results.parquet import table_file
 from murkit.sim.rows import RESIDUAL_COLUMNS, RESULT_FILES, constraint_force_columns, trajectory_columns
 
 
@@ -135,7 +136,8 @@ class Trajectory:
             src = Path(self.streamed_to)
             if src.resolve() != Path(out_dir).resolve():
                 for name, dst in zip(RESULT_FILES, paths, strict=True):
-                    shutil.copyfile(src / name, dst)
+                    source = table_file(src / name)  # trajectory.parquet, ... of a Parquet run
+                    shutil.copyfile(source, dst.with_suffix(source.suffix))
             return paths
         write_table(paths[0], self.columns(), self.data)
         write_table(paths[1], list(RESIDUAL_COLUMNS), self.residuals)
