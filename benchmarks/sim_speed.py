@@ -13,6 +13,11 @@ scenario with ``codegen: never`` in the same run, and the ``engine`` / ``compile
 ``compile_cache_hit`` the summary reports; then the same warm run with ``uk_method: composite`` (the welded pair
 as one rigid body, decision 013) and, as the bound the result files set, the warm run's stepping without them
 (the same engine through the API, outputs every 100 steps, nothing written).
+
+Issue 17, session 5 (decision 020): the warm run end to end with the start-up (a one-step run of the same
+file) subtracted, in wall and in CPU time (user + system of the process), with ``--no-figures``, with the
+figures and with ``output_format: parquet``; and the CPU of formatting and reading the run's row files with
+polars against Python's ``%.10g`` and NumPy's parser (:func:`rows_metrics`).
 """
 
 from __future__ import annotations
@@ -106,13 +111,16 @@ def cli_summary(
     tag: str,
     uk_method: str | None = None,
     figures: bool = False,
+    output_format: str | None = None,
 ) -> tuple[dict[str, Any], float, float]:
     """Run the installed ``murkit simulate`` (``--no-figures`` unless ``figures``) with the cache in ``folder``;
     its summary, the end-to-end wall time (s) and the child's CPU time (user + system, s)."""
     scenario = folder / f"{tag}.yaml"
     text = CLI_PAIR.replace("DURATION", repr(duration))
-    options = (f", codegen: {codegen}" if codegen else "") + (
-        f", uk_method: {uk_method}" if uk_method else ""
+    options = (
+        (f", codegen: {codegen}" if codegen else "")
+        + (f", uk_method: {uk_method}" if uk_method else "")
+        + (f", output_format: {output_format}" if output_format else "")
     )
     scenario.write_text(text.replace("OPTIONS", options))
     murkit = Path(sys.executable).with_name("murkit")
@@ -143,6 +151,10 @@ def cli_metrics(quick: bool) -> list[Metric]:
         warm, warm_wall, warm_cpu = cli_summary(folder, duration, None, "warm")
         start_wall, start_cpu = min(cli_summary(folder, DT, None, f"start-{j}")[1:] for j in range(3))
         figs, figs_wall, figs_cpu = cli_summary(folder, duration, None, "warm-figures", figures=True)
+        pq, pq_wall, pq_cpu = cli_summary(folder, duration, None, "warm-parquet", output_format="parquet")
+        pq_start_wall, pq_start_cpu = min(
+            cli_summary(folder, DT, None, f"pq-start-{j}", output_format="parquet")[1:] for j in range(3)
+        )
         comp_cold, comp_cold_wall, _ = cli_summary(folder, duration, None, "composite-cold", "composite")
         cli_summary(
             folder, duration, "always", "composite-fill", "composite"
@@ -163,6 +175,11 @@ def cli_metrics(quick: bool) -> list[Metric]:
     never_e2e, never_e2e_cpu = e2e(never_wall, never_cpu)
     warm_e2e, warm_e2e_cpu = e2e(warm_wall, warm_cpu)
     figs_e2e, figs_e2e_cpu = e2e(figs_wall, figs_cpu)
+    pq_e2e = duration / max(pq_wall - pq_start_wall, 1e-9)  # its own start-up: pyarrow is imported there
+    pq_e2e_cpu = duration / max(pq_cpu - pq_start_cpu, 1e-9)
+    pq_note = (
+        f"start-up (a one-step Parquet run) {pq_start_wall:.2f} s wall, {pq_start_cpu:.2f} s CPU subtracted"
+    )
     start_note = f"start-up (a one-step run) {start_wall:.2f} s wall, {start_cpu:.2f} s CPU subtracted"
     name = f"murkit simulate, two welded BlueROVs, {duration:g} s, defaults"
     return [
@@ -179,6 +196,12 @@ def cli_metrics(quick: bool) -> list[Metric]:
                f"user + system CPU, {start_note}; baseline: never, --no-figures"),
         Metric(f"{name}, warm cache, with figures: real_time_factor", figs["real_time_factor"], base, None,
                note(figs, figs_wall)),
+        Metric(f"{name}, warm cache, output_format: parquet: real_time_factor", pq["real_time_factor"], base,
+               (">=", 1000.0), note(pq, pq_wall)),
+        Metric(f"{name}, warm cache, parquet, --no-figures: end to end (wall)", pq_e2e, never_e2e, (">=", 1000.0),
+               pq_note),
+        Metric(f"{name}, warm cache, parquet, --no-figures: end to end (CPU)", pq_e2e_cpu, never_e2e_cpu,
+               (">=", 1000.0), f"user + system CPU, {pq_note}"),
         Metric(f"{name}, uk_method: composite, cold cache: real_time_factor", comp_cold["real_time_factor"], base,
                None, note(comp_cold, comp_cold_wall)),
         Metric(f"{name}, uk_method: composite, warm cache: real_time_factor", comp["real_time_factor"], base,
