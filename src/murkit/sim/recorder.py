@@ -13,6 +13,7 @@ from __future__ import annotations
 import queue
 import threading
 import time
+import weakref
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -339,34 +340,26 @@ class StreamWriter:
                 self.close()
                 raise ScenarioError(f"'{path}' exists: refusing to stream over it") from None
         self._queue: queue.Queue[Sequence[np.ndarray] | None] = queue.Queue(maxsize=QUEUED_BLOCKS)
-        self._error: BaseException | None = None
-        self._broken = False
+        self._failure: list[BaseException] = []  # the writer thread's failed write, raised here once
+        self._raised = False
         self._held: list[Sequence[np.ndarray]] = []
         self._held_rows = 0
         self._last_flush = time.perf_counter()
         self.last: list[np.ndarray] = [np.zeros((0, len(h))) for h in headers]
-        self._thread = threading.Thread(target=self._write_blocks, name="murkit-result-rows", daemon=True)
+        self._thread = threading.Thread(
+            target=_write_blocks,
+            args=(self._queue, self._handles, self._failure),
+            name="murkit-rows",
+            daemon=True,
+        )
         self._thread.start()
-
-    def _write_blocks(self) -> None:
-        """The writer thread: format and write each queued block until the closing ``None``."""
-        while True:
-            blocks = self._queue.get()
-            try:
-                if blocks is None:
-                    return
-                if not self._broken:
-                    for sink, block in zip(self._handles, blocks, strict=True):
-                        sink.append(block)
-            except BaseException as err:  # raised in the caller's thread (append / flush / close)
-                self._error, self._broken = err, True  # no later block is written: the files end at a row
-            finally:
-                self._queue.task_done()
+        # a writer dropped without close() (a run that raised) still stops its thread and closes its files
+        self._stop = weakref.finalize(self, _stop_writer, self._queue, self._thread, self._handles)
 
     def _raise_error(self) -> None:
-        if self._error is not None:
-            err, self._error = self._error, None
-            raise err
+        if self._failure and not self._raised:  # raised once; the thread writes nothing more
+            self._raised = True
+            raise self._failure[0]
 
     def append(self, blocks: Sequence[np.ndarray]) -> None:
         """Add one block of rows per file (equal row counts), written by the writer thread.
@@ -419,11 +412,40 @@ class StreamWriter:
             if self._thread is not None and self._thread.is_alive():
                 self.flush()
         finally:
-            if self._thread is not None and self._thread.is_alive():
-                self._queue.put(None)
-                self._thread.join()
-            for sink in self._handles:
-                sink.close()
+            if self._thread is not None:
+                self._stop()
+            else:  # failed while opening the files: no thread yet
+                for sink in self._handles:
+                    sink.close()
+
+
+def _write_blocks(blocks_queue: queue.Queue[Any], sinks: list[Any], failure: list[Any]) -> None:
+    """The writer thread: write each queued block to its sinks until the closing ``None``.
+
+    After a failed write (kept in ``failure`` for the caller's thread) the blocks still queued are dropped, so
+    the files end where the failure left them.
+    """
+    while True:
+        blocks = blocks_queue.get()
+        try:
+            if blocks is None:
+                return
+            if not failure:
+                for sink, block in zip(sinks, blocks, strict=True):
+                    sink.append(block)
+        except BaseException as err:  # raised in the caller's thread (append / flush / close)
+            failure.append(err)
+        finally:
+            blocks_queue.task_done()
+
+
+def _stop_writer(blocks_queue: queue.Queue[Any], thread: threading.Thread, sinks: list[Any]) -> None:
+    """End the writer thread (after the blocks queued so far) and close the files."""
+    if thread.is_alive():
+        blocks_queue.put(None)
+        thread.join()
+    for sink in sinks:
+        sink.close()
 
 
 class _CsvRows:
