@@ -62,6 +62,7 @@ def test_simulation_defaults_are_the_sim_options(minimal: Path) -> None:
         ("project_every", SimOptions, "project_every"),
         ("backend", SimOptions, "backend"),
         ("codegen", SimOptions, "codegen"),
+        ("output_format", SimOptions, "output_format"),
         ("residual_bound", SimOptions, "residual_bound"),
         ("constraint_form", ConstraintOptions, "form"),
         ("orientation", ConstraintOptions, "orientation"),
@@ -80,7 +81,7 @@ def test_every_optional_simulation_key_is_covered() -> None:
     optional = {name for name, f in SimulationSpec.model_fields.items() if not f.is_required()}
     assert optional == {
         "dt", "integrator", "rtol", "atol", "drift", "baumgarte", "output_every", "project_every", "backend",
-        "codegen", "residual_bound", "constraint_form", "orientation", "uk_method",
+        "codegen", "residual_bound", "constraint_form", "orientation", "uk_method", "output_format",
     }  # fmt: skip
 
 
