@@ -384,6 +384,8 @@ class StreamWriter:
         """Queue the held blocks for the writer thread, one block per file (a full queue waits for it)."""
         if not self._held:
             return
+        if self._thread is None or not self._thread.is_alive():  # closed: nobody would write them
+            raise ValueError(f"the result files in '{self.folder}' are closed")
         held, self._held, self._held_rows = self._held, [], 0
         joined = tuple(
             np.concatenate([b[j] for b in held]) if len(held) > 1 else held[0][j] for j in range(3)
