@@ -561,6 +561,13 @@ class Simulation:
             if progress is not None:
                 progress.update(k * self.options.dt)
         self._apply_events()
+        if self._rec.writer is not None and n_total > 0:
+            # the run's last rows on disk before returning: the writer thread's work counts as stepping time
+            start = time.perf_counter()
+            with deferred_interrupts():
+                self._flush_samples()
+                self._rec.writer.flush()
+            self._wall += time.perf_counter() - start
 
     # --- recording ------------------------------------------------------------------------------------------
     def close(self) -> None:
