@@ -140,6 +140,14 @@ def cli_summary(
     return json.loads((folder / tag / "summary.json").read_text()), wall, cpu
 
 
+def best(run: Any, repeats: int = 3) -> tuple[dict[str, Any], float, float]:
+    """The summary of the run with the least CPU of ``repeats`` runs ``run(j)``, its wall and its CPU time, s
+    (the least of each: a loaded machine only ever adds time)."""
+    results = [run(j) for j in range(repeats)]
+    summary = min(results, key=lambda r: r[2])[0]
+    return summary, min(r[1] for r in results), min(r[2] for r in results)
+
+
 def cli_metrics(quick: bool) -> list[Metric]:
     """The CLI's default against ``codegen: never``, cold and warm cache (issue 17, build item 1), then the
     result files and figures of the warm run (session 5): end to end with the start-up subtracted."""
@@ -148,12 +156,16 @@ def cli_metrics(quick: bool) -> list[Metric]:
         folder = Path(tmp)
         never, never_wall, never_cpu = cli_summary(folder, duration, "never", "never")
         cold, cold_wall, _ = cli_summary(folder, duration, None, "cold")
-        warm, warm_wall, warm_cpu = cli_summary(folder, duration, None, "warm")
-        start_wall, start_cpu = min(cli_summary(folder, DT, None, f"start-{j}")[1:] for j in range(3))
-        figs, figs_wall, figs_cpu = cli_summary(folder, duration, None, "warm-figures", figures=True)
-        pq, pq_wall, pq_cpu = cli_summary(folder, duration, None, "warm-parquet", output_format="parquet")
-        pq_start_wall, pq_start_cpu = min(
-            cli_summary(folder, DT, None, f"pq-start-{j}", output_format="parquet")[1:] for j in range(3)
+        warm, warm_wall, warm_cpu = best(lambda j: cli_summary(folder, duration, None, f"warm-{j}"))
+        _, start_wall, start_cpu = best(lambda j: cli_summary(folder, DT, None, f"start-{j}"))
+        figs, figs_wall, figs_cpu = best(
+            lambda j: cli_summary(folder, duration, None, f"warm-figures-{j}", figures=True)
+        )
+        pq, pq_wall, pq_cpu = best(
+            lambda j: cli_summary(folder, duration, None, f"warm-parquet-{j}", output_format="parquet")
+        )
+        _, pq_start_wall, pq_start_cpu = best(
+            lambda j: cli_summary(folder, DT, None, f"pq-start-{j}", output_format="parquet")
         )
         comp_cold, comp_cold_wall, _ = cli_summary(folder, duration, None, "composite-cold", "composite")
         cli_summary(
@@ -161,7 +173,7 @@ def cli_metrics(quick: bool) -> list[Metric]:
         )  # the library, if auto did not pay
         comp, comp_wall, _ = cli_summary(folder, duration, None, "composite-warm", "composite")
         bound = stepping_bound(folder, duration)
-        files = rows_metrics(folder / "warm")
+        files = rows_metrics(folder / "warm-0")
     base = never["real_time_factor"]
 
     def note(s: dict[str, Any], wall: float) -> str:
@@ -220,7 +232,7 @@ def stepping_bound(folder: Path, duration: float) -> float:
     saved = os.environ.get("MURKIT_CACHE_DIR")
     os.environ["MURKIT_CACHE_DIR"] = str(folder / "cache")
     try:
-        scenario = load_scenario(folder / "warm.yaml")
+        scenario = load_scenario(folder / "warm-0.yaml")
         options = dataclasses.replace(scenario.options, output_every=100, energy=True)  # energy: as the CLI
         sim = Simulation(scenario.morphology, scenario.X0, env=scenario.env, inputs=scenario.inputs,
                          options=options)  # fmt: skip
