@@ -133,7 +133,9 @@ class Simulation:
         self._methods = [method_name(self.system)]
         writer = None
         if stream_to is not None:
-            writer = StreamWriter(Path(stream_to), result_headers(names, self._n_thr))
+            fmt = self.options.output_format  # named only when not the default CSV (decision 020)
+            more: dict[str, Any] = {} if fmt == "csv" else {"file_format": fmt}
+            writer = StreamWriter(Path(stream_to), result_headers(names, self._n_thr), **more)
         self._rec = Recorder(len(names), self._n_thr, SAMPLE_BLOCK, writer, observer, len(held.v_modules))
         # velocities inconsistent with the initial connections are projected (momentum-conserving, spec 02)
         self.X = self.system.project_velocities(self.X)
@@ -558,6 +560,13 @@ class Simulation:
             if progress is not None:
                 progress.update(k * self.options.dt)
         self._apply_events()
+        if self._rec.writer is not None and n_total > 0:
+            # the run's last rows on disk before returning: the writer thread's work counts as stepping time
+            start = time.perf_counter()
+            with deferred_interrupts():
+                self._flush_samples()
+                self._rec.writer.flush()
+            self._wall += time.perf_counter() - start
 
     # --- recording ------------------------------------------------------------------------------------------
     def close(self) -> None:

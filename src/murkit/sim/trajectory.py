@@ -9,7 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from murkit.results import write_csv
+from murkit.results import write_table
+from murkit.results.parquet import table_file
 from murkit.sim.rows import RESIDUAL_COLUMNS, RESULT_FILES, constraint_force_columns, trajectory_columns
 
 
@@ -135,11 +136,12 @@ class Trajectory:
             src = Path(self.streamed_to)
             if src.resolve() != Path(out_dir).resolve():
                 for name, dst in zip(RESULT_FILES, paths, strict=True):
-                    shutil.copyfile(src / name, dst)
+                    source = table_file(src / name)  # trajectory.parquet, ... of a Parquet run
+                    shutil.copyfile(source, dst.with_suffix(source.suffix))
             return paths
-        write_csv(paths[0], self.columns(), self.data)
-        write_csv(paths[1], list(RESIDUAL_COLUMNS), self.residuals)
-        write_csv(paths[2], constraint_force_columns(self.module_names), self.constraint_forces)
+        write_table(paths[0], self.columns(), self.data)
+        write_table(paths[1], list(RESIDUAL_COLUMNS), self.residuals)
+        write_table(paths[2], constraint_force_columns(self.module_names), self.constraint_forces)
         return paths
 
     def summary(self) -> dict[str, Any]:
