@@ -21,8 +21,9 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from murkit.errors import MurkitInputError
+from murkit.report.bands import percentile_groups
 from murkit.report.geometry import CONE_SNAPSHOTS, camera_cone_ne, cone_length, snapshot_indices
-from murkit.report.result_data import ResultData, load_result, percentile_groups
+from murkit.report.result_data import ResultData, load_result
 from murkit.results import atomic_write_bytes
 
 FIGURE_DPI: int = 150

@@ -29,6 +29,7 @@ import plotly.utils
 from plotly.subplots import make_subplots
 
 from murkit import __version__
+from murkit.report.bands import percentile_groups
 from murkit.report.formation import formation_figure, formation_tables
 from murkit.report.geometry import (
     CONE_SNAPSHOTS,
@@ -39,7 +40,7 @@ from murkit.report.geometry import (
     snapshot_indices,
 )
 from murkit.report.overview import overview_html
-from murkit.report.result_data import ModuleTrack, ResultData, load_result, percentile_groups
+from murkit.report.result_data import ModuleTrack, ResultData, load_result
 from murkit.results import atomic_write_text
 
 HTML_MAX_SAMPLES: int = 2000

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 import math
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,8 +35,6 @@ CONNECTION_EVENTS: frozenset[str] = frozenset({"connect", "disconnect"})
 
 POSE_FIELDS: frozenset[str] = frozenset({"x", "y", "z", "qw", "qx", "qy", "qz"})
 """Module fields a decimated read keeps as real rows (positions and quaternions: the replay's poses)."""
-
-_PERCENTILE_RE = re.compile(r"^(?P<signal>.+)\.p(?P<pct>\d{1,3}(?:\.\d+)?)$")
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -217,27 +214,6 @@ class ResultData:
     def module_names(self) -> tuple[str, ...]:
         """Module names in column order."""
         return tuple(m.name for m in self.modules)
-
-
-def percentile_groups(columns: dict[str, np.ndarray]) -> dict[str, dict[float, np.ndarray]]:
-    """Group ``bands.csv`` columns named ``<signal>.p<NN>`` by signal.
-
-    Parameters
-    ----------
-    columns : dict of str to (N,) ndarray
-        Table columns; ``t`` and names without a ``.p<NN>`` suffix are left out.
-
-    Returns
-    -------
-    dict of signal name to {percentile: (N,) ndarray}
-    """
-    groups: dict[str, dict[float, np.ndarray]] = {}
-    for name, values in columns.items():
-        match = _PERCENTILE_RE.match(name)
-        if match is None:
-            continue
-        groups.setdefault(match["signal"], {})[float(match["pct"])] = values
-    return groups
 
 
 def _fail(message: str, file: Path, key: str | None = None) -> DataError:

@@ -413,3 +413,37 @@ class HeldInputs:
         for i, table in self.tables.items():
             U[:, self.u_off[i] : self.u_off[i + 1]] = table_rows(table, times)
         return U
+
+
+def checked_values(
+    name: str, values: Sequence[float] | np.ndarray, terms: Sequence[str], what: str
+) -> tuple[np.ndarray, list[str]]:
+    """A module's input vector as floats, and the names of its non-finite entries.
+
+    Parameters
+    ----------
+    name : str
+        Module name (for the message).
+    values : array_like
+        The input, one value per entry of ``terms``.
+    terms : sequence of str
+        The entries' names (e.g. ``X Y Z K M N`` of a wrench, ``pwm1 ...`` of the PWM commands).
+    what : str
+        What the input is, for the message (``"a wrench"``).
+
+    Returns
+    -------
+    values : (len(terms),) ndarray
+        The input as floats.
+    bad : list of str
+        The names of the non-finite entries (empty when every value is finite).
+
+    Raises
+    ------
+    ScenarioError
+        When the number of values is not ``len(terms)``.
+    """
+    v = np.array(values, dtype=float).reshape(-1)
+    if v.shape != (len(terms),):
+        raise ScenarioError(f"{what} on module '{name}' needs {len(terms)} values [{', '.join(terms)}]")
+    return v, [terms[int(j)] for j in np.flatnonzero(~np.isfinite(v))]

@@ -31,7 +31,7 @@ from murkit.sim.chunks import ChunkEngine, Engines, chunk_samples, steps_to_next
 from murkit.sim.codegen import StepRunner
 from murkit.sim.constraint_methods import method_name
 from murkit.sim.energy import ElectricalMeter, EnergyAccount, EnergyBalance, stored_total
-from murkit.sim.inputs import HeldInputs, ModuleInput
+from murkit.sim.inputs import HeldInputs, ModuleInput, checked_values
 from murkit.sim.integrators import renormalise_quaternions
 from murkit.sim.numerical_faults import (
     WRENCH_TERMS,
@@ -245,11 +245,8 @@ class Simulation:
             For a non-finite entry (a numerical fault of the caller, e.g. a controller: recorded in :attr:`fault`).
         """
         i = self._module(name)
-        w = np.array(wrench, dtype=float).reshape(-1)
-        if w.shape != (6,):
-            raise ScenarioError(f"a wrench on module '{name}' needs 6 values [X, Y, Z, K, M, N]")
-        if not np.isfinite(w).all():
-            bad = [WRENCH_TERMS[j] for j in np.flatnonzero(~np.isfinite(w))]
+        w, bad = checked_values(name, wrench, WRENCH_TERMS, "a wrench")
+        if bad:
             self._input_fault(name, bad, "wrench")
         self._inputs.wrench[i] = w
 
@@ -284,11 +281,10 @@ class Simulation:
             For a non-finite command (a numerical fault, recorded in :attr:`fault`).
         """
         i = self._module(name)
-        cmd = np.array(pwm_us, dtype=float).reshape(-1)
-        if cmd.shape[0] != self._n_thr[i]:
-            raise ScenarioError(f"module '{name}' needs {self._n_thr[i]} PWM values")
-        if not np.isfinite(cmd).all():
-            self._input_fault(name, [f"pwm{j + 1}" for j in np.flatnonzero(~np.isfinite(cmd))], "PWM command")
+        terms = [f"pwm{j + 1}" for j in range(self._n_thr[i])]
+        cmd, bad = checked_values(name, pwm_us, terms, "a PWM command")
+        if bad:
+            self._input_fault(name, bad, "PWM command")
         self._pwm_saturated[name] += self._inputs.hold_pwm(i, cmd)
 
     def set_controller(self, controller: Controller, period: float) -> None:
