@@ -46,6 +46,7 @@ from murkit.docking.local_solvers import (
 from murkit.docking.local_solvers import build_local_problem as build_local_problem
 from murkit.docking.local_solvers import make_mpc as make_mpc
 from murkit.docking.model import NTHETA, NU, NX
+from murkit.docking.neighbour_consensus import neighbour_consensus
 from murkit.docking.setup import CameraSpec, DockingScenario
 from murkit.docking.target import active_pairs, consensus_links, consensus_slots, pair_levels
 
@@ -334,6 +335,9 @@ class DockingAgent:
         self._fallback = PlanFallback(NU)
         self.stale_gain: Callable[[float], float] | None = None
         """Factor on the multiplier step for a neighbour's data of a given age, s (None: always 1)."""
+        self.consensus_from_pose = False
+        """Rebuild a neighbour's θ from its pose and this agent's µ (:mod:`murkit.docking.neighbour_consensus`)."""
+        self._rebuild = neighbour_consensus(scenario, name)
         self._sample: _SampleState | None = None
         self._n_samples = 0
 
@@ -500,10 +504,11 @@ class DockingAgent:
             if edge.tail not in plans or edge.head not in plans or not edge.active or g == 0.0:
                 continue
             point = edge.mu_point
-            gap = (
-                plans[edge.tail][1][:, edge.columns(edge.tail)]
-                - plans[edge.head][1][:, edge.columns(edge.head)]
-            )
+            theta = {v: plans[v][1][:, edge.columns(v)] for v in (edge.tail, edge.head)}
+            other = edge.head if edge.tail == self.name else edge.tail
+            if self.consensus_from_pose and edge.index in self._rebuild:
+                theta[other] = self._rebuild[edge.index].theta(plans[other][0], point)
+            gap = theta[edge.tail] - theta[edge.head]
             new_mu = point + g * gamma * gap
             if self._nesterov:
                 beta, edge.since_restart = self._momentum(

@@ -68,6 +68,9 @@ class LinkTransport:
     repeat_stale : bool
         Hand a neighbour's newest message over in every round (``update_on: every_round``) or only in the
         round it arrived (``new_data``).
+    consensus_from_pose : bool
+        The receivers rebuild a neighbour's consensus sequence from its pose and their own multipliers
+        (``neighbour_consensus: rebuilt``; the controller tells its agents).
     """
 
     def __init__(self, scenario: DockingScenario, network: NetworkSpec) -> None:
@@ -92,6 +95,7 @@ class LinkTransport:
             for (a, b), faults in network.links.items()
         }
         self.repeat_stale = self.options.update_on == "every_round"
+        self.consensus_from_pose = self.options.neighbour_consensus == "rebuilt"
         self._senders = {v: _Sender() for v in names}
         self._bits = 0
         self._bits_by_sender: dict[str, int] = dict.fromkeys(names, 0)

@@ -12,6 +12,8 @@ multiplier step of the constraints that use a neighbour's data by how old they a
 ``fresh_s``, ``fresh_s / age`` beyond it (damped), none beyond ``max_age_s`` (frozen). A frozen multiplier
 keeps its value, so the last negotiated price stands until fresh data arrive. ``update_on: new_data`` steps
 the multipliers once per received message rather than every round on the same old data.
+``neighbour_consensus: rebuilt`` takes a neighbour's consensus pose from its shifted pose and the receiver's
+own multipliers (:mod:`murkit.docking.neighbour_consensus`) rather than from the old message.
 """
 
 from __future__ import annotations
@@ -80,6 +82,10 @@ class MessageOptions:
     update_on : {"every_round", "new_data"}
         Step the multipliers on a neighbour's newest data in every round (today) or only in the round it
         arrived (one step per message).
+    neighbour_consensus : {"sent", "rebuilt"}
+        The neighbour's consensus sequence in the consensus multipliers' step: as sent (today), or rebuilt
+        from its predicted pose and the receiver's own multipliers
+        (:mod:`murkit.docking.neighbour_consensus`), so the step never uses a multiplier a second old.
     """
 
     encoding: str = "raw"
@@ -91,6 +97,7 @@ class MessageOptions:
     max_interval_s: float | None = None
     stale: StalePolicy | None = None
     update_on: str = "every_round"
+    neighbour_consensus: str = "sent"
 
     @property
     def triggered(self) -> bool:

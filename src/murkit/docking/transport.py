@@ -221,9 +221,11 @@ class DistributedDockingController:
         self._columns = list(multiplier_summary(self.agents))
         self.truncated_samples = 0
         policy = getattr(self.transport, "stale_policy", None)
-        if policy is not None:
-            for agent in self.agents.values():
+        rebuild = bool(getattr(self.transport, "consensus_from_pose", False))
+        for agent in self.agents.values():
+            if policy is not None:
                 agent.stale_gain = policy.gain
+            agent.consensus_from_pose = rebuild
 
     def multiplier_columns(self) -> list[str]:
         """Names of the multiplier summary entries."""

@@ -20,6 +20,7 @@ file and the dotted key. Example (all keys optional except ``murkit``)::
       stale_fresh_s: null      # multiplier steps full up to this data age, damped (fresh/age) beyond; null: off
       stale_max_age_s: null    # freeze the multipliers on data older than this
       update_on: every_round   # every_round | new_data: step the multipliers once per received message
+      neighbour_consensus: sent # sent | rebuilt: a neighbour's theta from its pose and the receiver's multipliers
     timing:
       round_period_s: 0.0167   # simulated duration of one negotiation round; default dt / rounds
       link_timeout_s: 0.5      # simulated: a neighbour silent this long is lost -> hold position
@@ -132,6 +133,7 @@ class MessageFile(StrictModel):
     stale_fresh_s: NonNeg | None = None
     stale_max_age_s: Positive | None = None
     update_on: Literal["every_round", "new_data"] = "every_round"
+    neighbour_consensus: Literal["sent", "rebuilt"] = "sent"
 
     @model_validator(mode="after")
     def _check(self) -> MessageFile:
@@ -160,6 +162,7 @@ class MessageFile(StrictModel):
             max_interval_s=self.max_interval_s,
             stale=stale,
             update_on=self.update_on,
+            neighbour_consensus=self.neighbour_consensus,
         )
 
 
@@ -374,6 +377,7 @@ def _options_dict(opt: MessageOptions) -> dict[str, Any]:
         "stale_fresh_s": None if opt.stale is None else opt.stale.fresh_s,
         "stale_max_age_s": None if opt.stale is None else opt.stale.max_age_s,
         "update_on": opt.update_on,
+        "neighbour_consensus": opt.neighbour_consensus,
     }
 
 
