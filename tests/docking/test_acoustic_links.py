@@ -9,6 +9,7 @@ acoustic link, under the cap).
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -17,9 +18,10 @@ import pytest
 
 from murkit.docking.agents.network import load_network, network_from_dict
 from murkit.docking.compact import CompactCodec, CompactFormat, knots, message_bits
-from murkit.docking.dmpc import AgentMessage
+from murkit.docking.dmpc import AgentMessage, DockingAgent
 from murkit.docking.link_transport import LinkTransport
 from murkit.docking.message_policy import StalePolicy, predict_forward
+from murkit.docking.neighbour_consensus import neighbour_consensus
 from murkit.docking.results import docking_summary
 from murkit.docking.run import DockingResult, run_docking
 from murkit.docking.setup import DockingScenario
@@ -205,3 +207,109 @@ def test_acoustic_link_docks_within_60_s_under_the_cap(tmp_path: Path) -> None:
     rates = summary["bit_rate_per_direction"]
     assert set(rates) == {"v1->v2", "v2->v1"}
     assert 0.0 < max(rates.values()) < 10_000.0
+
+
+# -- robust over the acoustic link: the neighbour's consensus rebuilt from its pose --------------------------
+ROBUST = "examples/docking-p7-network-acoustic-rebuilt.yaml"
+CONE_MARGIN = ["controller.cone_margin_deg=5"]
+"""The cones negotiated 5° inside the cameras' 25° half-angle: "held within their margin" means the bearing
+never leaves the field of view itself."""
+COPY_AGREEMENT = 2.0
+"""Largest difference of the two ends' stage-0 consensus multipliers at capture (measured 1.2 on seed 2; the
+sent-consensus configuration has them 5.5 apart at the same time on the same seed and 9.6 apart at its
+capture on seed 3, with the multipliers themselves up to 40)."""
+
+
+def test_rebuilt_consensus_is_the_local_minimiser() -> None:
+    """θ enters v2's local problem only through ``(q - θ)ᵀP(q - θ) - µᵀθ`` (v2 is the edge's head), whose
+    minimiser is ``q + P⁻¹µ/2``. Independent check: the stage-wise problem that carries θ as decision
+    variables (``consensus: states``), solved to convergence by IPOPT, gives the θ that v1 rebuilds from v2's
+    states and its own copy of µ, to round-off."""
+    sc = load_docking_scenario(
+        P7,
+        [
+            *FAST,
+            "controller.consensus=states",
+            "controller.solver.name=ipopt",
+            "controller.solver.max_iter=200",
+            "controller.multiplier_update=subgradient",
+        ],
+    )
+    agent = DockingAgent(sc, "v2")
+    edge = agent.edges[0]
+    assert (edge.tail, edge.head) == ("v1", "v2")
+    rng = np.random.default_rng(1)
+    mu = np.tile([3.0, -4.0, 0.5], (N + 1, 1)) + rng.normal(size=(N + 1, 3))
+    edge.mu = mu.copy()
+    agent.begin_sample(sc.vehicle("v2").x0, 0)
+    msg = agent.solve_round(final=True)
+    rebuilt = neighbour_consensus(sc, "v1")[edge.index].theta(msg.X, mu)
+    assert np.max(np.abs(rebuilt - msg.theta)) < 1e-8
+    assert np.max(np.abs(msg.theta - msg.X[:, 0:3])) > 0.1  # µ really moved θ off the pose (not vacuous)
+
+
+def test_rebuilt_only_where_every_multiplier_is_known() -> None:
+    """Three vehicles on one rendezvous slot (a complete graph): v2's slot also carries the edge v2-v3, whose
+    multiplier v1 does not hold, so v1 rebuilds nobody's θ; with two vehicles each rebuilds the other's."""
+    sc = _p7()
+    assert set(neighbour_consensus(sc, "v1")) == set(neighbour_consensus(sc, "v2")) == {0}
+    three = load_docking_scenario(
+        P7,
+        [
+            *FAST,
+            "vehicles.v3={model: {M_diag: [10, 10, 1], D_diag: [30, 30, 1], u_max: [5, 5, 1.5]}, "
+            "initial: {position: [1, 6], yaw: 0.0, velocity: [0, 0, 0]}}",
+            "links=[[v1, v2], [v2, v3], [v1, v3]]",
+        ],
+    )
+    assert neighbour_consensus(three, "v1") == {}
+
+
+def test_neighbour_consensus_key() -> None:
+    """``message.neighbour_consensus`` is ``sent`` by default, ``rebuilt`` in the robust example; another
+    value is refused naming the key."""
+    sc = _p7()
+    assert network_from_dict({"murkit": 1}, sc).message.neighbour_consensus == "sent"
+    net = load_network(ROBUST, sc)
+    assert net.message.neighbour_consensus == "rebuilt" and net.message.update_on == "every_round"
+    assert LinkTransport(sc, net).consensus_from_pose
+    with pytest.raises(ScenarioError, match="neighbour_consensus"):
+        network_from_dict({"murkit": 1, "message": {"neighbour_consensus": "guessed"}}, sc)
+
+
+@pytest.fixture(scope="module")
+def robust_seed2() -> tuple[DockingResult, DistributedDockingController]:
+    """P7 (FAST, 5° cone margin) over the acoustic link with rebuilt consensus, loss seed 2 (the seed on
+    which the sent-consensus configuration does not dock within 60 s)."""
+    sc = load_docking_scenario(P7, [*FAST, *CONE_MARGIN])
+    spec = replace(load_network(ROBUST, sc), seed=2)
+    ctl = DistributedDockingController(sc, LinkTransport(sc, spec))
+    return run_docking(sc, controller=ctl), ctl
+
+
+def test_acoustic_docking_robust_to_the_loss_seed(
+    robust_seed2: tuple[DockingResult, DistributedDockingController],
+) -> None:
+    """Issue 18's "done when" on the seed that failed: 1 s latency, 20 % loss, 10 kbit/s; P7 (R = 0.01) docks
+    within 60 s, each direction under the 10 kbit/s cap (bytes sent), and the two ends' copies of the
+    consensus multiplier agree at capture (their difference decays: module murkit.docking.neighbour_consensus)."""
+    result, ctl = robust_seed2
+    assert result.docking_time is not None and result.docking_time <= 60.0
+    rates = docking_summary(result)["bit_rate_per_direction"]
+    assert 0.0 < max(rates.values()) < 10_000.0
+    mu1, mu2 = ctl.agents["v1"].edges[0].mu, ctl.agents["v2"].edges[0].mu
+    assert np.max(np.abs(mu1[0] - mu2[0])) < COPY_AGREEMENT
+
+
+def test_acoustic_cones_held_within_their_margin(
+    robust_seed2: tuple[DockingResult, DistributedDockingController],
+) -> None:
+    """Near capture the negotiated cones are linearised on one-second-old data; with the 5° margin the bearing
+    of each coupled camera stays inside the camera's own field of view (25°) at every sample up to capture."""
+    result, _ = robust_seed2
+    sc = result.scenario
+    for v, cam in sc.cameras():
+        if cam.target in sc.objects:
+            continue
+        excess = np.abs(result.bearings[f"{v.name}.{cam.name}"]) - cam.half_angle
+        assert np.max(excess) <= 0.0, (v.name, cam.name, np.max(excess))

@@ -58,7 +58,9 @@ class NeighbourConsensus:
 
         Units: N, E in m, heading in rad (``µ`` in the units of the cost per m or rad).
         """
-        return dock_pose_np(X, self.point, self.offset) - self.sign * self.half_inv_p * mu
+        return np.asarray(
+            dock_pose_np(X, self.point, self.offset) - self.sign * self.half_inv_p * np.asarray(mu)
+        )
 
 
 def neighbour_consensus(scenario: DockingScenario, receiver: str) -> dict[int, NeighbourConsensus]:
