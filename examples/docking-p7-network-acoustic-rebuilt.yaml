@@ -5,12 +5,13 @@
 # plan forward to its own sample, rebuilds the neighbour's consensus pose from that predicted pose and its
 # own copy of the multipliers (neighbour_consensus: rebuilt: the old message's multiplier never enters the
 # step), steps the multipliers every round and damps the step by 0.3 s / age. Run in process with
-#   murkit dock examples/docking-p7.yaml --network examples/docking-p7-network-acoustic.yaml \
+#   murkit dock examples/docking-p7.yaml --network examples/docking-p7-network-acoustic-rebuilt.yaml \
 #     --set "controller.weights.R=[0.01, 0.01, 0.01]" --set controller.rounds=1 --samples 1200
-# it docks at about t = 21.3 s (ideal link: 20.6 s) under 5 kbit/s per direction, whatever the loss seed
-# (docs/reproduce.md; tests/docking/test_acoustic_links.py).
+# it docks at 21.25-22.45 s for each of the loss seeds 1-10 (ideal link: 20.6 s) under 4.7 kbit/s per direction
+# (docs/reproduce.md, benchmarks/acoustic_seeds.py; tests/docking/test_acoustic_links.py). The first-pass
+# configuration, without the rebuilt consensus, is examples/docking-p7-network-acoustic.yaml.
 murkit: 1
-description: acoustic-class v1-v2 link (1 s, 20 % loss, 10 kbit/s) with compact, event-triggered messages
+description: acoustic-class v1-v2 link (1 s, 20 % loss, 10 kbit/s), compact event-triggered messages, rebuilt consensus
 seed: 3
 message:
   encoding: compact
