@@ -13,9 +13,12 @@ a neighbour; a recipient gets, per neighbour, the newest message delivered befor
 (:func:`~murkit.docking.message_policy.predict_forward`); a neighbour never heard from is absent, and the
 recipient leaves the multipliers of its constraints unchanged. With ``message.update_on: new_data`` a
 neighbour's message is handed over only in the round it was delivered (the multipliers take one step per piece
-of news instead of integrating the same old gap every round, which over a 1 s link winds them up). With a perfect link, the raw float64 encoding
-and no trigger, every message arrives in the round that sent it: the algorithm of spec 05 exactly, as
-:class:`~murkit.docking.transport.InProcessTransport`.
+of news instead of integrating the same old gap every round, which over a 1 s link winds them up). With
+``message.neighbour_consensus: rebuilt`` the receivers step the consensus multipliers on a neighbour's θ
+rebuilt from its shifted pose and their own multipliers (:mod:`murkit.docking.neighbour_consensus`), which
+is what keeps the step stable every round over a 1 s link (decision 018, amendment). With a perfect link,
+the raw float64 encoding and no trigger, every message arrives in the round that sent it: the algorithm of
+spec 05 exactly, as :class:`~murkit.docking.transport.InProcessTransport`.
 """
 
 from __future__ import annotations
