@@ -34,10 +34,10 @@ class CLibrary:
         self.lib = ctypes.CDLL(str(path))
         self.advance = self.lib.murkit_advance
         self.advance.restype = _I
-        self.advance.argtypes = [_P, _P, _I, _P, _I, _I, _I, _I, ctypes.c_double, _P, _P, _P]
+        self.advance.argtypes = [_P, _P, _I, _P, _I, _I, _I, _I, ctypes.c_double, _P, _P, _P, _P]
         self.outputs = self.lib.murkit_outputs
         self.outputs.restype = ctypes.c_int
-        self.outputs.argtypes = [_P, _P, _I, _P, _I, _I, _P, _P, _P, _P]
+        self.outputs.argtypes = [_P, _P, _I, _P, _I, _I, _P, _P, _P, _P, _P]
 
 
 def ptr(a: np.ndarray) -> int:

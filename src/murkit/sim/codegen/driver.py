@@ -3,8 +3,9 @@
 The driver ``murkit_advance`` is the C twin of :func:`murkit.sim.stepping.advance_steps` (the one Python loop):
 k RK4 steps with per-step command rows, the weld residual check every ``check_every``-th step, the projection
 above the tolerance (or a stop without one), a stop at a non-finite state. ``murkit_outputs`` evaluates the
-recorded quantities of m samples. The source is written into an explicit folder (no change of the process's
-working directory).
+recorded quantities of m samples. Both take the parameter vector ``P`` of the morphology
+(:mod:`murkit.sim.codegen.parameters`), so the source, and the library, depend only on the morphology kind.
+The source is written into an explicit folder (no change of the process's working directory).
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ _DRIVER = r"""
 #define MK_NE {ne}
 CASADI_SYMBOL_EXPORT long long murkit_advance(const casadi_real* x0, const casadi_real* W, long long w_stride,
     const casadi_real* U, long long u_stride, long long k, long long check_every, long long check_offset,
-    casadi_real tol, casadi_real* Xs, casadi_real* info, casadi_real* Es) {{
+    casadi_real tol, casadi_real* Xs, casadi_real* info, casadi_real* Es, const casadi_real* P) {{
   const casadi_real* arg[MK_SZ_ARG + 1];
   casadi_real* res[MK_SZ_RES + 1];
   casadi_int* iw = (casadi_int*) malloc(sizeof(casadi_int) * (MK_SZ_IW + 1));
@@ -51,6 +52,7 @@ CASADI_SYMBOL_EXPORT long long murkit_advance(const casadi_real* x0, const casad
     arg[0] = j ? Xs + (j - 1) * MK_NX : x0;
     arg[1] = W + j * w_stride;
     arg[2] = U + j * u_stride;
+    arg[3] = P;
     res[0] = xj;
 #if MK_HAS_ENERGY
     res[1] = Es + j * MK_NE;
@@ -73,6 +75,7 @@ CASADI_SYMBOL_EXPORT long long murkit_advance(const casadi_real* x0, const casad
 #if MK_HAS_PROJECT
         for (i = 0; i < MK_NX; ++i) tmp[i] = xj[i];
         arg[0] = tmp;
+        arg[1] = P;
         res[0] = xj;
         weld_project(arg, res, iw, w, 0);
         info[3] += 1.0;
@@ -88,14 +91,14 @@ CASADI_SYMBOL_EXPORT long long murkit_advance(const casadi_real* x0, const casad
 }}
 CASADI_SYMBOL_EXPORT int murkit_outputs(const casadi_real* X, const casadi_real* W, long long w_stride,
     const casadi_real* U, long long u_stride, long long m, casadi_real* TH, casadi_real* FC, casadi_real* EUL,
-    casadi_real* RES) {{
+    casadi_real* RES, const casadi_real* P) {{
   const casadi_real* arg[MK_SZ_ARG + 1];
   casadi_real* res[MK_SZ_RES + 1];
   casadi_int* iw = (casadi_int*) malloc(sizeof(casadi_int) * (MK_SZ_IW + 1));
   casadi_real* w = (casadi_real*) malloc(sizeof(casadi_real) * (MK_SZ_W + 1));
   long long j; int flag = 0;
   for (j = 0; j < m && !flag; ++j) {{
-    arg[0] = X + j * MK_NX; arg[1] = W + j * w_stride; arg[2] = U + j * u_stride;
+    arg[0] = X + j * MK_NX; arg[1] = W + j * w_stride; arg[2] = U + j * u_stride; arg[3] = P;
     res[0] = MK_NTH ? TH + j * MK_NTH : 0;
     res[1] = FC + j * MK_NFC;
     res[2] = EUL + j * MK_NEUL;
@@ -114,7 +117,7 @@ def generate_source(stepper: CompiledStepper) -> str:
     Parameters
     ----------
     stepper : CompiledStepper
-        Its ``step``, ``outputs``, ``residual``, ``residual_report`` and (when not None) ``project`` functions
+        Its ``step_p``, ``outputs``, ``residual``, ``residual_report`` and (when not None) ``project`` functions
         are generated with ``casadi.CodeGenerator``; the driver exports ``murkit_advance`` and
         ``murkit_outputs``.
 
@@ -123,7 +126,7 @@ def generate_source(stepper: CompiledStepper) -> str:
     str
         The C source (compile with :func:`murkit.sim.codegen.cache.compile_library`).
     """
-    fns = [stepper.step, stepper.outputs, stepper.residual, stepper.residual_report]
+    fns = [stepper.step_p, stepper.outputs, stepper.residual, stepper.residual_report]
     if stepper.project is not None:
         fns.append(stepper.project)
     with tempfile.TemporaryDirectory(prefix="murkit-src-") as tmp:

@@ -27,7 +27,8 @@ from __future__ import annotations
 
 import pickle
 import time
-from dataclasses import dataclass, replace
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import casadi as ca
@@ -37,14 +38,22 @@ from murkit.backend import CASADI
 from murkit.dynamics.fossen import HydroTerms, damping_force, nu_dot_unconstrained, pose_rate
 from murkit.interrupt import checkpoint, phase, polled_interrupts
 from murkit.kinematics.rotations import R_from_quat, euler_from_quat
-from murkit.multibody.composite import RigidComponents, component_velocities
+from murkit.multibody.composite import RigidComponents
 from murkit.multibody.sparse import eliminate
 from murkit.multibody.weld_set import project_poses, tree_solver
 from murkit.multibody.welds import quick_residual as weld_quick_residual
 from murkit.multibody.welds import residuals as weld_residuals
 from murkit.propulsion.geometry import thruster_thrusts, wrench_from_thrusts
 from murkit.propulsion.supply import voltage_dependent
-from murkit.sim.codegen.composite_graph import composite_step
+from murkit.sim.codegen.composite_graph import composite_groups, composite_step
+from murkit.sim.codegen.parameters import (
+    TEMPLATES,
+    Lift,
+    kind_key,
+    lift_terms,
+    morphology_kind,
+    parameter_values,
+)
 from murkit.sim.integrators import renormalise_quaternions, rk4_step
 from murkit.sim.system import MorphologySystem
 
@@ -73,17 +82,22 @@ def _const(a: np.ndarray) -> Any:
     return ca.sparsify(ca.DM(np.asarray(a, dtype=float)))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class CompiledStepper:
-    """CasADi functions of one morphology (rebuilt when connections change).
+    """CasADi functions of one morphology kind, with the parameter values of one morphology.
+
+    The functions take the module parameters (and what follows from them: mass matrices, the matrices of the
+    spanning-tree elimination and of the composite bodies) as their last input ``P``
+    (:mod:`murkit.sim.codegen.parameters`), so one set of functions and one compiled library serve every
+    morphology of the same kind; :attr:`params` holds this morphology's values.
 
     Attributes
     ----------
-    step : casadi.Function
-        ``(X (13n), wrench (6n), pwm (n_thr)) -> X_next (13n)``: one RK4 step of ``dt`` with held commands,
-        quaternions renormalised when ``renormalise``.
+    step_p : casadi.Function
+        ``(X (13n), wrench (6n), pwm (n_in), P (n_p)) -> X_next (13n)``: one RK4 step of ``dt`` with held
+        commands, quaternions renormalised when ``renormalise``.
     outputs : casadi.Function
-        ``(X, wrench, pwm) -> (thrusts (n_thr), f_c (6n), euler (3n), residuals (4))`` at a state: thrusts,
+        ``(X, wrench, pwm, P) -> (thrusts (n_thr), f_c (6n), euler (3n), residuals (4))`` at a state: thrusts,
         constraint wrenches, roll-pitch-yaw of each module and the weld residuals of
         :meth:`MorphologySystem.residuals`.
     residual : casadi.Function
@@ -92,26 +106,31 @@ class CompiledStepper:
     residual_report : casadi.Function
         ``X -> (4,)``: the residuals of :meth:`MorphologySystem.residuals` (position m, angle rad, rates).
     project : casadi.Function or None
-        ``X -> X'``: drift projection of poses and velocities onto the welds, None where the dense fallback
-        applies (then the caller projects).
+        ``(X, P) -> X'``: drift projection of poses and velocities onto the welds, None where the dense
+        fallback applies (then the caller projects).
     dt : float
     n_thrusters : tuple of int
     n_modules : int
     expanded : bool
-        Whether ``step`` is one flat SX function.
+        Whether ``step_p`` is one flat SX function.
     build_time : float
-        Seconds spent building the graphs.
+        Seconds spent building the graphs (or reading the parameters of a kind already built).
     code_size : int
         Instructions of the scalar code that C generation emits (for the compile-time estimate).
     energy : bool
-        Whether ``step`` has the second output ``(3n,)``: the work of the thrusters, of the external wrenches
+        Whether ``step_p`` has the second output ``(3n,)``: the work of the thrusters, of the external wrenches
         and the dissipated energy of each module over the step, J (:mod:`murkit.sim.energy`).
     n_voltages : int
         Supply voltages (V) that follow the PWM in the command input ``pwm``, one per module with a
         voltage-dependent thrust map, in module order (:attr:`murkit.sim.inputs.HeldInputs.v_modules`).
+    params : (n_p,) array
+        This morphology's parameter vector ``P`` (empty for baked graphs).
+    kind : str
+        Hash of the morphology kind (:func:`murkit.sim.codegen.parameters.morphology_kind`); ``""`` for graphs
+        with the parameters baked in.
     """
 
-    step: Any
+    step_p: Any
     outputs: Any
     residual: Any
     residual_report: Any
@@ -124,25 +143,37 @@ class CompiledStepper:
     code_size: int = 0
     energy: bool = False
     n_voltages: int = 0
+    params: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    kind: str = ""
+
+    @property
+    def step(self) -> Callable[[Any, Any, Any], Any]:
+        """``(X, wrench, pwm) -> X_next[, work]``: :attr:`step_p` with this morphology's parameters."""
+        fn, P = self.step_p, self.params
+        return lambda X, W, U: fn(X, W, U, P)
 
 
-def _kind_key(system: MorphologySystem, i: int) -> bytes:
+def _baked_kind_key(system: MorphologySystem, i: int) -> bytes:
+    """Kind of module ``i`` when the parameters are baked: its values, thrusters and water model."""
     t = system.terms[i]
     parts = [np.asarray(a, dtype=float).tobytes() for a in (t.M, t.M_inv, t.D_L, t.D_Q, t.r_b, t.W, t.B)]
     water = pickle.dumps(t.water) if t.water is not None else b""
     return b"|".join(parts) + pickle.dumps(system.morphology.modules[i].thrusters) + water
 
 
-def _kind_function(system: MorphologySystem, i: int, energy: bool = False) -> Any:
-    """``(x (13), w (6)[, u (n_thr)[, v (1)]]) -> (xdot_free (13) = [pose_dot; nu_dot_u], thrusts[, power (3)])``.
+def _kind_function(system: MorphologySystem, i: int, energy: bool = False, mode: str = "symbolic") -> Any:
+    """``(x (13), w (6)[, u (n_thr)[, v (1)]], p) -> (xdot_free (13) = [pose_dot; nu_dot_u], thrusts[, power])``.
 
-    ``v`` is the module's supply voltage (V), an input where its thrusters have a voltage-dependent map.
+    ``v`` is the module's supply voltage (V), an input where its thrusters have a voltage-dependent map; ``p``
+    the module's lifted terms (:func:`murkit.sim.codegen.parameters.lift_terms`; empty when ``mode`` is
+    ``"baked"``).
 
     With ``energy`` the third output holds the powers of :mod:`murkit.sim.energy` (W): thrusters
     ``tau_thr . nu``, external ``w . nu`` and damping ``nu_r . D(nu_r) nu_r``.
     """
     mod = system.morphology.modules[i]
-    terms = casadi_terms(system.terms[i])
+    lift = Lift(mode)
+    terms = lift_terms(system.terms[i], lift)
     x = ca.SX.sym("x", 13)
     w = ca.SX.sym("w", 6)
     q, nu = x[3:7], x[7:13]
@@ -169,30 +200,40 @@ def _kind_function(system: MorphologySystem, i: int, energy: bool = False) -> An
         nu_r = nu - ca.vertcat(v_c_b, ca.DM.zeros(3))
         p_damp = ca.dot(nu_r, damping_force(CASADI, terms.D_L, terms.D_Q, nu_r))
         outs.append(ca.vertcat(p_thr, ca.dot(w, nu), p_damp))
-    return ca.Function(f"kind{i}", ins, outs, {"cse": True})
+    return ca.Function(f"kind{i}", [*ins, lift.vector()], outs, {"cse": True})
 
 
-def _projection_function(system: MorphologySystem) -> Any:
-    """``a_u (6n) -> a_c (6n)``: the body-form Udwadia–Kalaba projection (tree elimination, else dense P)."""
+def _projection_function(system: MorphologySystem, mode: str) -> tuple[Any, Lift]:
+    """``(a_u (6n), p) -> a_c (6n)``: the body-form Udwadia–Kalaba projection (tree elimination, else dense P).
+
+    With composite bodies, the composite solve in module coordinates, ``a_c,i = Ad_i nu_dot_c`` with
+    ``nu_dot_c = sum_i G_i a_u,i``. The constants are lifted in the order of
+    :func:`murkit.sim.codegen.parameters.lift_projection`.
+    """
     n = system.n
+    lift = Lift(mode)
     a_u = ca.SX.sym("a_u", 6 * n)
-    if not system.morphology.connections:
-        a_c: Any = a_u
+    comps = system.components
+    if comps is not None:
+        a_c = _composite_projection(comps, a_u, lift)
+    elif not system.morphology.connections:
+        a_c = a_u
     elif system.tree is not None:
         blocks = [a_u[6 * i : 6 * i + 6] for i in range(n)]
-        a_c = ca.vertcat(*eliminate(system.tree, blocks, mat=_const))
+        a_c = ca.vertcat(*eliminate(system.tree, blocks, mat=lift))
     else:
-        a_c = _const(system.P_body) @ a_u
-    return ca.Function("uk_projection", [a_u], [a_c], {"cse": True})
+        a_c = lift(system.P_body) @ a_u
+    return ca.Function("uk_projection", [a_u, lift.vector()], [a_c], {"cse": True}), lift
 
 
-def _composite_projection_function(comps: RigidComponents) -> Any:
-    """``a_u (6n) -> a_c (6n)``: the composite solve in module coordinates, ``a_c,i = Ad_i nu_dot_c``."""
-    n = len(comps.component)
-    a_u = ca.SX.sym("a_u", 6 * n)
-    a_c = component_velocities(CASADI, comps, a_u)
-    blocks = [_const(comps.Ad[i]) @ a_c[int(c)] for i, c in enumerate(comps.component)]
-    return ca.Function("composite_projection", [a_u], [ca.vertcat(*blocks)], {"cse": True})
+def _composite_projection(comps: RigidComponents, a_u: Any, lift: Lift) -> Any:
+    """``a_c,i = Ad_i sum_j G_j a_u,j`` over each component (:func:`murkit.multibody.composite.component_velocities`)."""
+    nu_c = []
+    for c in range(comps.n_components):
+        idx = comps.members(c)
+        rows = [6 * i + k for i in idx for k in range(6)]
+        nu_c.append(ca.horzcat(*[lift(comps.G[i]) for i in idx]) @ a_u[rows])
+    return ca.vertcat(*[_const(comps.Ad[i]) @ nu_c[int(c)] for i, c in enumerate(comps.component)])
 
 
 def _max(parts: list[Any]) -> Any:
@@ -233,41 +274,52 @@ def _residual_report_function(system: MorphologySystem) -> Any:
     return ca.Function("weld_report", [X], [_report_residuals(system, X)], {"cse": True})
 
 
-def _project_function(system: MorphologySystem) -> Any | None:
-    """``X -> X'``: one step of :func:`murkit.multibody.welds.project_poses`, then the velocity projection.
+def _mass_function(system: MorphologySystem, mode: str) -> tuple[Any, Lift]:
+    """``(da (6n), p) -> f_c = M_i da_i (6n)``: the constraint wrenches from the acceleration change."""
+    lift = Lift(mode)
+    da = ca.SX.sym("da", 6 * system.n)
+    f_c = ca.vertcat(*[lift(t.M) @ da[6 * i : 6 * i + 6] for i, t in enumerate(system.terms)])
+    return ca.Function("constraint_wrenches", [da, lift.vector()], [f_c], {"cse": True}), lift
+
+
+def _project_function(system: MorphologySystem, mode: str) -> tuple[Any | None, Lift]:
+    """``(X, p) -> X'``: one step of :func:`murkit.multibody.welds.project_poses`, then the velocity projection.
 
     The same step as :meth:`MorphologySystem.project_positions` (spec 02, "Drift"), by the spanning-tree
     elimination; None when the connections need the dense fallback (the caller projects then) and for the
-    composite rigid bodies (never projected).
+    composite rigid bodies (never projected). Constants lifted as in
+    :func:`murkit.sim.codegen.parameters.lift_drift`.
     """
+    lift = Lift(mode)
     tree = system.projection_tree
     if tree is None or system.tree is None or system.components is not None:
-        return None  # (composite rigid bodies are rebuilt on the welds every step: nothing to project)
+        return None, lift  # (composite rigid bodies are rebuilt on the welds every step: nothing to project)
     n = system.n
     X = ca.SX.sym("X", 13 * n)
     blocks = [X[13 * i : 13 * i + 13] for i in range(n)]
-    poses = project_poses(CASADI, system.welds, blocks, tree_solver(tree, n, mat=_const))
-    nu = eliminate(system.tree, [b[7:13] for b in blocks], mat=_const)
+    poses = project_poses(CASADI, system.welds, blocks, tree_solver(tree, n, mat=lift))
+    nu = eliminate(system.tree, [b[7:13] for b in blocks], mat=lift)
     X_new = ca.vertcat(*[ca.vertcat(p, q, v) for (p, q), v in zip(poses, nu, strict=True)])
-    return ca.Function("weld_project", [X], [X_new], {"cse": True})
+    return ca.Function("weld_project", [X, lift.vector()], [X_new], {"cse": True}), lift
 
 
 def _stage(
     Xs: Any,
-    W: Any,
-    U: Any,
+    inputs: tuple[Any, Any, list[Any]],
     kinds: dict[bytes, list[int]],
     kind_fns: dict[bytes, Any],
-    proj: Any,
+    proj: Callable[[Any], Any],
     n_thr: tuple[int, ...],
     energy: bool,
     v_col: dict[int, int],
 ) -> tuple[Any, Any, Any, Any]:
     """Stage derivative of the morphology: ``(xdot (13n), thrusts, a_c - a_u (6n), powers (3n or 0))``.
 
-    Each kind function is mapped over its modules; the unconstrained accelerations are projected onto the
-    welds by ``proj`` (the body-form Udwadia–Kalaba projection).
+    Each kind function is mapped over its modules (their parameter blocks side by side); the unconstrained
+    accelerations are projected onto the welds by ``proj`` (the body-form Udwadia–Kalaba projection).
+    ``inputs`` holds the wrenches (6n), the packed commands and each module's parameter block.
     """
+    W, U, Pk = inputs
     n = len(n_thr)
     u_off = np.concatenate([[0], np.cumsum(n_thr)]).astype(int)
     Xm = ca.reshape(Xs, 13, n)
@@ -283,6 +335,7 @@ def _stage(
             args.append(ca.reshape(U[rows], k, len(idx)))
             if idx[0] in v_col:
                 args.append(ca.reshape(U[[v_col[i] for i in idx]], 1, len(idx)))
+        args.append(ca.horzcat(*[Pk[i] for i in idx]))
         res = fn.map(len(idx), "serial")(*args) if len(idx) > 1 else fn(*args)
         y, th = res[0], res[1]
         outs.append(y)
@@ -309,32 +362,46 @@ def _stage(
     return xdot, thrusts, a_c - a_u, power
 
 
-def _outputs_function(system: MorphologySystem, X: Any, W: Any, U: Any, thrusts: Any, da: Any) -> Any:
-    """``(X, W, U) -> (thrusts, f_c = M (a_c - a_u), euler, residuals)`` of a recorded sample."""
-    f_c = ca.vertcat(*[ca.DM(t.M) @ da[6 * i : 6 * i + 6] for i, t in enumerate(system.terms)])
-    eul, res = _report_function(system)(X)
-    return ca.Function("outputs", [X, W, U], [thrusts, f_c, eul, res])
-
-
 def _module_step(
-    stage: Any, X: Any, W: Any, U: Any, n: int, dt: float, renormalise: bool, energy: bool
+    stage: Any, ins: tuple[Any, Any, Any, Any], n: int, dt: float, renormalise: bool, energy: bool
 ) -> list[Any]:
     """One RK4 step of the module states ``X`` (13n) with projected stage accelerations: ``[X_next[, work]]``."""
+    X, W, U, P = ins
     xdot0, _, _, power0 = stage(X)
-    xdot_fn = ca.Function("xdot", [X, W, U], [ca.vertcat(xdot0, power0) if energy else xdot0])
+    xdot_fn = ca.Function("xdot", [X, W, U, P], [ca.vertcat(xdot0, power0) if energy else xdot0])
     # one RK4 (murkit.sim.integrators) on [X; work]: the powers are integrated with the same weights
     Z = ca.vertcat(X, ca.MX.zeros(3 * n)) if energy else X
-    Z_next = rk4_step(lambda _t, z: xdot_fn(z[: 13 * n], W, U), 0.0, Z, dt)
+    Z_next = rk4_step(lambda _t, z: xdot_fn(z[: 13 * n], W, U, P), 0.0, Z, dt)
     X_next = Z_next[: 13 * n]
     if renormalise:
         X_next = renormalise_quaternions(CASADI, X_next, n)
     return [X_next, Z_next[13 * n :]] if energy else [X_next]
 
 
+def _groups_of(system: MorphologySystem) -> list[tuple[int, list[int]]]:
+    """The composite step's (component, modules) groups of a system (empty without composite bodies)."""
+    comps = system.components
+    if comps is None:
+        return []
+    kinds: dict[bytes, list[int]] = {}
+    for i in range(system.n):
+        kinds.setdefault(kind_key(system, i), []).append(i)
+    return [(c, mods) for c, _, mods in composite_groups(comps, kinds)]
+
+
 def build_stepper(
-    system: MorphologySystem, dt: float, *, renormalise: bool = True, energy: bool = False
+    system: MorphologySystem,
+    dt: float,
+    *,
+    renormalise: bool = True,
+    energy: bool = False,
+    baked: bool = False,
 ) -> CompiledStepper:
-    """Build the RK4 step of a morphology with body-form (constant) welds.
+    """The RK4 step of a morphology with body-form (constant) welds, its parameters as an input.
+
+    The graphs of a morphology kind are built once per process and kept
+    (:data:`murkit.sim.codegen.parameters.TEMPLATES`); a morphology of a kind already built costs only the
+    reading of its parameter vector.
 
     Parameters
     ----------
@@ -347,29 +414,84 @@ def build_stepper(
         Also integrate the powers of :mod:`murkit.sim.energy` over the step with the RK4 weights (a second
         output of ``step``: the work of the thrusters, of the external wrenches and the dissipated energy of
         each module during the step, (3n,) J).
+    baked : bool
+        Bake the parameters into the graphs as constants (murkit's code before issue 17.3: one library per
+        morphology; the reference of the tests). Such graphs are not kept.
     """
     start = time.perf_counter()
-    with polled_interrupts(), phase("graphs"):
-        stepper = _build(system, dt, renormalise, energy)
-    return replace(stepper, build_time=time.perf_counter() - start)
+    if baked:
+        with polled_interrupts(), phase("graphs"):
+            stepper = _build(system, dt, (renormalise, energy), "baked", np.zeros(0))
+        return replace(stepper, build_time=time.perf_counter() - start)
+    values, patterns = parameter_values(system, _groups_of)
+    kind = morphology_kind(system, dt, (renormalise, energy), patterns)
+    template = TEMPLATES.get(kind)
+    if template is None:
+        with polled_interrupts(), phase("graphs"):
+            template = replace(_build(system, dt, (renormalise, energy), "symbolic", values), kind=kind)
+        TEMPLATES.put(kind, template)
+    return replace(template, params=values, build_time=time.perf_counter() - start)
 
 
-def _build(system: MorphologySystem, dt: float, renormalise: bool, energy: bool) -> CompiledStepper:
+def _layout(
+    P: Any, lengths: list[int], sections: list[int], n_g: int
+) -> tuple[list[Any], list[Any], list[Any]]:
+    """Slices of ``P``: each module's kind block, the sections (masses, projection, drift), the ``G_i`` blocks."""
+    off, blocks, parts = 0, [], []
+    for L in lengths:
+        blocks.append(P[off : off + L])
+        off += L
+    for L in sections:
+        parts.append(P[off : off + L])
+        off += L
+    G = [ca.reshape(P[off + 36 * j : off + 36 * j + 36], 6, 6) for j in range(n_g)]
+    return blocks, parts, G
+
+
+def _check_layout(values: np.ndarray, lifts: list[Lift], offsets: list[int]) -> None:
+    """The builder's lifted values equal :func:`parameter_values` at their offsets (the two stay in step)."""
+    for lift, off in zip(lifts, offsets, strict=True):
+        v = lift.concatenated()
+        if not np.array_equal(values[off : off + v.size], v):
+            raise RuntimeError("internal: the parameter layout of the graphs and of parameter_values differ")
+
+
+def _build(
+    system: MorphologySystem, dt: float, flags: tuple[bool, bool], mode: str, values: np.ndarray
+) -> CompiledStepper:
     """The graphs of :func:`build_stepper`, a signal checkpoint after each step of the build."""
+    renormalise, energy = flags
     mods = system.morphology.modules
     n = len(mods)
     n_thr = tuple(len(m.thrusters) for m in mods)
     u_off = np.concatenate([[0], np.cumsum(n_thr)]).astype(int)
+    key_of = _baked_kind_key if mode == "baked" else kind_key
     kinds: dict[bytes, list[int]] = {}
     for i in range(n):
-        kinds.setdefault(_kind_key(system, i), []).append(i)
+        kinds.setdefault(key_of(system, i), []).append(i)
     kind_fns = {}
     for key, idx in kinds.items():
-        kind_fns[key] = _kind_function(system, idx[0], energy)
+        kind_fns[key] = _kind_function(system, idx[0], energy, mode)
         checkpoint()
     comps = system.components
-    proj = _projection_function(system) if comps is None else _composite_projection_function(comps)
+    proj, proj_lift = _projection_function(system, mode)
+    fc, fc_lift = _mass_function(system, mode)
+    project, drift_lift = _project_function(system, mode)
     checkpoint()
+    groups = composite_groups(comps, kinds) if comps is not None else []
+    n_g = (sum(len(m) for _, _, m in groups) + n) if comps is not None and mode != "baked" else 0
+    kind_of = {i: key for key, idx in kinds.items() for i in idx}
+    lengths = [kind_fns[kind_of[i]].numel_in(kind_fns[kind_of[i]].n_in() - 1) for i in range(n)]
+    sections = [fc_lift.size, proj_lift.size, drift_lift.size]
+    P = ca.MX.sym("params", sum(lengths) + sum(sections) + 36 * n_g)
+    Pk, (P_fc, P_proj, P_drift), G = _layout(P, lengths, sections, n_g)
+    if mode != "baked":
+        offs = np.cumsum([0, *lengths, *sections]).tolist()
+        reps = [Lift("numeric") for _ in kinds]
+        for lift, idx in zip(reps, kinds.values(), strict=True):
+            lift_terms(system.terms[idx[0]], lift)
+        _check_layout(values, [*reps, fc_lift, proj_lift, drift_lift],
+                      [offs[idx[0]] for idx in kinds.values()] + offs[n : n + 3])  # fmt: skip
 
     v_mods = [i for i in range(n) if voltage_dependent(mods[i].thrusters)]
     v_col = {i: int(u_off[-1]) + k for k, i in enumerate(v_mods)}
@@ -378,28 +500,33 @@ def _build(system: MorphologySystem, dt: float, renormalise: bool, energy: bool)
     U = ca.MX.sym("pwm", int(u_off[-1]) + len(v_mods))
 
     def stage(Xs: Any) -> tuple[Any, Any, Any, Any]:
-        return _stage(Xs, W, U, kinds, kind_fns, proj, n_thr, energy, v_col)
+        return _stage(Xs, (W, U, Pk), kinds, kind_fns, lambda a: proj(a, P_proj), n_thr, energy, v_col)
 
     if comps is None:
-        step_outs = _module_step(stage, X, W, U, n, dt, renormalise, energy)
+        step_outs = _module_step(stage, (X, W, U, P), n, dt, renormalise, energy)
     else:
         opts = (dt, system.gamma, renormalise, energy)
-        step_outs = composite_step(comps, kinds, kind_fns, n_thr, (X, W, U), opts, EXPAND_LIMIT, v_col)
+        Gs = G if mode != "baked" else [ca.DM(comps.G[i]) for _, _, m in groups for i in m] + [
+            ca.DM(comps.G[i]) for c in range(comps.n_components) for i in comps.members(c)
+        ]
+        step_outs = composite_step(
+            comps, kinds, kind_fns, n_thr, (X, W, U, P), opts, EXPAND_LIMIT, v_col, (Pk, Gs)
+        )
     checkpoint()
-    step = ca.Function("rk4_step", [X, W, U], step_outs)
+    step = ca.Function("rk4_step", [X, W, U, P], step_outs)
     checkpoint()
     _, thrusts, da, _ = stage(X)
-    outputs = _outputs_function(system, X, W, U, thrusts, da)
+    eul, res = _report_function(system)(X)
+    outputs = ca.Function("outputs", [X, W, U, P], [thrusts, fc(da, P_fc), eul, res])
     checkpoint()
     estimate = 4 * (
         sum(kind_fns[key].n_instructions() * len(idx) for key, idx in kinds.items()) + proj.n_instructions()
     )
     expanded = estimate <= EXPAND_LIMIT
-    residual, report, project = (
-        _residual_function(system),
-        _residual_report_function(system),
-        _project_function(system),
-    )
+    residual, report = _residual_function(system), _residual_report_function(system)
+    if project is not None:
+        project = ca.Function("weld_project", [X, P], [project(X, P_drift)])
+        project = project.expand()
     checkpoint()
     extra = sum(f.n_instructions() for f in (residual, report, project) if f is not None)
     if expanded:
@@ -411,7 +538,7 @@ def _build(system: MorphologySystem, dt: float, renormalise: bool, energy: bool)
     else:
         code_size = sum(f.n_instructions() for f in kind_fns.values()) + 2 * proj.n_instructions() + 2 * extra
     return CompiledStepper(
-        step=step,
+        step_p=step,
         outputs=outputs,
         residual=residual,
         residual_report=report,

@@ -5,7 +5,9 @@ residuals every ``check_every`` steps and projects (or stops where the caller pr
 non-finite state: in C through ``murkit_advance`` (:mod:`murkit.sim.codegen.driver`), in the virtual machine
 through the one Python loop :func:`murkit.sim.stepping.advance_steps`. With ``codegen="auto"`` it loads the
 library from the cache when one is there and otherwise compiles when the run pays for it
-(:mod:`murkit.sim.codegen.policy`). C generation runs inside :func:`murkit.interrupt.polled_interrupts`, and
+(:mod:`murkit.sim.codegen.policy`). The library of a morphology kind takes the parameters as an input, so its
+C source is generated once per kind in a process and a library once loaded serves every runner of that kind
+(the sweep's samples). C generation runs inside :func:`murkit.interrupt.polled_interrupts`, and
 the compiler child is stopped on a SIGINT/SIGTERM (:mod:`murkit.sim.codegen.cache`): the run then goes on in
 the virtual machine to the end of its chunk, where the signal is raised.
 """
@@ -17,6 +19,8 @@ import time
 import warnings
 from dataclasses import dataclass, field
 from typing import Any
+
+from pathlib import Path
 
 import numpy as np
 
@@ -36,6 +40,11 @@ from murkit.sim.codegen.graph import CompiledStepper
 from murkit.sim.stepping import advance_steps
 
 CODEGEN_MODES = ("auto", "always", "never")
+
+_SOURCES: dict[str, str] = {}
+"""C source of each morphology kind generated in this process (:attr:`CompiledStepper.kind`)."""
+_LIBRARIES: dict[str, CLibrary] = {}
+"""The libraries loaded in this process, by path (loaded once: ``dlopen`` would return the same one)."""
 ENGINES = ("numpy", "vm", "c")
 """Engine names of :func:`engine_summary`: the NumPy reference, CasADi's virtual machine, compiled C."""
 
@@ -106,6 +115,7 @@ class StepRunner:
             np.zeros(13 * n),
         )
         b["r"], b["info"] = np.zeros(4), np.zeros(6)
+        b["P"] = np.array(st.params, dtype=float) if st.params.size else np.zeros(1)
         b["X0"], b["W"], b["U"] = (
             np.zeros(13 * n),
             np.zeros((chunk_max, 6 * n)),
@@ -114,7 +124,7 @@ class StepRunner:
         self.out = np.zeros((chunk_max, 13 * n))
         self.energy_out = np.zeros((chunk_max, 3 * n))
         b["e"] = np.zeros(3 * n)
-        self._p = {key: ptr(b[key]) for key in ("X0", "W", "U", "info")} | {
+        self._p = {key: ptr(b[key]) for key in ("X0", "W", "U", "info", "P")} | {
             "out": ptr(self.out),
             "energy": ptr(self.energy_out),
         }
@@ -135,13 +145,14 @@ class StepRunner:
             keep.append(buf)
             b[name] = trigger
 
-        cmd = [b["x"], b["w"], b["u"][:n_in]]
-        bind(st.step, cmd, [b["xn"], b["e"]] if st.energy else [b["xn"]], "step")
+        P = b["P"][: st.params.size]
+        cmd = [b["x"], b["w"], b["u"][:n_in], P]
+        bind(st.step_p, cmd, [b["xn"], b["e"]] if st.energy else [b["xn"]], "step")
         bind(st.residual, [b["xn"]], [b["r"]], "resid")
         bind(st.outputs, cmd, [b["th"][:n_u], b["fc"], b["eul"], b["res4"]], "out")
         bind(st.residual_report, [b["xn"]], [b["res4"]], "report")
         if st.project is not None:
-            bind(st.project, [b["x"]], [b["xn"]], "project")
+            bind(st.project, [b["x"], P], [b["xn"]], "project")
         b["keep"] = keep
         if self.codegen == "always":
             self.compile()
@@ -158,8 +169,14 @@ class StepRunner:
     def _generated(self) -> str:
         """The C source (generated once; C++ work, so signals are polled around it)."""
         if self._source is None:
+            kind = self.stepper.kind
+            if kind and kind in _SOURCES:
+                self._source = _SOURCES[kind]
+                return self._source
             with polled_interrupts(), phase("codegen"):
                 self._source = generate_source(self.stepper)
+            if kind:
+                _SOURCES[kind] = self._source
         return self._source
 
     def load_cached(self) -> bool:
@@ -173,7 +190,7 @@ class StepRunner:
             path = cached_library(self._generated(), compiler)
             if path is None:
                 return False
-            self._lib = CLibrary(path)
+            self._lib = _load(path)
         except OSError:
             return False
         self.mode, self.cache_hit = "c", True
@@ -202,7 +219,7 @@ class StepRunner:
             if pending_signal() is not None:  # inside a deferred block: the run ends at its end
                 return False
             path, seconds = compile_library(source, compiler)
-            self._lib = CLibrary(path)
+            self._lib = _load(path)
         except CompileInterrupted:
             return False
         except (OSError, subprocess.SubprocessError) as err:
@@ -281,7 +298,7 @@ class StepRunner:
             us = 0 if U.ndim == 1 else b["U"].shape[1]
             done = self._lib.advance(
                 p["X0"], p["W"], ws, p["U"], us, k, check_every, check_offset, tol, p["out"], p["info"],
-                p["energy"],
+                p["energy"], p["P"],
             )  # fmt: skip
             if done < 0:
                 raise SolverError(
@@ -337,13 +354,13 @@ class StepRunner:
         EUL, RES = np.zeros((m, 3 * n)), np.zeros((m, 4))
         if m == 0:
             return TH, FC, EUL, RES
-        b = self._bufs
+        b, p = self._bufs, self._p
         if self._lib is not None:
             Xc, Wc = np.ascontiguousarray(X), np.ascontiguousarray(W)
             Uc = np.ascontiguousarray(U) if n_in else b["u"]
             flag = self._lib.outputs(
                 ptr(Xc), ptr(Wc), Wc.shape[1], ptr(Uc), n_in, m, ptr(TH) if n_u else ptr(b["th"]), ptr(FC),
-                ptr(EUL), ptr(RES),
+                ptr(EUL), ptr(RES), p["P"],
             )  # fmt: skip
             if flag:
                 raise SolverError(
@@ -363,6 +380,15 @@ class StepRunner:
             RES[j] = b["res4"]
         self.vm_time += time.perf_counter() - start
         return TH, FC, EUL, RES
+
+
+def _load(path: Path) -> CLibrary:
+    """The library at ``path``, loaded (and checked, :class:`CLibrary`) once per process."""
+    key = str(path)
+    lib = _LIBRARIES.get(key)
+    if lib is None:
+        lib = _LIBRARIES[key] = CLibrary(path)
+    return lib
 
 
 class _VmKernel:
