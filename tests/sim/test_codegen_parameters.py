@@ -113,7 +113,9 @@ def test_simulation_with_drawn_parameters_equals_the_numpy_reference(backend):
     values a sweep draws) follows the NumPy engine; the compiled run uses the parameterised library."""
     mor, X = bluerov_pair(mass_scale=1.07, damping_x=7.5)
     pwm = {
-        "A": ModuleInput(pwm_times=np.array([0.0]), pwm_values=np.array([[1600, 1550, 1450, 1400, 1500, 1500]])),
+        "A": ModuleInput(
+            pwm_times=np.array([0.0]), pwm_values=np.array([[1600, 1550, 1450, 1400, 1500, 1500]])
+        ),
         "B": ModuleInput(pwm_times=np.array([0.0]), pwm_values=np.array([[1580.0] * 6])),
     }
     runs = {}
@@ -139,7 +141,9 @@ def test_a_kind_is_built_once_and_its_source_does_not_hold_the_parameters():
     assert baked[0] != baked[1]  # the old path: one source (one library) per parameter set
     # another structure is another kind: no thrusters on B, or a coefficient that is zero (a structural zero
     # of the lifted constant: the preset's surge damping X_u is 0)
-    assert build_stepper(MorphologySystem(morphology=bluerov_pair()[0], env=Environment()), 0.01).kind != a.kind
+    assert (
+        build_stepper(MorphologySystem(morphology=bluerov_pair()[0], env=Environment()), 0.01).kind != a.kind
+    )
     mods = (s1.morphology.modules[0], dataclasses.replace(s1.morphology.modules[1], thrusters=()))
     s3 = MorphologySystem(morphology=Morphology(modules=mods, connections=s1.morphology.connections),
                           env=Environment())  # fmt: skip
@@ -171,6 +175,7 @@ def test_parameter_vector_follows_the_lifted_constants():
 def test_free_module_without_thrusters_has_its_mass_as_parameter():
     """A single free module: one kind function, its terms in P; doubling the mass halves the acceleration under
     the same wrench (Newton's second law with the mass matrix M = m I + M_A, no added mass here)."""
+
     def step_of(mass):
         p = ModuleParams(mass=mass, inertia=np.diag([0.2, 0.3, 0.4]))
         mor = Morphology(modules=(Module(name="m", params=p),))

@@ -51,7 +51,9 @@ def contribution_function(kind: Any, n_thr: int, energy: bool, voltage: bool = F
     return ca.Function("contribution", [z, w, *u, p, t, q, Ad, G], outs, {"cse": True})
 
 
-def composite_groups(comps: RigidComponents, kinds: dict[bytes, list[int]]) -> list[tuple[int, bytes, list[int]]]:
+def composite_groups(
+    comps: RigidComponents, kinds: dict[bytes, list[int]]
+) -> list[tuple[int, bytes, list[int]]]:
     """``(component, kind, modules)`` for every kind present in every component, in component order.
 
     Parameters
@@ -75,7 +77,7 @@ def composite_step(
     kinds: dict[bytes, list[int]],
     kind_fns: dict[bytes, Any],
     n_thr: tuple[int, ...],
-    inputs: tuple[Any, Any, Any],
+    inputs: tuple[Any, Any, Any, Any],
     options: tuple[float, float, bool, bool],
     expand_limit: int = 0,
     v_col: dict[int, int] | None = None,

@@ -506,9 +506,12 @@ def _build(
         step_outs = _module_step(stage, (X, W, U, P), n, dt, renormalise, energy)
     else:
         opts = (dt, system.gamma, renormalise, energy)
-        Gs = G if mode != "baked" else [ca.DM(comps.G[i]) for _, _, m in groups for i in m] + [
-            ca.DM(comps.G[i]) for c in range(comps.n_components) for i in comps.members(c)
-        ]
+        Gs = (
+            G
+            if mode != "baked"
+            else [ca.DM(comps.G[i]) for _, _, m in groups for i in m]
+            + [ca.DM(comps.G[i]) for c in range(comps.n_components) for i in comps.members(c)]
+        )
         step_outs = composite_step(
             comps, kinds, kind_fns, n_thr, (X, W, U, P), opts, EXPAND_LIMIT, v_col, (Pk, Gs)
         )

@@ -18,9 +18,8 @@ import subprocess
 import time
 import warnings
 from dataclasses import dataclass, field
-from typing import Any
-
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
