@@ -2,7 +2,8 @@
 
 - :mod:`murkit.sweep.uncertainty`: the ``uncertainties:`` section (schema, validation), seeds and draws;
 - :mod:`murkit.sweep.plan`: the nominal scenario and each sample's scenario;
-- :mod:`murkit.sweep.runner`: one sample per Dask task, per-sample files, resume;
+- :mod:`murkit.sweep.sample`: what a worker runs (one sample, a batch of samples in one task);
+- :mod:`murkit.sweep.runner`: batches of samples as Dask tasks, per-sample files, resume;
 - :mod:`murkit.sweep.aggregate`: percentile bands, end metrics, summary.
 
 Dask is imported only inside the functions that use it.
@@ -11,8 +12,6 @@ Dask is imported only inside the functions that use it.
 from murkit.sweep.aggregate import PERCENTILES, aggregate, percentile_bands, time_grid
 from murkit.sweep.plan import SweepPlan, load_sweep, plan_from_dict, sample_document, sample_scenario
 from murkit.sweep.runner import (
-    SampleJob,
-    SampleOutcome,
     SweepRun,
     resume_folder,
     run_sample,
@@ -20,6 +19,7 @@ from murkit.sweep.runner import (
     start_folder,
     sweep_client,
 )
+from murkit.sweep.sample import SampleJob, SampleOutcome, run_batch
 from murkit.sweep.uncertainty import (
     Metric,
     SweepSpec,
@@ -45,6 +45,7 @@ __all__ = [
     "percentile_bands",
     "plan_from_dict",
     "resume_folder",
+    "run_batch",
     "run_sample",
     "run_sweep",
     "sample_document",

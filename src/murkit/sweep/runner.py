@@ -1,4 +1,4 @@
-"""Running a sweep on Dask: one whole sample per task, results written per sample as they finish.
+"""Running a sweep on Dask: batches of whole samples per task, results written per sample as they finish.
 
 Layout of a sweep folder::
 
@@ -8,9 +8,13 @@ Layout of a sweep folder::
     bands.csv, metrics.csv, summary.json, figures/, report.html    the aggregate (murkit.sweep.aggregate)
 
 The client builds each sample's scenario (:func:`murkit.sweep.plan.sample_scenario`) and submits
-:func:`run_sample` with a picklable :class:`SampleJob`, keeping a few tasks per worker in flight; as each task
-completes (``dask.distributed.as_completed``) the client writes that sample's two files atomically, the JSON
-last, so a sample counts as finished exactly when its JSON exists. A crash or Ctrl-C therefore loses only the
+:func:`run_batch` with a few picklable :class:`SampleJob` (:func:`batch_size` of them), keeping a few tasks per
+worker in flight; as each task completes (``dask.distributed.as_completed``) the client writes each of its
+samples' two files atomically, the JSON last, so a sample counts as finished exactly when its JSON exists.
+Samples of one morphology kind share the graphs built once per worker process and one compiled library (module
+parameters are an input of the generated code, decision 021); before the first submission the client compiles
+that library when the whole sweep pays for it (:func:`prepare_library`), so every worker steps in C from its
+first sample. A crash or Ctrl-C therefore loses only the
 samples in flight, and ``--resume`` runs what is missing. A sample that fails numerically (``SolverError``, a
 non-finite state, a drawn value the loader refuses) is recorded as failed with its message; a task lost to
 the cluster (a killed worker, a lost connection) is not written, so a resume runs it again.
@@ -24,25 +28,22 @@ import json
 import time
 import uuid
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from murkit import __version__
-from murkit.assembly.controller import ControllerConfig
-from murkit.assembly.thruster_faults import ThrusterFault
 from murkit.errors import MurkitInputError
 from murkit.interrupt import deferred_interrupts, exit_status
-from murkit.multibody.morphology import Morphology
-from murkit.params.vehicle import Environment
 from murkit.results import RunFolder, prepare_out_dir, read_csv, write_csv, write_json
-from murkit.sim.inputs import ModuleInput
-from murkit.sim.simulation import Event, SimOptions
 from murkit.sweep.cluster import sweep_client as sweep_client  # re-exported (murkit.sweep, the CLI)
 from murkit.sweep.plan import SweepPlan, sample_scenario
-from murkit.sweep.uncertainty import Metric, draw_values
+from murkit.sweep.sample import SampleJob, SampleOutcome, prepare_library, run_batch
+from murkit.sweep.sample import run_sample as run_sample  # re-exported (murkit.sweep, the tests)
+from murkit.sweep.uncertainty import draw_values
 
 MANIFEST = "sweep.json"
 """File in a sweep folder that records what the folder was started from."""
@@ -50,142 +51,25 @@ SAMPLES_DIR = "samples"
 FORMAT_VERSION = 1
 TASKS_PER_WORKER = 2
 """Tasks kept in flight per worker thread (one running, one queued, so a worker never waits for the client)."""
+WRITER_THREADS = 8
+"""Threads writing a finished batch's sample files (each file is synced to disk: the waits overlap)."""
+BATCH_MAX = 16
+"""Most samples per task (a task lost to the cluster loses its batch; a resume runs it again)."""
+BATCHES_PER_WORKER = 4
+"""Batches per worker thread at least, where there are samples enough (so the load stays balanced)."""
 
 
-@dataclass(frozen=True, kw_only=True, slots=True)
-class SampleJob:
-    """One sample, as sent to a worker (picklable; needs no files on the worker).
-
-    Attributes
-    ----------
-    index : int
-        Sample index k.
-    name : str
-        Scenario name.
-    morphology, X0, env, inputs, events, options, duration
-        The sample's scenario (see :class:`murkit.scenario.morphology.MorphologyScenario`).
-    signals : tuple of str
-        Trajectory columns the sample keeps.
-    metrics : tuple of Metric
-        End metrics to compute.
-    controller : ControllerConfig or None
-        Closed loop: the assembly controller's configuration (None: open loop).
-    faults : tuple of ThrusterFault
-        Thruster faults injected between the controller and the thrusters.
-    model : Morphology or None
-        The nominal morphology the controller is designed for (its modules' parameters; the sample's plant is
-        ``morphology``).
-    """
-
-    index: int
-    name: str
-    morphology: Morphology
-    X0: np.ndarray
-    env: Environment
-    inputs: Mapping[str, ModuleInput]
-    events: tuple[Event, ...]
-    options: SimOptions
-    duration: float
-    signals: tuple[str, ...]
-    metrics: tuple[Metric, ...]
-    controller: ControllerConfig | None = None
-    faults: tuple[ThrusterFault, ...] = ()
-    model: Morphology | None = None
-
-
-@dataclass(frozen=True, kw_only=True, slots=True)
-class SampleOutcome:
-    """What one sample produced.
-
-    Attributes
-    ----------
-    index : int
-    status : ``"done"`` or ``"failed"``
-    message : str or None
-        Why it failed.
-    columns : tuple of str
-        ``t`` then the kept signals.
-    data : (k, len(columns)) array
-        Trajectory subset (up to the failure for a failed sample; may have no rows).
-    metrics : dict of str to float
-        End metrics (empty for a failed sample).
-    wall_time : float
-        Seconds the worker spent on it.
-    steps : int
-        Integration steps taken.
-    """
-
-    index: int
-    status: str
-    message: str | None
-    columns: tuple[str, ...]
-    data: np.ndarray
-    metrics: dict[str, float] = field(default_factory=dict)
-    wall_time: float = 0.0
-    steps: int = 0
-
-
-def run_sample(job: SampleJob) -> SampleOutcome:
-    """Simulate one sample (the task each worker runs); never raises for a numerical failure.
+def batch_size(n_todo: int, workers: int) -> int:
+    """Samples per task: up to :data:`BATCH_MAX`, at least :data:`BATCHES_PER_WORKER` batches per worker.
 
     Parameters
     ----------
-    job : SampleJob
-
-    Returns
-    -------
-    SampleOutcome
-        ``"done"`` with the kept signals and end metrics, or ``"failed"`` with the error's type and message
-        (``SolverError``, non-finite states, linear-algebra and CasADi errors...) and the rows recorded so far.
+    n_todo : int
+        Samples to run.
+    workers : int
+        Worker threads of the cluster.
     """
-    from murkit.sim.simulation import Simulation
-
-    start = time.perf_counter()
-    columns = ("t", *job.signals)
-    sim = None
-    try:
-        sim = Simulation(job.morphology, job.X0, env=job.env, inputs=job.inputs, options=job.options)
-        for ev in job.events:
-            sim.schedule(ev)
-        if job.controller is not None:
-            from murkit.assembly.controller import AssemblyController
-            from murkit.assembly.thruster_faults import FaultInjector
-
-            injector = FaultInjector(job.faults, job.morphology, rho=job.env.rho) if job.faults else None
-            sim.set_controller(
-                AssemblyController(job.controller, faults=injector, model=job.model), job.controller.period
-            )
-        sim.run_until(job.duration)
-    except Exception as err:  # a sample's failure is a result, not a crash of the sweep
-        data = np.zeros((0, len(columns)))
-        steps = 0
-        if sim is not None:
-            traj = sim.trajectory(job.name)
-            data = np.column_stack([traj.column(c) for c in columns]) if traj.data.shape[0] else data
-            steps = traj.steps
-        return SampleOutcome(
-            index=job.index,
-            status="failed",
-            message=f"{type(err).__name__}: {err}",
-            columns=columns,
-            data=data,
-            wall_time=time.perf_counter() - start,
-            steps=steps,
-        )
-    traj = sim.trajectory(job.name)
-    t = traj.t
-    metrics = {m.name: m.evaluate(t, traj.column(m.signal)) for m in job.metrics}
-    data = np.column_stack([traj.column(c) for c in columns])
-    return SampleOutcome(
-        index=job.index,
-        status="done",
-        message=None,
-        columns=columns,
-        data=data,
-        metrics=metrics,
-        wall_time=time.perf_counter() - start,
-        steps=traj.steps,
-    )
+    return max(1, min(BATCH_MAX, n_todo // max(1, BATCHES_PER_WORKER * max(workers, 1))))
 
 
 # --- the sweep folder ----------------------------------------------------------------------------------------
@@ -480,6 +364,10 @@ def _lost_reason(future: Any) -> str:
 def run_sweep(plan: SweepPlan, out: Path, n_samples: int, client: Any, *, progress: Any = None) -> SweepRun:
     """Run the samples of ``range(n_samples)`` that the folder does not hold yet, writing each as it finishes.
 
+    The samples go to the cluster in batches of :func:`batch_size` (one task each,
+    :func:`murkit.sweep.sample.run_batch`); before the first, the client compiles the sweep's library when the
+    sweep pays for it (:func:`murkit.sweep.sample.prepare_library`).
+
     Parameters
     ----------
     plan : SweepPlan
@@ -500,80 +388,125 @@ def run_sweep(plan: SweepPlan, out: Path, n_samples: int, client: Any, *, progre
     before = finished_samples(out, n_samples)
     if progress is not None and before:
         progress.update(len(before))
-    todo = iter([k for k in range(n_samples) if k not in before])
+    todo = [k for k in range(n_samples) if k not in before]
     workers = int(sum(client.nthreads().values()))
-    window = max(1, TASKS_PER_WORKER * max(workers, 1))
-    token = uuid.uuid4().hex[:8]
-    pending: dict[Any, tuple[int, dict[str, float]]] = {}
-    done = failed = lost = 0
-    lost_messages: list[str] = []
-    status = "completed"
-    signum: int | None = None
     start = time.perf_counter()
-    completed = dd.as_completed()
-
-    def finish(outcome: SampleOutcome, values: Mapping[str, float]) -> None:
-        nonlocal done, failed
-        with deferred_interrupts():  # a sample's record and trajectory are written together
-            write_sample(out, plan, outcome, values)
-        if outcome.status == "done":
-            done += 1
-        else:
-            failed += 1
-        if progress is not None:
-            progress.update(1)
-
-    def submit_more() -> None:
-        while len(pending) < window:
-            k = next(todo, None)
-            if k is None:
-                return
-            values, job = _job(plan, k)
-            if isinstance(job, SampleOutcome):
-                finish(job, values)
-                continue
-            future = client.submit(run_sample, job, key=f"murkit-sweep-{token}-{k:05d}", pure=False)
-            pending[future] = (k, values)
-            completed.add(future)
-
-    try:
-        submit_more()
-        for future in completed:
-            k, values = pending.pop(future)
-            if future.status == "finished":
-                outcome, message = _finished_result(future, k)
-                if message is not None:
-                    lost_messages.append(message)
-                if isinstance(outcome, SampleOutcome):
-                    finish(outcome, values)
-                else:
-                    lost += 1
-            else:
-                lost += 1
-                reason = _lost_reason(future)
-                if len(lost_messages) < 5:
-                    lost_messages.append(f"sample {k} lost ({future.status}): {reason}")
-            future.release()
-            submit_more()
-    except KeyboardInterrupt as err:
-        status = "interrupted"
-        signum = exit_status(err) - 128
-        with contextlib.suppress(Exception):
-            client.cancel(list(pending))
-    if status != "interrupted" and lost:
+    with ThreadPoolExecutor(WRITER_THREADS) as writer:
+        batches = _Batches(plan, out, todo, (client, dd.as_completed(), writer), workers, progress)
+        status, signum = batches.run()
+    if status != "interrupted" and batches.lost:
         status = "incomplete"
     return SweepRun(
         samples=n_samples,
         finished_before=len(before),
-        done=done,
-        failed=failed,
-        lost=lost,
+        done=batches.done,
+        failed=batches.failed,
+        lost=batches.lost,
         status=status,
         wall_time=time.perf_counter() - start,
         workers=workers,
-        lost_messages=tuple(lost_messages),
+        lost_messages=tuple(batches.lost_messages),
         signal=signum,
     )
+
+
+class _Batches:
+    """The client's loop of :func:`run_sweep`: submit batches, write each finished batch's samples."""
+
+    def __init__(
+        self,
+        plan: SweepPlan,
+        out: Path,
+        todo: list[int],
+        tools: tuple[Any, Any, ThreadPoolExecutor],
+        workers: int,
+        progress: Any,
+    ) -> None:
+        self.plan, self.out, self.progress = plan, out, progress
+        self.client, self.completed, self.writer = tools
+        self.n_todo = len(todo)
+        self.todo = iter(todo)
+        self.size = batch_size(len(todo), workers)
+        self.window = max(1, TASKS_PER_WORKER * max(workers, 1))
+        self.token = uuid.uuid4().hex[:8]
+        self.pending: dict[Any, list[tuple[int, dict[str, float]]]] = {}
+        self.done = self.failed = self.lost = 0
+        self.lost_messages: list[str] = []
+        self.prepared = False
+
+    def finish(self, pairs: list[tuple[SampleOutcome, Mapping[str, float]]]) -> None:
+        """Write the samples' files (in threads: each file is synced) and count them."""
+        with deferred_interrupts():  # a sample's record and trajectory are written together
+            list(self.writer.map(lambda p: write_sample(self.out, self.plan, p[0], p[1]), pairs))
+        for outcome, _ in pairs:
+            if outcome.status == "done":
+                self.done += 1
+            else:
+                self.failed += 1
+            if self.progress is not None:
+                self.progress.update(1)
+
+    def submit_more(self) -> None:
+        """Submit batches until :attr:`window` are in flight or no sample is left."""
+        while len(self.pending) < self.window:
+            batch: list[tuple[int, dict[str, float], SampleJob]] = []
+            refused: list[tuple[SampleOutcome, Mapping[str, float]]] = []
+            k: int | None = -1
+            while len(batch) < self.size:
+                k = next(self.todo, None)
+                if k is None:
+                    break
+                values, job = _job(self.plan, k)
+                if isinstance(job, SampleOutcome):
+                    refused.append((job, values))
+                else:
+                    batch.append((k, values, job))
+            if refused:
+                self.finish(refused)
+            if batch:
+                if not self.prepared:
+                    self.prepared = True
+                    prepare_library(batch[0][2], self.n_todo)
+                jobs = tuple(job for _, _, job in batch)
+                key = f"murkit-sweep-{self.token}-{batch[0][0]:05d}"
+                future = self.client.submit(run_batch, jobs, key=key, pure=False)
+                self.pending[future] = [(k, v) for k, v, _ in batch]
+                self.completed.add(future)
+            if k is None:
+                return
+
+    def collect(self, future: Any) -> None:
+        """Write a finished batch's samples, or count them lost (with the first few reasons)."""
+        items = self.pending.pop(future)
+        first = items[0][0]
+        if future.status == "finished":
+            result, message = _finished_result(future, first)
+            if message is not None:
+                self.lost_messages.append(message)
+            if isinstance(result, tuple) and len(result) == len(items):
+                self.finish([(o, v) for o, (_, v) in zip(result, items, strict=True)])
+            else:
+                self.lost += len(items)
+        else:
+            self.lost += len(items)
+            reason = _lost_reason(future)
+            if len(self.lost_messages) < 5:
+                which = f"sample {first}" if len(items) == 1 else f"samples {first}..{items[-1][0]}"
+                self.lost_messages.append(f"{which} lost ({future.status}): {reason}")
+        future.release()
+
+    def run(self) -> tuple[str, int | None]:
+        """Submit, collect and write until every sample is done; the status and the interrupting signal."""
+        try:
+            self.submit_more()
+            for future in self.completed:
+                self.collect(future)
+                self.submit_more()
+        except KeyboardInterrupt as err:
+            with contextlib.suppress(Exception):
+                self.client.cancel(list(self.pending))
+            return "interrupted", exit_status(err) - 128
+        return "completed", None
 
 
 def read_sample_table(out: Path, k: int) -> dict[str, np.ndarray] | None:
