@@ -1,7 +1,7 @@
 """Module parameters as an input of the compiled step (issue 17, build item 3; decision 021).
 
-References: the graphs with the parameters baked in as constants (murkit's code before this change, kept
-behind ``build_stepper(..., baked=True)``) and the NumPy engine (an independent implementation of spec 02's
+References: the graphs with the parameters baked in as constants (murkit's code before this change and the
+default outside sweeps, ``build_stepper(..., baked=True)``) and the NumPy engine (an independent implementation of spec 02's
 loop). The parameterised step must give the same states as both, in CasADi's virtual machine and in compiled C,
 on chains, a tree, a ring, a forest and composite bodies; and morphologies that differ only in their module
 parameters must share one set of graphs and one C library (the C source does not contain the numbers).
@@ -22,7 +22,7 @@ from murkit.params.vehicle import Environment
 from murkit.sim import ModuleInput, SimOptions, Simulation
 from murkit.sim.codegen import StepRunner, build_stepper
 from murkit.sim.codegen.driver import generate_source
-from murkit.sim.codegen.parameters import TEMPLATES, Lift, parameter_values
+from murkit.sim.codegen.parameters import TEMPLATES, Lift, parameter_values, parameters_as_inputs
 from murkit.sim.system import ConstraintOptions, MorphologySystem
 
 #: Same arithmetic, only the constants read from memory instead of folded into the code: agreement to the
@@ -78,7 +78,7 @@ def test_parameterised_step_equals_the_baked_step(graph, method, codegen):
     arithmetic), in the virtual machine and in C, with the drift projection inside the loop."""
     system, X = system_of(graph, method)
     ref, _ = run_steps(build_stepper(system, 0.01, baked=True), X, codegen)
-    got, runner = run_steps(build_stepper(system, 0.01), X, codegen)
+    got, runner = run_steps(build_stepper(system, 0.01, baked=False), X, codegen)
     assert np.max(np.abs(got - ref)) <= SAME_ATOL
     # and the recorded quantities (constraint wrenches f_c = M (a_c - a_u) use the lifted mass matrices)
     W = np.tile([1.0, -0.5, 0.3, 0.02, -0.01, 0.03], system.n)[None].repeat(5, 0)
@@ -121,8 +121,11 @@ def test_simulation_with_drawn_parameters_equals_the_numpy_reference(backend):
     runs = {}
     for b in ("numpy", backend):
         opts = SimOptions(dt=0.01, backend=b, codegen="always" if HAS_CC else "never")
-        sim = Simulation(mor, X, inputs=pwm, options=opts)
-        sim.run_until(2.0)
+        with parameters_as_inputs():
+            sim = Simulation(mor, X, inputs=pwm, options=opts)
+            sim.run_until(2.0)
+        if b == "compiled":
+            assert sim.runner is not None and sim.runner.stepper.kind  # the parameterised step ran
         runs[b] = sim.trajectory("t").data
     assert np.max(np.abs(runs[backend] - runs["numpy"])) <= TRAJECTORY_ATOL
 
@@ -133,7 +136,7 @@ def test_a_kind_is_built_once_and_its_source_does_not_hold_the_parameters():
     TEMPLATES.clear()
     s1 = MorphologySystem(morphology=bluerov_pair(1.0, 4.0)[0], env=Environment())
     s2 = MorphologySystem(morphology=bluerov_pair(1.05, 6.0)[0], env=Environment())
-    a, b = build_stepper(s1, 0.01), build_stepper(s2, 0.01)
+    a, b = build_stepper(s1, 0.01, baked=False), build_stepper(s2, 0.01, baked=False)
     assert a.kind == b.kind and a.step_p is b.step_p
     assert not np.array_equal(a.params, b.params)
     assert generate_source(a) == generate_source(b)
@@ -142,12 +145,15 @@ def test_a_kind_is_built_once_and_its_source_does_not_hold_the_parameters():
     # another structure is another kind: no thrusters on B, or a coefficient that is zero (a structural zero
     # of the lifted constant: the preset's surge damping X_u is 0)
     assert (
-        build_stepper(MorphologySystem(morphology=bluerov_pair()[0], env=Environment()), 0.01).kind != a.kind
+        build_stepper(
+            MorphologySystem(morphology=bluerov_pair()[0], env=Environment()), 0.01, baked=False
+        ).kind
+        != a.kind
     )
     mods = (s1.morphology.modules[0], dataclasses.replace(s1.morphology.modules[1], thrusters=()))
     s3 = MorphologySystem(morphology=Morphology(modules=mods, connections=s1.morphology.connections),
                           env=Environment())  # fmt: skip
-    assert build_stepper(s3, 0.01).kind != a.kind
+    assert build_stepper(s3, 0.01, baked=False).kind != a.kind
 
 
 def test_parameter_vector_follows_the_lifted_constants():
@@ -172,6 +178,18 @@ def test_parameter_vector_follows_the_lifted_constants():
     assert 0 < np.count_nonzero(p1 != p2) < p1.size
 
 
+def test_simulations_outside_a_sweep_keep_the_baked_step():
+    """Outside :func:`parameters_as_inputs` the default stays the baked graphs (their rounding is what the
+    chaotic reference runs pin, decision 021); inside it the default is the parameterised step."""
+    system = MorphologySystem(morphology=bluerov_pair()[0], env=Environment())
+    assert build_stepper(system, 0.01).kind == ""
+    with parameters_as_inputs():
+        assert build_stepper(system, 0.01).kind != ""
+        with parameters_as_inputs(False):
+            assert build_stepper(system, 0.01).kind == ""
+    assert build_stepper(system, 0.01).kind == ""
+
+
 def test_free_module_without_thrusters_has_its_mass_as_parameter():
     """A single free module: one kind function, its terms in P; doubling the mass halves the acceleration under
     the same wrench (Newton's second law with the mass matrix M = m I + M_A, no added mass here)."""
@@ -179,7 +197,7 @@ def test_free_module_without_thrusters_has_its_mass_as_parameter():
     def step_of(mass):
         p = ModuleParams(mass=mass, inertia=np.diag([0.2, 0.3, 0.4]))
         mor = Morphology(modules=(Module(name="m", params=p),))
-        return build_stepper(MorphologySystem(morphology=mor, env=Environment()), 0.01)
+        return build_stepper(MorphologySystem(morphology=mor, env=Environment()), 0.01, baked=False)
 
     a, b = step_of(10.0), step_of(20.0)
     assert a.step_p is b.step_p

@@ -20,6 +20,7 @@ from murkit.assembly.controller import ControllerConfig
 from murkit.assembly.thruster_faults import ThrusterFault
 from murkit.multibody.morphology import Morphology
 from murkit.params.vehicle import Environment
+from murkit.sim.codegen.parameters import parameters_as_inputs
 from murkit.sim.inputs import ModuleInput
 from murkit.sim.simulation import Event, SimOptions
 from murkit.sweep.uncertainty import Metric
@@ -101,6 +102,10 @@ class SampleOutcome:
 def run_sample(job: SampleJob) -> SampleOutcome:
     """Simulate one sample (the task each worker runs); never raises for a numerical failure.
 
+    The compiled step takes the module parameters as an input
+    (:func:`murkit.sim.codegen.parameters.parameters_as_inputs`): the samples of one morphology kind share one
+    set of graphs per process and one library.
+
     Parameters
     ----------
     job : SampleJob
@@ -111,6 +116,12 @@ def run_sample(job: SampleJob) -> SampleOutcome:
         ``"done"`` with the kept signals and end metrics, or ``"failed"`` with the error's type and message
         (``SolverError``, non-finite states, linear-algebra and CasADi errors...) and the rows recorded so far.
     """
+    with parameters_as_inputs():
+        return _run_sample(job)
+
+
+def _run_sample(job: SampleJob) -> SampleOutcome:
+    """The body of :func:`run_sample`."""
     from murkit.sim.simulation import Simulation
 
     start = time.perf_counter()
@@ -220,15 +231,16 @@ def prepare_library(job: SampleJob, n_samples: int) -> bool:
     if job.options.codegen != "auto":
         return False
     try:
-        sim = Simulation(job.morphology, job.X0, env=job.env, inputs=job.inputs, options=job.options)
-        runner = sim.runner
-        if runner is None or runner.mode == "c":
-            return runner is not None
-        steps = max(1, round(job.duration / job.options.dt))
-        sim.step(min(policy.MEASURE_STEPS, steps))
-        left = n_samples * steps - runner.vm_steps
-        if policy.compile_pays(left, runner.vm_time, runner.vm_steps, runner.expected_compile_time):
-            return runner.compile()
+        with parameters_as_inputs():
+            sim = Simulation(job.morphology, job.X0, env=job.env, inputs=job.inputs, options=job.options)
+            runner = sim.runner
+            if runner is None or runner.mode == "c":
+                return runner is not None
+            steps = max(1, round(job.duration / job.options.dt))
+            sim.step(min(policy.MEASURE_STEPS, steps))
+            left = n_samples * steps - runner.vm_steps
+            if policy.compile_pays(left, runner.vm_time, runner.vm_steps, runner.expected_compile_time):
+                return runner.compile()
     except Exception:  # the sample itself will report its failure; the sweep runs as it would have
         return False
     return False

@@ -51,6 +51,7 @@ from murkit.sim.codegen.parameters import (
     Lift,
     kind_key,
     lift_terms,
+    lifted,
     morphology_kind,
     parameter_values,
 )
@@ -395,13 +396,13 @@ def build_stepper(
     *,
     renormalise: bool = True,
     energy: bool = False,
-    baked: bool = False,
+    baked: bool | None = None,
 ) -> CompiledStepper:
-    """The RK4 step of a morphology with body-form (constant) welds, its parameters as an input.
+    """The RK4 step of a morphology with body-form (constant) welds, its parameters baked in or an input.
 
-    The graphs of a morphology kind are built once per process and kept
+    With the parameters as an input the graphs of a morphology kind are built once per process and kept
     (:data:`murkit.sim.codegen.parameters.TEMPLATES`); a morphology of a kind already built costs only the
-    reading of its parameter vector.
+    reading of its parameter vector, and its C source (hence its library) is the kind's.
 
     Parameters
     ----------
@@ -414,11 +415,15 @@ def build_stepper(
         Also integrate the powers of :mod:`murkit.sim.energy` over the step with the RK4 weights (a second
         output of ``step``: the work of the thrusters, of the external wrenches and the dissipated energy of
         each module during the step, (3n,) J).
-    baked : bool
-        Bake the parameters into the graphs as constants (murkit's code before issue 17.3: one library per
-        morphology; the reference of the tests). Such graphs are not kept.
+    baked : bool or None
+        Bake the parameters into the graphs as constants (one library per parameter set; such graphs are not
+        kept) or make them an input; None (the default): an input inside
+        :func:`murkit.sim.codegen.parameters.parameters_as_inputs` (sweeps), else baked (the module docstring
+        of :mod:`murkit.sim.codegen.parameters` says why).
     """
     start = time.perf_counter()
+    if baked is None:
+        baked = not lifted()
     if baked:
         with polled_interrupts(), phase("graphs"):
             stepper = _build(system, dt, (renormalise, energy), "baked", np.zeros(0))

@@ -14,6 +14,12 @@ mode its nonzeros are collected (the values of ``P`` for a system, without build
 ``"baked"`` mode it stays a constant (the code of murkit before issue 17.3, kept as the reference of the tests).
 The graph builder and :func:`parameter_values` lift the same constants in the same order: the values of a system
 are read by running only the lifting part, and the build checks that both agree.
+
+**Where it applies.** Inside :func:`parameters_as_inputs` (the sweep's workers, decision 021) and where
+:func:`murkit.sim.codegen.graph.build_stepper` is asked with ``baked=False``. Elsewhere a simulation keeps the
+baked graphs: CasADi folds baked constants into each other when it expands the step, which rounds differently
+from the same products evaluated at run time (~1e-14 per step on a welded pair), and the project's chaotic
+reference runs (a fault located to the step on a pair spun up to breaking) pin the baked rounding.
 """
 
 from __future__ import annotations
@@ -21,7 +27,9 @@ from __future__ import annotations
 import hashlib
 import pickle
 from collections import OrderedDict
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from typing import Any
 
 import casadi as ca
@@ -273,6 +281,30 @@ def morphology_kind(
     h = hashlib.sha256(_structure(system, dt, flags))
     h.update(pickle.dumps(patterns))
     return h.hexdigest()[:32]
+
+
+_LIFTED: ContextVar[bool] = ContextVar("murkit_parameters_as_inputs", default=False)
+
+
+@contextmanager
+def parameters_as_inputs(on: bool = True) -> Iterator[None]:
+    """Within this block, simulations build their compiled step with the parameters as an input.
+
+    Parameters
+    ----------
+    on : bool
+        False restores the baked graphs inside an enclosing block.
+    """
+    token = _LIFTED.set(on)
+    try:
+        yield
+    finally:
+        _LIFTED.reset(token)
+
+
+def lifted() -> bool:
+    """Whether :func:`parameters_as_inputs` is in effect here."""
+    return _LIFTED.get()
 
 
 class TemplateCache:
