@@ -79,6 +79,7 @@ SECTIONS = {
     "coverage": "benchmarks.coverage",
     "mujoco": "benchmarks.mujoco_peer",
     "report": "benchmarks.report_speed",
+    "sweep": "benchmarks.sweep_speed",
 }
 
 

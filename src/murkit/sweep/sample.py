@@ -102,9 +102,10 @@ class SampleOutcome:
 def run_sample(job: SampleJob) -> SampleOutcome:
     """Simulate one sample (the task each worker runs); never raises for a numerical failure.
 
-    The compiled step takes the module parameters as an input
-    (:func:`murkit.sim.codegen.parameters.parameters_as_inputs`): the samples of one morphology kind share one
-    set of graphs per process and one library.
+    Called alone it gives exactly what a :class:`~murkit.sim.simulation.Simulation` of the sample gives (the
+    baked compiled step); inside :func:`run_batch` (the sweep's tasks) the compiled step takes the module
+    parameters as an input (:func:`murkit.sim.codegen.parameters.parameters_as_inputs`, ~1e-14 per step from
+    the baked one, decision 021).
 
     Parameters
     ----------
@@ -116,12 +117,6 @@ def run_sample(job: SampleJob) -> SampleOutcome:
         ``"done"`` with the kept signals and end metrics, or ``"failed"`` with the error's type and message
         (``SolverError``, non-finite states, linear-algebra and CasADi errors...) and the rows recorded so far.
     """
-    with parameters_as_inputs():
-        return _run_sample(job)
-
-
-def _run_sample(job: SampleJob) -> SampleOutcome:
-    """The body of :func:`run_sample`."""
     from murkit.sim.simulation import Simulation
 
     start = time.perf_counter()
@@ -189,8 +184,9 @@ def _simulate(sim: Any, t_end: float) -> None:
 def run_batch(jobs: tuple[SampleJob, ...]) -> tuple[SampleOutcome, ...]:
     """Simulate a batch of samples in one task, one after the other (:func:`run_sample` each).
 
-    Samples of one morphology kind share the worker process's graphs and compiled library; each keeps its
-    own simulation, so its events, faults and failure are its own.
+    The compiled step takes the module parameters as an input (decision 021): samples of one morphology kind
+    share the worker process's graphs and compiled library; each keeps its own simulation, so its events,
+    faults and failure are its own.
 
     Parameters
     ----------
@@ -201,7 +197,8 @@ def run_batch(jobs: tuple[SampleJob, ...]) -> tuple[SampleOutcome, ...]:
     tuple of SampleOutcome
         In the order of ``jobs``.
     """
-    return tuple(run_sample(job) for job in jobs)
+    with parameters_as_inputs():
+        return tuple(run_sample(job) for job in jobs)
 
 
 def prepare_library(job: SampleJob, n_samples: int) -> bool:
