@@ -49,8 +49,10 @@ MANIFEST = "sweep.json"
 """File in a sweep folder that records what the folder was started from."""
 SAMPLES_DIR = "samples"
 FORMAT_VERSION = 1
-TASKS_PER_WORKER = 2
-"""Tasks kept in flight per worker thread (one running, one queued, so a worker never waits for the client)."""
+TASKS_PER_WORKER = 4
+"""Tasks kept in flight per worker thread (one running, the others queued, so a worker never waits for the
+client: with the parameterised library a sample of case B takes about as long as the client's draws and file
+writes for it)."""
 WRITER_THREADS = 8
 """Threads writing a finished batch's sample files (each file is synced to disk: the waits overlap)."""
 BATCH_MAX = 16
@@ -365,8 +367,9 @@ def run_sweep(plan: SweepPlan, out: Path, n_samples: int, client: Any, *, progre
     """Run the samples of ``range(n_samples)`` that the folder does not hold yet, writing each as it finishes.
 
     The samples go to the cluster in batches of :func:`batch_size` (one task each,
-    :func:`murkit.sweep.sample.run_batch`); before the first, the client compiles the sweep's library when the
-    sweep pays for it (:func:`murkit.sweep.sample.prepare_library`).
+    :func:`murkit.sweep.sample.run_batch`); while the first batches run, the client compiles the sweep's
+    library when the sweep pays for it (:func:`murkit.sweep.sample.prepare_library`), and the batches that
+    start after it step in C.
 
     Parameters
     ----------
@@ -432,7 +435,7 @@ class _Batches:
         self.pending: dict[Any, list[tuple[int, dict[str, float]]]] = {}
         self.done = self.failed = self.lost = 0
         self.lost_messages: list[str] = []
-        self.prepared = False
+        self.first: SampleJob | None = None
 
     def finish(self, pairs: list[tuple[SampleOutcome, Mapping[str, float]]]) -> None:
         """Write the samples' files (in threads: each file is synced) and count them."""
@@ -464,9 +467,8 @@ class _Batches:
             if refused:
                 self.finish(refused)
             if batch:
-                if not self.prepared:
-                    self.prepared = True
-                    prepare_library(batch[0][2], self.n_todo)
+                if self.first is None:
+                    self.first = batch[0][2]
                 jobs = tuple(job for _, _, job in batch)
                 key = f"murkit-sweep-{self.token}-{batch[0][0]:05d}"
                 future = self.client.submit(run_batch, jobs, key=key, pure=False)
@@ -499,6 +501,8 @@ class _Batches:
         """Submit, collect and write until every sample is done; the status and the interrupting signal."""
         try:
             self.submit_more()
+            if self.first is not None:  # while the first batches run (they step in the VM where it is absent)
+                prepare_library(self.first, self.n_todo)
             for future in self.completed:
                 self.collect(future)
                 self.submit_more()
