@@ -61,6 +61,16 @@ BATCHES_PER_WORKER = 4
 """Batches per worker thread at least, where there are samples enough (so the load stays balanced)."""
 
 
+def run_token() -> str:
+    """A random word of ten letters (none of them a hex digit) naming one sweep run's tasks.
+
+    Dask groups tasks by the alphabetic words at the start of their keys and learns each group's task
+    duration (its placement of the next tasks follows it): ``murkit-sweep-<token>-<sample>`` makes each run its
+    own group, so a sweep's estimates are not those of another scenario's sweep on the same cluster.
+    """
+    return uuid.uuid4().hex[:10].translate(str.maketrans("0123456789abcdef", "ghijklmnopqrstuv"))
+
+
 def batch_size(n_todo: int, workers: int) -> int:
     """Samples per task: up to :data:`BATCH_MAX`, at least :data:`BATCHES_PER_WORKER` batches per worker.
 
@@ -431,11 +441,13 @@ class _Batches:
         self.todo = iter(todo)
         self.size = batch_size(len(todo), workers)
         self.window = max(1, TASKS_PER_WORKER * max(workers, 1))
-        self.token = uuid.uuid4().hex[:8]
+        self.token = run_token()
         self.pending: dict[Any, list[tuple[int, dict[str, float]]]] = {}
         self.done = self.failed = self.lost = 0
         self.lost_messages: list[str] = []
         self.first: SampleJob | None = None
+        self.addresses = sorted(self.client.nthreads())
+        self.turn = -1
 
     def finish(self, pairs: list[tuple[SampleOutcome, Mapping[str, float]]]) -> None:
         """Write the samples' files (in threads: each file is synced) and count them."""
@@ -448,6 +460,18 @@ class _Batches:
                 self.failed += 1
             if self.progress is not None:
                 self.progress.update(1)
+
+    def placement(self) -> dict[str, Any]:
+        """The first batch of each worker goes to it (a loose restriction); later batches where Dask places them.
+
+        Dask alone places a task by the durations it has learned: a sweep whose batches are shorter than a task
+        already running on a worker would go to the other workers only, so the first round starts every worker
+        at once (Dask may still run such a batch elsewhere, or steal it).
+        """
+        self.turn += 1
+        if self.turn >= len(self.addresses):
+            return {}
+        return {"workers": [self.addresses[self.turn]], "allow_other_workers": True}
 
     def submit_more(self) -> None:
         """Submit batches until :attr:`window` are in flight or no sample is left."""
@@ -471,7 +495,7 @@ class _Batches:
                     self.first = batch[0][2]
                 jobs = tuple(job for _, _, job in batch)
                 key = f"murkit-sweep-{self.token}-{batch[0][0]:05d}"
-                future = self.client.submit(run_batch, jobs, key=key, pure=False)
+                future = self.client.submit(run_batch, jobs, key=key, pure=False, **self.placement())
                 self.pending[future] = [(k, v) for k, v, _ in batch]
                 self.completed.add(future)
             if k is None:
