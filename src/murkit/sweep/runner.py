@@ -25,6 +25,7 @@ from __future__ import annotations
 import contextlib
 import importlib
 import json
+import threading
 import time
 import uuid
 from collections.abc import Mapping
@@ -377,8 +378,8 @@ def run_sweep(plan: SweepPlan, out: Path, n_samples: int, client: Any, *, progre
     """Run the samples of ``range(n_samples)`` that the folder does not hold yet, writing each as it finishes.
 
     The samples go to the cluster in batches of :func:`batch_size` (one task each,
-    :func:`murkit.sweep.sample.run_batch`); while the first batches run, the client compiles the sweep's
-    library when the sweep pays for it (:func:`murkit.sweep.sample.prepare_library`), and the batches that
+    :func:`murkit.sweep.sample.run_batch`); while the first batches run, a thread of the client compiles the
+    sweep's library when the sweep pays for it (:func:`murkit.sweep.sample.prepare_library`), and the batches that
     start after it step in C.
 
     Parameters
@@ -523,10 +524,14 @@ class _Batches:
 
     def run(self) -> tuple[str, int | None]:
         """Submit, collect and write until every sample is done; the status and the interrupting signal."""
+        compiler: threading.Thread | None = None
         try:
             self.submit_more()
-            if self.first is not None:  # while the first batches run (they step in the VM where it is absent)
-                prepare_library(self.first, self.n_todo)
+            if self.first is not None:  # in a thread, while the first batches run and their files are written
+                compiler = threading.Thread(
+                    target=prepare_library, args=(self.first, self.n_todo), daemon=True
+                )
+                compiler.start()
             for future in self.completed:
                 self.collect(future)
                 self.submit_more()
@@ -534,6 +539,9 @@ class _Batches:
             with contextlib.suppress(Exception):
                 self.client.cancel(list(self.pending))
             return "interrupted", exit_status(err) - 128
+        finally:
+            if compiler is not None:
+                compiler.join()
         return "completed", None
 
 
