@@ -36,17 +36,22 @@ WAIT_S = 90.0  # generous bound for a loaded 2-core machine; the runs take a few
 def cluster() -> Iterator[Any]:
     """A two-worker LocalCluster (processes, one thread each, 127.0.0.1). ``allowed_failures=0`` makes the
     scheduler give up on a task whose worker dies instead of silently rerunning it, so that the kill test
-    exercises the lost-task path and ``--resume``."""
+    exercises the lost-task path and ``--resume``. Work stealing is off: the sweep sends each worker its first
+    batch, and a batch that waits on the blocked worker (:func:`_blocked`) must stay there until the test acts;
+    with stealing on, the free worker took it over and finished the whole sweep (a sample takes ~10 ms once the
+    library is compiled) before the test could see a task held."""
     dd = pytest.importorskip("dask.distributed")
-    local = dd.LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        silence_logs=logging.ERROR,
-        scheduler_kwargs={"allowed_failures": 0, "dashboard_address": "127.0.0.1:0"},
-    )
+    dask = pytest.importorskip("dask")
+    with dask.config.set({"distributed.scheduler.work-stealing": False}):
+        local = dd.LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+            scheduler_kwargs={"allowed_failures": 0, "dashboard_address": "127.0.0.1:0"},
+        )
     client = dd.Client(local)
     client.wait_for_workers(2, timeout=60)
     yield client
