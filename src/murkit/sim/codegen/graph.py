@@ -527,6 +527,40 @@ def _build(
     eul, res = _report_function(system)(X)
     outputs = ca.Function("outputs", [X, W, U, P], [thrusts, fc(da, P_fc), eul, res])
     checkpoint()
+    step, outputs, (residual, report, project), expanded, code_size = _expand_functions(
+        system, (step, outputs), kinds, kind_fns, proj, (project, X, P, P_drift)
+    )
+    return CompiledStepper(
+        step_p=step,
+        outputs=outputs,
+        residual=residual,
+        residual_report=report,
+        project=project,
+        dt=dt,
+        n_thrusters=n_thr,
+        n_modules=n,
+        expanded=expanded,
+        code_size=code_size,
+        energy=energy,
+        n_voltages=len(v_mods),
+    )
+
+
+def _expand_functions(
+    system: MorphologySystem,
+    step_outputs: tuple[Any, Any],
+    kinds: dict[bytes, list[int]],
+    kind_fns: dict[bytes, Any],
+    proj: Any,
+    drift: tuple[Any, Any, Any, Any],
+) -> tuple[Any, Any, tuple[Any, Any, Any], bool, int]:
+    """The step and output functions, expanded to scalar form where they are small enough.
+
+    Also builds the residual functions and the drift projection; returns them with whether the functions were
+    expanded and the code size in CasADi instructions (the compile policy's input).
+    """
+    step, outputs = step_outputs
+    project, X, P, P_drift = drift
     estimate = 4 * (
         sum(kind_fns[key].n_instructions() * len(idx) for key, idx in kinds.items()) + proj.n_instructions()
     )
@@ -545,17 +579,4 @@ def _build(
         code_size = step.n_instructions() + outputs.n_instructions() + extra
     else:
         code_size = sum(f.n_instructions() for f in kind_fns.values()) + 2 * proj.n_instructions() + 2 * extra
-    return CompiledStepper(
-        step_p=step,
-        outputs=outputs,
-        residual=residual,
-        residual_report=report,
-        project=project,
-        dt=dt,
-        n_thrusters=n_thr,
-        n_modules=n,
-        expanded=expanded,
-        code_size=code_size,
-        energy=energy,
-        n_voltages=len(v_mods),
-    )
+    return step, outputs, (residual, report, project), expanded, code_size
