@@ -13,19 +13,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from clearance_pair import R_HULL, clearance_pair
 
 from murkit.docking.centralised import CentralisedDockingController
 from murkit.docking.clearance import hull_gaps
 from murkit.docking.results import docking_summary, write_docking_results
 from murkit.docking.run import run_docking
-from murkit.docking.setup import DmpcSettings, DockingScenario, VehicleSpec
+from murkit.docking.setup import DockingScenario
 from murkit.results import read_csv
 from murkit.scenario.docking import load_docking_scenario
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
-R_HULL = 0.3
-"""m, hull radius of both vehicles (as the distributed clearance test)."""
 SOLVER_TOL = 1e-6
 """m: IPOPT's constraint tolerance (1e-8 on the squared distance) with margin; the plant is the model."""
 AT_BOUND = 0.02
@@ -34,28 +33,7 @@ clearance it would end with both origins on one point, 0.8 m closer)."""
 
 
 def _scenario(clearance: float) -> DockingScenario:
-    def veh(name: str, x0: list[float]) -> VehicleSpec:
-        return VehicleSpec(
-            name=name,
-            M_diag=np.array([10.0, 10.0, 1.0]),
-            D_diag=np.array([30.0, 30.0, 1.0]),
-            u_max=np.array([5.0, 5.0, 1.5]),
-            x0=np.array(x0),
-            P=np.full(3, 15.0),
-            W=np.full(3, 10.0),
-            R=np.full(3, 0.01),
-            hull_radius=R_HULL,
-        )
-
-    return DockingScenario(
-        name="clearance-centralised",
-        vehicles=(veh("a", [0, 0, 0, 0, 0, 0]), veh("b", [2.5, 0.5, 0, 0, 0, 0])),
-        objects={},
-        links=(("a", "b"),),
-        controller=DmpcSettings(dt=0.1, horizon=15, rounds=3),
-        samples=150,
-        clearance=clearance,
-    )
+    return clearance_pair(clearance, "clearance-centralised")
 
 
 @pytest.mark.parametrize("clearance", [0.2, 0.0])

@@ -9,13 +9,12 @@ constraint's bound, not far above it).
 from __future__ import annotations
 
 import numpy as np
+from clearance_pair import R_HULL, clearance_pair
 
 from murkit.docking.clearance import CoupledClearance, hull_gaps
 from murkit.docking.run import run_docking
-from murkit.docking.setup import DmpcSettings, DockingScenario, VehicleSpec
+from murkit.docking.setup import DockingScenario
 
-R_HULL = 0.3
-"""m, hull radius of both vehicles."""
 CLEARANCE = 0.2
 """m; the least centre distance is 2 x 0.3 + 0.2 = 0.8 m."""
 AT_BOUND = 0.05
@@ -24,28 +23,7 @@ bearings, spec 05), so the final distance is within this of 0.8 m (without clear
 
 
 def _scenario(clearance: float) -> DockingScenario:
-    def veh(name: str, x0: list[float]) -> VehicleSpec:
-        return VehicleSpec(
-            name=name,
-            M_diag=np.array([10.0, 10.0, 1.0]),
-            D_diag=np.array([30.0, 30.0, 1.0]),
-            u_max=np.array([5.0, 5.0, 1.5]),
-            x0=np.array(x0),
-            P=np.full(3, 15.0),
-            W=np.full(3, 10.0),
-            R=np.full(3, 0.01),
-            hull_radius=R_HULL,
-        )
-
-    return DockingScenario(
-        name="clearance",
-        vehicles=(veh("a", [0, 0, 0, 0, 0, 0]), veh("b", [2.5, 0.5, 0, 0, 0, 0])),
-        objects={},
-        links=(("a", "b"),),
-        controller=DmpcSettings(dt=0.1, horizon=15, rounds=3),
-        samples=150,
-        clearance=clearance,
-    )
+    return clearance_pair(clearance, "clearance")
 
 
 def test_rendezvous_stops_at_the_clearance_and_hulls_never_overlap() -> None:
