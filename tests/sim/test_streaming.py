@@ -46,8 +46,8 @@ def test_streamed_files_hold_complete_rows_equal_to_the_in_memory_run(tmp_path, 
     the streamed Trajectory keeps only its last row and writes nothing over its own files."""
     real = recorder_module.StreamWriter.__init__
 
-    def eager(self, folder, headers, flush_every=1.0, max_pending=4 << 20):
-        real(self, folder, headers, flush_every=0.0, max_pending=max_pending)  # write on every block
+    def eager(self, folder, headers, flush_every=1.0, **options):
+        real(self, folder, headers, flush_every=0.0, **options)  # write on every block
 
     monkeypatch.setattr(recorder_module.StreamWriter, "__init__", eager)
     monkeypatch.setattr("murkit.sim.simulation.SAMPLE_BLOCK", 7)  # many small blocks

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from murkit.errors import ScenarioError
-from murkit.results import format_block, format_rows
+from murkit.results import format_block
 from murkit.results.parquet import ParquetRows
 from murkit.sim.rows import RESULT_FILES, RowLayout
 from murkit.sim.trajectory import Trajectory
@@ -262,22 +262,6 @@ class Recorder:
             self.writer.close()
 
 
-def format_csv_block(rows: np.ndarray) -> str:
-    """CSV lines of a block of rows, formatted as :func:`murkit.results.write_csv` formats them (``%.10g``).
-
-    Python's formatter (:func:`murkit.results.format_rows`); the result files of a run are written by
-    :func:`murkit.results.format_block` instead (decision 020).
-
-    Parameters
-    ----------
-    rows : (k, columns) array
-        Values; written with ``%.10g``, non-finite values as empty cells.
-    """
-    if rows.shape[0] == 0:
-        return ""
-    return format_rows(rows)
-
-
 QUEUED_BLOCKS: int = 4
 """Blocks of rows the writer thread may have waiting (bounds the memory of a run whose disk is slow)."""
 
@@ -306,8 +290,6 @@ class StreamWriter:
     headers : three lists of column names (trajectory, residuals, constraint forces)
     flush_every : float
         Seconds of wall time between two waits for the writer (:meth:`due`).
-    max_pending : int
-        Kept for callers of the earlier writer; the thread's queue holds at most :data:`QUEUED_BLOCKS` blocks.
     file_format : ``"csv"`` (default) or ``"parquet"``
         ``"parquet"`` writes ``trajectory.parquet``, ... instead (one row group per block handed over,
         :class:`murkit.results.parquet.ParquetRows`; readable once :meth:`close` has run).
@@ -318,14 +300,12 @@ class StreamWriter:
         folder: Path,
         headers: Sequence[Sequence[str]],
         flush_every: float = 1.0,
-        max_pending: int = 4 << 20,
         *,
         file_format: str = "csv",
     ) -> None:
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
         self.flush_every = flush_every
-        self.max_pending = max_pending
         self.rows = 0
         self._handles: list[Any] = []
         self._thread: threading.Thread | None = None

@@ -133,9 +133,8 @@ class Simulation:
         self._methods = [method_name(self.system)]
         writer = None
         if stream_to is not None:
-            fmt = self.options.output_format  # named only when not the default CSV (decision 020)
-            more: dict[str, Any] = {} if fmt == "csv" else {"file_format": fmt}
-            writer = StreamWriter(Path(stream_to), result_headers(names, self._n_thr), **more)
+            headers = result_headers(names, self._n_thr)
+            writer = StreamWriter(Path(stream_to), headers, file_format=self.options.output_format)
         self._rec = Recorder(len(names), self._n_thr, SAMPLE_BLOCK, writer, observer, len(held.v_modules))
         # velocities inconsistent with the initial connections are projected (momentum-conserving, spec 02)
         self.X = self.system.project_velocities(self.X)
