@@ -255,18 +255,20 @@ def iter_csv_blocks(
     """
     from murkit.results.parquet import is_parquet, iter_parquet_blocks, table_file
 
+    def rows_per_block(width: int) -> int:
+        return max(1, min(int(block_rows), int(block_values) // max(width, 1)))
+
     path = table_file(path)
     if is_parquet(path):
-        width = len(iter_parquet_blocks(path, 1)[0])
-        return iter_parquet_blocks(path, max(1, min(int(block_rows), int(block_values) // max(width, 1))))
+        return iter_parquet_blocks(path, rows_per_block)
     with open(path, encoding="utf-8") as fh:
         header = fh.readline().strip().split(",")
-    rows_per_block = max(1, min(int(block_rows), int(block_values) // max(len(header), 1)))
+    block_size = rows_per_block(len(header))
 
     def blocks() -> Iterator[np.ndarray]:
         with open(path, encoding="utf-8") as fh:
             fh.readline()
-            while lines := list(itertools.islice(fh, rows_per_block)):
+            while lines := list(itertools.islice(fh, block_size)):
                 if not lines[-1].endswith("\n"):  # only the file's last line can lack it: a cut row
                     lines.pop()
                 block = _parse_block(lines, len(header))

@@ -16,7 +16,7 @@ Every murkit reader reads these files through :func:`murkit.results.iter_csv_blo
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -128,7 +128,7 @@ def parquet_rows(path: str | os.PathLike[str]) -> int:
 
 
 def iter_parquet_blocks(
-    path: str | os.PathLike[str], rows_per_block: int
+    path: str | os.PathLike[str], rows_per_block: Callable[[int], int]
 ) -> tuple[list[str], Iterator[np.ndarray]]:
     """The header of a Parquet table and its rows as float arrays, ``rows_per_block`` at a time.
 
@@ -136,8 +136,8 @@ def iter_parquet_blocks(
     ----------
     path : path-like
         The table.
-    rows_per_block : int
-        Most rows per block.
+    rows_per_block : callable
+        Most rows per block, given the number of columns.
 
     Returns
     -------
@@ -152,7 +152,7 @@ def iter_parquet_blocks(
     header = [str(name) for name in handle.schema_arrow.names]
 
     def blocks() -> Iterator[np.ndarray]:
-        for batch in handle.iter_batches(batch_size=max(1, int(rows_per_block))):
+        for batch in handle.iter_batches(batch_size=max(1, int(rows_per_block(len(header))))):
             columns = [
                 np.asarray(batch.column(j).to_numpy(zero_copy_only=False), dtype=float)
                 for j in range(batch.num_columns)
