@@ -203,6 +203,27 @@ def closed_form_applies(vehicle: VehicleSpec) -> bool:
     return bool(np.all(np.asarray(vehicle.P) > 0.0))
 
 
+def closed_form_theta(
+    X: np.ndarray, slot: ConsensusSlot, c: np.ndarray, half_inv_P: np.ndarray
+) -> np.ndarray:
+    """The consensus pose of one slot eliminated in closed form, ``θ = q - P⁻¹ c / 2`` (module docstring).
+
+    Parameters
+    ----------
+    X : (N+1, 6) planar states.
+    slot : ConsensusSlot
+        The slot (its point in the body frame, m, and heading offset, rad).
+    c : (N+1, 3) the slot's multiplier term per stage (``+µ`` at an edge's tail, ``-µ`` at its head).
+    half_inv_P : (3,) ``1 / (2 P)`` of the vehicle's pose weights.
+
+    Returns
+    -------
+    (N+1, 3) ndarray
+        θ per stage: N, E in m, heading in rad.
+    """
+    return np.asarray(dock_pose_np(X, slot.point, slot.offset) - np.asarray(c) * half_inv_P)
+
+
 def build_local_problem(
     scenario: DockingScenario, vehicle: VehicleSpec, *, consensus: str = "states"
 ) -> tuple[OcpDefinition, list[LocalItem]]:
@@ -466,8 +487,7 @@ class StageWiseSolver:
             return X, np.array(Z[:, NX : NX + nth]), np.array(A[:, 0:NU])
         theta = np.concatenate(
             [
-                dock_pose_np(X, sl.point, sl.offset)
-                - coeffs[:, 2 + NTHETA * i : 2 + NTHETA * (i + 1)] * self._half_inv_P
+                closed_form_theta(X, sl, coeffs[:, 2 + NTHETA * i : 2 + NTHETA * (i + 1)], self._half_inv_P)
                 for i, sl in enumerate(self.slots)
             ],
             axis=1,

@@ -29,9 +29,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from murkit.docking.model import dock_pose_np
+from murkit.docking.local_solvers import closed_form_applies, closed_form_theta
 from murkit.docking.setup import DockingScenario
-from murkit.docking.target import consensus_links, consensus_slots
+from murkit.docking.target import ConsensusSlot, consensus_links, consensus_slots
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -40,16 +40,14 @@ class NeighbourConsensus:
 
     Parameters
     ----------
-    point : (2,) the slot's point in the end's body frame, m.
-    offset : float
-        Added to the end's heading to give the slot's heading, rad.
+    slot : ConsensusSlot
+        The end's slot (its point in the end's body frame, m, and heading offset, rad).
     half_inv_p : (3,) ``1 / (2 P)`` of the end's pose weights.
     sign : float
         ``+1`` when the end is the edge's tail (its term is ``+µ``), ``-1`` at the head.
     """
 
-    point: np.ndarray
-    offset: float
+    slot: ConsensusSlot
     half_inv_p: np.ndarray
     sign: float
 
@@ -58,9 +56,7 @@ class NeighbourConsensus:
 
         Units: N, E in m, heading in rad (``µ`` in the units of the cost per m or rad).
         """
-        return np.asarray(
-            dock_pose_np(X, self.point, self.offset) - self.sign * self.half_inv_p * np.asarray(mu)
-        )
+        return closed_form_theta(X, self.slot, self.sign * np.asarray(mu), self.half_inv_p)
 
 
 def neighbour_consensus(scenario: DockingScenario, receiver: str) -> dict[int, NeighbourConsensus]:
@@ -89,11 +85,12 @@ def neighbour_consensus(scenario: DockingScenario, receiver: str) -> dict[int, N
         other, slot, sign = (
             (lk.head, lk.head_slot, -1.0) if receiver == lk.tail else (lk.tail, lk.tail_slot, 1.0)
         )
-        P = np.asarray(scenario.vehicle(other).P, dtype=float)
-        if per_slot[(other, slot)] != 1 or not np.all(P > 0.0):
+        vehicle = scenario.vehicle(other)
+        if per_slot[(other, slot)] != 1 or not closed_form_applies(vehicle):
             continue
-        sl = consensus_slots(scenario, other)[slot]
         out[lk.index] = NeighbourConsensus(
-            point=np.asarray(sl.point, dtype=float), offset=float(sl.offset), half_inv_p=0.5 / P, sign=sign
+            slot=consensus_slots(scenario, other)[slot],
+            half_inv_p=0.5 / np.asarray(vehicle.P, dtype=float),
+            sign=sign,
         )
     return out
