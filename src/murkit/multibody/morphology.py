@@ -12,7 +12,7 @@ relative pose (:func:`connection_from_poses`).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -245,17 +245,35 @@ class Morphology:
 
     def components(self) -> list[list[str]]:
         """Connected components of the connection graph (lists of module names)."""
-        parent = {n: n for n in self.names}
+        return connected_groups(self.names, [(c.a, c.b) for c in self.connections])
 
-        def find(n: str) -> str:
-            while parent[n] != n:
-                parent[n] = parent[parent[n]]
-                n = parent[n]
-            return n
 
-        for c in self.connections:
-            parent[find(c.a)] = find(c.b)
-        groups: dict[str, list[str]] = {}
-        for n in self.names:
-            groups.setdefault(find(n), []).append(n)
-        return list(groups.values())
+def connected_groups(names: Sequence[str], pairs: Iterable[tuple[str, str]]) -> list[list[str]]:
+    """Connected components of the graph on ``names`` whose edges are ``pairs`` (union-find).
+
+    Parameters
+    ----------
+    names : sequence of str
+        The nodes; every name in ``pairs`` must be among them.
+    pairs : iterable of (str, str)
+        The edges.
+
+    Returns
+    -------
+    list of list of str
+        The groups in the order of their first member in ``names``, members in that order.
+    """
+    parent = {n: n for n in names}
+
+    def find(n: str) -> str:
+        while parent[n] != n:
+            parent[n] = parent[parent[n]]
+            n = parent[n]
+        return n
+
+    for a, b in pairs:
+        parent[find(a)] = find(b)
+    groups: dict[str, list[str]] = {}
+    for n in names:
+        groups.setdefault(find(n), []).append(n)
+    return list(groups.values())

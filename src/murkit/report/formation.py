@@ -25,6 +25,7 @@ import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
 from murkit.errors import DataError
+from murkit.multibody.morphology import connected_groups
 from murkit.report.result_data import ResultData
 from murkit.results import printable
 
@@ -124,27 +125,17 @@ def parts_timeline(
     for c in rows:
         for v in c.between:
             order.setdefault(v, len(order))
-    parent = {v: v for v in order}
-
-    def find(v: str) -> str:
-        while parent[v] != v:
-            parent[v] = parent[parent[v]]
-            v = parent[v]
-        return v
+    names = sorted(order, key=order.__getitem__)
+    captured: list[tuple[str, str]] = []
 
     def parts() -> tuple[tuple[str, ...], ...]:
-        groups: dict[str, list[str]] = {}
-        for v in sorted(order, key=order.__getitem__):
-            groups.setdefault(find(v), []).append(v)
-        return tuple(tuple(g) for g in sorted(groups.values(), key=lambda g: order[g[0]]))
+        return tuple(tuple(g) for g in connected_groups(names, captured))
 
     out = [(t0, parts())]
     for c in rows:
         if c.t is None:
             continue
-        a, b = find(c.between[0]), find(c.between[1])
-        if a != b:
-            parent[b] = a
+        captured.append((c.between[0], c.between[1]))
         if out[-1][0] == c.t:
             out[-1] = (c.t, parts())
         else:
