@@ -9,8 +9,11 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 HEAVY = ("murkit.sim", "casadi", "matplotlib", "dask", "distributed", "zenoh", "scipy", "numpy", "pydantic")
 """Packages a start-up must not load (the simulator stack and what it stands on)."""
@@ -43,4 +46,33 @@ def test_start_imports_no_simulator_stack(argv: list[str]) -> None:
     modules = loaded_after(argv)
     assert "murkit.cli.simulate" in modules  # the parser was built with every command
     heavy = [m for m in modules if any(m == h or m.startswith(h + ".") for h in HEAVY)]
+    assert heavy == []
+
+
+CONTROLLER_STACK = (
+    "murkit.assembly.controller",
+    "murkit.assembly.lqr",
+    "murkit.assembly.allocation",
+    "murkit.assembly.thruster_faults",
+    "murkit.control",
+    "scipy.optimize",
+    "scipy.integrate",
+    "matplotlib",
+)
+"""What an open-loop run does not use: the assembly controller, its solvers and the adaptive reference integrator
+(SciPy's optimisers and integrators take ~0.7 s to import), and, with ``--no-figures``, the plotting stack."""
+
+
+def test_open_loop_run_imports_no_controller_stack(tmp_path: Path) -> None:
+    """A one-step open-loop ``murkit simulate`` (no ``controller:`` section) loads none of CONTROLLER_STACK, and
+    it does run: the simulator itself is loaded and the folder is written."""
+    scenario = tmp_path / "pair.yaml"
+    text = (EXAMPLES / "bluerov-pair-straight.yaml").read_text()
+    assert "duration: 12.0," in text
+    scenario.write_text(text.replace("duration: 12.0,", "duration: 0.01,"))
+    out = tmp_path / "out"
+    modules = loaded_after(["simulate", str(scenario), "--out", str(out), "--no-figures"])
+    assert "murkit.sim.simulation" in modules and "casadi" in modules
+    assert json.loads((out / "summary.json").read_text())["status"] == "completed"
+    heavy = [m for m in modules if any(m == h or m.startswith(h + ".") for h in CONTROLLER_STACK)]
     assert heavy == []

@@ -25,7 +25,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.optimize
 
 from murkit.assembly.frame import AssemblyFrame
 from murkit.backend import NUMPY
@@ -295,6 +294,8 @@ def max_along(B: np.ndarray, lo: np.ndarray, hi: np.ndarray, direction: np.ndarr
     c[-1] = -1.0
     A_eq = np.hstack([B, -direction.reshape(6, 1)])
     bounds = [(float(a), float(b)) for a, b in zip(lo, hi, strict=True)] + [(0.0, None)]
+    import scipy.optimize  # here: 0.4 s to import, paid only by a run that allocates thrust
+
     res = scipy.optimize.linprog(c, A_eq=A_eq, b_eq=np.zeros(6), bounds=bounds, method="highs")
     return float(res.x[-1]) if res.status == 0 else 0.0
 

@@ -37,7 +37,7 @@ design, made at the voltages of the last rebuild.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -51,81 +51,22 @@ from murkit.assembly.allocation import (
     allocate_pinv,
     layout_at_voltages,
 )
+from murkit.assembly.config import ALLOCATORS as ALLOCATORS  # re-exported
+from murkit.assembly.config import CONTROLLER_KINDS as CONTROLLER_KINDS  # re-exported
+from murkit.assembly.config import ControllerConfig as ControllerConfig  # re-exported
 from murkit.assembly.design import AssemblyDesign as AssemblyDesign  # re-exported (tests, callers)
 from murkit.assembly.design import design_assembly as design_assembly
 from murkit.assembly.frame import AssemblyFrame, assembly_frame, components_with_thrusters
 from murkit.assembly.linearise import LinearModel
-from murkit.assembly.lqr import Gains, LqrDesign
+from murkit.assembly.lqr import LqrDesign
 from murkit.assembly.mpc import AssemblyMpc
-from murkit.assembly.reference import ReferencePath, Waypoint, hold_path, waypoint_path, wrap_angle
-from murkit.assembly.thruster_faults import Detection, DetectionOptions, FaultDetector, FaultInjector
+from murkit.assembly.reference import ReferencePath, hold_path, waypoint_path, wrap_angle
+from murkit.assembly.thruster_faults import Detection, FaultDetector, FaultInjector
 from murkit.backend import NUMPY
 from murkit.errors import ScenarioError
 from murkit.kinematics.rotations import R_from_quat, euler_from_quat
 from murkit.multibody.morphology import Morphology
 from murkit.params.vehicle import Environment
-
-CONTROLLER_KINDS = ("lqr", "mpc")
-ALLOCATORS = ("qp", "pinv")
-
-
-@dataclass(frozen=True, kw_only=True)
-class ControllerConfig:
-    """What the controller does (the ``controller:`` section of a scenario, :mod:`murkit.scenario.control_sections`).
-
-    Attributes
-    ----------
-    kind : ``"lqr"`` or ``"mpc"``
-    period : float
-        Control period, s.
-    reference : str or None
-        Module whose assembly follows the setpoint or waypoints (default: the first module with thrusters);
-        every other assembly holds station.
-    waypoints : tuple of Waypoint
-        Path (a setpoint is a one-waypoint path); empty: hold the initial pose.
-    speed : float
-        Cruise speed along the path, m/s.
-    yaw_rate : float
-        Heading rate along the path, rad/s.
-    gains : Gains
-        Bryson scales of the LQR weights.
-    allocator : ``"qp"`` or ``"pinv"``
-    rate_limit : float or None
-        Thrust rate limit of the QP allocator, N/s.
-    weights : mapping of module name to per-thruster preference weights
-    horizon : int
-        MPC horizon (steps of ``period``).
-    detect : bool
-        Run fault detection.
-    detection : DetectionOptions
-    blend_time : float
-        Time constant over which an assembly's inherited offset is closed onto the path, s.
-    """
-
-    kind: str = "lqr"
-    period: float = 0.05
-    reference: str | None = None
-    waypoints: tuple[Waypoint, ...] = ()
-    speed: float = 0.2
-    yaw_rate: float = 0.2
-    gains: Gains = field(default_factory=Gains)
-    allocator: str = "qp"
-    rate_limit: float | None = None
-    weights: Mapping[str, Sequence[float]] = field(default_factory=dict)
-    horizon: int = 15
-    detect: bool = True
-    detection: DetectionOptions = field(default_factory=DetectionOptions)
-    blend_time: float = 3.0
-
-    def __post_init__(self) -> None:
-        if self.kind not in CONTROLLER_KINDS:
-            raise ScenarioError(f"controller type must be one of {CONTROLLER_KINDS}", key="controller.type")
-        if self.allocator not in ALLOCATORS:
-            raise ScenarioError(f"allocation must be one of {ALLOCATORS}", key="controller.allocation.method")
-        if not self.period > 0.0:
-            raise ScenarioError("'period' must be positive", key="controller.period")
-        if self.horizon < 1:
-            raise ScenarioError("'horizon' must be >= 1", key="controller.mpc.horizon")
 
 
 @dataclass(kw_only=True)

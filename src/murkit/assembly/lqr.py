@@ -24,6 +24,7 @@ import numpy as np
 import scipy.linalg
 
 from murkit.assembly.allocation import AssemblyLayout, max_along
+from murkit.assembly.config import Gains as Gains  # re-exported (callers, tests)
 from murkit.assembly.linearise import LinearModel
 from murkit.errors import ScenarioError
 
@@ -31,40 +32,6 @@ from murkit.errors import ScenarioError
 INTEGRAL_CANDIDATES = (0, 1, 2, 5, 3, 4)
 #: Relative tolerance of the rank tests (exact structural zeros meet round-off).
 RANK_TOL = 1e-9
-
-
-@dataclass(frozen=True, kw_only=True, slots=True)
-class Gains:
-    """Bryson scales of the LQR weights (``auto`` = these defaults).
-
-    Attributes
-    ----------
-    position : float
-        Acceptable position error, m.
-    attitude : float
-        Acceptable roll / pitch / yaw error, rad.
-    velocity : float
-        Acceptable linear velocity, m/s.
-    rate : float
-        Acceptable angular velocity, rad/s.
-    integral_time : float
-        Integral weight time scale ``T_i``, s (acceptable integral = error x T_i; smaller = stronger).
-    effort : float
-        Fraction of the attainable wrench along each direction that counts as acceptable effort.
-    """
-
-    position: float = 0.1
-    attitude: float = 0.1
-    velocity: float = 0.2
-    rate: float = 0.3
-    integral_time: float = 4.0
-    effort: float = 0.3
-
-    def __post_init__(self) -> None:
-        for key in ("position", "attitude", "velocity", "rate", "integral_time", "effort"):
-            value = getattr(self, key)
-            if not (np.isfinite(value) and value > 0.0):
-                raise ScenarioError(f"'{key}' must be a positive number, got {value}", key=f"gains.{key}")
 
 
 @dataclass(frozen=True, kw_only=True)

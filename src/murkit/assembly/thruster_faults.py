@@ -36,6 +36,9 @@ import numpy as np
 import scipy.linalg
 
 from murkit.assembly.allocation import AssemblyLayout, assembly_layout
+from murkit.assembly.config import FAULT_KINDS as FAULT_KINDS  # re-exported
+from murkit.assembly.config import DetectionOptions as DetectionOptions  # re-exported
+from murkit.assembly.config import ThrusterFault as ThrusterFault  # re-exported
 from murkit.assembly.frame import AssemblyFrame
 from murkit.backend import NUMPY
 from murkit.dynamics.fossen import nu_dot_unconstrained, terms_from_params
@@ -45,45 +48,6 @@ from murkit.multibody.morphology import Morphology
 from murkit.params.vehicle import Environment
 from murkit.propulsion.geometry import configuration_matrix, thruster_thrusts
 from murkit.propulsion.thrust import pwm_from_thrust, thrust
-
-FAULT_KINDS = ("dead", "stuck", "weakened")
-
-
-@dataclass(frozen=True, kw_only=True, slots=True)
-class ThrusterFault:
-    """A scheduled thruster fault.
-
-    Attributes
-    ----------
-    at : float
-        Onset time, s.
-    module : str
-        Module name.
-    thruster : int
-        0-based index in the module's thruster list.
-    kind : ``"dead"``, ``"stuck"`` or ``"weakened"``
-    value : float or None
-        ``stuck``: the PWM it is stuck at (us; None = the command at the onset); ``weakened``: the thrust factor
-        in (0, 1); ``dead``: None.
-    """
-
-    at: float
-    module: str
-    thruster: int
-    kind: str
-    value: float | None = None
-
-    def __post_init__(self) -> None:
-        if self.kind not in FAULT_KINDS:
-            raise ScenarioError(f"fault kind must be one of {FAULT_KINDS}, got '{self.kind}'", key="kind")
-        if not (math.isfinite(self.at) and self.at >= 0.0):
-            raise ScenarioError("'at' must be a time >= 0 s", key="at")
-        if self.kind == "dead" and self.value is not None:
-            raise ScenarioError("a dead thruster takes no 'value'", key="value")
-        if self.kind == "weakened" and (self.value is None or not 0.0 <= self.value < 1.0):
-            raise ScenarioError("a weakened thruster needs 'value' in [0, 1): its thrust factor", key="value")
-        if self.kind == "stuck" and self.value is not None and not 1000.0 <= self.value <= 2000.0:
-            raise ScenarioError("a stuck thruster's 'value' is its PWM in [1000, 2000] us", key="value")
 
 
 class FaultInjector:
@@ -157,34 +121,6 @@ class FaultInjector:
             }
             for k, f in enumerate(self.faults)
         ]
-
-
-@dataclass(frozen=True, kw_only=True, slots=True)
-class DetectionOptions:
-    """Settings of the residual test (module docstring).
-
-    Attributes
-    ----------
-    threshold : float
-        Smallest thrust loss that counts, N.
-    explained : float
-        Smallest share (0..1) of the residual the thruster's column must explain.
-    confirm : float
-        Time the same thruster must keep passing the test, s.
-    filter_time : float
-        Time constant of the residual low-pass, s.
-    """
-
-    threshold: float = 0.5
-    explained: float = 0.8
-    confirm: float = 0.2
-    filter_time: float = 0.1
-
-    def __post_init__(self) -> None:
-        if not (self.threshold > 0.0 and 0.0 < self.explained <= 1.0 and self.confirm >= 0.0):
-            raise ScenarioError("detection: threshold > 0, 0 < explained <= 1, confirm >= 0", key="detection")
-        if not self.filter_time >= 0.0:
-            raise ScenarioError("detection: filter_time >= 0", key="detection.filter_time")
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

@@ -35,10 +35,8 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, Field, ValidationError
 
-from murkit.assembly.controller import ControllerConfig
-from murkit.assembly.lqr import Gains
+from murkit.assembly.config import ControllerConfig, DetectionOptions, Gains, ThrusterFault
 from murkit.assembly.reference import Waypoint
-from murkit.assembly.thruster_faults import DetectionOptions, ThrusterFault
 from murkit.errors import MurkitInputError, ScenarioError
 from murkit.formats.limits import MAX_ANGLE_DEG, MAX_DURATION_S, MAX_PARAMETER, MAX_SPEED
 from murkit.formats.schema import AngleDeg, Duration, Position, SampleTime, StrictModel, dataclass_defaults

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from murkit.backend import Array, Ops
 from murkit.errors import SolverError
@@ -202,6 +201,8 @@ def integrate_adaptive(
     SolverError
         If SciPy reports a failure (step size underflow, non-finite state).
     """
+    from scipy.integrate import solve_ivp  # here: 0.35 s to import (with scipy.optimize), reference runs only
+
     sol = solve_ivp(
         rhs, (t0, float(t_out[-1])), x0, method=method, t_eval=t_out, rtol=rtol, atol=atol, max_step=max_step
     )
