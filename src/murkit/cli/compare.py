@@ -4,7 +4,8 @@ Prints a table (DTW mean warped distance, Pearson R, MSE, peak-to-peak per signa
 ``comparison.json`` and one overlay figure per signal into the output folder (default: ``comparison`` next to
 ``SIM.csv``). Everything is read and computed before the folder is created, so nothing is written on failure.
 The folder is a :class:`murkit.results.RunFolder` (marked as murkit's; ``--force`` clears only murkit's files,
-never SIM.csv or MEASURED.csv).
+never SIM.csv or MEASURED.csv). Either file may be a Parquet table of the same columns (a run written with
+``simulation.output_format: parquet``; a ``.csv`` path whose file is absent reads its ``.parquet`` sibling).
 """
 
 from __future__ import annotations
@@ -38,8 +39,8 @@ def register(sub: Any) -> None:
             "missing from MEASURED.csv are estimated from its x, y, yaw columns (RTS smoother)."
         ),
     )
-    parser.add_argument("sim", metavar="SIM.csv", help="simulated trajectory (result-folder columns)")
-    parser.add_argument("measured", metavar="MEASURED.csv", help="measured run (same column names)")
+    parser.add_argument("sim", metavar="SIM.csv", help="simulated trajectory (result-folder columns; .csv or .parquet)")
+    parser.add_argument("measured", metavar="MEASURED.csv", help="measured run (same column names; .csv or .parquet)")
     parser.add_argument(
         "--signals", nargs="+", metavar="SIGNAL",
         help="signals <module>.<field> to compare, e.g. A.u A.yaw A.speed A.r (default: attitudes, speeds "

@@ -18,6 +18,10 @@ column                        unit        meaning
 ``<name>.thrust<k>``          N           thruster force ``k``
 ============================  ==========  ==============================================================
 
+A Parquet table of the same columns (``.parquet``, as a run with ``simulation.output_format: parquet`` writes
+it; nulls are NaN) is read the same way, with the same checks; its messages count rows from 1 where a CSV's
+count lines.
+
 Any subset of these columns is accepted (a tracker log may only have ``t``, ``A.x``, ``A.y``, ``A.yaw``);
 extra numeric columns are kept. Empty cells and ``nan`` are NaN, refused unless the column is named in
 ``allow_nan`` (tracker dropouts). Every row has as many fields as the header. The file must be a regular file
@@ -49,6 +53,8 @@ import numpy as np
 from murkit.errors import DataError
 from murkit.formats.yaml_io import check_regular_file
 from murkit.kinematics.rotations import euler_from_quat_np
+from murkit.results import iter_csv_blocks
+from murkit.results.parquet import is_parquet, table_file
 from murkit.validation.align import align_commands_and_poses, check_time
 from murkit.validation.messages import printable
 
@@ -81,7 +87,8 @@ def read_run_csv(
     Parameters
     ----------
     path : path-like
-        The CSV file.
+        The CSV file, or a Parquet table of the same columns (``.parquet``, as ``simulation.output_format:
+        parquet`` writes; a ``.csv`` path whose file is absent reads its ``.parquet`` sibling).
     required : collection of str
         Columns that must be present (``t`` always is).
     allow_nan : collection of str
@@ -100,10 +107,56 @@ def read_run_csv(
         Naming the file and the column for an unreadable file, missing or duplicate columns, a non-numeric
         cell, NaN, a non-monotonic time column or too few rows.
     """
+    path = table_file(path)
     name = printable(str(path))
+    parquet = is_parquet(path)
     check_regular_file(
-        path, file=name, max_bytes=MAX_CSV_BYTES, error=DataError, what="CSV file", missing="file not found"
+        path,
+        file=name,
+        max_bytes=MAX_CSV_BYTES,
+        error=DataError,
+        what="Parquet file" if parquet else "CSV file",
+        missing="file not found",
     )
+    read = _parquet_table if parquet else _csv_table
+    header, data = read(path, name, required, min_points)
+    allowed = set(allow_nan)
+    columns = {h: data[:, c] for c, h in enumerate(header)}
+    for h, col in columns.items():
+        bad = ~np.isfinite(col)
+        if np.any(bad) and (h not in allowed or np.any(np.isinf(col))):
+            first = int(np.argmax(bad))
+            where = f"row {first + 1}" if parquet else f"line {first + 2}"
+            raise DataError(f"{where}: the value is missing, NaN or infinite", file=name, key=h)
+    check_time(columns["t"], key="t", file=name, min_points=min_points)
+    return columns
+
+
+def _check_header(
+    header: list[str], rows: int, name: str, required: Collection[str], min_points: int
+) -> None:
+    """Refuse empty, unprintable or duplicate column names, a missing required column and too few rows."""
+    for k, h in enumerate(header):
+        if not h:
+            raise DataError(f"column {k + 1} has an empty name", file=name)
+        if not h.isprintable():
+            raise DataError(f"column {k + 1} has control characters in its name ({printable(h)})", file=name)
+    dupes = sorted({h for h in header if header.count(h) > 1})
+    if dupes:
+        raise DataError("duplicate column name", file=name, key=dupes[0])
+    for want in ("t", *required):
+        if want not in header:
+            raise DataError(
+                f"required column is missing (columns: {', '.join(header)})", file=name, key=printable(want)
+            )
+    if rows < min_points:
+        raise DataError(f"too few samples: {rows} (need at least {min_points})", file=name, key="t")
+
+
+def _csv_table(
+    path: str | os.PathLike[str], name: str, required: Collection[str], min_points: int
+) -> tuple[list[str], np.ndarray]:
+    """Header and values of a CSV run (empty cells NaN), refusing what cannot be read, cell by cell."""
     try:
         with open(path, encoding="utf-8-sig", newline="") as fh:
             rows = list(csv.reader(fh))
@@ -121,22 +174,8 @@ def read_run_csv(
     if not rows:
         raise DataError("the file is empty (no header row)", file=name)
     header = [h.strip() for h in rows[0]]
-    for k, h in enumerate(header):
-        if not h:
-            raise DataError(f"column {k + 1} has an empty name", file=name)
-        if not h.isprintable():
-            raise DataError(f"column {k + 1} has control characters in its name ({printable(h)})", file=name)
-    dupes = sorted({h for h in header if header.count(h) > 1})
-    if dupes:
-        raise DataError("duplicate column name", file=name, key=dupes[0])
-    for want in ("t", *required):
-        if want not in header:
-            raise DataError(
-                f"required column is missing (columns: {', '.join(header)})", file=name, key=printable(want)
-            )
     body = rows[1:]
-    if len(body) < min_points:
-        raise DataError(f"too few samples: {len(body)} (need at least {min_points})", file=name, key="t")
+    _check_header(header, len(body), name, required, min_points)  # before the cells: the clearer message
     data = np.empty((len(body), len(header)))
     for r, row in enumerate(body):
         line = r + 2
@@ -150,15 +189,22 @@ def read_run_csv(
                 raise DataError(
                     f"line {line}: '{printable(text)}' is not a number", file=name, key=header[c]
                 ) from None
-    allowed = set(allow_nan)
-    columns = {h: data[:, c] for c, h in enumerate(header)}
-    for h, col in columns.items():
-        bad = ~np.isfinite(col)
-        if np.any(bad) and (h not in allowed or np.any(np.isinf(col))):
-            line = int(np.argmax(bad)) + 2
-            raise DataError(f"line {line}: the value is missing, NaN or infinite", file=name, key=h)
-    check_time(columns["t"], key="t", file=name, min_points=min_points)
-    return columns
+    return header, data
+
+
+def _parquet_table(
+    path: str | os.PathLike[str], name: str, required: Collection[str], min_points: int
+) -> tuple[list[str], np.ndarray]:
+    """Header and values of a Parquet run (``simulation.output_format: parquet``; nulls NaN)."""
+    try:
+        header, blocks = iter_csv_blocks(path)
+        parts = [b for b in blocks if b.size]
+    except ValueError as err:  # a cut or foreign file (a run killed before its footer was written)
+        raise DataError(printable(str(err)), file=name) from None
+    header = [h.strip() for h in header]
+    data = np.vstack(parts) if parts else np.zeros((0, len(header)))
+    _check_header(header, data.shape[0], name, required, min_points)
+    return header, data
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
