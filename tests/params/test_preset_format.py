@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from preset_cases import PresetWriter, minimal_preset
 
+from murkit.errors import ParameterError
 from murkit.params.preset import Provenance, load_preset, preset_from_dict, read_yaml, template_path
 from murkit.params.vehicle import DOF_NAMES
 
@@ -165,3 +166,16 @@ def test_preset_is_immutable() -> None:
         p.provenance["mass"] = Provenance("assumed", None, "x")  # type: ignore[index]
     with pytest.raises(ValueError):
         p.ports["port"].position[0] = 1.0
+
+
+def test_read_yaml_gives_each_caller_its_own_document() -> None:
+    """The parse of a preset text is kept (a scenario of N modules of one preset parses it once), so a caller
+    that changes what it got must not change what the next caller gets; a refused text is refused every time."""
+    text = "name: a\nnested: {values: [1, 2, 3]}\n"
+    first = read_yaml(text, file="a.yaml")
+    first["nested"]["values"].append(4)
+    first["name"] = "changed"
+    assert read_yaml(text, file="a.yaml") == {"name": "a", "nested": {"values": [1, 2, 3]}}
+    for _ in range(2):
+        with pytest.raises(ParameterError, match="line 2"):
+            read_yaml("a: 1\na: 2\n", file="dup.yaml")

@@ -101,7 +101,9 @@ positions are in the file's body frame (shifted by ``r_g`` like the file's own).
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import functools
 import types
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -496,8 +498,18 @@ def read_yaml(text: str, *, file: str | None = None) -> Any:
     ParameterError
         With the line (and the dotted key where there is one) of what is refused.
     """
+    return copy.deepcopy(_parsed(text.removeprefix("\ufeff"), file))
+
+
+@functools.lru_cache(maxsize=16)
+def _parsed(text: str, file: str | None) -> Any:
+    """The parse of a preset text, kept (callers get a deep copy; refusals are raised, never kept).
+
+    A scenario of N modules of one preset parses that preset once: ruamel's parser takes ~40 ms for a BlueROV
+    preset, more than the rest of building a module.
+    """
     try:
-        return parse_yaml_text(text.removeprefix("\ufeff"), file=file, document="preset files", aliases=True)
+        return parse_yaml_text(text, file=file, document="preset files", aliases=True)
     except ScenarioError as err:
         raise ParameterError(err.message, file=err.file, key=err.key) from None
 
