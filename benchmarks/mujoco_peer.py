@@ -19,11 +19,22 @@ RK4 at dt = 5 ms:
 Speed is CPU steps per second of the stepping; the ratios murkit / MuJoCo are in the same run. Targets
 (issue 17): murkit >= 1.0x MuJoCo's merged body and >= 5x MuJoCo with welds. Skipped, with a line saying so,
 when ``mujoco`` is not installed (``pip install murkit[bench]``).
+
+**Before/after column** (decision 026): with ``MURKIT_BASELINE_SRC`` set to the ``src`` folder of another
+murkit (e.g. ``git archive f2d05e6 src | tar -x -C /tmp/base`` gives ``/tmp/base/src``), the thrusters-on
+chain is also stepped by that murkit, in a child process of the same run (same core, same cache folder, its
+own compile), interleaved with this murkit's; the table gets the ratio this / baseline and the largest
+difference of the final states of the two (the same steps from the same state).
 """
 
 from __future__ import annotations
 
 import importlib.util
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -36,6 +47,8 @@ from murkit.sim import SimOptions, Simulation
 from murkit.sim.system import ConstraintOptions
 
 SIZES = (2, 16, 64)
+#: Environment variable naming the ``src`` folder of the murkit to compare the thrusters-on chain with.
+BASELINE_ENV = "MURKIT_BASELINE_SRC"
 SPACING = 0.338
 #: Semi-axes of an ellipsoid of the preset's displaced volume 0.0115 m^3 with the hull's proportions
 #: (0.457 x 0.338 x 0.254 m scaled by (0.0115 / (pi/6 * 0.457 * 0.338 * 0.254))^(1/3) = 0.824), m.
@@ -148,6 +161,45 @@ def murkit_steps_per_s(sim: Simulation, steps: int, rounds: int) -> float:
     return steps / best
 
 
+def thrust_chain_speed(n: int, steps: int, rounds: int) -> tuple[float, np.ndarray]:
+    """CPU steps per second of the thrusters-on chain (:func:`murkit_thrust_chain`) and its final state."""
+    sim = murkit_thrust_chain(n)
+    speed = murkit_steps_per_s(sim, steps, rounds)
+    return speed, np.asarray(sim.X, dtype=float).copy()
+
+
+def baseline_thrust_chain_speed(src: str, n: int, steps: int, rounds: int) -> tuple[float, np.ndarray]:
+    """:func:`thrust_chain_speed` with the murkit of ``src`` (a child process, this process's core)."""
+    root = Path(__file__).resolve().parents[1]
+    code = (
+        "import json; import murkit; from benchmarks.mujoco_peer import thrust_chain_speed; "
+        f"s, X = thrust_chain_speed({n}, {steps}, {rounds}); "
+        "print(json.dumps({'speed': s, 'X': X.ravel().tolist(), 'at': murkit.__file__}))"
+    )
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([src, str(root)]), BASELINE_ENV: ""}
+    out = subprocess.run([sys.executable, "-c", code], env=env, cwd=root, capture_output=True, text=True,
+                         check=True)  # fmt: skip
+    doc = json.loads(out.stdout.strip().splitlines()[-1])
+    if not str(doc["at"]).startswith(str(Path(src).resolve())):
+        raise RuntimeError(f"the baseline run imported murkit from {doc['at']}, not from {src}")
+    return float(doc["speed"]), np.asarray(doc["X"], dtype=float)
+
+
+def _baseline_metrics(n: int, thrust: float, X: np.ndarray, steps: int, rounds: int) -> list[Metric]:
+    """The before/after rows of the thrusters-on chain (empty without ``MURKIT_BASELINE_SRC``)."""
+    src = os.environ.get(BASELINE_ENV)
+    if not src:
+        return []
+    before, X_before = baseline_thrust_chain_speed(src, n, steps, rounds)
+    diff = float(np.max(np.abs(X - X_before.reshape(X.shape))))
+    rel = diff / float(np.max(np.abs(X_before)))
+    return [
+        Metric(f"chain of {n}: murkit thrusters on, this / baseline ({src})", thrust / before, None, None,
+               f"{thrust:.0f} vs {before:.0f} steps/s; final states: max |dX| {diff:.3g} "
+               f"({rel:.3g} relative{', bit-identical' if diff == 0.0 else ''})"),
+    ]  # fmt: skip
+
+
 def run(quick: bool) -> list[Metric]:
     """The peer comparison at 2, 16 and 64 modules (empty, with a printed line, without ``mujoco``)."""
     if not available():
@@ -158,7 +210,8 @@ def run(quick: bool) -> list[Metric]:
     for n in SIZES:
         default = murkit_steps_per_s(murkit_chain(n, "auto"), steps, rounds)
         projection = murkit_steps_per_s(murkit_chain(n, "udwadia-kalaba"), steps, rounds)
-        thrust = murkit_steps_per_s(murkit_thrust_chain(n), steps, rounds)
+        thrust, X_thrust = thrust_chain_speed(n, steps, rounds)
+        out += _baseline_metrics(n, thrust, X_thrust, steps, rounds)
         welds = mujoco_steps_per_s(n, False, steps, rounds)
         merged = mujoco_steps_per_s(n, True, steps, rounds)
         note = (f"CPU steps/s, best of {rounds} x {steps} steps: murkit default (composite) {default:.0f}, "

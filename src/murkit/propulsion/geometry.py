@@ -20,7 +20,7 @@ from murkit.backend import Array, Ops
 from murkit.errors import ParameterError
 from murkit.propulsion.params import PropellerMap, StaticPwmMap, ThrusterParams
 from murkit.propulsion.power_law import PowerLawMap
-from murkit.propulsion.thrust import thrust
+from murkit.propulsion.thrust import command_size, thrust_command, thrust_from_command
 
 #: Horizontal thrusters of the BlueROV2 (standard and Heavy): positions in {b} relative to the body origin, m.
 #: They reproduce the spec-07 configuration matrix (columns 1-4). The matrix fixes each position only up to a
@@ -268,13 +268,96 @@ def thruster_thrusts(
     (n,) array
         Thrusts along the axes, N.
     """
-    u_a = inflow_speeds(ops, nu, v_c_b, thrusters)
+    commands = thruster_commands(ops, pwm_us, thrusters, rho, voltage_V)
+    return thrusts_from_commands(ops, commands, nu, v_c_b, thrusters)
+
+
+def _shared_model(thrusters: Sequence[ThrusterParams]) -> bool:
+    """Whether all thrusters share one thrust model (the chain is then evaluated once on the vector)."""
     model = thrusters[0].model
-    if all(th.model == model for th in thrusters):
-        return thrust(ops, pwm_us, u_a, model, rho, voltage_V)
+    return all(th.model == model for th in thrusters)
+
+
+def thruster_commands(
+    ops: Ops,
+    pwm_us: Array,
+    thrusters: Sequence[ThrusterParams],
+    rho: float,
+    voltage_V: Array | float | None = None,
+) -> Array:
+    """The command-only part of every thruster's thrust, stacked in one vector (decision 026).
+
+    :func:`murkit.propulsion.thrust.thrust_command` of each thruster: with one shared model its entries
+    for all thrusters, entry after entry (``[omega (n); quadratic (n); loss (n)]`` for the propeller map),
+    else thruster after thruster. It depends on the PWMs and the supply voltage only, so a simulation step
+    evaluates it once; :func:`thrusts_from_commands` completes the thrust at each stage's inflow.
+
+    Parameters
+    ----------
+    ops : backend
+    pwm_us : (n,) array
+        Commands, us.
+    thrusters : sequence of ThrusterParams
+        Layout and thrust models.
+    rho : float
+        Water density, kg/m^3.
+    voltage_V : float or CasADi scalar, optional
+        Supply voltage of the module, V.
+
+    Returns
+    -------
+    (sum_j command_size(model_j),) array
+    """
+    if _shared_model(thrusters):
+        return ops.vec(list(thrust_command(ops, pwm_us, thrusters[0].model, rho, voltage_V)))
     return ops.vec(
-        [thrust(ops, pwm_us[j], u_a[j], th.model, rho, voltage_V) for j, th in enumerate(thrusters)]
+        [
+            c
+            for j, th in enumerate(thrusters)
+            for c in thrust_command(ops, pwm_us[j], th.model, rho, voltage_V)
+        ]
     )
+
+
+def commands_size(thrusters: Sequence[ThrusterParams]) -> int:
+    """Length of :func:`thruster_commands` for a layout."""
+    return sum(command_size(th.model) for th in thrusters)
+
+
+def thrusts_from_commands(
+    ops: Ops, commands: Array, nu: Array, v_c_b: Array, thrusters: Sequence[ThrusterParams]
+) -> Array:
+    """Thrust of each thruster from :func:`thruster_commands` and its axial inflow (spec 03).
+
+    Parameters
+    ----------
+    ops : backend
+    commands : (commands_size(thrusters),) array
+        From :func:`thruster_commands`.
+    nu : (6,) array
+        Body velocity, m/s and rad/s.
+    v_c_b : (3,) array
+        Current velocity in {b}, m/s.
+    thrusters : sequence of ThrusterParams
+        Layout and thrust models.
+
+    Returns
+    -------
+    (n,) array
+        Thrusts along the axes, N.
+    """
+    u_a = inflow_speeds(ops, nu, v_c_b, thrusters)
+    n = len(thrusters)
+    if _shared_model(thrusters):
+        model = thrusters[0].model
+        parts = [commands[k * n : (k + 1) * n] for k in range(command_size(model))]
+        return thrust_from_command(ops, parts, u_a, model)
+    out, off = [], 0
+    for j, th in enumerate(thrusters):
+        k = command_size(th.model)
+        out.append(thrust_from_command(ops, [commands[off + e] for e in range(k)], u_a[j], th.model))
+        off += k
+    return ops.vec(out)
 
 
 def wrench_from_thrusts(ops: Ops, thrusts: Array, thrusters: Sequence[ThrusterParams]) -> Array:

@@ -24,6 +24,7 @@ Conventions
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -233,9 +234,43 @@ def propeller_thrust(ops: Ops, omega: Array, u_a: Array, model: PropellerMap, rh
     scalar or (n,) array
         Thrust along the thruster axis, N.
     """
+    quadratic, loss = propeller_factors(ops, omega, model, rho)
+    return _propeller_from_factors(ops, omega, quadratic, loss, u_a, model)
+
+
+def propeller_factors(ops: Ops, omega: Array, model: PropellerMap, rho: float) -> tuple[Array, Array]:
+    """The inflow-free factors of :func:`propeller_thrust`: ``(T_|w|w |w| w, T_|w|u |w|)``.
+
+    ``tau_p = T_|w|w |w| w + T_|w|u |w| u_a`` is affine in the inflow ``u_a`` with these two coefficients,
+    which depend on the shaft speed alone (hence on the PWM alone: :func:`thrust_command`).
+
+    Parameters
+    ----------
+    ops : backend
+    omega : scalar or (n,) array
+        Shaft speed, rad/s (signed).
+    model : PropellerMap
+        Thrust-coefficient line and diameter.
+    rho : float
+        Water density, kg/m^3.
+
+    Returns
+    -------
+    quadratic : scalar or (n,) array
+        ``T_|w|w |w| w``, N.
+    loss : scalar or (n,) array
+        ``T_|w|u |w|``, N s/m (thrust per m/s of inflow).
+    """
     T_absw_w, T_absw_u = thrust_coefficients(model, rho)
     abs_w = ops.fabs(omega)
-    tau = T_absw_w * abs_w * omega + T_absw_u * abs_w * u_a
+    return T_absw_w * abs_w * omega, T_absw_u * abs_w
+
+
+def _propeller_from_factors(
+    ops: Ops, omega: Array, quadratic: Array, loss: Array, u_a: Array, model: PropellerMap
+) -> Array:
+    """``tau_p = quadratic + loss u_a``, the reverse ratio where ``omega < 0`` (:func:`propeller_thrust`), N."""
+    tau = quadratic + loss * u_a
     return reverse_asymmetry(ops, tau, omega, model.reverse_ratio)
 
 
@@ -329,12 +364,73 @@ def thrust(
     scalar or (n,) array
         Thrust along the thruster axis, N.
     """
+    return thrust_from_command(ops, thrust_command(ops, pwm_us, model, rho, voltage_V), u_a, model)
+
+
+def command_size(model: ThrustModel) -> int:
+    """Number of entries of :func:`thrust_command` per thruster of a model (3 propeller, 1 the others)."""
+    return 3 if isinstance(model, PropellerMap) else 1
+
+
+def thrust_command(
+    ops: Ops, pwm_us: Array, model: ThrustModel, rho: float, voltage_V: Array | float | None = None
+) -> tuple[Array, ...]:
+    """The part of :func:`thrust` that depends on the command alone, not on the state (decision 026).
+
+    The PWM and the supply voltage are held over a simulation step, so this part is evaluated once per step
+    where the inflow-dependent rest (:func:`thrust_from_command`) is evaluated at every integrator stage.
+    :class:`PropellerMap`: the shaft speed of the ESC map (:func:`shaft_speed_from_pwm`, with its power law)
+    and the two factors of :func:`propeller_factors`; :class:`StaticPwmMap` and :class:`PowerLawMap`: the
+    thrust itself (inflow does not enter these fits).
+
+    Parameters
+    ----------
+    ops : backend
+    pwm_us : scalar or (n,) array
+        Command, us.
+    model : ThrustModel
+    rho : float
+        Water density, kg/m^3.
+    voltage_V : float or CasADi scalar, optional
+        Supply voltage, V (:class:`PowerLawMap` only).
+
+    Returns
+    -------
+    tuple of :func:`command_size` scalars or (n,) arrays
+        ``(omega (rad/s), T_|w|w |w| w (N), T_|w|u |w| (N s/m))`` or ``(thrust (N),)``.
+    """
     if isinstance(model, PropellerMap):
-        return propeller_thrust(ops, shaft_speed_from_pwm(ops, pwm_us, model), u_a, model, rho)
+        omega = shaft_speed_from_pwm(ops, pwm_us, model)
+        return (omega, *propeller_factors(ops, omega, model, rho))
     if isinstance(model, StaticPwmMap):
-        return static_pwm_thrust(ops, pwm_us, model)
+        return (static_pwm_thrust(ops, pwm_us, model),)
     if isinstance(model, PowerLawMap):
-        return power_law_thrust(ops, pwm_us, model, voltage_V)
+        return (power_law_thrust(ops, pwm_us, model, voltage_V),)
+    raise TypeError(f"unknown thrust model {type(model).__name__}")
+
+
+def thrust_from_command(ops: Ops, command: Sequence[Array], u_a: Array, model: ThrustModel) -> Array:
+    """The thrust from :func:`thrust_command` and the axial inflow (the rest of :func:`thrust`).
+
+    Parameters
+    ----------
+    ops : backend
+    command : sequence of scalars or (n,) arrays
+        What :func:`thrust_command` returns for ``model``.
+    u_a : scalar or (n,) array
+        Inflow speed along the thruster axis, m/s.
+    model : ThrustModel
+
+    Returns
+    -------
+    scalar or (n,) array
+        Thrust along the thruster axis, N.
+    """
+    if isinstance(model, PropellerMap):
+        omega, quadratic, loss = command
+        return _propeller_from_factors(ops, omega, quadratic, loss, u_a, model)
+    if isinstance(model, (StaticPwmMap, PowerLawMap)):
+        return command[0]
     raise TypeError(f"unknown thrust model {type(model).__name__}")
 
 

@@ -22,7 +22,7 @@ import numpy as np
 from murkit.backend import CASADI
 from murkit.dynamics.fossen import pose_rate
 from murkit.multibody.composite import RigidComponents, module_state_on, module_states
-from murkit.sim.integrators import renormalise_quaternions, rk4_step
+from murkit.sim.integrators import ButcherTableau, renormalise_quaternions, runge_kutta
 
 
 def contribution_function(kind: Any, n_thr: int, energy: bool, voltage: bool = False) -> Any:
@@ -32,9 +32,9 @@ def contribution_function(kind: Any, n_thr: int, energy: bool, voltage: bool = F
     ----------
     kind : casadi.Function
         The module kind's ``(x, w[, u[, v]], p) -> (xdot_free, thrusts[, power])`` (``p``: the module's
-        lifted terms).
+        lifted terms; ``u`` its thruster commands, or its PWMs in the stage-wise form).
     n_thr : int
-        Thrusters of the kind (0: no ``u`` input).
+        Length of the kind's command input ``u`` (0: none).
     energy : bool
         Whether ``kind`` has the power output (passed on).
     voltage : bool
@@ -77,13 +77,13 @@ def composite_step(
     kinds: dict[bytes, list[int]],
     kind_fns: dict[bytes, Any],
     n_thr: tuple[int, ...],
-    inputs: tuple[Any, Any, Any, Any],
-    options: tuple[float, float, bool, bool],
+    inputs: tuple[Any, Any, Any, Any, Any],
+    options: tuple[float, float, bool, bool, ButcherTableau],
     expand_limit: int = 0,
     v_col: dict[int, int] | None = None,
     params: tuple[list[Any], list[Any]] = ([], []),
 ) -> list[Any]:
-    """One RK4 step of the component states from the module state ``X`` (13n): ``[X_next[, work (3n)]]``.
+    """One Runge–Kutta step of the component states from the module states ``X`` (13n): ``[X_next[, work (3n)]]``.
 
     Parameters
     ----------
@@ -91,24 +91,27 @@ def composite_step(
     kinds : dict
         Module indices of each kind (key of :func:`murkit.sim.codegen.graph._kind_key`).
     kind_fns : dict
-        The kind functions of :func:`murkit.sim.codegen.graph._kind_function`.
+        The kind functions of :func:`murkit.sim.codegen.kinds.kind_function`.
     n_thr : tuple of int
-        Thrusters of each module (state order).
-    inputs : (X (13n), wrench (6n), pwm (n_thr total), P) MX symbols of the step.
-    options : (dt (s), gamma (1/s), renormalise, energy)
+        Entries of each module's block of the command input (state order): its thruster commands, once per
+        step (decision 026), or its PWMs.
+    inputs : (X (13n), wrench (6n), commands (sum n_thr), P, commands' value)
+        MX symbols of the step; the stage derivative, a function of the command symbol, is called with the
+        value (the commands evaluated once for the step) at every stage.
+    options : (dt (s), gamma (1/s), renormalise, energy, tableau)
     expand_limit : int
         The stage derivative is expanded into one flat SX function (fastest) when its estimated size, the
         contribution functions' instructions times their modules, is at most this (0: never).
     v_col : dict, optional
-        For each module with a voltage-dependent thrust map, the entry of ``pwm`` that holds its supply
-        voltage (V).
+        For each module with a voltage-dependent thrust map, the entry of the commands that holds its supply
+        voltage (V) (only in the stage-wise form: the thruster commands include the voltage's effect).
     params : (kind blocks, G blocks)
         Each module's kind parameters (MX slices of ``P``) and the (6, 6) ``G_i`` of the groups' modules in
         :func:`composite_groups` order, then of each component's members (slices of ``P`` or constants).
     """
-    X, W, U, P = inputs
+    X, W, U, P, U_value = inputs
     Pk, Gs = params
-    dt, gamma, renormalise, energy = options
+    dt, gamma, renormalise, energy, tableau = options
     n, nc = len(n_thr), comps.n_components
     u_off = np.concatenate([[0], np.cumsum(n_thr)]).astype(int)
     v_col = v_col or {}
@@ -157,7 +160,7 @@ def composite_step(
         zdot_fn = zdot_fn.expand()
     Z0 = ca.vertcat(*_component_states(comps, X, G_members))
     Z = ca.vertcat(Z0, ca.MX.zeros(3 * n)) if energy else Z0
-    Z_next = rk4_step(lambda _t, zz: zdot_fn(zz, W, U, P), 0.0, Z, dt)
+    Z_next = runge_kutta(lambda _t, zz: zdot_fn(zz, W, U_value, P), 0.0, Z, dt, tableau)
     Zc = Z_next[: 13 * nc]
     if renormalise:
         Zc = renormalise_quaternions(CASADI, Zc, nc)

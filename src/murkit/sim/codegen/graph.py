@@ -14,7 +14,10 @@ states are reconstructed at every stage, their unconstrained accelerations combi
 the module states rebuilt after the step.
 
 Modules with identical parameters and thrusters share one *kind* function (SX, constants baked in) evaluated
-with ``map`` over its modules; the stage derivative and the RK4 step are MX functions calling them. Small
+with ``map`` over its modules; the stage derivative and the RK4 step are MX functions calling them
+(:mod:`murkit.sim.codegen.kinds`). The PWM-only part of the thruster chain (the ESC map with its ``pow``) is
+evaluated once per step on the held commands, outside the integrator stages, and enters every stage as an
+input (decision 026); ``build_stepper(..., per_step=False)`` builds the stage-wise form before it. Small
 morphologies are expanded to one flat SX function (fastest); large ones keep the calls so the generated C
 stays small and compiles in seconds.
 
@@ -35,17 +38,17 @@ import casadi as ca
 import numpy as np
 
 from murkit.backend import CASADI
-from murkit.dynamics.fossen import HydroTerms, damping_force, nu_dot_unconstrained, pose_rate
+from murkit.dynamics.fossen import HydroTerms
 from murkit.interrupt import checkpoint, phase, polled_interrupts
-from murkit.kinematics.rotations import R_from_quat, euler_from_quat
+from murkit.kinematics.rotations import euler_from_quat
 from murkit.multibody.composite import RigidComponents
 from murkit.multibody.sparse import eliminate
 from murkit.multibody.weld_set import project_poses, tree_solver
 from murkit.multibody.welds import quick_residual as weld_quick_residual
 from murkit.multibody.welds import residuals as weld_residuals
-from murkit.propulsion.geometry import thruster_thrusts, wrench_from_thrusts
 from murkit.propulsion.supply import voltage_dependent
 from murkit.sim.codegen.composite_graph import composite_groups, composite_step
+from murkit.sim.codegen.kinds import kind_function, step_commands
 from murkit.sim.codegen.parameters import (
     TEMPLATES,
     Lift,
@@ -55,7 +58,7 @@ from murkit.sim.codegen.parameters import (
     morphology_kind,
     parameter_values,
 )
-from murkit.sim.integrators import renormalise_quaternions, rk4_step
+from murkit.sim.integrators import RK4, ButcherTableau, renormalise_quaternions, runge_kutta
 from murkit.sim.system import MorphologySystem
 
 #: Expand the step into one flat SX function when its estimated size is below this many instructions
@@ -160,48 +163,6 @@ def _baked_kind_key(system: MorphologySystem, i: int) -> bytes:
     parts = [np.asarray(a, dtype=float).tobytes() for a in (t.M, t.M_inv, t.D_L, t.D_Q, t.r_b, t.W, t.B)]
     water = pickle.dumps(t.water) if t.water is not None else b""
     return b"|".join(parts) + pickle.dumps(system.morphology.modules[i].thrusters) + water
-
-
-def _kind_function(system: MorphologySystem, i: int, energy: bool = False, mode: str = "symbolic") -> Any:
-    """``(x (13), w (6)[, u (n_thr)[, v (1)]], p) -> (xdot_free (13) = [pose_dot; nu_dot_u], thrusts[, power])``.
-
-    ``v`` is the module's supply voltage (V), an input where its thrusters have a voltage-dependent map; ``p``
-    the module's lifted terms (:func:`murkit.sim.codegen.parameters.lift_terms`; empty when ``mode`` is
-    ``"baked"``).
-
-    With ``energy`` the third output holds the powers of :mod:`murkit.sim.energy` (W): thrusters
-    ``tau_thr . nu``, external ``w . nu`` and damping ``nu_r . D(nu_r) nu_r``.
-    """
-    mod = system.morphology.modules[i]
-    lift = Lift(mode)
-    terms = lift_terms(system.terms[i], lift)
-    x = ca.SX.sym("x", 13)
-    w = ca.SX.sym("w", 6)
-    q, nu = x[3:7], x[7:13]
-    tau = w
-    ins = [x, w]
-    thrusts: Any = ca.SX(0, 1)
-    R = R_from_quat(CASADI, q)
-    v_c_b = R.T @ ca.DM(system.env.current_n)
-    p_thr: Any = ca.SX(0.0)
-    if mod.thrusters:
-        u = ca.SX.sym("u", len(mod.thrusters))
-        ins.append(u)
-        volt = ca.SX.sym("v", 1) if voltage_dependent(mod.thrusters) else None
-        if volt is not None:
-            ins.append(volt)
-        thrusts = thruster_thrusts(CASADI, u, nu, v_c_b, mod.thrusters, system.env.rho, volt)
-        tau_thr = wrench_from_thrusts(CASADI, thrusts, mod.thrusters)
-        tau = tau + tau_thr
-        p_thr = ca.dot(tau_thr, nu)
-    a_u = nu_dot_unconstrained(CASADI, q, nu, tau, terms, x[0:3])
-    pose_dot = pose_rate(CASADI, q, nu, system.gamma)
-    outs = [ca.vertcat(pose_dot, a_u), thrusts]
-    if energy:
-        nu_r = nu - ca.vertcat(v_c_b, ca.DM.zeros(3))
-        p_damp = ca.dot(nu_r, damping_force(CASADI, terms.D_L, terms.D_Q, nu_r))
-        outs.append(ca.vertcat(p_thr, ca.dot(w, nu), p_damp))
-    return ca.Function(f"kind{i}", [*ins, lift.vector()], outs, {"cse": True})
 
 
 def _projection_function(system: MorphologySystem, mode: str) -> tuple[Any, Lift]:
@@ -318,7 +279,8 @@ def _stage(
 
     Each kind function is mapped over its modules (their parameter blocks side by side); the unconstrained
     accelerations are projected onto the welds by ``proj`` (the body-form Udwadia–Kalaba projection).
-    ``inputs`` holds the wrenches (6n), the packed commands and each module's parameter block.
+    ``inputs`` holds the wrenches (6n), the packed commands (``n_thr[i]`` entries per module: its thruster
+    commands, or its PWMs, with the voltages at ``v_col``) and each module's parameter block.
     """
     W, U, Pk = inputs
     n = len(n_thr)
@@ -364,15 +326,26 @@ def _stage(
 
 
 def _module_step(
-    stage: Any, ins: tuple[Any, Any, Any, Any], n: int, dt: float, renormalise: bool, energy: bool
+    stage: Any,
+    ins: tuple[Any, Any, Any, Any, Any],
+    n: int,
+    method: tuple[float, ButcherTableau],
+    renormalise: bool,
+    energy: bool,
 ) -> list[Any]:
-    """One RK4 step of the module states ``X`` (13n) with projected stage accelerations: ``[X_next[, work]]``."""
-    X, W, U, P = ins
+    """One Runge–Kutta step of the module states ``X`` (13n), projected stage accelerations: ``[X_next[, work]]``.
+
+    ``ins`` is ``(X, W, C, P, C_value)``: the stage derivative is a function of the command symbol ``C``,
+    called with ``C_value`` (the commands evaluated once for the step) at every stage; ``method`` the step
+    (s) and the tableau.
+    """
+    X, W, C, P, C_value = ins
+    dt, tableau = method
     xdot0, _, _, power0 = stage(X)
-    xdot_fn = ca.Function("xdot", [X, W, U, P], [ca.vertcat(xdot0, power0) if energy else xdot0])
-    # one RK4 (murkit.sim.integrators) on [X; work]: the powers are integrated with the same weights
+    xdot_fn = ca.Function("xdot", [X, W, C, P], [ca.vertcat(xdot0, power0) if energy else xdot0])
+    # one Runge-Kutta step (murkit.sim.integrators) on [X; work]: the powers integrated with the same weights
     Z = ca.vertcat(X, ca.MX.zeros(3 * n)) if energy else X
-    Z_next = rk4_step(lambda _t, z: xdot_fn(z[: 13 * n], W, U, P), 0.0, Z, dt)
+    Z_next = runge_kutta(lambda _t, z: xdot_fn(z[: 13 * n], W, C_value, P), 0.0, Z, dt, tableau)
     X_next = Z_next[: 13 * n]
     if renormalise:
         X_next = renormalise_quaternions(CASADI, X_next, n)
@@ -397,6 +370,8 @@ def build_stepper(
     renormalise: bool = True,
     energy: bool = False,
     baked: bool | None = None,
+    tableau: ButcherTableau = RK4,
+    per_step: bool = True,
 ) -> CompiledStepper:
     """The RK4 step of a morphology with body-form (constant) welds, its parameters baked in or an input.
 
@@ -420,20 +395,27 @@ def build_stepper(
         kept) or make them an input; None (the default): an input inside
         :func:`murkit.sim.codegen.parameters.parameters_as_inputs` (sweeps), else baked (the module docstring
         of :mod:`murkit.sim.codegen.parameters` says why).
+    tableau : ButcherTableau
+        The explicit Runge–Kutta method of the step (:mod:`murkit.sim.integrators`; the simulator's compiled
+        engine uses the default, RK4).
+    per_step : bool
+        Evaluate the PWM-only part of the thruster chain once per step, outside the stages (the default,
+        decision 026); False builds the stage-wise form of the code before it (the tests' reference).
     """
     start = time.perf_counter()
     if baked is None:
         baked = not lifted()
+    flags = (renormalise, energy, per_step, tableau)
     if baked:
         with polled_interrupts(), phase("graphs"):
-            stepper = _build(system, dt, (renormalise, energy), "baked", np.zeros(0))
+            stepper = _build(system, dt, flags, "baked", np.zeros(0))
         return replace(stepper, build_time=time.perf_counter() - start)
     values, patterns = parameter_values(system, _groups_of)
-    kind = morphology_kind(system, dt, (renormalise, energy), patterns)
+    kind = morphology_kind(system, dt, flags, patterns)
     template = TEMPLATES.get(kind)
     if template is None:
         with polled_interrupts(), phase("graphs"):
-            template = replace(_build(system, dt, (renormalise, energy), "symbolic", values), kind=kind)
+            template = replace(_build(system, dt, flags, "symbolic", values), kind=kind)
         TEMPLATES.put(kind, template)
     return replace(template, params=values, build_time=time.perf_counter() - start)
 
@@ -462,10 +444,17 @@ def _check_layout(values: np.ndarray, lifts: list[Lift], offsets: list[int]) -> 
 
 
 def _build(
-    system: MorphologySystem, dt: float, flags: tuple[bool, bool], mode: str, values: np.ndarray
+    system: MorphologySystem,
+    dt: float,
+    flags: tuple[bool, bool, bool, ButcherTableau],
+    mode: str,
+    values: np.ndarray,
 ) -> CompiledStepper:
-    """The graphs of :func:`build_stepper`, a signal checkpoint after each step of the build."""
-    renormalise, energy = flags
+    """The graphs of :func:`build_stepper`, a signal checkpoint after each step of the build.
+
+    ``flags``: ``(renormalise, energy, per_step, tableau)`` of :func:`build_stepper`.
+    """
+    renormalise, energy, per_step, tableau = flags
     mods = system.morphology.modules
     n = len(mods)
     n_thr = tuple(len(m.thrusters) for m in mods)
@@ -476,7 +465,7 @@ def _build(
         kinds.setdefault(key_of(system, i), []).append(i)
     kind_fns = {}
     for key, idx in kinds.items():
-        kind_fns[key] = _kind_function(system, idx[0], energy, mode)
+        kind_fns[key] = kind_function(system, idx[0], energy, mode, per_step)
         checkpoint()
     comps = system.components
     proj, proj_lift = _projection_function(system, mode)
@@ -503,14 +492,19 @@ def _build(
     X = ca.MX.sym("X", 13 * n)
     W = ca.MX.sym("wrench", 6 * n)
     U = ca.MX.sym("pwm", int(u_off[-1]) + len(v_mods))
+    cmd_fns: dict[bytes, Any] = {}
+    C_value, C, n_in, v_in = U, U, n_thr, v_col  # the stage-wise form: the stages take the PWMs
+    if per_step:  # the thruster commands once per step (decision 026); the stages take them as an input
+        C_value, n_in, cmd_fns = step_commands(system, kinds, U, v_col)
+        C, v_in = ca.MX.sym("commands", C_value.numel()), {}
 
     def stage(Xs: Any) -> tuple[Any, Any, Any, Any]:
-        return _stage(Xs, (W, U, Pk), kinds, kind_fns, lambda a: proj(a, P_proj), n_thr, energy, v_col)
+        return _stage(Xs, (W, C, Pk), kinds, kind_fns, lambda a: proj(a, P_proj), n_in, energy, v_in)
 
     if comps is None:
-        step_outs = _module_step(stage, (X, W, U, P), n, dt, renormalise, energy)
+        step_outs = _module_step(stage, (X, W, C, P, C_value), n, (dt, tableau), renormalise, energy)
     else:
-        opts = (dt, system.gamma, renormalise, energy)
+        opts = (dt, system.gamma, renormalise, energy, tableau)
         Gs = (
             G
             if mode != "baked"
@@ -518,17 +512,18 @@ def _build(
             + [ca.DM(comps.G[i]) for c in range(comps.n_components) for i in comps.members(c)]
         )
         step_outs = composite_step(
-            comps, kinds, kind_fns, n_thr, (X, W, U, P), opts, EXPAND_LIMIT, v_col, (Pk, Gs)
+            comps, kinds, kind_fns, n_in, (X, W, C, P, C_value), opts, EXPAND_LIMIT, v_in, (Pk, Gs)
         )
     checkpoint()
-    step = ca.Function("rk4_step", [X, W, U, P], step_outs)
+    step = ca.Function("rk4_step", [X, W, U, P], step_outs)  # (the C name the driver calls, any tableau)
     checkpoint()
     _, thrusts, da, _ = stage(X)
     eul, res = _report_function(system)(X)
-    outputs = ca.Function("outputs", [X, W, U, P], [thrusts, fc(da, P_fc), eul, res])
+    at_commands = ca.Function("stage_outputs", [X, W, C, P], [thrusts, fc(da, P_fc), eul, res])
+    outputs = ca.Function("outputs", [X, W, U, P], at_commands.call([X, W, C_value, P]))
     checkpoint()
     step, outputs, (residual, report, project), expanded, code_size = _expand_functions(
-        system, (step, outputs), kinds, kind_fns, proj, (project, X, P, P_drift)
+        system, (step, outputs), (kinds, kind_fns, cmd_fns, tableau.stages), proj, (project, X, P, P_drift)
     )
     return CompiledStepper(
         step_p=step,
@@ -549,19 +544,21 @@ def _build(
 def _expand_functions(
     system: MorphologySystem,
     step_outputs: tuple[Any, Any],
-    kinds: dict[bytes, list[int]],
-    kind_fns: dict[bytes, Any],
+    functions: tuple[dict[bytes, list[int]], dict[bytes, Any], dict[bytes, Any], int],
     proj: Any,
     drift: tuple[Any, Any, Any, Any],
 ) -> tuple[Any, Any, tuple[Any, Any, Any], bool, int]:
     """The step and output functions, expanded to scalar form where they are small enough.
 
-    Also builds the residual functions and the drift projection; returns them with whether the functions were
-    expanded and the code size in CasADi instructions (the compile policy's input).
+    ``functions`` holds the module indices of each kind, the kind functions, the per-step command functions
+    and the number of stages. Also builds the residual functions and the drift projection; returns them with
+    whether the functions were expanded and the code size in CasADi instructions (the compile policy's input).
     """
     step, outputs = step_outputs
     project, X, P, P_drift = drift
-    estimate = 4 * (
+    kinds, kind_fns, cmd_fns, stages = functions
+    per_step = sum(cmd_fns[key].n_instructions() * len(idx) for key, idx in kinds.items() if key in cmd_fns)
+    estimate = per_step + stages * (
         sum(kind_fns[key].n_instructions() * len(idx) for key, idx in kinds.items()) + proj.n_instructions()
     )
     expanded = estimate <= EXPAND_LIMIT
@@ -578,5 +575,6 @@ def _expand_functions(
         checkpoint()
         code_size = step.n_instructions() + outputs.n_instructions() + extra
     else:
-        code_size = sum(f.n_instructions() for f in kind_fns.values()) + 2 * proj.n_instructions() + 2 * extra
+        code_size = sum(f.n_instructions() for f in (*kind_fns.values(), *cmd_fns.values()))
+        code_size += 2 * proj.n_instructions() + 2 * extra
     return step, outputs, (residual, report, project), expanded, code_size

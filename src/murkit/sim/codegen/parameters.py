@@ -204,7 +204,7 @@ def lift_composite(system: MorphologySystem, lift: Lift, groups: list[tuple[int,
     return out
 
 
-def _structure(system: MorphologySystem, dt: float, flags: tuple[bool, bool]) -> bytes:
+def _structure(system: MorphologySystem, dt: float, flags: tuple[Any, ...]) -> bytes:
     """Everything but the lifted values that shapes the graphs of a system (the morphology kind)."""
     mods = system.morphology.modules
     parts = (
@@ -265,7 +265,7 @@ def parameter_values(
 
 
 def morphology_kind(
-    system: MorphologySystem, dt: float, flags: tuple[bool, bool], patterns: list[tuple[Any, ...]]
+    system: MorphologySystem, dt: float, flags: tuple[Any, ...], patterns: list[tuple[Any, ...]]
 ) -> str:
     """Hash of a morphology kind: :func:`_structure` and the patterns of the lifted constants.
 
@@ -274,7 +274,9 @@ def morphology_kind(
     system : MorphologySystem
     dt : float
         Step, s.
-    flags : (renormalise, energy)
+    flags : tuple
+        Options that shape the graphs: ``(renormalise, energy, per_step, tableau)`` of
+        :func:`murkit.sim.codegen.graph.build_stepper`.
     patterns : list of tuple
         From :func:`parameter_values`.
     """
