@@ -46,6 +46,22 @@ def kind_function(
 
     With ``energy`` the third output holds the powers of :mod:`murkit.sim.energy` (W): thrusters
     ``tau_thr . nu``, external ``w . nu`` and damping ``nu_r . D(nu_r) nu_r``.
+
+    Parameters
+    ----------
+    system : MorphologySystem
+    i : int
+        The module whose kind it is (its terms, thrusters and water model).
+    energy : bool
+        Add the power output.
+    mode : ``"symbolic"`` or ``"baked"``
+        How the module's terms enter (:class:`murkit.sim.codegen.parameters.Lift`).
+    per_step : bool
+        Take the per-step thruster commands (True) or the PWMs (the stage-wise form).
+
+    Returns
+    -------
+    casadi.Function
     """
     mod = system.morphology.modules[i]
     lift = Lift(mode)
@@ -90,6 +106,16 @@ def command_function(system: MorphologySystem, i: int) -> Any:
     The part of the thruster chain that depends on the held PWMs ``u`` (us) and supply voltage ``v`` (V)
     alone (the ESC map with its power law, the propeller's inflow-free factors; the whole thrust for the
     inflow-free maps): evaluated once per step, outside the integrator stages (decision 026).
+
+    Parameters
+    ----------
+    system : MorphologySystem
+    i : int
+        A module with thrusters.
+
+    Returns
+    -------
+    casadi.Function
     """
     mod = system.morphology.modules[i]
     u = ca.SX.sym("u", len(mod.thrusters))
@@ -103,8 +129,24 @@ def step_commands(
 ) -> tuple[Any, tuple[int, ...], dict[bytes, Any]]:
     """The thruster commands of all modules from the packed command input ``U``, once (MX).
 
-    Returns the commands (module order, each module's :func:`command_function` block), the length of each
-    module's block and the command function of each kind with thrusters.
+    Parameters
+    ----------
+    system : MorphologySystem
+    kinds : dict
+        Module indices of each kind.
+    U : (n_thr total + n_voltages,) MX
+        The step's command row: each module's PWMs (us) in module order, then the supply voltages (V).
+    v_col : dict
+        For each module with a voltage-dependent map, the entry of ``U`` that holds its voltage.
+
+    Returns
+    -------
+    commands : (sum n_c,) MX
+        Each module's :func:`command_function` block, in module order.
+    sizes : tuple of int
+        The length of each module's block (0 without thrusters).
+    functions : dict
+        The command function of each kind with thrusters.
     """
     mods = system.morphology.modules
     n_thr = [len(m.thrusters) for m in mods]
