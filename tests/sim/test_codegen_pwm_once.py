@@ -31,7 +31,8 @@ from murkit.params.preset import load_preset
 from murkit.params.vehicle import Environment
 from murkit.propulsion.params import StaticPwmMap
 from murkit.sim import ModuleInput, SimOptions, Simulation
-from murkit.sim.codegen import StepRunner, build_stepper
+from murkit.sim.codegen import StepRunner, build_stepper, cache
+from murkit.sim.codegen.driver import generate_source
 from murkit.sim.codegen.parameters import parameters_as_inputs
 from murkit.sim.integrators import HEUN3, RK4
 from murkit.sim.system import ConstraintOptions, MorphologySystem
@@ -123,6 +124,18 @@ def test_the_esc_map_is_evaluated_once_per_step(tableau):
     assert powers(old.step_p) == tableau.stages * 12
     assert powers(new.step_p) == 12
     assert new.step_p.n_instructions() < old.step_p.n_instructions() - (tableau.stages - 1) * 12 * 10
+
+
+@pytest.mark.skipif(not HAS_CC, reason="no C compiler")
+def test_libraries_of_the_stage_wise_code_are_not_reused():
+    """The cache key is the hash of the C source (``cache.library_key``): the per-step code has another key
+    than the stage-wise code of the same morphology, so a library compiled before decision 026 is not loaded."""
+    mor, _ = thruster_chain(n=2)
+    system = MorphologySystem(morphology=mor, env=Environment())
+    cc = cache.find_compiler()
+    old = generate_source(build_stepper(system, 0.005, per_step=False))
+    new = generate_source(build_stepper(system, 0.005))
+    assert cache.library_key(old, cc) != cache.library_key(new, cc)
 
 
 @pytest.mark.parametrize("method", ["udwadia-kalaba", "composite"])
