@@ -26,6 +26,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from murkit.control.buffered_call import BufferedCall as _BufferedCall
+from murkit.control.qp_step import QpStep, qp_step_function
+
 SymbolicStageCost = Callable[[Any, Any, Any, Any], Any]
 """``l(x_k, u_k, p_k, p) -> scalar`` on CasADi symbols."""
 SymbolicTerminalCost = Callable[[Any, Any, Any], Any]
@@ -221,6 +224,10 @@ class MPC:
         Options merged over ``solver_options`` for a second solver of the same problem, used by
         ``solve(..., refine=True)`` (e.g. ``{"max_iter": 20}`` to converge a real-time-iteration scheme's
         final solve); both share the warm start.
+    qp_step : bool
+        With ``solver="sqpmethod"``: solve the calls without ``refine`` by one full SQP step, the method's QP
+        (its ``qpsol`` and ``qpsol_options``, exact Hessian) built and solved directly (:func:`~murkit.control.qp_step.qp_step_function`), not
+        through ``sqpmethod``: the real-time iteration without the line search and the second Jacobian.
 
     Notes
     -----
@@ -239,13 +246,16 @@ class MPC:
         warm_start: bool = True,
         accept_iteration_limit: bool = False,
         refine_options: Mapping[str, Any] | None = None,
+        qp_step: bool = False,
     ) -> None:
         self.ocp = ocp
         self.warm_start = warm_start
         self.accept_iteration_limit = accept_iteration_limit
         self._layout = _Layout()
         nlp, self._bounds = self._transcribe()
-        self._solver = self._nlpsol(nlp, solver, expand, dict(solver_options or {}))
+        if qp_step and solver != "sqpmethod":
+            raise ValueError("qp_step needs solver='sqpmethod' (it takes that method's QP solver)")
+        self._solver = None if qp_step else self._nlpsol(nlp, solver, expand, dict(solver_options or {}))
         self._refine_solver = None
         if refine_options is not None:
             self._refine_solver = self._nlpsol(
@@ -261,7 +271,21 @@ class MPC:
         self._x_index = np.array(self._layout.x_idx)
         self._u_index = np.array(self._layout.u_idx)
         self._shift_w, self._shift_g = self._shift_maps()
-        self._packed = _BufferedCall(self._pack(self._solver))
+        self._packed: _BufferedCall | QpStep
+        if qp_step:
+            opts = self._sqp_options(dict(solver_options or {}))
+            qp = str(opts.get("qpsol", "qpoases"))
+            step = qp_step_function(
+                nlp,
+                self._bounds,
+                qpsol=qp,
+                qpsol_options=opts.get("qpsol_options", {}),
+                expand=expand,
+                name=f"{ocp.name}_step",
+            )
+            self._packed = QpStep(step)
+        else:
+            self._packed = _BufferedCall(self._pack(self._solver))
         self._packed_refine = (
             None if self._refine_solver is None else _BufferedCall(self._pack(self._refine_solver))
         )
@@ -371,18 +395,25 @@ class MPC:
                 fatrop=fatrop_opts,
             )
         else:
-            opts.update(user_opts)
-            if solver == "sqpmethod" and opts.get("qpsol") in ("hpipm", "fatrop"):
-                structure = {
-                    "N": N,
-                    "nx": [o.nx] * (N + 1),
-                    "nu": [o.nu] * N + [0],
-                    "ng": [int(idx.size) for idx in lay.g_path],
-                }
-                if opts["qpsol"] == "fatrop":
-                    structure["structure_detection"] = "manual"
-                opts["qpsol_options"] = {**structure, **dict(opts.get("qpsol_options", {}))}
+            opts.update(self._sqp_options(user_opts) if solver == "sqpmethod" else user_opts)
         return ca.nlpsol(o.name, solver, nlp, opts)
+
+    def _sqp_options(self, user_opts: dict[str, Any]) -> dict[str, Any]:
+        """``sqpmethod`` options with the stage structure added to HPIPM's or fatrop's ``qpsol_options``."""
+        o = self.ocp
+        N = o.horizon
+        opts = dict(user_opts)
+        if opts.get("qpsol") in ("hpipm", "fatrop"):
+            structure: dict[str, Any] = {
+                "N": N,
+                "nx": [o.nx] * (N + 1),
+                "nu": [o.nu] * N + [0],
+                "ng": [int(idx.size) for idx in self._layout.g_path],
+            }
+            if opts["qpsol"] == "fatrop":
+                structure["structure_detection"] = "manual"
+            opts["qpsol_options"] = {**structure, **dict(opts.get("qpsol_options", {}))}
+        return opts
 
     def _pack(self, solver: Any) -> Any:
         """Wrap the solver in one CasADi function with packed input and output, bounds built in.
@@ -513,44 +544,6 @@ class MPC:
     def guess(self) -> tuple[np.ndarray, np.ndarray]:
         """Return the current primal guess: states ``(N+1, nx)`` and inputs ``(N, nu)``."""
         return self._w0[self._x_index], self._w0[self._u_index]
-
-
-class _BufferedCall:
-    """A one-argument, one-result CasADi function evaluated in place on NumPy buffers.
-
-    ``Function.buffer`` binds the argument and the result to fixed float64 arrays, so a call converts nothing:
-    on the docking agents' local problem (276 variables) this saves about 0.5 ms of the 2.5 ms of a
-    real-time-iteration solve against ``f(z).full()`` (measured, issue 17), with bit-identical results.
-
-    Parameters
-    ----------
-    function : casadi.Function
-        Dense column-vector input and output.
-    """
-
-    def __init__(self, function: Any) -> None:
-        self.function = function
-        self._z = np.zeros(int(function.nnz_in(0)))
-        self._out = np.zeros(int(function.nnz_out(0)))
-        self._buffer, self._eval = function.buffer()
-        self._buffer.set_arg(0, self._z.data)
-        self._buffer.set_res(0, self._out.data)
-
-    def fill(self, *parts: np.ndarray) -> None:
-        """Write the argument as the concatenation of ``parts`` (1-D, their sizes summing to the input's)."""
-        i = 0
-        for part in parts:
-            self._z[i : i + part.size] = part
-            i += part.size
-
-    def call(self) -> np.ndarray:
-        """Evaluate on the current argument; a copy of the result."""
-        self._eval()
-        return self._out.copy()
-
-    def stats(self) -> dict[str, Any]:
-        """Statistics of the last evaluation (``Function.stats``)."""
-        return dict(self._buffer.stats())
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

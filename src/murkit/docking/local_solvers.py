@@ -113,6 +113,13 @@ input weight is 0.01). With 1e-2 (a relative stationarity of 1e-5 on cost gradie
 recorded final rounds end after one iteration in 203 of 260, the objective equal to 3.6e-7 relative, the plans
 to a median 6e-6 (m, rad, m/s, N), and their median CPU time falls from 5.6 ms to 1.7 ms."""
 
+QP_STEP_OPTIONS = frozenset({*SQP_QUIET, "max_iter", "tol_du", "tol_pr", "qpsol_options", "print_time"})
+"""``sqpmethod`` options under which a round of one SQP iteration (``max_iter`` 1, ``qpsol`` HPIPM) is solved as
+the direct QP step (:class:`murkit.control.qp_step.QpStep`): the same QP (exact Hessian), the full step. Any
+other option (a Hessian approximation, a globalisation setting) keeps the rounds on ``sqpmethod``. Measured on
+P7 (R = 0.01; issue 17, session 6): 0.8 of ``sqpmethod``'s CPU per round, the same step bit for bit in 98.5 %
+of the rounds (the rest: a shortened line-search step, or no step where the guess already met the tolerances)."""
+
 LocalItem = tuple[str, Any]
 """``("cone", CameraSpec)`` or ``("distance", DistanceLimit)``: a purely local constraint."""
 
@@ -375,7 +382,8 @@ def make_mpc(ocp: OcpDefinition, settings: DmpcSettings) -> MPC:
 
     ``"ipopt"`` and ``"fatrop"`` pass ``solver_options`` as the plugin's sub-options; ``"sqp"`` runs
     ``sqpmethod`` + HPIPM (:data:`SQP_QUIET`) with ``solver_options`` as ``sqpmethod`` options, accepts the
-    iterate at its iteration limit (real-time iteration) and converges the final round with
+    iterate at its iteration limit (real-time iteration; with ``max_iter`` 1 as the direct QP step, see
+    :data:`QP_STEP_OPTIONS`) and converges the final round with
     ``final_max_iter`` iterations when given (to the stationarity :data:`FINAL_TOL_DU` unless ``solver_options``
     sets ``tol_du``); ``"ipopt-opti-faithful"`` (meaningful only for the agents, see
     :class:`~murkit.docking.opti_faithful.OptiFaithfulSolver`) maps to IPOPT with its defaults, not expanded, not warm-started.
@@ -402,6 +410,7 @@ def make_mpc(ocp: OcpDefinition, settings: DmpcSettings) -> MPC:
             refine_options=None
             if final is None
             else {"max_iter": final, "tol_du": user.get("tol_du", FINAL_TOL_DU)},
+            qp_step=opts.get("max_iter") == 1 and qp == "hpipm" and set(user) <= QP_STEP_OPTIONS,
         )
     return MPC(
         ocp,
