@@ -150,6 +150,7 @@ class CoupledCone:
     heading: np.ndarray
     lam_hat: np.ndarray | None = None
     since_restart: float = 0.0
+    _matrices_of: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False, compare=False)
 
     @property
     def lam_point(self) -> np.ndarray:
@@ -162,8 +163,18 @@ class CoupledCone:
         return f"{self.owner}.{self.camera.name}"
 
     def matrices(self) -> np.ndarray:
-        """``A_k`` (N, 2, 2) at stages k = 1 … N."""
-        return cone_matrices(self.heading[1:] + self.camera.mounting_angle, self.alpha)
+        """``A_k`` (N, 2, 2) at stages k = 1 … N (read-only).
+
+        Kept for the heading array they were computed from: a round's multiplier update and the next round's
+        stage terms use the same heading, and every change of heading assigns a new array.
+        """
+        cached = self._matrices_of
+        if cached is not None and cached[0] is self.heading:
+            return cached[1]
+        A = cone_matrices(self.heading[1:] + self.camera.mounting_angle, self.alpha)
+        A.flags.writeable = False
+        self._matrices_of = (self.heading, A)
+        return A
 
 
 @dataclass(kw_only=True, slots=True)
