@@ -12,8 +12,11 @@ the capture (``simulation.stop_at_capture``) or after 800 samples; ``quick`` run
   dual warm start), every round started from the previous sample's solution, θ as decision variables,
   projected sub-gradient updates, L = 15.
 * **Default** (:data:`FAST`, the real-time configuration ``murkit dock`` runs without overrides): the same
-  scenario and the same L = 15 rounds; the local problem reduced in closed form, a real-time-iteration SQP
-  with HPIPM on the stage structure, a converged final round, Nesterov's multiplier updates.
+  scenario and the same L = 15 rounds; the local problem reduced in closed form, one SQP iteration per round
+  as the direct QP step (HPIPM on the stage structure, :mod:`murkit.control.qp_step`), a converged final round
+  (``sqpmethod``), Nesterov's multiplier updates.
+* **Baseline** (:data:`BASELINE_COMMIT`, session 6): the same default configuration on the ``src`` of f2d05e6
+  (every round through ``sqpmethod``), run from a ``git archive`` in a subprocess between two runs of today's.
 
 Metric: the time each vehicle spends computing per sample, all L rounds included (its local solves and
 multiplier updates, :attr:`murkit.docking.dmpc.AgentStep.compute_cpu_time`), as CPU time of the
@@ -23,12 +26,10 @@ still grows on a loaded machine: shared caches and cores). Closed-loop results: 
 the half-angle), worst excess of the distance to O_A over d_max. "At least as good" allows the solver-tolerance
 noise of :data:`CONE_TOL` and :data:`DISTANCE_TOL`.
 
-Where the time goes (session 5, :func:`tail_profile`): per vehicle, the median and 99th percentile of the
-final round and of the other rounds (wall time of the local solve), and the share of samples whose final round
-ran to ``final_max_iter``. :func:`call_path_ratio` replays one vehicle's recorded solves of the default
-configuration through the solver call of 757eba3 (``f(z).full()``: NumPy to CasADi and back per solve) and
-through today's in-place buffered call (:class:`murkit.control.mpc._BufferedCall`), interleaved solve by solve
-in one process, and reports the CPU ratio (the load of a shared machine cancels in the ratio).
+Where the time goes (:func:`tail_profile`): per vehicle, the median and 99th percentile of the final round and
+of the other rounds (wall time of the local solve). :func:`qp_step_ratio` replays one vehicle's recorded
+rounds through the direct QP step and through ``sqpmethod``'s one iteration, interleaved round by round in one
+process, and reports the CPU ratio (the load of a shared machine cancels in the ratio) and how many plans agree.
 
 ``python benchmarks/docking_speed.py [--quick]`` prints the rows; ``python -m benchmarks --only docking`` runs
 it inside the harness (``run``); ``rows(quick)`` returns plain dictionaries.
@@ -36,9 +37,12 @@ it inside the harness (``run``); ``rows(quick)`` returns plain dictionaries.
 
 from __future__ import annotations
 
+import json
 import math
 import os
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -46,7 +50,7 @@ from typing import Any
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
+sys.path.insert(0, os.environ.get("MURKIT_BENCH_SRC", str(ROOT / "src")))
 from murkit.scenario.docking import CONFIGURATIONS  # noqa: E402
 
 SCENARIO = ROOT / "examples" / "docking-p7.yaml"
@@ -65,10 +69,13 @@ solve, primal–dual warm start from the previous round and the shifted previous
 converged (at most 4 iterations, usually 1) so the applied plan meets the hard constraints, Nesterov-accelerated
 multiplier updates with gradient restart; L = 15 rounds as Table P7."""
 
-AT_757EBA3 = [*FAST, "controller.solver.options.tol_du=0.001"]
-"""The default at 757eba3 (the same closed loop computed the same way except the final round's stationarity
-tolerance, 1e-3 there, :data:`murkit.docking.local_solvers.FINAL_TOL_DU` now); its solver call path differs too
-but gives bit-identical results, and :func:`call_path_ratio` measures that part apart."""
+BASELINE_COMMIT = "f2d05e6"
+"""The integration branch before session 6: its default ran every round through ``sqpmethod``. Measured from a
+``git archive`` of its ``src`` in a subprocess, between two runs of today's default (:func:`measure_at`)."""
+
+QP_STEP_RATIO_TARGET = 0.9
+"""Rounds by the direct QP step against ``sqpmethod``'s one iteration: at least 10 % less CPU per round
+(session 6 measured about 0.8)."""
 
 QUICK_SAMPLES = 30
 """Samples of the quick run (1.5 s of the scenario)."""
@@ -90,10 +97,6 @@ P95_TARGET = 0.100
 
 P99_TARGET = 0.050
 """s: 99th percentile per vehicle and sample: within the sample time δt (issue 17, item 4)."""
-
-CALL_RATIO_TARGET = 0.95
-"""Today's buffered solver call against 757eba3's ``f(z).full()``: at least 5 % less CPU per solve (session 5
-measured about 12 %)."""
 
 SPEEDUP_TARGET = 6.0
 """Median speed-up over the source-faithful configuration (issue 7)."""
@@ -130,6 +133,80 @@ def measure(overrides: list[str], samples: int) -> dict[str, Any]:
     }
 
 
+def measure_at(commit: str, overrides: list[str], samples: int) -> dict[str, Any]:
+    """:func:`measure` on the ``src`` of ``commit`` (``git archive`` into a temporary folder, a subprocess).
+
+    Returns the same keys except ``solve_times``; needs the repository's git history.
+    """
+    with tempfile.TemporaryDirectory() as tmp:
+        archive = subprocess.run(
+            ["git", "-C", str(ROOT), "archive", commit, "src"], check=True, capture_output=True
+        ).stdout
+        subprocess.run(["tar", "-x", "-C", tmp], input=archive, check=True)
+        env = {**os.environ, "MURKIT_BENCH_SRC": str(Path(tmp) / "src")}
+        args = [sys.executable, str(Path(__file__).resolve()), "--measure-json", str(samples), *overrides]
+        out = subprocess.run(args, env=env, check=True, capture_output=True, text=True, cwd=ROOT).stdout
+    data = json.loads(out.strip().splitlines()[-1])
+    data["cpu"], data["wall"] = np.asarray(data["cpu"]), np.asarray(data["wall"])
+    return dict(data)
+
+
+def _measure_json(samples: int, overrides: list[str]) -> str:
+    """:func:`measure` as one JSON line (the subprocess of :func:`measure_at`)."""
+    r = measure(overrides, samples)
+    r.pop("solve_times")
+    return json.dumps({k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()})
+
+
+def qp_step_ratio(samples: int, vehicle: str = "v1") -> tuple[float, float, int]:
+    """CPU of a round by the direct QP step over the same round by ``sqpmethod`` (one iteration), per round.
+
+    The default runs ``samples`` samples while ``vehicle``'s rounds (not the final ones) are recorded; each is
+    replayed from the same warm start through both, in alternating order, in one process. Returns the median
+    ratio, the share of rounds whose plans agree to 1e-9 (the others: ``sqpmethod``'s line search shortened
+    the step, or it took none), and the rounds compared.
+    """
+    from murkit.control import mpc as mpc_module
+    from murkit.docking.local_solvers import StageWiseSolver
+    from murkit.docking.run import run_docking
+    from murkit.scenario.docking import load_docking_scenario
+
+    sc = load_docking_scenario(SCENARIO, [*COMMON, f"simulation.samples={samples}", *FAST])
+    recorded: list[tuple[Any, ...]] = []
+    solve = mpc_module.MPC.solve
+
+    def recording(self: Any, x: Any, ps: Any = None, pg: Any = None, *, refine: bool = False) -> Any:
+        if self.ocp.name == f"dmpc_{vehicle}" and not refine:
+            recorded.append((self._w0.copy(), self._lam_x0.copy(), self._lam_g0.copy(), x, ps, pg))
+        return solve(self, x, ps, pg, refine=refine)
+
+    mpc_module.MPC.solve = recording  # type: ignore[method-assign, assignment]
+    try:
+        run_docking(sc)
+    finally:
+        mpc_module.MPC.solve = solve  # type: ignore[method-assign]
+    sqp_sc = load_docking_scenario(
+        SCENARIO, [*COMMON, *FAST, "controller.solver.options.min_step_size=1e-10"]
+    )  # an option outside QP_STEP_OPTIONS (CasADi's default value) keeps the rounds on sqpmethod
+    mpcs = [
+        StageWiseSolver(sc, sc.vehicle(vehicle)).mpc,
+        StageWiseSolver(sqp_sc, sqp_sc.vehicle(vehicle)).mpc,
+    ]
+    cpu = np.zeros((2, len(recorded)))
+    same = 0
+    for i, (w0, lx, lg, x, ps, pg) in enumerate(recorded):
+        plans = [np.zeros(0), np.zeros(0)]
+        for k in (0, 1) if i % 2 == 0 else (1, 0):
+            m = mpcs[k]
+            m._w0, m._lam_x0, m._lam_g0, m._has_guess = w0.copy(), lx.copy(), lg.copy(), True
+            c0 = time.process_time()
+            sol = m.solve(x, ps, pg)
+            cpu[k, i] = time.process_time() - c0
+            plans[k] = np.concatenate([sol.x.ravel(), sol.u.ravel()])
+        same += int(np.max(np.abs(plans[0] - plans[1])) <= 1e-9)
+    return float(np.median(cpu[0] / np.maximum(cpu[1], 1e-9))), same / len(recorded), len(recorded)
+
+
 def tail_profile(result: dict[str, Any]) -> str:
     """Per vehicle: the final round's and the other rounds' solve time (wall, median / p99, ms) and the ratio
     of their medians (the wall clock grows with the machine's load; the ratio within one run much less), as
@@ -145,68 +222,6 @@ def tail_profile(result: dict[str, Any]) -> str:
     return "; ".join(parts)
 
 
-class _CallOf757eba3:
-    """The solver call of 757eba3: ``f(z).full()`` and ``f.stats()`` on a fresh concatenated argument."""
-
-    def __init__(self, function: Any) -> None:
-        self.function = function
-        self._z = np.zeros(0)
-
-    def fill(self, *parts: np.ndarray) -> None:
-        self._z = np.concatenate(parts)
-
-    def call(self) -> np.ndarray:
-        return np.asarray(self.function(self._z).full()).ravel()
-
-    def stats(self) -> dict[str, Any]:
-        return dict(self.function.stats())
-
-
-def call_path_ratio(samples: int, vehicle: str = "v1") -> tuple[float, int]:
-    """CPU of today's buffered solver call over 757eba3's, per solve (median ratio), and the solves compared.
-
-    The default configuration runs ``samples`` samples while ``vehicle``'s solves are recorded (guess, duals,
-    measured state, multiplier terms); each is then solved twice from the same warm start, once per call path,
-    in alternating order, and the results must agree bit for bit.
-    """
-    from murkit.control import mpc as mpc_module
-    from murkit.docking.local_solvers import StageWiseSolver
-    from murkit.docking.run import run_docking
-    from murkit.scenario.docking import load_docking_scenario
-
-    sc = load_docking_scenario(SCENARIO, [*COMMON, f"simulation.samples={samples}", *FAST])
-    recorded: list[tuple[Any, ...]] = []
-    solve = mpc_module.MPC.solve
-
-    def recording(self: Any, x: Any, ps: Any = None, pg: Any = None, *, refine: bool = False) -> Any:
-        if self.ocp.name == f"dmpc_{vehicle}":
-            recorded.append((self._w0.copy(), self._lam_x0.copy(), self._lam_g0.copy(), x, ps, pg, refine))
-        return solve(self, x, ps, pg, refine=refine)
-
-    mpc_module.MPC.solve = recording  # type: ignore[method-assign]
-    try:
-        run_docking(sc)
-    finally:
-        mpc_module.MPC.solve = solve  # type: ignore[method-assign]
-    mpc = StageWiseSolver(sc, sc.vehicle(vehicle)).mpc
-    paths = [(mpc._packed, mpc._packed_refine)]
-    paths.append((_CallOf757eba3(mpc._packed.function), _CallOf757eba3(mpc._packed_refine.function)))
-    cpu = np.zeros((2, len(recorded)))
-    for i, (w0, lx, lg, x, ps, pg, refine) in enumerate(recorded):
-        outs = []
-        for k in (0, 1) if i % 2 == 0 else (1, 0):
-            mpc._packed, mpc._packed_refine = paths[k]
-            mpc._w0, mpc._lam_x0, mpc._lam_g0 = w0.copy(), lx.copy(), lg.copy()
-            c0 = time.process_time()
-            sol = mpc.solve(x, ps, pg, refine=refine)
-            cpu[k, i] = time.process_time() - c0
-            outs.append(np.concatenate([sol.x.ravel(), sol.u.ravel()]))
-        if not np.array_equal(outs[0], outs[1], equal_nan=True):
-            raise AssertionError(f"solve {i}: the two call paths disagree")
-    mpc._packed, mpc._packed_refine = paths[0]
-    return float(np.median(cpu[0] / np.maximum(cpu[1], 1e-9))), len(recorded)
-
-
 def rows(quick: bool) -> list[dict[str, Any]]:
     """Benchmark rows: metric, value, baseline, ratio, target (text), met, plus ``threshold`` (the target as
     ``(op, number)``, the baseline's value plus the stated noise for "<= baseline") and ``note``.
@@ -216,7 +231,8 @@ def rows(quick: bool) -> list[dict[str, Any]]:
     samples = QUICK_SAMPLES if quick else FULL_SAMPLES
     base = measure(FAITHFUL, samples)
     fast = measure(FAST, samples)
-    prev = measure(AT_757EBA3, samples)
+    prev = measure_at(BASELINE_COMMIT, FAST, samples)
+    again = measure(FAST, samples)
     med_f, med_b = float(np.median(fast["cpu"])), float(np.median(base["cpu"]))
     p95_f, p95_b = float(np.percentile(fast["cpu"], 95)), float(np.percentile(base["cpu"], 95))
     p99_f, p99_b = float(np.percentile(fast["cpu"], 99)), float(np.percentile(base["cpu"], 99))
@@ -270,7 +286,7 @@ def rows(quick: bool) -> list[dict[str, Any]]:
             "note": "faithful: Opti + IPOPT defaults, warm start from the previous sample only, L = 15",
         },
     ]
-    out += _against_757eba3(fast, prev)
+    out += _against_baseline(fast, prev, again)
     return out + _closed_loop_rows(fast, base, quick)
 
 
@@ -316,39 +332,42 @@ def _closed_loop_rows(fast: dict[str, Any], base: dict[str, Any], quick: bool) -
     return out
 
 
-def _against_757eba3(fast: dict[str, Any], prev: dict[str, Any]) -> list[dict[str, Any]]:
-    """Rows of the default against 757eba3's default (:data:`AT_757EBA3`, same run) and of the solver call path."""
-    med_f, p99_f = float(np.median(fast["cpu"])), float(np.percentile(fast["cpu"], 99))
-    med_p, p99_p = float(np.median(prev["cpu"])), float(np.percentile(prev["cpu"], 99))
+def _against_baseline(
+    fast: dict[str, Any], prev: dict[str, Any], again: dict[str, Any]
+) -> list[dict[str, Any]]:
+    """Rows of the default against :data:`BASELINE_COMMIT`'s default (measured between two runs of today's,
+    whose pooled samples are compared) and of the round's solver (:func:`qp_step_ratio`)."""
+    pooled = np.concatenate([fast["cpu"], again["cpu"]])
     out: list[dict[str, Any]] = []
-    for label, value, before in (("median", med_f, med_p), ("p99", p99_f, p99_p)):
+    for label, q in (("median", 50.0), ("p95", 95.0), ("p99", 99.0)):
+        value, before = float(np.percentile(pooled, q)), float(np.percentile(prev["cpu"], q))
         out.append(
             {
-                "metric": f"docking P7 (R=0.01): {label} compute per vehicle and sample against 757eba3's final "
-                "round, ms",
+                "metric": f"docking P7 (R=0.01): {label} compute per vehicle and sample against {BASELINE_COMMIT}, ms",
                 "value": 1e3 * value,
                 "baseline": 1e3 * before,
                 "ratio": value / before,
                 "target": "<= baseline",
                 "threshold": ("<=", 1e3 * before),
                 "met": value <= before,
-                "note": f"baseline: the default with the final round's tol_du 1e-3 (757eba3), same run; docking "
-                f"time {prev['docking_time']} s, worst cone {math.degrees(prev['cone']):.4g} deg; "
-                f"{tail_profile(prev)}",
+                "note": f"baseline: {BASELINE_COMMIT}'s default (git archive of its src, a subprocess) between two "
+                f"runs of today's, load {fast['load']:.1f} / {prev['load']:.1f} / {again['load']:.1f}; docking "
+                f"time {prev['docking_time']} / {fast['docking_time']} s, worst cone "
+                f"{math.degrees(prev['cone']):.5g} / {math.degrees(fast['cone']):.5g} deg (baseline / today)",
             }
         )
-    ratio, n_solves = call_path_ratio(QUICK_SAMPLES)
+    ratio, same, n_rounds = qp_step_ratio(QUICK_SAMPLES)
     out.append(
         {
-            "metric": "docking P7 (R=0.01): CPU per local solve, buffered call / call of 757eba3",
+            "metric": "docking P7 (R=0.01): CPU per round, direct QP step / sqpmethod's one iteration",
             "value": ratio,
             "baseline": 1.0,
             "ratio": ratio,
-            "target": f"<= {CALL_RATIO_TARGET}",
-            "threshold": ("<=", CALL_RATIO_TARGET),
-            "met": ratio <= CALL_RATIO_TARGET,
-            "note": f"median over {n_solves} recorded solves of v1 (first {QUICK_SAMPLES} samples), each solved by "
-            "both call paths from the same warm start, interleaved; results equal bit for bit",
+            "target": f"<= {QP_STEP_RATIO_TARGET}",
+            "threshold": ("<=", QP_STEP_RATIO_TARGET),
+            "met": ratio <= QP_STEP_RATIO_TARGET,
+            "note": f"median over {n_rounds} recorded rounds of v1 (first {QUICK_SAMPLES} samples), each solved by "
+            f"both from the same warm start, interleaved; plans equal to 1e-9 in {100 * same:.1f} % of them",
         }
     )
     return out
@@ -383,4 +402,7 @@ def _print(table: list[dict[str, Any]]) -> None:
 
 
 if __name__ == "__main__":
-    _print(rows("--quick" in sys.argv[1:]))
+    if sys.argv[1:2] == ["--measure-json"]:
+        print(_measure_json(int(sys.argv[2]), sys.argv[3:]))
+    else:
+        _print(rows("--quick" in sys.argv[1:]))
