@@ -117,8 +117,9 @@ QP_STEP_OPTIONS = frozenset({*SQP_QUIET, "max_iter", "tol_du", "tol_pr", "qpsol_
 """``sqpmethod`` options under which a round of one SQP iteration (``max_iter`` 1, ``qpsol`` HPIPM) is solved as
 the direct QP step (:class:`murkit.control.qp_step.QpStep`): the same QP (exact Hessian), the full step. Any
 other option (a Hessian approximation, a globalisation setting) keeps the rounds on ``sqpmethod``. Measured on
-P7 (R = 0.01; issue 17, session 6): 0.8 of ``sqpmethod``'s CPU per round, the same step bit for bit in 98.5 %
-of the rounds (the rest: a shortened line-search step, or no step where the guess already met the tolerances)."""
+P7 (R = 0.01; issue 17, session 6): 0.83 of ``sqpmethod``'s CPU per round, the same step bit for bit in 98.5 %
+of v2's rounds and 76 % of v1's (the rest: a line-search step shortened, or none where the guess already met
+the tolerances); the final round stays on ``sqpmethod``, and the applied plans agree (decision 022)."""
 
 LocalItem = tuple[str, Any]
 """``("cone", CameraSpec)`` or ``("distance", DistanceLimit)``: a purely local constraint."""
