@@ -163,18 +163,15 @@ class CoupledCone:
         return f"{self.owner}.{self.camera.name}"
 
     def matrices(self) -> np.ndarray:
-        """``A_k`` (N, 2, 2) at stages k = 1 … N (read-only).
+        """``A_k`` (N, 2, 2) at stages k = 1 … N, read-only.
 
-        Kept for the heading array they were computed from: a round's multiplier update and the next round's
-        stage terms use the same heading, and every change of heading assigns a new array.
+        Kept while ``heading`` is the same array (a round's update and the next round's stage terms share it).
         """
-        cached = self._matrices_of
-        if cached is not None and cached[0] is self.heading:
-            return cached[1]
-        A = cone_matrices(self.heading[1:] + self.camera.mounting_angle, self.alpha)
-        A.flags.writeable = False
-        self._matrices_of = (self.heading, A)
-        return A
+        if self._matrices_of is None or self._matrices_of[0] is not self.heading:
+            A = cone_matrices(self.heading[1:] + self.camera.mounting_angle, self.alpha)
+            A.flags.writeable = False
+            self._matrices_of = (self.heading, A)
+        return self._matrices_of[1]
 
 
 @dataclass(kw_only=True, slots=True)
