@@ -226,8 +226,9 @@ class MPC:
         final solve); both share the warm start.
     qp_step : bool
         With ``solver="sqpmethod"``: solve the calls without ``refine`` by one full SQP step, the method's QP
-        (its ``qpsol`` and ``qpsol_options``, exact Hessian) built and solved directly (:func:`~murkit.control.qp_step.qp_step_function`), not
-        through ``sqpmethod``: the real-time iteration without the line search and the second Jacobian.
+        (its ``qpsol`` and ``qpsol_options``, exact Hessian) built and solved directly
+        (:func:`~murkit.control.qp_step.qp_step_function`), not through ``sqpmethod``: the real-time iteration
+        without the line search and the second Jacobian.
 
     Notes
     -----
