@@ -19,7 +19,7 @@ P7 = "examples/docking-p7.yaml"
 
 CONVERGED_U_TOL = 1e-6
 """N: inputs of two converged final rounds (primal tolerance 1e-6, stationarity 1e-2 on cost gradients of order
-1e3); measured at most 6e-8 N."""
+1e3); measured at most 4e-8 N."""
 
 CONVERGED_X_TOL = 1e-5
 """m, rad, m/s: the final plans, propagated over 30 steps from those inputs (measured at most 7e-6)."""
