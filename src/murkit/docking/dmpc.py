@@ -150,6 +150,7 @@ class CoupledCone:
     heading: np.ndarray
     lam_hat: np.ndarray | None = None
     since_restart: float = 0.0
+    _matrices_of: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False, compare=False)
 
     @property
     def lam_point(self) -> np.ndarray:
@@ -162,8 +163,15 @@ class CoupledCone:
         return f"{self.owner}.{self.camera.name}"
 
     def matrices(self) -> np.ndarray:
-        """``A_k`` (N, 2, 2) at stages k = 1 … N."""
-        return cone_matrices(self.heading[1:] + self.camera.mounting_angle, self.alpha)
+        """``A_k`` (N, 2, 2) at stages k = 1 … N, read-only.
+
+        Kept while ``heading`` is the same array (a round's update and the next round's stage terms share it).
+        """
+        if self._matrices_of is None or self._matrices_of[0] is not self.heading:
+            A = cone_matrices(self.heading[1:] + self.camera.mounting_angle, self.alpha)
+            A.flags.writeable = False
+            self._matrices_of = (self.heading, A)
+        return self._matrices_of[1]
 
 
 @dataclass(kw_only=True, slots=True)
