@@ -23,8 +23,9 @@ import murkit
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
 
-#: The whole HTML build takes about 20-40 s on 2 shared cores; this only guards against a hung build.
-SPHINX_TIMEOUT_S = 300
+#: The whole HTML build takes 20-40 s alone on 2 cores, 160 s beside the rest of the suite (two workers) and
+#: passed 300 s at a load average of 8; this only guards against a hung build, so it leaves a busy machine room.
+SPHINX_TIMEOUT_S = 1200
 
 #: Packages whose public functions, classes and methods must document every parameter (the lead-owned core).
 PARAMETER_CHECKED_PACKAGES = ("murkit.multibody", "murkit.sim", "murkit.dynamics", "murkit.kinematics")
