@@ -25,7 +25,7 @@ import numpy as np
 from murkit import __version__
 from murkit.results import write_csv, write_json
 from murkit.sweep.plan import SweepPlan
-from murkit.sweep.runner import SweepRun, finished_samples, read_sample_table
+from murkit.sweep.runner import SweepRun, finished_samples, read_sample_tables
 from murkit.sweep.uncertainty import UncertainParameter
 
 PERCENTILES: tuple[int, ...] = (5, 25, 50, 75, 95)
@@ -85,6 +85,8 @@ def percentile_bands(
             yy = np.unwrap(yy)
         rows.append(np.interp(t_grid, ty, yy))
     stack = np.vstack(rows)
+    if not np.isnan(stack).any():  # the same order statistics and interpolation, without a pass per column
+        return np.asarray(np.percentile(stack, list(percentiles), axis=0))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns stay NaN
         return np.asarray(np.nanpercentile(stack, list(percentiles), axis=0))
@@ -191,7 +193,7 @@ def _write_bands(out: Path, plan: SweepPlan, ok: Sequence[int]) -> None:
     ok : sequence of int
         Samples that finished ok, ascending.
     """
-    tables = {k: read_sample_table(out, k) for k in ok}
+    tables = read_sample_tables(out, list(ok))
     grid = time_grid(plan)
     columns = ["t"]
     blocks = [grid[None, :]]

@@ -66,18 +66,19 @@ def sweep_client(
     n = workers if workers is not None else (os.cpu_count() or 1)
     if n < 1:
         raise MurkitInputError(f"--workers must be at least 1, got {n}", key="--workers")
-    cluster, security = _local_cluster(dd, n, dashboard=dashboard)
-    try:
-        client = dd.Client(cluster, security=security)
-        where = f"local, {n} worker{'s' if n != 1 else ''}"
-        if dashboard:
-            where += f", dashboard {client.dashboard_link}"
+    with _forked_workers():  # for the cluster's whole life: a worker restarted by its nanny is forked too
+        cluster, security = _local_cluster(dd, n, dashboard=dashboard)
         try:
-            yield client, where
+            client = dd.Client(cluster, security=security)
+            where = f"local, {n} worker{'s' if n != 1 else ''}"
+            if dashboard:
+                where += f", dashboard {client.dashboard_link}"
+            try:
+                yield client, where
+            finally:
+                client.close()
         finally:
-            client.close()
-    finally:
-        cluster.close()
+            cluster.close()
 
 
 @contextlib.contextmanager
@@ -99,6 +100,33 @@ def _remote_client(dd: Any, scheduler: str) -> Iterator[Any]:
         yield client
     finally:
         client.close()
+
+
+WORKER_PRELOAD: tuple[str, ...] = ("distributed", "murkit.sweep.sample")
+"""Modules the local cluster's fork server imports once, before it forks the worker processes."""
+
+
+@contextlib.contextmanager
+def _forked_workers() -> Iterator[None]:
+    """Start the local cluster's worker processes from a fork server that has imported the simulator stack.
+
+    With Dask's default start method (``spawn``) every worker process imports murkit's simulator, CasADi and
+    SciPy on its first task (about 3 s each on an idle core, all of them at once on the same cores). Under
+    ``forkserver`` one server process imports :data:`WORKER_PRELOAD` once (while the client goes on) and each
+    worker is a fork of it, with the modules already loaded; a worker restarted by its nanny comes from the
+    same server. Where the platform has no fork server the default is kept.
+    """
+    import multiprocessing
+
+    import dask
+
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        yield
+        return
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+        importlib.import_module("distributed.utils").get_mp_context()  # Dask's own preload, set once
+        multiprocessing.get_context("forkserver").set_forkserver_preload(list(WORKER_PRELOAD))
+        yield
 
 
 def _local_cluster(dd: Any, n: int, *, dashboard: bool) -> tuple[Any, Any]:

@@ -40,6 +40,9 @@ from murkit.scenario.control_sections import control_from_scenario
 from murkit.scenario.morphology import MorphologyScenario, scenario_from_dict
 from murkit.sweep.uncertainty import SECTION, SweepSpec, draw_values, parse_uncertainties
 
+_ATOMIC: frozenset[type] = frozenset({str, int, float, bool, type(None)})
+"""Types of the scalars of a parsed document that :func:`_plain_copy` shares."""
+
 
 @dataclass(frozen=True, kw_only=True)
 class SweepPlan:
@@ -168,7 +171,7 @@ def sample_document(plan: SweepPlan, values: Mapping[str, float]) -> dict[str, A
     dict
         A scenario document without an ``uncertainties:`` section.
     """
-    doc = copy.deepcopy(dict(plan.document))
+    doc: dict[str, Any] = _plain_copy(dict(plan.document))
     doc.pop(SECTION, None)
     overrides: dict[str, dict[str, Any]] = {}
     morph = plan.scenario.morphology
@@ -228,8 +231,25 @@ def sample_document(plan: SweepPlan, values: Mapping[str, float]) -> dict[str, A
     for module, preset_doc in plan.preset_documents.items():
         mod_doc = doc["modules"][module]
         del mod_doc["preset"]
-        mod_doc["params"] = copy.deepcopy(dict(preset_doc))
+        mod_doc["params"] = _plain_copy(dict(preset_doc))
     return doc
+
+
+def _plain_copy(node: Any) -> Any:
+    """A deep copy of parsed YAML: new dicts and lists all the way down, every other value shared.
+
+    The scalars of a parsed document (str, int, float, bool, None) are immutable, so sharing them is what
+    :func:`copy.deepcopy` does; this copy skips its memo and dispatch (about a third of its time). Any other
+    node (a subclass of dict or list, a tuple, a date) goes to :func:`copy.deepcopy`.
+    """
+    kind = type(node)
+    if kind is dict:
+        return {k: _plain_copy(v) for k, v in node.items()}
+    if kind is list:
+        return [_plain_copy(v) for v in node]
+    if kind in _ATOMIC:
+        return node
+    return copy.deepcopy(node)
 
 
 def _nominal_euler(plan: SweepPlan, module: str) -> list[float]:

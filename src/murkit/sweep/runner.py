@@ -7,9 +7,10 @@ Layout of a sweep folder::
     samples/sample-00042.json   status (done | failed), message, seed, drawn values, end metrics, wall time
     bands.csv, metrics.csv, summary.json, figures/, report.html    the aggregate (murkit.sweep.aggregate)
 
-The client builds each sample's scenario (:func:`murkit.sweep.plan.sample_scenario`) and submits
-:func:`run_batch` with a few picklable :class:`SampleJob` (:func:`batch_size` of them), keeping a few tasks per
-worker in flight; as each task completes (``dask.distributed.as_completed``) the client writes each of its
+The client submits :func:`murkit.sweep.sample.run_draws` with the plan's bytes (the same object for every task,
+unpickled once per worker process) and a batch of sample indices (:func:`batch_size` of them), keeping a few
+tasks per worker in flight; each worker draws and builds its samples' scenarios
+(:func:`murkit.sweep.plan.sample_scenario`) and simulates them. As each task completes (``dask.distributed.as_completed``) the client writes each of its
 samples' two files atomically, the JSON last, so a sample counts as finished exactly when its JSON exists.
 Samples of one morphology kind share the graphs built once per worker process and one compiled library (module
 parameters are an input of the generated code, decision 021); before the first submission the client compiles
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import contextlib
 import importlib
+import itertools
 import json
 import threading
 import time
@@ -41,10 +43,9 @@ from murkit.errors import MurkitInputError
 from murkit.interrupt import deferred_interrupts, exit_status
 from murkit.results import RunFolder, prepare_out_dir, read_csv, write_csv, write_json
 from murkit.sweep.cluster import sweep_client as sweep_client  # re-exported (murkit.sweep, the CLI)
-from murkit.sweep.plan import SweepPlan, sample_scenario
-from murkit.sweep.sample import SampleJob, SampleOutcome, prepare_library, run_batch
+from murkit.sweep.plan import SweepPlan
+from murkit.sweep.sample import SampleJob, SampleOutcome, plan_payload, prepare_library, run_draws, sample_job
 from murkit.sweep.sample import run_sample as run_sample  # re-exported (murkit.sweep, the tests)
-from murkit.sweep.uncertainty import draw_values
 
 MANIFEST = "sweep.json"
 """File in a sweep folder that records what the folder was started from."""
@@ -298,34 +299,8 @@ class SweepRun:
 
 
 def _job(plan: SweepPlan, k: int) -> tuple[dict[str, float], SampleJob | SampleOutcome]:
-    """Sample ``k``'s job, or its failed outcome when the loader refuses its drawn values."""
-    try:
-        values, scenario = sample_scenario(plan, k)
-    except MurkitInputError as err:
-        columns = ("t", *plan.spec.signals())
-        return draw_values(plan.spec, k), SampleOutcome(
-            index=k,
-            status="failed",
-            message=f"drawn values refused: {err}",
-            columns=columns,
-            data=np.zeros((0, len(columns))),
-        )
-    return values, SampleJob(
-        index=k,
-        name=scenario.name,
-        morphology=scenario.morphology,
-        X0=scenario.X0,
-        env=scenario.env,
-        inputs=dict(scenario.inputs),
-        events=scenario.events,
-        options=scenario.options,
-        duration=scenario.duration,
-        signals=plan.spec.signals(),
-        metrics=plan.spec.metrics,
-        controller=plan.controller,
-        faults=plan.faults,
-        model=plan.scenario.morphology if plan.controller is not None else None,
-    )
+    """Sample ``k``'s job, or its failed outcome (:func:`murkit.sweep.sample.sample_job`)."""
+    return sample_job(plan, k)
 
 
 def _distributed() -> Any:
@@ -441,12 +416,13 @@ class _Batches:
         self.n_todo = len(todo)
         self.todo = iter(todo)
         self.size = batch_size(len(todo), workers)
+        self.first_batch = todo[: self.size]
+        self.payload = plan_payload(plan)
         self.window = max(1, TASKS_PER_WORKER * max(workers, 1))
         self.token = run_token()
-        self.pending: dict[Any, list[tuple[int, dict[str, float]]]] = {}
+        self.pending: dict[Any, list[int]] = {}
         self.done = self.failed = self.lost = 0
         self.lost_messages: list[str] = []
-        self.first: SampleJob | None = None
         self.addresses = sorted(self.client.nthreads())
         self.turn = -1
 
@@ -475,50 +451,50 @@ class _Batches:
         return {"workers": [self.addresses[self.turn]], "allow_other_workers": True}
 
     def submit_more(self) -> None:
-        """Submit batches until :attr:`window` are in flight or no sample is left."""
+        """Submit batches of sample indices until :attr:`window` are in flight or no sample is left.
+
+        A task carries the plan's bytes and its indices (:func:`murkit.sweep.sample.run_draws`): the worker
+        draws and builds its samples' scenarios.
+        """
         while len(self.pending) < self.window:
-            batch: list[tuple[int, dict[str, float], SampleJob]] = []
-            refused: list[tuple[SampleOutcome, Mapping[str, float]]] = []
-            k: int | None = -1
-            while len(batch) < self.size:
-                k = next(self.todo, None)
-                if k is None:
-                    break
-                values, job = _job(self.plan, k)
-                if isinstance(job, SampleOutcome):
-                    refused.append((job, values))
-                else:
-                    batch.append((k, values, job))
-            if refused:
-                self.finish(refused)
-            if batch:
-                if self.first is None:
-                    self.first = batch[0][2]
-                jobs = tuple(job for _, _, job in batch)
-                key = f"murkit-sweep-{self.token}-{batch[0][0]:05d}"
-                future = self.client.submit(run_batch, jobs, key=key, pure=False, **self.placement())
-                self.pending[future] = [(k, v) for k, v, _ in batch]
-                self.completed.add(future)
-            if k is None:
+            batch = list(itertools.islice(self.todo, self.size))
+            if not batch:
                 return
+            key = f"murkit-sweep-{self.token}-{batch[0]:05d}"
+            future = self.client.submit(
+                run_draws, self.payload, tuple(batch), key=key, pure=False, **self.placement()
+            )
+            self.pending[future] = batch
+            self.completed.add(future)
+
+    def first_job(self) -> SampleJob | None:
+        """The job of the first sample to run whose drawn values the loader takes (for :func:`prepare_library`).
+
+        Built in the client, once; the samples of the first batch are tried in turn.
+        """
+        for k in self.first_batch:
+            job = sample_job(self.plan, k)[1]
+            if isinstance(job, SampleJob):
+                return job
+        return None
 
     def collect(self, future: Any) -> None:
         """Write a finished batch's samples, or count them lost (with the first few reasons)."""
         items = self.pending.pop(future)
-        first = items[0][0]
+        first = items[0]
         if future.status == "finished":
             result, message = _finished_result(future, first)
             if message is not None:
                 self.lost_messages.append(message)
-            if isinstance(result, tuple) and len(result) == len(items):
-                self.finish([(o, v) for o, (_, v) in zip(result, items, strict=True)])
+            if isinstance(result, tuple) and [o.index for o, _ in result] == items:
+                self.finish(list(result))
             else:
                 self.lost += len(items)
         else:
             self.lost += len(items)
             reason = _lost_reason(future)
             if len(self.lost_messages) < 5:
-                which = f"sample {first}" if len(items) == 1 else f"samples {first}..{items[-1][0]}"
+                which = f"sample {first}" if len(items) == 1 else f"samples {first}..{items[-1]}"
                 self.lost_messages.append(f"{which} lost ({future.status}): {reason}")
         future.release()
 
@@ -527,10 +503,9 @@ class _Batches:
         compiler: threading.Thread | None = None
         try:
             self.submit_more()
-            if self.first is not None:  # in a thread, while the first batches run and their files are written
-                compiler = threading.Thread(
-                    target=prepare_library, args=(self.first, self.n_todo), daemon=True
-                )
+            first = self.first_job()
+            if first is not None:  # in a thread, while the first batches run and their files are written
+                compiler = threading.Thread(target=prepare_library, args=(first, self.n_todo), daemon=True)
                 compiler.start()
             for future in self.completed:
                 self.collect(future)
@@ -549,3 +524,70 @@ def read_sample_table(out: Path, k: int) -> dict[str, np.ndarray] | None:
     """Sample ``k``'s trajectory subset (columns), or None when it has none."""
     path = out / SAMPLES_DIR / f"{sample_stem(k)}.csv"
     return read_csv(path) if path.exists() else None
+
+
+TABLES_PER_PARSE = 256
+"""Sample CSV files whose rows :func:`read_sample_tables` parses in one call."""
+
+
+def read_sample_tables(out: Path, ks: list[int]) -> dict[int, dict[str, np.ndarray] | None]:
+    """The trajectory subsets of samples ``ks`` (:func:`read_sample_table` each), parsed many files at a time.
+
+    The files of a sweep share one header and are written whole (:func:`write_sample`): the rows of up to
+    :data:`TABLES_PER_PARSE` of them are parsed by one call of the CSV reader that :func:`read_csv` uses
+    (:func:`murkit.results.csv_text.parse_block`), then split by file, which gives the same numbers as
+    reading them one by one. A file that does not fit that layout (another header, a cut last line, an empty
+    cell or a word the reader refuses) is read by :func:`read_sample_table`.
+
+    Parameters
+    ----------
+    out : Path
+        The sweep folder.
+    ks : list of int
+        Sample indices.
+
+    Returns
+    -------
+    dict of int to (dict of str to array, or None)
+        Per sample its columns, or None when it has no CSV file.
+    """
+    tables: dict[int, dict[str, np.ndarray] | None] = {}
+    for start in range(0, len(ks), TABLES_PER_PARSE):
+        chunk = ks[start : start + TABLES_PER_PARSE]
+        tables.update(_parse_tables(out, chunk))
+    return tables
+
+
+def _parse_tables(out: Path, ks: list[int]) -> dict[int, dict[str, np.ndarray] | None]:
+    """:func:`read_sample_tables` of one chunk: one parse for the files of the common layout."""
+    from murkit.results.csv_text import parse_block
+
+    tables: dict[int, dict[str, np.ndarray] | None] = {}
+    header: str | None = None
+    bodies: list[tuple[int, str, int]] = []
+    for k in ks:
+        try:
+            text = (out / SAMPLES_DIR / f"{sample_stem(k)}.csv").read_text(encoding="utf-8")
+        except FileNotFoundError:
+            tables[k] = None
+            continue
+        head, _, body = text.partition("\n")
+        header = head if header is None else header
+        rows = body.count("\n")
+        width = head.count(",") + 1
+        plain = head == header and body.endswith("\n") and "\n\n" not in body and not body.startswith("\n")
+        if plain and width > 1 and body.count(",") == rows * (width - 1) and ",," not in body:
+            bodies.append((k, body, rows))
+        else:
+            tables[k] = read_sample_table(out, k)
+    names = (header or "").split(",")
+    parsed = parse_block("".join(b for _, b, _ in bodies), len(names)) if bodies else None
+    if parsed is None:
+        tables.update({k: read_sample_table(out, k) for k, _, _ in bodies})
+    else:
+        row = 0
+        for k, _, rows in bodies:
+            block = parsed[row : row + rows]
+            tables[k] = {name: block[:, i] for i, name in enumerate(names)}
+            row += rows
+    return {k: tables[k] for k in ks}

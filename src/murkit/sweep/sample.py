@@ -1,15 +1,22 @@
 """What a sweep's worker runs: one sample's simulation, and a batch of samples in one task.
 
-A :class:`SampleJob` holds everything a sample needs (no files on the worker); :func:`run_sample` simulates
-it and never raises for a numerical failure; :func:`run_batch` runs a few in one task, so the samples of one
-morphology kind share the worker process's graphs and compiled library (module parameters are an input of
-the generated code, decision 021). :func:`prepare_library` compiles that library once, in the client, when
-the whole sweep pays for it.
+A :class:`SampleJob` holds everything a sample needs (no files on the worker); :func:`sample_job` builds it
+from the plan and the sample's index; :func:`run_sample` simulates it and never raises for a numerical
+failure; :func:`run_batch` runs a few in one task, so the samples of one morphology kind share the worker
+process's graphs and compiled library (module parameters are an input of the generated code, decision 021).
+The sweep's tasks are :func:`run_draws`: the plan (sent as the same bytes with every task, unpickled once per
+worker process, :func:`plan_payload`) and a batch of sample indices; the worker draws and builds each
+sample's scenario itself, so the client sends no built scenarios. :func:`prepare_library` compiles that
+library once, in the client, when the whole sweep pays for it.
 """
 
 from __future__ import annotations
 
+import hashlib
+import importlib
+import pickle
 import time
+from collections import OrderedDict
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -18,12 +25,18 @@ import numpy as np
 
 from murkit.assembly.controller import ControllerConfig
 from murkit.assembly.thruster_faults import ThrusterFault
+from murkit.errors import MurkitInputError
 from murkit.multibody.morphology import Morphology
 from murkit.params.vehicle import Environment
 from murkit.sim.codegen.parameters import parameters_as_inputs
 from murkit.sim.inputs import ModuleInput
 from murkit.sim.simulation import Event, SimOptions
-from murkit.sweep.uncertainty import Metric
+from murkit.sweep.plan import SweepPlan, sample_scenario
+from murkit.sweep.uncertainty import Metric, draw_values
+
+PLANS_KEPT = 4
+"""Unpickled plans a worker process keeps (by the SHA-256 of their bytes), most recently used last."""
+_PLANS: OrderedDict[str, SweepPlan] = OrderedDict()
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -97,6 +110,103 @@ class SampleOutcome:
     metrics: dict[str, float] = field(default_factory=dict)
     wall_time: float = 0.0
     steps: int = 0
+
+
+def sample_job(plan: SweepPlan, k: int) -> tuple[dict[str, float], SampleJob | SampleOutcome]:
+    """Draw sample ``k`` and build its job, or its failed outcome when the loader refuses the drawn values.
+
+    Parameters
+    ----------
+    plan : SweepPlan
+    k : int
+        Sample index (>= 0).
+
+    Returns
+    -------
+    (values, job)
+        The drawn values (label to value) and the sample's :class:`SampleJob`, or a ``"failed"``
+        :class:`SampleOutcome` with no rows whose message is the loader's.
+    """
+    try:
+        values, scenario = sample_scenario(plan, k)
+    except MurkitInputError as err:
+        columns = ("t", *plan.spec.signals())
+        return draw_values(plan.spec, k), SampleOutcome(
+            index=k,
+            status="failed",
+            message=f"drawn values refused: {err}",
+            columns=columns,
+            data=np.zeros((0, len(columns))),
+        )
+    return values, SampleJob(
+        index=k,
+        name=scenario.name,
+        morphology=scenario.morphology,
+        X0=scenario.X0,
+        env=scenario.env,
+        inputs=dict(scenario.inputs),
+        events=scenario.events,
+        options=scenario.options,
+        duration=scenario.duration,
+        signals=plan.spec.signals(),
+        metrics=plan.spec.metrics,
+        controller=plan.controller,
+        faults=plan.faults,
+        model=plan.scenario.morphology if plan.controller is not None else None,
+    )
+
+
+def plan_payload(plan: SweepPlan) -> bytes:
+    """The plan as the bytes sent with every task of its sweep (:func:`run_draws`).
+
+    Pickled by ``cloudpickle`` (a dependency of Dask: the plan's presets hold mapping proxies, which the
+    standard pickler refuses); the standard ``pickle.loads`` reads it.
+    """
+    data: bytes = importlib.import_module("cloudpickle").dumps(plan, protocol=pickle.HIGHEST_PROTOCOL)
+    return data
+
+
+def _plan(payload: bytes) -> SweepPlan:
+    """The plan of ``payload``, unpickled once per worker process (the last :data:`PLANS_KEPT` are kept)."""
+    key = hashlib.sha256(payload).hexdigest()
+    plan = _PLANS.get(key)
+    if plan is None:
+        plan = pickle.loads(payload)  # the bytes of this sweep's own client (plan_payload)
+        if not isinstance(plan, SweepPlan):
+            raise TypeError(f"a sweep task got a {type(plan).__name__}, not a SweepPlan")
+        _PLANS[key] = plan
+        while len(_PLANS) > PLANS_KEPT:
+            _PLANS.popitem(last=False)
+    _PLANS.move_to_end(key)
+    return plan
+
+
+def run_draws(payload: bytes, indices: tuple[int, ...]) -> tuple[tuple[SampleOutcome, dict[str, float]], ...]:
+    """The task of a sweep: draw, build and simulate the samples ``indices`` of the plan in ``payload``.
+
+    Each sample's scenario is built here, on the worker, by :func:`sample_job` (the same loader and checks as
+    in the client); a sample whose drawn values the loader refuses is a ``"failed"`` outcome. The simulations
+    are those of :func:`run_batch`.
+
+    Parameters
+    ----------
+    payload : bytes
+        :func:`plan_payload` of the sweep's plan.
+    indices : tuple of int
+        Sample indices.
+
+    Returns
+    -------
+    tuple of (SampleOutcome, dict of str to float)
+        Each sample's outcome and its drawn values (label to value), in the order of ``indices``.
+    """
+    plan = _plan(payload)
+    out: list[tuple[SampleOutcome, dict[str, float]]] = []
+    with parameters_as_inputs():
+        for k in indices:
+            values, job = sample_job(plan, k)
+            out.append((job if isinstance(job, SampleOutcome) else run_sample(job), values))
+    return tuple(out)
 
 
 def run_sample(job: SampleJob) -> SampleOutcome:
