@@ -11,13 +11,17 @@ user's sweep uses its workers on all of them.
 
 The ratio is baseline wall time over new wall time, for the sweep phase the CLI reports ("this run N in X s")
 and end to end; the end metrics of every sample must agree between the two (the parameterised step equals the
-baked one to ~1e-14 per step).
+baked one to ~1e-14 per step). Session 6 adds the tree of ``f2d05e6`` (session 5's sweeps, the client building
+every sample's scenario) to the same run, and the ``metrics.csv`` of the new path must equal its bytes. Then
+:func:`phases` runs the CLI once more for the new path and for ``f2d05e6`` with time stamps around its stages
+(start-up, cluster start, sweep phase, cluster close, aggregate, exit), on the cache the first runs filled.
 """
 
 from __future__ import annotations
 
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -31,6 +35,8 @@ from benchmarks.common import Metric
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "examples" / "sweep-case-b.yaml"
 BASELINE_COMMIT = "757eba3"
+PREVIOUS_COMMIT = "f2d05e6"
+"""Session 5's sweeps (the client builds every sample's scenario), run in the same benchmark (session 6)."""
 #: End metrics of the two paths agree to this (positions in m, yaw in rad, speed in m/s over 30 s).
 METRICS_ATOL = 1e-9
 
@@ -41,18 +47,20 @@ def _all_cores() -> None:
         os.sched_setaffinity(0, range(os.cpu_count() or 1))
 
 
-def baseline_src(folder: Path) -> Path:
-    """The ``src`` tree of the baseline commit (``$MURKIT_SWEEP_BASELINE_SRC``, else ``git archive``)."""
+def baseline_src(folder: Path, commit: str = BASELINE_COMMIT) -> Path:
+    """The ``src`` tree of ``commit`` (for the baseline ``$MURKIT_SWEEP_BASELINE_SRC``, else ``git archive``)."""
     given = os.environ.get("MURKIT_SWEEP_BASELINE_SRC")
-    if given:
+    if given and commit == BASELINE_COMMIT:
         return Path(given)
-    archive = subprocess.run(["git", "-C", str(ROOT), "archive", BASELINE_COMMIT, "src"], check=True,
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", commit, "src"], check=True,
                              capture_output=True).stdout  # fmt: skip
-    subprocess.run(["tar", "-x", "-C", str(folder)], input=archive, check=True)
-    return folder / "src"
+    target = folder / f"tree-{commit}"
+    target.mkdir()
+    subprocess.run(["tar", "-x", "-C", str(target)], input=archive, check=True)
+    return target / "src"
 
 
-def cli_sweep(src: Path, n: int, folder: Path, tag: str) -> tuple[float, float, np.ndarray]:
+def cli_sweep(src: Path, n: int, folder: Path, tag: str) -> tuple[float, float, np.ndarray, bytes]:
     """``murkit sweep`` of case B with ``n`` samples from the sources in ``src``.
 
     Returns
@@ -63,6 +71,8 @@ def cli_sweep(src: Path, n: int, folder: Path, tag: str) -> tuple[float, float, 
         End-to-end wall time of the command, s.
     metrics : (n, 4) array
         The samples' end metrics (``metrics.csv``).
+    metrics_csv : bytes
+        The file itself.
     """
     murkit = Path(sys.executable).with_name("murkit")
     cmd = [str(murkit)] if murkit.exists() else [sys.executable, "-m", "murkit.cli"]
@@ -80,29 +90,106 @@ def cli_sweep(src: Path, n: int, folder: Path, tag: str) -> tuple[float, float, 
     sweep = float(found.group(2)) if found else total
     table = np.genfromtxt(out / "metrics.csv", delimiter=",", names=True)
     cols = [c for c in table.dtype.names if c.startswith(("final", "max"))]
-    return sweep, total, np.column_stack([table[c] for c in cols])
+    return sweep, total, np.column_stack([table[c] for c in cols]), (out / "metrics.csv").read_bytes()
+
+
+#: Run in ``python -c``: the CLI's ``main`` with a time stamp (stderr, ``@stage seconds``) around its stages.
+_STAMPED_CLI = """
+import contextlib, importlib, sys, time
+t0 = time.perf_counter()
+def mark(s): print(f"@{s} {time.perf_counter() - t0:.3f}", file=sys.stderr, flush=True)
+import murkit.cli as cli
+R, C, A, P = (importlib.import_module("murkit.sweep." + m) for m in ("runner", "cluster", "aggregate", "plan"))
+def wrap(mod, name, before, after):
+    f = getattr(mod, name)
+    def g(*a, **k):
+        mark(before); r = f(*a, **k); mark(after); return r
+    setattr(mod, name, g)
+client = R.sweep_client
+@contextlib.contextmanager
+def stamped(*a, **k):
+    mark("cluster_start")
+    with client(*a, **k) as v:
+        mark("cluster_up"); yield v; mark("cluster_close")
+    mark("cluster_closed")
+R.sweep_client = stamped
+wrap(R, "run_sweep", "sweep_start", "sweep_end")
+wrap(A, "aggregate", "aggregate_start", "aggregate_end")
+wrap(P, "load_sweep", "load_start", "load_end")
+code = cli.main(sys.argv[1:])
+mark("exit")
+sys.exit(code)
+"""
+
+
+def phases(src: Path, n: int, folder: Path, tag: str, cache: Path) -> dict[str, float]:
+    """Where the end-to-end time of ``murkit sweep`` goes: seconds per stage (see the module docstring).
+
+    Returns
+    -------
+    dict of str to float
+        ``startup`` (interpreter, CLI and sweep imports, the plan), ``cluster_start``, ``sweep``,
+        ``cluster_close``, ``aggregate``, ``exit`` (to the return of ``main``) and ``total`` (the command, the
+        interpreter's exit included).
+    """
+    env = {**os.environ, "PYTHONPATH": str(src), "MURKIT_CACHE_DIR": str(cache)}
+    out = folder / f"phases-{tag}"
+    start = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-c", _STAMPED_CLI, "sweep", str(SCENARIO), "--samples", str(n), "--out",
+                           str(out), "--no-report"], env=env, capture_output=True, text=True, timeout=7200,
+                          preexec_fn=_all_cores)  # fmt: skip
+    total = time.perf_counter() - start
+    if proc.returncode != 0:
+        raise RuntimeError(f"murkit sweep ({tag}, stamped) failed: {proc.stderr[-2000:]}")
+    shutil.rmtree(out, ignore_errors=True)
+    at = {m.group(1): float(m.group(2)) for m in re.finditer(r"^@(\w+) ([0-9.]+)$", proc.stderr, re.M)}
+    return {
+        "startup": at["cluster_start"],
+        "cluster_start": at["cluster_up"] - at["cluster_start"],
+        "sweep": at["sweep_end"] - at["sweep_start"],
+        "cluster_close": at["cluster_closed"] - at["cluster_close"],
+        "aggregate": at["aggregate_end"] - at["aggregate_start"],
+        "exit": total - at["aggregate_end"],
+        "total": total,
+    }
 
 
 def run(quick: bool) -> list[Metric]:
-    """The sweep of case B, new path against the baseline, N samples (64 with ``--quick``, else 1000)."""
+    """The sweep of case B, new path against the baseline and f2d05e6, N samples (64 with ``--quick``, else 1000)."""
     n = 64 if quick else 1000
+    load_start = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     with tempfile.TemporaryDirectory(prefix="murkit-sweep-bench-") as tmp:
         folder = Path(tmp)
         base_src = baseline_src(folder)
-        new_s, new_total, new_m = cli_sweep(ROOT / "src", n, folder, "new")
-        base_s, base_total, base_m = cli_sweep(base_src, n, folder, "baseline")
+        prev_src = baseline_src(folder, PREVIOUS_COMMIT)
+        new_s, new_total, new_m, new_csv = cli_sweep(ROOT / "src", n, folder, "new")
+        prev_s, prev_total, _, prev_csv = cli_sweep(prev_src, n, folder, "previous")
+        base_s, base_total, base_m, _ = cli_sweep(base_src, n, folder, "baseline")
+        stages = {tag: phases(src, n, folder, tag, folder / f"cache-{tag}")
+                  for tag, src in (("new", ROOT / "src"), ("previous", prev_src))}  # fmt: skip
     agree = float(np.max(np.abs(new_m - base_m)))
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     note = (f"murkit sweep examples/sweep-case-b.yaml --samples {n} --no-report, Dask local cluster (default "
             f"workers), fresh cache each; baseline {BASELINE_COMMIT} in the same run; sweep phase {new_s:.1f} s "
             f"vs {base_s:.1f} s, end to end {new_total:.1f} s vs {base_total:.1f} s; end metrics agree to "
-            f"{agree:.1e}; load average {load:.1f} at the end")  # fmt: skip
+            f"{agree:.1e}; load average {load_start:.1f} at the start, {load:.1f} at the end")  # fmt: skip
     if agree > METRICS_ATOL:
         raise RuntimeError(f"the sweep's end metrics differ from the baseline's by {agree:.3g}")
+    if new_csv != prev_csv:
+        raise RuntimeError(
+            f"metrics.csv differs from {PREVIOUS_COMMIT}'s: the samples must give the same results"
+        )
+    split = "; ".join(
+        f"{tag}: " + ", ".join(f"{k} {v:.1f} s" for k, v in st.items()) for tag, st in stages.items()
+    )
     name = f"sweep of case B, {n} samples of 30 s"
     return [
         Metric(f"{name}: speed-up of the sweep phase (x)", base_s / new_s, None, (">=", 10.0), note),
-        Metric(f"{name}: speed-up end to end (x)", base_total / new_total, None, None,
+        Metric(f"{name}: speed-up end to end (x)", base_total / new_total, None, (">=", 10.0),
                "the same two runs, CLI start-up, cluster start and aggregate included"),
         Metric(f"{name}: samples per second", n / new_s, n / base_s, None, "sweep phase; baseline in the same run"),
+        Metric(f"{name}: speed-up end to end over {PREVIOUS_COMMIT} (x)", prev_total / new_total, None, None,
+               f"session 5's tree in the same run: end to end {prev_total:.1f} s, sweep phase {prev_s:.1f} s; "
+               f"metrics.csv byte-identical"),
+        Metric(f"{name}: end to end, new path (s)", new_total, base_total, None, f"stages (warm cache): {split}"),
     ]  # fmt: skip
