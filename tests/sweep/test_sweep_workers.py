@@ -19,8 +19,9 @@ from sweep_cases import SEED, surge_doc, surge_u, surge_x
 
 from murkit.results import read_csv, write_csv
 from murkit.sweep import percentile_bands, plan_from_dict
+from murkit.sweep.aggregate import read_sample_tables
 from murkit.sweep.plan import _plain_copy
-from murkit.sweep.runner import SAMPLES_DIR, _job, read_sample_tables, sample_stem
+from murkit.sweep.runner import SAMPLES_DIR, _job, sample_stem
 from murkit.sweep.sample import plan_payload, run_batch, run_draws
 
 #: RK4's error on the surge response at dt / tau ~ 2e-3 over 2 s is ~1e-12 (m, m/s).

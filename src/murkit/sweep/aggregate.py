@@ -25,7 +25,7 @@ import numpy as np
 from murkit import __version__
 from murkit.results import write_csv, write_json
 from murkit.sweep.plan import SweepPlan
-from murkit.sweep.runner import SweepRun, finished_samples, read_sample_tables
+from murkit.sweep.runner import SAMPLES_DIR, SweepRun, finished_samples, read_sample_table, sample_stem
 from murkit.sweep.uncertainty import UncertainParameter
 
 PERCENTILES: tuple[int, ...] = (5, 25, 50, 75, 95)
@@ -286,3 +286,70 @@ def _run_summary(run: SweepRun) -> dict[str, Any]:
 
 def _num(value: Any) -> float:
     return float(value) if isinstance(value, int | float) and not isinstance(value, bool) else float("nan")
+
+
+TABLES_PER_PARSE = 256
+"""Sample CSV files whose rows :func:`read_sample_tables` parses in one call."""
+
+
+def read_sample_tables(out: Path, ks: list[int]) -> dict[int, dict[str, np.ndarray] | None]:
+    """The trajectory subsets of samples ``ks`` (:func:`read_sample_table` each), parsed many files at a time.
+
+    The files of a sweep share one header and are written whole (:func:`murkit.sweep.runner.write_sample`):
+    the rows of up to :data:`TABLES_PER_PARSE` of them are parsed by one call of the CSV reader that
+    :func:`murkit.results.read_csv` uses (:func:`murkit.results.csv_text.parse_block`), then split by file,
+    which gives the same numbers as reading them one by one. A file that does not fit that layout (another
+    header, a cut last line, an empty cell or a word the reader refuses) is read by :func:`read_sample_table`.
+
+    Parameters
+    ----------
+    out : Path
+        The sweep folder.
+    ks : list of int
+        Sample indices.
+
+    Returns
+    -------
+    dict of int to (dict of str to array, or None)
+        Per sample its columns, or None when it has no CSV file.
+    """
+    tables: dict[int, dict[str, np.ndarray] | None] = {}
+    for start in range(0, len(ks), TABLES_PER_PARSE):
+        chunk = ks[start : start + TABLES_PER_PARSE]
+        tables.update(_parse_tables(out, chunk))
+    return tables
+
+
+def _parse_tables(out: Path, ks: list[int]) -> dict[int, dict[str, np.ndarray] | None]:
+    """:func:`read_sample_tables` of one chunk: one parse for the files of the common layout."""
+    from murkit.results.csv_text import parse_block
+
+    tables: dict[int, dict[str, np.ndarray] | None] = {}
+    header: str | None = None
+    bodies: list[tuple[int, str, int]] = []
+    for k in ks:
+        try:
+            text = (out / SAMPLES_DIR / f"{sample_stem(k)}.csv").read_text(encoding="utf-8")
+        except FileNotFoundError:
+            tables[k] = None
+            continue
+        head, _, body = text.partition("\n")
+        header = head if header is None else header
+        rows = body.count("\n")
+        width = head.count(",") + 1
+        plain = head == header and body.endswith("\n") and "\n\n" not in body and not body.startswith("\n")
+        if plain and width > 1 and body.count(",") == rows * (width - 1) and ",," not in body:
+            bodies.append((k, body, rows))
+        else:
+            tables[k] = read_sample_table(out, k)
+    names = (header or "").split(",")
+    parsed = parse_block("".join(b for _, b, _ in bodies), len(names)) if bodies else None
+    if parsed is None:
+        tables.update({k: read_sample_table(out, k) for k, _, _ in bodies})
+    else:
+        row = 0
+        for k, _, rows in bodies:
+            block = parsed[row : row + rows]
+            tables[k] = {name: block[:, i] for i, name in enumerate(names)}
+            row += rows
+    return {k: tables[k] for k in ks}
