@@ -79,7 +79,8 @@ class _Buckets:
 
     Output rows ``2j`` and ``2j + 1`` sit at rows ``picks[2j]`` and ``picks[2j + 1]`` of the file; their
     min/max columns hold the extremes of the bucket of rows ``picks[2j] .. picks[2j + 2] - 1`` (the last
-    bucket runs to the end), the one that occurs first in the first of the two rows.
+    bucket runs to the end), the one that occurs first in the first of the two rows. A block is folded in
+    with one ``reduceat`` per statistic over all the buckets it touches (no Python loop per bucket).
     """
 
     def __init__(self, width: int, picks: np.ndarray, n: int, exact: np.ndarray) -> None:
@@ -87,57 +88,77 @@ class _Buckets:
         self.ends = np.append(picks[2::2], n)  # one past the last row of each bucket
         self.exact = exact  # (width,) bool: columns kept as real rows
         self.real: list[np.ndarray] = []
-        self.out: list[np.ndarray] = []
+        self.out: list[np.ndarray] = []  # (2m, width) blocks of closed buckets' rows
+        self.closed = 0  # buckets closed so far
         self.width = width
-        self._reset()
-
-    def _reset(self) -> None:
-        self.lo = np.full(self.width, np.inf)
-        self.hi = np.full(self.width, -np.inf)
-        self.ilo = np.zeros(self.width, dtype=np.int64)
-        self.ihi = np.zeros(self.width, dtype=np.int64)
+        self.lo = np.full(width, np.inf)
+        self.hi = np.full(width, -np.inf)
+        self.ilo = np.zeros(width, dtype=np.int64)
+        self.ihi = np.zeros(width, dtype=np.int64)
 
     def add(self, block: np.ndarray, offset: int) -> None:
         """Fold rows ``offset .. offset + len(block) - 1`` of the file into the buckets."""
         k = block.shape[0]
-        lo, hi = np.searchsorted(self.picks, [offset, offset + k])
-        self.real.extend(block[self.picks[lo:hi] - offset])
-        start = 0
-        while start < k:
-            end = min(int(self.ends[len(self.out) // 2]) - offset, k)
-            self._fold(block[start:end], offset + start)
-            start = end
-            if offset + end == self.ends[len(self.out) // 2]:
-                self._close()
+        first, last = np.searchsorted(self.picks, [offset, offset + k])
+        self.real.append(block[self.picks[first:last] - offset])
+        if k == 0:
+            return
+        cuts = self.ends[self.closed : np.searchsorted(self.ends, offset + k, side="right")] - offset
+        starts = np.concatenate([[0], cuts[cuts < k]]).astype(np.intp)
+        v_lo, k_lo, v_hi, k_hi = _segment_extremes(block, starts, offset)
+        # the first segment continues the open bucket: an earlier row wins a tie, as np.argmin's first one
+        better_lo, better_hi = v_lo[0] < self.lo, v_hi[0] > self.hi
+        v_lo[0] = np.where(better_lo, v_lo[0], self.lo)
+        k_lo[0] = np.where(better_lo, k_lo[0], self.ilo)
+        v_hi[0] = np.where(better_hi, v_hi[0], self.hi)
+        k_hi[0] = np.where(better_hi, k_hi[0], self.ihi)
+        done = cuts.size  # segments 0 .. done - 1 close a bucket; a segment after them stays open
+        if done:
+            self._close(v_lo[:done], k_lo[:done], v_hi[:done], k_hi[:done])
+        if starts.size > done:
+            self.lo, self.ilo, self.hi, self.ihi = v_lo[-1], k_lo[-1], v_hi[-1], k_hi[-1]
+        else:
+            self.lo = np.full(self.width, np.inf)
+            self.hi = np.full(self.width, -np.inf)
+            self.ilo = np.zeros(self.width, dtype=np.int64)
+            self.ihi = np.zeros(self.width, dtype=np.int64)
 
-    def _fold(self, seg: np.ndarray, offset: int) -> None:
-        finite = np.isfinite(seg)
-        low = np.where(finite, seg, np.inf)
-        k_lo = np.argmin(low, axis=0)
-        cols = np.arange(seg.shape[1])
-        v_lo = low[k_lo, cols]
-        del low
-        high = np.where(finite, seg, -np.inf)
-        k_hi = np.argmax(high, axis=0)
-        v_hi = high[k_hi, cols]
-        better_lo, better_hi = v_lo < self.lo, v_hi > self.hi
-        self.lo = np.where(better_lo, v_lo, self.lo)
-        self.hi = np.where(better_hi, v_hi, self.hi)
-        self.ilo = np.where(better_lo, k_lo + offset, self.ilo)
-        self.ihi = np.where(better_hi, k_hi + offset, self.ihi)
-
-    def _close(self) -> None:
-        empty = ~np.isfinite(self.lo)  # every value of the column in the bucket was empty
-        lo = np.where(empty, np.nan, self.lo)
-        hi = np.where(empty, np.nan, self.hi)
-        lo_first = self.ilo <= self.ihi
-        self.out += [np.where(lo_first, lo, hi), np.where(lo_first, hi, lo)]
-        self._reset()
+    def _close(self, lo: np.ndarray, ilo: np.ndarray, hi: np.ndarray, ihi: np.ndarray) -> None:
+        """Close ``m`` buckets from their (m, width) extremes: two output rows each, in order of occurrence."""
+        empty = ~np.isfinite(lo)  # every value of the column in the bucket was empty
+        lo = np.where(empty, np.nan, lo)
+        hi = np.where(empty, np.nan, hi)
+        lo_first = ilo <= ihi
+        rows = np.empty((2 * lo.shape[0], self.width))
+        rows[0::2] = np.where(lo_first, lo, hi)
+        rows[1::2] = np.where(lo_first, hi, lo)
+        self.out.append(rows)
+        self.closed += lo.shape[0]
 
     def table(self) -> np.ndarray:
         """The reduced rows: real values in the exact columns, extremes in the others."""
         extremes = np.vstack(self.out)
         return np.where(self.exact, np.vstack(self.real), extremes)
+
+
+def _segment_extremes(
+    block: np.ndarray, starts: np.ndarray, offset: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Finite minimum and maximum of each column over the row segments beginning at ``starts``.
+
+    Returns (s, width) arrays: the minima, the file row of each minimum's first occurrence, the maxima and
+    theirs (``inf`` / ``-inf`` and the segment's first row where a column has no finite value there).
+    """
+    finite = np.isfinite(block)
+    sizes = np.diff(np.append(starts, block.shape[0]))
+    rows = np.arange(block.shape[0])[:, None]
+    out = []
+    for fill, reduce in ((np.inf, np.minimum), (-np.inf, np.maximum)):
+        values = np.where(finite, block, fill)
+        best = reduce.reduceat(values, starts, axis=0)
+        at = np.where(values == np.repeat(best, sizes, axis=0), rows, block.shape[0])
+        out += [best, np.minimum.reduceat(at, starts, axis=0) + offset]
+    return out[0], out[1], out[2], out[3]
 
 
 def count_rows(path: str | os.PathLike[str]) -> int:
