@@ -11,18 +11,19 @@ neither pyplot's global state nor the user's backend setting is touched.
 
 from __future__ import annotations
 
-import io
 from collections.abc import Callable, Collection
-from functools import partial
 from pathlib import Path
 
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from murkit.errors import MurkitInputError
 from murkit.report.bands import percentile_groups
 from murkit.report.geometry import CONE_SNAPSHOTS, camera_cone_ne, cone_length, snapshot_indices
+from murkit.report.light_axis import light_axes
+from murkit.report.png import PNG_ZLIB_LEVEL, encode_png
 from murkit.report.result_data import ResultData, load_result
 from murkit.results import atomic_write_bytes
 
@@ -53,13 +54,15 @@ pixels wide (7 in at 150 dpi), read streamed and peak-preserving (:mod:`murkit.r
 figure of an hour-long run costs what one of a minute costs. The same cap as the HTML's, so ``murkit report``
 reads the folder once for both."""
 
+FIGURE_TABLES: tuple[str, ...] = ("bearings", "bands", "metrics")
+"""The tables besides ``trajectory.csv`` that the figures draw (:func:`load_result` reads only these)."""
+
 MAX_BAND_PANELS: int = 12
 """Sweep band signals drawn in ``bands.png`` (the first ones in file order)."""
 
 
-PNG_COMPRESS_LEVEL: int = 1
-"""zlib level of the PNG files: level 1 encodes several times faster than the default 6, for files about a
-third larger (a figure's encoding was a quarter of its cost; decision 020)."""
+PNG_COMPRESS_LEVEL: int = PNG_ZLIB_LEVEL
+"""zlib level of the PNG files (:data:`murkit.report.png.PNG_ZLIB_LEVEL`; decision 020)."""
 
 
 def _figure(width: float, height: float, *, rows: int = 1, cols: int = 1) -> Figure:
@@ -69,7 +72,7 @@ def _figure(width: float, height: float, *, rows: int = 1, cols: int = 1) -> Fig
     the murkit figures have one layout each (labels of known length on the left and below, a title or a
     legend on top), so fixed margins in inches, converted to fractions of this figure, do the same job.
     """
-    fig = Figure(figsize=(width, height))
+    fig = Figure(figsize=(width, height), dpi=FIGURE_DPI)
     left, right, bottom, top = 0.85, 0.15, 0.5, 0.35
     fig.subplots_adjust(
         left=left / width,
@@ -82,11 +85,17 @@ def _figure(width: float, height: float, *, rows: int = 1, cols: int = 1) -> Fig
     return fig
 
 
-def _save(fig: Figure, path: Path) -> Path:
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=FIGURE_DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
-    atomic_write_bytes(path, buffer.getvalue())
-    return path
+def render(fig: Figure) -> FigureCanvasAgg:
+    """Draw a figure on an Agg canvas at :data:`FIGURE_DPI` (the raster is ``canvas.buffer_rgba()``)."""
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()  # type: ignore[no-untyped-call]
+    return canvas
+
+
+def png_bytes(canvas: FigureCanvasAgg) -> bytes:
+    """The PNG file of a drawn canvas (:func:`murkit.report.png.encode_png`)."""
+    rgba = np.asarray(canvas.buffer_rgba())  # type: ignore[no-untyped-call]
+    return encode_png(rgba, FIGURE_DPI)
 
 
 def _mark_events(ax: Axes, data: ResultData) -> None:
@@ -94,24 +103,24 @@ def _mark_events(ax: Axes, data: ResultData) -> None:
         ax.axvline(event.t, color=EVENT_COLOURS.get(event.type, "0.5"), linestyle="--", linewidth=0.8)
 
 
-def _time_grid(data: ResultData, path: Path, *, rows: list[tuple[str, str, int, float]], title: str) -> Path:
+def _time_grid(data: ResultData, *, rows: list[tuple[str, str, int, float]], title: str) -> Figure:
     """Rows of (column label, unit, index into the block, scale) for each module's stacked state."""
     fig = _figure(7.0, 1.9 * len(rows) + 0.6, rows=len(rows))
     axes = fig.subplots(len(rows), 1, sharex=True, squeeze=False)[:, 0]
+    blocks = [np.hstack([track.p_nb_n, track.euler, track.nu]) for track in data.modules]
     for ax, (label, unit, index, scale) in zip(axes, rows, strict=True):
-        for track in data.modules:
-            block = np.hstack([track.p_nb_n, track.euler, track.nu])
+        for track, block in zip(data.modules, blocks, strict=True):
             ax.plot(data.t, block[:, index] * scale, label=track.name, linewidth=1.0)
         _mark_events(ax, data)
         ax.set_ylabel(f"{label} [{unit}]")
-        ax.grid(True, linewidth=0.3)
+        light_axes(ax, x_labels=ax is axes[-1])
     axes[0].legend(loc="best", fontsize="small")
     axes[0].set_title(title)
     axes[-1].set_xlabel("t [s]")
-    return _save(fig, path)
+    return fig
 
 
-def _north_east(data: ResultData, path: Path) -> Path:
+def _north_east(data: ResultData) -> Figure:
     fig = _figure(6.5, 6.0)
     ax = fig.subplots()
     for track in data.modules:
@@ -137,16 +146,16 @@ def _north_east(data: ResultData, path: Path) -> Path:
     ax.set_xlabel("East [m]")
     ax.set_ylabel("North [m]")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.grid(True, linewidth=0.3)
+    light_axes(ax)
     ax.legend(loc="best", fontsize="small")
     title = "North–East (o start, □ end)"
     if data.cameras:
         title += f"; camera cones at {CONE_SNAPSHOTS} instants"
     ax.set_title(title)
-    return _save(fig, path)
+    return fig
 
 
-def _bearings(data: ResultData, path: Path) -> Path | None:
+def _bearings(data: ResultData) -> Figure | None:
     table = data.bearings
     if table is None:
         return None
@@ -165,14 +174,14 @@ def _bearings(data: ResultData, path: Path) -> Path | None:
             )
         _mark_events(ax, data)
         ax.set_ylabel(f"{cam} [deg]")
-        ax.grid(True, linewidth=0.3)
+        light_axes(ax, x_labels=ax is axes[-1])
     axes[0].legend(loc="best", fontsize="small")
     axes[0].set_title("Target bearing relative to the camera axis")
     axes[-1].set_xlabel("t [s]")
-    return _save(fig, path)
+    return fig
 
 
-def _thrusters(data: ResultData, path: Path) -> Path | None:
+def _thrusters(data: ResultData) -> Figure | None:
     # modules with a PWM or thrust value to show (a module driven by a wrench has only empty cells there)
     tracks = [m for m in data.modules if np.isfinite(m.pwm).any() or np.isfinite(m.thrust).any()]
     if not tracks:
@@ -188,13 +197,13 @@ def _thrusters(data: ResultData, path: Path) -> Path | None:
         row[1].set_ylabel(f"{track.name} thrust [N]")
         for ax in row:
             _mark_events(ax, data)
-            ax.grid(True, linewidth=0.3)
+            light_axes(ax, x_labels=row is axes[-1])
     axes[-1, 0].set_xlabel("t [s]")
     axes[-1, 1].set_xlabel("t [s]")
-    return _save(fig, path)
+    return fig
 
 
-def _bands(data: ResultData, path: Path) -> Path | None:
+def _bands(data: ResultData) -> Figure | None:
     if data.bands is None:
         return None
     groups = list(percentile_groups(data.bands).items())[:MAX_BAND_PANELS]
@@ -210,14 +219,14 @@ def _bands(data: ResultData, path: Path) -> Path | None:
         mid = min(keys, key=lambda p: abs(p - 50.0))
         ax.plot(t, pct[mid], linewidth=1.0, label=f"p{mid:g}")
         ax.set_ylabel(signal)
-        ax.grid(True, linewidth=0.3)
+        light_axes(ax, x_labels=ax is axes[-1])
     axes[0].legend(loc="best", fontsize="small")
     axes[0].set_title("Sweep percentile bands")
     axes[-1].set_xlabel("t [s]")
-    return _save(fig, path)
+    return fig
 
 
-def _metrics(data: ResultData, path: Path) -> Path | None:
+def _metrics(data: ResultData) -> Figure | None:
     if data.metrics is None:
         return None
     cols = [(k, v[np.isfinite(v)]) for k, v in data.metrics.items() if k != "sample"]
@@ -231,9 +240,10 @@ def _metrics(data: ResultData, path: Path) -> Path | None:
     for ax, (name, values) in zip(axes, cols, strict=False):
         ax.hist(values, bins=min(30, max(5, values.size // 3)))
         ax.set_title(name, fontsize="small")
+        light_axes(ax, grid=False)
     for ax in axes[len(cols) :]:
         ax.set_visible(False)
-    return _save(fig, path)
+    return fig
 
 
 FIGURE_NAMES: tuple[str, ...] = (
@@ -278,20 +288,41 @@ def write_figures(
     if unknown:
         raise MurkitInputError(f"unknown figure(s) {sorted(unknown)}; choose from {', '.join(FIGURE_NAMES)}")
     if data is None:
-        data = load_result(result_dir, max_rows=max_rows)
+        data = load_result(result_dir, max_rows=max_rows, tables=FIGURE_TABLES)
     out = data.folder / "figures"
     out.mkdir(exist_ok=True)
-    makers: dict[str, Callable[[ResultData, Path], Path | None]] = {
-        name: partial(_time_grid, rows=rows, title=title) for name, (title, rows) in _STATE_FIGURES.items()
-    }
-    makers.update(
-        north_east=_north_east, bearings=_bearings, thrusters=_thrusters, bands=_bands, metrics=_metrics
-    )
     written: list[Path] = []
     for name in FIGURE_NAMES:
-        if name not in wanted or (name in _TRAJECTORY_FIGURES and not data.modules):
-            continue
-        path = makers[name](data, out / f"{name}.png")
-        if path is not None:
+        fig = build_figure(name, data) if name in wanted else None
+        if fig is not None:
+            path = out / f"{name}.png"
+            atomic_write_bytes(path, png_bytes(render(fig)))
             written.append(path)
     return written
+
+
+def build_figure(name: str, data: ResultData) -> Figure | None:
+    """The figure ``name`` of :data:`FIGURE_NAMES` with its artists, not drawn yet; None without its data.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`FIGURE_NAMES`.
+    data : ResultData
+        The folder's contents (:func:`murkit.report.result_data.load_result`).
+
+    Returns
+    -------
+    Figure or None
+        Draw it with :func:`render`, encode it with :func:`png_bytes`.
+    """
+    if name in _TRAJECTORY_FIGURES and not data.modules:
+        return None
+    if name in _STATE_FIGURES:
+        title, rows = _STATE_FIGURES[name]
+        return _time_grid(data, rows=rows, title=title)
+    makers: dict[str, Callable[[ResultData], Figure | None]] = {
+        "north_east": _north_east, "bearings": _bearings, "thrusters": _thrusters, "bands": _bands,
+        "metrics": _metrics,
+    }  # fmt: skip
+    return makers[name](data)

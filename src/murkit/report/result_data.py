@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -32,6 +32,9 @@ BlueROV2 frame). Display only: nothing physical depends on it."""
 
 CONNECTION_EVENTS: frozenset[str] = frozenset({"connect", "disconnect"})
 """Event types that change which connections exist; any other type (``docked``, ...) is only a marker."""
+
+OTHER_TABLES: tuple[str, ...] = ("bearings", "bands", "metrics", "control", "constraint_forces", "inputs")
+"""The tables of a folder besides ``trajectory.csv`` that :func:`load_result` reads (``NAME.csv``)."""
 
 POSE_FIELDS: frozenset[str] = frozenset({"x", "y", "z", "qw", "qx", "qy", "qz"})
 """Module fields a decimated read keeps as real rows (positions and quaternions: the replay's poses)."""
@@ -488,7 +491,9 @@ def _objects(summary: dict[str, Any], file: Path) -> dict[str, tuple[float, floa
     return objects
 
 
-def load_result(result_dir: str | Path, *, max_rows: int | None = None) -> ResultData:
+def load_result(
+    result_dir: str | Path, *, max_rows: int | None = None, tables: Collection[str] = OTHER_TABLES
+) -> ResultData:
     """Read and validate a result folder.
 
     Parameters
@@ -498,6 +503,9 @@ def load_result(result_dir: str | Path, *, max_rows: int | None = None) -> Resul
     max_rows : int, optional
         Read every time table (``trajectory.csv``, ``control.csv``, ...) for display, reduced to at most
         this many rows (module docstring); ``metrics.csv`` is always read whole. Default: every row.
+    tables : collection of str
+        Which of :data:`OTHER_TABLES` to read when present (default: all); the others are left as None
+        (the figures read no ``constraint_forces.csv``, ``control.csv`` nor ``inputs.csv``).
 
     Returns
     -------
@@ -524,10 +532,8 @@ def load_result(result_dir: str | Path, *, max_rows: int | None = None) -> Resul
             raise _fail("expected a JSON object at the top level", summary_path)
         summary = loaded
     traj_path = table_file(folder / "trajectory.csv")  # or trajectory.parquet (decision 020)
-    tables = {
-        name: table_file(folder / f"{name}.csv")
-        for name in ("bearings", "bands", "metrics", "control", "constraint_forces", "inputs")
-    }
+    wanted = set(tables)
+    tables = {name: table_file(folder / f"{name}.csv") for name in OTHER_TABLES if name in wanted}
     read = {
         name: _read_table(p, None if name == "metrics" else max_rows)[0]
         for name, p in tables.items()

@@ -80,21 +80,27 @@ class _Buckets:
     Output rows ``2j`` and ``2j + 1`` sit at rows ``picks[2j]`` and ``picks[2j + 1]`` of the file; their
     min/max columns hold the extremes of the bucket of rows ``picks[2j] .. picks[2j + 2] - 1`` (the last
     bucket runs to the end), the one that occurs first in the first of the two rows. A block is folded in
-    with one ``reduceat`` per statistic over all the buckets it touches (no Python loop per bucket).
+    with one vectorised pass over all the buckets it touches (no Python loop per bucket), and only the
+    columns that are not exact are reduced.
     """
 
     def __init__(self, width: int, picks: np.ndarray, n: int, exact: np.ndarray) -> None:
         self.picks = picks
         self.ends = np.append(picks[2::2], n)  # one past the last row of each bucket
         self.exact = exact  # (width,) bool: columns kept as real rows
+        self.free = np.flatnonzero(~exact)  # the columns reduced to extremes
         self.real: list[np.ndarray] = []
-        self.out: list[np.ndarray] = []  # (2m, width) blocks of closed buckets' rows
+        self.out: list[np.ndarray] = []  # (2m, free columns) blocks of closed buckets' rows
         self.closed = 0  # buckets closed so far
         self.width = width
-        self.lo = np.full(width, np.inf)
-        self.hi = np.full(width, -np.inf)
-        self.ilo = np.zeros(width, dtype=np.int64)
-        self.ihi = np.zeros(width, dtype=np.int64)
+        self._open(None)
+
+    def _open(self, state: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None) -> None:
+        """Start the next bucket empty, or continue one from (min, its row, max, its row)."""
+        k = self.free.size
+        if state is None:
+            state = (np.full(k, np.inf), np.zeros(k, np.int64), np.full(k, -np.inf), np.zeros(k, np.int64))
+        self.lo, self.ilo, self.hi, self.ihi = state
 
     def add(self, block: np.ndarray, offset: int) -> None:
         """Fold rows ``offset .. offset + len(block) - 1`` of the file into the buckets."""
@@ -105,7 +111,7 @@ class _Buckets:
             return
         cuts = self.ends[self.closed : np.searchsorted(self.ends, offset + k, side="right")] - offset
         starts = np.concatenate([[0], cuts[cuts < k]]).astype(np.intp)
-        v_lo, k_lo, v_hi, k_hi = _segment_extremes(block, starts, offset)
+        v_lo, k_lo, v_hi, k_hi = _segment_extremes(block[:, self.free], starts, offset)
         # the first segment continues the open bucket: an earlier row wins a tie, as np.argmin's first one
         better_lo, better_hi = v_lo[0] < self.lo, v_hi[0] > self.hi
         v_lo[0] = np.where(better_lo, v_lo[0], self.lo)
@@ -115,21 +121,15 @@ class _Buckets:
         done = cuts.size  # segments 0 .. done - 1 close a bucket; a segment after them stays open
         if done:
             self._close(v_lo[:done], k_lo[:done], v_hi[:done], k_hi[:done])
-        if starts.size > done:
-            self.lo, self.ilo, self.hi, self.ihi = v_lo[-1], k_lo[-1], v_hi[-1], k_hi[-1]
-        else:
-            self.lo = np.full(self.width, np.inf)
-            self.hi = np.full(self.width, -np.inf)
-            self.ilo = np.zeros(self.width, dtype=np.int64)
-            self.ihi = np.zeros(self.width, dtype=np.int64)
+        self._open((v_lo[-1], k_lo[-1], v_hi[-1], k_hi[-1]) if starts.size > done else None)
 
     def _close(self, lo: np.ndarray, ilo: np.ndarray, hi: np.ndarray, ihi: np.ndarray) -> None:
-        """Close ``m`` buckets from their (m, width) extremes: two output rows each, in order of occurrence."""
+        """Close ``m`` buckets from their (m, free columns) extremes: two rows each, in order of occurrence."""
         empty = ~np.isfinite(lo)  # every value of the column in the bucket was empty
         lo = np.where(empty, np.nan, lo)
         hi = np.where(empty, np.nan, hi)
         lo_first = ilo <= ihi
-        rows = np.empty((2 * lo.shape[0], self.width))
+        rows = np.empty((2 * lo.shape[0], lo.shape[1]))
         rows[0::2] = np.where(lo_first, lo, hi)
         rows[1::2] = np.where(lo_first, hi, lo)
         self.out.append(rows)
@@ -137,8 +137,9 @@ class _Buckets:
 
     def table(self) -> np.ndarray:
         """The reduced rows: real values in the exact columns, extremes in the others."""
-        extremes = np.vstack(self.out)
-        return np.where(self.exact, np.vstack(self.real), extremes)
+        rows = np.vstack(self.real)
+        rows[:, self.free] = np.vstack(self.out)
+        return rows
 
 
 def _segment_extremes(
@@ -146,18 +147,27 @@ def _segment_extremes(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Finite minimum and maximum of each column over the row segments beginning at ``starts``.
 
-    Returns (s, width) arrays: the minima, the file row of each minimum's first occurrence, the maxima and
-    theirs (``inf`` / ``-inf`` and the segment's first row where a column has no finite value there).
+    The segments (buckets, about equal in length, and the parts of the two a block cuts) are laid out as an
+    (s, longest, columns) array padded with the segment's first row, masked, so one ``argmin`` and one
+    ``argmax`` along the rows serve them all.
+
+    Returns
+    -------
+    tuple of four (s, columns) ndarrays
+        The minima, the file row of each minimum's first occurrence, the maxima and theirs (``inf`` /
+        ``-inf`` and the segment's first row where a column has no finite value in the segment).
     """
-    finite = np.isfinite(block)
-    sizes = np.diff(np.append(starts, block.shape[0]))
-    rows = np.arange(block.shape[0])[:, None]
+    ends = np.append(starts[1:], block.shape[0])
+    steps = np.arange(int((ends - starts).max()))
+    rows = starts[:, None] + steps
+    inside = rows < ends[:, None]
+    segments = block[np.where(inside, rows, starts[:, None])]
+    usable = np.isfinite(segments) & inside[:, :, None]
     out = []
-    for fill, reduce in ((np.inf, np.minimum), (-np.inf, np.maximum)):
-        values = np.where(finite, block, fill)
-        best = reduce.reduceat(values, starts, axis=0)
-        at = np.where(values == np.repeat(best, sizes, axis=0), rows, block.shape[0])
-        out += [best, np.minimum.reduceat(at, starts, axis=0) + offset]
+    for fill, pick in ((np.inf, np.argmin), (-np.inf, np.argmax)):
+        values = np.where(usable, segments, fill)
+        at = pick(values, axis=1)
+        out += [np.take_along_axis(values, at[:, None, :], axis=1)[:, 0, :], starts[:, None] + at + offset]
     return out[0], out[1], out[2], out[3]
 
 
