@@ -156,3 +156,54 @@ def test_in_memory_reduction_matches_the_streamed_one(tmp_path: Path) -> None:
     for name, values in streamed.columns.items():
         np.testing.assert_array_equal(in_memory[name], values, err_msg=name)
     assert in_memory["M0.w"].max() == SPIKE
+
+
+def _reference_reduction(data: np.ndarray, max_rows: int, exact: np.ndarray) -> np.ndarray:
+    """The min/max reduction written out bucket by bucket (the definition in murkit.results.decimate's
+    docstring), sharing no code with the vectorised one: real rows at the picks in the exact columns; in
+    the others each bucket's finite minimum and maximum, the earlier one first, NaN where none is finite."""
+    n = data.shape[0]
+    picks = pick_rows(n, max_rows)
+    ends = list(picks[2::2]) + [n]
+    out = data[picks].copy()
+    for j, end in enumerate(ends):
+        bucket = data[picks[2 * j] : end]
+        for c in np.flatnonzero(~exact):
+            values = bucket[:, c]
+            finite = np.flatnonzero(np.isfinite(values))
+            if finite.size == 0:
+                out[2 * j : 2 * j + 2, c] = np.nan
+                continue
+            lo = finite[np.argmin(values[finite])]  # first occurrence of the minimum
+            hi = finite[np.argmax(values[finite])]
+            first, second = (lo, hi) if lo <= hi else (hi, lo)
+            out[2 * j, c], out[2 * j + 1, c] = values[first], values[second]
+    return out
+
+
+def test_vectorised_buckets_match_the_bucket_by_bucket_reduction(tmp_path: Path) -> None:
+    """Any block size, ties, empty cells and columns empty for a whole bucket: the same rows as the
+    straightforward loop over buckets (a peak and its time can only be kept as the definition says)."""
+    from murkit.results import write_csv
+    from murkit.results.decimate import decimate_columns
+
+    rng = np.random.default_rng(17)
+    for _ in range(40):
+        n, width, max_rows = int(rng.integers(50, 3000)), int(rng.integers(2, 6)), int(rng.integers(2, 200))
+        data = rng.integers(0, 4, size=(n, width)).astype(float)  # few values: many ties
+        data[rng.random((n, width)) < 0.2] = np.nan
+        data[: n // 3, -1] = np.nan  # a column empty over whole buckets
+        data[:, 0] = np.arange(n) * 0.25  # exact in the CSV text
+        names = ["t"] + [f"c{k}" for k in range(1, width)]
+        exact = np.array([k == 0 or k == 1 for k in range(width)])  # t and one "pose" column
+        expected = _reference_reduction(data, max_rows, exact)
+        in_memory = decimate_columns(dict(zip(names, data.T, strict=True)), max_rows, exact=names[:2])
+        got = np.column_stack([in_memory[c] for c in names])
+        if n <= max_rows:
+            np.testing.assert_array_equal(got, data)
+            continue
+        np.testing.assert_array_equal(got, expected)
+        path = tmp_path / "table.csv"  # the streamed read, in blocks that cut the buckets anywhere
+        write_csv(path, names, data)
+        table = read_decimated(path, max_rows, exact=names[:2], block_rows=int(rng.integers(1, 400)))
+        np.testing.assert_array_equal(np.column_stack([table.columns[c] for c in names]), expected)

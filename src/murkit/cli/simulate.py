@@ -111,11 +111,12 @@ def _phase_words(name: str) -> str:
 def run(args: argparse.Namespace) -> int:
     """Run the command; returns the exit status (0 ok, 1 numerical failure, 2 bad input, 130/143 interrupted)."""
     from murkit.interrupt import Interrupted, exit_status, set_phase_listener, signal_handlers, signal_phase
+    from murkit.report.figure_worker import figure_worker
 
     if getattr(args, "verbose", False):
         set_phase_listener(_say_phase)
-    try:
-        with signal_handlers():
+    try:  # the figure process imports matplotlib while this one loads, builds and steps (decision 020)
+        with signal_handlers(), figure_worker(not args.no_figures) as args.figure_worker:
             return _run(args)
     except Interrupted as err:  # before the folder was made (loading): nothing was written
         where = _phase_words(signal_phase())
@@ -382,10 +383,10 @@ def _extras(out: Path, args: argparse.Namespace) -> str:
     figures = "skipped"
     try:
         if not args.no_figures:
-            from murkit.report.figures import write_figures
+            from murkit.report.figure_worker import draw_figures
 
             figures = "failed"
-            write_figures(out)
+            draw_figures(out, getattr(args, "figure_worker", None))
             figures = "written"
         if args.mcap:
             from murkit.cli.common import write_mcap_file
