@@ -60,6 +60,11 @@ class FigureWorker:
         self._process = process
         self._replied = False
 
+    @property
+    def process(self) -> subprocess.Popen[bytes]:
+        """The child process."""
+        return self._process
+
     @classmethod
     def start(cls) -> FigureWorker | None:
         """Start the child (it imports matplotlib at once); None where a process cannot be started."""
