@@ -102,7 +102,7 @@ def test_an_error_in_the_child_is_raised_here(tmp_path: Path) -> None:
     empty.mkdir()
     worker = _started()
     try:
-        with pytest.raises(ValueError, match="holds no trajectory.csv"):
+        with pytest.raises(ValueError, match=r"holds no trajectory\.csv"):
             worker.draw(empty)
     finally:
         worker.close()

@@ -164,7 +164,7 @@ def _reference_reduction(data: np.ndarray, max_rows: int, exact: np.ndarray) -> 
     the others each bucket's finite minimum and maximum, the earlier one first, NaN where none is finite."""
     n = data.shape[0]
     picks = pick_rows(n, max_rows)
-    ends = list(picks[2::2]) + [n]
+    ends = [*picks[2::2].tolist(), n]
     out = data[picks].copy()
     for j, end in enumerate(ends):
         bucket = data[picks[2 * j] : end]
