@@ -17,7 +17,10 @@ so compile times are cold. Sections (modules of this package with ``run(quick) -
   bodies against MuJoCo (weld constraints, and merged into one body); skipped with a line when ``mujoco`` is
   not installed (``pip install 'murkit[bench]'``);
 * ``report`` (:mod:`benchmarks.report_speed`): figures from decimated data, CSV parsing and formatting, and the
-  memory of ``murkit report`` on a long run (issue 17 item 1, issue 15 item 12).
+  memory of ``murkit report`` on a long run (issue 17 item 1, issue 15 item 12);
+* ``figures`` (:mod:`benchmarks.figure_speed`): each part of the PNG figures of ``murkit simulate`` (import,
+  reading, build, draw, ticks and labels, encode) and the CLI end to end with and without figures (issue 17,
+  session 6; ``MURKIT_BENCH_BEFORE_SRC`` adds an earlier ``src`` tree as the baseline).
 
 ``--results benchmarks/RESULTS.md`` also rewrites that file with the table and the machine.
 """
@@ -80,6 +83,7 @@ SECTIONS = {
     "mujoco": "benchmarks.mujoco_peer",
     "report": "benchmarks.report_speed",
     "sweep": "benchmarks.sweep_speed",
+    "figures": "benchmarks.figure_speed",
 }
 
 

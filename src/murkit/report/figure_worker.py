@@ -4,10 +4,11 @@ Importing matplotlib costs about a second of CPU, more than the whole 120 s run 
 therefore starts a :class:`FigureWorker` before it loads the scenario: a child process
 (``python -m murkit.report.figure_worker``, in its own session, so a Ctrl-C at the terminal reaches only the
 parent) that imports the figure code, on the machine's other core while the parent loads, builds and steps,
-and then waits for one job on its stdin. The figures are still drawn only from the completed folder:
-:meth:`FigureWorker.draw` sends the folder once its result files are whole. The child then forks one helper
-per further group of :data:`FIGURE_GROUPS` (a fork after the imports costs milliseconds and shares them;
-it happens before any thread exists in the child), reads the folder once (decimated:
+and, still before the job, forks one helper per further group of :data:`FIGURE_GROUPS` (the fork shares
+the imports and happens before any thread exists in the child) and draws a small throw-away figure in each
+process (fonts, caches, and the memory pages drawing writes to, copied once after the fork). The figures are
+still drawn only from the completed folder: :meth:`FigureWorker.draw` sends the folder on the child's stdin
+once its result files are whole; the child reads it once (decimated:
 :func:`murkit.report.result_data.load_result`), hands the helpers the data through a pipe, draws its own
 group, and replies with the files written (or the error, which :meth:`FigureWorker.draw` raises again).
 Every PNG is written atomically (:func:`murkit.results.atomic_write_bytes`), so ending the child
@@ -35,9 +36,10 @@ FIGURE_GROUPS: tuple[tuple[str, ...], ...] = (
     ("attitude", "north_east", "bearings", "bands"),
     ("velocities", "positions", "thrusters", "metrics"),
 )
-"""How the figures are shared between the child (first group: it also reads the folder) and its helper,
-balanced on the CPU of each part for the issue's run (benchmarks/figure_speed.py): reading ~0.15 s +
-attitude and north-east ~0.18 s against velocities and positions ~0.34 s."""
+"""How the figures (:data:`murkit.report.figures.FIGURE_NAMES`) are shared between the child (the first
+group; it also reads the folder) and its forked helper, balanced on the CPU of each part in the issue's run
+(benchmarks/figure_speed.py): reading and the attitude and north-east figures against the velocity and
+position figures. Where ``os.fork`` does not exist the child draws them all."""
 
 CLOSE_TIMEOUT_S: float = 10.0
 """Longest wait for the child to end after SIGTERM before it is killed, s."""
