@@ -144,8 +144,18 @@ class FigureWorker:
 
 @contextmanager
 def figure_worker(enabled: bool) -> Iterator[FigureWorker | None]:
-    """A :class:`FigureWorker` for the block (None when not ``enabled`` or when it cannot start), closed after."""
-    worker = FigureWorker.start() if enabled else None
+    """A :class:`FigureWorker` for the block, closed after it.
+
+    None when not ``enabled``, when it cannot start, and in a process that has imported matplotlib already
+    (a test session, a notebook calling ``murkit.cli.main``): the child exists to pay that import beside the
+    run; where it is paid, drawing here costs less than a second interpreter.
+
+    Parameters
+    ----------
+    enabled : bool
+        False for ``--no-figures``.
+    """
+    worker = FigureWorker.start() if enabled and "matplotlib.figure" not in sys.modules else None
     try:
         yield worker
     finally:
