@@ -325,8 +325,11 @@ def _draw(folder: Path, own: Sequence[str], helpers: list[_Helper]) -> dict[str,
         failure = _error(err)
     payload = b"" if failure is not None else pickle.dumps(data, protocol=pickle.HIGHEST_PROTOCOL)
     for _, data_pipe, _ in helpers:
-        with data_pipe:
-            data_pipe.write(payload)
+        try:
+            with data_pipe:
+                data_pipe.write(payload)
+        except OSError:  # the helper is gone: its empty reply below says so
+            pass
     if failure is None:
         try:
             written += [str(p) for p in write_figures(folder, own, data=data)]
@@ -372,8 +375,11 @@ def main() -> int:
         _end_helpers(helpers)
     if reply is not None:
         signal.signal(signal.SIGTERM, signal.SIG_DFL)  # done: a late SIGTERM just ends the process
-        sys.stdout.write(json.dumps(reply) + "\n")
-        sys.stdout.flush()
+        try:
+            sys.stdout.write(json.dumps(reply) + "\n")
+            sys.stdout.flush()
+        except OSError:  # the parent is gone (killed): nobody to tell
+            pass
     os._exit(0)  # nothing left to clean up (matplotlib's exit hooks only close pyplot windows)
 
 
