@@ -483,7 +483,10 @@ class _Batches:
         items = self.pending.pop(future)
         first = items[0]
         if future.status == "finished":
-            result, message = _finished_result(future, first)
+            # The fetch of a finished batch is a Dask sync() call: a signal raised inside it leaves the loop's
+            # callback to log a traceback (seen once under load), so the signal waits the moment the fetch takes.
+            with deferred_interrupts():
+                result, message = _finished_result(future, first)
             if message is not None:
                 self.lost_messages.append(message)
             if isinstance(result, tuple) and [o.index for o, _ in result] == items:
