@@ -11,6 +11,7 @@ neither pyplot's global state nor the user's backend setting is touched.
 
 from __future__ import annotations
 
+import io
 from collections.abc import Callable, Collection
 from pathlib import Path
 
@@ -23,7 +24,6 @@ from murkit.errors import MurkitInputError
 from murkit.report.bands import percentile_groups
 from murkit.report.geometry import CONE_SNAPSHOTS, camera_cone_ne, cone_length, snapshot_indices
 from murkit.report.light_axis import light_axes
-from murkit.report.png import PNG_ZLIB_LEVEL, encode_png
 from murkit.report.result_data import ResultData, load_result
 from murkit.results import atomic_write_bytes
 
@@ -61,8 +61,9 @@ MAX_BAND_PANELS: int = 12
 """Sweep band signals drawn in ``bands.png`` (the first ones in file order)."""
 
 
-PNG_COMPRESS_LEVEL: int = PNG_ZLIB_LEVEL
-"""zlib level of the PNG files (:data:`murkit.report.png.PNG_ZLIB_LEVEL`; decision 020)."""
+PNG_COMPRESS_LEVEL: int = 1
+"""zlib level of the PNG files: several times faster to encode than the default 6, for files about a third
+larger (decision 020)."""
 
 
 def _figure(width: float, height: float, *, rows: int = 1, cols: int = 1) -> Figure:
@@ -93,9 +94,15 @@ def render(fig: Figure) -> FigureCanvasAgg:
 
 
 def png_bytes(canvas: FigureCanvasAgg) -> bytes:
-    """The PNG file of a drawn canvas (:func:`murkit.report.png.encode_png`)."""
+    """The PNG file of a drawn canvas: its RGBA raster, lossless, by Pillow (what matplotlib's ``savefig`` uses)."""
+    from PIL import Image
+
     rgba = np.asarray(canvas.buffer_rgba())  # type: ignore[no-untyped-call]
-    return encode_png(rgba, FIGURE_DPI)
+    out = io.BytesIO()
+    Image.fromarray(rgba, "RGBA").save(
+        out, format="png", compress_level=PNG_COMPRESS_LEVEL, dpi=(FIGURE_DPI, FIGURE_DPI)
+    )
+    return out.getvalue()
 
 
 def _mark_events(ax: Axes, data: ResultData) -> None:
