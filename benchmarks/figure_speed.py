@@ -35,23 +35,12 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.common import Metric
+from benchmarks.sim_speed import CLI_PAIR
 
 DURATION = 120.0  # s, the issue's run
 DT = 0.005  # s
 
-SCENARIO = """\
-murkit: 1
-name: tank-pair
-modules:
-  A: {preset: bluerov-tank, position: [0, 0, 0]}
-  B: {preset: bluerov-tank, position: [0, 0.338, 0]}
-connections:
-  - {between: [A, B], ports: [starboard, port]}
-inputs:
-  A: {wrench: [10, 0, 0, 0, 0, 1]}
-  B: {wrench: [10, 0, 0, 0, 0, 0]}
-simulation: {duration: DURATION, dt: 0.005}
-"""
+SCENARIO = CLI_PAIR.replace("OPTIONS", "")
 """The scenario of ``benchmarks.sim_speed.CLI_PAIR`` with its defaults."""
 
 IMPORT_SCRIPT = (
