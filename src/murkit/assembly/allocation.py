@@ -290,8 +290,7 @@ def max_along(B: np.ndarray, lo: np.ndarray, hi: np.ndarray, direction: np.ndarr
     m = B.shape[1]
     if m == 0:
         return 0.0
-    c = np.zeros(m + 1)
-    c[-1] = -1.0
+    c = np.r_[np.zeros(m), -1.0]
     A_eq = np.hstack([B, -direction.reshape(6, 1)])
     bounds = [(float(a), float(b)) for a, b in zip(lo, hi, strict=True)] + [(0.0, None)]
     import scipy.optimize  # here: 0.4 s to import, paid only by a run that allocates thrust
