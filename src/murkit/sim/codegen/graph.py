@@ -443,6 +443,33 @@ def _check_layout(values: np.ndarray, lifts: list[Lift], offsets: list[int]) -> 
             raise RuntimeError("internal: the parameter layout of the graphs and of parameter_values differ")
 
 
+def _module_kinds(system: MorphologySystem, mode: str) -> dict[bytes, list[int]]:
+    """The module indices of each morphology kind (one kind function each), in module order."""
+    key_of = _baked_kind_key if mode == "baked" else kind_key
+    kinds: dict[bytes, list[int]] = {}
+    for i in range(len(system.morphology.modules)):
+        kinds.setdefault(key_of(system, i), []).append(i)
+    return kinds
+
+
+def _check_values(
+    system: MorphologySystem,
+    kinds: dict[bytes, list[int]],
+    values: np.ndarray,
+    lengths: list[int],
+    lifts: list[Lift],
+) -> None:
+    """Check the parameter vector against the layout the graphs were built for (:func:`_check_layout`)."""
+    n = len(lengths)
+    offs = np.cumsum([0, *lengths, *(lift.size for lift in lifts)]).tolist()
+    reps = [Lift("numeric") for _ in kinds]
+    for lift, idx in zip(reps, kinds.values(), strict=True):
+        lift_terms(system.terms[idx[0]], lift)
+    _check_layout(
+        values, [*reps, *lifts], [offs[idx[0]] for idx in kinds.values()] + offs[n : n + len(lifts)]
+    )
+
+
 def _build(
     system: MorphologySystem,
     dt: float,
@@ -459,10 +486,7 @@ def _build(
     n = len(mods)
     n_thr = tuple(len(m.thrusters) for m in mods)
     u_off = np.concatenate([[0], np.cumsum(n_thr)]).astype(int)
-    key_of = _baked_kind_key if mode == "baked" else kind_key
-    kinds: dict[bytes, list[int]] = {}
-    for i in range(n):
-        kinds.setdefault(key_of(system, i), []).append(i)
+    kinds = _module_kinds(system, mode)
     kind_fns = {}
     for key, idx in kinds.items():
         kind_fns[key] = kind_function(system, idx[0], energy, mode, per_step)
@@ -480,12 +504,7 @@ def _build(
     P = ca.MX.sym("params", sum(lengths) + sum(sections) + 36 * n_g)
     Pk, (P_fc, P_proj, P_drift), G = _layout(P, lengths, sections, n_g)
     if mode != "baked":
-        offs = np.cumsum([0, *lengths, *sections]).tolist()
-        reps = [Lift("numeric") for _ in kinds]
-        for lift, idx in zip(reps, kinds.values(), strict=True):
-            lift_terms(system.terms[idx[0]], lift)
-        _check_layout(values, [*reps, fc_lift, proj_lift, drift_lift],
-                      [offs[idx[0]] for idx in kinds.values()] + offs[n : n + 3])  # fmt: skip
+        _check_values(system, kinds, values, lengths, [fc_lift, proj_lift, drift_lift])
 
     v_mods = [i for i in range(n) if voltage_dependent(mods[i].thrusters)]
     v_col = {i: int(u_off[-1]) + k for k, i in enumerate(v_mods)}
