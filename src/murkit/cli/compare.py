@@ -39,8 +39,12 @@ def register(sub: Any) -> None:
             "missing from MEASURED.csv are estimated from its x, y, yaw columns (RTS smoother)."
         ),
     )
-    parser.add_argument("sim", metavar="SIM.csv", help="simulated trajectory (result-folder columns; .csv or .parquet)")
-    parser.add_argument("measured", metavar="MEASURED.csv", help="measured run (same column names; .csv or .parquet)")
+    parser.add_argument(
+        "sim", metavar="SIM.csv", help="simulated trajectory (result-folder columns; .csv or .parquet)"
+    )
+    parser.add_argument(
+        "measured", metavar="MEASURED.csv", help="measured run (same column names; .csv or .parquet)"
+    )
     parser.add_argument(
         "--signals", nargs="+", metavar="SIGNAL",
         help="signals <module>.<field> to compare, e.g. A.u A.yaw A.speed A.r (default: attitudes, speeds "
