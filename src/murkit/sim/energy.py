@@ -303,6 +303,93 @@ class EnergyAccount:
         )
 
 
+class StoredEnergyForm:
+    """The stored energy of a morphology state as one quadratic form of its states (the per-chunk measure).
+
+    Without a water surface the energy of :func:`stored_energy` is, per module, a quadratic polynomial of its
+    state ``x_i = [p, q, v, w]``: ``1/2 nu^T M nu`` and, with the third row of ``R(q)`` written out as in
+    :func:`murkit.kinematics.rotations.R_from_quat`, ``U = (B - W) z + B (2 (q_x q_z - q_w q_y) r_0
+    + 2 (q_y q_z + q_w q_x) r_1 + (1 - 2 q_x^2 - 2 q_y^2) r_2)`` (``r = r_b``, z down; the quaternion need not be
+    unit). So ``E = sum_i x_i^T H_i x_i + c_i^T x_i + kappa``, evaluated for all modules in a few NumPy calls
+    instead of a rotation matrix per module: the runaway check (:mod:`murkit.sim.runaway`) measures it after
+    every chunk of steps. It equals :func:`stored_total` up to round-off (a different order of the same sums);
+    the reported balance keeps :func:`stored_energy`.
+
+    Parameters
+    ----------
+    system : MorphologySystem
+        Its module terms (``M``, ``W``, ``B``, ``r_b``); all without a water surface (:meth:`applies`).
+
+    Attributes
+    ----------
+    H : (n, 13, 13) array
+        The quadratic part per module (J per squared state unit).
+    c : (n, 13) array
+        The linear part per module (``B - W`` at the z entry, N).
+    kappa : float
+        The constant ``sum_i B_i r_b2,i``, J.
+    weights : (n,) array
+        ``W_i + B_i`` (N), for :meth:`magnitude`.
+    """
+
+    __slots__ = ("H", "_reach", "c", "kappa", "weights")
+
+    def __init__(self, system: MorphologySystem) -> None:
+        n = system.n
+        H, c = np.zeros((n, 13, 13)), np.zeros((n, 13))
+        kappa = 0.0
+        for i, t in enumerate(system.terms):
+            B, r = float(t.B), np.asarray(t.r_b, dtype=float).reshape(3)
+            H[i, 7:13, 7:13] = 0.5 * np.asarray(t.M, dtype=float)
+            # q = (w, x, y, z) at entries 3..6: 2 B r0 (x z - w y) + 2 B r1 (y z + w x) - 2 B r2 (x^2 + y^2)
+            for a, b, v in ((4, 6, B * r[0]), (3, 5, -B * r[0]), (5, 6, B * r[1]), (3, 4, B * r[1])):
+                H[i, a, b] = H[i, b, a] = v
+            H[i, 4, 4] = H[i, 5, 5] = -2.0 * B * r[2]
+            c[i, 2] = B - float(t.W)
+            kappa += B * r[2]
+        self.H, self.c, self.kappa = H, c, kappa
+        self.weights = np.array([float(t.W) + float(t.B) for t in system.terms])
+        self._reach = 3.0 * float(sum(float(t.B) * float(np.linalg.norm(t.r_b)) for t in system.terms))
+
+    @staticmethod
+    def applies(system: MorphologySystem) -> bool:
+        """Whether the form holds: no module's buoyancy follows a water surface (its potential is not quadratic).
+
+        Parameters
+        ----------
+        system : MorphologySystem
+        """
+        return all(t.water is None for t in system.terms)
+
+    def total(self, X: np.ndarray) -> float:
+        """Kinetic plus potential energy of the state ``X`` (n, 13), J (:func:`stored_total` to round-off).
+
+        Parameters
+        ----------
+        X : (n, 13) array
+            Row i is module i's ``[p_n (m), q (scalar first), v_b (m/s), w_b (rad/s)]``.
+        """
+        Y = np.matmul(self.H, X[:, :, None])[:, :, 0]
+        Y += self.c
+        return float(np.vdot(X, Y)) + self.kappa
+
+    def magnitude(self, X: np.ndarray, energy: float) -> float:
+        """A bound of the size of the terms summed in :meth:`total` (J): the scale of its round-off.
+
+        The potential's terms are at most ``(W + B) |z| + 3 B |r_b|`` per module (unit quaternion), and the
+        kinetic energy ``K = E - U`` at most ``|E| + |U|``.
+
+        Parameters
+        ----------
+        X : (n, 13) array
+            The state given to :meth:`total`.
+        energy : float
+            Its :meth:`total`, J.
+        """
+        potential = float(np.abs(X[:, 2]) @ self.weights) + self._reach
+        return 2.0 * potential + abs(energy)
+
+
 def stored_total(system: MorphologySystem, X: np.ndarray) -> float:
     """Kinetic plus potential energy of all modules at the state ``X`` (n, 13), J (:func:`stored_energy`).
 

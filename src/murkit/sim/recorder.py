@@ -82,10 +82,10 @@ class SampleBuffer:
         self.count = e
 
     def take(self) -> tuple[np.ndarray, ...]:
-        """The buffered samples (copies), emptying the buffer."""
+        """The buffered samples, emptying the buffer: views of it, valid until the next :meth:`add`."""
         c = self.count
         self.count = 0
-        return tuple(a[:c].copy() for a in (self.t, self.X, self.W, self.U, self.mask))
+        return self.t[:c], self.X[:c], self.W[:c], self.U[:c], self.mask[:c]
 
 
 class Recorder:
@@ -178,16 +178,9 @@ class Recorder:
         t, X, W, U, mask = self.samples.take()
         m, n = t.shape[0], self.n
         TH, FC, EUL, res = outputs(X, W, U, mask)
-        layout = self.layout
-        data = np.empty((m, layout.ncols))
-        data[:, 0] = t
-        data[:, layout.pose] = X.reshape(m, n, 13)[..., 0:7].reshape(m, -1)
-        data[:, layout.euler] = EUL
-        data[:, layout.vel] = X.reshape(m, n, 13)[..., 7:13].reshape(m, -1)
+        data = self.layout.rows(t, X.reshape(m, n, 13), EUL.reshape(m, n, 3))
         if TH.shape[1]:
-            on = mask[:, layout.thr_module]
-            data[:, layout.pwm] = np.where(on, U[:, : self.n_pwm], np.nan)
-            data[:, layout.thrust] = np.where(on, TH, np.nan)
+            self.layout.fill_thrusters(data, mask, U[:, : self.n_pwm], TH)
         self.max_res = np.maximum(self.max_res, res.max(axis=0))
         blocks = (data, np.concatenate([t[:, None], res], axis=1), np.concatenate([t[:, None], FC], axis=1))
         if self.writer is not None:

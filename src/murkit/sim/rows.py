@@ -126,3 +126,59 @@ class RowLayout:
             thrust=np.array(thrust, dtype=int),
             thr_module=np.array(thr_module, dtype=int),
         )
+
+    def rows(self, t: np.ndarray, X: np.ndarray, euler: np.ndarray) -> np.ndarray:
+        """New rows with ``t``, every module's pose, Euler angles and velocity (thruster columns unset).
+
+        The module columns are written through one (m, n, 16) view of the rows (the fields of
+        :data:`murkit.results.MODULE_FIELDS` are contiguous per module), three slice copies in all.
+
+        Parameters
+        ----------
+        t : (m,) array
+            Sample times, s.
+        X : (m, n, 13) array
+            States ``[p_n (m), q (scalar first), v_b (m/s), w_b (rad/s)]`` of the n modules.
+        euler : (m, n, 3) array
+            Roll, pitch, yaw of each module, rad.
+
+        Returns
+        -------
+        (m, ncols) array
+        """
+        m, n = X.shape[0], X.shape[1]
+        per = len(MODULE_FIELDS)
+        data = np.empty((m, self.ncols))
+        data[:, 0] = t
+        if m == 0 or n == 0:
+            return data
+        item = data.itemsize
+        strides = (data.strides[0], per * item, item)  # (row, module, field), from column 1 of row 0
+        modules: np.ndarray = np.ndarray(
+            (m, n, per), dtype=data.dtype, buffer=data, offset=item, strides=strides
+        )
+        modules[:, :, 0:7] = X[:, :, 0:7]
+        modules[:, :, 7:10] = euler
+        modules[:, :, 10:16] = X[:, :, 7:13]
+        return data
+
+    def fill_thrusters(self, data: np.ndarray, mask: np.ndarray, pwm: np.ndarray, thrust: np.ndarray) -> None:
+        """Write the PWM and thrust columns of ``data``: the values of commanded modules, NaN elsewhere.
+
+        Parameters
+        ----------
+        data : (m, ncols) array
+            Rows (:meth:`rows`), written in place.
+        mask : (m, n) bool array
+            Modules whose PWM is commanded at each sample.
+        pwm : (m, n_thr) array
+            PWM of every thruster, us.
+        thrust : (m, n_thr) array
+            Thrust of every thruster, N.
+        """
+        if not mask.any():  # no module commanded: every thruster column is NaN
+            data[:, self.pwm[0] :] = np.nan
+            return
+        on = mask[:, self.thr_module]
+        data[:, self.pwm] = np.where(on, pwm, np.nan)
+        data[:, self.thrust] = np.where(on, thrust, np.nan)

@@ -16,6 +16,10 @@ longer describe a vehicle in water:
 
 Either stops the run with a :class:`~murkit.sim.numerical_faults.Fault` of kind ``"runaway"``: status
 "failed", exit status 1, the diagnostic naming the time, the module and the measure.
+
+:class:`RunawayWatch` makes both checks after every chunk at the cost of a few NumPy calls: each is first
+screened by a bound that can only clear a state the exact test (:func:`state_runaway`, :func:`energy_runaway`)
+would clear too, and the exact test runs only where the screen cannot tell (decision 025).
 """
 
 from __future__ import annotations
@@ -24,8 +28,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from murkit.sim.energy import EnergyBalance
+from murkit.sim.energy import EnergyAccount, EnergyBalance, StoredEnergyForm
 from murkit.sim.numerical_faults import Fault
+from murkit.sim.system import MorphologySystem
 
 SOUND_SPEED = 1500.0
 """Speed of sound in sea water, m/s (about 1500 m/s at 10 °C and 35 psu): no hull speed beyond it is modelled."""
@@ -35,6 +40,10 @@ ENERGY_RELATIVE_LIMIT = 0.1
 
 ENERGY_ABSOLUTE_FLOOR = 1.0
 """Energy-balance errors below this (J) are never a fault: at rest every flow is round-off."""
+
+SCREEN_ROUND_OFF = 1e-9
+"""Relative size (of the summed terms) allowed for the difference between a screen's arithmetic and the exact
+test's: round-off is ~1e-16 of it, so a screen that clears by this margin clears the exact test too."""
 
 
 def state_runaway(
@@ -121,3 +130,85 @@ def energy_runaway(balance: EnergyBalance, *, step: int, dt: float) -> Fault | N
         value=float(error),
         details={"energy_relative_error": float(balance.relative_error)},
     )
+
+
+class RunawayWatch:
+    """Both runaway checks of a run after each chunk (module docstring), screened per chunk.
+
+    Parameters
+    ----------
+    names : sequence of str
+        Module names in state order.
+    sizes : (n, 3) array
+        Hull boxes (length, width, height), m.
+    system : MorphologySystem
+        The run's modules (their mass matrices, weights and buoyancies for the energy screen).
+    """
+
+    def __init__(self, names: Sequence[str], sizes: np.ndarray, system: MorphologySystem) -> None:
+        self.names = tuple(names)
+        self.sizes = np.asarray(sizes, dtype=float)
+        r2 = 0.25 * float((self.sizes * self.sizes).sum(axis=1).max()) if self.sizes.size else 0.0
+        # every |v_k| <= this keeps |v|^2 <= 3 max|v_k|^2 and (|w| r)^2 <= 3 max|w_k|^2 r^2 below c^2
+        self._quick_speed = SOUND_SPEED / np.sqrt(3.0 * max(1.0, r2)) * (1.0 - SCREEN_ROUND_OFF)
+        self._form = StoredEnergyForm(system) if StoredEnergyForm.applies(system) else None
+
+    def check(
+        self,
+        system: MorphologySystem,
+        X: np.ndarray,
+        energy: EnergyAccount | None,
+        *,
+        t: float,
+        step: int,
+        dt: float,
+    ) -> Fault | None:
+        """The runaway fault of the state after ``step`` steps, else None.
+
+        The same fault as :func:`state_runaway` and :func:`energy_runaway` on the account's balance give.
+
+        Parameters
+        ----------
+        system : MorphologySystem
+            The current system (the exact energy balance is measured on it).
+        X : (n, 13) array
+            States ``[p, q, v_b, w_b]`` after ``step`` steps.
+        energy : EnergyAccount or None
+            The run's energy account; None where the balance is not checked (energy off, or a current).
+        t : float
+            Time of ``X``, s.
+        step : int
+            Steps done.
+        dt : float
+            Step, s.
+        """
+        fault = None
+        if not float(np.abs(X[:, 7:13]).max()) <= self._quick_speed:  # NaN: not <=, the exact test decides
+            fault = state_runaway(self.names, X, self.sizes, t=t, step=step, dt=dt)
+        if fault is None and energy is not None and self._energy_may_fail(energy, X):
+            fault = energy_runaway(energy.balance(system, X, t), step=step, dt=dt)
+        return fault
+
+    def _energy_may_fail(self, energy: EnergyAccount, X: np.ndarray) -> bool:
+        """False only where :func:`energy_runaway` of this state's balance is sure to be None.
+
+        The screen measures the stored energy with :class:`~murkit.sim.energy.StoredEnergyForm` and the
+        scale with the lower bound ``max(|sum W_thr + sum W_ext|, D, |change|, |Delta_proj|)``, both within
+        :data:`SCREEN_ROUND_OFF` of their terms' size of the exact balance's values.
+        """
+        form = self._form
+        if form is None:
+            return True
+        stored = form.total(X)
+        work = energy.work
+        thr, ext, dis = work.sum(axis=0).tolist()
+        proj = float(energy.projections)
+        initial = float(energy.initial)
+        change = stored - initial
+        error = change - (thr + ext - dis + proj)
+        flows = float(np.abs(work).sum()) + abs(proj) + abs(initial)
+        margin = SCREEN_ROUND_OFF * (form.magnitude(X, stored) + flows + 1.0)
+        if abs(error) + margin <= ENERGY_ABSOLUTE_FLOOR:
+            return False
+        scale = max(abs(thr + ext), dis, abs(change), abs(proj)) - margin
+        return not abs(error) + margin <= ENERGY_RELATIVE_LIMIT * scale

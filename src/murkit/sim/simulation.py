@@ -43,7 +43,7 @@ from murkit.sim.numerical_faults import (
 from murkit.sim.options import SAMPLE_BLOCK, Controller, Event, SimOptions, controller_period_steps
 from murkit.sim.recorder import Recorder, SampleObserver, StreamWriter
 from murkit.sim.rows import result_headers
-from murkit.sim.runaway import energy_runaway, state_runaway
+from murkit.sim.runaway import RunawayWatch
 from murkit.sim.system import MorphologySystem
 from murkit.sim.trajectory import Trajectory
 from murkit.sim.water import WaterWatch
@@ -125,7 +125,7 @@ class Simulation:
         self._index = {name: i for i, name in enumerate(names)}
         self._wall = 0.0
         self.fault: Fault | None = None
-        self._water = WaterWatch(morphology, self.system.env)
+        self._water = WaterWatch(morphology, self.system.env, unit_quaternions=self.options.renormalise)
         self.water_warnings: list[dict[str, Any]] = []
         held = self._inputs
         self._engines = Engines(self.options, held.commands, held.voltages if held.v_modules else None)
@@ -142,6 +142,9 @@ class Simulation:
         self._energy = EnergyAccount(self.system, self.X, meter) if self.options.energy else None
         self._sizes = np.array([np.asarray(m.size, dtype=float) for m in morphology.modules])
         self._in_current = any(np.any(t.v_c_n != 0.0) for t in self.system.terms)
+        self._runaway = RunawayWatch(names, self._sizes, self.system)
+        # without a current the balance closes and is checked after every chunk (murkit.sim.runaway)
+        self._balance_checked = self._energy if not self._in_current else None
         self._sample(0.0, self.X.reshape(1, -1), held.command_rows(np.zeros(1)))
 
     def engine_summary(self) -> dict[str, Any]:
@@ -485,11 +488,9 @@ class Simulation:
 
     def _check_runaway(self) -> None:
         """Stop as failed when the state or the energy balance has left physics (:mod:`murkit.sim.runaway`)."""
-        dt = self.options.dt
-        fault = state_runaway(self.names, self.X, self._sizes, t=self.t, step=self.steps, dt=dt)
-        if fault is None and self._energy is not None and not self._in_current:
-            balance = self._energy.balance(self.system, self.X, self.t)
-            fault = energy_runaway(balance, step=self.steps, dt=dt)
+        fault = self._runaway.check(
+            self.system, self.X, self._balance_checked, t=self.t, step=self.steps, dt=self.options.dt
+        )
         if fault is not None:
             self.fault = fault
             raise fault.error()

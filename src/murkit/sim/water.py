@@ -16,6 +16,12 @@ centred at their centres of buoyancy as in :mod:`murkit.dynamics.immersion`) are
 Each is logged once per episode (when a hull starts to breach; again only after its top went
 :data:`REARM_DEPTH_M` below the surface), as an event of ``summary.json``: ``{"t", "type": "breach" | "ground", "module", "z": depth of the hull's extreme
 point, m, ...}``.
+
+Most chunks change nothing: every hull is far from the floor and either wholly clear of the surface with no
+episode open, or (a module floating out of unmodelled water) still breaching with no top deep enough to rearm.
+:meth:`WaterWatch.scan` first tells these from the depths of the modules' CoMs alone (two reductions over
+the chunk, bounds that hold for any attitude: :meth:`WaterWatch._quiet`), and measures the hull boxes only
+where that cannot decide (decision 025).
 """
 
 from __future__ import annotations
@@ -65,6 +71,11 @@ def hull_depth_range(X: np.ndarray, r_b: np.ndarray, half: np.ndarray) -> tuple[
     return centre - extent, centre + extent
 
 
+SCREEN_MARGIN_M = 1e-6
+"""Clearance (m) the CoM-depth bounds of :meth:`WaterWatch._quiet` must leave before they decide: far above the
+round-off of the hull box depths (~1e-15 m) and of unit quaternions' norms (the bounds take ``|R e| = 1``)."""
+
+
 class WaterWatch:
     """Watches a run's hulls against the surface and the floor (module docstring); lives with the run.
 
@@ -74,9 +85,12 @@ class WaterWatch:
         Modules (names, hull sizes, centres of buoyancy), in state order.
     env : Environment
         ``surface_z`` and ``floor_z`` (m, or None).
+    unit_quaternions : bool
+        Whether the run keeps its quaternions unit (``SimOptions.renormalise``): only then do the CoM-depth
+        bounds of :meth:`_quiet` hold to round-off, and are used.
     """
 
-    def __init__(self, morphology: Morphology, env: Environment) -> None:
+    def __init__(self, morphology: Morphology, env: Environment, unit_quaternions: bool = True) -> None:
         self.names = morphology.names
         self.r_b = np.array([m.params.r_b for m in morphology.modules], dtype=float).reshape(-1, 3)
         self.half = 0.5 * np.array([m.size for m in morphology.modules], dtype=float).reshape(-1, 3)
@@ -84,6 +98,13 @@ class WaterWatch:
         self.surface_z = env.surface_z if env.surface_z is not None else UNMODELLED_SURFACE_Z
         self.floor_z = env.floor_z
         self.breaching = np.zeros(len(self.names), dtype=bool)
+        # every hull point lies within |r_b| + |half| of its CoM; the deepest point of a box is at least its
+        # smallest half extent below its centre, the shallowest at least that far above it
+        r_b, half_norm = np.linalg.norm(self.r_b, axis=1), np.linalg.norm(self.half, axis=1)
+        n = len(self.names)
+        self._reach = float((r_b + half_norm).max()) if n else 0.0
+        self._off = float((r_b - self.half.min(axis=1)).max()) if n else 0.0
+        self._screened = unit_quaternions and n > 0
 
     def scan(
         self,
@@ -118,6 +139,8 @@ class WaterWatch:
         k = out.shape[0]
         if k == 0:
             return None, 0
+        if self._screened and self._quiet(out):
+            return None, k
         top, bottom = hull_depth_range(out.reshape(k, len(self.names), 13), self.r_b, self.half)
         keep = k
         fault = None
@@ -140,6 +163,32 @@ class WaterWatch:
                 }
             )
         return fault, keep
+
+    def _quiet(self, out: np.ndarray) -> bool:
+        """True where the chunk's CoM depths show that :meth:`scan` finds nothing and changes no latch.
+
+        With ``z`` the CoM depth of a module, ``d = |r_b| - min(half)`` and ``a = |r_b| + |half|`` (the most
+        over the modules): ``z - a <= top <= z + d`` and ``z - d <= bottom <= z + a``. The chunk is quiet when
+        no hull reaches the floor (``z + a < floor_z``) and either no episode is open and no probe (``top``
+        with a surface, ``bottom`` without) can be above the surface, or every module's episode is open and no
+        top can be :data:`REARM_DEPTH_M` below it. Each bound must clear by :data:`SCREEN_MARGIN_M`; a
+        non-finite depth is never quiet.
+
+        Parameters
+        ----------
+        out : (k, 13 n) array
+            The chunk's states (:meth:`scan`).
+        """
+        z = out[:, 2::13]
+        lo, hi = float(z.min()), float(z.max())
+        if self.floor_z is not None and not hi + self._reach < self.floor_z - SCREEN_MARGIN_M:
+            return False
+        if not self.breaching.any():
+            below = self._reach if self.modelled else self._off
+            return lo - below >= self.surface_z + SCREEN_MARGIN_M
+        if self.breaching.all():
+            return hi + self._off <= self.surface_z + REARM_DEPTH_M - SCREEN_MARGIN_M
+        return False
 
     def _breaches(self, top: np.ndarray, probe: np.ndarray, s0: int, dt: float) -> list[dict[str, Any]]:
         """Breach events of the chunk's steps (one per episode and module) when ``probe`` (k, n) is above.
