@@ -122,3 +122,24 @@ def test_a_write_failing_in_the_writer_thread_is_raised_in_the_caller(
     for name in RESULT_FILES:
         np.testing.assert_array_equal(np.column_stack(list(read_csv(tmp_path / name).values())), block)
         assert (tmp_path / name).read_text().endswith("\n")
+
+
+def test_the_text_is_that_of_the_decision_020_writer_byte_for_byte() -> None:
+    """Session 6 builds the frame with NaN as null in one pass; the files must not change by a byte.
+
+    Reference: the frame as decision 020 built it (non-finite values to NaN, ``from_numpy``, then
+    ``fill_nan(None)`` on every column), on doubles over the whole range with NaN, infinities and columns
+    that are never finite, in blocks of the shapes the recorder writes.
+    """
+    import polars as pl
+
+    rng = np.random.default_rng(29)
+    for m, k in ((1, 1), (3, 57), (4096, 57), (1000, 5), (777, 13)):
+        rows = _values(rng, m, k)
+        rows[rng.random(rows.shape) < 0.05] = np.nan
+        rows[rng.random(rows.shape) < 0.01] = rng.choice([np.inf, -np.inf])
+        rows[:, k // 2 :: 3] = np.nan  # thruster columns of modules without PWM
+        old = pl.from_numpy(np.where(np.isfinite(rows), rows, np.nan), schema=[f"c{j}" for j in range(k)],
+                            orient="row").fill_nan(None)  # fmt: skip
+        text = old.write_csv(None, include_header=False, line_terminator="\n", null_value="").encode()
+        assert format_block(rows) == text

@@ -48,11 +48,13 @@ def format_block(rows: np.ndarray) -> bytes:
     m, k = int(rows.shape[0]), int(rows.shape[1])
     if m == 0 or k == 0:
         return b"\n" * m
-    finite = np.isfinite(rows)
-    if not finite.all():
-        rows = np.where(finite, rows, np.nan)
+    if not np.isfinite(rows).all():
+        infinite = np.isinf(rows)
+        if infinite.any():  # +-inf are written as empty cells too: as NaN, which the frame makes null
+            rows = np.where(infinite, np.nan, rows)
     pl = _polars()
-    frame = pl.from_numpy(rows, schema=[f"c{j}" for j in range(k)], orient="row").fill_nan(None)
+    # NaN -> null while the columns are built (one pass; fill_nan afterwards copies every column again)
+    frame = pl.DataFrame(rows, schema=[f"c{j}" for j in range(k)], orient="row", nan_to_null=True)
     text: str = frame.write_csv(None, include_header=False, line_terminator="\n", null_value="")
     return text.encode()
 

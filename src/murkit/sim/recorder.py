@@ -312,7 +312,7 @@ class StreamWriter:
             except FileExistsError:
                 self.close()
                 raise ScenarioError(f"'{path}' exists: refusing to stream over it") from None
-        self._queue: queue.Queue[Sequence[np.ndarray] | None] = queue.Queue(maxsize=QUEUED_BLOCKS)
+        self._queue: queue.Queue[list[Sequence[np.ndarray]] | None] = queue.Queue(maxsize=QUEUED_BLOCKS)
         self._failure: list[BaseException] = []  # the writer thread's failed write, raised here once
         self._raised = False
         self._held: list[Sequence[np.ndarray]] = []
@@ -354,18 +354,15 @@ class StreamWriter:
             self._hand_over()
 
     def _hand_over(self) -> None:
-        """Queue the held blocks for the writer thread, one block per file (a full queue waits for it)."""
+        """Queue the held blocks for the writer thread, which joins them (a full queue waits for it)."""
         if not self._held:
             return
         if self._thread is None or not self._thread.is_alive():  # closed: nobody would write them
             raise ValueError(f"the result files in '{self.folder}' are closed")
         held, self._held, self._held_rows = self._held, [], 0
-        joined = tuple(
-            np.concatenate([b[j] for b in held]) if len(held) > 1 else held[0][j] for j in range(3)
-        )
         while True:  # the thread cannot stop while blocks are queued: only a failed write ends the wait
             try:
-                self._queue.put(joined, timeout=0.05)
+                self._queue.put(held, timeout=0.05)
                 return
             except queue.Full:
                 self._raise_error()
@@ -395,19 +392,20 @@ class StreamWriter:
 
 
 def _write_blocks(blocks_queue: queue.Queue[Any], sinks: list[Any], failure: list[Any]) -> None:
-    """The writer thread: write each queued block to its sinks until the closing ``None``.
+    """The writer thread: write each queued batch to its sinks until the closing ``None``.
 
-    After a failed write (kept in ``failure`` for the caller's thread) the blocks still queued are dropped, so
-    the files end where the failure left them.
+    A batch is a list of blocks (one array per file each), joined here into one block per file (off the
+    stepping thread) and written in one call per file. After a failed write (kept in ``failure`` for the
+    caller's thread) the batches still queued are dropped, so the files end where the failure left them.
     """
     while True:
-        blocks = blocks_queue.get()
+        held = blocks_queue.get()
         try:
-            if blocks is None:
+            if held is None:
                 return
             if not failure:
-                for sink, block in zip(sinks, blocks, strict=True):
-                    sink.append(block)
+                for j, sink in enumerate(sinks):
+                    sink.append(np.concatenate([b[j] for b in held]) if len(held) > 1 else held[0][j])
         except BaseException as err:  # raised in the caller's thread (append / flush / close)
             failure.append(err)
         finally:
