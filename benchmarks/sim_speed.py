@@ -18,6 +18,11 @@ Issue 17, session 5 (decision 020): the warm run end to end with the start-up (a
 file) subtracted, in wall and in CPU time (user + system of the process), with ``--no-figures``, with the
 figures and with ``output_format: parquet``; and the CPU of formatting and reading the run's row files with
 polars against Python's ``%.10g`` and NumPy's parser (:func:`rows_metrics`).
+
+Issue 17, session 6 (decision 025): where the stepping thread's time goes, in process
+(:func:`stepping_parts`; ``python -m benchmarks.sim_speed --parts csv|parquet|none``, so a ``git archive`` of
+an older ``src`` on ``PYTHONPATH`` gives its numbers in the same session): thread CPU of each part of
+``Simulation.run_until`` for the CLI's scenario, best of several runs.
 """
 
 from __future__ import annotations
@@ -311,3 +316,84 @@ def rows_metrics(folder: Path) -> list[Metric]:
         Metric(f"reading trajectory.csv, {rows} rows (CPU s)", new_r, old_r, None,
                "read_csv (polars blocks) vs the NumPy parse of the same lines; ratio < 1 is faster"),
     ]  # fmt: skip
+
+
+PARTS = (
+    ("murkit.sim.codegen.runner", "StepRunner", "advance", "compiled engine (StepRunner.advance)"),
+    ("murkit.sim.water", "WaterWatch", "scan", "water watch (WaterWatch.scan)"),
+    ("murkit.sim.simulation", "Simulation", "_check_runaway", "runaway and energy check"),
+    ("murkit.sim.simulation", None, "chunk_residual_fault", "weld residual check"),
+    ("murkit.sim.simulation", "Simulation", "_finish", "recording (Simulation._finish)"),
+    ("murkit.sim.recorder", "Recorder", "flush", "  of it rows and engine outputs (Recorder.flush)"),
+    ("murkit.sim.simulation", "Simulation", "_advance", "chunks in all (Simulation._advance)"),
+)
+"""What :func:`stepping_parts` times: (module, class or None, function, label); a name the source lacks is
+skipped (an older ``src`` on ``PYTHONPATH``)."""
+
+
+def stepping_parts(mode: str = "csv", repeats: int = 5, duration: float = 120.0) -> dict[str, float]:
+    """Thread CPU seconds of ``run_until`` and its parts for the CLI's scenario, the least of ``repeats`` runs.
+
+    The scenario is :data:`CLI_PAIR` with the CLI's options (``energy=True``), the compile cache of
+    ``MURKIT_CACHE_DIR`` (filled first with ``codegen: always``); ``mode`` ``"csv"`` or ``"parquet"`` streams
+    the rows to a temporary folder as ``murkit simulate`` does, ``"none"`` keeps them in memory. Each part is
+    wrapped in ``time.thread_time`` (the stepping thread only: the writer thread's work is not in it; the
+    process CPU and the wall time of ``run_until`` are reported beside it).
+    """
+    import importlib
+
+    from murkit.scenario.morphology import load_scenario
+
+    spent: dict[str, float] = {}
+
+    def timed(fn: Any, label: str) -> Any:
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            start = time.thread_time()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                spent[label] = spent.get(label, 0.0) + time.thread_time() - start
+
+        return wrapper
+
+    for module, cls, name, label in PARTS:
+        owner = importlib.import_module(module)
+        owner = getattr(owner, cls) if cls else owner
+        if hasattr(owner, name):
+            setattr(owner, name, timed(getattr(owner, name), label))
+    best: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        for j in range(repeats + 1):  # the first run fills the cache
+            options = f", output_format: {mode}" if mode == "parquet" else ""
+            options += ", codegen: always" if j == 0 else ""
+            (folder / "s.yaml").write_text(
+                CLI_PAIR.replace("DURATION", repr(duration)).replace("OPTIONS", options)
+            )
+            scenario = load_scenario(folder / "s.yaml")
+            sim = Simulation(scenario.morphology, scenario.X0, env=scenario.env, inputs=scenario.inputs,
+                             options=dataclasses.replace(scenario.options, energy=True),
+                             stream_to=folder / f"run-{j}" if mode != "none" else None)  # fmt: skip
+            spent.clear()
+            wall, thread, process = time.perf_counter(), time.thread_time(), time.process_time()
+            sim.run_until(duration)
+            spent["run_until: stepping thread"] = time.thread_time() - thread
+            spent["run_until: process (all threads)"] = time.process_time() - process
+            spent["run_until: wall"] = time.perf_counter() - wall
+            if j > 0:
+                best = {k: min(v, best.get(k, np.inf)) for k, v in spent.items()}
+            sim.close()
+    order = [label for *_, label in PARTS] + sorted(k for k in best if k.startswith("run_until"))
+    return {k: best[k] for k in order if k in best}
+
+
+if __name__ == "__main__":
+    import argparse
+
+    parser = argparse.ArgumentParser(description="thread CPU per part of the CLI scenario's stepping")
+    parser.add_argument("--parts", choices=("csv", "parquet", "none"), default="csv")
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args()
+    os.environ.setdefault("MURKIT_CACHE_DIR", str(Path(tempfile.gettempdir()) / "murkit-bench-cache"))
+    for key, value in stepping_parts(args.parts, args.repeats).items():
+        print(f"{key:50s} {value * 1e3:8.1f} ms")
