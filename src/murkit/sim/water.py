@@ -180,14 +180,13 @@ class WaterWatch:
             The chunk's states (:meth:`scan`).
         """
         z = out[:, 2::13]
-        lo, hi = float(z.min()), float(z.max())
-        if self.floor_z is not None and not hi + self._reach < self.floor_z - SCREEN_MARGIN_M:
+        if self.floor_z is not None and not float(z.max()) + self._reach < self.floor_z - SCREEN_MARGIN_M:
             return False
         if not self.breaching.any():
             below = self._reach if self.modelled else self._off
-            return lo - below >= self.surface_z + SCREEN_MARGIN_M
+            return float(z.min()) - below >= self.surface_z + SCREEN_MARGIN_M
         if self.breaching.all():
-            return hi + self._off <= self.surface_z + REARM_DEPTH_M - SCREEN_MARGIN_M
+            return float(z.max()) + self._off <= self.surface_z + REARM_DEPTH_M - SCREEN_MARGIN_M
         return False
 
     def _breaches(self, top: np.ndarray, probe: np.ndarray, s0: int, dt: float) -> list[dict[str, Any]]:
