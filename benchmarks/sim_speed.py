@@ -326,9 +326,15 @@ PARTS = (
     ("murkit.sim.simulation", "Simulation", "_finish", "recording (Simulation._finish)"),
     ("murkit.sim.recorder", "Recorder", "flush", "  of it rows and engine outputs (Recorder.flush)"),
     ("murkit.sim.simulation", "Simulation", "_advance", "chunks in all (Simulation._advance)"),
+    (
+        "murkit.sim.recorder",
+        "StreamWriter",
+        "flush",
+        "waiting for the writer thread (StreamWriter.flush, wall)",
+    ),
 )
 """What :func:`stepping_parts` times: (module, class or None, function, label); a name the source lacks is
-skipped (an older ``src`` on ``PYTHONPATH``)."""
+skipped (an older ``src`` on ``PYTHONPATH``). Thread CPU, except a label that says wall."""
 
 
 def stepping_parts(mode: str = "csv", repeats: int = 5, duration: float = 120.0) -> dict[str, float]:
@@ -347,12 +353,14 @@ def stepping_parts(mode: str = "csv", repeats: int = 5, duration: float = 120.0)
     spent: dict[str, float] = {}
 
     def timed(fn: Any, label: str) -> Any:
+        clock = time.perf_counter if "wall" in label else time.thread_time
+
         def wrapper(*args: Any, **kwargs: Any) -> Any:
-            start = time.thread_time()
+            start = clock()
             try:
                 return fn(*args, **kwargs)
             finally:
-                spent[label] = spent.get(label, 0.0) + time.thread_time() - start
+                spent[label] = spent.get(label, 0.0) + clock() - start
 
         return wrapper
 

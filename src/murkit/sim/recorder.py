@@ -260,13 +260,20 @@ QUEUED_BLOCKS: int = 4
 
 WRITE_ROWS: int = 4096
 """Rows handed to the writer thread at a time: one formatting call per file costs about 0.5 ms whatever its
-length, and blocks of a few thousand rows halve the formatting time against blocks of 1024 (decision 020)."""
+length, and blocks of a few thousand rows halve the formatting time against blocks of 1024 (decision 020).
+Parquet files get one row group per such block; CSV blocks are half of it (:data:`CSV_SHARE`)."""
+
+CSV_SHARE: int = 2
+"""CSV rows are handed over at ``WRITE_ROWS // CSV_SHARE`` rows: polars formats blocks of 2048 rows as fast as
+blocks of 4096 (38 ms for 8192 rows of the three files either way, 43 ms at 1024; decision 025), and what the
+end of a run waits for (the rows the writer has not formatted yet) halves. A CSV file's bytes do not depend on
+where the blocks end; a Parquet file's row groups do, so Parquet keeps :data:`WRITE_ROWS`."""
 
 
 class StreamWriter:
     """Appends complete rows to the result files of a running simulation (long runs in bounded memory).
 
-    Rows are gathered into blocks of :data:`WRITE_ROWS` and formatted and written by a thread of their own (:func:`murkit.results.format_block`, C-level
+    Rows are gathered into blocks of :data:`WRITE_ROWS` (half of it for CSV, :data:`CSV_SHARE`) and formatted and written by a thread of their own (:func:`murkit.results.format_block`, C-level
     formatting with the GIL released), so the next chunk steps while a block is written. Each file gets a
     block in one unbuffered ``write`` (repeated until every byte is written), so the files on disk end with a
     complete row at all times, except after a ``kill -9`` in the middle of a write:
@@ -302,7 +309,8 @@ class StreamWriter:
         self.rows = 0
         self._handles: list[Any] = []
         self._thread: threading.Thread | None = None
-        sink = _CsvRows if file_format == "csv" else ParquetRows
+        self._parquet = file_format != "csv"
+        sink = ParquetRows if self._parquet else _CsvRows
         for name, cols in zip(RESULT_FILES, headers, strict=True):
             path = (
                 self.folder / name if file_format == "csv" else (self.folder / name).with_suffix(".parquet")
@@ -350,7 +358,7 @@ class StreamWriter:
         self.rows += blocks[0].shape[0]
         self._held.append(blocks)
         self._held_rows += blocks[0].shape[0]
-        if self._held_rows >= WRITE_ROWS:
+        if self._held_rows >= (WRITE_ROWS if self._parquet else WRITE_ROWS // CSV_SHARE):
             self._hand_over()
 
     def _hand_over(self) -> None:
