@@ -106,7 +106,7 @@ def _account(
     system: MorphologySystem, X: np.ndarray, rng: np.random.Generator, error: float
 ) -> EnergyAccount:
     """An account whose balance at X misses by ``error`` J, its flows of random size and sign."""
-    account = EnergyAccount(system, X * 0.0 + X[0])  # any initial state
+    account = EnergyAccount(system, X[::-1].copy())  # any initial state: the modules swapped
     account.work = rng.normal(scale=rng.choice([1.0, 30.0, 1e4]), size=account.work.shape)
     account.work[:, 2] = np.abs(account.work[:, 2])
     account.projections = float(rng.normal(scale=0.3))

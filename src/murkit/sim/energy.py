@@ -307,10 +307,10 @@ class StoredEnergyForm:
     """The stored energy of a morphology state as one quadratic form of its states (the per-chunk measure).
 
     Without a water surface the energy of :func:`stored_energy` is, per module, a quadratic polynomial of its
-    state ``x_i = [p, q, v, w]``: ``1/2 nu^T M nu`` and, with the third row of ``R(q)`` written out as in
-    :func:`murkit.kinematics.rotations.R_from_quat`, ``U = (B - W) z + B (2 (q_x q_z - q_w q_y) r_0
-    + 2 (q_y q_z + q_w q_x) r_1 + (1 - 2 q_x^2 - 2 q_y^2) r_2)`` (``r = r_b``, z down; the quaternion need not be
-    unit). So ``E = sum_i x_i^T H_i x_i + c_i^T x_i + kappa``, evaluated for all modules in a few NumPy calls
+    state ``x_i = [p, q, v, w]``: ``1/2 nu^T M nu`` plus ``U = (B - W) z + B n . r_b`` (z down), where
+    ``n = [2 (q_x q_z - q_w q_y), 2 (q_y q_z + q_w q_x), 1 - 2 (q_x^2 + q_y^2)]`` is the third row of ``R(q)``
+    as :func:`murkit.kinematics.rotations.R_from_quat` writes it (the quaternion need not be unit). So
+    ``E = sum_i x_i^T H_i x_i + c_i^T x_i + kappa``, evaluated for all modules in a few NumPy calls
     instead of a rotation matrix per module: the runaway check (:mod:`murkit.sim.runaway`) measures it after
     every chunk of steps. It equals :func:`stored_total` up to round-off (a different order of the same sums);
     the reported balance keeps :func:`stored_energy`.
