@@ -82,10 +82,10 @@ class SampleBuffer:
         self.count = e
 
     def take(self) -> tuple[np.ndarray, ...]:
-        """The buffered samples (copies), emptying the buffer."""
+        """The buffered samples, emptying the buffer: views of it, valid until the next :meth:`add`."""
         c = self.count
         self.count = 0
-        return tuple(a[:c].copy() for a in (self.t, self.X, self.W, self.U, self.mask))
+        return self.t[:c], self.X[:c], self.W[:c], self.U[:c], self.mask[:c]
 
 
 class Recorder:
@@ -178,16 +178,9 @@ class Recorder:
         t, X, W, U, mask = self.samples.take()
         m, n = t.shape[0], self.n
         TH, FC, EUL, res = outputs(X, W, U, mask)
-        layout = self.layout
-        data = np.empty((m, layout.ncols))
-        data[:, 0] = t
-        data[:, layout.pose] = X.reshape(m, n, 13)[..., 0:7].reshape(m, -1)
-        data[:, layout.euler] = EUL
-        data[:, layout.vel] = X.reshape(m, n, 13)[..., 7:13].reshape(m, -1)
+        data = self.layout.rows(t, X.reshape(m, n, 13), EUL.reshape(m, n, 3))
         if TH.shape[1]:
-            on = mask[:, layout.thr_module]
-            data[:, layout.pwm] = np.where(on, U[:, : self.n_pwm], np.nan)
-            data[:, layout.thrust] = np.where(on, TH, np.nan)
+            self.layout.fill_thrusters(data, mask, U[:, : self.n_pwm], TH)
         self.max_res = np.maximum(self.max_res, res.max(axis=0))
         blocks = (data, np.concatenate([t[:, None], res], axis=1), np.concatenate([t[:, None], FC], axis=1))
         if self.writer is not None:
@@ -267,13 +260,20 @@ QUEUED_BLOCKS: int = 4
 
 WRITE_ROWS: int = 4096
 """Rows handed to the writer thread at a time: one formatting call per file costs about 0.5 ms whatever its
-length, and blocks of a few thousand rows halve the formatting time against blocks of 1024 (decision 020)."""
+length, and blocks of a few thousand rows halve the formatting time against blocks of 1024 (decision 020).
+Parquet files get one row group per such block; CSV blocks are half of it (:data:`CSV_SHARE`)."""
+
+CSV_SHARE: int = 2
+"""CSV rows are handed over at ``WRITE_ROWS // CSV_SHARE`` rows: polars formats blocks of 2048 rows as fast as
+blocks of 4096 (38 ms for 8192 rows of the three files either way, 43 ms at 1024; decision 025), and what the
+end of a run waits for (the rows the writer has not formatted yet) halves. A CSV file's bytes do not depend on
+where the blocks end; a Parquet file's row groups do, so Parquet keeps :data:`WRITE_ROWS`."""
 
 
 class StreamWriter:
     """Appends complete rows to the result files of a running simulation (long runs in bounded memory).
 
-    Rows are gathered into blocks of :data:`WRITE_ROWS` and formatted and written by a thread of their own (:func:`murkit.results.format_block`, C-level
+    Rows are gathered into blocks of :data:`WRITE_ROWS` (half of it for CSV, :data:`CSV_SHARE`) and formatted and written by a thread of their own (:func:`murkit.results.format_block`, C-level
     formatting with the GIL released), so the next chunk steps while a block is written. Each file gets a
     block in one unbuffered ``write`` (repeated until every byte is written), so the files on disk end with a
     complete row at all times, except after a ``kill -9`` in the middle of a write:
@@ -309,7 +309,8 @@ class StreamWriter:
         self.rows = 0
         self._handles: list[Any] = []
         self._thread: threading.Thread | None = None
-        sink = _CsvRows if file_format == "csv" else ParquetRows
+        self._parquet = file_format != "csv"
+        sink = ParquetRows if self._parquet else _CsvRows
         for name, cols in zip(RESULT_FILES, headers, strict=True):
             path = (
                 self.folder / name if file_format == "csv" else (self.folder / name).with_suffix(".parquet")
@@ -319,7 +320,7 @@ class StreamWriter:
             except FileExistsError:
                 self.close()
                 raise ScenarioError(f"'{path}' exists: refusing to stream over it") from None
-        self._queue: queue.Queue[Sequence[np.ndarray] | None] = queue.Queue(maxsize=QUEUED_BLOCKS)
+        self._queue: queue.Queue[list[Sequence[np.ndarray]] | None] = queue.Queue(maxsize=QUEUED_BLOCKS)
         self._failure: list[BaseException] = []  # the writer thread's failed write, raised here once
         self._raised = False
         self._held: list[Sequence[np.ndarray]] = []
@@ -357,22 +358,19 @@ class StreamWriter:
         self.rows += blocks[0].shape[0]
         self._held.append(blocks)
         self._held_rows += blocks[0].shape[0]
-        if self._held_rows >= WRITE_ROWS:
+        if self._held_rows >= (WRITE_ROWS if self._parquet else WRITE_ROWS // CSV_SHARE):
             self._hand_over()
 
     def _hand_over(self) -> None:
-        """Queue the held blocks for the writer thread, one block per file (a full queue waits for it)."""
+        """Queue the held blocks for the writer thread, which joins them (a full queue waits for it)."""
         if not self._held:
             return
         if self._thread is None or not self._thread.is_alive():  # closed: nobody would write them
             raise ValueError(f"the result files in '{self.folder}' are closed")
         held, self._held, self._held_rows = self._held, [], 0
-        joined = tuple(
-            np.concatenate([b[j] for b in held]) if len(held) > 1 else held[0][j] for j in range(3)
-        )
         while True:  # the thread cannot stop while blocks are queued: only a failed write ends the wait
             try:
-                self._queue.put(joined, timeout=0.05)
+                self._queue.put(held, timeout=0.05)
                 return
             except queue.Full:
                 self._raise_error()
@@ -402,19 +400,20 @@ class StreamWriter:
 
 
 def _write_blocks(blocks_queue: queue.Queue[Any], sinks: list[Any], failure: list[Any]) -> None:
-    """The writer thread: write each queued block to its sinks until the closing ``None``.
+    """The writer thread: write each queued batch to its sinks until the closing ``None``.
 
-    After a failed write (kept in ``failure`` for the caller's thread) the blocks still queued are dropped, so
-    the files end where the failure left them.
+    A batch is a list of blocks (one array per file each), joined here into one block per file (off the
+    stepping thread) and written in one call per file. After a failed write (kept in ``failure`` for the
+    caller's thread) the batches still queued are dropped, so the files end where the failure left them.
     """
     while True:
-        blocks = blocks_queue.get()
+        held = blocks_queue.get()
         try:
-            if blocks is None:
+            if held is None:
                 return
             if not failure:
-                for sink, block in zip(sinks, blocks, strict=True):
-                    sink.append(block)
+                for j, sink in enumerate(sinks):
+                    sink.append(np.concatenate([b[j] for b in held]) if len(held) > 1 else held[0][j])
         except BaseException as err:  # raised in the caller's thread (append / flush / close)
             failure.append(err)
         finally:
