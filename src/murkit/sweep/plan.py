@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from murkit.assembly.controller import ControllerConfig
+from murkit.assembly.config import ControllerConfig
 from murkit.assembly.thruster_faults import ThrusterFault
 from murkit.backend import NUMPY
 from murkit.errors import MurkitInputError, ScenarioError
