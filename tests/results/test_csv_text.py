@@ -143,3 +143,34 @@ def test_the_text_is_that_of_the_decision_020_writer_byte_for_byte() -> None:
                             orient="row").fill_nan(None)  # fmt: skip
         text = old.write_csv(None, include_header=False, line_terminator="\n", null_value="").encode()
         assert format_block(rows) == text
+
+
+def test_a_polars_keyboard_interrupt_on_a_writer_thread_formats_the_block_again(monkeypatch) -> None:
+    """polars raises KeyboardInterrupt in any thread running it when SIGINT arrives (its own signal hook); murkit's
+    handler raises the interruption in the main thread, so on a writer thread the block is formatted again (the
+    same bytes), while on the main thread the KeyboardInterrupt is the user's and goes on. The real signal on a
+    real run is tests/interrupt/test_signals.py (which failed about half the time on an idle machine before)."""
+    import threading
+
+    import polars
+
+    rows = np.array([[0.005, 1.0, np.nan], [-3.2373814009029056e-05, 2.5, 7.0]])
+    expected = format_block(rows)
+    real = polars.DataFrame.write_csv
+    calls = {"n": 0}
+
+    def interrupted_once(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 1:
+            raise KeyboardInterrupt
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(polars.DataFrame, "write_csv", interrupted_once)
+    out: list[bytes] = []
+    worker = threading.Thread(target=lambda: out.append(format_block(rows)))
+    worker.start()
+    worker.join()
+    assert out == [expected] and calls["n"] == 2
+    calls["n"] = 0
+    with pytest.raises(KeyboardInterrupt):
+        format_block(rows)

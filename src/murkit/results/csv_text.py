@@ -15,12 +15,17 @@ non-finite value as an empty cell, as the ``%.10g`` files do. Every reader of mu
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from murkit.results.files import atomic_write_bytes
+
+POLARS_INTERRUPT_RETRIES: int = 3
+"""Times a writer thread formats a block again after polars raised KeyboardInterrupt for a SIGINT
+(:func:`format_block`): one per signal received while it formats."""
 
 
 def _polars() -> Any:
@@ -55,7 +60,16 @@ def format_block(rows: np.ndarray) -> bytes:
     pl = _polars()
     # NaN -> null while the columns are built (one pass; fill_nan afterwards copies every column again)
     frame = pl.DataFrame(rows, schema=[f"c{j}" for j in range(k)], orient="row", nan_to_null=True)
-    text: str = frame.write_csv(None, include_header=False, line_terminator="\n", null_value="")
+    for attempt in range(POLARS_INTERRUPT_RETRIES + 1):
+        try:
+            text: str = frame.write_csv(None, include_header=False, line_terminator="\n", null_value="")
+            break
+        except KeyboardInterrupt:
+            # polars' own SIGINT hook makes a call in progress raise KeyboardInterrupt in whatever thread runs
+            # it; on the main thread that is the user's Ctrl-C, on a writer thread a copy of the signal that
+            # murkit's handler already raises in the main thread: the block is formatted again, not lost
+            if threading.current_thread() is threading.main_thread() or attempt == POLARS_INTERRUPT_RETRIES:
+                raise
     return text.encode()
 
 
