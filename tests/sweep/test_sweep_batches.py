@@ -16,8 +16,8 @@ import pytest
 from murkit.sim.codegen.parameters import TEMPLATES, parameters_as_inputs
 from murkit.sim.simulation import Simulation
 from murkit.sweep import load_sweep
-from murkit.sweep.runner import _job, batch_size
-from murkit.sweep.sample import prepare_library, run_batch, run_sample
+from murkit.sweep.runner import batch_size
+from murkit.sweep.sample import prepare_library, run_batch, run_sample, sample_job
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "sweep-case-b.yaml"
 #: The parameterised step differs from the baked one by CasADi's constant folding (~1e-14 per step); over
@@ -37,7 +37,7 @@ def jobs(n, duration=5.0):
     plan = load_sweep(EXAMPLE)
     out = []
     for k in range(n):
-        _, job = _job(plan, k)
+        _, job = sample_job(plan, k)
         out.append(dataclasses.replace(job, duration=duration))
     return out
 

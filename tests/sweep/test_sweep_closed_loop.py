@@ -24,7 +24,8 @@ from murkit.assembly.controller import AssemblyController
 from murkit.errors import ScenarioError
 from murkit.sim.simulation import Simulation
 from murkit.sweep.plan import plan_from_dict, sample_scenario
-from murkit.sweep.runner import _job, run_sample
+from murkit.sweep.runner import run_sample
+from murkit.sweep.sample import sample_job
 
 STATION_TOL = 0.05
 """m: the station-keeping bound of issue 10 (the matched design holds ~2 cm in a 0.2 m/s current)."""
@@ -71,7 +72,7 @@ def _by_hand(plan, k: int, *, knows_plant: bool) -> np.ndarray:
 
 def test_a_sample_is_the_drawn_plant_under_the_nominal_design() -> None:
     plan = plan_from_dict(copy.deepcopy(DOC), file="station.yaml")
-    _, job = _job(plan, 0)
+    _, job = sample_job(plan, 0)
     outcome = run_sample(job)
     assert outcome.status == "done", outcome.message
     nominal = _by_hand(plan, 0, knows_plant=False)

@@ -2,7 +2,7 @@
 (issue 17, sweeps, session 6; decision 021).
 
 References: the closed-form surge response of :mod:`sweep_cases` for each sample's own drawn mass and damping;
-the client-built jobs of session 5 (:func:`murkit.sweep.runner._job` run by :func:`run_batch`), which the
+jobs built in the client (:func:`murkit.sweep.sample.sample_job`, run by :func:`run_batch`), which the
 worker-built samples must equal to the last bit (the same loader on the same document, only the transport
 changed); NumPy's own ``nanpercentile``; :func:`murkit.results.read_csv` file by file; ``copy.deepcopy``.
 """
@@ -21,8 +21,8 @@ from murkit.results import read_csv, write_csv
 from murkit.sweep import percentile_bands, plan_from_dict
 from murkit.sweep.aggregate import read_sample_tables
 from murkit.sweep.plan import _plain_copy
-from murkit.sweep.runner import SAMPLES_DIR, _job, sample_stem
-from murkit.sweep.sample import plan_payload, run_batch, run_draws
+from murkit.sweep.runner import SAMPLES_DIR, sample_stem
+from murkit.sweep.sample import plan_payload, run_batch, run_draws, sample_job
 
 #: RK4's error on the surge response at dt / tau ~ 2e-3 over 2 s is ~1e-12 (m, m/s).
 SURGE_TOL = 1e-9
@@ -42,7 +42,7 @@ def test_worker_built_samples_follow_the_analytic_surge_and_equal_the_client_bui
     assert isinstance(pickle.loads(payload), type(plan))  # the standard unpickler reads it
     ks = (0, 3, 5)
     drawn = run_draws(payload, ks)
-    client = [_job(plan, k) for k in ks]
+    client = [sample_job(plan, k) for k in ks]
     built = run_batch(tuple(job for _, job in client))
     grid = np.arange(11) * 0.2
     for k, (outcome, values), (client_values, _), ref in zip(ks, drawn, client, built, strict=True):

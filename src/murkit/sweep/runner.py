@@ -298,11 +298,6 @@ class SweepRun:
         return 60.0 * n / self.wall_time if n and self.wall_time > 0 else None
 
 
-def _job(plan: SweepPlan, k: int) -> tuple[dict[str, float], SampleJob | SampleOutcome]:
-    """Sample ``k``'s job, or its failed outcome (:func:`murkit.sweep.sample.sample_job`)."""
-    return sample_job(plan, k)
-
-
 def _distributed() -> Any:
     """The ``dask.distributed`` module, imported on first use (it is slow to import and untyped)."""
     return importlib.import_module("dask.distributed")
