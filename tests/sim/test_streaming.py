@@ -89,3 +89,22 @@ def test_streaming_refuses_to_overwrite_existing_results(tmp_path):
     with pytest.raises(ScenarioError, match="refusing"):
         make(tmp_path)
     assert (tmp_path / "trajectory.csv").read_text() == "t\n0\n"
+
+
+def test_csv_formatter_is_imported_while_the_model_is_built_not_while_stepping(tmp_path):
+    """summary.json's real_time_factor times the stepping (spec 00): the CSV formatter's import (~0.2 s, polars)
+    is start-up, as pyarrow's is for Parquet. In a fresh interpreter polars is absent after the model's build
+    without a result folder and present once a simulation streaming CSV is constructed, before any step."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from tests.sim.test_streaming import make\n"
+        "make()\n"
+        "assert 'polars' not in sys.modules, 'imported without a CSV to write'\n"
+        f"sim = make({str(tmp_path / 'run')!r})\n"
+        "assert sim.steps == 0 and 'polars' in sys.modules, 'not imported before the first step'\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr

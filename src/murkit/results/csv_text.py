@@ -14,6 +14,7 @@ non-finite value as an empty cell, as the ``%.10g`` files do. Every reader of mu
 
 from __future__ import annotations
 
+import io
 import os
 import threading
 from collections.abc import Sequence
@@ -33,6 +34,15 @@ def _polars() -> Any:
     import polars
 
     return polars
+
+
+def prepare_writer() -> None:
+    """Import the formatter's library now (about 0.2 s), not in the middle of the first block a run writes.
+
+    A streamed run opens its CSV files while the model is built (:class:`murkit.sim.recorder.StreamWriter`), as
+    the Parquet writer imports pyarrow there, so the import is start-up and not the first block's stepping time.
+    """
+    _polars()
 
 
 def format_block(rows: np.ndarray) -> bytes:
@@ -61,8 +71,9 @@ def format_block(rows: np.ndarray) -> bytes:
     # NaN -> null while the columns are built (one pass; fill_nan afterwards copies every column again)
     frame = pl.DataFrame(rows, schema=[f"c{j}" for j in range(k)], orient="row", nan_to_null=True)
     for attempt in range(POLARS_INTERRUPT_RETRIES + 1):
+        buffer = io.BytesIO()  # polars writes bytes: no str to encode (a copy of every byte) afterwards
         try:
-            text: str = frame.write_csv(None, include_header=False, line_terminator="\n", null_value="")
+            frame.write_csv(buffer, include_header=False, line_terminator="\n", null_value="")
             break
         except KeyboardInterrupt:
             # polars' own SIGINT hook makes a call in progress raise KeyboardInterrupt in whatever thread runs
@@ -70,7 +81,7 @@ def format_block(rows: np.ndarray) -> bytes:
             # murkit's handler already raises in the main thread: the block is formatted again, not lost
             if threading.current_thread() is threading.main_thread() or attempt == POLARS_INTERRUPT_RETRIES:
                 raise
-    return text.encode()
+    return buffer.getvalue()
 
 
 def write_table(path: str | os.PathLike[str], columns: Sequence[str], rows: np.ndarray) -> None:

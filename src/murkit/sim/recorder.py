@@ -22,6 +22,7 @@ import numpy as np
 
 from murkit.errors import ScenarioError
 from murkit.results import format_block
+from murkit.results.csv_text import prepare_writer
 from murkit.results.parquet import ParquetRows
 from murkit.sim.rows import RESULT_FILES, RowLayout
 from murkit.sim.trajectory import Trajectory
@@ -441,6 +442,7 @@ class _CsvRows:
     """
 
     def __init__(self, path: Path, columns: Sequence[str]) -> None:
+        prepare_writer()  # the formatter's import belongs to the start-up, not to the first block's stepping
         self._fh = open(path, "xb", buffering=0)
         _write_all(self._fh, (",".join(columns) + "\n").encode())
 
