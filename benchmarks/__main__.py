@@ -1,7 +1,9 @@
 """``python -m benchmarks [--quick] [--only SECTIONS] [--results FILE]``: the issue-7 benchmark table.
 
 Prints one Markdown table (metric, value, baseline, ratio, target, met) with every baseline measured in the same
-run, on one core: the process pins itself to one CPU (``os.sched_setaffinity``; child processes inherit it) and
+run, on one core: the process pins itself to one CPU (``os.sched_setaffinity``; child processes inherit it,
+except the installed CLI's runs of the user's path in ``speed``, ``figures`` and ``sweep``, which run on every
+core as a user's command does: ``benchmarks.common.all_cores``) and
 sets ``OMP_NUM_THREADS`` and friends to 1 before NumPy loads. Compiled libraries go to a fresh temporary cache,
 so compile times are cold. Sections (modules of this package with ``run(quick) -> list[Metric]``):
 

@@ -7,6 +7,7 @@ calls the sections it finds (``sim_speed``, ``scaling``, ``memory`` and, when pr
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import dataclass
 
@@ -69,6 +70,13 @@ class Stopwatch:
     def __exit__(self, *exc: object) -> None:
         self.cpu = time.process_time() - self._c
         self.wall = time.perf_counter() - self._w
+
+
+def all_cores() -> None:
+    """Undo the benchmark's one-core pinning in a child process (``preexec_fn``): the user's CLI runs on every
+    core, and murkit's writer thread and figure process only pay off there."""
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, range(os.cpu_count() or 1))
 
 
 def fmt(x: float | None) -> str:

@@ -34,7 +34,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from benchmarks.common import Metric
+from benchmarks.common import Metric, all_cores
 from benchmarks.sim_speed import CLI_PAIR
 
 DURATION = 120.0  # s, the issue's run
@@ -55,15 +55,9 @@ def _murkit() -> list[str]:
 
 def _child(cmd: list[str], env: dict[str, str]) -> tuple[float, float]:
     """Wall and CPU seconds (user + system) of a child process on every core."""
-    cores = set(range(os.cpu_count() or 1))
-
-    def unpin() -> None:
-        if hasattr(os, "sched_setaffinity"):
-            os.sched_setaffinity(0, cores)
-
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
-    subprocess.run(cmd, env=env, check=True, capture_output=True, timeout=1800, preexec_fn=unpin)
+    subprocess.run(cmd, env=env, check=True, capture_output=True, timeout=1800, preexec_fn=all_cores)
     wall = time.perf_counter() - start
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)

@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks.common import Metric, Stopwatch
+from benchmarks.common import Metric, Stopwatch, all_cores
 from benchmarks.scenarios import DT, PWM_ON, Case, pair_with_bracket, single
 from murkit.sim import SimOptions, Simulation
 
@@ -119,7 +119,10 @@ def cli_summary(
     output_format: str | None = None,
 ) -> tuple[dict[str, Any], float, float]:
     """Run the installed ``murkit simulate`` (``--no-figures`` unless ``figures``) with the cache in ``folder``;
-    its summary, the end-to-end wall time (s) and the child's CPU time (user + system, s)."""
+    its summary, the end-to-end wall time (s) and the child's CPU time (user + system, s).
+
+    The child runs on every core, as a user's command does (not pinned like the benchmark process): its writer
+    thread formats the rows while the stepping goes on, which one core serialises."""
     scenario = folder / f"{tag}.yaml"
     text = CLI_PAIR.replace("DURATION", repr(duration))
     options = (
@@ -138,7 +141,7 @@ def cli_summary(
     start = time.perf_counter()
     subprocess.run([*cmd, "simulate", str(scenario), "--out", str(folder / tag),
                     *([] if figures else ["--no-figures"])], env=env, check=True, capture_output=True,
-                   timeout=1800)  # fmt: skip
+                   timeout=1800, preexec_fn=all_cores)  # fmt: skip
     wall = time.perf_counter() - start
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
