@@ -123,7 +123,12 @@ def machine() -> str:
 def main() -> int:
     """Run the sections and print (and optionally store) the table."""
     ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--quick", action="store_true", help="shorter runs (about a minute)")
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="shorter runs (about 4 min of CPU on our 2-core machine, every section; longer in wall time when "
+        "the machine is busy: 5 min at a load average of 4-6); exit status 1 when a target is not met",
+    )
     ap.add_argument(
         "--only", default=",".join(SECTIONS), help=f"comma-separated sections of {list(SECTIONS)}"
     )
