@@ -102,3 +102,39 @@ def test_parquet_refusals_name_file_and_column(tmp_path: Path) -> None:
     with pytest.raises(DataError, match="not a readable Parquet file") as err:
         read_run_csv(cut)
     assert "cut.parquet" in str(err.value)
+
+
+WRENCH_PAIR = """\
+murkit: 1
+name: wrench-pair
+modules:
+  A: {preset: bluerov-tank, position: [0, 0, 0]}
+  B: {preset: bluerov-tank, position: [0, 0.338, 0]}
+connections:
+  - {between: [A, B], ports: [starboard, port]}
+inputs:
+  A: {wrench: [10, 0, 0, 0, 0, 1]}
+  B: {wrench: [10, 0, 0, 0, 0, 0]}
+simulation: {duration: 2.0, dt: 0.005, codegen: never, output_format: FORMAT}
+"""
+
+
+@pytest.mark.parametrize("fmt", ["csv", "parquet"])
+def test_compare_reads_runs_whose_thruster_columns_are_empty(tmp_path: Path, fmt: str) -> None:
+    """Spec 00: a module's pwm/thrust columns are filled where a PWM command is present; the issue's own
+    scenario (two welded BlueROVs under body wrenches) leaves all 24 empty. Compared with itself through the
+    installed CLI, every signal matches exactly (MSE 0, R 1: the same numbers on the same grid); naming an
+    empty column is refused with the file and the signal named, not a traceback."""
+    (tmp_path / "s.yaml").write_text(WRENCH_PAIR.replace("FORMAT", fmt))
+    res = _murkit("simulate", "s.yaml", "--out", "run", "--no-figures", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    columns = read_run_csv(tmp_path / "run" / "trajectory.csv")
+    assert np.isnan(columns["A.pwm1"]).all() and np.isnan(columns["B.thrust6"]).all()
+    res = _murkit("compare", "run/trajectory.csv", "run/trajectory.csv", "--signals", "A.u", "B.yaw",
+                  "--out", "cmp", cwd=tmp_path)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    signals = json.loads((tmp_path / "cmp" / "comparison.json").read_text())["signals"]
+    assert signals["A.u"]["mse"] == 0.0 and signals["B.yaw"]["mse"] == 0.0
+    res = _murkit("compare", "run/trajectory.csv", "run/trajectory.csv", "--signals", "A.pwm1",
+                  "--out", "cmp2", cwd=tmp_path)  # fmt: skip
+    assert res.returncode == 2 and "A.pwm1" in res.stderr and "Traceback" not in res.stderr, res.stderr

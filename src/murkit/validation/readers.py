@@ -24,7 +24,9 @@ count lines.
 
 Any subset of these columns is accepted (a tracker log may only have ``t``, ``A.x``, ``A.y``, ``A.yaw``);
 extra numeric columns are kept. Empty cells and ``nan`` are NaN, refused unless the column is named in
-``allow_nan`` (tracker dropouts). Every row has as many fields as the header. The file must be a regular file
+``allow_nan`` (tracker dropouts) or is empty in every row: a column the run did not fill, as a simulated
+module without a PWM command writes its ``pwm<k>`` and ``thrust<k>`` columns (spec 00); it is kept as NaN,
+and a comparison that names it refuses it then (NaN on the grid). Every row has as many fields as the header. The file must be a regular file
 (not a folder, a device or a FIFO) of at most :data:`MAX_CSV_BYTES`, in UTF-8 (a leading byte-order mark is
 dropped). Every error is a :class:`murkit.errors.DataError` naming the file and, where there is one, the column.
 
@@ -92,7 +94,7 @@ def read_run_csv(
     required : collection of str
         Columns that must be present (``t`` always is).
     allow_nan : collection of str
-        Columns in which empty cells / NaN are accepted (dropouts).
+        Columns in which empty cells / NaN are accepted (dropouts); a column empty in every row always is.
     min_points : int
         Fewest data rows accepted.
 
@@ -124,7 +126,8 @@ def read_run_csv(
     columns = {h: data[:, c] for c, h in enumerate(header)}
     for h, col in columns.items():
         bad = ~np.isfinite(col)
-        if np.any(bad) and (h not in allowed or np.any(np.isinf(col))):
+        unfilled = bool(np.all(np.isnan(col)))  # e.g. the PWM columns of a module driven by a wrench
+        if np.any(bad) and not unfilled and (h not in allowed or np.any(np.isinf(col))):
             first = int(np.argmax(bad))
             where = f"row {first + 1}" if parquet else f"line {first + 2}"
             raise DataError(f"{where}: the value is missing, NaN or infinite", file=name, key=h)
