@@ -197,8 +197,8 @@ def cli_metrics(quick: bool) -> list[Metric]:
 
     never_e2e, never_e2e_cpu = e2e(never_wall, never_cpu)
     warm_e2e, warm_e2e_cpu = e2e(warm_wall, warm_cpu)
-    figs_e2e, figs_e2e_cpu = e2e(figs_wall, figs_cpu)  # the start-up without figures subtracted
-    figs_own = duration / max(figs_wall - figs_start_wall, 1e-9)  # its own start-up, as Parquet's below
+    figs_e2e, figs_e2e_cpu = e2e(figs_wall, figs_cpu)  # the start-up without figures: the target's reading
+    figs_own = duration / max(figs_wall - figs_start_wall, 1e-9)  # the figures' fixed cost left out too
     figs_own_cpu = duration / max(figs_cpu - figs_start_cpu, 1e-9)
     figs_note = (
         f"start-up (a one-step run with figures: the figure process's import and its first figures) "
@@ -219,14 +219,16 @@ def cli_metrics(quick: bool) -> list[Metric]:
                start_note),
         Metric(f"{name}, warm cache, --no-figures: end to end (CPU)", warm_e2e_cpu, never_e2e_cpu, (">=", 1000.0),
                f"user + system CPU of the process, {start_note}"),
-        Metric(f"{name}, warm cache, with figures: end to end (wall)", figs_own, never_e2e, (">=", 300.0),
-               figs_note),
-        Metric(f"{name}, warm cache, with figures: end to end (CPU)", figs_own_cpu, never_e2e_cpu, (">=", 300.0),
-               f"user + system CPU, {figs_note}"),
-        Metric(f"{name}, warm cache, with figures, the start-up without figures subtracted: end to end (wall)",
-               figs_e2e, never_e2e, None, f"{start_note}: the figures' fixed cost counted as the run's"),
-        Metric(f"{name}, warm cache, with figures, the start-up without figures subtracted: end to end (CPU)",
-               figs_e2e_cpu, never_e2e_cpu, None, f"user + system CPU, {start_note}"),
+        Metric(f"{name}, warm cache, with figures: end to end (wall)", figs_e2e, never_e2e, (">=", 300.0),
+               f"{start_note} (without figures: the figures' fixed cost is the run's, as a user pays it); "
+               "baseline: never, --no-figures"),
+        Metric(f"{name}, warm cache, with figures: end to end (CPU)", figs_e2e_cpu, never_e2e_cpu, (">=", 300.0),
+               f"user + system CPU, {start_note}; baseline: never, --no-figures"),
+        Metric(f"{name}, warm cache, with figures, a one-step run with figures subtracted: end to end (wall)",
+               figs_own, never_e2e, None,
+               f"{figs_note}: what the figures cost beyond their fixed cost (not the target's reading)"),
+        Metric(f"{name}, warm cache, with figures, a one-step run with figures subtracted: end to end (CPU)",
+               figs_own_cpu, never_e2e_cpu, None, f"user + system CPU, {figs_note}"),
         Metric(f"{name}, warm cache, with figures: real_time_factor", figs["real_time_factor"], base, None,
                note(figs, figs_wall)),
         Metric(f"{name}, warm cache, output_format: parquet: real_time_factor", pq["real_time_factor"], base,
