@@ -148,6 +148,11 @@ def cli_summary(
     return json.loads((folder / tag / "summary.json").read_text()), wall, cpu
 
 
+E2E_LENGTHS: float = 10.0
+"""The --no-figures end-to-end rates are measured on a run this many times the target's length: on 120 s the
+run's own part (0.1-0.3 s) is within the spread of the start-up subtracted from it (review, session 7)."""
+
+
 def best(run: Any, repeats: int = 3) -> tuple[dict[str, Any], float, float]:
     """The summary of the run with the least CPU of ``repeats`` runs ``run(j)``, its wall and its CPU time, s
     (the least of each: a loaded machine only ever adds time)."""
@@ -164,7 +169,7 @@ def cli_metrics(quick: bool) -> list[Metric]:
         folder = Path(tmp)
         never, never_wall, never_cpu = cli_summary(folder, duration, "never", "never")
         cold, cold_wall, _ = cli_summary(folder, duration, None, "cold")
-        warm, warm_wall, warm_cpu = best(lambda j: cli_summary(folder, duration, None, f"warm-{j}"))
+        warm, warm_wall, _ = best(lambda j: cli_summary(folder, duration, None, f"warm-{j}"))
         _, start_wall, start_cpu = best(lambda j: cli_summary(folder, DT, None, f"start-{j}"))
         figs, figs_wall, figs_cpu = best(
             lambda j: cli_summary(folder, duration, None, f"warm-figures-{j}", figures=True)
@@ -172,11 +177,18 @@ def cli_metrics(quick: bool) -> list[Metric]:
         _, figs_start_wall, figs_start_cpu = best(
             lambda j: cli_summary(folder, DT, None, f"figures-start-{j}", figures=True)
         )
-        pq, pq_wall, pq_cpu = best(
+        pq, pq_wall, _ = best(
             lambda j: cli_summary(folder, duration, None, f"warm-parquet-{j}", output_format="parquet")
         )
         _, pq_start_wall, pq_start_cpu = best(
             lambda j: cli_summary(folder, DT, None, f"pq-start-{j}", output_format="parquet")
+        )
+        long = (
+            E2E_LENGTHS * duration
+        )  # the --no-figures rates: a run long enough to stand out of the start-up
+        _, long_wall, long_cpu = best(lambda j: cli_summary(folder, long, None, f"long-{j}"))
+        _, pq_long_wall, pq_long_cpu = best(
+            lambda j: cli_summary(folder, long, None, f"pq-long-{j}", output_format="parquet")
         )
         comp_cold, comp_cold_wall, _ = cli_summary(folder, duration, None, "composite-cold", "composite")
         cli_summary(
@@ -196,7 +208,7 @@ def cli_metrics(quick: bool) -> list[Metric]:
         return duration / max(wall - start_wall, 1e-9), duration / max(cpu - start_cpu, 1e-9)
 
     never_e2e, never_e2e_cpu = e2e(never_wall, never_cpu)
-    warm_e2e, warm_e2e_cpu = e2e(warm_wall, warm_cpu)
+    warm_e2e, warm_e2e_cpu = long / max(long_wall - start_wall, 1e-9), long / max(long_cpu - start_cpu, 1e-9)
     figs_e2e, figs_e2e_cpu = e2e(figs_wall, figs_cpu)  # the start-up without figures: the target's reading
     figs_own = duration / max(figs_wall - figs_start_wall, 1e-9)  # the figures' fixed cost left out too
     figs_own_cpu = duration / max(figs_cpu - figs_start_cpu, 1e-9)
@@ -204,21 +216,26 @@ def cli_metrics(quick: bool) -> list[Metric]:
         f"start-up (a one-step run with figures: the figure process's import and its first figures) "
         f"{figs_start_wall:.2f} s wall, {figs_start_cpu:.2f} s CPU subtracted; baseline: never, --no-figures"
     )
-    pq_e2e = duration / max(pq_wall - pq_start_wall, 1e-9)  # its own start-up: pyarrow is imported there
-    pq_e2e_cpu = duration / max(pq_cpu - pq_start_cpu, 1e-9)
+    pq_e2e = long / max(pq_long_wall - pq_start_wall, 1e-9)  # its own start-up: pyarrow is imported there
+    pq_e2e_cpu = long / max(pq_long_cpu - pq_start_cpu, 1e-9)
     pq_note = (
-        f"start-up (a one-step Parquet run) {pq_start_wall:.2f} s wall, {pq_start_cpu:.2f} s CPU subtracted"
+        f"measured on a {long:g} s run ({pq_long_wall:.2f} s wall), start-up (a one-step Parquet run) "
+        f"{pq_start_wall:.2f} s wall, {pq_start_cpu:.2f} s CPU subtracted"
     )
     start_note = f"start-up (a one-step run) {start_wall:.2f} s wall, {start_cpu:.2f} s CPU subtracted"
+    long_note = (
+        f"measured on a {long:g} s run of the same file ({long_wall:.2f} s wall; the {duration:g} s run's "
+        f"{warm_wall:.2f} s is within the start-up's spread of the one-step run's), {start_note}"
+    )
     name = f"murkit simulate, two welded BlueROVs, {duration:g} s, defaults"
     return [
         Metric(f"{name}, cold cache: real_time_factor", cold["real_time_factor"], base, None, note(cold, cold_wall)),
         Metric(f"{name}, warm cache: real_time_factor", warm["real_time_factor"], base, (">=", 1000.0),
                note(warm, warm_wall)),
         Metric(f"{name}, warm cache, --no-figures: end to end (wall)", warm_e2e, never_e2e, (">=", 1000.0),
-               start_note),
+               long_note),
         Metric(f"{name}, warm cache, --no-figures: end to end (CPU)", warm_e2e_cpu, never_e2e_cpu, (">=", 1000.0),
-               f"user + system CPU of the process, {start_note}"),
+               f"user + system CPU of the process, {long_note}"),
         Metric(f"{name}, warm cache, with figures: end to end (wall)", figs_e2e, never_e2e, (">=", 300.0),
                f"{start_note} (without figures: the figures' fixed cost is the run's, as a user pays it); "
                "baseline: never, --no-figures"),
