@@ -167,7 +167,8 @@ def cli_metrics(quick: bool) -> list[Metric]:
     duration = 30.0 if quick else 120.0
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        never, never_wall, never_cpu = cli_summary(folder, duration, "never", "never")
+        never, never_wall, never_cpu = best(lambda j: cli_summary(folder, duration, "never", f"never-{j}"))
+        version = version_seconds()
         cold, cold_wall, _ = cli_summary(folder, duration, None, "cold")
         warm, warm_wall, _ = best(lambda j: cli_summary(folder, duration, None, f"warm-{j}"))
         _, start_wall, start_cpu = best(lambda j: cli_summary(folder, DT, None, f"start-{j}"))
@@ -229,6 +230,8 @@ def cli_metrics(quick: bool) -> list[Metric]:
     )
     name = f"murkit simulate, two welded BlueROVs, {duration:g} s, defaults"
     return [
+        Metric("murkit --version, wall (s)", version, None, ("<=", 0.3),
+               "best of 5, the installed command on every core"),
         Metric(f"{name}, cold cache: real_time_factor", cold["real_time_factor"], base, None, note(cold, cold_wall)),
         Metric(f"{name}, warm cache: real_time_factor", warm["real_time_factor"], base, (">=", 1000.0),
                note(warm, warm_wall)),
@@ -263,6 +266,18 @@ def cli_metrics(quick: bool) -> list[Metric]:
                "nothing written: what the engine allows when the CSV rows cost nothing"),
         *files,
     ]  # fmt: skip
+
+
+def version_seconds(repeats: int = 5) -> float:
+    """Least wall time of ``murkit --version`` over ``repeats`` runs of the installed command, s."""
+    murkit = Path(sys.executable).with_name("murkit")
+    cmd = [str(murkit)] if murkit.exists() else [sys.executable, "-m", "murkit.cli"]
+    walls = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        subprocess.run([*cmd, "--version"], check=True, capture_output=True, timeout=60, preexec_fn=all_cores)
+        walls.append(time.perf_counter() - start)
+    return min(walls)
 
 
 def stepping_bound(folder: Path, duration: float) -> float:
