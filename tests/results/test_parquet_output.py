@@ -95,3 +95,7 @@ def test_an_unknown_format_and_parquet_without_pyarrow_are_refused(
     with pytest.raises(ScenarioError, match=r"murkit\[parquet\]") as err:
         check_output_format("parquet")
     assert err.value.key == "simulation.output_format"
+    path.write_text(SCENARIO.replace("FORMAT", "parquet"))
+    with pytest.raises(ScenarioError, match=r"murkit\[parquet\]") as err:
+        load_scenario(path)  # the file that asked for Parquet is named, as for every other scenario error
+    assert err.value.file == str(path) and err.value.key == "simulation.output_format"

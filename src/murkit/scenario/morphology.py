@@ -514,7 +514,10 @@ def scenario_from_dict(data: Any, *, file: str | None = None) -> MorphologyScena
     _check_composite(s, file)
     env = spec.environment.environment()
     _check_rk4_stability(spec, morphology, env, file)
-    options = s.options()
+    try:
+        options = s.options()
+    except ScenarioError as err:  # e.g. output_format: parquet without pyarrow: the file named as well
+        raise err.with_context(file=file) from None
     inputs, notes = module_inputs(spec, modules, presets, file)
     return MorphologyScenario(
         name=spec.name,
