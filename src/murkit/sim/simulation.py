@@ -164,8 +164,8 @@ class Simulation:
         Returns
         -------
         dict
-            ``constraint_method``: the methods of the run's connection sets in the order the run had them,
-            joined by ``+`` (:func:`murkit.sim.constraint_methods.method_name`: ``"composite"``,
+            ``constraint_method``: the methods of the run's connection sets in the order the run first had them,
+            each once, joined by ``+`` (:func:`murkit.sim.constraint_methods.method_name`: ``"composite"``,
             ``"udwadia-kalaba"``, ``"none"`` for a set without connections), e.g. ``"none+composite"`` for
             modules that dock.
         """
