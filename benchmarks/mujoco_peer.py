@@ -116,11 +116,13 @@ def mujoco_steps_per_s(n: int, merged: bool, steps: int, rounds: int) -> float:
     return steps / best
 
 
-def murkit_chain(n: int, method: str) -> Simulation:
+def murkit_chain(n: int, method: str, output_every: int = 1) -> Simulation:
     """The chain of n preset bodies (no thrusters), 1 N surge on each, compiled (cold compile done here).
 
     ``method`` is the ``ConstraintOptions.method``: ``"auto"`` the default (composite), ``"udwadia-kalaba"``
-    the reference.
+    the reference. A result row every ``output_every`` steps: every step by default, as ``mujoco.rollout``
+    records the state of every step (murkit's row holds more: each module's pose, velocity and Euler angles,
+    the weld forces and residuals).
     """
     p = load_preset("bluerov-tank").params
     mods = tuple(Module(name=f"m{i}", params=p) for i in range(n))
@@ -130,7 +132,7 @@ def murkit_chain(n: int, method: str) -> Simulation:
                               (X[i, :3] + X[i + 1, :3]) / 2)
         for i in range(n - 1)
     )  # fmt: skip
-    opts = SimOptions(dt=DT, backend="compiled", codegen="always", output_every=10,
+    opts = SimOptions(dt=DT, backend="compiled", codegen="always", output_every=output_every,
                       constraints=ConstraintOptions(method=method))  # fmt: skip
     sim = Simulation(Morphology(modules=mods, connections=conns), X, options=opts)
     for m in mods:
@@ -142,7 +144,7 @@ def murkit_chain(n: int, method: str) -> Simulation:
 def murkit_thrust_chain(n: int) -> Simulation:
     """The benchmark chain of n BlueROVs with their thrusters at ``PWM_ON``, default options, compiled."""
     case = chain(n)
-    opts = SimOptions(dt=DT, backend="compiled", codegen="always", output_every=10)
+    opts = SimOptions(dt=DT, backend="compiled", codegen="always", output_every=1)
     sim = Simulation(case.morphology, case.X0, options=opts)
     for name in case.driven:
         sim.set_pwm(name, PWM_ON)
@@ -209,6 +211,7 @@ def run(quick: bool) -> list[Metric]:
     out = []
     for n in SIZES:
         default = murkit_steps_per_s(murkit_chain(n, "auto"), steps, rounds)
+        sparse = murkit_steps_per_s(murkit_chain(n, "auto", output_every=10), steps, rounds)
         projection = murkit_steps_per_s(murkit_chain(n, "udwadia-kalaba"), steps, rounds)
         thrust, X_thrust = thrust_chain_speed(n, steps, rounds)
         out += _baseline_metrics(n, thrust, X_thrust, steps, rounds)
@@ -220,9 +223,12 @@ def run(quick: bool) -> list[Metric]:
         out.append(Metric(f"chain of {n}: murkit (default: composite) vs MuJoCo merged body, steps/s", default,
                           merged, None, note))  # fmt: skip
         out.append(Metric(f"chain of {n}: murkit (default: composite) / MuJoCo merged", default / merged, None,
-                          (">=", 1.0), "ratio in the same run, one core"))  # fmt: skip
+                          (">=", 1.0), "ratio in the same run, one core, both recording every step"))  # fmt: skip
         out.append(Metric(f"chain of {n}: murkit (default: composite) / MuJoCo welds", default / welds, None,
-                          (">=", 5.0), "ratio in the same run, one core"))  # fmt: skip
+                          (">=", 5.0), "ratio in the same run, one core, both recording every step"))  # fmt: skip
+        out.append(Metric(f"chain of {n}: murkit (default, a row every 10 steps) / MuJoCo merged",
+                          sparse / merged, None, None,
+                          f"{sparse:.0f} steps/s; MuJoCo still records every step (session 6's reading)"))  # fmt: skip
         out.append(Metric(f"chain of {n}: murkit (udwadia-kalaba) / MuJoCo merged", projection / merged, None,
                           None, "the reference, asked for by name"))  # fmt: skip
         out.append(Metric(f"chain of {n}: murkit (default, thrusters on) / MuJoCo merged", thrust / merged,
