@@ -25,16 +25,13 @@ every round (projected sub-gradient):
 
 from __future__ import annotations
 
-import struct
 import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import ClassVar
 
 import numpy as np
 
-from murkit.control.dual_decomposition import nesterov_weights
 from murkit.control.mpc import MPC, Fallback, PlanFallback
 from murkit.docking.clearance import CoupledClearance, make_clearances
 from murkit.docking.cones import cone_matrices
@@ -45,6 +42,7 @@ from murkit.docking.local_solvers import (
 )
 from murkit.docking.local_solvers import build_local_problem as build_local_problem
 from murkit.docking.local_solvers import make_mpc as make_mpc
+from murkit.docking.message import FLOAT_BITS, AgentMessage
 from murkit.docking.model import NTHETA, NU, NX
 from murkit.docking.neighbour_consensus import neighbour_consensus
 from murkit.docking.setup import CameraSpec, DockingScenario
@@ -63,66 +61,6 @@ __all__ = [
     "build_local_problem",
     "make_mpc",
 ]
-
-FLOAT_BITS = 64
-"""Bits per transmitted number (IEEE float64)."""
-
-
-@dataclass(frozen=True, kw_only=True, slots=True)
-class AgentMessage:
-    """What a vehicle broadcasts to its neighbours after a local solve (spec 05, "Communication").
-
-    Parameters
-    ----------
-    sender : str
-    sample, round : int
-        Sample index and negotiation round the message belongs to.
-    X : (N+1, 6) predicted state trajectory ``[N, E, ψ, u, v, r]``.
-    theta : (N+1, 3 S) consensus sequence ``[N, E, ψ]`` of each of the sender's S consensus slots
-        (:func:`murkit.docking.target.consensus_slots`; S = 1 without a target morphology).
-    success : bool
-        Whether the local solve succeeded (otherwise X and theta are the sender's previous plan).
-    """
-
-    sender: str
-    sample: int
-    round: int
-    X: np.ndarray
-    theta: np.ndarray
-    success: bool = True
-
-    VERSION: ClassVar[int] = 1
-    """Format version of :meth:`to_bytes`."""
-
-    def payload(self) -> np.ndarray:
-        """Return the transmitted numbers: X then theta, row-major, float64."""
-        return np.concatenate([np.ravel(self.X), np.ravel(self.theta)]).astype(np.float64)
-
-    @property
-    def payload_bits(self) -> int:
-        """Size of the payload in bits (numbers x 64); the small header is not counted."""
-        return int(self.X.size + self.theta.size) * FLOAT_BITS
-
-    def to_bytes(self) -> bytes:
-        """Serialise: a versioned header (sender, sample, round, success, horizon) and the float64 payload."""
-        name = self.sender.encode("utf-8")
-        header = struct.pack(
-            "<BHIIBI", self.VERSION, len(name), self.sample, self.round, int(self.success), self.X.shape[0]
-        )
-        return header + name + self.payload().tobytes()
-
-    @classmethod
-    def from_bytes(cls, data: bytes) -> AgentMessage:
-        """Inverse of :meth:`to_bytes`."""
-        head = struct.calcsize("<BHIIBI")
-        version, n_name, sample, rnd, success, n1 = struct.unpack("<BHIIBI", data[:head])
-        if version != cls.VERSION:
-            raise ValueError(f"unsupported message version {version}")
-        sender = data[head : head + n_name].decode("utf-8")
-        values = np.frombuffer(data[head + n_name :], dtype=np.float64)
-        X = values[: n1 * NX].reshape(n1, NX).copy()
-        theta = values[n1 * NX :].reshape(n1, -1).copy()
-        return cls(sender=sender, sample=sample, round=rnd, X=X, theta=theta, success=bool(success))
 
 
 @dataclass(kw_only=True, slots=True)
@@ -262,6 +200,10 @@ class _SampleState:
     iterations: list[int] = field(default_factory=list)
     failure_statuses: list[str] = field(default_factory=list)
     rejected: int = 0
+    converged: bool = False
+    """The last round's update met the early-stop test (:attr:`DmpcSettings.stop_gap`): the next is final."""
+    finished: bool = False
+    """The sample's final round has been solved."""
     compute_time: float = 0.0
     compute_cpu_time: float = 0.0
 
@@ -438,12 +380,15 @@ class DockingAgent:
         ----------
         final : bool, optional
             Whether this is the sample's last round (its plan is applied); by default the round numbered
-            ``rounds - 1``. A coordinator that stops early (real-time guard) says so, so the last round run
-            gets the final solve (``final_max_iter``).
+            ``rounds - 1``, or the round after an update that met the early-stop test
+            (:attr:`~murkit.docking.setup.DmpcSettings.stop_gap`). A coordinator that stops early (real-time
+            guard) says so, so the last round run gets the final solve (``final_max_iter``).
         """
         t0, c0 = time.perf_counter(), time.process_time()
         st = self._require_sample()
-        last = st.round == self.settings.rounds - 1 if final is None else final
+        if final is None:
+            final = st.round == self.settings.rounds - 1 or st.converged
+        last = st.finished = final
         sol: LocalSolution = self.solver.solve(st.x_meas, self.stage_coefficients(), self._global, final=last)
         if sol.success:
             st.u_plan = sol.U
@@ -480,6 +425,7 @@ class DockingAgent:
         st = self._require_sample()
         plans: dict[str, tuple[np.ndarray, np.ndarray]] = {self.name: (st.X, st.theta)}
         gains: dict[str, float] = {}
+        fresh = 0
         for sender, msg in inbox.items():
             problem = self.message_problem(sender, msg, st.sample)
             if problem is not None:
@@ -490,9 +436,11 @@ class DockingAgent:
                 )
                 continue
             plans[sender] = (np.asarray(msg.X, dtype=float), np.asarray(msg.theta, dtype=float))
+            fresh += msg.sample == st.sample and msg.round == st.round - 1
             if self.stale_gain is not None:
                 gains[sender] = self.stale_gain((st.sample - msg.sample) * self.settings.dt)
         kappa, gamma = self.settings.kappa, self.settings.gamma
+        step = gap = 0.0  # the largest line-of-sight / clearance multiplier step and consensus gap
         for cone in self.cones:
             g = min(gains.get(cone.owner, 1.0), gains.get(cone.target, 1.0))
             if cone.owner not in plans or cone.target not in plans or g == 0.0:
@@ -505,8 +453,9 @@ class DockingAgent:
             if self._nesterov:
                 beta, cone.since_restart = self._momentum(new - point, new - cone.lam, cone.since_restart)
                 cone.lam_hat = np.maximum(0.0, new + beta * (new - cone.lam))
+            step = max(step, float(np.max(np.abs(new - cone.lam))))
             cone.lam = new
-        self._update_clearances(plans, kappa, gains)
+        step = max(step, self._update_clearances(plans, kappa, gains))
         for edge in self.edges:
             g = min(gains.get(edge.tail, 1.0), gains.get(edge.head, 1.0))
             if edge.tail not in plans or edge.head not in plans or not edge.active or g == 0.0:
@@ -516,20 +465,32 @@ class DockingAgent:
             other = edge.head if edge.tail == self.name else edge.tail
             if self.consensus_from_pose and edge.index in self._rebuild:
                 theta[other] = self._rebuild[edge.index].theta(plans[other][0], point)
-            gap = theta[edge.tail] - theta[edge.head]
-            new_mu = point + g * gamma * gap
+            diff = theta[edge.tail] - theta[edge.head]
+            gap = max(gap, float(np.max(np.abs(diff))))
+            new_mu = point + g * gamma * diff
             if self._nesterov:
                 beta, edge.since_restart = self._momentum(
                     new_mu - point, new_mu - edge.mu, edge.since_restart
                 )
                 edge.mu_hat = new_mu + beta * (new_mu - edge.mu)
             edge.mu = new_mu
+        tol = self.settings.stop_gap
+        st.converged = (
+            tol is not None
+            and fresh == len(self.neighbours)
+            and gap <= tol
+            and step <= self.settings.stop_step
+        )
         st.charge(t0, c0)
 
     def _update_clearances(
         self, plans: dict[str, tuple[np.ndarray, np.ndarray]], kappa: float, gains: dict[str, float]
-    ) -> None:
-        """Projected sub-gradient (or Nesterov) step of the clearance multipliers on the round's plans."""
+    ) -> float:
+        """Projected sub-gradient (or Nesterov) step of the clearance multipliers on the round's plans.
+
+        Returns the largest change of a multiplier (0 without clearances).
+        """
+        step = 0.0
         for clr in self.clearances:
             g = min(gains.get(clr.a, 1.0), gains.get(clr.b, 1.0))
             if clr.a not in plans or clr.b not in plans or g == 0.0:
@@ -541,7 +502,19 @@ class DockingAgent:
             if self._nesterov:
                 beta, clr.since_restart = self._momentum(new - point, new - clr.lam, clr.since_restart)
                 clr.lam_hat = np.maximum(0.0, new + beta * (new - clr.lam))
+            step = max(step, float(np.max(np.abs(new - clr.lam))))
             clr.lam = new
+        return step
+
+    @property
+    def sample_finished(self) -> bool:
+        """Whether this sample's final round has been solved (the cap, the coordinator's word or the early stop)."""
+        return self._sample is not None and self._sample.finished
+
+    @property
+    def negotiation_converged(self) -> bool:
+        """Whether the last multiplier update met the early-stop test (the next round is the final one)."""
+        return self._sample is not None and self._sample.converged
 
     def message_problem(self, sender: str, msg: AgentMessage, sample: int | None = None) -> str | None:
         """Why a neighbour's message cannot be used, or None when it can.
@@ -567,9 +540,13 @@ class DockingAgent:
 
     @staticmethod
     def _momentum(step: np.ndarray, change: np.ndarray, since: float) -> tuple[float, float]:
-        """Nesterov weight of one multiplier block and its updated restart counter."""
-        beta, counter = nesterov_weights(step[None], change[None], np.array([since]))
-        return float(beta[0]), float(counter[0])
+        """Nesterov weight of one multiplier block and its updated restart counter.
+
+        :func:`murkit.control.dual_decomposition.nesterov_weights` for one block, in scalars: the weight
+        ``s / (s + 3)``, restarted (``s = 0``) where the step opposes the momentum.
+        """
+        s = 0.0 if float(np.sum(step * change)) < 0.0 else since
+        return s / (s + 3.0), s + 1.0
 
     def end_sample(self) -> AgentStep:
         """Finish the sample: the input of the last successful round, else the fallback (never raises)."""

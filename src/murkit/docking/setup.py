@@ -248,6 +248,13 @@ compute per sample from 272 ms to 162 ms and its maximum from 289 ms to 185 ms (
 cores): the long final rounds are the samples in which many constraints change activity."""
 
 
+STOP_GAP: float | None = 1e-3
+"""Default consensus-gap bound of the negotiation's early stop, m and rad (:class:`DmpcSettings`)."""
+
+STOP_STEP = 0.3
+"""Default multiplier-step bound of the negotiation's early stop (:class:`DmpcSettings`)."""
+
+
 @dataclass(frozen=True, kw_only=True, slots=True)
 class DmpcSettings:
     """Tuning of the docking controllers (spec 05; Table P7).
@@ -302,6 +309,15 @@ class DmpcSettings:
         Real-time guard of the in-process coordinator, s per sample: no new negotiation round starts when the
         time used so far plus the slowest round of the sample would exceed it (measured by the
         coordinator's own clock; at least one round always runs). None: every round runs.
+    stop_gap : float or None
+        Early stop of a sample's negotiation (issue 17; decision 027): after a round in which every neighbour's
+        message of that round was used, the consensus gap ``max |θ_tail - θ_head|`` over the vehicle's active
+        edges is at most ``stop_gap`` (m and rad alike) and every line-of-sight and clearance multiplier moved
+        by at most ``stop_step``, the next round is the sample's final one. Both ends of a link compute the
+        same numbers from the same two plans, so they stop at the same round; ``rounds`` stays the cap.
+        None: every sample runs ``rounds`` rounds (the source's fixed count).
+    stop_step : float
+        The multiplier step bound of ``stop_gap``'s test (multiplier units: cost per metre).
     """
 
     dt: float = 0.05
@@ -320,6 +336,8 @@ class DmpcSettings:
     consensus: str = "closed-form"
     final_max_iter: int | None = DEFAULT_FINAL_MAX_ITER
     time_budget: float | None = None
+    stop_gap: float | None = STOP_GAP
+    stop_step: float = STOP_STEP
 
     def __post_init__(self) -> None:
         if not self.dt > 0.0 or self.horizon < 1 or self.rounds < 1:
@@ -336,6 +354,8 @@ class DmpcSettings:
             raise ValueError("time_budget must be positive (or None)")
         if not (self.kappa > 0.0 and self.gamma > 0.0):
             raise ValueError("kappa and gamma must be positive")
+        if (self.stop_gap is not None and not self.stop_gap >= 0.0) or not self.stop_step >= 0.0:
+            raise ValueError("stop_gap (or None) and stop_step must be non-negative")
         if self.cone_margin < 0.0:
             raise ValueError("cone_margin must be non-negative")
 

@@ -196,12 +196,13 @@ class DistributedDockingController:
         as the final one (``solve_round(final=True)``) and the negotiation stops after it; the agents apply
         its plan. A solver's own time limit is checked only between its iterations and overruns (spec
         08), so the guard does not rely on one. The agents' multiplier copies stay identical because every
-        agent runs the same rounds.
+        agent runs the same rounds. The negotiation also ends after the round that follows an update in which
+        every agent met the early-stop test (``controller.stop_gap``, decision 027).
 
     Attributes
     ----------
     truncated_samples : int
-        Samples in which the guard stopped the negotiation early.
+        Samples in which the guard stopped the negotiation early (not counting the early stop at convergence).
     """
 
     label = "distributed"
@@ -251,12 +252,15 @@ class DistributedDockingController:
         for name, agent in self.agents.items():
             agent.begin_sample(states[name], sample)
         budget = self.time_budget
+        converged = False
         for r in range(self.rounds):
             t0 = time.perf_counter()
             used = t0 - t_start
             if r > 0 and budget is not None and used + slowest > budget:
                 break
             last = r == self.rounds - 1 or (r > 0 and budget is not None and used + 2.0 * slowest > budget)
+            converged = r > 0 and all(agent.negotiation_converged for agent in self.agents.values())
+            last = last or converged
             outgoing = {name: agent.solve_round(final=last) for name, agent in self.agents.items()}
             t1 = time.perf_counter()
             inbox = self.transport.exchange(outgoing)
@@ -273,7 +277,7 @@ class DistributedDockingController:
             slowest = max(slowest, t3 - t0)
             if last:
                 break
-        if len(bits) < self.rounds:
+        if len(bits) < self.rounds and not converged:
             self.truncated_samples += 1
         steps: dict[str, AgentStep] = {name: agent.end_sample() for name, agent in self.agents.items()}
         return ControlOutput(

@@ -26,6 +26,8 @@ from murkit.control.discretisation import TABLEAUX
 from murkit.docking.setup import (
     DEFAULT_FINAL_MAX_ITER,
     DEFAULT_MAX_ITER,
+    STOP_GAP,
+    STOP_STEP,
     BlueRovPlantOptions,
     CameraSpec,
     CaptureSpec,
@@ -66,18 +68,22 @@ CONFIGURATIONS: dict[str, tuple[str, ...]] = {
         f"controller.solver.final_max_iter={DEFAULT_FINAL_MAX_ITER}",
         "controller.consensus=closed-form",
         "controller.multiplier_update=nesterov",
+        f"controller.stop_gap={STOP_GAP}",
+        f"controller.stop_step={STOP_STEP}",
     ),
     "ipopt": (
         "controller.solver.name=ipopt",
         "controller.solver.max_iter=200",
         "controller.solver.final_max_iter=",
         "controller.multiplier_update=subgradient",
+        "controller.stop_gap=",
     ),
     "source-faithful": (
         "controller.solver.name=ipopt-opti-faithful",
         "controller.solver.final_max_iter=",
         "controller.consensus=states",
         "controller.multiplier_update=subgradient",
+        "controller.stop_gap=",
     ),
 }
 """Named solver configurations of the docking controller as ``--set`` overrides (issue 17, item 4).
@@ -285,6 +291,8 @@ def _settings(c: ControllerFile) -> DmpcSettings:
         consensus=c.consensus,
         final_max_iter=final,
         time_budget=c.time_budget,
+        stop_gap=c.stop_gap,
+        stop_step=c.stop_step,
     )
 
 

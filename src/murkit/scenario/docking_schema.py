@@ -180,6 +180,8 @@ class ControllerFile(StrictModel):
     multiplier_update: Literal["subgradient", "nesterov"] = _DMPC["multiplier_update"]
     consensus: Literal["closed-form", "states"] = _DMPC["consensus"]
     time_budget: SampleTime | None = _DMPC["time_budget"]
+    stop_gap: Annotated[float, Field(ge=0.0, le=MAX_POSITION_M)] | None = _DMPC["stop_gap"]
+    stop_step: Annotated[float, Field(ge=0.0, le=MAX_PARAMETER)] = _DMPC["stop_step"]
     clearance: Annotated[float, Field(ge=0.0, le=MAX_POSITION_M)] = _SCENARIO["clearance"]
 
 

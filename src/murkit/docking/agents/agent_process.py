@@ -430,6 +430,8 @@ class AgentRuntime:
             agent.receive(inbox)
             t_update += time.perf_counter() - t2
             t_solve += t1 - t0
+            if agent.sample_finished:  # the cap or the early stop (both ends decide on the same plans)
+                break
         step = agent.end_sample()
         u = step.u
         holding = self._hold_pose is not None
