@@ -14,9 +14,12 @@ the capture (``simulation.stop_at_capture``) or after 800 samples; ``quick`` run
 * **Default** (:data:`FAST`, the real-time configuration ``murkit dock`` runs without overrides): the same
   scenario and the same L = 15 rounds; the local problem reduced in closed form, one SQP iteration per round
   as the direct QP step (HPIPM on the stage structure, :mod:`murkit.control.qp_step`), a converged final round
-  (``sqpmethod``), Nesterov's multiplier updates.
-* **Baseline** (:data:`BASELINE_COMMIT`, session 6): the same default configuration on the ``src`` of f2d05e6
-  (every round through ``sqpmethod``), run from a ``git archive`` in a subprocess between two runs of today's.
+  (``sqpmethod``), Nesterov's multiplier updates, and (session 7) the negotiation stopped after the round
+  that follows a converged update (consensus gap ≤ ``controller.stop_gap``, multiplier steps ≤
+  ``controller.stop_step``; decision 027), L = 15 the cap.
+* **Baseline** (:data:`BASELINE_COMMIT`, session 7): the default configuration of af3a54a (its own
+  ``CONFIGURATIONS["real-time"]``: every sample the fixed L = 15 rounds), run on a ``git archive`` of its
+  ``src`` in a subprocess between two runs of today's.
 
 Metric: the time each vehicle spends computing per sample, all L rounds included (its local solves and
 multiplier updates, :attr:`murkit.docking.dmpc.AgentStep.compute_cpu_time`), as CPU time of the
@@ -67,11 +70,13 @@ eliminated in closed form (the exact 6-state reduction of the local problem), on
 (real-time iteration: ``sqpmethod`` with HPIPM on the stage structure, expanded SX, one packed call per
 solve, primal–dual warm start from the previous round and the shifted previous sample), the final round's SQP
 converged (at most 4 iterations, usually 1) so the applied plan meets the hard constraints, Nesterov-accelerated
-multiplier updates with gradient restart; L = 15 rounds as Table P7."""
+multiplier updates with gradient restart; L = 15 rounds as Table P7 at most, fewer where the negotiation
+has converged (``controller.stop_gap`` / ``stop_step``, decision 027)."""
 
-BASELINE_COMMIT = "f2d05e6"
-"""The integration branch before session 6: its default ran every round through ``sqpmethod``. Measured from a
-``git archive`` of its ``src`` in a subprocess, between two runs of today's default (:func:`measure_at`)."""
+BASELINE_COMMIT = "af3a54a"
+"""The integration branch before session 7: its default ran the fixed L = 15 rounds in every sample. Measured
+from a ``git archive`` of its ``src`` in a subprocess, with its own real-time configuration, between two runs of
+today's default (:func:`measure_at`)."""
 
 QP_STEP_RATIO_TARGET = 0.9
 """Rounds by the direct QP step against ``sqpmethod``'s one iteration: at least 10 % less CPU per round
@@ -109,7 +114,8 @@ def measure(overrides: list[str], samples: int) -> dict[str, Any]:
     -------
     dict
         ``cpu`` / ``wall``: (n_vehicles x n_samples,) per-vehicle compute time per sample, s; ``docking_time``
-        (s or None); ``cone`` (rad); ``distance`` (m); ``samples``; ``failed`` solves; ``run_wall`` (s).
+        (s or None); ``cone`` (rad); ``distance`` (m); ``samples``; ``failed`` solves; ``run_wall`` (s);
+        ``load`` (the load average); ``rounds`` (mean negotiation rounds per sample).
     """
     from murkit.docking.run import run_docking
     from murkit.scenario.docking import load_docking_scenario
@@ -129,14 +135,17 @@ def measure(overrides: list[str], samples: int) -> dict[str, Any]:
         "failed": int(sum(np.sum(r.failed_solves[v]) for v in names)),
         "run_wall": time.perf_counter() - t0,
         "load": 0.5 * (load0 + os.getloadavg()[0]),
+        "rounds": float(np.mean(r.rounds_run)),
         "solve_times": {v: np.asarray(r.solve_times[v]) for v in names},
     }
 
 
-def measure_at(commit: str, overrides: list[str], samples: int) -> dict[str, Any]:
-    """:func:`measure` on the ``src`` of ``commit`` (``git archive`` into a temporary folder, a subprocess).
+def measure_at(commit: str, configuration: str, samples: int) -> dict[str, Any]:
+    """:func:`measure` on the ``src`` of ``commit`` (``git archive`` into a temporary folder, a subprocess), with
+    that commit's own ``CONFIGURATIONS[configuration]`` (an older schema may not know today's keys).
 
-    Returns the same keys except ``solve_times``; needs the repository's git history.
+    Returns the same keys except ``solve_times`` (and ``rounds`` where that commit's result lacks
+    ``rounds_run``); needs the repository's git history.
     """
     with tempfile.TemporaryDirectory() as tmp:
         archive = subprocess.run(
@@ -144,16 +153,17 @@ def measure_at(commit: str, overrides: list[str], samples: int) -> dict[str, Any
         ).stdout
         subprocess.run(["tar", "-x", "-C", tmp], input=archive, check=True)
         env = {**os.environ, "MURKIT_BENCH_SRC": str(Path(tmp) / "src")}
-        args = [sys.executable, str(Path(__file__).resolve()), "--measure-json", str(samples), *overrides]
+        args = [sys.executable, str(Path(__file__).resolve()), "--measure-json", str(samples), configuration]
         out = subprocess.run(args, env=env, check=True, capture_output=True, text=True, cwd=ROOT).stdout
     data = json.loads(out.strip().splitlines()[-1])
     data["cpu"], data["wall"] = np.asarray(data["cpu"]), np.asarray(data["wall"])
     return dict(data)
 
 
-def _measure_json(samples: int, overrides: list[str]) -> str:
-    """:func:`measure` as one JSON line (the subprocess of :func:`measure_at`)."""
-    r = measure(overrides, samples)
+def _measure_json(samples: int, configuration: str) -> str:
+    """:func:`measure` of ``CONFIGURATIONS[configuration]`` (of the ``src`` imported) as one JSON line (the
+    subprocess of :func:`measure_at`)."""
+    r = measure(list(CONFIGURATIONS[configuration]), samples)
     r.pop("solve_times")
     return json.dumps({k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()})
 
@@ -231,7 +241,7 @@ def rows(quick: bool) -> list[dict[str, Any]]:
     samples = QUICK_SAMPLES if quick else FULL_SAMPLES
     base = measure(FAITHFUL, samples)
     fast = measure(FAST, samples)
-    prev = measure_at(BASELINE_COMMIT, FAST, samples)
+    prev = measure_at(BASELINE_COMMIT, "real-time", samples)
     again = measure(FAST, samples)
     med_f, med_b = float(np.median(fast["cpu"])), float(np.median(base["cpu"]))
     p95_f, p95_b = float(np.percentile(fast["cpu"], 95)), float(np.percentile(base["cpu"], 95))
@@ -353,7 +363,10 @@ def _against_baseline(
                 "note": f"baseline: {BASELINE_COMMIT}'s default (git archive of its src, a subprocess) between two "
                 f"runs of today's, load {fast['load']:.1f} / {prev['load']:.1f} / {again['load']:.1f}; docking "
                 f"time {prev['docking_time']} / {fast['docking_time']} s, worst cone "
-                f"{math.degrees(prev['cone']):.5g} / {math.degrees(fast['cone']):.5g} deg (baseline / today)",
+                f"{math.degrees(prev['cone']):.5g} / {math.degrees(fast['cone']):.5g} deg, d_max excess "
+                f"{prev['distance']:.3g} / {fast['distance']:.3g} m, failed solves {prev['failed']} / "
+                f"{fast['failed']}, rounds per sample {prev.get('rounds', 15.0):.2f} / {fast['rounds']:.2f} "
+                "(baseline / today)",
             }
         )
     ratio, same, n_rounds = qp_step_ratio(QUICK_SAMPLES)
@@ -403,6 +416,6 @@ def _print(table: list[dict[str, Any]]) -> None:
 
 if __name__ == "__main__":
     if sys.argv[1:2] == ["--measure-json"]:
-        print(_measure_json(int(sys.argv[2]), sys.argv[3:]))
+        print(_measure_json(int(sys.argv[2]), sys.argv[3]))
     else:
         _print(rows("--quick" in sys.argv[1:]))

@@ -446,7 +446,8 @@ class DockingAgent:
             if cone.owner not in plans or cone.target not in plans or g == 0.0:
                 continue
             X_o, X_t = plans[cone.owner][0], plans[cone.target][0]
-            cone.heading = X_o[:, 2].copy()
+            if cone.owner != self.name:  # an own camera's heading is already this round's (solve_round)
+                cone.heading = X_o[:, 2].copy()
             residual = np.einsum("kij,kj->ki", cone.matrices(), X_t[1:, 0:2] - X_o[1:, 0:2])
             point = cone.lam_point
             new = np.maximum(0.0, point + g * kappa * residual)
