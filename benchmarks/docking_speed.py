@@ -218,12 +218,15 @@ def qp_step_ratio(samples: int, vehicle: str = "v1") -> tuple[float, float, int]
 
 
 def tail_profile(result: dict[str, Any]) -> str:
-    """Per vehicle: the final round's and the other rounds' solve time (wall, median / p99, ms) and the ratio
-    of their medians (the wall clock grows with the machine's load; the ratio within one run much less), as
+    """Per vehicle: the final round's and the other rounds' solve time (wall, median / p99, ms; the rounds a
+    sample ran, at most L) and the ratio of their medians (the wall clock grows with the machine's load; the ratio within one run much less), as
     text."""
     parts = []
     for v, st in result["solve_times"].items():
-        final, other = 1e3 * st[:, -1], 1e3 * st[:, :-1].ravel()
+        ran = np.isfinite(st)  # rounds not run (the early stop) are NaN
+        n = np.sum(ran, axis=1)
+        final = 1e3 * st[np.arange(st.shape[0]), n - 1]
+        other = 1e3 * st[ran & (np.arange(st.shape[1])[None, :] < (n - 1)[:, None])]
         parts.append(
             f"{v}: final round {np.median(final):.1f} / {np.percentile(final, 99):.1f} ms, other rounds "
             f"{np.median(other):.2f} / {np.percentile(other, 99):.2f} ms (wall, median / p99; final / other "
@@ -262,7 +265,8 @@ def rows(quick: bool) -> list[dict[str, Any]]:
             "target": f"<= {1e3 * MEDIAN_TARGET:.0f}",
             "threshold": ("<=", 1e3 * MEDIAN_TARGET),
             "met": med_f <= MEDIAN_TARGET,
-            "note": f"CPU time of each agent's 15 rounds (solves + multiplier updates); {scope}; {wall}",
+            "note": f"CPU time of each agent's rounds (at most 15; solves + multiplier updates); {fast['rounds']:.2f} "
+            f"rounds per sample; {scope}; {wall}",
         },
         {
             "metric": "docking P7 (R=0.01): p95 compute per vehicle and sample, ms",

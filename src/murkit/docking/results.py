@@ -110,7 +110,8 @@ def timing_summary(result: DockingResult) -> dict[str, Any]:
     over the rounds.
     """
     per_vehicle = np.stack([result.solve_times[v] for v in result.scenario.vehicle_names()], axis=0)
-    parallel = np.nansum(np.nanmax(per_vehicle, axis=0), axis=1) if per_vehicle.size else np.zeros(0)
+    # fmax: the slowest vehicle of a round, NaN (not a warning) for a round no vehicle ran (the early stop)
+    parallel = np.nansum(np.fmax.reduce(per_vehicle, axis=0), axis=1) if per_vehicle.size else np.zeros(0)
     per_vehicle_sample = np.nansum(per_vehicle, axis=2).ravel() if per_vehicle.size else np.zeros(0)
     names = result.scenario.vehicle_names()
     empty = np.zeros(0)
