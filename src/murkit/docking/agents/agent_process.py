@@ -24,6 +24,7 @@ costs one timeout, not one per round.
 from __future__ import annotations
 
 import heapq
+import math
 import os
 import pickle
 import queue
@@ -447,9 +448,10 @@ class AgentRuntime:
             "fallback": step.fallback.value,
             "X": np.asarray(step.X, dtype=float).tolist(),
             "theta": np.asarray(step.theta, dtype=float).tolist(),
-            "solve_times": [float(v) for v in step.solve_times],
-            "successes": [bool(v) for v in step.successes],
-            "iterations": [int(v) for v in step.iterations],
+            # per round, padded to L after an early stop: not run is NaN time, no failure, 0 iterations
+            "solve_times": _padded([float(v) for v in step.solve_times], self.rounds, math.nan),
+            "successes": _padded([bool(v) for v in step.successes], self.rounds, True),
+            "iterations": _padded([int(v) for v in step.iterations], self.rounds, 0),
             "multipliers": multiplier_summary({self.name: agent}),
             "rounds_complete": complete,
             "holding": holding,
@@ -466,6 +468,11 @@ class AgentRuntime:
             "t_update": t_update,
             "t_sample": time.perf_counter() - t_start,
         }
+
+
+def _padded(values: list[Any], n: int, fill: Any) -> list[Any]:
+    """``values`` followed by ``fill`` up to ``n`` entries (a report's per-round lists after an early stop)."""
+    return values + [fill] * (n - len(values))
 
 
 def _raise_shutdown(signum: int, frame: FrameType | None) -> None:
