@@ -30,7 +30,11 @@ def test_default_rounds_are_qp_steps_and_the_applied_plan_is_sqpmethods() -> Non
     the next measurement: the default solves its rounds by the direct QP step, the reference by ``sqpmethod``
     (``min_step_size`` 1e-10, CasADi's default, given so that the rule keeps it there); both final rounds end at
     the same plan (CONVERGED_U_TOL, CONVERGED_X_TOL)."""
-    base = ["controller.weights.R=[0.01, 0.01, 0.01]", "controller.rounds=6"]
+    base = [
+        "controller.weights.R=[0.01, 0.01, 0.01]",
+        "controller.rounds=6",
+        "controller.solver.round_qp=exact",
+    ]
     direct = DockingAgent(load_docking_scenario(P7, base), "v1")
     sqp = DockingAgent(
         load_docking_scenario(P7, [*base, "controller.solver.options.min_step_size=1e-10"]), "v1"

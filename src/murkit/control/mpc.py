@@ -16,7 +16,6 @@ solve fails: the last successful plan shifted, then zero.
 
 from __future__ import annotations
 
-import enum
 import math
 import time
 from collections.abc import Callable, Mapping
@@ -27,6 +26,9 @@ import casadi as ca
 import numpy as np
 
 from murkit.control.buffered_call import BufferedCall as _BufferedCall
+from murkit.control.condensed_step import CondensedStep
+from murkit.control.fallback import Fallback as Fallback
+from murkit.control.fallback import PlanFallback as PlanFallback
 from murkit.control.qp_step import QpStep, qp_step_function
 
 SymbolicStageCost = Callable[[Any, Any, Any, Any], Any]
@@ -151,45 +153,6 @@ class MpcSolution:
     solve_time: float
 
 
-class Fallback(enum.Enum):
-    """Which input a controller applied."""
-
-    NONE = "none"
-    """The input of a successful solve."""
-    SHIFTED = "shifted"
-    """The next input of the last successful plan (the plan shifted by the samples since)."""
-    ZERO = "zero"
-    """Zero input: no successful plan left."""
-
-
-class PlanFallback:
-    """Inputs after failed solves: the last successful plan shifted, then zero (issue 5, "Robustness").
-
-    Parameters
-    ----------
-    nu : int
-        Input size.
-    """
-
-    def __init__(self, nu: int) -> None:
-        self._nu = nu
-        self._plan: np.ndarray | None = None
-        self._age = 0
-
-    def accept(self, u_plan: np.ndarray) -> np.ndarray:
-        """Store a successful plan ``(N, nu)`` made at this sample and return its first input."""
-        self._plan = np.array(u_plan, dtype=float)
-        self._age = 0
-        return np.array(self._plan[0])
-
-    def next(self) -> tuple[np.ndarray, Fallback]:
-        """Input for a sample without a successful solve, and which fallback it is."""
-        self._age += 1
-        if self._plan is not None and self._age < self._plan.shape[0]:
-            return np.array(self._plan[self._age]), Fallback.SHIFTED
-        return np.zeros(self._nu), Fallback.ZERO
-
-
 @dataclass(kw_only=True, slots=True)
 class _Layout:
     """Index bookkeeping of the stage-wise decision vector and constraint vector."""
@@ -229,6 +192,10 @@ class MPC:
         (its ``qpsol`` and ``qpsol_options``, exact Hessian) built and solved directly
         (:func:`~murkit.control.qp_step.qp_step_function`), not through ``sqpmethod``: the real-time iteration
         without the line search and the second Jacobian.
+    gauss_newton : ((nx,), (nu,)) arrays, optional
+        With ``qp_step``: the step's Hessian is the constant diagonal ``(h_x, h_u)`` on every stage instead of
+        the exact one, the QP condensed over the inputs and solved by DAQP
+        (:class:`~murkit.control.condensed_step.CondensedStep`; the whole initial state fixed).
 
     Notes
     -----
@@ -248,6 +215,7 @@ class MPC:
         accept_iteration_limit: bool = False,
         refine_options: Mapping[str, Any] | None = None,
         qp_step: bool = False,
+        gauss_newton: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
         self.ocp = ocp
         self.warm_start = warm_start
@@ -272,8 +240,26 @@ class MPC:
         self._x_index = np.array(self._layout.x_idx)
         self._u_index = np.array(self._layout.u_idx)
         self._shift_w, self._shift_g = self._shift_maps()
-        self._packed: _BufferedCall | QpStep
-        if qp_step:
+        self._packed: _BufferedCall | QpStep | CondensedStep
+        lay = self._layout
+        if qp_step and gauss_newton is not None:
+            if len(ocp.fixed) != ocp.nx:
+                raise ValueError(
+                    "gauss_newton needs the whole initial state fixed (it condenses the states out)"
+                )
+            hx, hu = gauss_newton
+            self._packed = CondensedStep(
+                nlp,
+                self._bounds,
+                x_idx=lay.x_idx,
+                u_idx=lay.u_idx,
+                g_dyn=lay.g_dyn,
+                g_path=lay.g_path[1:],
+                hess_x=hx,
+                hess_u=hu,
+                name=f"{ocp.name}_gn",
+            )
+        elif qp_step:
             opts = self._sqp_options(dict(solver_options or {}))
             qp = str(opts.get("qpsol", "qpoases"))
             step = qp_step_function(

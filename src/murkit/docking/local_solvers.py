@@ -378,7 +378,9 @@ def _states_problem(
     )
 
 
-def make_mpc(ocp: OcpDefinition, settings: DmpcSettings) -> MPC:
+def make_mpc(
+    ocp: OcpDefinition, settings: DmpcSettings, gauss_newton: tuple[np.ndarray, np.ndarray] | None = None
+) -> MPC:
     """Build a stage-wise solver of an optimal-control problem with a scenario's solver settings.
 
     ``"ipopt"`` and ``"fatrop"`` pass ``solver_options`` as the plugin's sub-options; ``"sqp"`` runs
@@ -386,7 +388,9 @@ def make_mpc(ocp: OcpDefinition, settings: DmpcSettings) -> MPC:
     iterate at its iteration limit (real-time iteration; with ``max_iter`` 1 as the direct QP step, see
     :data:`QP_STEP_OPTIONS`) and converges the final round with
     ``final_max_iter`` iterations when given (to the stationarity :data:`FINAL_TOL_DU` unless ``solver_options``
-    sets ``tol_du``); ``"ipopt-opti-faithful"`` (meaningful only for the agents, see
+    sets ``tol_du``), the direct QP steps with the Gauss–Newton Hessian ``gauss_newton`` (condensed, DAQP:
+    :class:`~murkit.control.condensed_step.CondensedStep`) where ``settings.round_qp`` says so and it is given;
+    ``"ipopt-opti-faithful"`` (meaningful only for the agents, see
     :class:`~murkit.docking.opti_faithful.OptiFaithfulSolver`) maps to IPOPT with its defaults, not expanded, not warm-started.
     """
     name = settings.solver
@@ -401,6 +405,7 @@ def make_mpc(ocp: OcpDefinition, settings: DmpcSettings) -> MPC:
             **user.get("qpsol_options", {}),
         }
         final = settings.final_max_iter
+        qp_step = opts.get("max_iter") == 1 and qp == "hpipm" and set(user) <= QP_STEP_OPTIONS
         return MPC(
             ocp,
             solver="sqpmethod",
@@ -411,7 +416,8 @@ def make_mpc(ocp: OcpDefinition, settings: DmpcSettings) -> MPC:
             refine_options=None
             if final is None
             else {"max_iter": final, "tol_du": user.get("tol_du", FINAL_TOL_DU)},
-            qp_step=opts.get("max_iter") == 1 and qp == "hpipm" and set(user) <= QP_STEP_OPTIONS,
+            qp_step=qp_step,
+            gauss_newton=gauss_newton if qp_step and settings.round_qp == "gauss-newton" else None,
         )
     return MPC(
         ocp,
@@ -469,7 +475,10 @@ class StageWiseSolver:
             self.consensus = "states"
         ocp, self.local = build_local_problem(scenario, vehicle, consensus=self.consensus)
         self.slots = consensus_slots(scenario, vehicle.name)
-        self.mpc = make_mpc(ocp, settings)
+        gauss_newton = None
+        if self.consensus == "closed-form":  # the cost's least-squares part: ν'Wν and u'Ru (θ eliminated)
+            gauss_newton = (np.r_[0.0, 0.0, 0.0, 2.0 * np.asarray(vehicle.W)], 2.0 * np.asarray(vehicle.R))
+        self.mpc = make_mpc(ocp, settings, gauss_newton)
         self._half_inv_P = 0.5 / np.where(np.asarray(vehicle.P) > 0.0, vehicle.P, 1.0)
         self._coeffs = np.zeros((self.horizon + 1, stage_param_size(len(self.slots))))
 

@@ -254,6 +254,9 @@ STOP_GAP: float | None = 1e-3
 STOP_STEP = 0.3
 """Default multiplier-step bound of the negotiation's early stop (:class:`DmpcSettings`)."""
 
+ROUND_QPS = ("exact", "gauss-newton")
+"""The QPs of the real-time rounds (:class:`DmpcSettings` ``round_qp``)."""
+
 
 @dataclass(frozen=True, kw_only=True, slots=True)
 class DmpcSettings:
@@ -318,6 +321,11 @@ class DmpcSettings:
         None: every sample runs ``rounds`` rounds (the source's fixed count).
     stop_step : float
         The multiplier step bound of ``stop_gap``'s test (multiplier units: cost per metre).
+    round_qp : str
+        One of :data:`ROUND_QPS`, the QP of the rounds solved as direct QP steps (``"sqp"`` with ``max_iter``
+        1): ``"exact"`` (the exact Hessian of the Lagrangian, HPIPM on the stage structure) or
+        ``"gauss-newton"`` (the cost's constant Hessian, condensed over the inputs, DAQP; closed-form
+        consensus only, else exact). The final round is ``sqpmethod``'s either way (decision 027).
     """
 
     dt: float = 0.05
@@ -338,6 +346,7 @@ class DmpcSettings:
     time_budget: float | None = None
     stop_gap: float | None = STOP_GAP
     stop_step: float = STOP_STEP
+    round_qp: str = "gauss-newton"
 
     def __post_init__(self) -> None:
         if not self.dt > 0.0 or self.horizon < 1 or self.rounds < 1:
@@ -354,6 +363,8 @@ class DmpcSettings:
             raise ValueError("time_budget must be positive (or None)")
         if not (self.kappa > 0.0 and self.gamma > 0.0):
             raise ValueError("kappa and gamma must be positive")
+        if self.round_qp not in ROUND_QPS:
+            raise ValueError(f"round_qp must be one of {ROUND_QPS}")
         if (self.stop_gap is not None and not self.stop_gap >= 0.0) or not self.stop_step >= 0.0:
             raise ValueError("stop_gap (or None) and stop_step must be non-negative")
         if self.cone_margin < 0.0:

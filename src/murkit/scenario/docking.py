@@ -70,6 +70,7 @@ CONFIGURATIONS: dict[str, tuple[str, ...]] = {
         "controller.multiplier_update=nesterov",
         f"controller.stop_gap={STOP_GAP}",
         f"controller.stop_step={STOP_STEP}",
+        "controller.solver.round_qp=gauss-newton",
     ),
     "ipopt": (
         "controller.solver.name=ipopt",
@@ -89,7 +90,8 @@ CONFIGURATIONS: dict[str, tuple[str, ...]] = {
 """Named solver configurations of the docking controller as ``--set`` overrides (issue 17, item 4).
 
 ``real-time`` is the default (what a file without these keys gets): θ in closed form, one SQP iteration per
-round, the final round converged, Nesterov's multiplier updates. ``ipopt`` is the former default: IPOPT on the
+round (its QP with the Gauss–Newton Hessian, condensed, DAQP), the final round converged, Nesterov's multiplier
+updates, the negotiation stopped once converged (decision 027). ``ipopt`` is the former default: IPOPT on the
 stage-wise problem, expanded, warm-started, to convergence every round, sub-gradient updates. ``source-faithful``
 is the source's: CasADi Opti, IPOPT defaults, θ as decision variables, sub-gradient updates (issue 7's
 baseline). ``murkit dock FILE --set ...`` takes them one by one; :func:`load_docking_scenario` takes the tuple as
@@ -293,6 +295,7 @@ def _settings(c: ControllerFile) -> DmpcSettings:
         time_budget=c.time_budget,
         stop_gap=c.stop_gap,
         stop_step=c.stop_step,
+        round_qp=c.solver.round_qp,
     )
 
 

@@ -161,6 +161,7 @@ class SolverFile(StrictModel):
     warm_start: bool = _DMPC["warm_start"]
     max_iter: Annotated[int, Field(ge=1, le=MAX_COUNT)] = _DMPC["solver_options"]["max_iter"]
     final_max_iter: Annotated[int, Field(ge=1, le=MAX_COUNT)] | None = None
+    round_qp: Literal["exact", "gauss-newton"] = _DMPC["round_qp"]
     options: dict[str, Any] = Field(default_factory=dict)
 
 

@@ -1,0 +1,49 @@
+"""The default configuration's rounds as Gauss–Newton condensed steps (issue 17, item 4; decision 027).
+
+Reference: the same agent on ``sqpmethod`` (one exact-Hessian SQP iteration per round, its line search). The
+rounds' iterates differ (the Gauss–Newton Hessian drops the curvature of the dynamics and the constraints), but
+the final round (``sqpmethod`` in both) converges both to the same minimiser of the local problem, so the applied
+inputs and the final plans must agree to the SQP method's tolerances, those of ``test_round_qp_step.py``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from test_round_qp_step import CONVERGED_U_TOL, CONVERGED_X_TOL
+
+from murkit.control.condensed_step import CondensedStep
+from murkit.docking.dmpc import DockingAgent
+from murkit.scenario.docking import load_docking_scenario
+
+P7 = "examples/docking-p7.yaml"
+
+
+def test_default_rounds_are_gauss_newton_steps_and_the_applied_plan_is_sqpmethods() -> None:
+    """v1 of P7 (R = 0.01, so the O_A cone and d_max rows are in its QP) alone under a fixed consensus pull,
+    5 samples of 6 rounds, the plan's next state as the next measurement: the default's rounds are condensed
+    Gauss–Newton steps, the reference's ``sqpmethod`` iterations; both final rounds end at the same plan."""
+    base = ["controller.weights.R=[0.01, 0.01, 0.01]", "controller.rounds=6"]
+    gn = DockingAgent(load_docking_scenario(P7, base), "v1")
+    sqp = DockingAgent(
+        load_docking_scenario(P7, [*base, "controller.solver.options.min_step_size=1e-10"]), "v1"
+    )
+    assert gn.mpc is not None and isinstance(gn.mpc._packed, CondensedStep)
+    assert gn.mpc._packed.n_path == 3  # the O_A cone (2 rows) and d_max (1) at every stage
+    x = np.array(gn.vehicle.x0, dtype=float)
+    for agent in (gn, sqp):
+        agent.edges[0].mu[:] = np.array([200.0, 60.0, 0.0])
+    moved = 0.0
+    for sample in range(5):
+        steps = []
+        for agent in (gn, sqp):
+            agent.begin_sample(x, sample)
+            for _ in range(6):
+                agent.solve_round()
+            steps.append(agent.end_sample())
+        a, b = steps
+        assert bool(np.all(a.successes)) and bool(np.all(b.successes))
+        np.testing.assert_allclose(a.u, b.u, atol=CONVERGED_U_TOL)
+        np.testing.assert_allclose(a.X, b.X, atol=CONVERGED_X_TOL)
+        moved = max(moved, float(np.max(np.abs(a.u))))
+        x = np.array(a.X[1])
+    assert moved > 1.0  # the pull drives the vehicle (N): the inputs compared are not all zero
