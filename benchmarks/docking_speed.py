@@ -13,7 +13,9 @@ the capture (``simulation.stop_at_capture``) or after 800 samples; ``quick`` run
   projected sub-gradient updates, L = 15.
 * **Default** (:data:`FAST`, the real-time configuration ``murkit dock`` runs without overrides): the same
   scenario and the same L = 15 rounds; the local problem reduced in closed form, one SQP iteration per round
-  as the direct QP step (HPIPM on the stage structure, :mod:`murkit.control.qp_step`), a converged final round
+  as the direct QP step (session 7: its QP with the Gauss–Newton Hessian, the states condensed out, DAQP warm-
+  started, :mod:`murkit.control.condensed_step`; ``round_qp: exact`` keeps HPIPM on the exact Hessian,
+  :mod:`murkit.control.qp_step`), a converged final round
   (``sqpmethod``), Nesterov's multiplier updates, and (session 7) the negotiation stopped after the round
   that follows a converged update (consensus gap ≤ ``controller.stop_gap``, multiplier steps ≤
   ``controller.stop_step``; decision 027), L = 15 the cap.
@@ -168,10 +170,13 @@ def _measure_json(samples: int, configuration: str) -> str:
     return json.dumps({k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()})
 
 
-def qp_step_ratio(samples: int, vehicle: str = "v1") -> tuple[float, float, int]:
+def qp_step_ratio(samples: int, vehicle: str = "v1", round_qp: str = "exact") -> tuple[float, float, int]:
     """CPU of a round by the direct QP step over the same round by ``sqpmethod`` (one iteration), per round.
 
-    The default runs ``samples`` samples while ``vehicle``'s rounds (not the final ones) are recorded; each is
+    ``round_qp``: the direct step's QP, ``"exact"`` (HPIPM on the exact Hessian, session 6) or
+    ``"gauss-newton"`` (condensed, DAQP; the default since session 7, whose steps differ from ``sqpmethod``'s
+    by design). The default with it runs ``samples`` samples while ``vehicle``'s rounds (not the final ones)
+    are recorded; each is
     replayed from the same warm start through both, in alternating order, in one process. Returns the median
     ratio, the share of rounds whose plans agree to 1e-9 (the others: ``sqpmethod``'s line search shortened
     the step, or it took none), and the rounds compared.
@@ -181,7 +186,9 @@ def qp_step_ratio(samples: int, vehicle: str = "v1") -> tuple[float, float, int]
     from murkit.docking.run import run_docking
     from murkit.scenario.docking import load_docking_scenario
 
-    sc = load_docking_scenario(SCENARIO, [*COMMON, f"simulation.samples={samples}", *FAST])
+    sc = load_docking_scenario(
+        SCENARIO, [*COMMON, f"simulation.samples={samples}", *FAST, f"controller.solver.round_qp={round_qp}"]
+    )
     recorded: list[tuple[Any, ...]] = []
     solve = mpc_module.MPC.solve
 
@@ -197,7 +204,7 @@ def qp_step_ratio(samples: int, vehicle: str = "v1") -> tuple[float, float, int]
         mpc_module.MPC.solve = solve  # type: ignore[method-assign]
     sqp_sc = load_docking_scenario(
         SCENARIO, [*COMMON, *FAST, "controller.solver.options.min_step_size=1e-10"]
-    )  # an option outside QP_STEP_OPTIONS (CasADi's default value) keeps the rounds on sqpmethod
+    )  # sqpmethod whatever round_qp says  # an option outside QP_STEP_OPTIONS (CasADi's default value) keeps the rounds on sqpmethod
     mpcs = [
         StageWiseSolver(sc, sc.vehicle(vehicle)).mpc,
         StageWiseSolver(sqp_sc, sqp_sc.vehicle(vehicle)).mpc,
@@ -373,21 +380,26 @@ def _against_baseline(
                 "(baseline / today)",
             }
         )
-    ratio, same, n_rounds = qp_step_ratio(QUICK_SAMPLES)
-    out.append(
-        {
-            "metric": "docking P7 (R=0.01): CPU per round, direct QP step / sqpmethod's one iteration",
-            "value": ratio,
-            "baseline": 1.0,
-            "ratio": ratio,
-            "target": f"<= {QP_STEP_RATIO_TARGET}",
-            "threshold": ("<=", QP_STEP_RATIO_TARGET),
-            "met": ratio <= QP_STEP_RATIO_TARGET,
-            "note": f"median over {n_rounds} recorded rounds of v1 (first {QUICK_SAMPLES} samples), each solved by "
-            f"both from the same warm start, interleaved; plans equal to 1e-9 in {100 * same:.1f} % of them",
-        }
-    )
+    for round_qp in ("exact", "gauss-newton"):
+        out.append(_round_ratio_row(round_qp))
     return out
+
+
+def _round_ratio_row(round_qp: str) -> dict[str, Any]:
+    """The row of :func:`qp_step_ratio` for one ``round_qp``."""
+    ratio, same, n_rounds = qp_step_ratio(QUICK_SAMPLES, round_qp=round_qp)
+    return {
+        "metric": f"docking P7 (R=0.01): CPU per round, direct QP step ({round_qp}) / sqpmethod's one iteration",
+        "value": ratio,
+        "baseline": 1.0,
+        "ratio": ratio,
+        "target": f"<= {QP_STEP_RATIO_TARGET}",
+        "threshold": ("<=", QP_STEP_RATIO_TARGET),
+        "met": ratio <= QP_STEP_RATIO_TARGET,
+        "note": f"median over {n_rounds} recorded rounds of v1 (first {QUICK_SAMPLES} samples), each solved by "
+        f"both from the same warm start, interleaved; plans equal to 1e-9 in {100 * same:.1f} % of them"
+        + (" (the Gauss-Newton steps differ from sqpmethod's by design)" if round_qp != "exact" else ""),
+    }
 
 
 def run(quick: bool) -> list[Any]:

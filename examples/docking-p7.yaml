@@ -6,8 +6,8 @@
 #   murkit dock examples/docking-p7.yaml --out results/p7
 #     Table P7 as given (R = 10): the vehicles creep, 5.83 m -> 5.40 m in 40 s, and do NOT dock. The input
 #     weight, not a bug: over the 1.5 s horizon the receding-horizon gain is 0.06 N/m, a 513 s time constant
-#     (docs/theory/docking.md, "Why Table P7's R = 10 does not dock"). About 26 s on one core of a shared
-#     2-core machine at load 3 (measured, 22 s CPU); longer on a busy machine.
+#     (docs/theory/docking.md, "Why Table P7's R = 10 does not dock"). About 16 s on one core of a shared
+#     2-core machine at load 2 (measured, 13 s CPU); longer on a busy machine.
 #   murkit dock examples/docking-p7.yaml --out results/p7-docks --set "controller.weights.R=[0.01, 0.01, 0.01]"
 #     The behaviour the source describes: full thrust, cones and d_max active, docked at about t = 21 s.
 #   Add the source's own solver configuration (below) to reproduce its timing: about 1.1 s per sample, so
@@ -52,8 +52,9 @@ controller:
   discretisation: rk4
   cone_margin_deg: 0  # safety margin inside the field of view (the source used none)
   # The real-time configuration (the default): one SQP iteration per round on the closed-form local problem,
-  # the final round converged (final_max_iter 4), Nesterov's multiplier updates, and the rounds stopped early
-  # once the negotiation has converged (stop_gap 0.001, stop_step 0.3; rounds stays the cap). The source's own
+  # the final round converged (final_max_iter 4), Nesterov's multiplier updates, the rounds' QPs Gauss-Newton,
+  # condensed, by DAQP (solver.round_qp), and the rounds stopped early once the negotiation has converged
+  # (stop_gap 0.001, stop_step 0.3; rounds stays the cap). The source's own
   # configuration, for reproduction:
   #   --set controller.solver.name=ipopt-opti-faithful --set controller.consensus=states
   #   --set controller.multiplier_update=subgradient --set controller.stop_gap=
