@@ -13,10 +13,15 @@ the capture (``simulation.stop_at_capture``) or after 800 samples; ``quick`` run
   projected sub-gradient updates, L = 15.
 * **Default** (:data:`FAST`, the real-time configuration ``murkit dock`` runs without overrides): the same
   scenario and the same L = 15 rounds; the local problem reduced in closed form, one SQP iteration per round
-  as the direct QP step (HPIPM on the stage structure, :mod:`murkit.control.qp_step`), a converged final round
-  (``sqpmethod``), Nesterov's multiplier updates.
-* **Baseline** (:data:`BASELINE_COMMIT`, session 6): the same default configuration on the ``src`` of f2d05e6
-  (every round through ``sqpmethod``), run from a ``git archive`` in a subprocess between two runs of today's.
+  as the direct QP step (session 7: its QP with the Gauss–Newton Hessian, the states condensed out, DAQP warm-
+  started, :mod:`murkit.control.condensed_step`; ``round_qp: exact`` keeps HPIPM on the exact Hessian,
+  :mod:`murkit.control.qp_step`), a converged final round
+  (``sqpmethod``), Nesterov's multiplier updates, and (session 7) the negotiation stopped after the round
+  that follows a converged update (consensus gap ≤ ``controller.stop_gap``, multiplier steps ≤
+  ``controller.stop_step``; decision 027), L = 15 the cap.
+* **Baseline** (:data:`BASELINE_COMMIT`, session 7): the default configuration of af3a54a (its own
+  ``CONFIGURATIONS["real-time"]``: every sample the fixed L = 15 rounds), run on a ``git archive`` of its
+  ``src`` in a subprocess between two runs of today's.
 
 Metric: the time each vehicle spends computing per sample, all L rounds included (its local solves and
 multiplier updates, :attr:`murkit.docking.dmpc.AgentStep.compute_cpu_time`), as CPU time of the
@@ -67,11 +72,13 @@ eliminated in closed form (the exact 6-state reduction of the local problem), on
 (real-time iteration: ``sqpmethod`` with HPIPM on the stage structure, expanded SX, one packed call per
 solve, primal–dual warm start from the previous round and the shifted previous sample), the final round's SQP
 converged (at most 4 iterations, usually 1) so the applied plan meets the hard constraints, Nesterov-accelerated
-multiplier updates with gradient restart; L = 15 rounds as Table P7."""
+multiplier updates with gradient restart; L = 15 rounds as Table P7 at most, fewer where the negotiation
+has converged (``controller.stop_gap`` / ``stop_step``, decision 027)."""
 
-BASELINE_COMMIT = "f2d05e6"
-"""The integration branch before session 6: its default ran every round through ``sqpmethod``. Measured from a
-``git archive`` of its ``src`` in a subprocess, between two runs of today's default (:func:`measure_at`)."""
+BASELINE_COMMIT = "af3a54a"
+"""The integration branch before session 7: its default ran the fixed L = 15 rounds in every sample. Measured
+from a ``git archive`` of its ``src`` in a subprocess, with its own real-time configuration, between two runs of
+today's default (:func:`measure_at`)."""
 
 QP_STEP_RATIO_TARGET = 0.9
 """Rounds by the direct QP step against ``sqpmethod``'s one iteration: at least 10 % less CPU per round
@@ -109,7 +116,8 @@ def measure(overrides: list[str], samples: int) -> dict[str, Any]:
     -------
     dict
         ``cpu`` / ``wall``: (n_vehicles x n_samples,) per-vehicle compute time per sample, s; ``docking_time``
-        (s or None); ``cone`` (rad); ``distance`` (m); ``samples``; ``failed`` solves; ``run_wall`` (s).
+        (s or None); ``cone`` (rad); ``distance`` (m); ``samples``; ``failed`` solves; ``run_wall`` (s);
+        ``load`` (the load average); ``rounds`` (mean negotiation rounds per sample).
     """
     from murkit.docking.run import run_docking
     from murkit.scenario.docking import load_docking_scenario
@@ -129,14 +137,17 @@ def measure(overrides: list[str], samples: int) -> dict[str, Any]:
         "failed": int(sum(np.sum(r.failed_solves[v]) for v in names)),
         "run_wall": time.perf_counter() - t0,
         "load": 0.5 * (load0 + os.getloadavg()[0]),
+        "rounds": float(np.mean(r.rounds_run)),
         "solve_times": {v: np.asarray(r.solve_times[v]) for v in names},
     }
 
 
-def measure_at(commit: str, overrides: list[str], samples: int) -> dict[str, Any]:
-    """:func:`measure` on the ``src`` of ``commit`` (``git archive`` into a temporary folder, a subprocess).
+def measure_at(commit: str, configuration: str, samples: int) -> dict[str, Any]:
+    """:func:`measure` on the ``src`` of ``commit`` (``git archive`` into a temporary folder, a subprocess), with
+    that commit's own ``CONFIGURATIONS[configuration]`` (an older schema may not know today's keys).
 
-    Returns the same keys except ``solve_times``; needs the repository's git history.
+    Returns the same keys except ``solve_times`` (and ``rounds`` where that commit's result lacks
+    ``rounds_run``); needs the repository's git history.
     """
     with tempfile.TemporaryDirectory() as tmp:
         archive = subprocess.run(
@@ -144,24 +155,28 @@ def measure_at(commit: str, overrides: list[str], samples: int) -> dict[str, Any
         ).stdout
         subprocess.run(["tar", "-x", "-C", tmp], input=archive, check=True)
         env = {**os.environ, "MURKIT_BENCH_SRC": str(Path(tmp) / "src")}
-        args = [sys.executable, str(Path(__file__).resolve()), "--measure-json", str(samples), *overrides]
+        args = [sys.executable, str(Path(__file__).resolve()), "--measure-json", str(samples), configuration]
         out = subprocess.run(args, env=env, check=True, capture_output=True, text=True, cwd=ROOT).stdout
     data = json.loads(out.strip().splitlines()[-1])
     data["cpu"], data["wall"] = np.asarray(data["cpu"]), np.asarray(data["wall"])
     return dict(data)
 
 
-def _measure_json(samples: int, overrides: list[str]) -> str:
-    """:func:`measure` as one JSON line (the subprocess of :func:`measure_at`)."""
-    r = measure(overrides, samples)
+def _measure_json(samples: int, configuration: str) -> str:
+    """:func:`measure` of ``CONFIGURATIONS[configuration]`` (of the ``src`` imported) as one JSON line (the
+    subprocess of :func:`measure_at`)."""
+    r = measure(list(CONFIGURATIONS[configuration]), samples)
     r.pop("solve_times")
     return json.dumps({k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()})
 
 
-def qp_step_ratio(samples: int, vehicle: str = "v1") -> tuple[float, float, int]:
+def qp_step_ratio(samples: int, vehicle: str = "v1", round_qp: str = "exact") -> tuple[float, float, int]:
     """CPU of a round by the direct QP step over the same round by ``sqpmethod`` (one iteration), per round.
 
-    The default runs ``samples`` samples while ``vehicle``'s rounds (not the final ones) are recorded; each is
+    ``round_qp``: the direct step's QP, ``"exact"`` (HPIPM on the exact Hessian, session 6) or
+    ``"gauss-newton"`` (condensed, DAQP; the default since session 7, whose steps differ from ``sqpmethod``'s
+    by design). The default with it runs ``samples`` samples while ``vehicle``'s rounds (not the final ones)
+    are recorded; each is
     replayed from the same warm start through both, in alternating order, in one process. Returns the median
     ratio, the share of rounds whose plans agree to 1e-9 (the others: ``sqpmethod``'s line search shortened
     the step, or it took none), and the rounds compared.
@@ -171,7 +186,9 @@ def qp_step_ratio(samples: int, vehicle: str = "v1") -> tuple[float, float, int]
     from murkit.docking.run import run_docking
     from murkit.scenario.docking import load_docking_scenario
 
-    sc = load_docking_scenario(SCENARIO, [*COMMON, f"simulation.samples={samples}", *FAST])
+    sc = load_docking_scenario(
+        SCENARIO, [*COMMON, f"simulation.samples={samples}", *FAST, f"controller.solver.round_qp={round_qp}"]
+    )
     recorded: list[tuple[Any, ...]] = []
     solve = mpc_module.MPC.solve
 
@@ -187,7 +204,7 @@ def qp_step_ratio(samples: int, vehicle: str = "v1") -> tuple[float, float, int]
         mpc_module.MPC.solve = solve  # type: ignore[method-assign]
     sqp_sc = load_docking_scenario(
         SCENARIO, [*COMMON, *FAST, "controller.solver.options.min_step_size=1e-10"]
-    )  # an option outside QP_STEP_OPTIONS (CasADi's default value) keeps the rounds on sqpmethod
+    )  # sqpmethod whatever round_qp says  # an option outside QP_STEP_OPTIONS (CasADi's default value) keeps the rounds on sqpmethod
     mpcs = [
         StageWiseSolver(sc, sc.vehicle(vehicle)).mpc,
         StageWiseSolver(sqp_sc, sqp_sc.vehicle(vehicle)).mpc,
@@ -208,12 +225,15 @@ def qp_step_ratio(samples: int, vehicle: str = "v1") -> tuple[float, float, int]
 
 
 def tail_profile(result: dict[str, Any]) -> str:
-    """Per vehicle: the final round's and the other rounds' solve time (wall, median / p99, ms) and the ratio
-    of their medians (the wall clock grows with the machine's load; the ratio within one run much less), as
+    """Per vehicle: the final round's and the other rounds' solve time (wall, median / p99, ms; the rounds a
+    sample ran, at most L) and the ratio of their medians (the wall clock grows with the machine's load; the ratio within one run much less), as
     text."""
     parts = []
     for v, st in result["solve_times"].items():
-        final, other = 1e3 * st[:, -1], 1e3 * st[:, :-1].ravel()
+        ran = np.isfinite(st)  # rounds not run (the early stop) are NaN
+        n = np.sum(ran, axis=1)
+        final = 1e3 * st[np.arange(st.shape[0]), n - 1]
+        other = 1e3 * st[ran & (np.arange(st.shape[1])[None, :] < (n - 1)[:, None])]
         parts.append(
             f"{v}: final round {np.median(final):.1f} / {np.percentile(final, 99):.1f} ms, other rounds "
             f"{np.median(other):.2f} / {np.percentile(other, 99):.2f} ms (wall, median / p99; final / other "
@@ -231,7 +251,7 @@ def rows(quick: bool) -> list[dict[str, Any]]:
     samples = QUICK_SAMPLES if quick else FULL_SAMPLES
     base = measure(FAITHFUL, samples)
     fast = measure(FAST, samples)
-    prev = measure_at(BASELINE_COMMIT, FAST, samples)
+    prev = measure_at(BASELINE_COMMIT, "real-time", samples)
     again = measure(FAST, samples)
     med_f, med_b = float(np.median(fast["cpu"])), float(np.median(base["cpu"]))
     p95_f, p95_b = float(np.percentile(fast["cpu"], 95)), float(np.percentile(base["cpu"], 95))
@@ -252,7 +272,8 @@ def rows(quick: bool) -> list[dict[str, Any]]:
             "target": f"<= {1e3 * MEDIAN_TARGET:.0f}",
             "threshold": ("<=", 1e3 * MEDIAN_TARGET),
             "met": med_f <= MEDIAN_TARGET,
-            "note": f"CPU time of each agent's 15 rounds (solves + multiplier updates); {scope}; {wall}",
+            "note": f"CPU time of each agent's rounds (at most 15; solves + multiplier updates); {fast['rounds']:.2f} "
+            f"rounds per sample; {scope}; {wall}",
         },
         {
             "metric": "docking P7 (R=0.01): p95 compute per vehicle and sample, ms",
@@ -353,24 +374,32 @@ def _against_baseline(
                 "note": f"baseline: {BASELINE_COMMIT}'s default (git archive of its src, a subprocess) between two "
                 f"runs of today's, load {fast['load']:.1f} / {prev['load']:.1f} / {again['load']:.1f}; docking "
                 f"time {prev['docking_time']} / {fast['docking_time']} s, worst cone "
-                f"{math.degrees(prev['cone']):.5g} / {math.degrees(fast['cone']):.5g} deg (baseline / today)",
+                f"{math.degrees(prev['cone']):.5g} / {math.degrees(fast['cone']):.5g} deg, d_max excess "
+                f"{prev['distance']:.3g} / {fast['distance']:.3g} m, failed solves {prev['failed']} / "
+                f"{fast['failed']}, rounds per sample {prev.get('rounds', 15.0):.2f} / {fast['rounds']:.2f} "
+                "(baseline / today)",
             }
         )
-    ratio, same, n_rounds = qp_step_ratio(QUICK_SAMPLES)
-    out.append(
-        {
-            "metric": "docking P7 (R=0.01): CPU per round, direct QP step / sqpmethod's one iteration",
-            "value": ratio,
-            "baseline": 1.0,
-            "ratio": ratio,
-            "target": f"<= {QP_STEP_RATIO_TARGET}",
-            "threshold": ("<=", QP_STEP_RATIO_TARGET),
-            "met": ratio <= QP_STEP_RATIO_TARGET,
-            "note": f"median over {n_rounds} recorded rounds of v1 (first {QUICK_SAMPLES} samples), each solved by "
-            f"both from the same warm start, interleaved; plans equal to 1e-9 in {100 * same:.1f} % of them",
-        }
-    )
+    for round_qp in ("exact", "gauss-newton"):
+        out.append(_round_ratio_row(round_qp))
     return out
+
+
+def _round_ratio_row(round_qp: str) -> dict[str, Any]:
+    """The row of :func:`qp_step_ratio` for one ``round_qp``."""
+    ratio, same, n_rounds = qp_step_ratio(QUICK_SAMPLES, round_qp=round_qp)
+    return {
+        "metric": f"docking P7 (R=0.01): CPU per round, direct QP step ({round_qp}) / sqpmethod's one iteration",
+        "value": ratio,
+        "baseline": 1.0,
+        "ratio": ratio,
+        "target": f"<= {QP_STEP_RATIO_TARGET}",
+        "threshold": ("<=", QP_STEP_RATIO_TARGET),
+        "met": ratio <= QP_STEP_RATIO_TARGET,
+        "note": f"median over {n_rounds} recorded rounds of v1 (first {QUICK_SAMPLES} samples), each solved by "
+        f"both from the same warm start, interleaved; plans equal to 1e-9 in {100 * same:.1f} % of them"
+        + (" (the Gauss-Newton steps differ from sqpmethod's by design)" if round_qp != "exact" else ""),
+    }
 
 
 def run(quick: bool) -> list[Any]:
@@ -403,6 +432,6 @@ def _print(table: list[dict[str, Any]]) -> None:
 
 if __name__ == "__main__":
     if sys.argv[1:2] == ["--measure-json"]:
-        print(_measure_json(int(sys.argv[2]), sys.argv[3:]))
+        print(_measure_json(int(sys.argv[2]), sys.argv[3]))
     else:
         _print(rows("--quick" in sys.argv[1:]))

@@ -161,6 +161,7 @@ class SolverFile(StrictModel):
     warm_start: bool = _DMPC["warm_start"]
     max_iter: Annotated[int, Field(ge=1, le=MAX_COUNT)] = _DMPC["solver_options"]["max_iter"]
     final_max_iter: Annotated[int, Field(ge=1, le=MAX_COUNT)] | None = None
+    round_qp: Literal["exact", "gauss-newton"] = _DMPC["round_qp"]
     options: dict[str, Any] = Field(default_factory=dict)
 
 
@@ -180,6 +181,8 @@ class ControllerFile(StrictModel):
     multiplier_update: Literal["subgradient", "nesterov"] = _DMPC["multiplier_update"]
     consensus: Literal["closed-form", "states"] = _DMPC["consensus"]
     time_budget: SampleTime | None = _DMPC["time_budget"]
+    stop_gap: Annotated[float, Field(ge=0.0, le=MAX_POSITION_M)] | None = _DMPC["stop_gap"]
+    stop_step: Annotated[float, Field(ge=0.0, le=MAX_PARAMETER)] = _DMPC["stop_step"]
     clearance: Annotated[float, Field(ge=0.0, le=MAX_POSITION_M)] = _SCENARIO["clearance"]
 
 
