@@ -76,6 +76,14 @@ def register(sub: Any) -> None:
         help="override a scenario key (dotted path, YAML value), e.g. --set controller.rounds=5; repeatable",
     )
     parser.add_argument(
+        "--configuration",
+        metavar="NAME",
+        default=None,
+        help="the controller's solver configuration by name: real-time (the default), ipopt (the former "
+        "default) or source-faithful (the source's CasADi Opti with IPOPT defaults, for reproduction); "
+        "applied before --set, which can change any of its keys",
+    )
+    parser.add_argument(
         "--centralised", action="store_true", help="use the centralised MPC baseline instead of the DMPC"
     )
     parser.add_argument(
@@ -111,6 +119,15 @@ def run(args: argparse.Namespace) -> int:
     from murkit.results import RunFolder
 
     overrides = list(args.overrides)
+    if args.configuration is not None:
+        from murkit.scenario.docking import CONFIGURATIONS
+
+        if args.configuration not in CONFIGURATIONS:
+            raise MurkitInputError(
+                f"unknown configuration {args.configuration!r}; choose one of {', '.join(CONFIGURATIONS)}",
+                key="--configuration",
+            )
+        overrides = [*CONFIGURATIONS[args.configuration], *overrides]
     if args.samples is not None:
         if args.samples < 1:
             raise MurkitInputError("--samples must be at least 1", key="--samples")
