@@ -422,15 +422,39 @@ def _check_rk4_stability(
         return
     welded = {m for c in spec.connections for m in c.between}
     welded |= {m for ev in spec.events for m in (ev.connect or ())}
+    check_free_modules_stable(morphology, env, s.dt, welded, file)
+
+
+def check_free_modules_stable(
+    morphology: Morphology, env: Environment, dt: float, welded: set[str], file: str | None
+) -> None:
+    """Refuse an RK4 step ``dt`` (s) beyond the stability of a module not in ``welded`` (the loader's check).
+
+    Parameters
+    ----------
+    morphology : Morphology
+    env : Environment
+    dt : float
+        The fixed RK4 step, s.
+    welded : set of str
+        Modules a connection or an event welds during the run (not checked).
+    file : str or None
+        The scenario file named in the error.
+
+    Raises
+    ------
+    ScenarioError
+        At ``simulation.dt``, naming the module and its fastest mode at rest.
+    """
     for module in morphology.modules:
         if module.name in welded:
             continue
         modes = rest_modes(module.params, env)
         dt_max = max_stable_dt(modes)
-        if s.dt > dt_max:
+        if dt > dt_max:
             fastest = float(np.max(np.abs(modes)))
             raise ScenarioError(
-                f"dt = {s.dt:g} s is beyond RK4's stability for module '{module.name}': its fastest mode at rest "
+                f"dt = {dt:g} s is beyond RK4's stability for module '{module.name}': its fastest mode at rest "
                 f"(|lambda| = {fastest:.3g} 1/s, from M^-1 D and the restoring stiffness) needs dt <= "
                 f"{dt_max:.3g} s; with a larger step round-off grows every step and the run runs away. Choose "
                 "a smaller dt or integrator: adaptive",

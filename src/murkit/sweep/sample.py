@@ -28,9 +28,11 @@ from murkit.assembly.thruster_faults import ThrusterFault
 from murkit.errors import MurkitInputError
 from murkit.multibody.morphology import Morphology
 from murkit.params.vehicle import Environment
+from murkit.scenario.morphology import MorphologyScenario
 from murkit.sim.codegen.parameters import parameters_as_inputs
 from murkit.sim.inputs import ModuleInput
 from murkit.sim.simulation import Event, SimOptions
+from murkit.sweep.drawn import direct_applies, direct_morphology_scenario
 from murkit.sweep.plan import SweepPlan, sample_scenario
 from murkit.sweep.uncertainty import Metric, draw_values
 
@@ -138,7 +140,39 @@ def sample_job(plan: SweepPlan, k: int) -> tuple[dict[str, float], SampleJob | S
             columns=columns,
             data=np.zeros((0, len(columns))),
         )
-    return values, SampleJob(
+    return values, _job_of(plan, k, scenario)
+
+
+def drawn_job(plan: SweepPlan, k: int) -> tuple[dict[str, float], SampleJob | SampleOutcome]:
+    """:func:`sample_job` of an already validated plan, without the loader where the draw allows it.
+
+    A sample whose drawn values are all module parameters is built from the nominal scenario with those
+    parameters (:func:`murkit.sweep.drawn.direct_morphology_scenario`: the same modules, the physical checks
+    that can fail for a drawn value kept); any other sample, and one that such a check refuses, goes through
+    :func:`sample_job` (the loader's message).
+
+    Parameters
+    ----------
+    plan : SweepPlan
+    k : int
+        Sample index (>= 0).
+
+    Returns
+    -------
+    (values, job)
+        As :func:`sample_job`.
+    """
+    if direct_applies(plan):
+        values = draw_values(plan.spec, k)
+        scenario = direct_morphology_scenario(plan, values)
+        if scenario is not None:
+            return values, _job_of(plan, k, scenario)
+    return sample_job(plan, k)
+
+
+def _job_of(plan: SweepPlan, k: int, scenario: MorphologyScenario) -> SampleJob:
+    """The job of sample ``k`` whose scenario is ``scenario``."""
+    return SampleJob(
         index=k,
         name=scenario.name,
         morphology=scenario.morphology,
@@ -204,7 +238,7 @@ def run_draws(payload: bytes, indices: tuple[int, ...]) -> tuple[tuple[SampleOut
     out: list[tuple[SampleOutcome, dict[str, float]]] = []
     with parameters_as_inputs():
         for k in indices:
-            values, job = sample_job(plan, k)
+            values, job = drawn_job(plan, k)
             out.append((job if isinstance(job, SampleOutcome) else run_sample(job), values))
     return tuple(out)
 

@@ -44,6 +44,9 @@ _SOURCES: dict[str, str] = {}
 """C source of each morphology kind generated in this process (:attr:`CompiledStepper.kind`)."""
 _LIBRARIES: dict[str, CLibrary] = {}
 """The libraries loaded in this process, by path (loaded once: ``dlopen`` would return the same one)."""
+_KIND_LIBRARIES: dict[tuple[str, str, str], CLibrary] = {}
+"""The trusted library loaded from the cache for each (kind, cache folder, compiler) in this process: a later
+runner of the kind (the next sample of a sweep) takes it without hashing the source and the library again."""
 ENGINES = ("numpy", "vm", "c")
 """Engine names of :func:`engine_summary`: the NumPy reference, CasADi's virtual machine, compiled C."""
 
@@ -185,13 +188,20 @@ class StepRunner:
         compiler = find_compiler()
         if compiler is None:
             return False
+        kind = self.stepper.kind
+        memo = (kind, str(cache_dir()), compiler) if kind else None
+        lib = _KIND_LIBRARIES.get(memo) if memo is not None else None
         try:
-            path = cached_library(self._generated(), compiler)
-            if path is None:
-                return False
-            self._lib = _load(path)
+            if lib is None:
+                path = cached_library(self._generated(), compiler)
+                if path is None:
+                    return False
+                lib = _load(path)
+                if memo is not None:
+                    _KIND_LIBRARIES[memo] = lib
         except OSError:
             return False
+        self._lib = lib
         self.mode, self.cache_hit = "c", True
         return True
 
