@@ -11,10 +11,11 @@ user's sweep uses its workers on all of them.
 
 The ratio is baseline wall time over new wall time, for the sweep phase the CLI reports ("this run N in X s")
 and end to end; the end metrics of every sample must agree between the two (the parameterised step equals the
-baked one to ~1e-14 per step). Session 6 adds the tree of ``f2d05e6`` (session 5's sweeps, the client building
-every sample's scenario) to the same run, and the ``metrics.csv`` of the new path must equal its bytes. Then
-:func:`phases` runs the CLI once more for the new path and for ``f2d05e6`` with time stamps around its stages
-(start-up, cluster start, sweep phase, cluster close, aggregate, exit), on the cache the first runs filled.
+baked one to ~1e-14 per step). The tree of the previous session (:data:`PREVIOUS_COMMIT`: session 7 runs
+``af3a54a``, session 6's sweeps, against which it was measured) runs in the same benchmark too, and the
+``metrics.csv`` of the new path must equal its bytes. Then :func:`phases` runs the CLI once more for the new
+path and for the previous tree with time stamps around its stages (start-up, cluster start, sweep phase,
+cluster close, aggregate, exit), on the cache the first runs filled.
 """
 
 from __future__ import annotations
@@ -35,8 +36,9 @@ from benchmarks.common import Metric
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "examples" / "sweep-case-b.yaml"
 BASELINE_COMMIT = "757eba3"
-PREVIOUS_COMMIT = "f2d05e6"
-"""Session 5's sweeps (the client builds every sample's scenario), run in the same benchmark (session 6)."""
+PREVIOUS_COMMIT = "af3a54a"
+"""The previous session's sweeps, run in the same benchmark (session 6 ran f2d05e6, session 7 runs af3a54a:
+session 6's workers building each sample with the strict loader and a new simulation)."""
 #: End metrics of the two paths agree to this (positions in m, yaw in rad, speed in m/s over 30 s).
 METRICS_ATOL = 1e-9
 
@@ -155,7 +157,8 @@ def phases(src: Path, n: int, folder: Path, tag: str, cache: Path) -> dict[str, 
 
 
 def run(quick: bool) -> list[Metric]:
-    """The sweep of case B, new path against the baseline and f2d05e6, N samples (64 with ``--quick``, else 1000)."""
+    """The sweep of case B, new path against the baseline and the previous tree, N samples (64 with ``--quick``,
+    else 1000)."""
     n = 64 if quick else 1000
     load_start = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     with tempfile.TemporaryDirectory(prefix="murkit-sweep-bench-") as tmp:
@@ -189,7 +192,7 @@ def run(quick: bool) -> list[Metric]:
                "the same two runs, CLI start-up, cluster start and aggregate included"),
         Metric(f"{name}: samples per second", n / new_s, n / base_s, None, "sweep phase; baseline in the same run"),
         Metric(f"{name}: speed-up end to end over {PREVIOUS_COMMIT} (x)", prev_total / new_total, None, None,
-               f"session 5's tree in the same run: end to end {prev_total:.1f} s, sweep phase {prev_s:.1f} s; "
+               f"the previous tree in the same run: end to end {prev_total:.1f} s, sweep phase {prev_s:.1f} s; "
                f"metrics.csv byte-identical"),
         Metric(f"{name}: end to end, new path (s)", new_total, base_total, None, f"stages (warm cache): {split}"),
     ]  # fmt: skip

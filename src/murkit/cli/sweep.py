@@ -87,10 +87,13 @@ def _check_arguments(args: argparse.Namespace) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the command; returns the exit status (see the module docstring)."""
     from murkit.results import RunFolder, check_out_dir
+    from murkit.sweep.cluster import start_fork_server
     from murkit.sweep.plan import load_sweep
     from murkit.sweep.runner import resume_folder
 
     _check_arguments(args)
+    if args.scheduler is None:  # the local workers' imports run while the client reads and plans
+        start_fork_server()
     plan = load_sweep(args.scenario)
     out = Path(args.out) if args.out else Path("results") / f"{plan.name}-sweep"
     folder: RunFolder | None = None

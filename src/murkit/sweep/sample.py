@@ -6,7 +6,8 @@ failure; :func:`run_batch` runs a few in one task, so the samples of one morphol
 process's graphs and compiled library (module parameters are an input of the generated code, decision 021).
 The sweep's tasks are :func:`run_draws`: the plan (sent as the same bytes with every task, unpickled once per
 worker process, :func:`plan_payload`) and a batch of sample indices; the worker draws and builds each
-sample's scenario itself, so the client sends no built scenarios. :func:`prepare_library` compiles that
+sample's scenario itself (:func:`drawn_job`: without the loader where only module parameters are drawn), so
+the client sends no built scenarios. :func:`prepare_library` compiles that
 library once, in the client, when the whole sweep pays for it.
 """
 
@@ -218,8 +219,9 @@ def _plan(payload: bytes) -> SweepPlan:
 def run_draws(payload: bytes, indices: tuple[int, ...]) -> tuple[tuple[SampleOutcome, dict[str, float]], ...]:
     """The task of a sweep: draw, build and simulate the samples ``indices`` of the plan in ``payload``.
 
-    Each sample's scenario is built here, on the worker, by :func:`sample_job` (the same loader and checks as
-    in the client); a sample whose drawn values the loader refuses is a ``"failed"`` outcome. The simulations
+    Each sample's scenario is built here, on the worker, by :func:`drawn_job`: from the validated plan with the
+    drawn module parameters where the draw allows it, else by the same loader and checks as in the client; a
+    sample whose drawn values are refused is a ``"failed"`` outcome with the loader's message. The simulations
     are those of :func:`run_batch`.
 
     Parameters
