@@ -149,3 +149,17 @@ def test_sample_documents_are_copied_as_deepcopy_copies_them():
     copied["modules"]["A"]["position"] = [1.0, 2.0, 3.0]
     copied["uncertainties"]["parameters"][0]["std"] = 9.0
     assert "position" not in doc["modules"]["A"] and doc["uncertainties"]["parameters"][0]["std"] != 9.0
+
+
+def test_the_fork_server_the_cli_starts_early_preloads_what_the_clusters_would():
+    """``murkit sweep`` starts the fork server before it imports the sweep stack (so the workers' imports run
+    while it plans): it names the cluster's preload modules, and workers forked after it have them loaded."""
+    pytest.importorskip("dask.distributed")
+    from murkit.cli.sweep import FORK_PRELOAD, _start_fork_server
+    from murkit.sweep.cluster import WORKER_PRELOAD, sweep_client
+
+    assert FORK_PRELOAD == WORKER_PRELOAD
+    _start_fork_server()
+    with sweep_client(None, 1) as (client, _):
+        loaded = client.run(eval, "'murkit.sweep.sample' in __import__('sys').modules")
+    assert list(loaded.values()) == [True]

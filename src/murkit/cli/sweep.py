@@ -84,16 +84,39 @@ def _check_arguments(args: argparse.Namespace) -> None:
         raise MurkitInputError(f"--workers must be at least 1, got {args.workers}", key="--workers")
 
 
+FORK_PRELOAD: tuple[str, ...] = ("distributed", "murkit.sweep.sample")
+"""What the local cluster's fork server imports before it forks the workers: the same modules as
+:data:`murkit.sweep.cluster.WORKER_PRELOAD` (a test keeps the two equal; named here so that starting the server
+imports nothing of murkit.sweep)."""
+
+
+def _start_fork_server() -> None:
+    """Start the local cluster's fork server before this process imports the sweep stack and plans.
+
+    The server imports :data:`FORK_PRELOAD` (Dask and the simulator stack) in its own process, on another core,
+    while the client imports, validates the scenario and starts the scheduler; the workers are then forked
+    from a server that is ready (:mod:`murkit.sweep.cluster`). It is only a process (no cluster, no port) and
+    exits with the client, so a scenario the client refuses costs only its imports. Nothing is done where the
+    platform has no fork server (the cluster then starts its workers as Dask does by default).
+    """
+    import multiprocessing
+    import multiprocessing.forkserver
+
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return
+    multiprocessing.get_context("forkserver").set_forkserver_preload(list(FORK_PRELOAD))
+    multiprocessing.forkserver.ensure_running()
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the command; returns the exit status (see the module docstring)."""
+    _check_arguments(args)
+    if args.scheduler is None:  # the local workers' imports run while this process imports and plans
+        _start_fork_server()
     from murkit.results import RunFolder, check_out_dir
-    from murkit.sweep.cluster import start_fork_server
     from murkit.sweep.plan import load_sweep
     from murkit.sweep.runner import resume_folder
 
-    _check_arguments(args)
-    if args.scheduler is None:  # the local workers' imports run while the client reads and plans
-        start_fork_server()
     plan = load_sweep(args.scenario)
     out = Path(args.out) if args.out else Path("results") / f"{plan.name}-sweep"
     folder: RunFolder | None = None

@@ -106,31 +106,6 @@ WORKER_PRELOAD: tuple[str, ...] = ("distributed", "murkit.sweep.sample")
 """Modules the local cluster's fork server imports once, before it forks the worker processes."""
 
 
-def start_fork_server() -> bool:
-    """Start the local cluster's fork server now, so that it imports the simulator stack while the client goes on.
-
-    ``murkit sweep`` calls it before it reads and plans the scenario and starts the cluster: the server imports
-    :data:`WORKER_PRELOAD` in its own process (on another core) while the client validates the scenario,
-    imports Dask and starts the scheduler, and the cluster's workers are then forked from a server that is
-    ready (:func:`sweep_client`). Only a process is started (no cluster, no port); it exits with the client,
-    so a scenario that the client then refuses costs nothing but that process's imports. Nothing is done
-    where the platform has no fork server.
-
-    Returns
-    -------
-    bool
-        Whether a fork server is running now.
-    """
-    import multiprocessing
-    import multiprocessing.forkserver
-
-    if "forkserver" not in multiprocessing.get_all_start_methods():
-        return False
-    multiprocessing.get_context("forkserver").set_forkserver_preload(list(WORKER_PRELOAD))
-    multiprocessing.forkserver.ensure_running()
-    return True
-
-
 @contextlib.contextmanager
 def _forked_workers() -> Iterator[None]:
     """Start the local cluster's worker processes from a fork server that has imported the simulator stack.
