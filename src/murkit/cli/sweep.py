@@ -142,26 +142,40 @@ def run(args: argparse.Namespace) -> int:
 def _run_on_cluster(
     args: argparse.Namespace, plan: Any, out: Path, n_samples: int, folder: Any, stack: contextlib.ExitStack
 ) -> tuple[Any, Any, str]:
-    """Start (or resume) the folder once the cluster is up and run the samples it lacks."""
+    """Start (or resume) the folder once the cluster is up and run the samples it lacks.
+
+    A new sweep's library is compiled (where the sweep pays for it) in a thread started before the cluster,
+    so the compiler runs while the cluster starts (:func:`murkit.sweep.runner.start_library`).
+    """
     from murkit.interrupt import signal_handlers
     from murkit.results import RunFolder
-    from murkit.sweep.runner import run_sweep, start_folder, sweep_client
+    from murkit.sweep.runner import run_sweep, start_folder, start_library, sweep_client
 
     client_args = (args.scheduler, args.workers)
-    with signal_handlers(), sweep_client(*client_args, dashboard=args.dashboard) as (client, where):
-        if folder is None:
-            inputs = [args.scenario]
-            folder = stack.enter_context(
-                RunFolder.create(out, command="sweep", force=args.force, inputs=inputs)
-            )
-            start_folder(out, plan, n_samples, folder=folder)
-        else:
-            folder.write_running(plan.name)
-        bar = progress(n_samples, f"sweep {plan.name}", unit="sample")
+    with signal_handlers():
+        library = start_library(plan, list(range(n_samples))) if folder is None else None
         try:
-            result = run_sweep(plan, folder.path, n_samples, client, progress=bar)
+            with sweep_client(*client_args, dashboard=args.dashboard) as (client, where):
+                if folder is None:
+                    inputs = [args.scenario]
+                    folder = stack.enter_context(
+                        RunFolder.create(out, command="sweep", force=args.force, inputs=inputs)
+                    )
+                    start_folder(out, plan, n_samples, folder=folder)
+                else:
+                    folder.write_running(plan.name)
+                if library is not None and args.scheduler is None:
+                    # the local workers would step in the virtual machine, each sample ~20x its compiled cost,
+                    # on the cores the compiler needs: they start once the library is there
+                    library.join()
+                bar = progress(n_samples, f"sweep {plan.name}", unit="sample")
+                try:
+                    result = run_sweep(plan, folder.path, n_samples, client, progress=bar, library=library)
+                finally:
+                    bar.close()
         finally:
-            bar.close()
+            if library is not None:
+                library.join()
     return folder, result, where
 
 

@@ -344,7 +344,44 @@ def _lost_reason(future: Any) -> str:
         return f"{type(err).__name__}: {err}"
 
 
-def run_sweep(plan: SweepPlan, out: Path, n_samples: int, client: Any, *, progress: Any = None) -> SweepRun:
+def start_library(plan: SweepPlan, todo: list[int]) -> threading.Thread | None:
+    """Start compiling the sweep's library in a thread of the client, when the sweep pays for it.
+
+    The job of the first of ``todo[:BATCH_MAX]`` whose drawn values the loader takes is built here (once) and
+    :func:`murkit.sweep.sample.prepare_library` runs in a daemon thread; ``murkit sweep`` starts it before the
+    cluster, so that the C compiler runs while the cluster starts, and :func:`run_sweep` otherwise starts it
+    with the first batches.
+
+    Parameters
+    ----------
+    plan : SweepPlan
+    todo : list of int
+        The samples the sweep will run, in order.
+
+    Returns
+    -------
+    threading.Thread or None
+        The started thread (join it before the process ends), or None when no sample of the first batch can
+        be built.
+    """
+    for k in todo[:BATCH_MAX]:
+        job = sample_job(plan, k)[1]
+        if isinstance(job, SampleJob):
+            thread = threading.Thread(target=prepare_library, args=(job, len(todo)), daemon=True)
+            thread.start()
+            return thread
+    return None
+
+
+def run_sweep(
+    plan: SweepPlan,
+    out: Path,
+    n_samples: int,
+    client: Any,
+    *,
+    progress: Any = None,
+    library: threading.Thread | None = None,
+) -> SweepRun:
     """Run the samples of ``range(n_samples)`` that the folder does not hold yet, writing each as it finishes.
 
     The samples go to the cluster in batches of :func:`batch_size` (one task each,
@@ -362,6 +399,9 @@ def run_sweep(plan: SweepPlan, out: Path, n_samples: int, client: Any, *, progre
         Connected to the cluster that runs the samples.
     progress : tqdm-like, optional
         Updated by one per finished sample (including those finished before).
+    library : threading.Thread, optional
+        The compile of the sweep's library, started by the caller (:func:`start_library` with the samples this
+        call runs); joined before returning. Without it :func:`run_sweep` starts it with the first batches.
 
     Returns
     -------
@@ -377,7 +417,7 @@ def run_sweep(plan: SweepPlan, out: Path, n_samples: int, client: Any, *, progre
     start = time.perf_counter()
     with ThreadPoolExecutor(WRITER_THREADS) as writer:
         batches = _Batches(plan, out, todo, (client, dd.as_completed(), writer), workers, progress)
-        status, signum = batches.run()
+        status, signum = batches.run(library)
     if status != "interrupted" and batches.lost:
         status = "incomplete"
     return SweepRun(
@@ -408,10 +448,9 @@ class _Batches:
     ) -> None:
         self.plan, self.out, self.progress = plan, out, progress
         self.client, self.completed, self.writer = tools
-        self.n_todo = len(todo)
         self.todo = iter(todo)
         self.size = batch_size(len(todo), workers)
-        self.first_batch = todo[: self.size]
+        self.todo_list = todo
         self.payload = plan_payload(plan)
         self.window = max(1, TASKS_PER_WORKER * max(workers, 1))
         self.token = run_token()
@@ -462,17 +501,6 @@ class _Batches:
             self.pending[future] = batch
             self.completed.add(future)
 
-    def first_job(self) -> SampleJob | None:
-        """The job of the first sample to run whose drawn values the loader takes (for :func:`prepare_library`).
-
-        Built in the client, once; the samples of the first batch are tried in turn.
-        """
-        for k in self.first_batch:
-            job = sample_job(self.plan, k)[1]
-            if isinstance(job, SampleJob):
-                return job
-        return None
-
     def collect(self, future: Any) -> None:
         """Write a finished batch's samples, or count them lost (with the first few reasons)."""
         items = self.pending.pop(future)
@@ -496,15 +524,16 @@ class _Batches:
                 self.lost_messages.append(f"{which} lost ({future.status}): {reason}")
         future.release()
 
-    def run(self) -> tuple[str, int | None]:
-        """Submit, collect and write until every sample is done; the status and the interrupting signal."""
-        compiler: threading.Thread | None = None
+    def run(self, compiler: threading.Thread | None) -> tuple[str, int | None]:
+        """Submit, collect and write until every sample is done; the status and the interrupting signal.
+
+        ``compiler`` is the compile of the library started by the caller; without it the compile starts in a
+        thread while the first batches run and their files are written (:func:`start_library`).
+        """
         try:
             self.submit_more()
-            first = self.first_job()
-            if first is not None:  # in a thread, while the first batches run and their files are written
-                compiler = threading.Thread(target=prepare_library, args=(first, self.n_todo), daemon=True)
-                compiler.start()
+            if compiler is None:
+                compiler = start_library(self.plan, self.todo_list)
             for future in self.completed:
                 self.collect(future)
                 self.submit_more()
