@@ -13,10 +13,11 @@ tasks per worker in flight; each worker draws and builds its samples' scenarios
 (:func:`murkit.sweep.plan.sample_scenario`) and simulates them. As each task completes (``dask.distributed.as_completed``) the client writes each of its
 samples' two files atomically, the JSON last, so a sample counts as finished exactly when its JSON exists.
 Samples of one morphology kind share the graphs built once per worker process and one compiled library (module
-parameters are an input of the generated code, decision 021); before the first submission the client compiles
-that library when the whole sweep pays for it (:func:`prepare_library`), so every worker steps in C from its
-first sample. A crash or Ctrl-C therefore loses only the
-samples in flight, and ``--resume`` runs what is missing. A sample that fails numerically (``SolverError``, a
+parameters are an input of the generated code, decision 021); a thread of the client compiles that library
+when the whole sweep pays for it (:func:`start_library`, :func:`prepare_library`): ``murkit sweep`` starts it
+before the cluster and, on a local cluster, submits the first batch once it is done, so every worker steps in C
+from its first sample; called alone, :func:`run_sweep` starts it with the first batches. A crash or Ctrl-C
+therefore loses only the samples in flight, and ``--resume`` runs what is missing. A sample that fails numerically (``SolverError``, a
 non-finite state, a drawn value the loader refuses) is recorded as failed with its message; a task lost to
 the cluster (a killed worker, a lost connection) is not written, so a resume runs it again.
 """
