@@ -84,13 +84,39 @@ def _check_arguments(args: argparse.Namespace) -> None:
         raise MurkitInputError(f"--workers must be at least 1, got {args.workers}", key="--workers")
 
 
+FORK_PRELOAD: tuple[str, ...] = ("distributed", "murkit.sweep.sample")
+"""What the local cluster's fork server imports before it forks the workers: the same modules as
+:data:`murkit.sweep.cluster.WORKER_PRELOAD` (a test keeps the two equal; named here so that starting the server
+imports nothing of murkit.sweep)."""
+
+
+def _start_fork_server() -> None:
+    """Start the local cluster's fork server before this process imports the sweep stack and plans.
+
+    The server imports :data:`FORK_PRELOAD` (Dask and the simulator stack) in its own process, on another core,
+    while the client imports, validates the scenario and starts the scheduler; the workers are then forked
+    from a server that is ready (:mod:`murkit.sweep.cluster`). It is only a process (no cluster, no port) and
+    exits with the client, so a scenario the client refuses costs only its imports. Nothing is done where the
+    platform has no fork server (the cluster then starts its workers as Dask does by default).
+    """
+    import multiprocessing
+    import multiprocessing.forkserver
+
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return
+    multiprocessing.get_context("forkserver").set_forkserver_preload(list(FORK_PRELOAD))
+    multiprocessing.forkserver.ensure_running()
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the command; returns the exit status (see the module docstring)."""
+    _check_arguments(args)
+    if args.scheduler is None:  # the local workers' imports run while this process imports and plans
+        _start_fork_server()
     from murkit.results import RunFolder, check_out_dir
     from murkit.sweep.plan import load_sweep
     from murkit.sweep.runner import resume_folder
 
-    _check_arguments(args)
     plan = load_sweep(args.scenario)
     out = Path(args.out) if args.out else Path("results") / f"{plan.name}-sweep"
     folder: RunFolder | None = None
@@ -116,26 +142,40 @@ def run(args: argparse.Namespace) -> int:
 def _run_on_cluster(
     args: argparse.Namespace, plan: Any, out: Path, n_samples: int, folder: Any, stack: contextlib.ExitStack
 ) -> tuple[Any, Any, str]:
-    """Start (or resume) the folder once the cluster is up and run the samples it lacks."""
+    """Start (or resume) the folder once the cluster is up and run the samples it lacks.
+
+    A new sweep's library is compiled (where the sweep pays for it) in a thread started before the cluster,
+    so the compiler runs while the cluster starts (:func:`murkit.sweep.runner.start_library`).
+    """
     from murkit.interrupt import signal_handlers
     from murkit.results import RunFolder
-    from murkit.sweep.runner import run_sweep, start_folder, sweep_client
+    from murkit.sweep.runner import run_sweep, start_folder, start_library, sweep_client
 
     client_args = (args.scheduler, args.workers)
-    with signal_handlers(), sweep_client(*client_args, dashboard=args.dashboard) as (client, where):
-        if folder is None:
-            inputs = [args.scenario]
-            folder = stack.enter_context(
-                RunFolder.create(out, command="sweep", force=args.force, inputs=inputs)
-            )
-            start_folder(out, plan, n_samples, folder=folder)
-        else:
-            folder.write_running(plan.name)
-        bar = progress(n_samples, f"sweep {plan.name}", unit="sample")
+    with signal_handlers():
+        library = start_library(plan, list(range(n_samples))) if folder is None else None
         try:
-            result = run_sweep(plan, folder.path, n_samples, client, progress=bar)
+            with sweep_client(*client_args, dashboard=args.dashboard) as (client, where):
+                if folder is None:
+                    inputs = [args.scenario]
+                    folder = stack.enter_context(
+                        RunFolder.create(out, command="sweep", force=args.force, inputs=inputs)
+                    )
+                    start_folder(out, plan, n_samples, folder=folder)
+                else:
+                    folder.write_running(plan.name)
+                if library is not None and args.scheduler is None:
+                    # the local workers would step in the virtual machine, each sample ~20x its compiled cost,
+                    # on the cores the compiler needs: they start once the library is there
+                    library.join()
+                bar = progress(n_samples, f"sweep {plan.name}", unit="sample")
+                try:
+                    result = run_sweep(plan, folder.path, n_samples, client, progress=bar, library=library)
+                finally:
+                    bar.close()
         finally:
-            bar.close()
+            if library is not None:
+                library.join()
     return folder, result, where
 
 

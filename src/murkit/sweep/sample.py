@@ -6,7 +6,8 @@ failure; :func:`run_batch` runs a few in one task, so the samples of one morphol
 process's graphs and compiled library (module parameters are an input of the generated code, decision 021).
 The sweep's tasks are :func:`run_draws`: the plan (sent as the same bytes with every task, unpickled once per
 worker process, :func:`plan_payload`) and a batch of sample indices; the worker draws and builds each
-sample's scenario itself, so the client sends no built scenarios. :func:`prepare_library` compiles that
+sample's scenario itself (:func:`drawn_job`: without the loader where only module parameters are drawn), so
+the client sends no built scenarios. :func:`prepare_library` compiles that
 library once, in the client, when the whole sweep pays for it.
 """
 
@@ -28,9 +29,11 @@ from murkit.assembly.thruster_faults import ThrusterFault
 from murkit.errors import MurkitInputError
 from murkit.multibody.morphology import Morphology
 from murkit.params.vehicle import Environment
+from murkit.scenario.morphology import MorphologyScenario
 from murkit.sim.codegen.parameters import parameters_as_inputs
 from murkit.sim.inputs import ModuleInput
 from murkit.sim.simulation import Event, SimOptions
+from murkit.sweep.drawn import direct_applies, direct_morphology_scenario
 from murkit.sweep.plan import SweepPlan, sample_scenario
 from murkit.sweep.uncertainty import Metric, draw_values
 
@@ -138,7 +141,39 @@ def sample_job(plan: SweepPlan, k: int) -> tuple[dict[str, float], SampleJob | S
             columns=columns,
             data=np.zeros((0, len(columns))),
         )
-    return values, SampleJob(
+    return values, _job_of(plan, k, scenario)
+
+
+def drawn_job(plan: SweepPlan, k: int) -> tuple[dict[str, float], SampleJob | SampleOutcome]:
+    """:func:`sample_job` of an already validated plan, without the loader where the draw allows it.
+
+    A sample whose drawn values are all module parameters is built from the nominal scenario with those
+    parameters (:func:`murkit.sweep.drawn.direct_morphology_scenario`: the same modules, the physical checks
+    that can fail for a drawn value kept); any other sample, and one that such a check refuses, goes through
+    :func:`sample_job` (the loader's message).
+
+    Parameters
+    ----------
+    plan : SweepPlan
+    k : int
+        Sample index (>= 0).
+
+    Returns
+    -------
+    (values, job)
+        As :func:`sample_job`.
+    """
+    if direct_applies(plan):
+        values = draw_values(plan.spec, k)
+        scenario = direct_morphology_scenario(plan, values)
+        if scenario is not None:
+            return values, _job_of(plan, k, scenario)
+    return sample_job(plan, k)
+
+
+def _job_of(plan: SweepPlan, k: int, scenario: MorphologyScenario) -> SampleJob:
+    """The job of sample ``k`` whose scenario is ``scenario``."""
+    return SampleJob(
         index=k,
         name=scenario.name,
         morphology=scenario.morphology,
@@ -184,8 +219,9 @@ def _plan(payload: bytes) -> SweepPlan:
 def run_draws(payload: bytes, indices: tuple[int, ...]) -> tuple[tuple[SampleOutcome, dict[str, float]], ...]:
     """The task of a sweep: draw, build and simulate the samples ``indices`` of the plan in ``payload``.
 
-    Each sample's scenario is built here, on the worker, by :func:`sample_job` (the same loader and checks as
-    in the client); a sample whose drawn values the loader refuses is a ``"failed"`` outcome. The simulations
+    Each sample's scenario is built here, on the worker, by :func:`drawn_job`: from the validated plan with the
+    drawn module parameters where the draw allows it, else by the same loader and checks as in the client; a
+    sample whose drawn values are refused is a ``"failed"`` outcome with the loader's message. The simulations
     are those of :func:`run_batch`.
 
     Parameters
@@ -204,7 +240,7 @@ def run_draws(payload: bytes, indices: tuple[int, ...]) -> tuple[tuple[SampleOut
     out: list[tuple[SampleOutcome, dict[str, float]]] = []
     with parameters_as_inputs():
         for k in indices:
-            values, job = sample_job(plan, k)
+            values, job = drawn_job(plan, k)
             out.append((job if isinstance(job, SampleOutcome) else run_sample(job), values))
     return tuple(out)
 
