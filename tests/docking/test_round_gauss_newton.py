@@ -8,8 +8,7 @@ inputs and the final plans must agree to the SQP method's tolerances, those of `
 
 from __future__ import annotations
 
-import numpy as np
-from test_round_qp_step import CONVERGED_U_TOL, CONVERGED_X_TOL
+from test_round_qp_step import assert_same_applied_plans
 
 from murkit.control.condensed_step import CondensedStep
 from murkit.docking.dmpc import DockingAgent
@@ -29,21 +28,4 @@ def test_default_rounds_are_gauss_newton_steps_and_the_applied_plan_is_sqpmethod
     )
     assert gn.mpc is not None and isinstance(gn.mpc._packed, CondensedStep)
     assert gn.mpc._packed.n_path == 3  # the O_A cone (2 rows) and d_max (1) at every stage
-    x = np.array(gn.vehicle.x0, dtype=float)
-    for agent in (gn, sqp):
-        agent.edges[0].mu[:] = np.array([200.0, 60.0, 0.0])
-    moved = 0.0
-    for sample in range(5):
-        steps = []
-        for agent in (gn, sqp):
-            agent.begin_sample(x, sample)
-            for _ in range(6):
-                agent.solve_round()
-            steps.append(agent.end_sample())
-        a, b = steps
-        assert bool(np.all(a.successes)) and bool(np.all(b.successes))
-        np.testing.assert_allclose(a.u, b.u, atol=CONVERGED_U_TOL)
-        np.testing.assert_allclose(a.X, b.X, atol=CONVERGED_X_TOL)
-        moved = max(moved, float(np.max(np.abs(a.u))))
-        x = np.array(a.X[1])
-    assert moved > 1.0  # the pull drives the vehicle (N): the inputs compared are not all zero
+    assert_same_applied_plans(gn, sqp)

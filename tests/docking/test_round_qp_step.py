@@ -42,13 +42,20 @@ def test_default_rounds_are_qp_steps_and_the_applied_plan_is_sqpmethods() -> Non
     assert direct.mpc is not None and sqp.mpc is not None
     assert isinstance(direct.mpc._packed, QpStep)
     assert isinstance(sqp.mpc._packed, BufferedCall) and not isinstance(sqp.mpc._packed, QpStep)
-    x = np.array(direct.vehicle.x0, dtype=float)
-    for agent in (direct, sqp):
+    assert_same_applied_plans(direct, sqp)
+
+
+def assert_same_applied_plans(candidate: DockingAgent, reference: DockingAgent) -> None:
+    """Both agents under the same fixed consensus pull (multipliers 200, 60, 0), 5 samples of 6 rounds, the
+    candidate's next planned state as the next measurement: every solve succeeds and each sample's applied
+    inputs and final plan agree (CONVERGED_U_TOL, CONVERGED_X_TOL), with inputs that are not all zero."""
+    x = np.array(candidate.vehicle.x0, dtype=float)
+    for agent in (candidate, reference):
         agent.edges[0].mu[:] = np.array([200.0, 60.0, 0.0])
     moved = 0.0
     for sample in range(5):
         steps = []
-        for agent in (direct, sqp):
+        for agent in (candidate, reference):
             agent.begin_sample(x, sample)
             for _ in range(6):
                 agent.solve_round()
