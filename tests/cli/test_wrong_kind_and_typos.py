@@ -43,6 +43,13 @@ def test_docking_scenario_given_to_export(tmp_path: Path) -> None:
     assert not (tmp_path / "m.urdf").exists()
 
 
+def test_docking_scenario_given_to_sweep(tmp_path: Path) -> None:
+    proc = murkit("sweep", str(EXAMPLES / "docking-p7.yaml"), "--samples", "2", "--out", str(tmp_path / "out"))
+    refused(proc, "docking-p7.yaml", "this is a docking scenario", "murkit dock")
+    assert "required key is missing" not in proc.stderr
+    assert not (tmp_path / "out").exists()
+
+
 def test_a_broken_file_of_the_right_kind_keeps_its_own_message(tmp_path: Path) -> None:
     """A morphology scenario with a wrong value is not called another kind: the schema's message stays."""
     path = short_case_a(tmp_path)

@@ -108,16 +108,30 @@ def _start_fork_server() -> None:
     multiprocessing.forkserver.ensure_running()
 
 
+def _load_plan(path: str) -> Any:
+    """:func:`murkit.sweep.plan.load_sweep`, naming the right command for a file of another kind.
+
+    A docking scenario would otherwise get the morphology schema's first problem (``modules`` missing).
+    """
+    from murkit.cli.file_kind import wrong_kind_error
+    from murkit.errors import ScenarioError
+    from murkit.sweep.plan import load_sweep
+
+    try:
+        return load_sweep(path)
+    except ScenarioError as err:
+        raise wrong_kind_error(path, "morphology", err) from None
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the command; returns the exit status (see the module docstring)."""
     _check_arguments(args)
     if args.scheduler is None:  # the local workers' imports run while this process imports and plans
         _start_fork_server()
     from murkit.results import RunFolder, check_out_dir
-    from murkit.sweep.plan import load_sweep
     from murkit.sweep.runner import resume_folder
 
-    plan = load_sweep(args.scenario)
+    plan = _load_plan(args.scenario)
     out = Path(args.out) if args.out else Path("results") / f"{plan.name}-sweep"
     folder: RunFolder | None = None
     if args.resume:  # hold the folder, then check it: a refused resume leaves it as it was
