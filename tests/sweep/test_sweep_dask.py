@@ -321,3 +321,18 @@ def test_resume_refuses_another_seed_or_a_non_sweep_folder(tmp_path: Path) -> No
     (tmp_path / "other").mkdir()
     with pytest.raises(MurkitInputError, match="nothing to resume"):
         resume_folder(tmp_path / "other", plan, None)
+
+
+def test_a_parquet_output_format_is_noted_and_the_samples_stay_csv(tmp_path: Path) -> None:
+    """``simulation.output_format: parquet`` is for ``murkit simulate``: a sweep of such a file says so and
+    writes its sample tables as CSV, no Parquet file anywhere in the folder."""
+    pytest.importorskip("pyarrow")
+    doc = surge_doc()
+    doc["simulation"]["output_format"] = "parquet"
+    scenario = write_doc(tmp_path / "surge.yaml", doc)
+    proc = murkit("sweep", str(scenario), "--samples", "2", "--workers", "1", "--no-report", "--out", "out",
+                  cwd=tmp_path)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "output_format: parquet applies to murkit simulate" in proc.stdout
+    assert len(list((tmp_path / "out" / "samples").glob("*.csv"))) == 2
+    assert not list((tmp_path / "out").rglob("*.parquet"))

@@ -216,6 +216,9 @@ def _aggregate_and_report(
         + (f", {rate:.1f} samples/min)" if rate else ")")
     )
     print(f"  results in {out}/")
+    if plan.scenario.options.output_format != "csv":  # a sweep's samples are small tables, read back as CSV
+        print(f"  note: simulation.output_format: {plan.scenario.options.output_format} applies to murkit "
+              "simulate; a sweep writes its samples and tables as CSV")  # fmt: skip
     if result.status == "interrupted":
         sys.stderr.write(
             f"murkit sweep: interrupted; finished samples are kept: rerun with --resume --out {out}\n"
