@@ -258,7 +258,9 @@ def rows(quick: bool) -> list[dict[str, Any]]:
     p99_f, p99_b = float(np.percentile(fast["cpu"], 99)), float(np.percentile(base["cpu"], 99))
     wall = (
         f"wall clock: fast median {1e3 * np.median(fast['wall']):.1f} ms, p95 "
-        f"{1e3 * np.percentile(fast['wall'], 95):.1f} ms; faithful median {1e3 * np.median(base['wall']):.0f} ms"
+        f"{1e3 * np.percentile(fast['wall'], 95):.1f} ms, p99 {1e3 * np.percentile(fast['wall'], 99):.1f} ms "
+        f"(the sample time's deadline is wall clock: on a dedicated core it is the CPU figure, on a shared one "
+        f"the load adds to it); faithful median {1e3 * np.median(base['wall']):.0f} ms"
     )
     scope = (
         f"{'quick: first ' if quick else ''}{fast['samples']} / {base['samples']} samples (fast / faithful)"
