@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import Metric
+from benchmarks.common import Metric, all_cores
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "examples" / "sweep-case-b.yaml"
@@ -41,12 +41,6 @@ PREVIOUS_COMMIT = "af3a54a"
 session 6's workers building each sample with the strict loader and a new simulation)."""
 #: End metrics of the two paths agree to this (positions in m, yaw in rad, speed in m/s over 30 s).
 METRICS_ATOL = 1e-9
-
-
-def _all_cores() -> None:
-    """Undo the benchmark's one-core pinning in the CLI child (the user's sweep uses every core)."""
-    if hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, range(os.cpu_count() or 1))
 
 
 def baseline_src(folder: Path, commit: str = BASELINE_COMMIT) -> Path:
@@ -84,7 +78,7 @@ def cli_sweep(src: Path, n: int, folder: Path, tag: str) -> tuple[float, float, 
     out = folder / tag
     start = time.perf_counter()
     proc = subprocess.run([*cmd, "sweep", str(SCENARIO), "--samples", str(n), "--out", str(out), "--no-report"],
-                          env=env, capture_output=True, text=True, timeout=7200, preexec_fn=_all_cores)  # fmt: skip
+                          env=env, capture_output=True, text=True, timeout=7200, preexec_fn=all_cores)  # fmt: skip
     total = time.perf_counter() - start
     if proc.returncode != 0:
         raise RuntimeError(f"murkit sweep ({tag}) failed: {proc.stderr[-2000:]}")
@@ -139,7 +133,7 @@ def phases(src: Path, n: int, folder: Path, tag: str, cache: Path) -> dict[str, 
     start = time.perf_counter()
     proc = subprocess.run([sys.executable, "-c", _STAMPED_CLI, "sweep", str(SCENARIO), "--samples", str(n), "--out",
                            str(out), "--no-report"], env=env, capture_output=True, text=True, timeout=7200,
-                          preexec_fn=_all_cores)  # fmt: skip
+                          preexec_fn=all_cores)  # fmt: skip
     total = time.perf_counter() - start
     if proc.returncode != 0:
         raise RuntimeError(f"murkit sweep ({tag}, stamped) failed: {proc.stderr[-2000:]}")
