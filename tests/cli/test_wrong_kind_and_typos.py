@@ -44,7 +44,9 @@ def test_docking_scenario_given_to_export(tmp_path: Path) -> None:
 
 
 def test_docking_scenario_given_to_sweep(tmp_path: Path) -> None:
-    proc = murkit("sweep", str(EXAMPLES / "docking-p7.yaml"), "--samples", "2", "--out", str(tmp_path / "out"))
+    proc = murkit(
+        "sweep", str(EXAMPLES / "docking-p7.yaml"), "--samples", "2", "--out", str(tmp_path / "out")
+    )
     refused(proc, "docking-p7.yaml", "this is a docking scenario", "murkit dock")
     assert "required key is missing" not in proc.stderr
     assert not (tmp_path / "out").exists()
