@@ -75,7 +75,7 @@ class CondensedStep:
         hess_u: np.ndarray,
         name: str = "condensed_step",
     ) -> None:
-        import daqp  # optional dependency (pyproject extra "docking-qp"): imported where it is used
+        import daqp  # imported where it is used: commands that never build a docking round do not load it
 
         self._solve_qp = daqp.solve
         x, p, f, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]

@@ -126,8 +126,9 @@ def read_run_csv(
     columns = {h: data[:, c] for c, h in enumerate(header)}
     for h, col in columns.items():
         bad = ~np.isfinite(col)
-        unfilled = bool(np.all(np.isnan(col)))  # e.g. the PWM columns of a module driven by a wrench
-        if np.any(bad) and not unfilled and (h not in allowed or np.any(np.isinf(col))):
+        if not np.any(bad) or np.all(np.isnan(col)):  # all finite, or unfilled (PWM columns without PWM)
+            continue
+        if h not in allowed or np.any(np.isinf(col)):
             first = int(np.argmax(bad))
             where = f"row {first + 1}" if parquet else f"line {first + 2}"
             raise DataError(f"{where}: the value is missing, NaN or infinite", file=name, key=h)
