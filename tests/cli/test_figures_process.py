@@ -15,11 +15,15 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import pytest
 from PIL import Image
 
-from murkit.report.figures import write_figures
+from murkit.report.figures import FIGURE_MAX_ROWS, write_figures
+from murkit.report.result_data import is_pose_column
+from murkit.results.decimate import read_decimated
 
 SCENARIO = """\
 murkit: 1
@@ -68,3 +72,33 @@ def test_simulate_draws_the_figures_in_a_second_process(tmp_path: Path) -> None:
     for path in write_figures(here):
         drawn = np.asarray(Image.open(out / "figures" / path.name).convert("RGBA"))
         np.testing.assert_array_equal(drawn, np.asarray(Image.open(path).convert("RGBA")), err_msg=path.name)
+
+
+def test_simulate_hands_the_figures_the_rows_it_wrote(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The figures get the trajectory reduced while it was written (no read-back of trajectory.csv): for a run
+    of 2401 rows, over the figures' 2000, the table handed to draw_figures equals the decimated read of the
+    finished file (murkit.results.decimate.read_decimated, the reader the figures used before)."""
+    import murkit.cli
+    import murkit.report.figure_worker as figure_worker
+
+    handed: list[Any] = []
+    draw = figure_worker.draw_figures
+
+    def recording(folder: Any, worker: Any, trajectory: Any = None) -> list[Path]:
+        handed.append(trajectory)
+        return draw(folder, worker, trajectory)
+
+    monkeypatch.setattr(figure_worker, "draw_figures", recording)
+    monkeypatch.setenv("MURKIT_CACHE_DIR", str(tmp_path / "cache"))
+    scenario = tmp_path / "pair.yaml"
+    scenario.write_text(SCENARIO.replace("duration: 1.0", "duration: 12.0"))
+    out = tmp_path / "out"
+    assert murkit.cli.main(["simulate", str(scenario), "--out", str(out)]) == 0
+    want = read_decimated(out / "trajectory.csv", FIGURE_MAX_ROWS, exact=is_pose_column)
+    (got,) = handed
+    assert got is not None and got.rows == want.rows == 2401
+    assert got.nonfinite == want.nonfinite and list(got.columns) == list(want.columns)
+    for name, values in want.columns.items():
+        np.testing.assert_array_equal(got.columns[name], values, err_msg=name)

@@ -11,6 +11,7 @@ import shutil
 import signal
 import threading
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +19,9 @@ import pytest
 from PIL import Image
 
 from murkit.report.figure_worker import FigureWorker, WorkerLost, draw_figures
-from murkit.report.figures import write_figures
+from murkit.report.figures import FIGURE_MAX_ROWS, write_figures
+from murkit.report.result_data import is_pose_column
+from murkit.results.decimate import read_decimated
 
 WAIT_S = 60.0  # longest a test waits for the child (it starts in about a second on an idle machine)
 
@@ -49,6 +52,36 @@ def test_the_child_draws_the_figures_the_caller_would(circle_result: Path, tmp_p
     for got, want in zip(written, expected, strict=True):
         np.testing.assert_array_equal(_pixels(got), _pixels(want), err_msg=got.name)
     assert worker.process.poll() is not None
+
+
+def test_the_child_draws_from_the_trajectory_rows_sent_with_the_job(
+    circle_result: Path, tmp_path: Path
+) -> None:
+    """The trajectory rows a run reduced while writing them (here: the read of its file, which they equal,
+    tests/sim/test_display_rows.py) come with the job: the same pixels as write_figures reading the folder;
+    and they are what is drawn (rows moved 1 m north give another positions.png; the folder is not read)."""
+    here = tmp_path / "here"
+    shutil.copytree(circle_result, here)
+    expected = {p.name: p for p in write_figures(here)}
+    rows = read_decimated(circle_result / "trajectory.csv", FIGURE_MAX_ROWS, exact=is_pose_column)
+    worker = _started()
+    try:
+        written = worker.draw(circle_result, rows)
+    finally:
+        worker.close()
+    assert [p.name for p in written] == list(expected)
+    for got in written:
+        np.testing.assert_array_equal(_pixels(got), _pixels(expected[got.name]), err_msg=got.name)
+    moved = dict(rows.columns)
+    moved["A.x"] = moved["A.x"] + 1.0
+    worker = _started()
+    try:
+        (positions,) = [
+            p for p in worker.draw(circle_result, replace(rows, columns=moved)) if p.stem == "positions"
+        ]
+    finally:
+        worker.close()
+    assert not np.array_equal(_pixels(positions), _pixels(expected["positions.png"]))
 
 
 def test_closing_before_a_job_ends_the_child_and_writes_nothing(circle_result: Path) -> None:

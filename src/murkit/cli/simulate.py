@@ -215,6 +215,10 @@ def _simulate(args: argparse.Namespace, scenario: Any, config: Any, faults: Any,
     try:
         with phase("build"):
             sim, controller = _prepare(scenario, config, faults, out, args.live_server)
+            if not args.no_figures:  # the figures get the rows reduced while written: no read-back (decision 020)
+                from murkit.report.result_data import DISPLAY_MAX_ROWS, is_pose_column
+
+                sim.keep_display_rows(scenario.duration, DISPLAY_MAX_ROWS, is_pose_column)
     except KeyboardInterrupt as err:
         return _interrupted_before_run(folder, err, str(Path(args.scenario).resolve()))
     status, message, code = "completed", None, 0
@@ -266,7 +270,7 @@ def _write_results(
     from murkit.sim.output import write_run
 
     out = folder.path
-    traj = None
+    traj = display = None
     figures = "skipped"
     try:
         with deferred_interrupts(), phase("results"):  # a signal here is raised when the files are complete
@@ -275,6 +279,7 @@ def _write_results(
             extra.update(sim.constraint_summary())
             traj = sim.trajectory(scenario.name)
             sim.close()
+            display = sim.display_rows()
             extra["energy"] = sim.energy().to_dict()
             extra["pwm_saturated_commands"] = sim.pwm_saturations
             if sim.fault is not None:
@@ -290,7 +295,7 @@ def _write_results(
             write_run(out, traj, scenario.morphology, status=status, message=message, extra=extra)
         if status != "interrupted":  # after Ctrl-C, leave quickly: the data are on disk
             with phase("figures"):
-                figures = _extras(out, args)
+                figures = _extras(out, args, display)
     except KeyboardInterrupt as err:
         if traj is None or status == "interrupted":
             raise
@@ -372,8 +377,10 @@ def _print_run(
         sys.stderr.write(textwrap.fill(lead + message, width=110) + "\n")
 
 
-def _extras(out: Path, args: argparse.Namespace) -> str:
+def _extras(out: Path, args: argparse.Namespace, display: Any = None) -> str:
     """Figures and MCAP; a failure here is reported, the result folder stays valid.
+
+    ``display``: the trajectory rows reduced for the figures while the run wrote them (or None: read back).
 
     Returns
     -------
@@ -386,7 +393,7 @@ def _extras(out: Path, args: argparse.Namespace) -> str:
             from murkit.report.figure_worker import draw_figures
 
             figures = "failed"
-            draw_figures(out, getattr(args, "figure_worker", None))
+            draw_figures(out, getattr(args, "figure_worker", None), display)
             figures = "written"
         if args.mcap:
             from murkit.cli.common import write_mcap_file

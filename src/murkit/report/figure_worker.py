@@ -5,10 +5,13 @@ therefore starts a :class:`FigureWorker` before it loads the scenario: a child p
 (``python -m murkit.report.figure_worker``, in its own session, so a Ctrl-C at the terminal reaches only the
 parent) that imports the figure code, on the machine's other core while the parent loads, builds and steps,
 and, still before the job, forks one helper per further group of :data:`FIGURE_GROUPS` (the fork shares
-the imports and happens before any thread exists in the child) and draws a small throw-away figure in each
-process (fonts, caches, and the memory pages drawing writes to, copied once after the fork). The figures are
-still drawn only from the completed folder: :meth:`FigureWorker.draw` sends the folder on the child's stdin
-once its result files are whole; the child reads it once (decimated:
+the imports and happens before any thread exists in the child), draws a small throw-away figure in each
+process (fonts, caches, and the memory pages drawing writes to, copied once after the fork) and makes the
+empty panels of its group's time grids (:func:`murkit.report.figures.prepare_figures`). The figures are
+drawn once the result files are whole: :meth:`FigureWorker.draw` sends the folder on the child's stdin with,
+when the run made them, the trajectory rows already reduced for display while they were written
+(:meth:`murkit.sim.simulation.Simulation.display_rows`, equal to what reading ``trajectory.csv`` back gives:
+reading the 120 s pair's file took as long as drawing a figure); the child reads the rest once (decimated:
 :func:`murkit.report.result_data.load_result`), hands the helpers the data through a pipe, draws its own
 group, and replies with the files written (or the error, which :meth:`FigureWorker.draw` raises again).
 Every PNG is written atomically (:func:`murkit.results.atomic_write_bytes`), so ending the child
@@ -30,16 +33,20 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from types import FrameType
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from murkit.results.decimate import DecimatedTable
 
 FIGURE_GROUPS: tuple[tuple[str, ...], ...] = (
-    ("attitude", "north_east", "bearings", "bands"),
-    ("velocities", "positions", "thrusters", "metrics"),
+    ("velocities", "north_east", "bearings", "bands"),
+    ("positions", "attitude", "thrusters", "metrics"),
 )
 """How the figures (:data:`murkit.report.figures.FIGURE_NAMES`) are shared between the child (the first
-group; it also reads the folder) and its forked helper, balanced on the CPU of each part in the issue's run
-(benchmarks/figure_speed.py): reading and the attitude and north-east figures against the velocity and
-position figures. Where ``os.fork`` does not exist the child draws them all."""
+group; it also reads the files not sent with the job) and its forked helper, balanced on the CPU of each part
+in the issue's run (benchmarks/figure_speed.py): the velocity (six panels) and north-east figures against the
+position and attitude ones, once the trajectory comes with the job instead of being read back (a read of the
+120 s run's file was as long as a figure). Where ``os.fork`` does not exist the child draws them all."""
 
 CLOSE_TIMEOUT_S: float = 10.0
 """Longest wait for the child to end after SIGTERM before it is killed, s."""
@@ -83,7 +90,7 @@ class FigureWorker:
             return None
         return cls(process)
 
-    def draw(self, folder: str | Path) -> list[Path]:
+    def draw(self, folder: str | Path, trajectory: DecimatedTable | None = None) -> list[Path]:
         """Have the child draw the figures of a completed result folder; returns the files written.
 
         Parameters
@@ -91,6 +98,9 @@ class FigureWorker:
         folder : str or Path
             The result folder (its files complete); every figure of
             :data:`murkit.report.figures.FIGURE_NAMES` whose data exist is drawn.
+        trajectory : DecimatedTable, optional
+            The run's trajectory rows already reduced for display (:func:`draw_figures`), sent to the child
+            with the job so it does not read ``trajectory.csv`` back.
 
         Returns
         -------
@@ -106,9 +116,10 @@ class FigureWorker:
         """
         stdin, stdout = self._process.stdin, self._process.stdout
         assert stdin is not None and stdout is not None
-        job = {"folder": str(Path(folder).resolve())}
+        payload = b"" if trajectory is None else pickle.dumps(trajectory, protocol=pickle.HIGHEST_PROTOCOL)
+        job = {"folder": str(Path(folder).resolve()), "trajectory_bytes": len(payload)}
         try:
-            stdin.write((json.dumps(job) + "\n").encode())
+            stdin.write((json.dumps(job) + "\n").encode() + payload)
             stdin.close()
         except OSError as err:  # BrokenPipeError: the child is gone
             raise WorkerLost(f"the figure worker is gone ({err})") from err
@@ -163,7 +174,9 @@ def figure_worker(enabled: bool) -> Iterator[FigureWorker | None]:
             worker.close()
 
 
-def draw_figures(folder: str | Path, worker: FigureWorker | None) -> list[Path]:
+def draw_figures(
+    folder: str | Path, worker: FigureWorker | None, trajectory: DecimatedTable | None = None
+) -> list[Path]:
     """The figures of a completed result folder: by ``worker`` when there is one, else in this process.
 
     A worker that is lost (:class:`WorkerLost`) is replaced by drawing here; a signal while it draws ends it
@@ -176,6 +189,10 @@ def draw_figures(folder: str | Path, worker: FigureWorker | None) -> list[Path]:
         The result folder, its files complete.
     worker : FigureWorker or None
         Started before the run (:func:`figure_worker`).
+    trajectory : DecimatedTable, optional
+        ``trajectory.csv``'s rows reduced for display while the run wrote them
+        (:meth:`murkit.sim.simulation.Simulation.display_rows`), equal to what reading the finished file gives:
+        the figures are drawn from it instead of a read-back (the other files are read).
 
     Returns
     -------
@@ -184,7 +201,7 @@ def draw_figures(folder: str | Path, worker: FigureWorker | None) -> list[Path]:
     """
     if worker is not None:
         try:
-            return worker.draw(folder)
+            return worker.draw(folder, trajectory)
         except WorkerLost:
             pass
         except BaseException:
@@ -193,9 +210,11 @@ def draw_figures(folder: str | Path, worker: FigureWorker | None) -> list[Path]:
             with deferred_interrupts():
                 worker.close()
             raise
-    from murkit.report.figures import write_figures
+    from murkit.report.figures import FIGURE_MAX_ROWS, FIGURE_TABLES, write_figures
+    from murkit.report.result_data import load_result
 
-    return write_figures(folder)
+    data = load_result(folder, max_rows=FIGURE_MAX_ROWS, tables=FIGURE_TABLES, trajectory=trajectory)
+    return write_figures(folder, data=data)
 
 
 def _result(reply: dict[str, Any]) -> list[Path]:
@@ -253,9 +272,10 @@ def _helper(group: Sequence[str], data_in: int, reply_out: int) -> None:
     """A forked helper: warm up, take the data from the pipe, draw its group, reply; never returns."""
     code = 1
     try:
-        from murkit.report.figures import write_figures
+        from murkit.report.figures import prepare_figures, write_figures
 
         _warm_up()
+        prepare_figures(group)
         with os.fdopen(data_in, "rb") as fh:
             payload = fh.read()
         reply: dict[str, Any] = {"written": []}
@@ -309,10 +329,13 @@ def _end_helpers(helpers: Sequence[_Helper]) -> None:
             pass
 
 
-def _draw(folder: Path, own: Sequence[str], helpers: list[_Helper]) -> dict[str, Any]:
+def _draw(
+    folder: Path, own: Sequence[str], helpers: list[_Helper], trajectory: DecimatedTable | None = None
+) -> dict[str, Any]:
     """The job: read the folder once, hand it to the helpers, draw ``own``, gather the replies.
 
-    The helpers that replied are removed from ``helpers`` (the caller ends the others).
+    ``trajectory``: the parent's reduced trajectory rows (then only the other files are read). The helpers that
+    replied are removed from ``helpers`` (the caller ends the others).
     """
     from murkit.report.figures import FIGURE_MAX_ROWS, FIGURE_NAMES, FIGURE_TABLES, write_figures
     from murkit.report.result_data import load_result
@@ -320,7 +343,7 @@ def _draw(folder: Path, own: Sequence[str], helpers: list[_Helper]) -> dict[str,
     written: list[str] = []
     failure: dict[str, Any] | None = None
     try:
-        data = load_result(folder, max_rows=FIGURE_MAX_ROWS, tables=FIGURE_TABLES)
+        data = load_result(folder, max_rows=FIGURE_MAX_ROWS, tables=FIGURE_TABLES, trajectory=trajectory)
     except Exception as err:
         failure = _error(err)
     payload = b"" if failure is not None else pickle.dumps(data, protocol=pickle.HIGHEST_PROTOCOL)
@@ -352,6 +375,21 @@ def _draw(folder: Path, own: Sequence[str], helpers: list[_Helper]) -> dict[str,
     return {"written": sorted(written, key=lambda p: order.get(Path(p).stem, len(order)))}
 
 
+def _job(own: Sequence[str], helpers: list[_Helper]) -> dict[str, Any] | None:
+    """Wait for the job on stdin (a JSON line, then the pickled trajectory rows it announces) and do it."""
+    stdin = sys.stdin.buffer
+    line = stdin.readline()
+    if not line:
+        return None  # the parent closed the pipe without a job (--no-figures after all, or it ended)
+    job = json.loads(line)
+    size = int(job.get("trajectory_bytes", 0))
+    payload = stdin.read(size) if size else b""
+    if len(payload) != size:
+        return None  # the parent died while sending
+    trajectory = pickle.loads(payload) if payload else None
+    return _draw(Path(job["folder"]), own, helpers, trajectory)
+
+
 def main() -> int:
     """The child: import and warm up, fork the helpers, wait for one job on stdin, draw it, reply on stdout."""
     signal.signal(signal.SIGTERM, _terminate)
@@ -369,8 +407,10 @@ def main() -> int:
                 ]
                 helpers.append(_fork_helper(group, pipes))
             _warm_up()
-        line = sys.stdin.readline()
-        reply = _draw(Path(json.loads(line)["folder"]), own, helpers) if line else None
+        from murkit.report.figures import prepare_figures
+
+        prepare_figures(own)
+        reply = _job(own, helpers)
     finally:
         _end_helpers(helpers)
     if reply is not None:

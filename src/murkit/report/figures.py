@@ -24,7 +24,7 @@ from murkit.errors import MurkitInputError
 from murkit.report.bands import percentile_groups
 from murkit.report.geometry import CONE_SNAPSHOTS, camera_cone_ne, cone_length, snapshot_indices
 from murkit.report.light_axis import light_axes
-from murkit.report.result_data import ResultData, load_result
+from murkit.report.result_data import DISPLAY_MAX_ROWS, ResultData, load_result
 from murkit.results import atomic_write_bytes
 
 FIGURE_DPI: int = 150
@@ -48,11 +48,9 @@ _STATE_FIGURES: dict[str, tuple[str, list[tuple[str, str, int, float]]]] = {
 
 _TRAJECTORY_FIGURES = frozenset({"positions", "attitude", "velocities", "north_east"})
 
-FIGURE_MAX_ROWS: int = 2000
-"""Most rows of a time table drawn per line: 1,000 min/max buckets, one per pixel of an axis about 1,000
-pixels wide (7 in at 150 dpi), read streamed and peak-preserving (:mod:`murkit.results.decimate`), so a
-figure of an hour-long run costs what one of a minute costs. The same cap as the HTML's, so ``murkit report``
-reads the folder once for both."""
+FIGURE_MAX_ROWS: int = DISPLAY_MAX_ROWS
+"""Most rows of a time table drawn per line (:data:`murkit.report.result_data.DISPLAY_MAX_ROWS`): the same cap
+as the HTML's, so ``murkit report`` reads the folder once for both."""
 
 FIGURE_TABLES: tuple[str, ...] = ("bearings", "bands", "metrics")
 """The tables besides ``trajectory.csv`` that the figures draw (:func:`load_result` reads only these)."""
@@ -110,10 +108,37 @@ def _mark_events(ax: Axes, data: ResultData) -> None:
         ax.axvline(event.t, color=EVENT_COLOURS.get(event.type, "0.5"), linestyle="--", linewidth=0.8)
 
 
-def _time_grid(data: ResultData, *, rows: list[tuple[str, str, int, float]], title: str) -> Figure:
+def _grid(panels: int) -> tuple[Figure, np.ndarray]:
+    """The empty figure of a time grid: ``panels`` stacked axes sharing the time axis."""
+    fig = _figure(7.0, 1.9 * panels + 0.6, rows=panels)
+    return fig, fig.subplots(panels, 1, sharex=True, squeeze=False)[:, 0]
+
+
+_BLANK_GRIDS: dict[str, list[tuple[Figure, np.ndarray]]] = {}
+"""Empty time grids made ahead by :func:`prepare_figures`, by figure name (each used once)."""
+
+
+def prepare_figures(names: Collection[str]) -> None:
+    """Make the empty panels of the time-grid figures among ``names`` now, for the next :func:`build_figure`.
+
+    A figure process calls it while the run it will draw is still going on (:mod:`murkit.report.figure_worker`):
+    the panels of a time grid do not depend on the data, and making six of them costs about as much as
+    drawing their lines. A figure built from a prepared grid is the one built from scratch, pixel for pixel.
+
+    Parameters
+    ----------
+    names : collection of str
+        Figure names (:data:`FIGURE_NAMES`); those that are not time grids are ignored.
+    """
+    for name in names:
+        if name in _STATE_FIGURES and not _BLANK_GRIDS.get(name):
+            _BLANK_GRIDS[name] = [_grid(len(_STATE_FIGURES[name][1]))]
+
+
+def _time_grid(data: ResultData, *, rows: list[tuple[str, str, int, float]], title: str, name: str) -> Figure:
     """Rows of (column label, unit, index into the block, scale) for each module's stacked state."""
-    fig = _figure(7.0, 1.9 * len(rows) + 0.6, rows=len(rows))
-    axes = fig.subplots(len(rows), 1, sharex=True, squeeze=False)[:, 0]
+    prepared = _BLANK_GRIDS.get(name)
+    fig, axes = prepared.pop() if prepared else _grid(len(rows))
     blocks = [np.hstack([track.p_nb_n, track.euler, track.nu]) for track in data.modules]
     for ax, (label, unit, index, scale) in zip(axes, rows, strict=True):
         for track, block in zip(data.modules, blocks, strict=True):
@@ -327,7 +352,7 @@ def build_figure(name: str, data: ResultData) -> Figure | None:
         return None
     if name in _STATE_FIGURES:
         title, rows = _STATE_FIGURES[name]
-        return _time_grid(data, rows=rows, title=title)
+        return _time_grid(data, rows=rows, title=title, name=name)
     makers: dict[str, Callable[[ResultData], Figure | None]] = {
         "north_east": _north_east, "bearings": _bearings, "thrusters": _thrusters, "bands": _bands,
         "metrics": _metrics,

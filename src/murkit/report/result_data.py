@@ -23,7 +23,7 @@ import numpy as np
 
 from murkit.errors import DataError, MurkitInputError
 from murkit.results import MODULE_FIELDS, printable, read_csv
-from murkit.results.decimate import read_decimated
+from murkit.results.decimate import DecimatedTable, read_decimated
 from murkit.results.parquet import table_file
 
 DEFAULT_MODULE_SIZE: tuple[float, float, float] = (0.457, 0.338, 0.254)
@@ -38,6 +38,11 @@ OTHER_TABLES: tuple[str, ...] = ("bearings", "bands", "metrics", "control", "con
 
 POSE_FIELDS: frozenset[str] = frozenset({"x", "y", "z", "qw", "qx", "qy", "qz"})
 """Module fields a decimated read keeps as real rows (positions and quaternions: the replay's poses)."""
+
+DISPLAY_MAX_ROWS: int = 2000
+"""Most rows of a time table drawn per line by the figures and the HTML report: 1,000 min/max buckets, one per
+pixel of an axis about 1,000 pixels wide (7 in at 150 dpi), read streamed and peak-preserving
+(:mod:`murkit.results.decimate`), so a figure of an hour-long run costs what one of a minute costs."""
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -224,23 +229,33 @@ def _fail(message: str, file: Path, key: str | None = None) -> DataError:
     return DataError(printable(message), file=printable(str(file)), key=key and printable(key))
 
 
-def _is_pose_column(name: str) -> bool:
+def is_pose_column(name: str) -> bool:
     """Position and quaternion columns: kept as real rows when decimating (poses stay consistent)."""
     return name.rsplit(".", 1)[-1] in POSE_FIELDS and "." in name
 
 
-def _read_table(path: Path, max_rows: int | None = None) -> tuple[dict[str, np.ndarray], int, dict[str, int]]:
-    """Columns (decimated to ``max_rows``), rows in the file, first empty row per column of a decimated read."""
+def _read_table(
+    path: Path, max_rows: int | None = None, decimated: DecimatedTable | None = None
+) -> tuple[dict[str, np.ndarray], int, dict[str, int]]:
+    """Columns (decimated to ``max_rows``), rows in the file, first empty row per column of a decimated read.
+
+    ``decimated``: the file's rows already reduced in memory (a run's own, as :func:`read_decimated` reads
+    them), checked as a read table is.
+    """
     nonfinite: dict[str, int] = {}
     try:
-        if max_rows is None:
+        if decimated is None and max_rows is None:
             columns = read_csv(path)
             rows = next(iter(columns.values())).size if columns else 0
             t = columns.get("t", np.zeros(0))
             bad_t = not np.all(np.isfinite(t))
             decreases = t.size > 1 and bool(np.any(np.diff(t) < 0.0))
         else:
-            table = read_decimated(path, max_rows, exact=_is_pose_column)
+            table = decimated
+            if table is None:
+                table = read_decimated(
+                    path, DISPLAY_MAX_ROWS if max_rows is None else max_rows, exact=is_pose_column
+                )
             columns, rows, nonfinite = table.columns, table.rows, table.nonfinite
             bad_t = "t" in nonfinite
             decreases = table.time_decreases_at is not None
@@ -492,7 +507,11 @@ def _objects(summary: dict[str, Any], file: Path) -> dict[str, tuple[float, floa
 
 
 def load_result(
-    result_dir: str | Path, *, max_rows: int | None = None, tables: Collection[str] = OTHER_TABLES
+    result_dir: str | Path,
+    *,
+    max_rows: int | None = None,
+    tables: Collection[str] = OTHER_TABLES,
+    trajectory: DecimatedTable | None = None,
 ) -> ResultData:
     """Read and validate a result folder.
 
@@ -506,6 +525,10 @@ def load_result(
     tables : collection of str
         Which of :data:`OTHER_TABLES` to read when present (default: all); the others are left as None
         (the figures read no ``constraint_forces.csv``, ``control.csv`` nor ``inputs.csv``).
+    trajectory : DecimatedTable, optional
+        The rows of ``trajectory.csv`` already reduced in memory, used instead of reading the file: a streamed
+        run's own (:meth:`murkit.sim.simulation.Simulation.display_rows`, made with ``max_rows`` and the pose
+        columns exact, :func:`is_pose_column`), equal to what the read gives. Checked as a read table is.
 
     Returns
     -------
@@ -548,7 +571,7 @@ def load_result(
     t = np.zeros(0)
     rows = 0
     if traj_path.exists():
-        columns, rows, nonfinite = _read_table(traj_path, max_rows)
+        columns, rows, nonfinite = _read_table(traj_path, max_rows, trajectory)
         if "t" not in columns:
             raise _fail("missing the time column", traj_path, "t")
         t = columns["t"]

@@ -21,7 +21,7 @@ is returned whole.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Collection, Mapping
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -157,6 +157,16 @@ def _segment_extremes(
         The minima, the file row of each minimum's first occurrence, the maxima and theirs (``inf`` /
         ``-inf`` and the segment's first row where a column has no finite value in the segment).
     """
+    some = np.isfinite(block).any(axis=0)
+    if not some.all():  # columns empty in the whole block (a wrench-driven module's thrusters): no search
+        s, k = starts.size, block.shape[1]
+        lo, hi = np.full((s, k), np.inf), np.full((s, k), -np.inf)
+        ilo = np.broadcast_to(starts[:, None] + offset, (s, k)).copy()
+        ihi = ilo.copy()
+        if some.any():
+            found = _segment_extremes(block[:, some], starts, offset)
+            lo[:, some], ilo[:, some], hi[:, some], ihi[:, some] = found
+        return lo, ilo, hi, ihi
     ends = np.append(starts[1:], block.shape[0])
     steps = np.arange(int((ends - starts).max()))
     rows = starts[:, None] + steps
@@ -183,6 +193,107 @@ def count_rows(path: str | os.PathLike[str]) -> int:
         while block := fh.read(1 << 20):
             lines += block.count(b"\n")
     return max(lines - 1, 0)
+
+
+class Decimation:
+    """The reduction of :func:`read_decimated`, fed a table's rows block by block as they are made.
+
+    A run that streams its rows to disk hands each block to one of these as well (the writer thread of
+    :class:`murkit.sim.recorder.StreamWriter`), so its figures can be drawn without reading the file back
+    (decision 020, session 8): the values given are the ones the file holds (the writers' shortest
+    round-trip decimals; a non-finite value is stored, and so taken here, as NaN), so the table equals what
+    :func:`read_decimated` reads from the file, value for value.
+
+    Parameters
+    ----------
+    header : sequence of str
+        The column names.
+    rows : int
+        The rows the table will have (the picks depend on it; a table given other rows is not
+        :attr:`complete`).
+    max_rows : int
+        Most rows kept (at least 2); a table this short is kept whole.
+    exact : callable or collection of str
+        Columns kept as real rows (at :func:`pick_rows`) instead of min/max; ``t`` always is.
+    """
+
+    def __init__(
+        self,
+        header: Sequence[str],
+        rows: int,
+        max_rows: int,
+        exact: Callable[[str], bool] | Collection[str] = (),
+    ) -> None:
+        self.header = list(header)
+        self.total = int(rows)
+        keep_exact = exact if callable(exact) else set(exact).__contains__
+        is_exact = np.array([name == "t" or keep_exact(name) for name in self.header], dtype=bool)
+        cap = max(int(max_rows), 2)
+        self._buckets = (
+            None
+            if self.total <= cap
+            else _Buckets(len(self.header), pick_rows(self.total, cap), self.total, is_exact)
+        )
+        self._kept: list[np.ndarray] = []
+        self._nonfinite: dict[str, int] = {}
+        self._t_col = self.header.index("t") if "t" in self.header else None
+        self._decreases: int | None = None
+        self._t_prev = -np.inf
+        self.offset = 0  # rows added so far
+        self.dropped = 0  # rows given past the announced count (ignored)
+
+    @property
+    def complete(self) -> bool:
+        """Whether the rows added are the ``rows`` announced (a reduced table is only whole then)."""
+        return self.offset == self.total
+
+    def add(self, block: np.ndarray, *, nonfinite_as_nan: bool = False) -> None:
+        """Fold the next rows (k, columns) in (rows past the announced count are ignored).
+
+        Parameters
+        ----------
+        block : (k, columns) array
+            The rows, in table order (not kept: reduced at once, or copied when the table is short).
+        nonfinite_as_nan : bool
+            Take +-inf as NaN, as the result files store them (a run's own rows; a file read gives NaN).
+        """
+        block = np.asarray(block, dtype=float)
+        if block.shape[1] != len(self.header):
+            raise ValueError(f"rows have {block.shape[1]} fields but the header has {len(self.header)}")
+        if self.offset + block.shape[0] > self.total:  # the file grew since it was counted
+            self.dropped += self.offset + block.shape[0] - self.total
+            block = block[: self.total - self.offset]
+        bad = ~np.isfinite(block)
+        columns = np.flatnonzero(bad.any(axis=0))
+        if columns.size and nonfinite_as_nan and np.isinf(block[:, columns]).any():
+            block = np.where(bad, np.nan, block)
+        for c in columns:
+            if self.header[c] not in self._nonfinite:  # the first row only
+                self._nonfinite[self.header[c]] = self.offset + int(np.argmax(bad[:, c]))
+        if self._t_col is not None and self._decreases is None and block.shape[0]:
+            down = np.flatnonzero(np.diff(np.concatenate([[self._t_prev], block[:, self._t_col]])) < 0.0)
+            self._decreases = self.offset + int(down[0]) if down.size else None
+            self._t_prev = float(block[-1, self._t_col])
+        if self._buckets is None:
+            self._kept.append(np.array(block))
+        else:
+            self._buckets.add(block, self.offset)
+        self.offset += block.shape[0]
+
+    def table(self) -> DecimatedTable | None:
+        """The reduced table; None for one that had to be reduced and did not get its announced rows."""
+        if self._buckets is None:
+            data = np.vstack(self._kept) if self._kept else np.zeros((0, len(self.header)))
+        elif self.complete:
+            data = self._buckets.table()
+        else:
+            return None
+        return DecimatedTable(
+            columns={name: data[:, i] for i, name in enumerate(self.header)},
+            rows=self.offset,
+            nonfinite=dict(self._nonfinite),
+            time_decreases_at=self._decreases,
+        )
 
 
 def read_decimated(
@@ -219,47 +330,15 @@ def read_decimated(
     ValueError
         If a row has another number of fields than the header.
     """
-    max_rows = max(int(max_rows), 2)
     total = count_rows(path) if rows is None else int(rows)
     header, blocks = iter_csv_blocks(path, block_rows)
-    keep_exact = exact if callable(exact) else set(exact).__contains__
-    is_exact = np.array([name == "t" or keep_exact(name) for name in header], dtype=bool)
-    whole = total <= max_rows
-    buckets = None if whole else _Buckets(len(header), pick_rows(total, max_rows), total, is_exact)
-    kept: list[np.ndarray] = []
-    nonfinite: dict[str, int] = {}
-    t_col = header.index("t") if "t" in header else None
-    decreases: int | None = None
-    offset, t_prev = 0, -np.inf
+    reduction = Decimation(header, total, max_rows, exact)
     for block in blocks:
-        if block.shape[1] != len(header):
-            raise ValueError(f"rows have {block.shape[1]} fields but the header has {len(header)}")
-        if offset + block.shape[0] > total:  # the file grew since it was counted
-            block = block[: total - offset]
-        bad = ~np.isfinite(block)
-        for c in np.flatnonzero(bad.any(axis=0)):
-            nonfinite.setdefault(header[c], offset + int(np.argmax(bad[:, c])))
-        if t_col is not None and decreases is None and block.shape[0]:
-            down = np.flatnonzero(np.diff(np.concatenate([[t_prev], block[:, t_col]])) < 0.0)
-            decreases = offset + int(down[0]) if down.size else None
-            t_prev = float(block[-1, t_col])
-        if buckets is None:
-            kept.append(block)
-        else:
-            buckets.add(block, offset)
-        offset += block.shape[0]
-    if buckets is not None and offset == total:
-        data = buckets.table()
-    elif buckets is not None:  # blank lines were counted but are no rows: read again with the true count
-        return read_decimated(path, max_rows, exact=exact, block_rows=block_rows, rows=offset)
-    else:
-        data = np.vstack(kept) if kept else np.zeros((0, len(header)))
-    return DecimatedTable(
-        columns={name: data[:, i] for i, name in enumerate(header)},
-        rows=offset,
-        nonfinite=nonfinite,
-        time_decreases_at=decreases,
-    )
+        reduction.add(block)
+    table = reduction.table()
+    if table is None:  # blank lines were counted but are no rows: read again with the true count
+        return read_decimated(path, max_rows, exact=exact, block_rows=block_rows, rows=reduction.offset)
+    return table
 
 
 def decimate_columns(

@@ -23,6 +23,7 @@ import numpy as np
 from murkit.errors import ScenarioError
 from murkit.results import format_block
 from murkit.results.csv_text import prepare_writer
+from murkit.results.decimate import DecimatedTable, Decimation
 from murkit.results.parquet import ParquetRows
 from murkit.sim.rows import RESULT_FILES, RowLayout
 from murkit.sim.trajectory import Trajectory
@@ -328,9 +329,11 @@ class StreamWriter:
         self._held_rows = 0
         self._last_flush = time.perf_counter()
         self.last: list[np.ndarray] = [np.zeros((0, len(h))) for h in headers]
+        self._headers = [list(h) for h in headers]
+        self._display: list[Decimation] = []  # fed by the writer thread, once asked for (keep_display_rows)
         self._thread = threading.Thread(
             target=_write_blocks,
-            args=(self._queue, self._handles, self._failure),
+            args=(self._queue, self._handles, self._failure, self._display),
             name="murkit-rows",
             daemon=True,
         )
@@ -376,6 +379,41 @@ class StreamWriter:
             except queue.Full:
                 self._raise_error()
 
+    def keep_display_rows(self, rows: int, max_rows: int, exact: Callable[[str], bool]) -> None:
+        """Also reduce the trajectory rows for display as they are written (figures without a read-back).
+
+        The writer thread folds every block of ``trajectory.csv`` into a :class:`murkit.results.decimate.Decimation`
+        after writing it, so :meth:`display_rows` equals what :func:`murkit.results.decimate.read_decimated`
+        reads from the finished file (about 2 ms of the writer's CPU per 2048 rows of the two-module pair).
+
+        Parameters
+        ----------
+        rows : int
+            The rows the file will hold (the run's samples); a run that ends with others gives no table.
+        max_rows : int
+            Most rows kept (:data:`murkit.report.figures.FIGURE_MAX_ROWS` for the figures).
+        exact : callable
+            Columns kept as real rows (the poses), as the reader's.
+
+        Raises
+        ------
+        ValueError
+            If rows were appended already (the reduction must see them all).
+        """
+        if self.rows or self._held or self._display:
+            raise ValueError("keep_display_rows must be asked for before the first row is appended")
+        self._display.append(Decimation(self._headers[0], rows, max_rows, exact))
+
+    def display_rows(self) -> DecimatedTable | None:
+        """The reduced trajectory rows (:meth:`keep_display_rows`) once every row is written, else None.
+
+        None as well when not asked for, after a failed write, or when the file got other rows than announced.
+        """
+        self.flush()
+        if not self._display or self._failure or self._display[0].dropped:
+            return None
+        return self._display[0].table() if self._display[0].complete else None
+
     def due(self) -> bool:
         """Whether ``flush_every`` seconds have passed since the last :meth:`flush`."""
         return time.perf_counter() - self._last_flush >= self.flush_every
@@ -400,12 +438,15 @@ class StreamWriter:
                     sink.close()
 
 
-def _write_blocks(blocks_queue: queue.Queue[Any], sinks: list[Any], failure: list[Any]) -> None:
+def _write_blocks(
+    blocks_queue: queue.Queue[Any], sinks: list[Any], failure: list[Any], display: list[Decimation]
+) -> None:
     """The writer thread: write each queued batch to its sinks until the closing ``None``.
 
     A batch is a list of blocks (one array per file each), joined here into one block per file (off the
-    stepping thread) and written in one call per file. After a failed write (kept in ``failure`` for the
-    caller's thread) the batches still queued are dropped, so the files end where the failure left them.
+    stepping thread) and written in one call per file; the trajectory block is then folded into ``display``'s
+    reduction, when there is one. After a failed write (kept in ``failure`` for the caller's thread) the batches
+    still queued are dropped, so the files end where the failure left them.
     """
     while True:
         held = blocks_queue.get()
@@ -414,7 +455,10 @@ def _write_blocks(blocks_queue: queue.Queue[Any], sinks: list[Any], failure: lis
                 return
             if not failure:
                 for j, sink in enumerate(sinks):
-                    sink.append(np.concatenate([b[j] for b in held]) if len(held) > 1 else held[0][j])
+                    block = np.concatenate([b[j] for b in held]) if len(held) > 1 else held[0][j]
+                    sink.append(block)
+                    if j == 0 and display:
+                        display[0].add(block, nonfinite_as_nan=True)
         except BaseException as err:  # raised in the caller's thread (append / flush / close)
             failure.append(err)
         finally:

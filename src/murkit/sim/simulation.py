@@ -16,7 +16,7 @@ After each chunk the run is checked for numerical faults (:mod:`murkit.sim.numer
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +27,7 @@ from murkit.errors import ScenarioError
 from murkit.interrupt import deferred_interrupts
 from murkit.multibody.morphology import Connection, Morphology, connection_from_poses
 from murkit.params.vehicle import Environment
+from murkit.results.decimate import DecimatedTable
 from murkit.sim.chunks import ChunkEngine, Engines, chunk_samples, steps_to_next_stop
 from murkit.sim.codegen import StepRunner
 from murkit.sim.constraint_methods import method_name
@@ -565,6 +566,43 @@ class Simulation:
             self._wall += time.perf_counter() - start
 
     # --- recording ------------------------------------------------------------------------------------------
+    def keep_display_rows(self, t_end: float, max_rows: int, exact: Callable[[str], bool]) -> bool:
+        """Have a streamed run also reduce its trajectory rows up to ``t_end`` for display, as they are written.
+
+        For figures drawn without reading ``trajectory.csv`` back (:meth:`display_rows`; the reduction of
+        :func:`murkit.results.decimate.read_decimated`, on the writer thread). Ask before the first step.
+
+        Parameters
+        ----------
+        t_end : float
+            The time the run will be stepped to, s (:meth:`run_until`'s): it sets the rows the file will hold.
+        max_rows : int
+            Most rows kept.
+        exact : callable
+            Columns kept as real rows instead of min/max (the poses, as the reader's).
+
+        Returns
+        -------
+        bool
+            False (nothing asked) for a run that is not streamed.
+        """
+        writer = self._rec.writer
+        if writer is None:
+            return False
+        every, n_end = self.options.output_every, round(t_end / self.options.dt)
+        rows = self._rec.samples.count + max(0, n_end // every - self.steps // every)
+        writer.keep_display_rows(rows, max_rows, exact)
+        return True
+
+    def display_rows(self) -> DecimatedTable | None:
+        """The reduced trajectory rows of :meth:`keep_display_rows` once written; None where there are none.
+
+        None also for a run that ended elsewhere than at the announced ``t_end`` (its rows are read back).
+        """
+        with deferred_interrupts():
+            self._flush_samples()
+            return None if self._rec.writer is None else self._rec.writer.display_rows()
+
     def close(self) -> None:
         """Write the remaining samples and close the streamed files (no-op without ``stream_to``)."""
         with deferred_interrupts():
