@@ -215,7 +215,9 @@ def _simulate(args: argparse.Namespace, scenario: Any, config: Any, faults: Any,
     try:
         with phase("build"):
             sim, controller = _prepare(scenario, config, faults, out, args.live_server)
-            if not args.no_figures:  # the figures get the rows reduced while written: no read-back (decision 020)
+            if (
+                not args.no_figures
+            ):  # the figures get the rows reduced while written: no read-back (decision 020)
                 from murkit.report.result_data import DISPLAY_MAX_ROWS, is_pose_column
 
                 sim.keep_display_rows(scenario.duration, DISPLAY_MAX_ROWS, is_pose_column)
