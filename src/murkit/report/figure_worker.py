@@ -5,9 +5,8 @@ therefore starts a :class:`FigureWorker` before it loads the scenario: a child p
 (``python -m murkit.report.figure_worker``, in its own session, so a Ctrl-C at the terminal reaches only the
 parent) that imports the figure code, on the machine's other core while the parent loads, builds and steps,
 and, still before the job, forks one helper per further group of :data:`FIGURE_GROUPS` (the fork shares
-the imports and happens before any thread exists in the child), draws a small throw-away figure in each
-process (fonts, caches, and the memory pages drawing writes to, copied once after the fork) and makes the
-empty panels of its group's time grids (:func:`murkit.report.figures.prepare_figures`). The figures are
+the imports and happens before any thread exists in the child) after drawing a small throw-away figure
+(fonts and caches, shared with the helpers), and each process makes the empty panels of its group's time grids (:func:`murkit.report.figures.prepare_figures`). The figures are
 drawn once the result files are whole: :meth:`FigureWorker.draw` sends the folder on the child's stdin with,
 when the run made them, the trajectory rows already reduced for display while they were written
 (:meth:`murkit.sim.simulation.Simulation.display_rows`, equal to what reading ``trajectory.csv`` back gives:
@@ -246,9 +245,11 @@ def _terminate(signum: int, frame: FrameType | None) -> None:
 def _warm_up() -> None:
     """Draw and encode a small figure with every kind of artist the figures use, and throw it away.
 
-    Run in each process before the job comes (during the parent's start-up): it pays the first use of the
-    fonts and caches and, after the fork, the copies of the memory pages drawing writes to (copy-on-write),
-    which would otherwise be paid while the figures are drawn.
+    Run once in the child before it forks its helpers (during the parent's start-up): it pays the first use of
+    the fonts and caches, which the helpers then share. Not again after the fork: there a throw-away figure
+    cost 0.06 s of CPU per process and saved 0.01 s of the drawing (the copy-on-write of the pages drawing
+    writes to is that cheap), and on a 2-core machine the child's start-up already competes with the
+    parent's for the CPU (session 8).
     """
     import numpy as np
 
@@ -269,12 +270,11 @@ def _warm_up() -> None:
 
 
 def _helper(group: Sequence[str], data_in: int, reply_out: int) -> None:
-    """A forked helper: warm up, take the data from the pipe, draw its group, reply; never returns."""
+    """A forked helper: make its panels, take the data from the pipe, draw its group, reply; never returns."""
     code = 1
     try:
         from murkit.report.figures import prepare_figures, write_figures
 
-        _warm_up()
         prepare_figures(group)
         with os.fdopen(data_in, "rb") as fh:
             payload = fh.read()
@@ -406,7 +406,6 @@ def main() -> int:
                     fh for _, data_pipe, replies in helpers for fh in (data_pipe, replies)
                 ]
                 helpers.append(_fork_helper(group, pipes))
-            _warm_up()
         from murkit.report.figures import prepare_figures
 
         prepare_figures(own)
