@@ -39,7 +39,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
-from murkit import __version__
+import murkit
 from murkit.errors import MurkitInputError
 from murkit.results.files import write_json
 
@@ -387,7 +387,7 @@ class RunFolder:
             "pid": os.getpid(),
             "host": socket.gethostname(),
             "started": self._started,
-            "murkit_version": __version__,
+            "murkit_version": murkit.__version__,
             "status": status,
             "kept": self._kept,
             **extra,
