@@ -34,6 +34,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from benchmarks.common import Metric, all_cores
 from benchmarks.sim_speed import CLI_PAIR
 
@@ -129,11 +131,17 @@ def parts(folder: Path, repeats: int = 3) -> list[Metric]:
 
     read = _best(lambda: _cpu(load), repeats)
     data = load()
+    reduction = _writer_reduction(folder, FIGURE_MAX_ROWS)
+    reduce = _best(lambda: _cpu(reduction), repeats)
     out = [
         Metric("figures: importing matplotlib.figure + backend_agg (CPU s)", import_cpu - empty_cpu, None, None,
                f"fresh interpreter, minus an empty one ({empty_cpu:.3f} s)"),
         Metric("figures: reading the folder, decimated (CPU s)", read, None, None,
-               f"load_result(max_rows={FIGURE_MAX_ROWS}), {data.trajectory_rows} rows"),
+               f"load_result(max_rows={FIGURE_MAX_ROWS}), {data.trajectory_rows} rows: what murkit report "
+               "pays; murkit simulate hands its figures the rows reduced while written (next line)"),
+        Metric("figures: reducing the trajectory rows while they are written (CPU s)", reduce, None, None,
+               "murkit.results.decimate.Decimation fed the file's rows in the writer's blocks of 2048 "
+               "(StreamWriter.keep_display_rows: on the writer thread, beside the stepping)"),
     ]  # fmt: skip
     axis_time, undo = _axis_draw_seconds()
     try:
@@ -167,6 +175,26 @@ def parts(folder: Path, repeats: int = 3) -> list[Metric]:
     finally:
         undo()
     return out
+
+
+def _writer_reduction(folder: Path, max_rows: int) -> Callable[[], Any]:
+    """The writer thread's reduction of the trajectory rows of ``folder``, as a call (the rows read here)."""
+    from murkit.report.result_data import is_pose_column
+    from murkit.results import read_csv
+    from murkit.results.decimate import Decimation
+    from murkit.sim.recorder import CSV_SHARE, WRITE_ROWS
+
+    columns = read_csv(folder / "trajectory.csv")
+    rows = np.column_stack(list(columns.values()))
+    block = WRITE_ROWS // CSV_SHARE
+
+    def reduce() -> Any:
+        reduction = Decimation(list(columns), rows.shape[0], max_rows, is_pose_column)
+        for k in range(0, rows.shape[0], block):
+            reduction.add(rows[k : k + block], nonfinite_as_nan=True)
+        return reduction.table()
+
+    return reduce
 
 
 def _load() -> str:
