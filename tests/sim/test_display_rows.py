@@ -25,13 +25,13 @@ from murkit.sim import SimOptions, Simulation
 DT = 0.01  # s, SimOptions' default step
 
 
-def make(stream_to: Path | None = None) -> Simulation:
+def make(stream_to: Path | None = None, output_format: str = "csv") -> Simulation:
     """Two welded BlueROVs side by side, a row every second step; A commanded, B without PWM (empty cells)."""
     preset = load_preset("bluerov-tank")
     modules = tuple(Module(name=n, params=preset.params, thrusters=preset.thrusters) for n in ("A", "B"))
     X = np.array([state_vector((0, 0, 0)), state_vector((0, 0.5, 0))])
     weld = connection_from_poses("A", "B", X[0, :3], X[0, 3:7], X[1, :3], X[1, 3:7], np.array([0, 0.25, 0]))
-    options = SimOptions(codegen="never", output_every=2)
+    options = SimOptions(codegen="never", output_every=2, output_format=output_format)
     sim = Simulation(
         Morphology(modules=modules, connections=(weld,)), X, options=options, stream_to=stream_to
     )
@@ -50,17 +50,23 @@ def _same(got: DecimatedTable | None, want: DecimatedTable) -> None:
 
 
 @pytest.mark.parametrize("max_rows", [40, 10_000])  # min/max buckets, and a table kept whole
-def test_the_writers_reduction_is_the_read_back_of_the_file(tmp_path: Path, max_rows: int) -> None:
+@pytest.mark.parametrize("output_format", ["csv", "parquet"])
+def test_the_writers_reduction_is_the_read_back_of_the_file(
+    tmp_path: Path, max_rows: int, output_format: str
+) -> None:
     """Two welded modules, one commanded and one without PWM (its thruster cells empty), a row every second
-    step (make()): the table made while the rows were written equals the finished file's decimated read."""
+    step (make()): the table made while the rows were written equals the finished file's decimated read
+    (CSV text or Parquet columns)."""
+    if output_format == "parquet":
+        pytest.importorskip("pyarrow")
     out = tmp_path / "run"
-    sim = make(out)
+    sim = make(out, output_format)
     t_end = 150 * sim.options.dt
     assert sim.keep_display_rows(t_end, max_rows, is_pose_column)
     sim.run_until(t_end)
     sim.close()
     got = sim.display_rows()
-    want = read_decimated(out / "trajectory.csv", max_rows, exact=is_pose_column)
+    want = read_decimated(out / f"trajectory.{output_format}", max_rows, exact=is_pose_column)
     assert want.rows == 76  # the initial row and every second of 150 steps
     assert (want.rows > max_rows) == (max_rows == 40)
     assert "B.pwm1" in want.nonfinite  # empty cells reached the reduction as they reach the file
