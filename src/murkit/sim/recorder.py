@@ -24,13 +24,12 @@ from murkit.errors import ScenarioError
 from murkit.results import format_block
 from murkit.results.csv_text import prepare_writer
 from murkit.results.parquet import ParquetRows
+from murkit.sim.row_tables import RowTables
 from murkit.sim.rows import RESULT_FILES, RowLayout
 from murkit.sim.trajectory import Trajectory
 
 Outputs = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, ...]]
 """``outputs(X, W, U, mask) -> (thrusts, f_c, euler, residuals)`` at m sample states (the engine's)."""
-
-Tables = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 SampleObserver = Callable[[np.ndarray, np.ndarray], None]
 """``observer(t, X)`` with the times (m,) in s and flat states (m, 13n) ``[p, q, v, w]`` per module of the
@@ -112,6 +111,8 @@ class Recorder:
     max_res : (4,) array
         Worst residuals recorded so far (position m, angle rad, their rates).
     writer : StreamWriter or None
+    store : RowTables
+        The rows of a run kept in memory (unused when streamed).
     """
 
     def __init__(
@@ -126,7 +127,7 @@ class Recorder:
         self.samples = SampleBuffer(n_modules, int(sum(n_thrusters)) + n_voltages, block)
         self.n_pwm = int(sum(n_thrusters))
         self.layout = RowLayout.of(n_thrusters)
-        self.blocks: list[Tables] = []
+        self.store = RowTables((self.layout.ncols, 5, 1 + 6 * n_modules))
         self.max_res = np.zeros(4)
         self.writer = writer
         self.n = n_modules
@@ -179,27 +180,34 @@ class Recorder:
         t, X, W, U, mask = self.samples.take()
         m, n = t.shape[0], self.n
         TH, FC, EUL, res = outputs(X, W, U, mask)
-        data = self.layout.rows(t, X.reshape(m, n, 13), EUL.reshape(m, n, 3))
+        blocks: tuple[np.ndarray, ...]
+        if self.writer is not None:  # the writer thread owns the blocks it is given: new arrays
+            blocks = (np.empty((m, self.layout.ncols)), np.empty((m, 5)), np.empty((m, 1 + 6 * n)))
+        else:  # in memory: written in place in the run's tables (no join of blocks later)
+            blocks = self.store.extend(m)
+        data, residuals, forces = blocks
+        self.layout.rows(t, X.reshape(m, n, 13), EUL.reshape(m, n, 3), out=data)
         if TH.shape[1]:
             self.layout.fill_thrusters(data, mask, U[:, : self.n_pwm], TH)
+        residuals[:, 0] = t
+        residuals[:, 1:] = res
+        forces[:, 0] = t
+        forces[:, 1:] = FC
         self.max_res = np.maximum(self.max_res, res.max(axis=0))
-        blocks = (data, np.concatenate([t[:, None], res], axis=1), np.concatenate([t[:, None], FC], axis=1))
         if self.writer is not None:
             self.writer.append(blocks)
-        else:
-            self.blocks.append(blocks)
 
     def tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, Path | None]:
         """The rows so far (flush first): trajectory, residuals, forces, the row count and the streamed folder.
 
-        Streamed runs give their last rows only (the files hold the rest).
+        Streamed runs give their last rows only (the files hold the rest); in memory, read-only views of the
+        run's tables (:class:`~murkit.sim.row_tables.RowTables`: later rows do not change them).
         """
         if self.writer is not None:
             self.writer.flush()
             data, residuals, forces = self.writer.last
             return data, residuals, forces, self.writer.rows, self.writer.folder
-        data, residuals, forces = (np.vstack([b[j] for b in self.blocks]) for j in range(3))
-        self.blocks = [(data, residuals, forces)]
+        data, residuals, forces = self.store.views()
         return data, residuals, forces, data.shape[0], None
 
     def trajectory(

@@ -127,8 +127,10 @@ class RowLayout:
             thr_module=np.array(thr_module, dtype=int),
         )
 
-    def rows(self, t: np.ndarray, X: np.ndarray, euler: np.ndarray) -> np.ndarray:
-        """New rows with ``t``, every module's pose, Euler angles and velocity (thruster columns unset).
+    def rows(
+        self, t: np.ndarray, X: np.ndarray, euler: np.ndarray, out: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Rows with ``t``, every module's pose, Euler angles and velocity (thruster columns unset).
 
         The module columns are written through one (m, n, 16) view of the rows (the fields of
         :data:`murkit.results.MODULE_FIELDS` are contiguous per module), three slice copies in all.
@@ -141,14 +143,18 @@ class RowLayout:
             States ``[p_n (m), q (scalar first), v_b (m/s), w_b (rad/s)]`` of the n modules.
         euler : (m, n, 3) array
             Roll, pitch, yaw of each module, rad.
+        out : (m, ncols) C-contiguous float64 array, optional
+            Where to write the rows (e.g. the next rows of :class:`murkit.sim.row_tables.RowTables`); new
+            rows when omitted.
 
         Returns
         -------
         (m, ncols) array
+            ``out`` when given.
         """
         m, n = X.shape[0], X.shape[1]
         per = len(MODULE_FIELDS)
-        data = np.empty((m, self.ncols))
+        data = np.empty((m, self.ncols)) if out is None else out
         data[:, 0] = t
         if m == 0 or n == 0:
             return data

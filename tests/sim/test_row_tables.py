@@ -1,0 +1,107 @@
+"""The in-memory result tables (murkit.sim.row_tables, decision 028): rows written in place, grown by remap or copy.
+
+The reference is the plain join of the same blocks (``np.vstack``, what the recorder did before) and, for a
+simulation, the same run asked for its trajectory once at the end: asking for it after every chunk, and holding
+the earlier trajectories, must give the same rows, and must not change the rows of a trajectory handed out
+earlier.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from murkit.dynamics.fossen import state_vector
+from murkit.multibody import Module, Morphology, connection_from_poses
+from murkit.params.preset import load_preset
+from murkit.sim import SimOptions, Simulation, row_tables
+from murkit.sim.row_tables import RowTables
+
+WIDTHS = (7, 5, 3)
+
+
+def _fill(tables: RowTables, blocks: list[list[np.ndarray]], rng: np.random.Generator, m: int) -> None:
+    """Append m random rows to every table and keep a copy of them for the reference join."""
+    views = tables.extend(m)
+    for j, (v, w) in enumerate(zip(views, WIDTHS, strict=True)):
+        rows = rng.normal(size=(m, w))
+        v[:] = rows
+        blocks[j].append(rows)
+
+
+@pytest.mark.parametrize("maps", [True, False], ids=["memory-maps", "numpy-arrays"])
+@pytest.mark.parametrize("hold", [False, True], ids=["remap", "views-held"])
+def test_rows_equal_the_join_of_the_blocks_across_growths(
+    maps: bool, hold: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Blocks of 1..97 rows through several growths: the views equal ``np.vstack`` of the blocks, bit for bit.
+
+    With ``hold`` every earlier view is kept (so a remap is refused and the tables grow by a copy) and each
+    must still hold exactly the rows it had when it was taken.
+    """
+    if not maps:
+        monkeypatch.setattr(row_tables, "_mapping", lambda nbytes: None)
+    rng = np.random.default_rng(7)
+    tables = RowTables(WIDTHS, capacity=4)
+    blocks: list[list[np.ndarray]] = [[] for _ in WIDTHS]
+    held: list[tuple[tuple[np.ndarray, ...], list[np.ndarray]]] = []
+    for m in [1, 3, 97, 2, 40, 1, 64, 5, 300]:
+        _fill(tables, blocks, rng, m)
+        views = tables.views()
+        ref = [np.vstack(b) for b in blocks]
+        for v, r in zip(views, ref, strict=True):
+            assert v.shape == r.shape
+            np.testing.assert_array_equal(v, r)
+            assert not v.flags.writeable
+        if hold:
+            held.append((views, [r.copy() for r in ref]))
+    assert tables.count == 513 and tables.capacity >= 513
+    for views, ref in held:
+        for v, r in zip(views, ref, strict=True):
+            np.testing.assert_array_equal(v, r)
+
+
+def test_growth_without_views_keeps_the_map() -> None:
+    """With nothing viewing the tables they grow by a remap of the same memory map (no copy of the rows)."""
+    tables = RowTables((4,), capacity=8)
+    first = tables._maps[0]
+    if first is None:
+        pytest.skip("no anonymous memory maps on this platform")
+    tables.extend(8)[0][:] = 1.5
+    tables.extend(100)[0][:] = 2.5
+    if tables._maps[0] is not first:
+        pytest.skip("this platform cannot remap an anonymous map (mremap): grown by a copy")
+    v = tables.views()[0]
+    np.testing.assert_array_equal(v[:8], 1.5)
+    np.testing.assert_array_equal(v[8:], 2.5)
+
+
+def _pair(output_every: int) -> Simulation:
+    """Two welded BlueROV modules under different constant wrenches (NumPy engine)."""
+    p = load_preset("bluerov-tank").params
+    X = np.array([state_vector((0.0, 0.0, 0.0)), state_vector((0.0, 0.338, 0.0))])
+    conn = connection_from_poses("a", "b", X[0, :3], X[0, 3:7], X[1, :3], X[1, 3:7], (0.0, 0.169, 0.0))
+    morph = Morphology(modules=(Module(name="a", params=p), Module(name="b", params=p)), connections=(conn,))
+    sim = Simulation(morph, X, options=SimOptions(dt=0.01, backend="numpy", output_every=output_every))
+    sim.set_wrench("a", [2.0, 0.5, 0.0, 0.0, 0.0, 0.3])
+    sim.set_wrench("b", [1.0, 0.0, -0.4, 0.1, 0.0, 0.0])
+    return sim
+
+
+def test_trajectory_asked_for_after_every_chunk_equals_one_asked_at_the_end() -> None:
+    """The rows of a run do not depend on how often its trajectory is read (reference: read once at the end)."""
+    once = _pair(1)
+    once.step(1500)
+    ref = once.trajectory()
+    often = _pair(1)
+    earlier = []
+    for k in (1, 2, 700, 3, 794):  # through the tables' growths (1024 rows, then 4096)
+        often.step(k)
+        earlier.append(often.trajectory())
+    last = earlier[-1]
+    for name in ("data", "residuals", "constraint_forces"):
+        np.testing.assert_array_equal(getattr(last, name), getattr(ref, name))
+        for traj in earlier:  # the rows handed out earlier are the prefix of the run, untouched by later rows
+            part = getattr(traj, name)
+            np.testing.assert_array_equal(part, getattr(ref, name)[: part.shape[0]])
+    assert [t.data.shape[0] for t in earlier] == [2, 4, 704, 707, 1501]
