@@ -111,8 +111,8 @@ class Recorder:
     max_res : (4,) array
         Worst residuals recorded so far (position m, angle rad, their rates).
     writer : StreamWriter or None
-    store : RowTables
-        The rows of a run kept in memory (unused when streamed).
+    store : RowTables or None
+        The rows of a run kept in memory (None when streamed).
     """
 
     def __init__(
@@ -127,7 +127,7 @@ class Recorder:
         self.samples = SampleBuffer(n_modules, int(sum(n_thrusters)) + n_voltages, block)
         self.n_pwm = int(sum(n_thrusters))
         self.layout = RowLayout.of(n_thrusters)
-        self.store = RowTables((self.layout.ncols, 5, 1 + 6 * n_modules))
+        self.store = RowTables((self.layout.ncols, 5, 1 + 6 * n_modules)) if writer is None else None
         self.max_res = np.zeros(4)
         self.writer = writer
         self.n = n_modules
@@ -181,7 +181,7 @@ class Recorder:
         m, n = t.shape[0], self.n
         TH, FC, EUL, res = outputs(X, W, U, mask)
         blocks: tuple[np.ndarray, ...]
-        if self.writer is not None:  # the writer thread owns the blocks it is given: new arrays
+        if self.store is None:  # streamed: the writer thread owns the blocks it is given, new arrays
             blocks = (np.empty((m, self.layout.ncols)), np.empty((m, 5)), np.empty((m, 1 + 6 * n)))
         else:  # in memory: written in place in the run's tables (no join of blocks later)
             blocks = self.store.extend(m)
@@ -203,7 +203,9 @@ class Recorder:
         Streamed runs give their last rows only (the files hold the rest); in memory, read-only views of the
         run's tables (:class:`~murkit.sim.row_tables.RowTables`: later rows do not change them).
         """
-        if self.writer is not None:
+        if self.store is None:
+            if self.writer is None:
+                raise ValueError("a recorder without a writer keeps its rows in memory")
             self.writer.flush()
             data, residuals, forces = self.writer.last
             return data, residuals, forces, self.writer.rows, self.writer.folder
