@@ -16,7 +16,9 @@ RK4 at dt = 5 ms:
   ellipsoid per body of the preset's displaced volume 0.0115 m^3, so buoyancy and weight are as murkit's), (a)
   n free bodies held by n - 1 weld equality constraints, (b) the chain merged into one body with n geoms.
 
-Speed is CPU steps per second of the stepping; the ratios murkit / MuJoCo are in the same run. Targets
+Also murkit without result rows (``output_every`` = :data:`NO_ROWS`: the step alone) and, from it, the CPU
+murkit spends on one recorded row (``1/default - 1/no rows``, decision 028). Speed is CPU steps per second of
+the stepping; the ratios murkit / MuJoCo are in the same run. Targets
 (issue 17): murkit >= 1.0x MuJoCo's merged body and >= 5x MuJoCo with welds. Skipped, with a line saying so,
 when ``mujoco`` is not installed (``pip install murkit[bench]``).
 
@@ -50,6 +52,8 @@ SIZES = (2, 16, 64)
 #: Environment variable naming the ``src`` folder of the murkit to compare the thrusters-on chain with.
 BASELINE_ENV = "MURKIT_BASELINE_SRC"
 SPACING = 0.338
+#: ``output_every`` of the run without result rows (the initial row only): the step alone.
+NO_ROWS = 10**9
 #: Semi-axes of an ellipsoid of the preset's displaced volume 0.0115 m^3 with the hull's proportions
 #: (0.457 x 0.338 x 0.254 m scaled by (0.0115 / (pi/6 * 0.457 * 0.338 * 0.254))^(1/3) = 0.824), m.
 SEMI_AXES = (0.188, 0.139, 0.105)
@@ -212,6 +216,7 @@ def run(quick: bool) -> list[Metric]:
     for n in SIZES:
         default = murkit_steps_per_s(murkit_chain(n, "auto"), steps, rounds)
         sparse = murkit_steps_per_s(murkit_chain(n, "auto", output_every=10), steps, rounds)
+        bare = murkit_steps_per_s(murkit_chain(n, "auto", output_every=NO_ROWS), steps, rounds)
         projection = murkit_steps_per_s(murkit_chain(n, "udwadia-kalaba"), steps, rounds)
         thrust, X_thrust = thrust_chain_speed(n, steps, rounds)
         out += _baseline_metrics(n, thrust, X_thrust, steps, rounds)
@@ -229,6 +234,10 @@ def run(quick: bool) -> list[Metric]:
         out.append(Metric(f"chain of {n}: murkit (default, a row every 10 steps) / MuJoCo merged",
                           sparse / merged, None, None,
                           f"{sparse:.0f} steps/s; MuJoCo still records every step (session 6's reading)"))  # fmt: skip
+        out.append(Metric(f"chain of {n}: murkit (default, no rows: the step alone) / MuJoCo merged", bare / merged,
+                          None, None, f"{bare:.0f} steps/s; what recording every step leaves to the rows"))  # fmt: skip
+        out.append(Metric(f"chain of {n}: murkit's recording of a row, us per sample", 1e6 * (1 / default - 1 / bare),
+                          None, None, "CPU per row of every step: outputs, rows, tables (1/default - 1/no rows)"))  # fmt: skip
         out.append(Metric(f"chain of {n}: murkit (udwadia-kalaba) / MuJoCo merged", projection / merged, None,
                           None, "the reference, asked for by name"))  # fmt: skip
         out.append(Metric(f"chain of {n}: murkit (default, thrusters on) / MuJoCo merged", thrust / merged,
