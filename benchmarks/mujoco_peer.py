@@ -18,7 +18,10 @@ RK4 at dt = 5 ms:
 
 Also murkit without result rows (``output_every`` = :data:`NO_ROWS`: the step alone) and, from it, the CPU
 murkit spends on one recorded row (``1/default - 1/no rows``, decision 028). Speed is CPU steps per second of
-the stepping; the ratios murkit / MuJoCo are in the same run. Targets
+the stepping; the ratios murkit / MuJoCo are in the same run. ``python -m benchmarks.mujoco_peer [n ...]``
+prints the default-vs-merged ratio measured round after round instead (:func:`interleaved`: murkit, MuJoCo and
+murkit without rows in turn, so a load that moves on a shared machine moves under both); with another murkit's
+``src`` first on ``PYTHONPATH`` it measures that one. Targets
 (issue 17): murkit >= 1.0x MuJoCo's merged body and >= 5x MuJoCo with welds. Skipped, with a line saying so,
 when ``mujoco`` is not installed (``pip install murkit[bench]``).
 
@@ -247,3 +250,44 @@ def run(quick: bool) -> list[Metric]:
         out.append(Metric(f"chain of {n}: thruster chain's share of murkit's step", 1.0 - thrust / default,
                           None, None, "1 - t(no thrusters) / t(thrusters on), default options"))  # fmt: skip
     return out
+
+
+def interleaved(n: int, steps: int = 2000, rounds: int = 5) -> dict[str, float]:
+    """murkit's default, MuJoCo's merged body and murkit without rows at n modules, round after round.
+
+    The section's table measures murkit's rounds, then MuJoCo's, seconds apart; on a shared machine the load
+    moves in between. Here each round steps murkit (``steps`` steps and ``trajectory()``, a row every step),
+    then MuJoCo (one rollout of ``steps``), then murkit without rows, so both see the same load; best of
+    ``rounds`` each, CPU time. Returns steps/s of the three, their ratio and the CPU of one row (us).
+    """
+    import mujoco
+    from mujoco import rollout
+
+    sim, bare = murkit_chain(n, "auto"), murkit_chain(n, "auto", output_every=NO_ROWS)
+    model = mujoco.MjModel.from_xml_string(mjcf(n, True))
+    data = mujoco.MjData(model)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    x0 = np.zeros(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, data, x0, spec)
+    ctrl = np.ones((1, steps, model.nu))
+    rollout.rollout(model, data, x0[None], ctrl[:, :10])  # warm-up
+    best = [np.inf, np.inf, np.inf]
+    for _ in range(rounds):
+        for j, run in enumerate((
+            lambda: (sim.step(steps), sim.trajectory()),
+            lambda: rollout.rollout(model, data, x0[None], ctrl),
+            lambda: (bare.step(steps), bare.trajectory()),
+        )):  # fmt: skip
+            with Stopwatch() as sw:
+                run()
+            best[j] = min(best[j], sw.cpu)
+    return {"murkit": steps / best[0], "mujoco_merged": steps / best[1], "murkit_no_rows": steps / best[2],
+            "ratio": best[1] / best[0], "row_us": 1e6 * (best[0] - best[2]) / steps}  # fmt: skip
+
+
+if __name__ == "__main__":  # python -m benchmarks.mujoco_peer [n ...]: the interleaved ratios, one line each
+    import murkit
+
+    os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+    for size in [int(a) for a in sys.argv[1:]] or list(SIZES):
+        print(json.dumps({"n": size, "murkit_at": murkit.__file__, **interleaved(size)}), flush=True)
