@@ -39,7 +39,9 @@ def test_rows_equal_the_join_of_the_blocks_across_growths(
     With ``hold`` every earlier view is kept (so a remap is refused and the tables grow by a copy) and each
     must still hold exactly the rows it had when it was taken.
     """
-    if not maps:
+    if maps:  # every table a memory map, however small
+        monkeypatch.setattr(row_tables, "MAP_MIN_BYTES", 0)
+    else:
         monkeypatch.setattr(row_tables, "_mapping", lambda nbytes: None)
     rng = np.random.default_rng(7)
     tables = RowTables(WIDTHS, capacity=4)
@@ -61,8 +63,9 @@ def test_rows_equal_the_join_of_the_blocks_across_growths(
             np.testing.assert_array_equal(v, r)
 
 
-def test_growth_without_views_keeps_the_map() -> None:
+def test_growth_without_views_keeps_the_map(monkeypatch: pytest.MonkeyPatch) -> None:
     """With nothing viewing the tables they grow by a remap of the same memory map (no copy of the rows)."""
+    monkeypatch.setattr(row_tables, "MAP_MIN_BYTES", 0)
     tables = RowTables((4,), capacity=8)
     first = tables._maps[0]
     if first is None:
@@ -105,3 +108,14 @@ def test_trajectory_asked_for_after_every_chunk_equals_one_asked_at_the_end() ->
             part = getattr(traj, name)
             np.testing.assert_array_equal(part, getattr(ref, name)[: part.shape[0]])
     assert [t.data.shape[0] for t in earlier] == [2, 4, 704, 707, 1501]
+
+
+def test_small_tables_are_arrays_and_large_ones_maps() -> None:
+    """Tables under MAP_MIN_BYTES take no memory map (the process's map count); a table that grows past it does."""
+    big_rows = row_tables.MAP_MIN_BYTES // (8 * 16) + 1
+    tables = RowTables((16, 2), capacity=8)
+    assert tables._maps == [None, None]
+    tables.extend(big_rows)[0][:] = 3.0
+    if row_tables._mapping(row_tables.MAP_MIN_BYTES) is not None:  # a platform with memory maps
+        assert tables._maps[0] is not None and tables._maps[1] is None
+    np.testing.assert_array_equal(tables.views()[0], 3.0)

@@ -12,8 +12,8 @@ row holds 1,415 values (11 KB). So each table lives in a private anonymous memor
 (``MADV_HUGEPAGE``) where the platform has them, and grows by remapping (``mremap``: the rows written so far
 are neither copied nor touched again). Where a remap is not possible (a trajectory handed out earlier still
 views the table, or the platform cannot remap) the table grows by a copy into a new one, :data:`GROWTH` times
-larger, and the old one lives on under the views that hold it. Without memory maps (Windows) the tables are
-NumPy arrays grown by copies.
+larger, and the old one lives on under the views that hold it. Tables under :data:`MAP_MIN_BYTES`, and all
+tables without memory maps (Windows), are NumPy arrays grown by copies.
 """
 
 from __future__ import annotations
@@ -29,11 +29,21 @@ INITIAL_ROWS = 1024
 #: Factor of a growth: the capacity not yet written costs address space, not memory.
 GROWTH = 4
 
+#: Tables smaller than this are NumPy arrays (grown by copies): one memory map per small table would spend
+#: the process's map count (``vm.max_map_count``) on runs whose rows cost little to copy. 4 MiB, the size from
+#: which NumPy itself asks for huge pages.
+MAP_MIN_BYTES = 4 << 20
+
 _ITEM = np.dtype(np.float64).itemsize
 
 
 def _mapping(nbytes: int) -> mmap.mmap | None:
-    """A private anonymous memory map of ``nbytes`` asking for huge pages, or None where there is none."""
+    """A private anonymous memory map of ``nbytes`` asking for huge pages (None if small or unavailable).
+
+    None below :data:`MAP_MIN_BYTES` and where the platform has no anonymous private maps.
+    """
+    if nbytes < MAP_MIN_BYTES:
+        return None
     try:
         m = mmap.mmap(-1, nbytes, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
     except (AttributeError, OSError, TypeError, ValueError):  # no such flags (Windows), or no map
