@@ -16,7 +16,12 @@ RK4 at dt = 5 ms:
   ellipsoid per body of the preset's displaced volume 0.0115 m^3, so buoyancy and weight are as murkit's), (a)
   n free bodies held by n - 1 weld equality constraints, (b) the chain merged into one body with n geoms.
 
-Speed is CPU steps per second of the stepping; the ratios murkit / MuJoCo are in the same run. Targets
+Also murkit without result rows (``output_every`` = :data:`NO_ROWS`: the step alone) and, from it, the CPU
+murkit spends on one recorded row (``1/default - 1/no rows``, decision 028). Speed is CPU steps per second of
+the stepping; the ratios murkit / MuJoCo are in the same run. ``python -m benchmarks.mujoco_peer [n ...]``
+prints the default-vs-merged ratio measured round after round instead (:func:`interleaved`: murkit, MuJoCo and
+murkit without rows in turn, so a load that moves on a shared machine moves under both); with another murkit's
+``src`` first on ``PYTHONPATH`` it measures that one. Targets
 (issue 17): murkit >= 1.0x MuJoCo's merged body and >= 5x MuJoCo with welds. Skipped, with a line saying so,
 when ``mujoco`` is not installed (``pip install murkit[bench]``).
 
@@ -50,6 +55,8 @@ SIZES = (2, 16, 64)
 #: Environment variable naming the ``src`` folder of the murkit to compare the thrusters-on chain with.
 BASELINE_ENV = "MURKIT_BASELINE_SRC"
 SPACING = 0.338
+#: ``output_every`` of the run without result rows (the initial row only): the step alone.
+NO_ROWS = 10**9
 #: Semi-axes of an ellipsoid of the preset's displaced volume 0.0115 m^3 with the hull's proportions
 #: (0.457 x 0.338 x 0.254 m scaled by (0.0115 / (pi/6 * 0.457 * 0.338 * 0.254))^(1/3) = 0.824), m.
 SEMI_AXES = (0.188, 0.139, 0.105)
@@ -212,6 +219,7 @@ def run(quick: bool) -> list[Metric]:
     for n in SIZES:
         default = murkit_steps_per_s(murkit_chain(n, "auto"), steps, rounds)
         sparse = murkit_steps_per_s(murkit_chain(n, "auto", output_every=10), steps, rounds)
+        bare = murkit_steps_per_s(murkit_chain(n, "auto", output_every=NO_ROWS), steps, rounds)
         projection = murkit_steps_per_s(murkit_chain(n, "udwadia-kalaba"), steps, rounds)
         thrust, X_thrust = thrust_chain_speed(n, steps, rounds)
         out += _baseline_metrics(n, thrust, X_thrust, steps, rounds)
@@ -229,6 +237,10 @@ def run(quick: bool) -> list[Metric]:
         out.append(Metric(f"chain of {n}: murkit (default, a row every 10 steps) / MuJoCo merged",
                           sparse / merged, None, None,
                           f"{sparse:.0f} steps/s; MuJoCo still records every step (session 6's reading)"))  # fmt: skip
+        out.append(Metric(f"chain of {n}: murkit (default, no rows: the step alone) / MuJoCo merged", bare / merged,
+                          None, None, f"{bare:.0f} steps/s; what recording every step leaves to the rows"))  # fmt: skip
+        out.append(Metric(f"chain of {n}: murkit's recording of a row, us per sample", 1e6 * (1 / default - 1 / bare),
+                          None, None, "CPU per row of every step: outputs, rows, tables (1/default - 1/no rows)"))  # fmt: skip
         out.append(Metric(f"chain of {n}: murkit (udwadia-kalaba) / MuJoCo merged", projection / merged, None,
                           None, "the reference, asked for by name"))  # fmt: skip
         out.append(Metric(f"chain of {n}: murkit (default, thrusters on) / MuJoCo merged", thrust / merged,
@@ -238,3 +250,44 @@ def run(quick: bool) -> list[Metric]:
         out.append(Metric(f"chain of {n}: thruster chain's share of murkit's step", 1.0 - thrust / default,
                           None, None, "1 - t(no thrusters) / t(thrusters on), default options"))  # fmt: skip
     return out
+
+
+def interleaved(n: int, steps: int = 2000, rounds: int = 5) -> dict[str, float]:
+    """murkit's default, MuJoCo's merged body and murkit without rows at n modules, round after round.
+
+    The section's table measures murkit's rounds, then MuJoCo's, seconds apart; on a shared machine the load
+    moves in between. Here each round steps murkit (``steps`` steps and ``trajectory()``, a row every step),
+    then MuJoCo (one rollout of ``steps``), then murkit without rows, so both see the same load; best of
+    ``rounds`` each, CPU time. Returns steps/s of the three, their ratio and the CPU of one row (us).
+    """
+    import mujoco
+    from mujoco import rollout
+
+    sim, bare = murkit_chain(n, "auto"), murkit_chain(n, "auto", output_every=NO_ROWS)
+    model = mujoco.MjModel.from_xml_string(mjcf(n, True))
+    data = mujoco.MjData(model)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    x0 = np.zeros(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, data, x0, spec)
+    ctrl = np.ones((1, steps, model.nu))
+    rollout.rollout(model, data, x0[None], ctrl[:, :10])  # warm-up
+    best = [np.inf, np.inf, np.inf]
+    for _ in range(rounds):
+        for j, run in enumerate((
+            lambda: (sim.step(steps), sim.trajectory()),
+            lambda: rollout.rollout(model, data, x0[None], ctrl),
+            lambda: (bare.step(steps), bare.trajectory()),
+        )):  # fmt: skip
+            with Stopwatch() as sw:
+                run()
+            best[j] = min(best[j], sw.cpu)
+    return {"murkit": steps / best[0], "mujoco_merged": steps / best[1], "murkit_no_rows": steps / best[2],
+            "ratio": best[1] / best[0], "row_us": 1e6 * (best[0] - best[2]) / steps}  # fmt: skip
+
+
+if __name__ == "__main__":  # python -m benchmarks.mujoco_peer [n ...]: the interleaved ratios, one line each
+    import murkit
+
+    os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+    for size in [int(a) for a in sys.argv[1:]] or list(SIZES):
+        print(json.dumps({"n": size, "murkit_at": murkit.__file__, **interleaved(size)}), flush=True)
