@@ -40,6 +40,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -101,8 +102,8 @@ def mjcf(n: int, merged: bool) -> str:
     )
 
 
-def mujoco_steps_per_s(n: int, merged: bool, steps: int, rounds: int) -> float:
-    """Best CPU steps per second of ``mujoco.rollout`` (one thread) over ``rounds`` rollouts."""
+def _rollout_inputs(n: int, merged: bool, steps: int) -> tuple[Any, Any, np.ndarray, np.ndarray]:
+    """MuJoCo's model and data of the chain, its initial state and the controls of a rollout, warmed up."""
     import mujoco
     from mujoco import rollout
 
@@ -113,6 +114,14 @@ def mujoco_steps_per_s(n: int, merged: bool, steps: int, rounds: int) -> float:
     mujoco.mj_getState(model, data, x0, spec)
     ctrl = np.ones((1, steps, model.nu))
     rollout.rollout(model, data, x0[None], ctrl[:, :10])  # warm-up
+    return model, data, x0, ctrl
+
+
+def mujoco_steps_per_s(n: int, merged: bool, steps: int, rounds: int) -> float:
+    """Best CPU steps per second of ``mujoco.rollout`` (one thread) over ``rounds`` rollouts."""
+    from mujoco import rollout
+
+    model, data, x0, ctrl = _rollout_inputs(n, merged, steps)
     best = np.inf
     for _ in range(rounds):
         with Stopwatch() as sw:
@@ -260,17 +269,10 @@ def interleaved(n: int, steps: int = 2000, rounds: int = 5) -> dict[str, float]:
     then MuJoCo (one rollout of ``steps``), then murkit without rows, so both see the same load; best of
     ``rounds`` each, CPU time. Returns steps/s of the three, their ratio and the CPU of one row (us).
     """
-    import mujoco
     from mujoco import rollout
 
     sim, bare = murkit_chain(n, "auto"), murkit_chain(n, "auto", output_every=NO_ROWS)
-    model = mujoco.MjModel.from_xml_string(mjcf(n, True))
-    data = mujoco.MjData(model)
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    x0 = np.zeros(mujoco.mj_stateSize(model, spec))
-    mujoco.mj_getState(model, data, x0, spec)
-    ctrl = np.ones((1, steps, model.nu))
-    rollout.rollout(model, data, x0[None], ctrl[:, :10])  # warm-up
+    model, data, x0, ctrl = _rollout_inputs(n, True, steps)
     best = [np.inf, np.inf, np.inf]
     for _ in range(rounds):
         for j, run in enumerate((
