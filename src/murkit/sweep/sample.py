@@ -18,7 +18,7 @@ import importlib
 import pickle
 import time
 from collections import OrderedDict
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -34,6 +34,7 @@ from murkit.sim.codegen.parameters import parameters_as_inputs
 from murkit.sim.inputs import ModuleInput
 from murkit.sim.simulation import Event, SimOptions
 from murkit.sweep.drawn import direct_applies, direct_morphology_scenario
+from murkit.sweep.group import prestep
 from murkit.sweep.plan import SweepPlan, sample_scenario
 from murkit.sweep.uncertainty import Metric, draw_values
 
@@ -237,12 +238,13 @@ def run_draws(payload: bytes, indices: tuple[int, ...]) -> tuple[tuple[SampleOut
         Each sample's outcome and its drawn values (label to value), in the order of ``indices``.
     """
     plan = _plan(payload)
-    out: list[tuple[SampleOutcome, dict[str, float]]] = []
     with parameters_as_inputs():
-        for k in indices:
-            values, job = drawn_job(plan, k)
-            out.append((job if isinstance(job, SampleOutcome) else run_sample(job), values))
-    return tuple(out)
+        drawn = [drawn_job(plan, k) for k in indices]
+        jobs = [job for _, job in drawn if isinstance(job, SampleJob)]
+        simulated = iter(run_group(jobs))
+        return tuple(
+            (job if isinstance(job, SampleOutcome) else next(simulated), values) for values, job in drawn
+        )
 
 
 def run_sample(job: SampleJob) -> SampleOutcome:
@@ -263,10 +265,24 @@ def run_sample(job: SampleJob) -> SampleOutcome:
         ``"done"`` with the kept signals and end metrics, or ``"failed"`` with the error's type and message
         (``SolverError``, non-finite states, linear-algebra and CasADi errors...) and the rows recorded so far.
     """
+    start = time.perf_counter()
+    sim, err = _start(job)
+    if err is not None:
+        return _failed(job, sim, err, time.perf_counter() - start)
+    return _finish(job, sim, time.perf_counter() - start)
+
+
+def _start(job: SampleJob) -> tuple[Any, Exception | None]:
+    """The sample's simulation, built with its events and controller (not stepped yet), or why not.
+
+    Returns
+    -------
+    (sim, error)
+        The simulation (None when its construction failed) and None, or the exception that stopped the
+        construction (a sample's failure is a result, not a crash of the sweep).
+    """
     from murkit.sim.simulation import Simulation
 
-    start = time.perf_counter()
-    columns = ("t", *job.signals)
     sim = None
     try:
         sim = Simulation(job.morphology, job.X0, env=job.env, inputs=job.inputs, options=job.options)
@@ -280,25 +296,21 @@ def run_sample(job: SampleJob) -> SampleOutcome:
             sim.set_controller(
                 AssemblyController(job.controller, faults=injector, model=job.model), job.controller.period
             )
+    except Exception as err:
+        return sim, err
+    return sim, None
+
+
+def _finish(job: SampleJob, sim: Any, seconds: float) -> SampleOutcome:
+    """Run the built simulation ``sim`` of ``job`` to its end; ``seconds`` already spent on the sample."""
+    start = time.perf_counter()
+    try:
         _simulate(sim, job.duration)
     except Exception as err:  # a sample's failure is a result, not a crash of the sweep
-        data = np.zeros((0, len(columns)))
-        steps = 0
-        if sim is not None:
-            traj = sim.trajectory(job.name)
-            data = np.column_stack([traj.column(c) for c in columns]) if traj.data.shape[0] else data
-            steps = traj.steps
-        return SampleOutcome(
-            index=job.index,
-            status="failed",
-            message=f"{type(err).__name__}: {err}",
-            columns=columns,
-            data=data,
-            wall_time=time.perf_counter() - start,
-            steps=steps,
-        )
+        return _failed(job, sim, err, seconds + time.perf_counter() - start)
     traj = sim.trajectory(job.name)
     t = traj.t
+    columns = ("t", *job.signals)
     metrics = {m.name: m.evaluate(t, traj.column(m.signal)) for m in job.metrics}
     data = np.column_stack([traj.column(c) for c in columns])
     return SampleOutcome(
@@ -308,9 +320,66 @@ def run_sample(job: SampleJob) -> SampleOutcome:
         columns=columns,
         data=data,
         metrics=metrics,
-        wall_time=time.perf_counter() - start,
+        wall_time=seconds + time.perf_counter() - start,
         steps=traj.steps,
     )
+
+
+def _failed(job: SampleJob, sim: Any, err: Exception, seconds: float) -> SampleOutcome:
+    """The failed outcome of ``job`` with the rows ``sim`` (None: not built) recorded before ``err``."""
+    columns = ("t", *job.signals)
+    data = np.zeros((0, len(columns)))
+    steps = 0
+    if sim is not None:
+        traj = sim.trajectory(job.name)
+        data = np.column_stack([traj.column(c) for c in columns]) if traj.data.shape[0] else data
+        steps = traj.steps
+    return SampleOutcome(
+        index=job.index,
+        status="failed",
+        message=f"{type(err).__name__}: {err}",
+        columns=columns,
+        data=data,
+        wall_time=seconds,
+        steps=steps,
+    )
+
+
+def run_group(jobs: Sequence[SampleJob]) -> tuple[SampleOutcome, ...]:
+    """Simulate samples with those of one morphology kind stepped together (:func:`murkit.sweep.group.prestep`).
+
+    Every sample gets its own simulation, built and run as :func:`run_sample` builds and runs it; before they
+    run, the samples that can go together (no controller, faults or events; compiled C; the same chunks) are
+    stepped in one compiled call per group, and each simulation takes its chunks from there. The outcomes are
+    those of :func:`run_sample` of each job under the same lifting of the parameters (the caller's
+    :func:`~murkit.sim.codegen.parameters.parameters_as_inputs`), ``wall_time`` aside.
+
+    Parameters
+    ----------
+    jobs : sequence of SampleJob
+
+    Returns
+    -------
+    tuple of SampleOutcome
+        In the order of ``jobs``.
+    """
+    built: list[tuple[SampleJob, Any]] = []
+    outcomes: dict[int, SampleOutcome] = {}
+    spent: dict[int, float] = {}
+    for i, job in enumerate(jobs):
+        start = time.perf_counter()
+        sim, err = _start(job)
+        if err is not None:
+            outcomes[i] = _failed(job, sim, err, time.perf_counter() - start)
+        else:
+            built.append((job, sim))
+            spent[i] = time.perf_counter() - start
+    ready = [i for i in range(len(jobs)) if i not in outcomes]
+    shares = prestep(built)
+    for j, (job, sim) in enumerate(built):
+        i = ready[j]
+        outcomes[i] = _finish(job, sim, spent[i] + shares.get(j, 0.0))
+    return tuple(outcomes[i] for i in range(len(jobs)))
 
 
 def _simulate(sim: Any, t_end: float) -> None:
@@ -328,11 +397,11 @@ def _simulate(sim: Any, t_end: float) -> None:
 
 
 def run_batch(jobs: tuple[SampleJob, ...]) -> tuple[SampleOutcome, ...]:
-    """Simulate a batch of samples in one task, one after the other (:func:`run_sample` each).
+    """Simulate a batch of samples in one task (:func:`run_group`: one simulation each, stepped in groups).
 
     The compiled step takes the module parameters as an input (decision 021): samples of one morphology kind
-    share the worker process's graphs and compiled library; each keeps its own simulation, so its events,
-    faults and failure are its own.
+    share the worker process's graphs and compiled library, and those that can are stepped in one compiled
+    call per group; each keeps its own simulation, so its events, faults and failure are its own.
 
     Parameters
     ----------
@@ -344,7 +413,7 @@ def run_batch(jobs: tuple[SampleJob, ...]) -> tuple[SampleOutcome, ...]:
         In the order of ``jobs``.
     """
     with parameters_as_inputs():
-        return tuple(run_sample(job) for job in jobs)
+        return run_group(jobs)
 
 
 def prepare_library(job: SampleJob, n_samples: int) -> bool:

@@ -35,6 +35,10 @@ class CLibrary:
         self.advance = self.lib.murkit_advance
         self.advance.restype = _I
         self.advance.argtypes = [_P, _P, _I, _P, _I, _I, _I, _I, ctypes.c_double, _P, _P, _P, _P]
+        self.advance_batch = self.lib.murkit_advance_batch
+        self.advance_batch.restype = _I
+        self.advance_batch.argtypes = [_I, _I, _P, _P, _P, _I, _P, _I, _I, _I, ctypes.c_double, _P, _I, _P, _P, _P,
+                                       _P]  # fmt: skip
         self.outputs = self.lib.murkit_outputs
         self.outputs.restype = ctypes.c_int
         self.outputs.argtypes = [_P, _P, _I, _P, _I, _I, _P, _P, _P, _P, _P]

@@ -3,8 +3,11 @@
 The driver ``murkit_advance`` is the C twin of :func:`murkit.sim.stepping.advance_steps` (the one Python loop):
 k RK4 steps with per-step command rows, the weld residual check every ``check_every``-th step, the projection
 above the tolerance (or a stop without one), a stop at a non-finite state. ``murkit_outputs`` evaluates the
-recorded quantities of m samples. Both take the parameter vector ``P`` of the morphology
-(:mod:`murkit.sim.codegen.parameters`), so the source, and the library, depend only on the morphology kind.
+recorded quantities of m samples. ``murkit_advance_batch`` steps a group of samples of one morphology kind
+(each with its own state, commands and parameter vector) through the same chunks as one ``murkit_advance`` call
+per chunk and sample would, in one call (the sweep's groups, :mod:`murkit.sim.codegen.batch`). All take the
+parameter vector ``P`` of the morphology (:mod:`murkit.sim.codegen.parameters`), so the source, and the
+library, depend only on the morphology kind.
 The source is written into an explicit folder (no change of the process's working directory).
 """
 
@@ -36,14 +39,12 @@ _DRIVER = r"""
 #define MK_HAS_PROJECT {has_project}
 #define MK_HAS_ENERGY {has_energy}
 #define MK_NE {ne}
-CASADI_SYMBOL_EXPORT long long murkit_advance(const casadi_real* x0, const casadi_real* W, long long w_stride,
+static long long mk_advance(const casadi_real* x0, const casadi_real* W, long long w_stride,
     const casadi_real* U, long long u_stride, long long k, long long check_every, long long check_offset,
-    casadi_real tol, casadi_real* Xs, casadi_real* info, casadi_real* Es, const casadi_real* P) {{
+    casadi_real tol, casadi_real* Xs, casadi_real* info, casadi_real* Es, const casadi_real* P,
+    casadi_int* iw, casadi_real* w, casadi_real* tmp) {{
   const casadi_real* arg[MK_SZ_ARG + 1];
   casadi_real* res[MK_SZ_RES + 1];
-  casadi_int* iw = (casadi_int*) malloc(sizeof(casadi_int) * (MK_SZ_IW + 1));
-  casadi_real* w = (casadi_real*) malloc(sizeof(casadi_real) * (MK_SZ_W + 1));
-  casadi_real* tmp = (casadi_real*) malloc(sizeof(casadi_real) * (MK_NX + 1));
   casadi_real r[4];
   long long j, i, done = k;
   for (i = 0; i < 6; ++i) info[i] = 0.0;
@@ -86,8 +87,56 @@ CASADI_SYMBOL_EXPORT long long murkit_advance(const casadi_real* x0, const casad
       }}
     }}
   }}
+  return done;
+}}
+CASADI_SYMBOL_EXPORT long long murkit_advance(const casadi_real* x0, const casadi_real* W, long long w_stride,
+    const casadi_real* U, long long u_stride, long long k, long long check_every, long long check_offset,
+    casadi_real tol, casadi_real* Xs, casadi_real* info, casadi_real* Es, const casadi_real* P) {{
+  casadi_int* iw = (casadi_int*) malloc(sizeof(casadi_int) * (MK_SZ_IW + 1));
+  casadi_real* w = (casadi_real*) malloc(sizeof(casadi_real) * (MK_SZ_W + 1));
+  casadi_real* tmp = (casadi_real*) malloc(sizeof(casadi_real) * (MK_NX + 1));
+  long long done = mk_advance(x0, W, w_stride, U, u_stride, k, check_every, check_offset, tol, Xs, info, Es, P,
+                              iw, w, tmp);
   free(iw); free(w); free(tmp);
   return done;
+}}
+/* murkit: a group of n samples of one morphology kind, each stepped through the same chunks as n calls of
+   murkit_advance would step it (chunk c: lens[c] steps from the state after chunk c - 1, the residual phase
+   kept across chunks). Sample s reads X0 + s MK_NX, W + s w_sample (held over its run), its command rows
+   U + s u_sample (row j of the run at u_stride) and P + s p_stride, and writes its states to
+   Xs + s n_steps MK_NX (n_steps = sum of lens), the work increments to Es + s n_steps MK_NE, the info of each
+   chunk to info + (s n_chunks + c) 6 and the steps each chunk did to dones[s n_chunks + c]. A sample stops at
+   its first chunk that does fewer steps than asked (a non-finite state, a projection left to the caller, a
+   failure: -1); its later chunks get done = 0. Returns 0. */
+CASADI_SYMBOL_EXPORT long long murkit_advance_batch(long long n, long long n_chunks, const long long* lens,
+    const casadi_real* X0, const casadi_real* W, long long w_sample, const casadi_real* U, long long u_sample,
+    long long u_stride, long long check_every, casadi_real tol, const casadi_real* P, long long p_stride,
+    casadi_real* Xs, casadi_real* info, casadi_real* Es, long long* dones) {{
+  casadi_int* iw = (casadi_int*) malloc(sizeof(casadi_int) * (MK_SZ_IW + 1));
+  casadi_real* w = (casadi_real*) malloc(sizeof(casadi_real) * (MK_SZ_W + 1));
+  casadi_real* tmp = (casadi_real*) malloc(sizeof(casadi_real) * (MK_NX + 1));
+  long long s, c, n_steps = 0;
+  for (c = 0; c < n_chunks; ++c) n_steps += lens[c];
+  for (s = 0; s < n; ++s) {{
+    casadi_real* xs = Xs + s * n_steps * MK_NX;
+    casadi_real* es = Es + (MK_HAS_ENERGY ? s * n_steps * MK_NE : 0);
+    const casadi_real* x0 = X0 + s * MK_NX;
+    long long offset = 0, stopped = 0;
+    for (c = 0; c < n_chunks; ++c) {{
+      long long done = 0;
+      if (!stopped) {{
+        done = mk_advance(offset ? xs + (offset - 1) * MK_NX : x0, W + s * w_sample, 0,
+                          U + s * u_sample + offset * u_stride, u_stride, lens[c], check_every, offset, tol,
+                          xs + offset * MK_NX, info + (s * n_chunks + c) * 6, es + offset * MK_NE,
+                          P + s * p_stride, iw, w, tmp);
+        stopped = done != lens[c];
+        offset += lens[c];
+      }}
+      dones[s * n_chunks + c] = done;
+    }}
+  }}
+  free(iw); free(w); free(tmp);
+  return 0;
 }}
 CASADI_SYMBOL_EXPORT int murkit_outputs(const casadi_real* X, const casadi_real* W, long long w_stride,
     const casadi_real* U, long long u_stride, long long m, casadi_real* TH, casadi_real* FC, casadi_real* EUL,
@@ -118,8 +167,8 @@ def generate_source(stepper: CompiledStepper) -> str:
     ----------
     stepper : CompiledStepper
         Its ``step_p``, ``outputs``, ``residual``, ``residual_report`` and (when not None) ``project`` functions
-        are generated with ``casadi.CodeGenerator``; the driver exports ``murkit_advance`` and
-        ``murkit_outputs``.
+        are generated with ``casadi.CodeGenerator``; the driver exports ``murkit_advance``,
+        ``murkit_advance_batch`` and ``murkit_outputs``.
 
     Returns
     -------

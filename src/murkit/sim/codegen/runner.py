@@ -26,6 +26,7 @@ import numpy as np
 from murkit.errors import SolverError
 from murkit.interrupt import pending_signal, phase, polled_interrupts
 from murkit.sim.codegen import policy
+from murkit.sim.codegen.batch import PreStepped
 from murkit.sim.codegen.binding import CLibrary, ptr
 from murkit.sim.codegen.cache import (
     CompileInterrupted,
@@ -75,6 +76,8 @@ class StepRunner:
         Most steps per :meth:`advance` call.
     projections : int
         Drift projections done inside :meth:`advance` so far.
+    prestepped_chunks : int
+        Chunks :meth:`advance` served from a plan stepped ahead in a group (:meth:`preload`).
     out : (chunk_max, 13n) array
         States after each step of the last :meth:`advance` call.
     energy_out : (chunk_max, 3n) array
@@ -93,12 +96,16 @@ class StepRunner:
     c_steps: int = 0
     end_step: int | None = None
     projections: int = 0
+    prestepped_chunks: int = 0
     _source: str | None = field(default=None, repr=False)
     _expected: float | None = field(default=None, repr=False)
     _lib: CLibrary | None = field(default=None, repr=False)
     _bufs: dict[str, Any] = field(default_factory=dict, repr=False)
     _p: dict[str, int] = field(default_factory=dict, repr=False)
     _failed: bool = False
+    _prestepped: PreStepped | None = field(default=None, repr=False)
+    _vm_specs: dict[str, tuple[Any, list[Any], list[Any]]] = field(default_factory=dict, repr=False)
+    _vm_bound: dict[str, Any] = field(default_factory=dict, repr=False)
     out: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
     energy_out: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
 
@@ -136,30 +143,38 @@ class StepRunner:
             np.zeros(3 * n),
             np.zeros(4),
         )
-        keep = []
+        P = b["P"][: st.params.size]
+        cmd = [b["x"], b["w"], b["u"][:n_in], P]
+        # CasADi's buffers of each function, bound on first use (:meth:`_vm`): a runner in C needs the report only
+        specs = self._vm_specs
+        specs["step"] = (st.step_p, cmd, [b["xn"], b["e"]] if st.energy else [b["xn"]])
+        specs["resid"] = (st.residual, [b["xn"]], [b["r"]])
+        specs["out"] = (st.outputs, cmd, [b["th"][:n_u], b["fc"], b["eul"], b["res4"]])
+        specs["report"] = (st.residual_report, [b["xn"]], [b["res4"]])
+        if st.project is not None:
+            specs["project"] = (st.project, [b["x"], P], [b["xn"]])
+        if self.codegen == "always":
+            self.compile()
+        elif self.codegen == "auto":
+            self.load_cached()
 
-        def bind(fn: Any, args: list[Any], results: list[Any], name: str) -> None:
+    def _vm(self, name: str) -> Any:
+        """The trigger of a function's CasADi buffer (``step``, ``resid``, ``out``, ``report``, ``project``).
+
+        Bound to the runner's arrays on first use (zero-copy: the trigger evaluates the function from and into
+        them); a runner that steps and records in C binds only what it calls.
+        """
+        trigger = self._vm_bound.get(name)
+        if trigger is None:
+            fn, args, results = self._vm_specs[name]
             buf, trigger = fn.buffer()
             for j, arr in enumerate(args):
                 buf.set_arg(j, memoryview(arr))
             for j, arr in enumerate(results):
                 buf.set_res(j, memoryview(arr))
-            keep.append(buf)
-            b[name] = trigger
-
-        P = b["P"][: st.params.size]
-        cmd = [b["x"], b["w"], b["u"][:n_in], P]
-        bind(st.step_p, cmd, [b["xn"], b["e"]] if st.energy else [b["xn"]], "step")
-        bind(st.residual, [b["xn"]], [b["r"]], "resid")
-        bind(st.outputs, cmd, [b["th"][:n_u], b["fc"], b["eul"], b["res4"]], "out")
-        bind(st.residual_report, [b["xn"]], [b["res4"]], "report")
-        if st.project is not None:
-            bind(st.project, [b["x"], P], [b["xn"]], "project")
-        b["keep"] = keep
-        if self.codegen == "always":
-            self.compile()
-        elif self.codegen == "auto":
-            self.load_cached()
+            self._vm_bound[name] = trigger
+            self._vm_bound[f"{name}-buffer"] = buf  # the buffer must live as long as its trigger
+        return trigger
 
     @property
     def expected_compile_time(self) -> float:
@@ -244,6 +259,47 @@ class StepRunner:
                 policy.record_compile(folder, self.stepper.code_size, self.compile_time)
         return True
 
+    def preload(self, plan: PreStepped) -> None:
+        """Serve the next chunks from a plan stepped ahead in a group (:func:`murkit.sim.codegen.batch.step_group`).
+
+        :meth:`advance` takes each chunk from ``plan`` while the chunk asked for is the planned one
+        (:meth:`~murkit.sim.codegen.batch.PreStepped.matches`); at the first other chunk the plan is dropped and
+        the runner steps itself.
+
+        Parameters
+        ----------
+        plan : PreStepped
+        """
+        self._prestepped = plan
+
+    def _serve(
+        self, x0: np.ndarray, W: np.ndarray, U: np.ndarray, k: int, check_every: int, offset: int, tol: float
+    ) -> tuple[int, np.ndarray] | None:
+        """The planned chunk (states, work, info copied into the runner's buffers), or None off the plan."""
+        plan = self._prestepped
+        if plan is None:
+            return None
+        if not plan.matches(x0, W, U, k, check_every, offset, tol):
+            self._prestepped = None
+            return None
+        c = plan.next
+        done = int(plan.dones[c])
+        if done < 0:
+            self._prestepped = None
+            raise SolverError("the compiled RK4 step reported a failure (CasADi function returned an error)")
+        self.out[:done] = plan.X[offset : offset + done]
+        if plan.E is not None:
+            self.energy_out[:done] = plan.E[offset : offset + done]
+        info = self._bufs["info"]
+        info[:] = plan.info[c]
+        plan.next += 1
+        self.prestepped_chunks += 1
+        if done != k:  # the run stops or projects here: later chunks were not stepped
+            self._prestepped = None
+        self.projections += int(info[3])
+        self.c_steps += done
+        return done, info
+
     def _compile_pays(self, s0: int) -> bool:
         """The ``"auto"`` decision at step ``s0`` of the run (:func:`murkit.sim.codegen.policy.compile_pays`)."""
         left = None if self.end_step is None else max(0, self.end_step - s0)
@@ -288,6 +344,9 @@ class StepRunner:
             raise ValueError(f"at most {self.chunk_max} steps per call")
         if self._lib is None and self.codegen == "auto" and self._compile_pays(check_offset):
             self.compile()
+        served = self._serve(x0, W, U, k, check_every, check_offset, tol)
+        if served is not None:
+            return served
         b = self._bufs
         info = b["info"]
         if self._lib is not None:
@@ -336,7 +395,7 @@ class StepRunner:
         """
         b = self._bufs
         b["xn"][:] = x
-        b["report"]()
+        self._vm("report")()
         return np.array(b["res4"])
 
     def outputs(self, X: np.ndarray, W: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -377,12 +436,13 @@ class StepRunner:
                 )
             return TH, FC, EUL, RES
         start = time.perf_counter()
+        evaluate = self._vm("out")
         for j in range(m):
             b["x"][:] = X[j]
             b["w"][:] = W[j]
             if n_in:
                 b["u"][:n_in] = U[j]
-            b["out"]()
+            evaluate()
             TH[j] = b["th"][:n_u]
             FC[j] = b["fc"]
             EUL[j] = b["eul"]
@@ -409,7 +469,10 @@ class _VmKernel:
         self.W, self.U = W, U
         self.n_u = U.shape[-1] if U.ndim else 0
         self.energy = runner.stepper.energy
-        self.can_project = "project" in b
+        self.can_project = runner.stepper.project is not None
+        self._step, self._resid = runner._vm("step"), runner._vm("resid")
+        self._report = runner._vm("report")
+        self._project = runner._vm("project") if self.can_project else None
         if W.ndim == 1:
             b["w"][:] = W
         if U.ndim == 1 and self.n_u:
@@ -422,29 +485,29 @@ class _VmKernel:
         if self.U.ndim == 2 and self.n_u:
             b["u"][: self.n_u] = self.U[j]
         b["x"][:] = x
-        b["step"]()
+        self._step()
         return b["xn"], (b["e"] if self.energy else None)
 
     def quick_residual(self, x: np.ndarray) -> tuple[float, float]:
         b = self.b
         if x is not b["xn"]:
             b["xn"][:] = x
-        b["resid"]()
+        self._resid()
         return float(b["r"][0]), float(b["r"][1])
 
     def report_residual(self, x: np.ndarray) -> tuple[float, float]:
         b = self.b
         if x is not b["xn"]:
             b["xn"][:] = x
-        b["report"]()
+        self._report()
         return float(b["res4"][0]), float(b["res4"][1])
 
     def project(self, x: np.ndarray) -> np.ndarray | None:
-        if not self.can_project:
+        if self._project is None:
             return None
         b = self.b
         b["x"][:] = x
-        b["project"]()
+        self._project()
         return np.asarray(b["xn"])
 
 
