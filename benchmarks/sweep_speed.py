@@ -13,9 +13,12 @@ The ratio is baseline wall time over new wall time, for the sweep phase the CLI 
 and end to end; the end metrics of every sample must agree between the two (the parameterised step equals the
 baked one to ~1e-14 per step). The tree of the previous session (:data:`PREVIOUS_COMMIT`: session 7 runs
 ``af3a54a``, session 6's sweeps, against which it was measured) runs in the same benchmark too, and the
-``metrics.csv`` of the new path must equal its bytes. Then :func:`phases` runs the CLI once more for the new
-path and for the previous tree with time stamps around its stages (start-up, cluster start, sweep phase,
-cluster close, aggregate, exit), on the cache the first runs filled.
+``metrics.csv`` of the new path must equal its bytes. The three trees run in :data:`ROUNDS` interleaved rounds
+(:func:`tree_order`: baseline, previous, new, then new, previous, baseline), so that a load that drifts during the
+benchmark weighs on all of them; the ratios are those of the trees' mean times. Then :func:`phases` runs the CLI
+once more per round for the new path and for the previous tree (alternating which goes first) with time stamps
+around its stages (start-up, cluster start, sweep phase, cluster close, aggregate, exit), on the caches the first
+round filled.
 """
 
 from __future__ import annotations
@@ -36,9 +39,13 @@ from benchmarks.common import Metric, all_cores
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "examples" / "sweep-case-b.yaml"
 BASELINE_COMMIT = "757eba3"
-PREVIOUS_COMMIT = "af3a54a"
-"""The previous session's sweeps, run in the same benchmark (session 6 ran f2d05e6, session 7 runs af3a54a:
-session 6's workers building each sample with the strict loader and a new simulation)."""
+PREVIOUS_COMMIT = "a5f985f"
+"""The previous session's sweeps, run in the same benchmark (session 6 ran f2d05e6, session 7 af3a54a, session 8
+runs a5f985f: session 7's sweeps, each sample stepped by its own compiled calls)."""
+TREES = ("baseline", "previous", "new")
+"""The trees of a round: :data:`BASELINE_COMMIT`, :data:`PREVIOUS_COMMIT` and this checkout."""
+ROUNDS = 2
+"""Rounds of the full benchmark (:func:`tree_order`: every tree once per round, the order reversed each round)."""
 #: End metrics of the two paths agree to this (positions in m, yaw in rad, speed in m/s over 30 s).
 METRICS_ATOL = 1e-9
 
@@ -150,43 +157,75 @@ def phases(src: Path, n: int, folder: Path, tag: str, cache: Path) -> dict[str, 
     }
 
 
+def tree_order(round_: int) -> tuple[str, ...]:
+    """The trees of round ``round_`` in the order they run: :data:`TREES`, then reversed, alternately.
+
+    Rounds 0 and 1 are an ABBA design: a load that drifts linearly over the two rounds weighs on every tree's
+    mean alike (session 7 ran 757eba3 last, on the load the other trees had left).
+    """
+    return TREES if round_ % 2 == 0 else TREES[::-1]
+
+
+def _load() -> float:
+    """The one-minute load average (NaN where the platform has none)."""
+    return os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+
+
 def run(quick: bool) -> list[Metric]:
     """The sweep of case B, new path against the baseline and the previous tree, N samples (64 with ``--quick``,
-    else 1000)."""
+    else 1000), in :data:`ROUNDS` interleaved rounds (:func:`tree_order`)."""
     n = 64 if quick else 1000
-    load_start = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    rounds = 1 if quick else ROUNDS
+    load_start = _load()
+    runs: dict[str, list[tuple[float, float, np.ndarray, bytes, float]]] = {t: [] for t in TREES}
     with tempfile.TemporaryDirectory(prefix="murkit-sweep-bench-") as tmp:
         folder = Path(tmp)
-        base_src = baseline_src(folder)
-        prev_src = baseline_src(folder, PREVIOUS_COMMIT)
-        new_s, new_total, new_m, new_csv = cli_sweep(ROOT / "src", n, folder, "new")
-        prev_s, prev_total, _, prev_csv = cli_sweep(prev_src, n, folder, "previous")
-        base_s, base_total, base_m, _ = cli_sweep(base_src, n, folder, "baseline")
-        stages = {tag: phases(src, n, folder, tag, folder / f"cache-{tag}")
-                  for tag, src in (("new", ROOT / "src"), ("previous", prev_src))}  # fmt: skip
-    agree = float(np.max(np.abs(new_m - base_m)))
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    note = (f"murkit sweep examples/sweep-case-b.yaml --samples {n} --no-report, Dask local cluster (default "
-            f"workers), fresh cache each; baseline {BASELINE_COMMIT} in the same run; sweep phase {new_s:.1f} s "
-            f"vs {base_s:.1f} s, end to end {new_total:.1f} s vs {base_total:.1f} s; end metrics agree to "
-            f"{agree:.1e}; load average {load_start:.1f} at the start, {load:.1f} at the end")  # fmt: skip
+        srcs = {"baseline": baseline_src(folder), "previous": baseline_src(folder, PREVIOUS_COMMIT),
+                "new": ROOT / "src"}  # fmt: skip
+        for r in range(rounds):
+            for tree in tree_order(r):
+                load = _load()
+                runs[tree].append((*cli_sweep(srcs[tree], n, folder, f"{tree}-{r}"), load))
+        stages: dict[str, list[dict[str, float]]] = {"new": [], "previous": []}
+        for r in range(rounds):
+            for tree in ("new", "previous") if r % 2 == 0 else ("previous", "new"):
+                stages[tree].append(phases(srcs[tree], n, folder, f"{tree}-{r}", folder / f"cache-{tree}-0"))
+    mean = {
+        t: (float(np.mean([x[0] for x in v])), float(np.mean([x[1] for x in v]))) for t, v in runs.items()
+    }
+    agree = max(
+        float(np.max(np.abs(x[2] - b[2]))) for x, b in zip(runs["new"], runs["baseline"], strict=True)
+    )
     if agree > METRICS_ATOL:
         raise RuntimeError(f"the sweep's end metrics differ from the baseline's by {agree:.3g}")
-    if new_csv != prev_csv:
+    if any(x[3] != p[3] for x, p in zip(runs["new"], runs["previous"], strict=True)):
         raise RuntimeError(
             f"metrics.csv differs from {PREVIOUS_COMMIT}'s: the samples must give the same results"
         )
+    per_round = "; ".join(
+        f"round {r + 1} ({', '.join(tree_order(r))}): "
+        + ", ".join(
+            f"{t} {runs[t][r][0]:.1f}/{runs[t][r][1]:.1f} s at load {runs[t][r][4]:.1f}" for t in TREES
+        )
+        for r in range(rounds)
+    )
+    (base_s, base_total), (prev_s, prev_total), (new_s, new_total) = (mean[t] for t in TREES)
+    note = (f"murkit sweep examples/sweep-case-b.yaml --samples {n} --no-report, Dask local cluster (default "
+            f"workers), fresh cache each; {rounds} interleaved round(s), means; sweep phase / end to end: "
+            f"{per_round}; end metrics agree to {agree:.1e}; load average {load_start:.1f} at the start, "
+            f"{_load():.1f} at the end")  # fmt: skip
     split = "; ".join(
-        f"{tag}: " + ", ".join(f"{k} {v:.1f} s" for k, v in st.items()) for tag, st in stages.items()
+        f"{tag}: " + ", ".join(f"{k} {np.mean([st[k] for st in sts]):.1f} s" for k in sts[0])
+        for tag, sts in stages.items()
     )
     name = f"sweep of case B, {n} samples of 30 s"
     return [
         Metric(f"{name}: speed-up of the sweep phase (x)", base_s / new_s, None, (">=", 10.0), note),
         Metric(f"{name}: speed-up end to end (x)", base_total / new_total, None, (">=", 10.0),
-               "the same two runs, CLI start-up, cluster start and aggregate included"),
+               "the same runs, CLI start-up, cluster start and aggregate included"),
         Metric(f"{name}: samples per second", n / new_s, n / base_s, None, "sweep phase; baseline in the same run"),
         Metric(f"{name}: speed-up end to end over {PREVIOUS_COMMIT} (x)", prev_total / new_total, None, None,
-               f"the previous tree in the same run: end to end {prev_total:.1f} s, sweep phase {prev_s:.1f} s; "
+               f"the previous tree in the same rounds: end to end {prev_total:.1f} s, sweep phase {prev_s:.1f} s; "
                f"metrics.csv byte-identical"),
         Metric(f"{name}: end to end, new path (s)", new_total, base_total, None, f"stages (warm cache): {split}"),
     ]  # fmt: skip
