@@ -172,8 +172,10 @@ def lift_drift(system: MorphologySystem, lift: Lift) -> None:
     system : MorphologySystem
     lift : Lift
     """
+    if system.components is not None:  # checked first: a composite system never needs its pose tree
+        return
     tree, vtree = system.projection_tree, system.tree
-    if tree is None or vtree is None or system.components is not None:
+    if tree is None or vtree is None:
         return
     n, m = system.n, len(system.morphology.connections)
     eliminate(tree, [np.zeros(6)] * n, [np.zeros(6)] * m, mat=lift)
@@ -220,7 +222,8 @@ def _structure(system: MorphologySystem, dt: float, flags: tuple[Any, ...]) -> b
             for c in system.morphology.connections
         ),
         system.tree is None,
-        system.projection_tree is None,
+        # a composite system's graphs make no drift projection: its pose tree (masses and all) is not built
+        system.projection_tree is None if system.components is None else None,
         None if system.components is None else (system.components.component, system.components.t),
     )
     return pickle.dumps(parts)
