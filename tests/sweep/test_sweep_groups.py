@@ -25,6 +25,7 @@ from murkit.sim.options import MAX_CHUNK, Event
 from murkit.sweep import group as group_module
 from murkit.sweep import load_sweep
 from murkit.sweep.aggregate import aggregate
+from murkit.sweep.plan import plan_from_dict
 from murkit.sweep.runner import SAMPLES_DIR, start_folder, write_sample
 from murkit.sweep.sample import (
     _start,
@@ -141,6 +142,41 @@ def test_a_sample_that_stops_in_a_group_stops_alone_with_its_message(served):
     assert together[3].message.startswith("SolverError: numerical fault at t = ")
     assert "became non-finite" in together[3].message and 0 < together[3].steps < 256
     assert len(served) == len(js)  # both were in the group
+
+
+def pwm_table_plan():
+    """One BlueROV (tank preset, six thrusters) under a linear PWM table with its mass drawn: 2 s at 5 ms."""
+    rows = [[0.0, *[1500.0] * 6], [1.0, 1700, 1700, 1300, 1300, 1550, 1550], [2.0, *[1450.0] * 6]]
+    return plan_from_dict({
+        "murkit": 1,
+        "name": "pwm-table",
+        "modules": {"rov": {"preset": "bluerov-tank", "position": [0, 0, 0]}},
+        "inputs": {"rov": {"pwm": {"table": rows, "interpolation": "linear"}}},
+        "simulation": {"duration": 2.0, "dt": 0.005, "output_every": 4},
+        "uncertainties": {
+            "seed": 7,
+            "parameters": [{"key": "mass", "modules": ["rov"], "distribution": "normal", "std": 0.05,
+                            "relative": True}],
+            "bands": ["rov.x"],
+            "metrics": ["final.rov.x", "final.rov.yaw"],
+        },
+    })  # fmt: skip
+
+
+def test_samples_driven_by_pwm_tables_are_grouped_with_a_command_row_per_step(served):
+    """A PWM table interpolated linearly (a command row per step boundary): the samples of a drawn mass are
+    grouped, every chunk served, and each equals the per-sample path to the last bit."""
+    plan = pwm_table_plan()
+    js = [sample_job(plan, k)[1] for k in range(3)]
+    assert prepare_library(js[0], 1000)
+    reference = per_sample(js)
+    together = run_batch(tuple(js))
+    for a, b in zip(reference, together, strict=True):
+        assert_same(a, b)
+    assert [o.status for o in together] == ["done"] * 3
+    assert len(served) == 3 and all(r.prestepped_chunks == len(chunk_lengths(400, MAX_CHUNK)) for r in served)
+    assert all(r._prestepped is None or r._prestepped.U.ndim == 2 for r in served)
+    assert len({o.metrics["final.rov.x"] for o in together}) == 3
 
 
 def test_samples_with_events_or_in_the_virtual_machine_keep_the_per_sample_path(served):
