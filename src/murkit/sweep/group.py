@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from murkit.sim.codegen.batch import GROUP_BYTES_MAX, chunk_lengths, step_group
+from murkit.sim.codegen.batch import GROUP_BYTES_MAX, chunk_lengths, run_bytes, step_group
 from murkit.sim.inputs import HeldInputs
 from murkit.sim.options import MAX_CHUNK
 
@@ -50,7 +50,8 @@ def group_inputs(job: SampleJob, sim: Simulation) -> tuple[tuple[Any, ...], dict
     Returns
     -------
     (key, run) or None
-        ``key``: samples with equal keys are stepped in one call; ``run``: its start state ``x0`` (13n,),
+        ``key``: samples with equal keys are stepped in one call; ``run``: its ``runner``
+        (:class:`~murkit.sim.codegen.runner.StepRunner`), its start state ``x0`` (13n,),
         held wrenches ``W`` (6n,), commands ``U`` (the held row, or a row per step boundary: PWM us, supply V),
         chunks ``lens``, residual check ``check_every`` and ``tol``.
     """
@@ -69,9 +70,9 @@ def group_inputs(job: SampleJob, sim: Simulation) -> tuple[tuple[Any, ...], dict
     projecting = o.drift == "projection" and bool(sim.connections) and sim.system.components is None
     check = o.project_every if projecting else 0
     lens = chunk_lengths(n_steps, min(MAX_CHUNK, runner.chunk_max))
-    key = (id(runner._lib), runner.stepper.kind, lens, check, o.projection_tolerance, np.shape(U))
-    run = {"x0": sim.X.reshape(-1).copy(), "W": held.wrench.reshape(-1), "U": np.asarray(U, dtype=float),
-           "lens": lens, "check_every": check, "tol": o.projection_tolerance}  # fmt: skip
+    key = (id(runner.library), runner.stepper.kind, lens, check, o.projection_tolerance, np.shape(U))
+    run = {"runner": runner, "x0": sim.X.reshape(-1).copy(), "W": held.wrench.reshape(-1),
+           "U": np.asarray(U, dtype=float), "lens": lens, "check_every": check, "tol": o.projection_tolerance}  # fmt: skip
     return key, run
 
 
@@ -96,19 +97,15 @@ def prestep(pairs: Sequence[tuple[SampleJob, Simulation]]) -> dict[int, float]:
     shares: dict[int, float] = {}
     for members in groups.values():
         run = members[0][1]
-        st = pairs[members[0][0]][1].runner
-        assert st is not None
-        per_sample = sum(run["lens"]) * 16 * st.stepper.n_modules * 8
-        size = GROUP_BYTES_MAX // max(1, per_sample)
+        size = GROUP_BYTES_MAX // max(1, run_bytes(sum(run["lens"]), run["runner"].stepper.n_modules))
         for lo in range(0, len(members) if size else 0, max(1, size)):
-            part = members[lo : lo + size]
-            runners = [pairs[i][1].runner for i, _ in part]
+            part = [m for _, m in members[lo : lo + size]]
             start = time.perf_counter()
             stepped = step_group(
-                [r for r in runners if r is not None], [m["x0"] for _, m in part], [m["W"] for _, m in part],
-                [m["U"] for _, m in part], run["lens"], check_every=run["check_every"], tol=run["tol"],
+                [m["runner"] for m in part], [m["x0"] for m in part], [m["W"] for m in part],
+                [m["U"] for m in part], run["lens"], check_every=run["check_every"], tol=run["tol"],
             )  # fmt: skip
             if stepped:
                 seconds = (time.perf_counter() - start) / len(part)
-                shares.update({i: seconds for i, _ in part})
+                shares.update({i: seconds for i, _ in members[lo : lo + size]})
     return shares

@@ -33,6 +33,19 @@ GROUP_BYTES_MAX = 64 * 2**20
 """Most bytes of states (and work increments) one :func:`step_group` call holds (the group's plans)."""
 
 
+def run_bytes(n_steps: int, n_modules: int) -> int:
+    """Bytes a :func:`step_group` call holds per run: the states and work increments of every step.
+
+    Parameters
+    ----------
+    n_steps : int
+        Steps of the run.
+    n_modules : int
+        Modules of the morphology (13 state and 3 work entries each per step, float64).
+    """
+    return n_steps * 16 * n_modules * 8
+
+
 def chunk_lengths(n_steps: int, chunk_max: int) -> tuple[int, ...]:
     """The chunks a sweep sample runs without a controller or events (:func:`murkit.sweep.sample._simulate`).
 
@@ -180,18 +193,18 @@ def step_group(
     if not runners:
         return False
     first = runners[0]
-    lib = first._lib
+    lib = first.library
     st = first.stepper
     n_steps, nx, ne = int(sum(lens)), 13 * st.n_modules, 3 * st.n_modules
     shapes = {np.shape(u) for u in Us}
     n_in = st.n_voltages + sum(st.n_thrusters)
     if (
         lib is None
-        or any(r._lib is not lib or r.stepper.kind != st.kind or not st.kind for r in runners)
+        or any(r.library is not lib or r.stepper.kind != st.kind or not st.kind for r in runners)
         or max(lens) > min(r.chunk_max for r in runners)
         or len(shapes) != 1
         or next(iter(shapes)) not in ((n_in,), (n_steps + 1, n_in))
-        or len(runners) * n_steps * (nx + ne) * 8 > GROUP_BYTES_MAX
+        or len(runners) * run_bytes(n_steps, st.n_modules) > GROUP_BYTES_MAX
     ):
         return False
     n, n_chunks = len(runners), len(lens)

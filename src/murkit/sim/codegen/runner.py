@@ -177,6 +177,11 @@ class StepRunner:
         return trigger
 
     @property
+    def library(self) -> CLibrary | None:
+        """The compiled library this runner steps in (None while it runs in the virtual machine)."""
+        return self._lib
+
+    @property
     def expected_compile_time(self) -> float:
         """Expected seconds to generate and compile C for this morphology (:mod:`~murkit.sim.codegen.policy`)."""
         if self._expected is None:
