@@ -13,7 +13,8 @@ A sample is stepped ahead when (decision 021, session 8):
 - its simulation steps in compiled C (the library of its kind loaded: a warm cache, or the library the sweep
   compiled), not in CasADi's virtual machine or the NumPy engine;
 - its group (the same library, kind, chunks, residual check and command layout) holds the runs in at most
-  :data:`~murkit.sim.codegen.batch.GROUP_BYTES_MAX` bytes of states per call (a longer run goes alone).
+  :data:`~murkit.sim.codegen.batch.GROUP_BYTES_MAX` bytes of states per call (a larger group is split; a run
+  too long for one call keeps the per-sample path).
 
 Every other sample keeps the per-sample path. A runner also leaves the group's plan, and steps itself, at the
 first chunk that is not the planned one (a projection done by the caller, a state or command that differs in
