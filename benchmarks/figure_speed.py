@@ -179,9 +179,8 @@ def parts(folder: Path, repeats: int = 3) -> list[Metric]:
 
 def _writer_reduction(folder: Path, max_rows: int) -> Callable[[], Any]:
     """The writer thread's reduction of the trajectory rows of ``folder``, as a call (the rows read here)."""
-    from murkit.report.result_data import is_pose_column
     from murkit.results import read_csv
-    from murkit.results.decimate import Decimation
+    from murkit.results.decimate import Decimation, is_pose_column
     from murkit.sim.recorder import CSV_SHARE, WRITE_ROWS
 
     columns = read_csv(folder / "trajectory.csv")

@@ -22,8 +22,7 @@ import pytest
 from PIL import Image
 
 from murkit.report.figures import FIGURE_MAX_ROWS, write_figures
-from murkit.report.result_data import is_pose_column
-from murkit.results.decimate import read_decimated
+from murkit.results.decimate import is_pose_column, read_decimated
 
 SCENARIO = """\
 murkit: 1

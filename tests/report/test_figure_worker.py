@@ -20,8 +20,7 @@ from PIL import Image
 
 from murkit.report.figure_worker import FigureWorker, WorkerLost, draw_figures
 from murkit.report.figures import FIGURE_MAX_ROWS, write_figures
-from murkit.report.result_data import is_pose_column
-from murkit.results.decimate import read_decimated
+from murkit.results.decimate import is_pose_column, read_decimated
 
 WAIT_S = 60.0  # longest a test waits for the child (it starts in about a second on an idle machine)
 

@@ -21,9 +21,9 @@ import pytest
 from long_result import SPIKE, spike_row, write_long_result
 
 from murkit.errors import DataError
-from murkit.report.result_data import POSE_FIELDS, load_result
+from murkit.report.result_data import load_result
 from murkit.results import read_csv
-from murkit.results.decimate import pick_rows, read_decimated
+from murkit.results.decimate import POSE_FIELDS, pick_rows, read_decimated
 
 MAX_ROWS = 2000
 

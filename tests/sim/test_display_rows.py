@@ -17,9 +17,8 @@ import pytest
 from murkit.dynamics.fossen import state_vector
 from murkit.multibody import Module, Morphology, connection_from_poses
 from murkit.params.preset import load_preset
-from murkit.report.result_data import is_pose_column
 from murkit.results import format_block, read_csv
-from murkit.results.decimate import DecimatedTable, Decimation, read_decimated
+from murkit.results.decimate import DecimatedTable, Decimation, is_pose_column, read_decimated
 from murkit.sim import SimOptions, Simulation
 
 DT = 0.01  # s, SimOptions' default step
@@ -121,3 +120,50 @@ def test_infinite_values_are_taken_as_the_files_store_them(tmp_path: Path) -> No
     for start in range(0, 500, 77):
         reduction.add(rows[start : start + 77], nonfinite_as_nan=True)
     _same(reduction.table(), read_decimated(path, 30, exact=is_pose_column))
+
+
+def test_a_failing_reduction_costs_the_figures_their_shortcut_never_the_files(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The reduction is an extra: if it raises (MemoryError on a wide table), the three files are still
+    written whole and alike (spec 00: the same rows in each), and no table is given (the figures read back)."""
+    from murkit.results import decimate
+
+    def fail(self: Decimation, block: np.ndarray, *, nonfinite_as_nan: bool = False) -> None:
+        raise MemoryError("no room for the reduction")
+
+    monkeypatch.setattr(decimate.Decimation, "add", fail)
+    out = tmp_path / "run"
+    sim = make(out)
+    t_end = 1500 * sim.options.dt
+    sim.keep_display_rows(t_end, 40, is_pose_column)
+    sim.run_until(t_end)
+    sim.close()
+    assert sim.display_rows() is None
+    rows = [
+        read_csv(out / name)["t"].size
+        for name in ("trajectory.csv", "residuals.csv", "constraint_forces.csv")
+    ]
+    assert rows == [751, 751, 751]  # the initial row and every second of 1500 steps
+
+
+def test_infinite_values_reach_the_reduction_as_the_file_has_them(tmp_path: Path) -> None:
+    """Through the writer thread (StreamWriter, as a run uses it): rows with +-inf folded in as written equal
+    the decimated read of the file, where those cells are empty (NaN)."""
+    from murkit.sim.recorder import StreamWriter
+
+    rng = np.random.default_rng(5)
+    headers = [["t", "A.x", "A.u"], ["t", "r"], ["t", "f"]]
+    writer = StreamWriter(tmp_path / "run", headers)
+    writer.keep_display_rows(3000, 50, is_pose_column)
+    for start in range(0, 3000, 600):
+        block = rng.normal(size=(600, 3))
+        block[:, 0] = (start + np.arange(600)) * 0.01
+        block[rng.random(600) < 0.05, 2] = np.inf
+        block[rng.random(600) < 0.05, 1] = -np.inf
+        writer.append([block, block[:, :2].copy(), block[:, :2].copy()])
+    writer.close()
+    got = writer.display_rows()
+    want = read_decimated(tmp_path / "run" / "trajectory.csv", 50, exact=is_pose_column)
+    assert "A.u" in want.nonfinite and np.isnan(read_csv(tmp_path / "run" / "trajectory.csv")["A.u"]).any()
+    _same(got, want)

@@ -218,7 +218,7 @@ def _simulate(args: argparse.Namespace, scenario: Any, config: Any, faults: Any,
             if (
                 not args.no_figures
             ):  # the figures get the rows reduced while written: no read-back (decision 020)
-                from murkit.report.result_data import DISPLAY_MAX_ROWS, is_pose_column
+                from murkit.results.decimate import DISPLAY_MAX_ROWS, is_pose_column
 
                 sim.keep_display_rows(scenario.duration, DISPLAY_MAX_ROWS, is_pose_column)
     except KeyboardInterrupt as err:

@@ -24,8 +24,9 @@ from murkit.errors import MurkitInputError
 from murkit.report.bands import percentile_groups
 from murkit.report.geometry import CONE_SNAPSHOTS, camera_cone_ne, cone_length, snapshot_indices
 from murkit.report.light_axis import light_axes
-from murkit.report.result_data import DISPLAY_MAX_ROWS, ResultData, load_result
+from murkit.report.result_data import ResultData, load_result
 from murkit.results import atomic_write_bytes
+from murkit.results.decimate import DISPLAY_MAX_ROWS
 
 FIGURE_DPI: int = 150
 """Resolution of the PNG files."""
@@ -49,7 +50,7 @@ _STATE_FIGURES: dict[str, tuple[str, list[tuple[str, str, int, float]]]] = {
 _TRAJECTORY_FIGURES = frozenset({"positions", "attitude", "velocities", "north_east"})
 
 FIGURE_MAX_ROWS: int = DISPLAY_MAX_ROWS
-"""Most rows of a time table drawn per line (:data:`murkit.report.result_data.DISPLAY_MAX_ROWS`): the same cap
+"""Most rows of a time table drawn per line (:data:`murkit.results.decimate.DISPLAY_MAX_ROWS`): the same cap
 as the HTML's, so ``murkit report`` reads the folder once for both."""
 
 FIGURE_TABLES: tuple[str, ...] = ("bearings", "bands", "metrics")

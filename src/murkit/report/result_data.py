@@ -23,7 +23,12 @@ import numpy as np
 
 from murkit.errors import DataError, MurkitInputError
 from murkit.results import MODULE_FIELDS, printable, read_csv
-from murkit.results.decimate import DecimatedTable, read_decimated
+from murkit.results.decimate import (
+    DISPLAY_MAX_ROWS,
+    DecimatedTable,
+    is_pose_column,
+    read_decimated,
+)
 from murkit.results.parquet import table_file
 
 DEFAULT_MODULE_SIZE: tuple[float, float, float] = (0.457, 0.338, 0.254)
@@ -35,14 +40,6 @@ CONNECTION_EVENTS: frozenset[str] = frozenset({"connect", "disconnect"})
 
 OTHER_TABLES: tuple[str, ...] = ("bearings", "bands", "metrics", "control", "constraint_forces", "inputs")
 """The tables of a folder besides ``trajectory.csv`` that :func:`load_result` reads (``NAME.csv``)."""
-
-POSE_FIELDS: frozenset[str] = frozenset({"x", "y", "z", "qw", "qx", "qy", "qz"})
-"""Module fields a decimated read keeps as real rows (positions and quaternions: the replay's poses)."""
-
-DISPLAY_MAX_ROWS: int = 2000
-"""Most rows of a time table drawn per line by the figures and the HTML report: 1,000 min/max buckets, one per
-pixel of an axis about 1,000 pixels wide (7 in at 150 dpi), read streamed and peak-preserving
-(:mod:`murkit.results.decimate`), so a figure of an hour-long run costs what one of a minute costs."""
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -227,11 +224,6 @@ class ResultData:
 def _fail(message: str, file: Path, key: str | None = None) -> DataError:
     """The error of a bad folder; text copied from its files (names, cells) has control bytes escaped."""
     return DataError(printable(message), file=printable(str(file)), key=key and printable(key))
-
-
-def is_pose_column(name: str) -> bool:
-    """Position and quaternion columns: kept as real rows when decimating (poses stay consistent)."""
-    return name.rsplit(".", 1)[-1] in POSE_FIELDS and "." in name
 
 
 def _read_table(

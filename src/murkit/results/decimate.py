@@ -28,6 +28,20 @@ import numpy as np
 
 from murkit.results.files import CSV_BLOCK_ROWS, iter_csv_blocks
 
+POSE_FIELDS: frozenset[str] = frozenset({"x", "y", "z", "qw", "qx", "qy", "qz"})
+"""Module fields a decimated read of a result table keeps as real rows (positions and quaternions: the
+replay's poses)."""
+
+DISPLAY_MAX_ROWS: int = 2000
+"""Most rows of a time table drawn per line by the figures and the HTML report: 1,000 min/max buckets, one per
+pixel of an axis about 1,000 pixels wide (7 in at 150 dpi), read streamed and peak-preserving, so a figure of
+an hour-long run costs what one of a minute costs."""
+
+
+def is_pose_column(name: str) -> bool:
+    """Position and quaternion columns (``<module>.x``, ..., ``<module>.qz``): kept as real rows when decimating."""
+    return name.rsplit(".", 1)[-1] in POSE_FIELDS and "." in name
+
 
 @dataclass(frozen=True, kw_only=True, slots=True)
 class DecimatedTable:

@@ -261,6 +261,30 @@ class Recorder:
             rows=rows,
         )
 
+    def keep_display_rows(self, samples_to_come: int, max_rows: int, exact: Callable[[str], bool]) -> bool:
+        """Have the writer reduce the trajectory rows for display (:meth:`StreamWriter.keep_display_rows`).
+
+        Parameters
+        ----------
+        samples_to_come : int
+            Samples the run will still record; with the ones buffered now, the rows the file will hold.
+        max_rows, exact
+            As :func:`murkit.results.decimate.read_decimated`'s.
+
+        Returns
+        -------
+        bool
+            False (nothing asked) for rows kept in memory.
+        """
+        if self.writer is None:
+            return False
+        self.writer.keep_display_rows(self.samples.count + samples_to_come, max_rows, exact)
+        return True
+
+    def display_rows(self) -> DecimatedTable | None:
+        """The writer's reduced trajectory rows (flush first); None in memory or where it has none."""
+        return None if self.writer is None else self.writer.display_rows()
+
     def close(self) -> None:
         """Close the streamed files (no-op in memory)."""
         if self.writer is not None:
@@ -455,7 +479,7 @@ def _write_blocks(
 
     A batch is a list of blocks (one array per file each), joined here into one block per file (off the
     stepping thread) and written in one call per file; the trajectory block is then folded into ``display``'s
-    reduction, when there is one. After a failed write (kept in ``failure`` for the caller's thread) the batches
+    reduction, when there is one (after all three files: :func:`_fold_for_display`). After a failed write (kept in ``failure`` for the caller's thread) the batches
     still queued are dropped, so the files end where the failure left them.
     """
     while True:
@@ -464,15 +488,31 @@ def _write_blocks(
             if held is None:
                 return
             if not failure:
-                for j, sink in enumerate(sinks):
-                    block = np.concatenate([b[j] for b in held]) if len(held) > 1 else held[0][j]
+                blocks = [
+                    np.concatenate([b[j] for b in held]) if len(held) > 1 else held[0][j]
+                    for j in range(len(sinks))
+                ]
+                for sink, block in zip(sinks, blocks, strict=True):
                     sink.append(block)
-                    if j == 0 and display:
-                        display[0].add(block, nonfinite_as_nan=True)
+                _fold_for_display(display, blocks[0])
         except BaseException as err:  # raised in the caller's thread (append / flush / close)
             failure.append(err)
         finally:
             blocks_queue.task_done()
+
+
+def _fold_for_display(display: list[Decimation], rows: np.ndarray) -> None:
+    """Fold written trajectory rows into the display reduction; one that fails is dropped, never the files.
+
+    The reduction is an extra (the figures then read the file back): an error in it (e.g. MemoryError on a
+    wide table) empties ``display`` instead of stopping the writes like a failed write would.
+    """
+    if not display:
+        return
+    try:
+        display[0].add(rows, nonfinite_as_nan=True)
+    except Exception:
+        display.clear()
 
 
 def _stop_writer(blocks_queue: queue.Queue[Any], thread: threading.Thread, sinks: list[Any]) -> None:

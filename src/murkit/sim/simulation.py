@@ -8,9 +8,8 @@ recorder (:mod:`murkit.sim.recorder`); its results are an immutable :class:`~mur
 Stepping is done in chunks (:mod:`murkit.sim.chunks`): between two controller calls or events the steps run
 inside one call of an engine (the compiled :class:`~murkit.sim.codegen.runner.StepRunner`, which also checks the
 weld residuals after every ``project_every``-th step and projects, or the NumPy reference with
-``backend="numpy"``, which stops where a projection is due), so Python is paid per chunk, not per step.
-After each chunk the run is checked for numerical faults (:mod:`murkit.sim.numerical_faults`); with
-``SimOptions(energy=True)`` the energy balance is kept (:mod:`murkit.sim.energy`).
+``backend="numpy"``, which stops where a projection is due), so Python is paid per chunk, not per step, and
+checked for numerical faults after it (:mod:`murkit.sim.numerical_faults`; energy: :mod:`murkit.sim.energy`).
 """
 
 from __future__ import annotations
@@ -149,26 +148,13 @@ class Simulation:
         self._sample(0.0, self.X.reshape(1, -1), held.command_rows(np.zeros(1)))
 
     def engine_summary(self) -> dict[str, Any]:
-        """Which engines ran, the compile time and whether the compile cache hit (``summary.json`` keys).
-
-        Returns
-        -------
-        dict
-            ``engine``, ``compile_time_s``, ``compile_cache_hit``
-            (:func:`murkit.sim.codegen.runner.engine_summary`).
-        """
+        """``summary.json``'s ``engine``, ``compile_time_s`` and ``compile_cache_hit`` (:mod:`murkit.sim.codegen.runner`)."""
         return self._engines.summary()
 
     def constraint_summary(self) -> dict[str, str]:
-        """Which constraint methods integrated the welds (the ``summary.json`` key ``constraint_method``).
+        """``summary.json``'s ``constraint_method``: the run's methods in order, joined by ``+`` (``"none+composite"``).
 
-        Returns
-        -------
-        dict
-            ``constraint_method``: the methods of the run's connection sets in the order the run first had them,
-            each once, joined by ``+`` (:func:`murkit.sim.constraint_methods.method_name`: ``"composite"``,
-            ``"udwadia-kalaba"``, ``"none"`` for a set without connections), e.g. ``"none+composite"`` for
-            modules that dock.
+        :func:`murkit.sim.constraint_methods.method_name` names them; ``"none"`` is a set without connections.
         """
         return {"constraint_method": "+".join(dict.fromkeys(self._methods))}
 
@@ -209,10 +195,8 @@ class Simulation:
         return self._engine.runner
 
     def _module(self, name: str) -> int:
-        i = self._index.get(name)
-        if i is None:
-            return self.system.morphology.index(name)  # raises the ScenarioError naming the modules
-        return i
+        i = self._index.get(name)  # else morphology.index raises the ScenarioError naming the modules
+        return self.system.morphology.index(name) if i is None else i
 
     def state(self, name: str) -> np.ndarray:
         """Current state ``[p, q, v, w]`` (13,) of a module (a copy).
@@ -242,10 +226,9 @@ class Simulation:
 
         Raises
         ------
-        ScenarioError
-            For an unknown module or a wrong shape.
-        SolverError
-            For a non-finite entry (a numerical fault of the caller, e.g. a controller: recorded in :attr:`fault`).
+        ScenarioError, SolverError
+            For an unknown module or a wrong shape; for a non-finite entry (a numerical fault of the caller, e.g.
+            a controller: recorded in :attr:`fault`).
         """
         i = self._module(name)
         w, bad = checked_values(name, wrench, WRENCH_TERMS, "a wrench")
@@ -254,9 +237,8 @@ class Simulation:
         self._inputs.wrench[i] = w
 
     def _input_fault(self, name: str, terms: Sequence[str], what: str) -> None:
-        fault = nonfinite_input_fault(name, terms, what, t=self.t, step=self.steps)
-        self.fault = fault
-        raise fault.error()
+        self.fault = nonfinite_input_fault(name, terms, what, t=self.t, step=self.steps)
+        raise self.fault.error()
 
     @property
     def pwm_saturations(self) -> dict[str, int]:
@@ -278,10 +260,9 @@ class Simulation:
 
         Raises
         ------
-        ScenarioError
-            For an unknown module or a wrong number of values.
-        SolverError
-            For a non-finite command (a numerical fault, recorded in :attr:`fault`).
+        ScenarioError, SolverError
+            For an unknown module or a wrong number of values; for a non-finite command (a numerical fault,
+            recorded in :attr:`fault`).
         """
         i = self._module(name)
         terms = [f"pwm{j + 1}" for j in range(self._n_thr[i])]
@@ -567,41 +548,23 @@ class Simulation:
 
     # --- recording ------------------------------------------------------------------------------------------
     def keep_display_rows(self, t_end: float, max_rows: int, exact: Callable[[str], bool]) -> bool:
-        """Have a streamed run also reduce its trajectory rows up to ``t_end`` for display, as they are written.
-
-        For figures drawn without reading ``trajectory.csv`` back (:meth:`display_rows`; the reduction of
-        :func:`murkit.results.decimate.read_decimated`, on the writer thread). Ask before the first step.
+        """Reduce a streamed run's rows for display as written (:meth:`display_rows`); False for one in memory.
 
         Parameters
         ----------
         t_end : float
-            The time the run will be stepped to, s (:meth:`run_until`'s): it sets the rows the file will hold.
-        max_rows : int
-            Most rows kept.
-        exact : callable
-            Columns kept as real rows instead of min/max (the poses, as the reader's).
-
-        Returns
-        -------
-        bool
-            False (nothing asked) for a run that is not streamed.
+            The time the run will be stepped to (ask before the first step), s.
+        max_rows, exact
+            As :func:`murkit.results.decimate.read_decimated`'s.
         """
-        writer = self._rec.writer
-        if writer is None:
-            return False
         every, n_end = self.options.output_every, round(t_end / self.options.dt)
-        rows = self._rec.samples.count + max(0, n_end // every - self.steps // every)
-        writer.keep_display_rows(rows, max_rows, exact)
-        return True
+        return self._rec.keep_display_rows(max(0, n_end // every - self.steps // every), max_rows, exact)
 
     def display_rows(self) -> DecimatedTable | None:
-        """The reduced trajectory rows of :meth:`keep_display_rows` once written; None where there are none.
-
-        None also for a run that ended elsewhere than at the announced ``t_end`` (its rows are read back).
-        """
+        """The rows of :meth:`keep_display_rows` once written; None without, or for a run ended elsewhere."""
         with deferred_interrupts():
             self._flush_samples()
-            return None if self._rec.writer is None else self._rec.writer.display_rows()
+            return self._rec.display_rows()
 
     def close(self) -> None:
         """Write the remaining samples and close the streamed files (no-op without ``stream_to``)."""
