@@ -8,6 +8,8 @@ earlier.
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pytest
 
@@ -27,6 +29,7 @@ def _fill(tables: RowTables, blocks: list[list[np.ndarray]], rng: np.random.Gene
         rows = rng.normal(size=(m, w))
         v[:] = rows
         blocks[j].append(rows)
+    tables.commit(m)
 
 
 @pytest.mark.parametrize("maps", [True, False], ids=["memory-maps", "numpy-arrays"])
@@ -68,12 +71,14 @@ def test_growth_without_views_keeps_the_map(monkeypatch: pytest.MonkeyPatch) -> 
     monkeypatch.setattr(row_tables, "MAP_MIN_BYTES", 0)
     tables = RowTables((4,), capacity=8)
     first = tables._maps[0]
-    if first is None:
-        pytest.skip("no anonymous memory maps on this platform")
+    if sys.platform != "linux":
+        pytest.skip("mremap (the growth in place) is Linux's; elsewhere the tables grow by copies")
+    assert first is not None
     tables.extend(8)[0][:] = 1.5
+    tables.commit(8)
     tables.extend(100)[0][:] = 2.5
-    if tables._maps[0] is not first:
-        pytest.skip("this platform cannot remap an anonymous map (mremap): grown by a copy")
+    tables.commit(100)
+    assert tables._maps[0] is first, "grown by a copy instead of a remap of the same map"
     v = tables.views()[0]
     np.testing.assert_array_equal(v[:8], 1.5)
     np.testing.assert_array_equal(v[8:], 2.5)
@@ -116,6 +121,32 @@ def test_small_tables_are_arrays_and_large_ones_maps() -> None:
     tables = RowTables((16, 2), capacity=8)
     assert tables._maps == [None, None]
     tables.extend(big_rows)[0][:] = 3.0
-    if row_tables._mapping(row_tables.MAP_MIN_BYTES) is not None:  # a platform with memory maps
+    tables.commit(big_rows)
+    if sys.platform == "linux":  # anonymous private maps (elsewhere: NumPy arrays only)
         assert tables._maps[0] is not None and tables._maps[1] is None
     np.testing.assert_array_equal(tables.views()[0], 3.0)
+
+
+def test_a_growth_that_cannot_be_had_whole_asks_for_less(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Overcommit refuses a 4x reservation larger than the machine's memory while the rows themselves fit:
+    the growth then asks for a quarter more than needed, then for exactly what is needed, before giving up."""
+    tables = RowTables((3,), capacity=8)
+    asked: list[int] = []
+    grow = RowTables._grow
+
+    def refusing(self: RowTables, size: int) -> None:
+        asked.append(size)
+        if size > 200:
+            raise MemoryError(f"cannot reserve {size} rows")
+        grow(self, size)
+
+    monkeypatch.setattr(RowTables, "_grow", refusing)
+    for m, value in ((8, 1.0), (96, 2.0), (40, 3.0)):
+        tables.extend(m)[0][:] = value
+        tables.commit(m)
+    # 8 rows fit; 104: 4 x 8 is too few, so 104; 144: 4 x 104 = 416 refused, 144 + 36 = 180 granted
+    assert asked == [104, 416, 180] and tables.capacity == 180
+    np.testing.assert_array_equal(tables.views()[0][:, 0], [1.0] * 8 + [2.0] * 96 + [3.0] * 40)
+    with pytest.raises(MemoryError):
+        tables.extend(60)  # 204 rows: 720, 255 and 204 all refused
+    assert asked[3:] == [720, 255, 204] and tables.count == 144

@@ -195,6 +195,8 @@ class Recorder:
         forces[:, 0] = t
         forces[:, 1:] = FC
         self.max_res = np.maximum(self.max_res, res.max(axis=0))
+        if self.store is not None:
+            self.store.commit(m)  # counted once filled: a failure above leaves no unset row in the trajectory
         if self.writer is not None:
             self.writer.append(blocks)
 

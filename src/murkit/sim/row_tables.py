@@ -94,7 +94,7 @@ class RowTables:
         return int(self._tables[0].shape[0])
 
     def extend(self, m: int) -> tuple[np.ndarray, ...]:
-        """Views of the next ``m`` rows of every table, for the caller to fill (counted as written).
+        """Views of the next ``m`` rows of every table, for the caller to fill, then :meth:`commit`.
 
         Parameters
         ----------
@@ -105,12 +105,28 @@ class RowTables:
         -------
         tuple of (m, width) arrays
             Writable views into the tables, one per table, in the order of ``widths``.
+
+        Raises
+        ------
+        MemoryError
+            If even room for exactly these rows cannot be had (a growth first asks for :data:`GROWTH` times the
+            capacity, then for a quarter more than needed, then for what is needed).
         """
         c, need = self.count, self.count + m
         if need > self.capacity:
-            self._grow(max(need, GROWTH * self.capacity))
-        self.count = need
+            sizes = dict.fromkeys((max(need, GROWTH * self.capacity), need + need // 4, need))
+            for size in sizes:  # the reservation is checked whole: a 4x growth may not fit where the rows do
+                try:
+                    self._grow(size)
+                    break
+                except (MemoryError, OSError):
+                    if size == need:
+                        raise
         return tuple(a[c:need] for a in self._tables)
+
+    def commit(self, m: int) -> None:
+        """Count the ``m`` rows of the last :meth:`extend` as written (after they are filled)."""
+        self.count += m
 
     def _grow(self, size: int) -> None:
         """Tables of ``size`` rows holding the rows so far: remapped where possible, else copied."""
