@@ -241,6 +241,23 @@ def test_a_group_too_large_for_one_call_is_split(served, monkeypatch):
     assert calls == [2, 2, 1] and batch.GROUP_BYTES_MAX > 2 * 800 * 16 * 2 * 8
 
 
+def test_a_task_holds_plans_for_at_most_its_budget(served, monkeypatch):
+    """With room for three runs' plans in the task, three of five samples are stepped ahead (in calls of two
+    and one) and the other two step alone; every outcome is the one of its sample alone."""
+    monkeypatch.setattr(group_module, "GROUP_BYTES_MAX", 2 * 800 * 16 * 2 * 8)
+    monkeypatch.setattr(group_module, "TASK_BYTES_MAX", 3 * 800 * 16 * 2 * 8)
+    calls = []
+    real = group_module.step_group
+    monkeypatch.setattr(
+        group_module, "step_group", lambda rs, *a, **k: calls.append(len(rs)) or real(rs, *a, **k)
+    )
+    js = jobs(5)
+    reference = per_sample(js)
+    for a, b in zip(reference, run_batch(tuple(js)), strict=True):
+        assert_same(a, b)
+    assert calls == [2, 1]
+
+
 def test_a_sweeps_files_are_byte_identical_with_and_without_groups(tmp_path, monkeypatch, served):
     """The files the client writes from a task's outcomes (every sample CSV, metrics.csv, bands.csv) are the
     same bytes with groups as without; the sample records differ only in wall_time."""

@@ -13,8 +13,9 @@ A sample is stepped ahead when (decision 021, session 8):
 - its simulation steps in compiled C (the library of its kind loaded: a warm cache, or the library the sweep
   compiled), not in CasADi's virtual machine or the NumPy engine;
 - its group (the same library, kind, chunks, residual check and command layout) holds the runs in at most
-  :data:`~murkit.sim.codegen.batch.GROUP_BYTES_MAX` bytes of states per call (a larger group is split; a run
-  too long for one call keeps the per-sample path).
+  :data:`~murkit.sim.codegen.batch.GROUP_BYTES_MAX` bytes of states per call (a larger group is split) and
+  :data:`TASK_BYTES_MAX` for the whole task (the plans are held until their samples have run; the samples past
+  that keep the per-sample path, as does a run too long for one call).
 
 Every other sample keeps the per-sample path. A runner also leaves the group's plan, and steps itself, at the
 first chunk that is not the planned one (a projection done by the caller, a state or command that differs in
@@ -77,6 +78,12 @@ def group_inputs(job: SampleJob, sim: Simulation) -> tuple[tuple[Any, ...], dict
     return key, run
 
 
+TASK_BYTES_MAX = 128 * 2**20
+"""Most bytes of plans (states and work increments stepped ahead) a task holds at once, all its groups
+together: the samples beyond it keep the per-sample path (the grouped path gives no speed today, decision 021
+session 8, so it may not cost memory either)."""
+
+
 def prestep(pairs: Sequence[tuple[SampleJob, Simulation]]) -> dict[int, float]:
     """Step the samples that can go together in one compiled call per group (the module docstring).
 
@@ -96,9 +103,13 @@ def prestep(pairs: Sequence[tuple[SampleJob, Simulation]]) -> dict[int, float]:
         if found is not None:
             groups.setdefault(found[0], []).append((i, found[1]))
     shares: dict[int, float] = {}
+    budget = TASK_BYTES_MAX  # for the whole task: every plan is held until its sample has run
     for members in groups.values():
         run = members[0][1]
-        size = GROUP_BYTES_MAX // max(1, run_bytes(sum(run["lens"]), run["runner"].stepper.n_modules))
+        each = max(1, run_bytes(sum(run["lens"]), run["runner"].stepper.n_modules))
+        members = members[: budget // each]
+        budget -= len(members) * each
+        size = GROUP_BYTES_MAX // each
         for lo in range(0, len(members) if size else 0, max(1, size)):
             part = [m for _, m in members[lo : lo + size]]
             start = time.perf_counter()

@@ -299,7 +299,7 @@ class StepRunner:
         info[:] = plan.info[c]
         plan.next += 1
         self.prestepped_chunks += 1
-        if done != k:  # the run stops or projects here: later chunks were not stepped
+        if done != k or plan.next == len(plan.dones):  # stopped or projects here, or all served: freed
             self._prestepped = None
         self.projections += int(info[3])
         self.c_steps += done
