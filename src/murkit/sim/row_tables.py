@@ -125,7 +125,13 @@ class RowTables:
         return tuple(a[c:need] for a in self._tables)
 
     def commit(self, m: int) -> None:
-        """Count the ``m`` rows of the last :meth:`extend` as written (after they are filled)."""
+        """Count the rows of the last :meth:`extend` as written (after they are filled).
+
+        Parameters
+        ----------
+        m : int
+            Rows filled (the ``m`` given to :meth:`extend`).
+        """
         self.count += m
 
     def _grow(self, size: int) -> None:
