@@ -78,7 +78,8 @@ def test_simulate_hands_the_figures_the_rows_it_wrote(
 ) -> None:
     """The figures get the trajectory reduced while it was written (no read-back of trajectory.csv): for a run
     of 2401 rows, over the figures' 2000, the table handed to draw_figures equals the decimated read of the
-    finished file (murkit.results.decimate.read_decimated, the reader the figures used before)."""
+    finished file (murkit.results.decimate.read_decimated, the reader the figures used before), and the PNGs
+    equal write_figures' of the folder."""
     import murkit.cli
     import murkit.report.figure_worker as figure_worker
 
@@ -101,3 +102,10 @@ def test_simulate_hands_the_figures_the_rows_it_wrote(
     assert got.nonfinite == want.nonfinite and list(got.columns) == list(want.columns)
     for name, values in want.columns.items():
         np.testing.assert_array_equal(got.columns[name], values, err_msg=name)
+    here = (
+        tmp_path / "here"
+    )  # and the figures drawn from it are those of the folder read back, pixel for pixel
+    shutil.copytree(out, here, ignore=shutil.ignore_patterns("figures", ".murkit-run.lock"))
+    for path in write_figures(here):
+        drawn = np.asarray(Image.open(out / "figures" / path.name).convert("RGBA"))
+        np.testing.assert_array_equal(drawn, np.asarray(Image.open(path).convert("RGBA")), err_msg=path.name)
