@@ -226,9 +226,17 @@ def reference_chunk(job):
     return sim.runner.out[:done].copy()
 
 
-def test_a_group_too_large_for_one_call_is_split(served, monkeypatch):
-    """With room for two runs per call, five samples are stepped in three calls, each as alone."""
-    monkeypatch.setattr(group_module, "GROUP_BYTES_MAX", 2 * 800 * 16 * 2 * 8)
+RUN_BYTES = 800 * 16 * 2 * 8  # the plan of one of jobs()'s runs
+
+
+@pytest.mark.parametrize(("task_runs", "expected"), [(None, [2, 2, 1]), (3, [2, 1])])
+def test_groups_are_split_per_call_and_bounded_per_task(served, monkeypatch, task_runs, expected):
+    """With room for two runs per call, five samples are stepped in three calls, each as alone; with room for
+    three runs' plans in the task as well, three are stepped ahead (in calls of two and one) and the other two
+    step alone. Every outcome is the one of its sample alone."""
+    monkeypatch.setattr(group_module, "GROUP_BYTES_MAX", 2 * RUN_BYTES)
+    if task_runs is not None:
+        monkeypatch.setattr(group_module, "TASK_BYTES_MAX", task_runs * RUN_BYTES)
     calls = []
     real = group_module.step_group
     monkeypatch.setattr(
@@ -238,24 +246,7 @@ def test_a_group_too_large_for_one_call_is_split(served, monkeypatch):
     reference = per_sample(js)
     for a, b in zip(reference, run_batch(tuple(js)), strict=True):
         assert_same(a, b)
-    assert calls == [2, 2, 1] and batch.GROUP_BYTES_MAX > 2 * 800 * 16 * 2 * 8
-
-
-def test_a_task_holds_plans_for_at_most_its_budget(served, monkeypatch):
-    """With room for three runs' plans in the task, three of five samples are stepped ahead (in calls of two
-    and one) and the other two step alone; every outcome is the one of its sample alone."""
-    monkeypatch.setattr(group_module, "GROUP_BYTES_MAX", 2 * 800 * 16 * 2 * 8)
-    monkeypatch.setattr(group_module, "TASK_BYTES_MAX", 3 * 800 * 16 * 2 * 8)
-    calls = []
-    real = group_module.step_group
-    monkeypatch.setattr(
-        group_module, "step_group", lambda rs, *a, **k: calls.append(len(rs)) or real(rs, *a, **k)
-    )
-    js = jobs(5)
-    reference = per_sample(js)
-    for a, b in zip(reference, run_batch(tuple(js)), strict=True):
-        assert_same(a, b)
-    assert calls == [2, 1]
+    assert calls == expected and batch.GROUP_BYTES_MAX > 2 * RUN_BYTES
 
 
 def test_a_sweeps_files_are_byte_identical_with_and_without_groups(tmp_path, monkeypatch, served):
