@@ -6,9 +6,10 @@ therefore starts a :class:`FigureWorker` before it loads the scenario: a child p
 parent) that imports the figure code, on the machine's other core while the parent loads, builds and steps,
 and, still before the job, forks one helper per further group of :data:`FIGURE_GROUPS` (the fork shares
 the imports and happens before any thread exists in the child) after drawing a small throw-away figure
-(fonts and caches, shared with the helpers), and each process makes the empty panels of its group's time grids (:func:`murkit.report.figures.prepare_figures`). The figures are
-drawn once the result files are whole: :meth:`FigureWorker.draw` sends the folder on the child's stdin with,
-when the run made them, the trajectory rows already reduced for display while they were written
+(fonts and caches, shared with the helpers), and each process makes the empty panels of its group's time
+grids (:func:`murkit.report.figures.prepare_figures`). The figures are drawn once the result files are
+whole: :meth:`FigureWorker.draw` sends the folder on the child's stdin with, when the run made them, the
+trajectory rows already reduced for display while they were written
 (:meth:`murkit.sim.simulation.Simulation.display_rows`, equal to what reading ``trajectory.csv`` back gives:
 reading the 120 s pair's file took as long as drawing a figure); the child reads the rest once (decimated:
 :func:`murkit.report.result_data.load_result`), hands the helpers the data through a pipe, draws its own

@@ -39,7 +39,7 @@ an hour-long run costs what one of a minute costs."""
 
 
 def is_pose_column(name: str) -> bool:
-    """Position and quaternion columns (``<module>.x``, ..., ``<module>.qz``): kept as real rows when decimating."""
+    """Position and quaternion columns (``<module>.x`` ... ``.qz``): kept as real rows when decimating."""
     return name.rsplit(".", 1)[-1] in POSE_FIELDS and "." in name
 
 
