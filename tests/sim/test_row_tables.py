@@ -96,14 +96,17 @@ def _pair(output_every: int) -> Simulation:
     return sim
 
 
-def test_trajectory_asked_for_after_every_chunk_equals_one_asked_at_the_end() -> None:
+def test_trajectory_asked_for_after_every_chunk_equals_one_asked_at_the_end(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
     """The rows of a run do not depend on how often its trajectory is read (reference: read once at the end)."""
+    monkeypatch.setattr(row_tables, "INITIAL_ROWS", 16)  # growths within a short run
     once = _pair(1)
-    once.step(1500)
+    once.step(150)
     ref = once.trajectory()
     often = _pair(1)
     earlier = []
-    for k in (1, 2, 700, 3, 794):  # through the tables' growths (1024 rows, then 4096)
+    for k in (1, 2, 70, 3, 74):  # through the tables' growths from 16 rows
         often.step(k)
         earlier.append(often.trajectory())
     last = earlier[-1]
@@ -112,7 +115,8 @@ def test_trajectory_asked_for_after_every_chunk_equals_one_asked_at_the_end() ->
         for traj in earlier:  # the rows handed out earlier are the prefix of the run, untouched by later rows
             part = getattr(traj, name)
             np.testing.assert_array_equal(part, getattr(ref, name)[: part.shape[0]])
-    assert [t.data.shape[0] for t in earlier] == [2, 4, 704, 707, 1501]
+    assert [t.data.shape[0] for t in earlier] == [2, 4, 74, 77, 151]
+    assert often._rec.store is not None and often._rec.store.capacity >= 151 > 4 * 16  # grown at least twice
 
 
 def test_small_tables_are_arrays_and_large_ones_maps() -> None:

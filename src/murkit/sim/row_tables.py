@@ -68,8 +68,8 @@ class RowTables:
     ----------
     widths : sequence of int
         Columns of each table.
-    capacity : int
-        Rows to reserve at first.
+    capacity : int, optional
+        Rows to reserve at first (default :data:`INITIAL_ROWS`).
 
     Attributes
     ----------
@@ -77,11 +77,11 @@ class RowTables:
         Rows written so far (the same in every table).
     """
 
-    def __init__(self, widths: Sequence[int], capacity: int = INITIAL_ROWS) -> None:
+    def __init__(self, widths: Sequence[int], capacity: int | None = None) -> None:
         self._widths = [int(w) for w in widths]
         self._maps: list[mmap.mmap | None] = []
         self._tables: list[np.ndarray] = []
-        rows = max(1, capacity)
+        rows = max(1, INITIAL_ROWS if capacity is None else capacity)
         for w in self._widths:
             m = _mapping(rows * w * _ITEM)
             self._maps.append(m)
